@@ -9,6 +9,7 @@
 #include "triton/gateway/command_relay.hpp"
 #include "triton/liveness.hpp"
 #include "triton/msg/command.hpp"
+#include "triton/msg/curve.hpp"
 #include "triton/msg/loop.hpp"
 #include "triton/msg/pubsub.hpp"
 #include "triton/node.hpp"
@@ -37,10 +38,32 @@ int run(const triton::NodeArgs& args) {
   WallClock clock;
   const double started = monotonic_s();
 
-  msg::Publisher clients_pub(ctx, cfg.client_telemetry_bind(), msg::Mode::kBind,
-                             static_cast<int>(cfg.client_send_hwm()));
+  // Client sockets: CURVE with a ZAP handler admitting only the allowed keys,
+  // or plain TCP on loopback endpoints only.
+  msg::curve::Security security;
+  std::unique_ptr<msg::curve::ZapAuthenticator> zap;
+  if (!cfg.curve_secret_key_file().empty()) {
+    if (cfg.curve_allowed_keys_file().empty())
+      throw config::ConfigError("curve_allowed_keys_file: required with curve_secret_key_file");
+    security.own = msg::curve::load_secret_key_file(cfg.curve_secret_key_file());
+    auto allowed = msg::curve::load_allowed_keys(cfg.curve_allowed_keys_file());
+    std::cerr << "triton-gateway: CURVE on, " << allowed.size() << " allowed client key(s) from "
+              << cfg.curve_allowed_keys_file() << std::endl;
+    zap = std::make_unique<msg::curve::ZapAuthenticator>(
+        ctx, std::move(allowed),
+        [](const std::string& line) { std::cerr << "triton-gateway: " << line << std::endl; });
+  }
+  std::string sec_log;
+  auto clients_pub_ptr =
+      msg::curve::make_publisher(ctx, cfg.client_telemetry_bind(), security,
+                                 static_cast<int>(cfg.client_send_hwm()), &sec_log);
+  std::cerr << "triton-gateway: " << sec_log << std::endl;
+  msg::Publisher& clients_pub = *clients_pub_ptr;
   clients_pub.set_source("triton-gateway");
-  msg::CommandServer clients_cmd(ctx, cfg.client_command_bind());
+  auto clients_cmd_ptr =
+      msg::curve::make_command_server(ctx, cfg.client_command_bind(), security, &sec_log);
+  std::cerr << "triton-gateway: " << sec_log << std::endl;
+  msg::CommandServer& clients_cmd = *clients_cmd_ptr;
   msg::Subscriber vehicle_tlm(ctx);
   msg::CommandClient vehicle_cmd(ctx, cfg.vehicle_command_connect(), "triton-gateway",
                                  /*immediate=*/true);
