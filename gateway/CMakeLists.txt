@@ -1,6 +1,6 @@
 # The surface gateway: relay components (no I/O) and the node shell.
 add_subdirectory(acoustic)
-add_library(triton_gateway STATIC src/command_relay.cpp)
+add_library(triton_gateway STATIC src/command_relay.cpp src/authority.cpp)
 target_include_directories(triton_gateway PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(triton_gateway PUBLIC triton_shared)
 triton_strict(triton_gateway)

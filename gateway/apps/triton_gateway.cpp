@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "triton/config/gateway.pb.h"
+#include "triton/gateway/authority.hpp"
 #include "triton/gateway/command_relay.hpp"
 #include "triton/liveness.hpp"
 #include "triton/msg/command.hpp"
@@ -68,6 +69,8 @@ int run(const triton::NodeArgs& args) {
   msg::CommandClient vehicle_cmd(ctx, cfg.vehicle_command_connect(), "triton-gateway",
                                  /*immediate=*/true);
   gateway::CommandRelay relay({cfg.command_timeout_s(), cfg.max_pending_commands()});
+  gateway::Authority authority({cfg.require_control(), cfg.control_lapse_s()});
+  std::uint64_t malformed_cmd = 0;
   Liveness liveness({cfg.heartbeat().missed_before_lost()});
   double last_heard_s = 0;
   std::uint64_t forwarded_tlm = 0;
@@ -94,9 +97,60 @@ int run(const triton::NodeArgs& args) {
   auto send_reply = [&](const gateway::CommandRelay::Reply& r) {
     clients_cmd.reply(r.client, r.ack);
   };
+  auto publish_authority = [&](double now) {
+    auto st = authority.state();
+    *st.mutable_header() = clients_pub.header(msg::topics::kAuthority.name, now);
+    clients_pub.publish(msg::topics::kAuthority, st);
+  };
+  auto log_authority = [&](const std::string& why) {
+    std::cerr << "triton-gateway: control "
+              << (authority.holder().empty() ? "free" : "held by '" + authority.holder() + "'")
+              << " (" << why << ")" << std::endl;
+  };
+  // [identity][kind][payload] from a client, with the operator's name: the
+  // ZAP user id of its CURVE key, or (plain loopback) the command's issuer.
+  struct ClientRequest {
+    std::string identity;
+    std::string user;
+    std::string payload;
+    cmd::Command command;
+  };
+  auto receive_client = [&]() -> std::optional<ClientRequest> {
+    zmq::message_t first;
+    std::vector<zmq::message_t> f;
+    while (clients_cmd.socket().recv(first, zmq::recv_flags::dontwait)) {
+      if (!msg::read_frames(clients_cmd.socket(), std::move(first), 3, &f) ||
+          f[1].to_string_view() != msg::kinds::kCommand) {
+        ++malformed_cmd;
+        continue;
+      }
+      ClientRequest r;
+      r.identity = f[0].to_string();
+      r.user = msg::curve::peer_user_id(f[1]);
+      r.payload = f[2].to_string();
+      if (!r.command.ParseFromString(r.payload) || r.command.command_id().empty()) {
+        ++malformed_cmd;
+        continue;
+      }
+      if (r.user.empty())
+        r.user = r.command.issuer();
+      return r;
+    }
+    return std::nullopt;
+  };
   auto from_clients = [&] {
-    while (auto req = clients_cmd.receive()) {
+    while (auto req = receive_client()) {
       const double now = monotonic_s();
+      const unsigned long changes = authority.changes();
+      if (auto answer = authority.check(req->user, req->command, clock.now_s())) {
+        clients_cmd.reply(req->identity, *answer);
+        clients_pub.publish(msg::topics::kAck, *answer);
+        if (authority.changes() != changes) {
+          log_authority(msg::action_name(req->command) + " from '" + req->user + "'");
+          publish_authority(clock.now_s());
+        }
+        continue;
+      }
       if (auto reject = relay.admit(req->identity, req->command, now)) {
         send_reply(*reject);
         continue;
@@ -123,6 +177,9 @@ int run(const triton::NodeArgs& args) {
     }
   };
   auto publish_links = [&](double now) {
+    if (authority.update(now))
+      log_authority("lapsed: no command from the holder");
+    publish_authority(now);
     for (const auto& r : relay.expire(monotonic_s()))
       send_reply(r);
     for (const auto& t : liveness.update(monotonic_s())) {

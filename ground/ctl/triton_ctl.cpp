@@ -10,6 +10,7 @@
 #include "triton/clock.hpp"
 #include "triton/config/ctl.pb.h"
 #include "triton/msg/command.hpp"
+#include "triton/msg/curve.hpp"
 #include "triton/msg/pubsub.hpp"
 #include "triton/node.hpp"
 #include "triton/phase.hpp"
@@ -23,6 +24,7 @@ commands:
   start | abort | pause | resume | step | ping
   step-mode on|off          make each phase wait for an explicit step (or not)
   heading YAW_DEG [SIGMA_DEG]  set the panel heading prior (default sigma 5 deg)
+  control request|release   take or give back command authority at the gateway
 
 options:
   --json                    machine-readable output (one JSON object per line)
@@ -49,6 +51,18 @@ std::string to_json(const google::protobuf::Message& m) {
   return out;
 }
 
+// CURVE keys from the config, or plain (loopback only).
+triton::msg::curve::Security security(const triton::config::CtlConfig& cfg) {
+  triton::msg::curve::Security sec;
+  if (!cfg.curve_key_file().empty()) {
+    if (cfg.gateway_public_key_file().empty())
+      throw triton::config::ConfigError("gateway_public_key_file: required with curve_key_file");
+    sec.own = triton::msg::curve::load_secret_key_file(cfg.curve_key_file());
+    sec.server_public_z85 = triton::msg::curve::load_public_key_file(cfg.gateway_public_key_file());
+  }
+  return sec;
+}
+
 int status(const triton::config::CtlConfig& cfg, bool json, double timeout_s) {
   using namespace triton;
   zmq::context_t ctx(1);
@@ -59,7 +73,9 @@ int status(const triton::config::CtlConfig& cfg, bool json, double timeout_s) {
   sub.on(msg::topics::kMissionStatus, [&](const telemetry::MissionStatus& m) { mission = m; });
   sub.on(msg::topics::kLinkStatus, [&](const telemetry::LinkStatus& l) { links = l; });
   sub.on(msg::topics::kHeartbeat, [&](const telemetry::Heartbeat& h) { beats[h.process()] = h; });
-  sub.connect(cfg.gateway_telemetry_connect());
+  std::optional<cmd::ControlState> authority;
+  sub.on(msg::topics::kAuthority, [&](const cmd::ControlState& a) { authority = a; });
+  msg::curve::connect_subscriber(sub, cfg.gateway_telemetry_connect(), security(cfg));
   const double deadline = monotonic_s() + timeout_s;
   while (monotonic_s() < deadline && !(mission && links && beats.size() >= 2)) {
     sub.poll(std::chrono::milliseconds(50));
@@ -73,6 +89,8 @@ int status(const triton::config::CtlConfig& cfg, bool json, double timeout_s) {
     std::cout << "{\"mission\":" << to_json(*mission);
     if (links)
       std::cout << ",\"links\":" << to_json(*links);
+    if (authority)
+      std::cout << ",\"authority\":" << to_json(*authority);
     std::cout << ",\"heartbeats\":[";
     bool first = true;
     for (const auto& [name, hb] : beats) {
@@ -92,6 +110,11 @@ int status(const triton::config::CtlConfig& cfg, bool json, double timeout_s) {
               << ", up " << hb.uptime_s() << " s" << (hb.detail().empty() ? "" : ", " + hb.detail())
               << "\n";
   }
+  if (authority) {
+    std::cout << "control: "
+              << (authority->holder().empty() ? "free" : "held by " + authority->holder())
+              << (authority->required() ? " (required to command)" : "") << "\n";
+  }
   if (links) {
     for (const auto& l : links->links()) {
       std::cout << "link " << l.name() << ": " << (l.up() ? "UP" : "DOWN") << ", latency "
@@ -107,7 +130,9 @@ int command(const triton::config::CtlConfig& cfg, const std::vector<std::string>
             bool json) {
   using namespace triton;
   zmq::context_t ctx(1);
-  msg::CommandClient client(ctx, cfg.gateway_command_connect(), cfg.issuer());
+  auto client_ptr = msg::curve::make_command_client(ctx, cfg.gateway_command_connect(),
+                                                    cfg.issuer(), security(cfg));
+  msg::CommandClient& client = *client_ptr;
   cmd::Command c = client.make(WallClock().now_s());
   const std::string& verb = words[0];
   auto need_args = [&](std::size_t lo, std::size_t hi) {
@@ -153,6 +178,15 @@ int command(const triton::config::CtlConfig& cfg, const std::vector<std::string>
       throw config::ConfigError("'step-mode' takes on or off, got '" + words[1] + "'");
     }
     c.mutable_set_step_mode()->set_enabled(words[1] == "on");
+  } else if (verb == "control") {
+    need_args(1, 1);
+    if (words[1] == "request") {
+      c.mutable_request_control();
+    } else if (words[1] == "release") {
+      c.mutable_release_control();
+    } else {
+      throw config::ConfigError("'control' takes request or release, got '" + words[1] + "'");
+    }
   } else if (verb == "heading") {
     need_args(1, 2);
     auto* h = c.mutable_set_panel_heading_prior();

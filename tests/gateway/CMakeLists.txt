@@ -5,4 +5,8 @@ triton_add_gtest(test_acoustic LABELS unit
 triton_add_gtest(test_gateway_process LABELS integration
   SOURCES test_gateway_process.cpp
   LIBS triton_shared)
-add_dependencies(test_gateway_process triton-gateway triton-keygen)
+add_dependencies(test_gateway_process triton-gateway triton-keygen triton-ctl)
+# Gateway components (no I/O).
+triton_add_gtest(test_gateway LABELS unit
+  SOURCES test_authority.cpp
+  LIBS triton_gateway)

@@ -177,3 +177,100 @@ TEST(GatewayCurve, PlainTcpOnlyOnLoopbackAndLogged) {
   EXPECT_NE(slurp(dir + "/loopback.log").find("plain TCP (loopback only"), std::string::npos)
       << slurp(dir + "/loopback.log");
 }
+
+// Command authority with the real gateway and triton-ctl over CURVE: the
+// operator's name is the one of its key in the allowed-keys file, so a
+// console cannot pass for another by writing its name into the issuer field.
+TEST(GatewayAuthority, OneOperatorInControlOthersWatchOverCurve) {
+  const std::string dir = make_dir();
+  ASSERT_FALSE(dir.empty());
+  std::string out;
+  std::string allowed;
+  ASSERT_EQ(run_capture({bin("triton-keygen"), dir + "/gateway"}, &out), 0);
+  for (const std::string who : {"alice", "bob"}) {
+    out.clear();
+    ASSERT_EQ(run_capture({bin("triton-keygen"), "--name", who, dir + "/" + who}, &out), 0);
+    allowed += out;
+  }
+  {
+    std::ofstream f(dir + "/allowed_keys");
+    f << allowed;
+  }
+  const std::string tlm = tcp_port();
+  const std::string cmd = tcp_port();
+  Subprocess gw({bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + tcp_port(), "--set",
+                 "vehicle_command_connect=" + tcp_port(), "--set", "client_telemetry_bind=" + tlm,
+                 "--set", "client_command_bind=" + cmd, "--set", "heartbeat.period_s=0.1", "--set",
+                 "curve_secret_key_file=" + dir + "/gateway.key", "--set",
+                 "curve_allowed_keys_file=" + dir + "/allowed_keys"},
+                dir + "/gateway.log");
+  // triton-ctl as `key` with the issuer field `issuer`.
+  auto ctl = [&](const std::string& key, const std::string& issuer, std::vector<std::string> words,
+                 std::string* o) {
+    std::vector<std::string> a{bin("triton-ctl"),
+                               "--set",
+                               "gateway_telemetry_connect=" + tlm,
+                               "--set",
+                               "gateway_command_connect=" + cmd,
+                               "--set",
+                               "curve_key_file=" + dir + "/" + key + ".key",
+                               "--set",
+                               "gateway_public_key_file=" + dir + "/gateway.pub",
+                               "--set",
+                               "issuer=" + issuer,
+                               "--set",
+                               "ack_timeout_s=1"};
+    a.insert(a.end(), words.begin(), words.end());
+    o->clear();
+    return run_capture(a, o, 30);
+  };
+  zmq::context_t ctx(1);
+  curve::Security watcher;
+  watcher.own = curve::load_secret_key_file(dir + "/bob.key");
+  watcher.server_public_z85 = curve::load_public_key_file(dir + "/gateway.pub");
+  msg::Subscriber sub(ctx);
+  std::string holder = "?";
+  std::vector<cmd::Ack> acks;
+  sub.on(msg::topics::kAuthority, [&](const cmd::ControlState& s) { holder = s.holder(); });
+  sub.on(msg::topics::kAck, [&](const cmd::Ack& a) { acks.push_back(a); });
+  curve::connect_subscriber(sub, tlm, watcher);
+  auto wait_holder = [&](const std::string& want) {
+    const double deadline = monotonic_s() + 10;
+    while (holder != want && monotonic_s() < deadline)
+      sub.poll(std::chrono::milliseconds(100));
+    return holder;
+  };
+  EXPECT_EQ(wait_holder(""), "");
+
+  EXPECT_EQ(ctl("alice", "alice", {"control", "request"}, &out), 0) << out;
+  EXPECT_NE(out.find("control: DONE"), std::string::npos) << out;
+  EXPECT_EQ(wait_holder("alice"), "alice");
+  // Bob, even when he writes "alice" as issuer, is watching.
+  EXPECT_EQ(ctl("bob", "alice", {"start"}, &out), 1) << out;
+  EXPECT_NE(out.find("DENIED - 'bob' is watching: control is held by 'alice'"), std::string::npos)
+      << out;
+  EXPECT_EQ(ctl("bob", "bob", {"control", "request"}, &out), 1) << out;
+  EXPECT_NE(out.find("DENIED - control is held by 'alice'"), std::string::npos) << out;
+  EXPECT_EQ(ctl("bob", "bob", {"control", "release"}, &out), 1) << out;
+  // Alice's command passes authority and reaches the relay (no vehicle here).
+  EXPECT_EQ(ctl("alice", "alice", {"start"}, &out), 1) << out;
+  EXPECT_NE(out.find("vehicle not reachable"), std::string::npos) << out;
+  // Anyone may ping (it is then answered by the relay).
+  EXPECT_EQ(ctl("bob", "bob", {"ping"}, &out), 1) << out;
+  EXPECT_EQ(out.find("DENIED"), std::string::npos) << out;
+
+  EXPECT_EQ(ctl("alice", "alice", {"control", "release"}, &out), 0) << out;
+  EXPECT_EQ(wait_holder(""), "");
+  EXPECT_EQ(ctl("bob", "bob", {"control", "request"}, &out), 0) << out;
+  EXPECT_EQ(wait_holder("bob"), "bob");
+  // Watchers saw the gateway's answers on tlm.ack, denials included.
+  sub.poll(std::chrono::milliseconds(200));
+  int denied = 0;
+  for (const auto& a : acks)
+    denied += a.result() == cmd::RESULT_DENIED ? 1 : 0;
+  EXPECT_GE(denied, 3);
+  EXPECT_EQ(gw.stop(), 0);
+  const std::string log = slurp(dir + "/gateway.log");
+  EXPECT_NE(log.find("control held by 'alice' (request_control from 'alice')"), std::string::npos)
+      << log;
+}

@@ -309,6 +309,8 @@ CodecStatus encode_command(const cmd::Command& c, const IssuerTable& issuers, st
     case cmd::Command::kPing:
       action = 8;
       break;
+    case cmd::Command::kRequestControl:
+    case cmd::Command::kReleaseControl:  // answered by the gateway, never sent to the vehicle
     case cmd::Command::ACTION_NOT_SET:
       return CodecStatus::kOutOfRange;
   }

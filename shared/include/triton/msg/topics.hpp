@@ -46,6 +46,8 @@ inline constexpr Topic<telemetry::LinkStatus> kLinkStatus{"tlm.link"};
 // Every ack of the vehicle, published by the gateway for watchers (the issuer
 // also gets it directly on its command socket).
 inline constexpr Topic<cmd::Ack> kAck{"tlm.ack"};
+// Who holds command authority at the gateway (on change and every heartbeat period).
+inline constexpr Topic<cmd::ControlState> kAuthority{"tlm.authority"};
 
 }  // namespace topics
 
