@@ -10,3 +10,16 @@ if(TARGET triton_sim)
                    LIBS triton_perception triton_sim triton_shared)
   target_compile_definitions(test_perception_sim PRIVATE TRITON_SOURCE_DIR_FALLBACK="${PROJECT_SOURCE_DIR}")
 endif()
+
+# Valve and marker detectors (issue 8) on the simulator's stereo frames.
+if(TARGET triton_sim)
+  triton_add_gtest(test_manip_perception_sim LABELS unit SOURCES test_manip_perception_sim.cpp
+                   LIBS triton_perception triton_sim triton_shared)
+  target_compile_definitions(test_manip_perception_sim PRIVATE TRITON_SOURCE_DIR_FALLBACK="${PROJECT_SOURCE_DIR}")
+endif()
+if(TARGET triton_sim)
+  add_executable(make-valve-training make_valve_training.cpp)
+  target_link_libraries(make-valve-training PRIVATE triton_sim triton_shared opencv_imgcodecs)
+  target_compile_definitions(make-valve-training PRIVATE TRITON_SOURCE_DIR_FALLBACK="${PROJECT_SOURCE_DIR}")
+  triton_strict(make-valve-training)
+endif()

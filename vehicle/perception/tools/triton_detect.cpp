@@ -2,6 +2,12 @@
 //
 //   triton-detect panel --template T.png --image I.png [--camera C.yml]
 //                       [--panel-size W H] [--config D.pbtxt] [--json]
+//   triton-detect valve --left L.png --right R.png --stereo S.yml
+//                       [--config V.pbtxt] [--histogram H.yml] [--json]
+//   triton-detect marker --image I.png --camera C.yml --dictionary NAME
+//                        --marker-size M [--config M.pbtxt] [--json]
+//   triton-detect train-valve --image I.png --mask M.png [--image2 I2.png
+//                        --mask2 M2.png] --out H.yml [--config V.pbtxt]
 //
 // Exit status: 0 found, 1 not found, 2 bad input (message on stderr).
 // Subcommands are a table (name -> options -> handler); `valve` and
@@ -9,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <iostream>
 #include <map>
@@ -18,7 +25,9 @@
 #include <vector>
 
 #include "triton/config.hpp"
+#include "triton/perception/marker_detector.hpp"
 #include "triton/perception/panel_detector.hpp"
+#include "triton/perception/valve_detector.hpp"
 
 namespace {
 
@@ -180,6 +189,190 @@ int run_panel(const std::map<std::string, std::vector<std::string>>& o) {
   return d.found ? 0 : 1;
 }
 
+cv::Mat read_colour(const std::string& path, const std::string& what) {
+  cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
+  if (img.empty())
+    throw BadInput(what + " '" + path + "': missing or not a readable image");
+  return img;
+}
+
+std::string pose_json(const Eigen::Isometry3d& T) {
+  const Eigen::Vector3d t = T.translation();
+  const Eigen::Vector4d q = triton::perception::quat_xyzw(T.linear());
+  const Eigen::Vector3d rpy = triton::perception::rpy_of(T.linear());
+  std::ostringstream js;
+  js << "{\"t_m\": [" << num(t.x()) << ", " << num(t.y()) << ", " << num(t.z())
+     << "], \"q_xyzw\": [" << num(q(0)) << ", " << num(q(1)) << ", " << num(q(2)) << ", "
+     << num(q(3)) << "], \"rpy_rad\": [" << num(rpy.x()) << ", " << num(rpy.y()) << ", "
+     << num(rpy.z()) << "]}";
+  return js.str();
+}
+
+std::string pose_text(const Eigen::Isometry3d& T) {
+  const Eigen::Vector3d t = T.translation();
+  const Eigen::Vector3d rpy = triton::perception::rpy_of(T.linear());
+  std::ostringstream os;
+  os << "t " << num(t.x()) << " " << num(t.y()) << " " << num(t.z()) << " m, rpy " << num(rpy.x())
+     << " " << num(rpy.y()) << " " << num(rpy.z()) << " rad";
+  return os.str();
+}
+
+template <typename T>
+T load_config_or(const std::map<std::string, std::vector<std::string>>& o, const char* key) {
+  if (!o.count(key))
+    return T{};
+  try {
+    return triton::config::load<T>(o.at(key)[0]);
+  } catch (const std::exception& e) {
+    throw BadInput(e.what());
+  }
+}
+
+// The histogram file: --histogram, else the config's histogram_file next to --config.
+std::string histogram_path(const std::map<std::string, std::vector<std::string>>& o,
+                           const triton::config::ValveDetectorConfig& cfg) {
+  if (o.count("histogram"))
+    return o.at("histogram")[0];
+  std::filesystem::path p(cfg.histogram_file());
+  if (p.is_relative() && o.count("config"))
+    p = std::filesystem::path(o.at("config")[0]).parent_path() / p;
+  return p.string();
+}
+
+int run_valve(const std::map<std::string, std::vector<std::string>>& o) {
+  const auto cfg = load_config_or<triton::config::ValveDetectorConfig>(o, "config");
+  if (!o.count("histogram") && !o.count("config"))
+    throw BadInput("need --histogram H.yml or --config V.pbtxt (its histogram_file)");
+  triton::perception::HueSatHistogram hist;
+  triton::perception::StereoModel stereo;
+  try {
+    hist = triton::perception::load_histogram(histogram_path(o, cfg));
+    stereo = triton::perception::load_stereo_yaml(o.at("stereo")[0]);
+  } catch (const std::exception& e) {
+    throw BadInput(e.what());
+  }
+  const cv::Mat l = read_colour(o.at("left")[0], "left");
+  const cv::Mat r = read_colour(o.at("right")[0], "right");
+  std::optional<triton::perception::ValveDetector> det;
+  try {
+    det.emplace(cfg, hist, stereo);
+  } catch (const std::invalid_argument& e) {
+    throw BadInput(e.what());
+  }
+  if (o.count("mask-out")) {
+    cv::Mat both;
+    cv::hconcat(det->marker_mask(l), det->marker_mask(r), both);
+    cv::imwrite(o.at("mask-out")[0], both);
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const triton::perception::ValveDetection d = det->detect(l, r);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  if (o.count("json")) {
+    std::ostringstream js;
+    js << "{\"found\": " << (d.found ? "true" : "false") << ", \"blobs_left\": " << d.blobs_left
+       << ", \"blobs_right\": " << d.blobs_right << ", \"matches\": " << d.matches;
+    if (d.found) {
+      js << ", \"pose\": " << pose_json(d.T_c_v) << ", \"residual_m\": " << num(d.residual_m)
+         << ", \"points_c_m\": [";
+      for (size_t i = 0; i < 4; ++i)
+        js << (i ? ", " : "") << "[" << num(d.points_c[i].x()) << ", " << num(d.points_c[i].y())
+           << ", " << num(d.points_c[i].z()) << "]";
+      js << "]";
+    } else {
+      js << ", \"pose\": null";
+    }
+    js << ", \"time_ms\": " << num(ms) << ", \"detail\": \"" << d.detail << "\"}";
+    std::cout << js.str() << std::endl;
+  } else {
+    std::cout << (d.found ? "found" : "not found") << ": " << d.detail << ", blobs " << d.blobs_left
+              << "/" << d.blobs_right << ", " << num(ms) << " ms\n";
+    if (d.found)
+      std::cout << "  valve in left camera: " << pose_text(d.T_c_v) << ", residual "
+                << num(d.residual_m * 1000) << " mm\n";
+  }
+  return d.found ? 0 : 1;
+}
+
+int run_marker(const std::map<std::string, std::vector<std::string>>& o) {
+  auto cfg = load_config_or<triton::config::MarkerDetectorConfig>(o, "config");
+  cfg.set_dictionary(o.at("dictionary")[0]);
+  const double size = to_number(o.at("marker-size")[0], "--marker-size");
+  if (!(size > 0))
+    throw BadInput("--marker-size: must be > 0 m");
+  triton::perception::CameraModel cam;
+  try {
+    cam = triton::perception::load_camera_yaml(o.at("camera")[0]);
+  } catch (const std::exception& e) {
+    try {  // a stereo calibration: its left camera
+      cam = triton::perception::load_stereo_yaml(o.at("camera")[0]).left;
+    } catch (const std::exception&) {
+      throw BadInput(e.what());
+    }
+  }
+  const cv::Mat img = read_image(o.at("image")[0], "image");
+  std::optional<triton::perception::MarkerDetector> det;
+  try {
+    det.emplace(cfg, cam);
+  } catch (const std::invalid_argument& e) {
+    throw BadInput(e.what());
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto markers = det->detect_sized(img, {}, size);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  if (o.count("json")) {
+    std::ostringstream js;
+    js << "{\"found\": " << (markers.empty() ? "false" : "true") << ", \"markers\": [";
+    for (size_t i = 0; i < markers.size(); ++i) {
+      js << (i ? ", " : "") << "{\"id\": " << markers[i].id
+         << ", \"pose\": " << pose_json(markers[i].T_c_m) << ", \"corners_px\": [";
+      for (size_t k = 0; k < 4; ++k)
+        js << (k ? ", " : "") << "[" << num(markers[i].corners_px[k].x) << ", "
+           << num(markers[i].corners_px[k].y) << "]";
+      js << "], \"reprojection_px\": " << num(markers[i].reprojection_px) << "}";
+    }
+    js << "], \"time_ms\": " << num(ms) << "}";
+    std::cout << js.str() << std::endl;
+  } else {
+    std::cout << (markers.empty() ? "not found" : "found") << ": " << markers.size()
+              << " marker(s), " << num(ms) << " ms\n";
+    for (const auto& m : markers)
+      std::cout << "  id " << m.id << " in camera: " << pose_text(m.T_c_m) << "\n";
+  }
+  return markers.empty() ? 1 : 0;
+}
+
+int run_train_valve(const std::map<std::string, std::vector<std::string>>& o) {
+  const auto cfg = load_config_or<triton::config::ValveDetectorConfig>(o, "config");
+  std::vector<cv::Mat> images, masks;
+  for (const auto& [ik, mk] :
+       {std::pair<std::string, std::string>{"image", "mask"}, {"image2", "mask2"}}) {
+    if (!o.count(ik) && !o.count(mk))
+      continue;
+    if (!o.count(ik) || !o.count(mk))
+      throw BadInput("--" + ik + " and --" + mk + " go together");
+    images.push_back(read_colour(o.at(ik)[0], ik));
+    masks.push_back(read_image(o.at(mk)[0], mk));
+    if (masks.back().size() != images.back().size())
+      throw BadInput("--" + mk + ": not the size of --" + ik);
+  }
+  triton::perception::HueSatHistogram h;
+  try {
+    h = triton::perception::train_hue_sat_histogram(images, masks, static_cast<int>(cfg.hue_bins()),
+                                                    static_cast<int>(cfg.sat_bins()));
+    triton::perception::save_histogram(h, o.at("out")[0]);
+  } catch (const std::exception& e) {
+    throw BadInput(e.what());
+  }
+  int px = 0;
+  for (const auto& m : masks)
+    px += cv::countNonZero(m);
+  std::cout << "trained a " << h.hue_bins << " x " << h.sat_bins << " hue-saturation histogram on "
+            << px << " marker pixels -> " << o.at("out")[0] << "\n";
+  return 0;
+}
+
 std::map<std::string, Subcommand> subcommands() {
   std::map<std::string, Subcommand> t;
   t["panel"] = Subcommand{
@@ -191,6 +384,34 @@ std::map<std::string, Subcommand> subcommands() {
        {"config", 1, false, "D.pbtxt PanelDetectorConfig (proto/triton/config/perception.proto)"},
        {"json", 0, false, "        print one JSON object"}},
       run_panel};
+  t["valve"] = Subcommand{
+      "find the T-handle valve in a rectified stereo pair (red markers, triangulation, SVD fit)",
+      {{"left", 1, true, "L.png   left image"},
+       {"right", 1, true, "R.png   right image"},
+       {"stereo", 1, true, "S.yml   stereo calibration (K1 D1 K2 D2 R T)"},
+       {"config", 1, false, "V.pbtxt ValveDetectorConfig (its histogram_file is next to it)"},
+       {"histogram", 1, false, "H.yml   trained histogram (train-valve)"},
+       {"mask-out", 1, false, "M.png   write the left|right marker masks (debugging)"},
+       {"json", 0, false, "        print one JSON object"}},
+      run_valve};
+  t["marker"] = Subcommand{
+      "find ArUco markers and their poses",
+      {{"image", 1, true, "I.png   image to search"},
+       {"camera", 1, true, "C.yml   OpenCV calibration (camera_matrix / K1, distortion)"},
+       {"dictionary", 1, true, "NAME    e.g. DICT_4X4_50"},
+       {"marker-size", 1, true, "M       marker side (black border), m"},
+       {"config", 1, false, "M.pbtxt MarkerDetectorConfig"},
+       {"json", 0, false, "        print one JSON object"}},
+      run_marker};
+  t["train-valve"] =
+      Subcommand{"train the valve markers' hue-saturation histogram on images and masks",
+                 {{"image", 1, true, "I.png   training image (BGR)"},
+                  {"mask", 1, true, "M.png   its mask (non-zero = marker pixel)"},
+                  {"image2", 1, false, "I2.png  a second training image"},
+                  {"mask2", 1, false, "M2.png  its mask"},
+                  {"out", 1, true, "H.yml   histogram file to write"},
+                  {"config", 1, false, "V.pbtxt ValveDetectorConfig (bins)"}},
+                 run_train_valve};
   return t;
 }
 

@@ -1,0 +1,203 @@
+// Valve and marker detectors (issue 8) on the simulator's rendered stereo
+// frames, against ground truth; the SVD rigid fit against Eigen::umeyama.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cstdio>
+#include <filesystem>
+#include <random>
+
+#include "manip_sim_util.hpp"
+#include "triton/config.hpp"
+#include "triton/perception/marker_detector.hpp"
+#include "triton/perception/valve_detector.hpp"
+
+namespace tp = triton::perception;
+namespace ts = triton::sim;
+using namespace triton::perception::testing;
+
+namespace {
+
+double angle_between(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  return Eigen::AngleAxisd(a.transpose() * b).angle();
+}
+
+triton::config::ValveDetectorConfig valve_cfg() {
+  return triton::config::load<triton::config::ValveDetectorConfig>(
+      src_dir() + "/config/perception/valve_detector.pbtxt");
+}
+triton::config::MarkerDetectorConfig marker_cfg() {
+  return triton::config::load<triton::config::MarkerDetectorConfig>(
+      src_dir() + "/config/perception/marker_detector.pbtxt");
+}
+tp::StereoModel stereo() {
+  return tp::load_stereo_yaml(src_dir() + "/config/sim/stereo_camera.yaml");
+}
+tp::HueSatHistogram shipped_histogram() {
+  return tp::load_histogram(src_dir() + "/config/perception/valve_histogram.yml");
+}
+
+}  // namespace
+
+TEST(RigidFit, MatchesEigenUmeyamaAndRecoversAKnownPose) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0, 1), noise(0, 0.001);
+  for (int trial = 0; trial < 50; ++trial) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized().toRotationMatrix();
+    T.translation() = Eigen::Vector3d(n(rng), n(rng), n(rng));
+    std::vector<Eigen::Vector3d> a, b, b_noisy;
+    Eigen::Matrix<double, 3, 4> A, B;
+    for (int i = 0; i < 4; ++i) {
+      a.emplace_back(0.1 * n(rng), 0.1 * n(rng), 0.1 * n(rng));
+      b.push_back(T * a.back());
+      b_noisy.push_back(b.back() + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+      A.col(i) = a.back();
+      B.col(i) = b_noisy.back();
+    }
+    const tp::RigidFit exact = tp::fit_rigid(a, b);
+    ASSERT_TRUE(exact.ok);
+    EXPECT_LT((exact.T.matrix() - T.matrix()).norm(), 1e-9);
+    EXPECT_LT(exact.rms_m, 1e-9);
+    const tp::RigidFit f = tp::fit_rigid(a, b_noisy);
+    const Eigen::Matrix4d U = Eigen::umeyama(A, B, false);
+    EXPECT_LT((f.T.matrix() - U).norm(), 1e-9) << "trial " << trial;
+    EXPECT_GT(f.rms_m, 1e-5);
+  }
+  // Collinear points: no fit.
+  EXPECT_FALSE(
+      tp::fit_rigid({{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}, {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}).ok);
+}
+
+TEST(ValveDetector, HistogramTrainedOnSimFramesSavesAndLoads) {
+  auto cfg = scenario("tank");
+  const auto assets = ts::load_assets(cfg, src_dir());
+  ts::Simulator sim(cfg, assets, 2);
+  place_docked(sim);
+  const auto [l, r] = sim.render_stereo();
+  const auto h = tp::train_hue_sat_histogram(
+      {l, r}, {marker_mask(sim, assets.stereo, false), marker_mask(sim, assets.stereo, true)}, 30,
+      32);
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("triton_hist_" + std::to_string(::getpid()) + ".yml"))
+                               .string();
+  tp::save_histogram(h, path);
+  const auto back = tp::load_histogram(path);
+  std::filesystem::remove(path);
+  EXPECT_EQ(back.hue_bins, 30);
+  EXPECT_EQ(cv::norm(back.hist, h.hist, cv::NORM_INF), 0.0);
+  // The trained colour is red: the histogram peak lies at hue < 10 or > 170 (OpenCV 0..180).
+  cv::Point peak;
+  cv::minMaxLoc(h.hist, nullptr, nullptr, nullptr, &peak);
+  const double hue = (peak.y + 0.5) * 180.0 / 30;
+  EXPECT_TRUE(hue < 10 || hue > 170) << hue;
+  EXPECT_THROW(tp::train_hue_sat_histogram({l}, {cv::Mat::zeros(l.size(), CV_8U)}, 30, 32),
+               std::invalid_argument);
+  EXPECT_THROW(tp::load_histogram("/nonexistent/h.yml"), std::runtime_error);
+}
+
+// Detection over valve angles and seating offsets, tank and sea water.
+TEST(ValveDetector, PoseOnSimFramesMatchesTruth) {
+  const tp::ValveDetector det(valve_cfg(), shipped_histogram(), stereo());
+  const tp::MarkerDetector mdet(marker_cfg(), stereo().left);
+  for (const std::string name : {"tank", "sea"}) {
+    int n = 0, found = 0, markers = 0;
+    double max_e = 0, max_rot = 0, max_me = 0, max_he = 0, max_fb = 0;
+    for (double angle : {0.0, 0.7, 1.5708}) {
+      auto cfg = scenario(name);
+      cfg.mutable_valve()->set_initial_rad(angle);
+      ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 11);
+      for (int k = 0; k < 3; ++k) {
+        place_docked(sim, 0.004 * (k - 1), -0.004 * (k - 1), 0.003 * k, 0.005 * (k - 1));
+        sim.step(0.01);
+        place_docked(sim, 0.004 * (k - 1), -0.004 * (k - 1), 0.003 * k, 0.005 * (k - 1));
+        const auto [l, r] = sim.render_stereo();
+        ++n;
+        const tp::ValveDetection d = det.detect(l, r);
+        const ts::Pose truth = T_c_p(sim) * T_p_v(sim);
+        if (!d.found) {
+          ADD_FAILURE() << name << " angle " << angle << ": " << d.detail;
+          continue;
+        }
+        ++found;
+        max_e = std::max(max_e, (d.T_c_v.translation() - truth.translation()).norm());
+        max_rot = std::max(max_rot, angle_between(d.T_c_v.linear(), truth.linear()));
+        const auto markers_found = mdet.detect_configured(l);
+        const auto c = mdet.connector(markers_found);
+        ASSERT_TRUE(c.has_value()) << name;
+        ++markers;
+        const ts::Pose tm = T_c_p(sim) * T_p_m(sim);
+        max_me = std::max(max_me, (c->T_c_m.translation() - tm.translation()).norm());
+        max_rot = std::max(max_rot, angle_between(c->T_c_m.linear(), tm.linear()));
+        const ts::Pose th = T_c_p(sim) * T_p_h(sim);
+        const auto h = mdet.handle(c, d.T_c_v, angle);
+        EXPECT_TRUE(h.found && h.from_marker);
+        max_he = std::max(max_he, (h.T_c_h.translation() - th.translation()).norm());
+        const auto fb = mdet.handle(std::nullopt, d.T_c_v, angle);
+        EXPECT_TRUE(fb.found && !fb.from_marker);
+        max_fb = std::max(max_fb, (fb.T_c_h.translation() - th.translation()).norm());
+      }
+    }
+    std::printf(
+        "%s: valve %d/%d, max error %.2f mm, max rotation %.2f deg; marker %d, max %.2f mm; "
+        "handle from marker %.2f mm, from valve %.2f mm\n",
+        name.c_str(), found, n, max_e * 1e3, max_rot * 180 / M_PI, markers, max_me * 1e3,
+        max_he * 1e3, max_fb * 1e3);
+    EXPECT_EQ(found, n);
+    EXPECT_LT(max_e, 0.004);
+    EXPECT_LT(max_rot, 3.0 * M_PI / 180);
+    EXPECT_LT(max_me, 0.004);
+    EXPECT_LT(max_he, 0.008);  // marker tilt (~1.5 deg) over the 17 cm lever to the handle
+    EXPECT_LT(max_fb, 0.02);
+  }
+}
+
+TEST(ValveDetector, RejectsAWrongModelAndFramesWithoutTheValve) {
+  auto cfg = scenario("tank");
+  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 4);
+  place_docked(sim);
+  const auto [l, r] = sim.render_stereo();
+  auto vc = valve_cfg();
+  vc.set_bar_half_length_m(0.12);  // the markers no longer fit the model
+  EXPECT_FALSE(tp::ValveDetector(vc, shipped_histogram(), stereo()).detect(l, r).found);
+  const tp::ValveDetector det(valve_cfg(), shipped_histogram(), stereo());
+  EXPECT_TRUE(det.detect(l, r).found);
+  // Away from the panel (3 m back): no markers.
+  place_docked(sim, 3.0);
+  const auto [l2, r2] = sim.render_stereo();
+  const auto d = det.detect(l2, r2);
+  EXPECT_FALSE(d.found) << d.detail;
+  auto bad = valve_cfg();
+  bad.set_min_blob_area_px2(100);
+  bad.set_max_blob_area_px2(50);
+  EXPECT_THROW(tp::ValveDetector(bad, shipped_histogram(), stereo()), std::invalid_argument);
+}
+
+// The arm held over the connector marker hides it: the handle then comes
+// from the valve, flagged less accurate.
+TEST(MarkerDetector, OccludedConnectorFallsBackToTheValve) {
+  auto cfg = scenario("tank");
+  // Arm links between the stereo camera and the marker (beside the valve, to port of B).
+  cfg.mutable_arm()->mutable_joint(0)->set_initial_rad(-0.51);
+  cfg.mutable_arm()->mutable_joint(1)->set_initial_rad(0.09);
+  cfg.mutable_arm()->mutable_joint(2)->set_initial_rad(-1.99);
+  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 4);
+  place_docked(sim);
+  const auto [l, r] = sim.render_stereo();
+  const tp::MarkerDetector mdet(marker_cfg(), stereo().left);
+  const tp::ValveDetector det(valve_cfg(), shipped_histogram(), stereo());
+  const auto markers = mdet.detect_configured(l);
+  const auto c = mdet.connector(markers);
+  const auto v = det.detect(l, r);
+  ASSERT_TRUE(v.found) << v.detail;
+  EXPECT_FALSE(c.has_value()) << "marker still visible";
+  const auto h = mdet.handle(c, v.T_c_v, 0.0);
+  EXPECT_TRUE(h.found);
+  EXPECT_FALSE(h.from_marker);
+  const ts::Pose th = T_c_p(sim) * T_p_h(sim);
+  EXPECT_LT((h.T_c_h.translation() - th.translation()).norm(), 0.02);
+  EXPECT_FALSE(mdet.handle(std::nullopt, std::nullopt, 0).found);
+  auto bad = marker_cfg();
+  bad.set_dictionary("DICT_9X9_1");
+  EXPECT_THROW(tp::MarkerDetector(bad, stereo().left), std::invalid_argument);
+}

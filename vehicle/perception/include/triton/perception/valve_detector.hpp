@@ -1,0 +1,96 @@
+// Valve detector (down-looking stereo pair, issue 8; paper eqs. 12-14): a
+// hue-saturation histogram trained on the red markers is back-projected in
+// each rectified image, the three blob centroids are matched left/right and
+// triangulated, a fourth point is put at the T's cross (the middle of the
+// crossbar markers), and the SVD rigid fit of the four points to the valve
+// model gives T_c_v (V in the left camera). Fits with large residuals are
+// rejected. No I/O in the component; load/save helpers are for node shells.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <array>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "triton/config/perception.pb.h"
+#include "triton/perception/panel_detector.hpp"
+
+namespace triton::perception {
+
+// A calibrated stereo pair (OpenCV convention: p_right = R p_left + T, m).
+struct StereoModel {
+  CameraModel left, right;
+  cv::Matx33d r = cv::Matx33d::eye();
+  cv::Vec3d t_m{0, 0, 0};
+};
+
+// Node-side helper: read K1 D1 K2 D2 R T (and image_width/height) from an
+// OpenCV YAML. Throws std::runtime_error naming the file and the key.
+StereoModel load_stereo_yaml(const std::string& path);
+
+// Hue-saturation histogram (CV_32F, hue_bins x sat_bins, peak normalised to 255).
+struct HueSatHistogram {
+  cv::Mat hist;
+  int hue_bins = 0, sat_bins = 0;
+};
+
+// Training: accumulate the HSV pixels of `images` (BGR) under `masks`
+// (8-bit, non-zero = marker pixel; one per image). Throws
+// std::invalid_argument when the inputs are unusable or no pixel is masked.
+HueSatHistogram train_hue_sat_histogram(const std::vector<cv::Mat>& images,
+                                        const std::vector<cv::Mat>& masks, int hue_bins,
+                                        int sat_bins);
+// Node-side helpers: cv::FileStorage YAML (keys hue_bins, sat_bins, hist).
+void save_histogram(const HueSatHistogram& h, const std::string& path);
+HueSatHistogram load_histogram(const std::string& path);
+
+// Rigid transform (R, t) minimising sum |R a_i + t - b_i|^2 (Arun / Kabsch,
+// SVD of the cross-covariance, reflection corrected). rms_m = RMS residual.
+struct RigidFit {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  // maps a into b (T_b_a)
+  double rms_m = 0;
+  bool ok = false;
+};
+RigidFit fit_rigid(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b);
+
+struct ValveDetection {
+  bool found = false;
+  std::string detail;                       // why not found, or "ok"
+  int blobs_left = 0, blobs_right = 0;      // candidate blobs per image
+  int matches = 0;                          // left/right matches triangulated
+  std::array<cv::Point2d, 3> left_px{};     // bar +y, bar -y, stem (left image)
+  std::array<Eigen::Vector3d, 4> points_c;  // triangulated bar +y, bar -y, stem, cross (C), m
+  Eigen::Isometry3d T_c_v = Eigen::Isometry3d::Identity();
+  double residual_m = 0;  // RMS residual of the rigid fit, m
+};
+
+class ValveDetector {
+ public:
+  // Throws std::invalid_argument naming the field when the config, the
+  // histogram or the calibration make no sense.
+  ValveDetector(const triton::config::ValveDetectorConfig& config, const HueSatHistogram& histogram,
+                const StereoModel& stereo);
+
+  // One rectified stereo pair (BGR).
+  ValveDetection detect(const cv::Mat& left_bgr, const cv::Mat& right_bgr) const;
+
+  // Marker mask of one image (the back-projection thresholded), for training and debugging.
+  cv::Mat marker_mask(const cv::Mat& bgr) const;
+  // The model points in V: bar +y, bar -y, stem, cross (marker centres).
+  std::array<Eigen::Vector3d, 4> model_points() const;
+  const triton::config::ValveDetectorConfig& config() const { return cfg_; }
+
+ private:
+  std::vector<cv::Point2d> blobs(const cv::Mat& bgr) const;
+
+  triton::config::ValveDetectorConfig cfg_;
+  HueSatHistogram hist_;
+  StereoModel stereo_;
+  cv::Matx34d p_left_, p_right_;
+};
+
+// Quaternion (x, y, z, w) of a rotation matrix.
+Eigen::Vector4d quat_xyzw(const Eigen::Matrix3d& r);
+
+}  // namespace triton::perception

@@ -1,0 +1,166 @@
+#include "triton/perception/marker_detector.hpp"
+
+#include <cmath>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+namespace triton::perception {
+
+Eigen::Isometry3d to_isometry(const triton::config::PoseConfig& p) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = (Eigen::AngleAxisd(p.yaw_rad(), Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(p.pitch_rad(), Eigen::Vector3d::UnitY()) *
+                Eigen::AngleAxisd(p.roll_rad(), Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
+  T.translation() = Eigen::Vector3d(p.x_m(), p.y_m(), p.z_m());
+  return T;
+}
+
+cv::aruco::PREDEFINED_DICTIONARY_NAME dictionary_by_name(const std::string& name) {
+  static const std::map<std::string, cv::aruco::PREDEFINED_DICTIONARY_NAME> names = {
+      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},
+      {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
+      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},
+      {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
+      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
+      {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
+      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
+      {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
+      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
+      {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
+      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
+      {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
+      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
+      {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
+      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},
+      {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
+      {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
+  };
+  const auto it = names.find(name);
+  if (it == names.end()) {
+    throw std::invalid_argument("dictionary: '" + name + "' is not a predefined ArUco dictionary");
+  }
+  return it->second;
+}
+
+MarkerDetector::MarkerDetector(const triton::config::MarkerDetectorConfig& config,
+                               const CameraModel& camera)
+    : cfg_(config), cam_(camera) {
+  dict_ = cv::aruco::getPredefinedDictionary(dictionary_by_name(cfg_.dictionary()));
+  if (!(cam_.k(0, 0) > 0 && cam_.k(1, 1) > 0 && cam_.k(2, 2) == 1.0)) {
+    throw std::invalid_argument("camera: not a valid intrinsic matrix");
+  }
+  params_ = cv::aruco::DetectorParameters::create();
+  params_->cornerRefinementMethod =
+      cfg_.corner_refine_subpix() ? cv::aruco::CORNER_REFINE_SUBPIX : cv::aruco::CORNER_REFINE_NONE;
+  T_m_h_ = to_isometry(cfg_.t_m_h());
+  T_v_h_ = to_isometry(cfg_.t_v_h());
+}
+
+std::vector<MarkerPose> MarkerDetector::detect(const cv::Mat& image) const {
+  return detect_sized(image, {}, cfg_.connector_marker_size_m());
+}
+
+std::vector<MarkerPose> MarkerDetector::detect_configured(const cv::Mat& image) const {
+  return detect_sized(
+      image,
+      {{static_cast<int>(cfg_.connector_marker_id()), cfg_.connector_marker_size_m()},
+       {static_cast<int>(cfg_.gripper_marker_id()), cfg_.gripper_marker_size_m()}},
+      cfg_.connector_marker_size_m());
+}
+
+std::vector<MarkerPose> MarkerDetector::detect_sized(const cv::Mat& image,
+                                                     const std::map<int, double>& size_by_id_m,
+                                                     double default_size_m) const {
+  std::vector<MarkerPose> out;
+  if (image.empty()) {
+    return out;
+  }
+  cv::Mat grey;
+  if (image.channels() == 3) {
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  } else {
+    grey = image;
+  }
+  std::vector<int> ids;
+  std::vector<std::vector<cv::Point2f>> corners, rejected;
+  cv::aruco::detectMarkers(grey, dict_, corners, ids, params_, rejected);
+  for (size_t i = 0; i < ids.size(); ++i) {
+    const auto it = size_by_id_m.find(ids[i]);
+    const double s = it != size_by_id_m.end() ? it->second : default_size_m;
+    // Marker frame: x right, y up, z out of the marker (towards the viewer); corners TL TR BR BL.
+    const std::vector<cv::Point3d> obj = {
+        {-s / 2, s / 2, 0}, {s / 2, s / 2, 0}, {s / 2, -s / 2, 0}, {-s / 2, -s / 2, 0}};
+    std::vector<cv::Point2d> img;
+    for (const auto& c : corners[i]) {
+      img.emplace_back(c.x, c.y);
+    }
+    std::vector<cv::Mat> rvecs, tvecs;
+    std::vector<double> errs;
+    cv::Mat dist = cam_.dist.empty() ? cv::Mat::zeros(1, 5, CV_64F) : cam_.dist;
+    const int n = cv::solvePnPGeneric(obj, img, cam_.k, dist, rvecs, tvecs, false,
+                                      cv::SOLVEPNP_IPPE_SQUARE, cv::noArray(), cv::noArray(), errs);
+    if (n < 1) {
+      continue;
+    }
+    size_t best = 0;
+    for (size_t k = 1; k < static_cast<size_t>(n); ++k) {
+      if (errs[k] < errs[best]) {
+        best = k;
+      }
+    }
+    cv::Mat R;
+    cv::Rodrigues(rvecs[best], R);
+    Eigen::Matrix3d Re;
+    cv::cv2eigen(R, Re);
+    MarkerPose m;
+    m.id = ids[i];
+    for (size_t k = 0; k < 4; ++k) {
+      m.corners_px[k] = corners[i][k];
+    }
+    m.T_c_m.linear() = Re;
+    m.T_c_m.translation() = Eigen::Vector3d(tvecs[best].at<double>(0), tvecs[best].at<double>(1),
+                                            tvecs[best].at<double>(2));
+    m.reprojection_px = errs.empty() ? 0.0 : errs[best];
+    out.push_back(m);
+  }
+  return out;
+}
+
+std::optional<MarkerPose> MarkerDetector::connector(const std::vector<MarkerPose>& markers) const {
+  for (const auto& m : markers) {
+    if (m.id == static_cast<int>(cfg_.connector_marker_id())) {
+      return m;
+    }
+  }
+  return std::nullopt;
+}
+
+std::optional<MarkerPose> MarkerDetector::gripper(const std::vector<MarkerPose>& markers) const {
+  for (const auto& m : markers) {
+    if (m.id == static_cast<int>(cfg_.gripper_marker_id())) {
+      return m;
+    }
+  }
+  return std::nullopt;
+}
+
+ConnectorEstimate MarkerDetector::handle(const std::optional<MarkerPose>& connector_marker,
+                                         const std::optional<Eigen::Isometry3d>& T_c_v,
+                                         double valve_angle_rad) const {
+  ConnectorEstimate e;
+  if (connector_marker) {
+    e.found = true;
+    e.from_marker = true;
+    e.T_c_h = connector_marker->T_c_m * T_m_h_;
+  } else if (T_c_v) {
+    // T_v_h is calibrated with the valve closed; the handle frame turns with it.
+    e.found = true;
+    e.T_c_h = *T_c_v * Eigen::AngleAxisd(-valve_angle_rad, Eigen::Vector3d::UnitZ()) * T_v_h_;
+  }
+  return e;
+}
+
+}  // namespace triton::perception
