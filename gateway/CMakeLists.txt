@@ -4,7 +4,12 @@ add_library(triton_gateway STATIC src/command_relay.cpp src/authority.cpp)
 target_include_directories(triton_gateway PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(triton_gateway PUBLIC triton_shared)
 triton_strict(triton_gateway)
+# The gateway's MCAP recording (writes a file: node side).
+add_library(triton_gateway_record STATIC src/recorder.cpp)
+target_include_directories(triton_gateway_record PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(triton_gateway_record PUBLIC triton_mcap triton_shared)
+triton_strict(triton_gateway_record)
 
 add_executable(triton-gateway apps/triton_gateway.cpp)
-target_link_libraries(triton-gateway PRIVATE triton_gateway)
+target_link_libraries(triton-gateway PRIVATE triton_gateway triton_gateway_record)
 triton_strict(triton-gateway)

@@ -15,3 +15,4 @@ add_library(triton_shared STATIC
 target_include_directories(triton_shared PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(triton_shared PUBLIC triton_proto PkgConfig::ZMQ Threads::Threads)
 triton_strict(triton_shared)
+add_subdirectory(mcap)

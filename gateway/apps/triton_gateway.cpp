@@ -8,6 +8,7 @@
 #include "triton/config/gateway.pb.h"
 #include "triton/gateway/authority.hpp"
 #include "triton/gateway/command_relay.hpp"
+#include "triton/gateway/recorder.hpp"
 #include "triton/liveness.hpp"
 #include "triton/msg/command.hpp"
 #include "triton/msg/curve.hpp"
@@ -19,7 +20,11 @@
 
 namespace {
 
-constexpr const char* kUsage = R"(usage: triton-gateway [--config FILE] [--set FIELD=VALUE]...
+constexpr const char* kUsage =
+    R"(usage: triton-gateway [--config FILE] [--set FIELD=VALUE]... [--record PATH]
+
+--record PATH: record every bridged message (both directions) to the MCAP file PATH
+(same as --set record_path=PATH).
 
 The surface gateway. Config schema: proto/triton/config/gateway.proto
 (triton.config.GatewayConfig); --set overrides a field, e.g.
@@ -33,7 +38,16 @@ int run(const triton::NodeArgs& args) {
   using namespace triton;
   config::GatewayConfig cfg;
   load_node_config(args, &cfg);
-  reject_unexpected_args(args);
+  NodeArgs rest = args;
+  for (auto it = rest.flags.begin(); it != rest.flags.end();) {
+    if (it->rfind("--record=", 0) == 0) {
+      cfg.set_record_path(it->substr(9));
+      it = rest.flags.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  reject_unexpected_args(rest);
   install_shutdown_handlers();
   zmq::context_t ctx(1);
   WallClock clock;
@@ -65,6 +79,24 @@ int run(const triton::NodeArgs& args) {
       msg::curve::make_command_server(ctx, cfg.client_command_bind(), security, &sec_log);
   std::cerr << "triton-gateway: " << sec_log << std::endl;
   msg::CommandServer& clients_cmd = *clients_cmd_ptr;
+  std::unique_ptr<gateway::Recorder> recorder;
+  if (!cfg.record_path().empty()) {
+    recorder = std::make_unique<gateway::Recorder>(cfg.record_path());
+    std::cerr << "triton-gateway: recording to " << recorder->path() << std::endl;
+  }
+  auto record = [&](std::string_view topic, std::string_view payload, const char* direction,
+                    const char* link = "") {
+    if (recorder)
+      recorder->record(topic, payload, clock.now_s(), direction, link);
+  };
+  // The gateway's own messages to the clients, recorded as sent.
+  std::string emit_buffer;
+  auto emit = [&](std::string_view topic, const google::protobuf::Message& m) {
+    emit_buffer.clear();
+    m.SerializeToString(&emit_buffer);
+    clients_pub.send_raw(topic, emit_buffer);
+    record(topic, emit_buffer, gateway::Recorder::kGateway);
+  };
   msg::Subscriber vehicle_tlm(ctx);
   msg::CommandClient vehicle_cmd(ctx, cfg.vehicle_command_connect(), "triton-gateway",
                                  /*immediate=*/true);
@@ -80,6 +112,7 @@ int run(const triton::NodeArgs& args) {
   vehicle_tlm.on_any([&](std::string_view topic, std::string_view payload) {
     last_heard_s = clock.now_s();
     clients_pub.send_raw(topic, payload);
+    record(topic, payload, gateway::Recorder::kVehicleToSurface, kTether);
     ++forwarded_tlm;
   });
   vehicle_tlm.on(msg::topics::kHeartbeat, [&](const telemetry::Heartbeat& hb) {
@@ -100,7 +133,7 @@ int run(const triton::NodeArgs& args) {
   auto publish_authority = [&](double now) {
     auto st = authority.state();
     *st.mutable_header() = clients_pub.header(msg::topics::kAuthority.name, now);
-    clients_pub.publish(msg::topics::kAuthority, st);
+    emit(msg::topics::kAuthority.name, st);
   };
   auto log_authority = [&](const std::string& why) {
     std::cerr << "triton-gateway: control "
@@ -134,6 +167,7 @@ int run(const triton::NodeArgs& args) {
       }
       if (r.user.empty())
         r.user = r.command.issuer();
+      record(gateway::Recorder::kCommandTopic, r.payload, gateway::Recorder::kSurfaceToVehicle);
       return r;
     }
     return std::nullopt;
@@ -144,7 +178,7 @@ int run(const triton::NodeArgs& args) {
       const unsigned long changes = authority.changes();
       if (auto answer = authority.check(req->user, req->command, clock.now_s())) {
         clients_cmd.reply(req->identity, *answer);
-        clients_pub.publish(msg::topics::kAck, *answer);
+        emit(msg::topics::kAck.name, *answer);
         if (authority.changes() != changes) {
           log_authority(msg::action_name(req->command) + " from '" + req->user + "'");
           publish_authority(clock.now_s());
@@ -170,9 +204,9 @@ int run(const triton::NodeArgs& args) {
     while (auto ack = vehicle_cmd.receive(std::chrono::milliseconds(0))) {
       if (auto r = relay.on_ack(*ack, monotonic_s())) {
         send_reply(*r);
-        clients_pub.publish(msg::topics::kAck, r->ack);
+        emit(msg::topics::kAck.name, r->ack);
       } else {
-        clients_pub.publish(msg::topics::kAck, *ack);
+        emit(msg::topics::kAck.name, *ack);
       }
     }
   };
@@ -196,14 +230,14 @@ int run(const triton::NodeArgs& args) {
     l->set_queue_depth(static_cast<unsigned>(relay.pending()));
     l->set_delivered(relay.delivered());
     l->set_failed(relay.failed());
-    clients_pub.publish(msg::topics::kLinkStatus, ls);
+    emit(msg::topics::kLinkStatus.name, ls);
   };
   auto heartbeat = [&](double now, telemetry::Heartbeat::State state) {
     auto hb = make_heartbeat(clients_pub, "triton-gateway", state, cfg.heartbeat().period_s(),
                              monotonic_s() - started, now);
     if (!liveness.alive(kVehicleProcess))
       hb.set_detail("vehicle not heard on the tether");
-    clients_pub.publish(msg::topics::kHeartbeat, hb);
+    emit(msg::topics::kHeartbeat.name, hb);
   };
 
   msg::Loop loop(clock);
@@ -215,6 +249,12 @@ int run(const triton::NodeArgs& args) {
                                                    : telemetry::Heartbeat::STATE_DEGRADED);
     publish_links(now);
   });
+  if (recorder) {
+    loop.every_wall(cfg.record_flush_s(), [&](double) {
+      if (!recorder->flush())
+        std::cerr << "triton-gateway: recording write error on " << recorder->path() << std::endl;
+    });
+  }
   loop.run();
 
   // Shutdown: pass on what was already received in both directions.
@@ -225,11 +265,16 @@ int run(const triton::NodeArgs& args) {
   heartbeat(clock.now_s(), telemetry::Heartbeat::STATE_STOPPING);
   std::cerr << "triton-gateway: stopping on signal " << shutdown_signal() << " after relaying "
             << forwarded_tlm << " telemetry messages" << std::endl;
+  if (recorder) {
+    recorder->close();
+    std::cerr << "triton-gateway: recorded " << recorder->messages() << " messages to "
+              << recorder->path() << std::endl;
+  }
   return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  return triton::node_main(argc, argv, "triton-gateway", kUsage, run);
+  return triton::node_main(argc, argv, "triton-gateway", kUsage, run, {"--record"});
 }

@@ -4,7 +4,7 @@ triton_add_gtest(test_acoustic LABELS unit
 # The real triton-gateway process on loopback (CURVE, authority, recording).
 triton_add_gtest(test_gateway_process LABELS integration
   SOURCES test_gateway_process.cpp
-  LIBS triton_shared)
+  LIBS triton_shared triton_mcap)
 add_dependencies(test_gateway_process triton-gateway triton-keygen triton-ctl)
 # Gateway components (no I/O).
 triton_add_gtest(test_gateway LABELS unit

@@ -5,11 +5,17 @@
 #include <unistd.h>
 #include <zmq.h>
 
+#include <csignal>
 #include <cstring>
 #include <fstream>
 #include <sstream>
 
+#include <google/protobuf/descriptor.pb.h>
+
+#include <set>
+
 #include "triton/clock.hpp"
+#include "triton/mcap/mcap.hpp"
 #include "triton/msg/curve.hpp"
 #include "triton/process.hpp"
 #include "triton_test_paths.hpp"
@@ -273,4 +279,314 @@ TEST(GatewayAuthority, OneOperatorInControlOthersWatchOverCurve) {
   const std::string log = slurp(dir + "/gateway.log");
   EXPECT_NE(log.find("control held by 'alice' (request_control from 'alice')"), std::string::npos)
       << log;
+}
+
+namespace {
+
+std::string hex(const std::string& b) {
+  static const char* d = "0123456789abcdef";
+  std::string h;
+  for (unsigned char c : b) {
+    h.push_back(d[c >> 4]);
+    h.push_back(d[c & 15]);
+  }
+  return h;
+}
+std::string unhex(const std::string& h) {
+  std::string b;
+  for (std::size_t i = 0; i + 1 < h.size(); i += 2)
+    b.push_back(static_cast<char>(std::stoi(h.substr(i, 2), nullptr, 16)));
+  return b;
+}
+
+// The test plays the vehicle on the tether: its telemetry PUB and command
+// ROUTER, so it knows every message the gateway had to bridge.
+struct TetherVehicle {
+  zmq::context_t ctx{1};
+  std::string tlm_ep = tcp_port();
+  std::string cmd_ep = tcp_port();
+  msg::Publisher pub{ctx, tlm_ep};
+  msg::CommandServer cmd{ctx, cmd_ep};
+  std::uint32_t hb_seq = 0;
+  void heartbeat() {
+    telemetry::Heartbeat hb;
+    hb.mutable_header()->set_seq(++hb_seq);
+    hb.set_process("triton-vehicle");
+    hb.set_period_s(0.1);
+    hb.set_state(telemetry::Heartbeat::STATE_OK);
+    pub.publish(msg::topics::kHeartbeat, hb);
+  }
+  // Answer every command waiting with DONE.
+  int answer() {
+    int n = 0;
+    while (auto r = cmd.receive()) {
+      cmd::Ack a;
+      a.set_command_id(r->command.command_id());
+      a.set_sequence(r->command.sequence());
+      a.set_issuer(r->command.issuer());
+      a.set_result(cmd::RESULT_DONE);
+      cmd.reply(r->identity, a);
+      ++n;
+    }
+    return n;
+  }
+};
+
+std::vector<std::string> gateway_args(const TetherVehicle& v, const std::string& tlm,
+                                      const std::string& cmd) {
+  return {bin("triton-gateway"),
+          "--set",
+          "vehicle_telemetry_connect=" + v.tlm_ep,
+          "--set",
+          "vehicle_command_connect=" + v.cmd_ep,
+          "--set",
+          "client_telemetry_bind=" + tlm,
+          "--set",
+          "client_command_bind=" + cmd,
+          "--set",
+          "heartbeat.period_s=0.1"};
+}
+
+// Heartbeats until the client sees the vehicle's through the gateway (and the
+// gateway sees the vehicle alive).
+bool wait_bridged(TetherVehicle& v, msg::Subscriber& sub, int* vehicle_heartbeats) {
+  const double deadline = monotonic_s() + 15;
+  while (*vehicle_heartbeats < 3 && monotonic_s() < deadline) {
+    v.heartbeat();
+    sub.poll(std::chrono::milliseconds(50));
+  }
+  return *vehicle_heartbeats >= 3;
+}
+
+struct Recorded {
+  std::string topic;
+  std::string direction;
+  std::uint64_t log_ns;
+  std::string data;
+};
+
+std::vector<Recorded> read_recording(const std::string& path, bool* complete) {
+  mcap::Reader r(path);
+  std::vector<Recorded> out;
+  mcap::Message m;
+  while (r.next(&m)) {
+    const auto& ch = r.channels().at(m.channel_id);
+    out.push_back({ch.topic, ch.metadata.count("direction") ? ch.metadata.at("direction") : "",
+                   m.log_time_ns, m.data});
+  }
+  *complete = r.complete();
+  EXPECT_EQ(r.error(), "");
+  return out;
+}
+
+}  // namespace
+
+// Every message the gateway bridges, both directions, is in its MCAP file with
+// its receive time and schema; the file reads back with our reader and with
+// the independent @mcap/core reader (installed by ./triton setup).
+TEST(GatewayRecording, EveryBridgedMessageRecordedAndReadByMcapCore) {
+  const std::string dir = make_dir();
+  ASSERT_FALSE(dir.empty());
+  TetherVehicle v;
+  const std::string tlm = tcp_port();
+  const std::string cmd = tcp_port();
+  const std::string path = dir + "/run/surface.mcap";
+  auto args = gateway_args(v, tlm, cmd);
+  args.insert(args.end(), {"--record", path});
+  const double t0 = WallClock().now_s();
+  Subprocess gw(args, dir + "/gateway.log");
+
+  zmq::context_t ctx(1);
+  msg::Subscriber sub(ctx);
+  int vehicle_hb = 0;
+  std::multiset<std::string> nav_seen;
+  int frames_seen = 0;
+  sub.on(msg::topics::kHeartbeat, [&](const telemetry::Heartbeat& h) {
+    vehicle_hb += h.process() == "triton-vehicle" ? 1 : 0;
+  });
+  sub.on(msg::topics::kNavState,
+         [&](const telemetry::NavState& n) { nav_seen.insert(n.SerializeAsString()); });
+  sub.on(msg::topics::kCameraFrame, [&](const telemetry::CameraFrame&) { ++frames_seen; });
+  sub.connect(tlm);
+  ASSERT_TRUE(wait_bridged(v, sub, &vehicle_hb)) << slurp(dir + "/gateway.log");
+
+  // Vehicle -> surface: 300 nav states and 10 camera frames of 64 kB.
+  std::vector<std::string> nav_sent;
+  std::vector<std::string> frames_sent;
+  for (int i = 0; i < 300; ++i) {
+    telemetry::NavState n;
+    n.mutable_header()->set_seq(static_cast<unsigned>(i));
+    n.mutable_header()->set_stamp_s(t0 + i * 0.01);
+    n.mutable_p_w_b_m()->set_x(i * 0.5);
+    nav_sent.push_back(n.SerializeAsString());
+    v.pub.send_raw(msg::topics::kNavState.name, nav_sent.back());
+    if (i % 30 == 0) {
+      telemetry::CameraFrame f;
+      f.mutable_header()->set_seq(static_cast<unsigned>(i));
+      f.set_jpeg(std::string(65536, static_cast<char>('a' + i % 26)));
+      frames_sent.push_back(f.SerializeAsString());
+      v.pub.send_raw(msg::topics::kCameraFrame.name, frames_sent.back());
+    }
+  }
+  // Surface -> vehicle: a command, answered by the vehicle.
+  msg::CommandClient client(ctx, cmd, "alice");
+  auto c = client.make(t0);
+  c.mutable_ping();
+  ASSERT_TRUE(client.send(c));
+  std::optional<cmd::Ack> ack;
+  const double deadline = monotonic_s() + 10;
+  while ((!ack || nav_seen.size() < nav_sent.size()) && monotonic_s() < deadline) {
+    v.answer();
+    if (!ack)
+      ack = client.receive(std::chrono::milliseconds(20));
+    sub.poll(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(ack.has_value());
+  EXPECT_EQ(ack->result(), cmd::RESULT_DONE);
+  ASSERT_EQ(nav_seen.size(), nav_sent.size());
+  EXPECT_EQ(gw.stop(), 0);
+  const double t1 = WallClock().now_s();
+  const std::string log = slurp(dir + "/gateway.log");
+  EXPECT_NE(log.find("recording to " + path), std::string::npos) << log;
+
+  // Our reader.
+  bool complete = false;
+  const auto rec = read_recording(path, &complete);
+  EXPECT_TRUE(complete);
+  std::multiset<std::string> nav_rec;
+  std::multiset<std::string> frames_rec;
+  std::vector<std::string> commands;
+  std::vector<std::string> acks;
+  for (const auto& r : rec) {
+    EXPECT_GE(r.log_ns, mcap::to_ns(t0) - 1000000);
+    EXPECT_LE(r.log_ns, mcap::to_ns(t1) + 1000000);
+    if (r.topic == "tlm.nav") {
+      EXPECT_EQ(r.direction, "vehicle->surface");
+      nav_rec.insert(r.data);
+    } else if (r.topic == "tlm.camera") {
+      frames_rec.insert(r.data);
+    } else if (r.topic == "surface.cmd") {
+      EXPECT_EQ(r.direction, "surface->vehicle");
+      commands.push_back(r.data);
+    } else if (r.topic == "tlm.ack") {
+      acks.push_back(r.data);
+    }
+  }
+  EXPECT_EQ(nav_rec, std::multiset<std::string>(nav_sent.begin(), nav_sent.end()));
+  EXPECT_EQ(frames_rec, std::multiset<std::string>(frames_sent.begin(), frames_sent.end()));
+  ASSERT_EQ(commands.size(), 1U);
+  cmd::Command rc;
+  ASSERT_TRUE(rc.ParseFromString(commands[0]));
+  EXPECT_EQ(rc.command_id(), c.command_id());
+  ASSERT_EQ(acks.size(), 1U);
+  cmd::Ack ra;
+  ASSERT_TRUE(ra.ParseFromString(acks[0]));
+  EXPECT_EQ(ra.command_id(), c.command_id());
+  EXPECT_EQ(ra.result(), cmd::RESULT_DONE);
+
+  // The independent reader: every message, same topic, time and bytes.
+  const std::string mcap_core =
+      triton::test::source_dir() + "/.deps/npm/node_modules/@mcap/core/package.json";
+  if (!std::ifstream(mcap_core)) {
+    GTEST_SKIP() << "@mcap/core not installed (./triton setup installs it into .deps/npm)";
+  }
+  std::string out;
+  ASSERT_EQ(run_capture({"/usr/bin/env",
+                         "NODE_PATH=" + triton::test::source_dir() + "/.deps/npm/node_modules",
+                         "node", triton::test::source_dir() + "/tests/shared/mcap_dump.js", path},
+                        &out, 60),
+            0)
+      << out;
+  std::multiset<std::tuple<std::string, std::uint64_t, std::string>> ours;
+  for (const auto& r : rec)
+    ours.insert({r.topic, r.log_ns, hex(r.data)});
+  std::multiset<std::tuple<std::string, std::uint64_t, std::string>> theirs;
+  // Lines are flat JSON objects written by mcap_dump.js: string fields are
+  // found by name (std::regex recurses too deep on the long hex strings).
+  auto field = [](const std::string& l, const std::string& key) {
+    const std::string k = "\"" + key + "\":";
+    auto at = l.find(k);
+    if (at == std::string::npos)
+      return std::string();
+    at += k.size();
+    if (l[at] == '"') {
+      const auto end = l.find('"', at + 1);
+      return l.substr(at + 1, end - at - 1);
+    }
+    const auto end = l.find_first_of(",}", at);
+    return l.substr(at, end - at);
+  };
+  std::istringstream lines(out);
+  std::string line;
+  bool nav_schema = false;
+  bool summary = false;
+  while (std::getline(lines, line)) {
+    if (line.rfind("{\"message\":", 0) == 0) {
+      theirs.insert(
+          {field(line, "topic"), std::stoull(field(line, "log_time")), field(line, "data_hex")});
+    } else if (line.rfind("{\"schema\":", 0) == 0) {
+      google::protobuf::FileDescriptorSet fds;
+      EXPECT_TRUE(fds.ParseFromString(unhex(field(line, "data_hex")))) << field(line, "name");
+      nav_schema = nav_schema || field(line, "name") == "triton.telemetry.NavState";
+    } else if (line.rfind("{\"summary\":", 0) == 0) {
+      summary = true;
+      EXPECT_EQ(field(line, "messages"), std::to_string(rec.size()));
+      EXPECT_EQ(field(line, "stream_messages"), std::to_string(rec.size()));
+      EXPECT_EQ(field(line, "complete"), "true");
+    }
+  }
+  EXPECT_TRUE(nav_schema);
+  EXPECT_TRUE(summary) << out.substr(out.size() > 400 ? out.size() - 400 : 0);
+  EXPECT_EQ(theirs.size(), ours.size());
+  EXPECT_TRUE(theirs == ours);
+}
+
+// SIGKILL: the file has everything up to the last flush (at most a second old)
+// and reads back without its summary.
+TEST(GatewayRecording, KilledGatewayLosesAtMostTheLastSecond) {
+  const std::string dir = make_dir();
+  ASSERT_FALSE(dir.empty());
+  TetherVehicle v;
+  const std::string tlm = tcp_port();
+  const std::string path = dir + "/crash.mcap";
+  auto args = gateway_args(v, tlm, tcp_port());
+  args.insert(args.end(), {"--record", path});
+  Subprocess gw(args, dir + "/gateway.log");
+  zmq::context_t ctx(1);
+  msg::Subscriber sub(ctx);
+  int vehicle_hb = 0;
+  sub.on(msg::topics::kHeartbeat, [&](const telemetry::Heartbeat& h) {
+    vehicle_hb += h.process() == "triton-vehicle" ? 1 : 0;
+  });
+  sub.connect(tlm);
+  ASSERT_TRUE(wait_bridged(v, sub, &vehicle_hb));
+  std::set<std::string> sent;
+  for (int i = 0; i < 100; ++i) {
+    telemetry::NavState n;
+    n.mutable_header()->set_seq(static_cast<unsigned>(1000 + i));
+    sent.insert(n.SerializeAsString());
+    v.pub.publish(msg::topics::kNavState, n);
+  }
+  // Within the flush period (1 s) plus slack, all of them are on disk.
+  std::set<std::string> on_disk;
+  bool complete = true;
+  const double deadline = monotonic_s() + 5;
+  while (on_disk.size() < sent.size() && monotonic_s() < deadline) {
+    sub.poll(std::chrono::milliseconds(100));
+    on_disk.clear();
+    for (const auto& r : read_recording(path, &complete)) {
+      if (r.topic == "tlm.nav")
+        on_disk.insert(r.data);
+    }
+  }
+  EXPECT_EQ(on_disk, sent);
+  gw.signal(SIGKILL);
+  EXPECT_TRUE(gw.wait(5).has_value());
+  on_disk.clear();
+  for (const auto& r : read_recording(path, &complete)) {
+    if (r.topic == "tlm.nav")
+      on_disk.insert(r.data);
+  }
+  EXPECT_FALSE(complete);  // no summary: it was killed
+  EXPECT_EQ(on_disk, sent);
 }

@@ -4,3 +4,6 @@ triton_add_gtest(test_shared LABELS unit
 triton_add_gtest(test_curve LABELS unit
   SOURCES test_curve.cpp
   LIBS triton_shared)
+triton_add_gtest(test_mcap LABELS unit
+  SOURCES test_mcap.cpp
+  LIBS triton_mcap triton_proto)

@@ -1,0 +1,191 @@
+// MCAP writer -> reader round trip: every message back in order with its
+// channel, times and bytes; schemas are FileDescriptorSets; a file cut
+// anywhere (a crash) reads back as a prefix up to the last flushed chunk;
+// CRCs are checked.
+#include <google/protobuf/descriptor.pb.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "triton/mcap/mcap.hpp"
+#include "triton/telemetry.pb.h"
+
+using namespace triton;
+
+namespace {
+
+std::string temp_path(const std::string& name) {
+  return testing::TempDir() + "/mcap-" + std::to_string(::getpid()) + "-" + name;
+}
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream os;
+  os << in.rdbuf();
+  return os.str();
+}
+void spit(const std::string& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary);
+  out << bytes;
+}
+
+struct Sent {
+  std::uint16_t channel;
+  std::uint64_t log_ns;
+  std::string data;
+};
+
+std::vector<mcap::Message> read_all(const std::string& path, bool* complete = nullptr,
+                                    std::string* error = nullptr) {
+  mcap::Reader r(path);
+  std::vector<mcap::Message> out;
+  mcap::Message m;
+  while (r.next(&m))
+    out.push_back(m);
+  if (complete != nullptr)
+    *complete = r.complete();
+  if (error != nullptr)
+    *error = r.error();
+  return out;
+}
+
+}  // namespace
+
+TEST(Mcap, Crc32KnownValue) {
+  EXPECT_EQ(mcap::crc32_update(0, "123456789"), 0xCBF43926U);
+  // Incremental = whole.
+  EXPECT_EQ(mcap::crc32_update(mcap::crc32_update(0, "1234"), "56789"), 0xCBF43926U);
+}
+
+TEST(Mcap, RoundTripEveryMessageSchemasAndChannels) {
+  const std::string path = temp_path("rt.mcap");
+  std::vector<Sent> sent;
+  {
+    mcap::Writer::Options o;
+    o.chunk_size = 4096;  // several chunks
+    mcap::Writer w(path, o);
+    const auto nav_schema = w.add_schema(telemetry::NavState::descriptor());
+    EXPECT_EQ(w.add_schema(telemetry::NavState::descriptor()), nav_schema);
+    const auto hb_schema = w.add_schema(telemetry::Heartbeat::descriptor());
+    const auto nav = w.add_channel("tlm.nav", nav_schema, {{"direction", "vehicle->surface"}});
+    const auto hb = w.add_channel("tlm.heartbeat", hb_schema);
+    const auto raw = w.add_channel("unknown.topic", 0);
+    std::mt19937_64 rng(7);
+    for (int i = 0; i < 1000; ++i) {
+      telemetry::NavState n;
+      n.mutable_header()->set_seq(static_cast<unsigned>(i));
+      n.mutable_header()->set_stamp_s(1.7e9 + i * 0.01);
+      n.mutable_p_w_b_m()->set_x(std::uniform_real_distribution<double>(-100, 100)(rng));
+      const std::uint16_t ch = i % 10 == 0 ? hb : (i % 33 == 0 ? raw : nav);
+      const std::string data = n.SerializeAsString();
+      const std::uint64_t t = 1700000000000000000ULL + static_cast<std::uint64_t>(i) * 10000000ULL;
+      w.write(ch, t, t - 5, data);
+      sent.push_back({ch, t, data});
+      if (i == 500) {
+        EXPECT_TRUE(w.flush());
+      }
+    }
+    w.close();
+    EXPECT_TRUE(w.ok());
+    EXPECT_EQ(w.messages(), 1000U);
+  }
+  bool complete = false;
+  std::string error;
+  const auto got = read_all(path, &complete, &error);
+  EXPECT_TRUE(complete);
+  EXPECT_EQ(error, "");
+  ASSERT_EQ(got.size(), sent.size());
+  std::map<std::uint16_t, std::uint32_t> seq;
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    EXPECT_EQ(got[i].channel_id, sent[i].channel);
+    EXPECT_EQ(got[i].log_time_ns, sent[i].log_ns);
+    EXPECT_EQ(got[i].publish_time_ns, sent[i].log_ns - 5);
+    EXPECT_EQ(got[i].data, sent[i].data);
+    EXPECT_EQ(got[i].sequence, ++seq[got[i].channel_id]);
+  }
+  mcap::Reader r(path);
+  mcap::Message m;
+  while (r.next(&m)) {
+  }
+  ASSERT_EQ(r.channels().size(), 3U);
+  EXPECT_EQ(r.channels().at(1).topic, "tlm.nav");
+  EXPECT_EQ(r.channels().at(1).metadata.at("direction"), "vehicle->surface");
+  EXPECT_EQ(r.channels().at(1).message_encoding, "protobuf");
+  EXPECT_EQ(r.channels().at(3).schema_id, 0);
+  ASSERT_EQ(r.schemas().size(), 2U);
+  const auto& s = r.schemas().at(1);
+  EXPECT_EQ(s.name, "triton.telemetry.NavState");
+  EXPECT_EQ(s.encoding, "protobuf");
+  google::protobuf::FileDescriptorSet fds;
+  ASSERT_TRUE(fds.ParseFromString(s.data));
+  // Dependencies first, the message's own file last.
+  ASSERT_GE(fds.file_size(), 2);
+  EXPECT_EQ(fds.file(fds.file_size() - 1).name(), "triton/telemetry.proto");
+  bool has_common = false;
+  for (const auto& f : fds.file())
+    has_common = has_common || f.name() == "triton/common.proto";
+  EXPECT_TRUE(has_common);
+}
+
+TEST(Mcap, CrashLosesOnlyTheUnflushedChunkAndCutFilesReadAsPrefix) {
+  const std::string path = temp_path("crash.mcap");
+  std::string snapshot;
+  std::vector<std::string> data;
+  {
+    mcap::Writer w(path);
+    const auto ch = w.add_channel("tlm.nav", w.add_schema(telemetry::NavState::descriptor()));
+    for (int i = 0; i < 50; ++i) {
+      data.push_back("message " + std::to_string(i));
+      w.write(ch, static_cast<std::uint64_t>(i + 1) * 1000, 0, data.back());
+      if (i == 29) {
+        ASSERT_TRUE(w.flush());
+        snapshot = slurp(path);  // what a crash right now would leave
+      }
+    }
+  }  // destructor closes
+  spit(path + ".cut", snapshot);
+  bool complete = true;
+  std::string error;
+  auto got = read_all(path + ".cut", &complete, &error);
+  EXPECT_FALSE(complete);
+  EXPECT_EQ(error, "");
+  ASSERT_EQ(got.size(), 30U);
+  EXPECT_EQ(got.back().data, "message 29");
+  EXPECT_EQ(read_all(path).size(), 50U);
+
+  // Cut the complete file at every length: never a crash, always a prefix.
+  const std::string full = slurp(path);
+  std::size_t last = 0;
+  const std::size_t step = std::max<std::size_t>(1, full.size() / 500);
+  for (std::size_t n = 8 + 9; n < full.size(); n += step) {
+    spit(path + ".cut", full.substr(0, n));
+    got = read_all(path + ".cut", &complete);
+    EXPECT_FALSE(complete);
+    EXPECT_GE(got.size(), last);
+    last = got.size();
+    for (std::size_t i = 0; i < got.size(); ++i)
+      ASSERT_EQ(got[i].data, data[i]);
+  }
+  EXPECT_EQ(last, 50U);
+  spit(path + ".cut", full.substr(0, 4));
+  EXPECT_THROW(mcap::Reader(path + ".cut"), std::runtime_error);
+}
+
+TEST(Mcap, CorruptChunkDetectedByCrc) {
+  const std::string path = temp_path("crc.mcap");
+  {
+    mcap::Writer w(path);
+    const auto ch = w.add_channel("t", 0);
+    w.write(ch, 1, 1, "hello world, a payload long enough to find");
+  }
+  std::string bytes = slurp(path);
+  const auto at = bytes.find("payload");
+  ASSERT_NE(at, std::string::npos);
+  bytes[at] = 'P';
+  spit(path, bytes);
+  std::string error;
+  EXPECT_TRUE(read_all(path, nullptr, &error).empty());
+  EXPECT_EQ(error, "chunk CRC mismatch");
+}
