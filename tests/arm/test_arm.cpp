@@ -1,0 +1,170 @@
+// ARM5E kinematics, J+ controller and grasp planner (issue 8), no simulator.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "triton/arm/arm.hpp"
+#include "triton/config.hpp"
+
+namespace ta = triton::arm;
+
+namespace {
+std::string src_dir() {
+  const char* d = std::getenv("TRITON_SOURCE_DIR");
+  return d ? d : TRITON_SOURCE_DIR_FALLBACK;
+}
+triton::config::ArmConfig arm_cfg() {
+  return triton::config::load<triton::config::ArmConfig>(src_dir() + "/config/arm/arm.pbtxt");
+}
+}  // namespace
+
+TEST(ArmKinematics, JacobianMatchesFiniteDifferences) {
+  const ta::Kinematics kin(arm_cfg());
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int trial = 0; trial < 50; ++trial) {
+    const ta::JointVec q(0.8 * u(rng), -0.3 + 0.9 * u(rng), -1.3 + 1.3 * u(rng), 3 * u(rng));
+    const auto J = kin.jacobian(q);
+    for (int j = 0; j < ta::kJoints; ++j) {
+      const double h = 1e-6;
+      ta::JointVec qp = q, qm = q;
+      qp(j) += h;
+      qm(j) -= h;
+      const Eigen::Vector3d dp = (kin.fk(qp).translation() - kin.fk(qm).translation()) / (2 * h);
+      const Eigen::Matrix3d dR = (kin.fk(qp).linear() - kin.fk(qm).linear()) / (2 * h);
+      const Eigen::Matrix3d W = dR * kin.fk(q).linear().transpose();  // [w]x
+      const Eigen::Vector3d w(W(2, 1), W(0, 2), W(1, 0));
+      EXPECT_LT((J.col(j).head<3>() - dp).norm(), 1e-6) << "joint " << j;
+      EXPECT_LT((J.col(j).tail<3>() - w).norm(), 1e-6) << "joint " << j;
+    }
+  }
+}
+
+TEST(ArmKinematics, InverseKinematicsRoundTripsOverTheWorkspace) {
+  const auto cfg = arm_cfg();
+  const ta::Kinematics kin(cfg);
+  int n = 0;
+  double max_q = 0, max_p = 0, max_r = 0;
+  for (double q0 = -0.8; q0 <= 0.8; q0 += 0.2) {
+    for (double q1 = -1.2; q1 <= 0.6; q1 += 0.15) {
+      for (double q2 = -2.55; q2 <= -0.05; q2 += 0.25) {
+        for (double q3 : {-3.0, -1.0, 0.0, 2.0}) {
+          const ta::JointVec q(q0, q1, q2, q3);
+          const Eigen::Isometry3d T = kin.fk(q);
+          // The tip folded back behind the slew axis is the other slew solution.
+          const Eigen::Vector3d u =
+              Eigen::AngleAxisd(-q0, Eigen::Vector3d::UnitZ()) * T.translation();
+          if (u.x() < 0.02) {
+            continue;
+          }
+          const auto back = kin.ik(T);
+          ASSERT_TRUE(back.has_value());
+          ++n;
+          max_q = std::max(max_q, (*back - q).cwiseAbs().maxCoeff());
+          const auto p = kin.ik(Eigen::Vector3d(T.translation()), q3);
+          ASSERT_TRUE(p.has_value());
+          max_p = std::max(max_p, (kin.fk(*p).translation() - T.translation()).norm());
+          max_r = std::max(max_r, (kin.fk(*back).matrix() - T.matrix()).norm());
+        }
+      }
+    }
+  }
+  EXPECT_GT(n, 1000);
+  EXPECT_LT(max_q, 1e-9);
+  EXPECT_LT(max_p, 1e-9);
+  EXPECT_LT(max_r, 1e-9);
+  // Out of reach: no solution.
+  EXPECT_FALSE(kin.ik(Eigen::Vector3d(2.0, 0, 0), 0).has_value());
+}
+
+TEST(ArmKinematics, ConfigErrorsNameTheField) {
+  auto cfg = arm_cfg();
+  cfg.mutable_joint(1)->set_min_rad(1.0);
+  try {
+    ta::Kinematics k(cfg);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("joint[1].min_rad"), std::string::npos) << e.what();
+  }
+  cfg = arm_cfg();
+  cfg.add_park_pose_rad(0);
+  EXPECT_THROW(ta::Kinematics{cfg}, std::invalid_argument);
+}
+
+// Integrate the controller's joint velocities (kinematic arm) to waypoints.
+TEST(ArmController, JPlusConvergesToWaypointsAndRespectsLimits) {
+  const auto cfg = arm_cfg();
+  const ta::Kinematics kin(cfg);
+  const ta::Controller ctl(cfg, kin);
+  const ta::JointVec park = ta::joints_of(cfg.park_pose_rad(), "park");
+  const std::vector<Eigen::Vector3d> targets = {
+      {0.30, 0.0, 0.64}, {0.25, -0.20, 0.60}, {0.35, 0.15, 0.55}, {0.40, 0.0, 0.30}};
+  for (const auto& p : targets) {
+    ta::JointVec q = park;
+    ta::Waypoint w;
+    w.p_a = p;
+    w.roll_rad = 0.5;
+    w.tolerance_m = cfg.position_tolerance_m();
+    bool reached = false;
+    double t = 0;
+    for (; t < 60 && !reached; t += 0.02) {
+      const auto out = ctl.update(q, w);
+      reached = out.reached;
+      for (int j = 0; j < ta::kJoints; ++j) {
+        EXPECT_LE(std::abs(out.qdot_radps(j)), cfg.joint(j).max_speed_radps() + 1e-12);
+      }
+      q += 0.02 * out.qdot_radps;
+      ASSERT_TRUE(kin.within_limits(q, -1e-3)) << q.transpose();
+    }
+    EXPECT_TRUE(reached) << p.transpose() << " error " << (kin.fk(q).translation() - p).norm();
+    EXPECT_LT((kin.fk(q).translation() - p).norm(), cfg.position_tolerance_m());
+    EXPECT_NEAR(q(3), 0.5, cfg.roll_tolerance_rad());
+  }
+  // A target beyond the slew limit: the slew stops at its limit, the others keep working.
+  ta::JointVec q = park;
+  ta::Waypoint far;
+  far.p_a = Eigen::Vector3d(0.2, 0.5, 0.5);  // atan2(0.5, 0.2) = 1.19 rad > 0.8
+  for (double t = 0; t < 30; t += 0.02) {
+    q += 0.02 * ctl.update(q, far).qdot_radps;
+  }
+  EXPECT_LE(q(0), kin.hi(0));
+  EXPECT_GT(q(0), kin.hi(0) - 0.05);
+  EXPECT_TRUE(kin.within_limits(q, -1e-3));
+}
+
+TEST(GraspPlanner, ValveAndConnectorWaypointsRelativeToTheObject) {
+  const auto cfg = arm_cfg();
+  const ta::Kinematics kin(cfg);
+  const ta::GraspPlanner plan(cfg, kin);
+  // The valve under the docked arm: cross at A (0.30, 0, 0.64), crossbar along -y_A.
+  Eigen::Isometry3d T_a_v = Eigen::Isometry3d::Identity();
+  T_a_v.translation() = Eigen::Vector3d(0.30, 0, 0.64);
+  T_a_v.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const auto v = plan.valve(T_a_v);
+  ASSERT_EQ(v.size(), 3u);
+  EXPECT_EQ(v[0].name, "valve_pre");
+  EXPECT_NEAR((v[0].p_a - v[1].p_a).norm(), cfg.valve_approach_height_m(), 1e-12);
+  EXPECT_LT(v[0].p_a.z(), v[1].p_a.z());  // above (z_A down)
+  EXPECT_NEAR(v[2].roll_rad - v[1].roll_rad, cfg.valve_turn_rad(), 1e-12);
+  // At the manipulation waypoint the V notch lies along the crossbar and x_E points down.
+  const auto q = kin.ik(v[1].p_a, v[1].roll_rad);
+  ASSERT_TRUE(q.has_value());
+  const Eigen::Matrix3d R = kin.fk(*q).linear();
+  EXPECT_GT(std::abs(R.col(1).dot(T_a_v.linear().col(1))), std::cos(0.1));
+  EXPECT_GT(R.col(0).z(), std::cos(0.2));
+  EXPECT_LE(v[2].roll_rad, kin.hi(3));
+  // Connector: pre, manipulation, unplug along the socket axis.
+  Eigen::Isometry3d T_a_h = Eigen::Isometry3d::Identity();
+  T_a_h.translation() = Eigen::Vector3d(0.25, -0.20, 0.60);
+  const auto c = plan.connector_unplug(T_a_h);
+  ASSERT_EQ(c.size(), 3u);
+  EXPECT_NEAR((c[2].p_a - c[1].p_a).norm(), cfg.unplug_lift_m(), 1e-12);
+  EXPECT_NEAR((c[2].p_a - c[1].p_a).normalized().dot(-T_a_h.linear().col(2)), 1.0, 1e-12);
+  const auto pl = plan.connector_plug(T_a_h);
+  ASSERT_EQ(pl.size(), 2u);
+  EXPECT_LT((pl[1].p_a - T_a_h.translation()).norm(), 1e-12);
+  // Out of reach: no plan.
+  T_a_v.translation() = Eigen::Vector3d(1.5, 0, 0.6);
+  EXPECT_TRUE(plan.valve(T_a_v).empty());
+}

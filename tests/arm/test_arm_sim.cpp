@@ -1,0 +1,235 @@
+// Homing and visual servoing (issue 8) against the simulator's arm: relative
+// encoders with an unknown zero, limit currents, miscalibrated limits and
+// links, the gripper marker in the rendered stereo frames. Truth is used only
+// to score.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "../perception/manip_sim_util.hpp"
+#include "triton/arm/arm.hpp"
+#include "triton/config.hpp"
+#include "triton/perception/marker_detector.hpp"
+#include "triton/perception/valve_detector.hpp"
+
+namespace ta = triton::arm;
+namespace ts = triton::sim;
+namespace tp = triton::perception;
+using namespace triton::perception::testing;
+
+namespace {
+
+triton::config::ArmConfig arm_cfg() {
+  return triton::config::load<triton::config::ArmConfig>(src_dir() + "/config/arm/arm.pbtxt");
+}
+
+// The vehicle's view of the arm: last joint reading and currents.
+struct ArmIo {
+  ta::JointVec reading = ta::JointVec::Zero(), current = ta::JointVec::Zero();
+  std::optional<cv::Mat> left;
+  void take(const ts::SensorOutputs& out) {
+    if (!out.arm_state.empty()) {
+      for (int j = 0; j < ta::kJoints; ++j) {
+        reading(j) = out.arm_state.back().position_rad(j);
+      }
+    }
+    if (!out.arm_currents.empty()) {
+      for (int j = 0; j < ta::kJoints; ++j) {
+        current(j) = out.arm_currents.back().current_a(j);
+      }
+    }
+    left.reset();
+    for (const auto& im : out.images) {
+      if (im.camera_id() == triton::common::CAMERA_STEREO_LEFT) {
+        left = cv::Mat(static_cast<int>(im.height_px()), static_cast<int>(im.width_px()), CV_8UC3,
+                       const_cast<char*>(im.data().data()), im.step_bytes())
+                   .clone();
+      }
+    }
+  }
+};
+
+void command(ts::Simulator& sim, const ta::JointVec& qdot) {
+  triton::hw::ArmJointVelocityCommand c;
+  for (int j = 0; j < ta::kJoints; ++j) {
+    c.add_qdot_radps(qdot(j));
+  }
+  sim.set_arm_velocity(c);
+}
+
+ta::JointVec true_q(const ts::Simulator& sim) {
+  const auto& q = sim.arm().q();
+  return ta::JointVec(q[0], q[1], q[2], q[3]);
+}
+
+triton::config::SimConfig arm_scenario(bool stereo) {
+  auto cfg = scenario("tank");
+  cfg.mutable_vehicle()->set_w_minus_b_n(0);
+  cfg.mutable_front_camera()->set_enabled(false);
+  cfg.mutable_stereo_camera()->set_enabled(stereo);
+  return cfg;
+}
+
+// Home the arm; returns the zero (q = reading + zero).
+ta::JointVec home(ts::Simulator& sim, ArmIo& io, const triton::config::ArmConfig& acfg,
+                  double* took_s) {
+  ta::Homing h(acfg);
+  h.start(sim.time_s());
+  const double t0 = sim.time_s();
+  for (int i = 0; i < 1000 && h.state() == ta::Homing::State::kRunning; ++i) {
+    io.take(sim.step(0.05));
+    command(sim, h.update(io.reading, io.current, sim.time_s()).qdot_radps);
+  }
+  *took_s = sim.time_s() - t0;
+  EXPECT_EQ(h.state(), ta::Homing::State::kDone);
+  command(sim, ta::JointVec::Zero());
+  return h.zero();
+}
+
+void move_joints(ts::Simulator& sim, ArmIo& io, const ta::Controller& ctl, const ta::JointVec& zero,
+                 const ta::JointVec& offset, const ta::JointVec& target) {
+  for (int i = 0; i < 600; ++i) {
+    const auto o = ctl.joint_move(io.reading + zero + offset, target, 0.002);
+    if (o.reached) {
+      break;
+    }
+    command(sim, o.qdot_radps);
+    io.take(sim.step(0.05));
+  }
+  command(sim, ta::JointVec::Zero());
+  io.take(sim.step(0.1));
+}
+
+}  // namespace
+
+TEST(ArmSim, NominalKinematicsMatchTheSimulatorsNominalGeometry) {
+  auto cfg = arm_scenario(false);
+  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 1);
+  const ta::Kinematics kin(arm_cfg());
+  const auto& g = sim.arm().nominal_geometry();
+  for (double a : {-0.5, 0.0, 0.6}) {
+    const ta::JointVec q(a, -0.4 + a, -1.2 - a, 2 * a);
+    const ts::Pose Ts = g.T_b_a * g.fk({q(0), q(1), q(2), q(3)});
+    const Eigen::Isometry3d Tv = kin.T_b_a() * kin.fk(q);
+    EXPECT_LT((Ts.matrix() - Tv.matrix()).norm(), 1e-12);
+  }
+}
+
+TEST(ArmSim, HomingFindsTheTrueZerosByTheLimitCurrent) {
+  const auto acfg = arm_cfg();
+  for (uint64_t seed : {3u, 8u}) {
+    auto cfg = arm_scenario(false);
+    ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), seed);
+    ArmIo io;
+    io.take(sim.step(0.05));
+    const ta::JointVec before = (true_q(sim) - io.reading).cwiseAbs();
+    EXPECT_GT(before.maxCoeff(), 0.3);  // relative encoders: zero unknown at power-up
+    double took = 0;
+    const ta::JointVec zero = home(sim, io, acfg, &took);
+    const ta::JointVec err = true_q(sim) - (io.reading + zero);
+    // What is left is the limit's own miscalibration, N(0, 0.01 rad), plus one encoder count.
+    std::printf("seed %lu: homed in %.1f s, residual %.4f %.4f %.4f %.4f rad\n",
+                static_cast<unsigned long>(seed), took, err(0), err(1), err(2), err(3));
+    EXPECT_LT(err.cwiseAbs().maxCoeff(), 0.04);
+    EXPECT_LT(took, acfg.homing_timeout_s());
+  }
+}
+
+TEST(ArmSim, HomingTimesOutWhenTheCurrentNeverRises) {
+  auto acfg = arm_cfg();
+  acfg.set_homing_current_a(50);  // never reached
+  acfg.set_homing_timeout_s(3);
+  ta::Homing h(acfg);
+  h.start(0);
+  const ta::JointVec i = ta::JointVec::Constant(2.5);
+  auto o = h.update(ta::JointVec::Zero(), i, 1.0);
+  EXPECT_EQ(o.state, ta::Homing::State::kRunning);
+  o = h.update(ta::JointVec::Zero(), i, 3.5);
+  EXPECT_EQ(o.state, ta::Homing::State::kFailed);
+  EXPECT_EQ(o.qdot_radps.norm(), 0.0);
+}
+
+// Calibrate T_a_c with the gripper marker, inject an encoder slip, and let
+// the marker detections remove it; the offset is held while the marker is unseen.
+TEST(ArmSim, VisualServoingRemovesAnInjectedOffsetAndHoldsItWhenUnseen) {
+  const auto acfg = arm_cfg();
+  auto cfg = arm_scenario(true);
+  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 5);
+  place_docked(sim);
+  const ta::Kinematics kin(acfg);
+  const ta::Controller ctl(acfg, kin);
+  ta::VisualServo servo(acfg, kin);
+  const tp::MarkerDetector mdet(
+      triton::config::load<triton::config::MarkerDetectorConfig>(
+          src_dir() + "/config/perception/marker_detector.pbtxt"),
+      tp::load_stereo_yaml(src_dir() + "/config/sim/stereo_camera.yaml").left);
+  ArmIo io;
+  double took = 0;
+  ta::JointVec zero = home(sim, io, acfg, &took);
+  auto marker = [&]() -> std::optional<Eigen::Isometry3d> {
+    if (!io.left) {
+      return std::nullopt;
+    }
+    const auto m = mdet.gripper(mdet.detect_configured(*io.left));
+    return m ? std::optional<Eigen::Isometry3d>(m->T_c_m) : std::nullopt;
+  };
+  const auto& poses = acfg.calibration_pose_rad();
+  for (int k = 0; k + 3 < poses.size(); k += 4) {
+    move_joints(sim, io, ctl, zero, servo.offset(),
+                ta::JointVec(poses.Get(k), poses.Get(k + 1), poses.Get(k + 2), poses.Get(k + 3)));
+    for (int i = 0; i < 20; ++i) {
+      io.take(sim.step(0.05));
+      if (const auto m = marker()) {
+        servo.add_calibration(io.reading + zero, *m);
+      }
+    }
+  }
+  ASSERT_TRUE(servo.finish_calibration()) << servo.calibration_size();
+  // T_a_c against the truth: the camera in the arm base (true base and camera mounting).
+  const ts::Pose T_a_c_true =
+      (sim.body().pose() * sim.arm().true_geometry().T_b_a).inverse() * sim.T_w_stereo_left();
+  const double cal_err = (servo.T_a_c().translation() - T_a_c_true.translation()).norm();
+  std::printf("T_a_c error %.1f mm\n", cal_err * 1e3);
+  EXPECT_LT(cal_err, 0.03);
+
+  // Encoder slip: the shoulder reads 0.04 rad high, the elbow 0.03 low.
+  const ta::JointVec slip(0, 0.04, -0.03, 0);
+  const ta::JointVec q_ref_err_before = true_q(sim) - (io.reading + zero);
+  zero += slip;
+  const ta::JointVec second(0.35, -0.75, -0.9, -1.5708);
+  move_joints(sim, io, ctl, zero, servo.offset(), second);
+  int seen = 0;
+  for (int i = 0; i < 60; ++i) {
+    io.take(sim.step(0.05));
+    if (servo.update(io.reading + zero, marker())) {
+      ++seen;
+    }
+  }
+  ASSERT_GT(seen, 5);
+  const ta::JointVec corrected = servo.corrected(io.reading + zero);
+  const ta::JointVec err = true_q(sim) - corrected;
+  std::printf(
+      "offset %.4f %.4f %.4f %.4f; corrected error %.4f %.4f %.4f (before slip %.4f %.4f "
+      "%.4f)\n",
+      servo.offset()(0), servo.offset()(1), servo.offset()(2), servo.offset()(3), err(0), err(1),
+      err(2), q_ref_err_before(0), q_ref_err_before(1), q_ref_err_before(2));
+  EXPECT_NEAR(servo.offset()(1), -0.04, 0.015);
+  EXPECT_NEAR(servo.offset()(2), 0.03, 0.015);
+  // The tip the vehicle believes in is near the true tip (true geometry), far better than without.
+  const auto& g = sim.arm().true_geometry();
+  const Eigen::Vector3d tip_true = g.fk(sim.arm().q()).translation();
+  const double e_corr = (kin.fk(corrected).translation() - tip_true).norm();
+  const double e_raw = (kin.fk(io.reading + zero).translation() - tip_true).norm();
+  std::printf("tip error: corrected %.1f mm, uncorrected %.1f mm\n", e_corr * 1e3, e_raw * 1e3);
+  EXPECT_LT(e_corr, 0.5 * e_raw);
+
+  // Marker out of view (arm pointing down over the valve): the offset is held.
+  const ta::JointVec held = servo.offset();
+  move_joints(sim, io, ctl, zero, servo.offset(), ta::JointVec(0.0, -0.82, -0.75, 0.0));
+  for (int i = 0; i < 20; ++i) {
+    io.take(sim.step(0.05));
+    servo.update(io.reading + zero, marker());
+  }
+  EXPECT_FALSE(marker().has_value());
+  EXPECT_EQ((servo.offset() - held).norm(), 0.0);
+}

@@ -1,0 +1,174 @@
+// The ECA ARM5E on the vehicle (issue 8): nominal kinematics (FK, Jacobian,
+// IK), homing against the joint limits by motor current, visual servoing with
+// the gripper marker (T_a_c calibration, then joint offsets held while the
+// marker is unseen), grasp planning relative to the detected objects, and the
+// J+ joint-velocity controller with the Jacobian's orientation rows zeroed.
+// Frames: A = arm base (axes of B), E = end-effector (x_E = approach axis,
+// y_E = the V notch / jaw direction), C = stereo left camera. No I/O.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "triton/config/arm.pb.h"
+
+namespace triton::arm {
+
+constexpr int kJoints = 4;  // slew, shoulder, elbow, wrist roll
+using JointVec = Eigen::Vector4d;
+
+// Validates the config (throws std::invalid_argument naming the field).
+void validate(const triton::config::ArmConfig& cfg);
+
+class Kinematics {
+ public:
+  explicit Kinematics(const triton::config::ArmConfig& cfg);
+  // Tip pose in A.
+  Eigen::Isometry3d fk(const JointVec& q) const;
+  // Geometric Jacobian in A: rows 0-2 tip velocity, 3-5 angular velocity.
+  Eigen::Matrix<double, 6, kJoints> jacobian(const JointVec& q) const;
+  // Tip at p_a with the elbow down (q2 <= 0) and the given wrist roll; nullopt if out of reach.
+  std::optional<JointVec> ik(const Eigen::Vector3d& p_a, double roll_rad) const;
+  // Joints of a measured tip pose (position -> q0..q2, orientation -> roll).
+  std::optional<JointVec> ik(const Eigen::Isometry3d& T_a_e) const;
+  // Wrist roll laying y_E along +-y_dir_a (mod pi) at joints q, the candidate
+  // closest to near_rad whose [roll, roll + extra_rad] stays inside the limits.
+  double roll_for(const JointVec& q, const Eigen::Vector3d& y_dir_a, double near_rad,
+                  double extra_rad = 0) const;
+  double lo(int j) const { return lo_[static_cast<size_t>(j)]; }
+  double hi(int j) const { return hi_[static_cast<size_t>(j)]; }
+  bool within_limits(const JointVec& q, double margin_rad = 0) const;
+  const Eigen::Isometry3d& T_b_a() const { return T_b_a_; }
+
+ private:
+  Eigen::Isometry3d T_b_a_;
+  double a1_, l2_, l3_, lt_;
+  std::array<double, kJoints> lo_{}, hi_{};
+};
+
+// Homing: every joint is driven towards its homing limit until its motor
+// current stays above the threshold (debounced); that reading then is the
+// nominal limit angle: zero = limit - reading, q = reading + zero.
+class Homing {
+ public:
+  enum class State { kIdle, kRunning, kDone, kFailed };
+  struct Output {
+    JointVec qdot_radps = JointVec::Zero();
+    State state = State::kIdle;
+    std::string detail;
+  };
+  explicit Homing(const triton::config::ArmConfig& cfg);
+  void start(double t_s);
+  Output update(const JointVec& reading_rad, const JointVec& current_a, double t_s);
+  State state() const { return state_; }
+  const JointVec& zero() const { return zero_; }
+
+ private:
+  triton::config::ArmConfig cfg_;
+  State state_ = State::kIdle;
+  double t0_ = 0;
+  std::array<bool, kJoints> homed_{};
+  std::array<double, kJoints> above_since_{};
+  JointVec zero_ = JointVec::Zero();
+};
+
+// Visual servoing: T_a_c = T_a_e(q) * (T_c_m * T_m_e)^-1 at the calibration
+// poses. With samples from one pose, the mean of those poses; with samples
+// from three or more poses, the SVD rigid fit of the marker centres predicted
+// by forward kinematics (A) to the detected ones (C), which does not depend
+// on the marker's orientation estimate (the least accurate part of a small
+// marker's pose). Thereafter each gripper-marker detection gives the marker
+// centre in A = T_a_c * p_c_m; the joint estimate is the IK of that point
+// (Gauss-Newton over slew, shoulder and elbow from the internal estimate;
+// the wrist roll does not move the tip and keeps its reading), and the
+// offset = estimated - internal (low-pass), held while the marker is unseen.
+class VisualServo {
+ public:
+  VisualServo(const triton::config::ArmConfig& cfg, const Kinematics& kin);
+  // One calibration sample (any number of poses).
+  void add_calibration(const JointVec& q_internal, const Eigen::Isometry3d& T_c_m);
+  // Compute T_a_c from the samples; false if there are fewer than calibration_samples.
+  bool finish_calibration();
+  int calibration_size() const { return static_cast<int>(samples_.size()); }
+  bool calibrated() const { return calibrated_; }
+  const Eigen::Isometry3d& T_a_c() const { return T_a_c_; }
+  // A frame: internal joint estimate and the gripper marker if seen. Returns
+  // whether the offset was updated.
+  bool update(const JointVec& q_internal, const std::optional<Eigen::Isometry3d>& T_c_m);
+  const JointVec& offset() const { return offset_; }
+  JointVec corrected(const JointVec& q_internal) const { return q_internal + offset_; }
+  int accepted() const { return accepted_; }
+  int rejected() const { return rejected_; }
+  void reset();
+
+ private:
+  triton::config::ArmConfig cfg_;
+  const Kinematics* kin_;
+  Eigen::Isometry3d T_e_m_, T_a_c_ = Eigen::Isometry3d::Identity();
+  std::vector<Eigen::Isometry3d> samples_;      // T_a_c per sample
+  std::vector<Eigen::Vector3d> cal_a_, cal_c_;  // marker centre in A (FK), in C
+  bool calibrated_ = false;
+  JointVec offset_ = JointVec::Zero();
+  int accepted_ = 0, rejected_ = 0;
+};
+
+struct Waypoint {
+  std::string name;
+  Eigen::Vector3d p_a = Eigen::Vector3d::Zero();  // tip target in A, m
+  double roll_rad = 0;                            // wrist roll target, rad
+  double tolerance_m = 0.002;                     // tip tolerance, m
+};
+
+// qdot = J+ x_e with the orientation rows of J zeroed (the tip position is
+// servoed; the wrist roll is servoed in joint space), joint limits respected.
+class Controller {
+ public:
+  struct Output {
+    JointVec qdot_radps = JointVec::Zero();
+    bool reached = false;
+    double error_m = 0;  // tip position error, m
+    double roll_error_rad = 0;
+  };
+  Controller(const triton::config::ArmConfig& cfg, const Kinematics& kin);
+  Output update(const JointVec& q, const Waypoint& w) const;
+  // Joint-space move (park, calibration pose): P control, speed-limited.
+  Output joint_move(const JointVec& q, const JointVec& target, double tolerance_rad) const;
+
+ private:
+  JointVec limit_speeds(JointVec qdot) const;
+  triton::config::ArmConfig cfg_;
+  const Kinematics* kin_;
+};
+
+// Waypoints relative to the detected objects (poses in A).
+class GraspPlanner {
+ public:
+  GraspPlanner(const triton::config::ArmConfig& cfg, const Kinematics& kin);
+  // Valve (T_a_v: V at the T cross, y_V along the crossbar): pre-manipulation
+  // above the cross, manipulation at the cross, post-manipulation above it
+  // (after the turn: roll + valve_turn_rad). Empty if out of reach.
+  std::vector<Waypoint> valve(const Eigen::Isometry3d& T_a_v) const;
+  // Transition height above an object, keeping the roll.
+  Waypoint transition(const Eigen::Vector3d& p_a, double roll_rad) const;
+  // Connector (T_a_h: handle, z_H down the socket axis): pre-manipulation
+  // above the handle, manipulation at it, unplug (lifted along -z_H).
+  std::vector<Waypoint> connector_unplug(const Eigen::Isometry3d& T_a_h) const;
+  // Plug: the held stab above the socket (pre), then down to the seat (T_a_h
+  // = the handle's seated pose from a fresh detection).
+  std::vector<Waypoint> connector_plug(const Eigen::Isometry3d& T_a_h) const;
+
+ private:
+  std::optional<Waypoint> at(const std::string& name, const Eigen::Vector3d& p_a,
+                             const Eigen::Vector3d& y_dir_a, double extra_rad) const;
+  triton::config::ArmConfig cfg_;
+  const Kinematics* kin_;
+};
+
+// Pose from config (R = Rz Ry Rx).
+Eigen::Isometry3d pose_of(const triton::config::PoseConfig& p);
+JointVec joints_of(const google::protobuf::RepeatedField<double>& v, const char* field);
+
+}  // namespace triton::arm
