@@ -7,9 +7,11 @@ add_dependencies(bench-msg triton-vehicle triton-gateway)
 add_subdirectory(keygen)
 
 add_executable(triton-demo demo/triton_demo.cpp)
-target_link_libraries(triton-demo PRIVATE triton_shared)
+# The demo is a surface-side supervisor: it reads the scenario (for the tank start the
+# operators know) and the simulator's ground truth for scoring; it runs no autonomy code.
+target_link_libraries(triton-demo PRIVATE triton_sim triton_shared)
 triton_strict(triton-demo)
-add_dependencies(triton-demo triton-vehicle triton-gateway triton-ctl)
+add_dependencies(triton-demo triton-sim triton-vehicle triton-gateway triton-ctl)
 
 # triton-campaign: docking trials in lock-step in-process (needs the simulator library).
 if(TARGET triton_sim AND TARGET triton_autonomy)

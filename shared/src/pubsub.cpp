@@ -1,5 +1,7 @@
 #include "triton/msg/pubsub.hpp"
 
+#include <cerrno>
+
 namespace triton::msg {
 
 void apply_common_options(zmq::socket_t& s, int linger_ms) {
@@ -127,7 +129,13 @@ int Subscriber::dispatch_pending(int max) {
 
 int Subscriber::poll(std::chrono::milliseconds timeout) {
   zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};
-  zmq::poll(&item, 1, timeout);
+  try {
+    zmq::poll(&item, 1, timeout);
+  } catch (const zmq::error_t& e) {
+    if (e.num() != EINTR)
+      throw;
+    return 0;  // a signal (shutdown): let the caller look at shutdown_requested()
+  }
   if ((item.revents & ZMQ_POLLIN) == 0)
     return 0;
   return dispatch_pending();

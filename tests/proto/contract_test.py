@@ -127,7 +127,7 @@ try:
     check(again.result == command_pb2.RESULT_ACCEPTED and again.duplicate,
           "resending the same command id is answered as a duplicate")
     ack = request(command("py-3", start=command_pb2.Start()))
-    check(ack.result == command_pb2.RESULT_TEMPORARILY_REJECTED and "RUNNING" in ack.reason,
+    check(ack.result == command_pb2.RESULT_TEMPORARILY_REJECTED and "NAV_INIT" in ack.reason,
           "a second start is rejected with a reason naming the phase")
     ack = request(command_pb2.Command(command_id="py-4", issuer="python-contract"))
     check(ack.result == command_pb2.RESULT_UNSUPPORTED, "a command with no known action is UNSUPPORTED")

@@ -1,10 +1,18 @@
 triton_add_gtest(test_system LABELS integration
   SOURCES test_three_processes.cpp test_sim_clock.cpp
   LIBS triton_shared)
-add_dependencies(test_system triton-vehicle triton-gateway triton-ctl)
+add_dependencies(test_system triton-vehicle triton-gateway triton-ctl triton-sim triton-demo)
 
-# The demo itself is tested: ./triton demo runs exactly this.
-add_test(NAME demo.headless
-         COMMAND ${CMAKE_BINARY_DIR}/bin/triton-demo --bin-dir ${CMAKE_BINARY_DIR}/bin
-                 --config-dir ${PROJECT_SOURCE_DIR}/config --headless)
-set_tests_properties(demo.headless PROPERTIES LABELS integration TIMEOUT 120)
+# The demo itself is tested: ./triton demo runs exactly this, here as fast as the processes
+# go (lock-step), with the report checked by tests/system/check_demo.py.
+find_program(TRITON_DEBIAN_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(TRITON_DEBIAN_PYTHON)
+  set(_demo ${TRITON_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_demo.py
+      --bin-dir ${CMAKE_BINARY_DIR}/bin --root ${PROJECT_SOURCE_DIR})
+  add_test(NAME demo.tank COMMAND ${_demo} --scenario tank)
+  add_test(NAME demo.abort_dock_approach COMMAND ${_demo} --scenario tank --abort-in DOCK_APPROACH)
+  add_test(NAME demo.sea COMMAND ${_demo} --scenario sea)
+  set_tests_properties(demo.tank demo.abort_dock_approach PROPERTIES LABELS integration
+                       TIMEOUT 300)
+  set_tests_properties(demo.sea PROPERTIES LABELS slow TIMEOUT 600)
+endif()

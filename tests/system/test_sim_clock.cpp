@@ -3,6 +3,10 @@
 // first clock message it says it is waiting for the simulator.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
 #include "triton/clock.hpp"
 #include "triton/msg/pubsub.hpp"
 #include "triton/process.hpp"
@@ -17,7 +21,8 @@ TEST(SimClock, VehicleStampsTelemetryWithSimulatedTime) {
   zmq::context_t ctx;
   msg::Publisher sim(ctx, clock_ep);  // plays triton-sim's clock
   Subprocess vehicle({test::bin("triton-vehicle"), "--set", "clock.source=SIM", "--set",
-                      "clock.sim_connect=" + clock_ep, "--set", "telemetry_bind=" + tlm_ep, "--set",
+                      "clock.sim_connect=" + clock_ep, "--set", "hardware_connect=" + clock_ep,
+                      "--set", "telemetry_bind=" + tlm_ep, "--set",
                       "command_bind=tcp://127.0.0.1:" + std::to_string(free_tcp_port()), "--set",
                       "heartbeat.period_s=0.5", "--set", "status_rate_hz=2"},
                      "/dev/null");
@@ -35,7 +40,7 @@ TEST(SimClock, VehicleStampsTelemetryWithSimulatedTime) {
   for (int i = 0; i < 300 && !waiting; ++i)
     sub.poll(10ms);
   ASSERT_TRUE(waiting.has_value());
-  EXPECT_EQ(waiting->detail(), "waiting for the simulator clock");
+  EXPECT_EQ(waiting->detail(), "waiting for the simulator clock on " + clock_ep);
   EXPECT_TRUE(status_stamps.empty());
   // Simulated time runs from 1000 s at 20x: 0.05 s of simulated time per
   // message sent every 2.5 ms of wall time.
@@ -63,4 +68,36 @@ TEST(SimClock, VehicleStampsTelemetryWithSimulatedTime) {
       (status_stamps.back() - status_stamps[1]) / static_cast<double>(status_stamps.size() - 2);
   EXPECT_NEAR(mean, 0.5, 0.06);
   EXPECT_EQ(vehicle.stop(), 0);
+}
+
+// The vehicle reads hw.clock on its hardware socket; a different clock endpoint is a
+// configuration error, and so is a config_root without the onboard files. Both exit 2
+// with a message naming the field, before any socket is bound.
+TEST(SimClock, VehicleRejectsBadClockAndConfigRoot) {
+  // Exit status and stderr of the vehicle with these overrides.
+  auto run_vehicle = [](std::vector<std::string> sets, std::string* log) {
+    const std::string path = testing::TempDir() + "/vehicle-bad-config.log";
+    std::remove(path.c_str());
+    std::vector<std::string> argv{test::bin("triton-vehicle")};
+    for (auto& s : sets)
+      argv.insert(argv.end(), {"--set", s});
+    Subprocess p(argv, path);
+    const auto rc = p.wait(30);
+    std::ifstream in(path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    *log = ss.str();
+    return rc.value_or(-1);
+  };
+  std::string log;
+  const std::string a = "tcp://127.0.0.1:" + std::to_string(free_tcp_port());
+  const std::string b = "tcp://127.0.0.1:" + std::to_string(free_tcp_port());
+  EXPECT_EQ(
+      run_vehicle({"clock.source=SIM", "clock.sim_connect=" + a, "hardware_connect=" + b}, &log),
+      2);
+  EXPECT_NE(log.find("field 'clock.sim_connect'"), std::string::npos) << log;
+  EXPECT_NE(log.find(b), std::string::npos) << log;
+  EXPECT_EQ(run_vehicle({"config_root=/nonexistent/tree"}, &log), 2);
+  EXPECT_NE(log.find("field 'config_root' ('/nonexistent/tree')"), std::string::npos) << log;
+  EXPECT_NE(log.find("/nonexistent/tree/config/nav/ekf.pbtxt"), std::string::npos) << log;
 }

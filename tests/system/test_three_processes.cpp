@@ -130,9 +130,10 @@ TEST_F(ThreeProcesses, StatusCommandsAndGatewayRestart) {
   EXPECT_GT(watched[0].round_trip_s(), 0.0);
   EXPECT_EQ(run_ctl({"start"}, &out), 1) << out;  // wrong phase: rejected with a reason
   EXPECT_NE(out.find("TEMPORARILY_REJECTED"), std::string::npos) << out;
-  EXPECT_NE(out.find("RUNNING"), std::string::npos) << out;
+  // Started without a simulator: the mission waits in NAV_INIT for a navigation fix.
+  EXPECT_NE(out.find("NAV_INIT"), std::string::npos) << out;
   ASSERT_EQ(run_ctl({"--json", "status"}, &out), 0);
-  EXPECT_NE(out.find("\"phase\":\"PHASE_RUNNING\""), std::string::npos) << out;
+  EXPECT_NE(out.find("\"phase\":\"PHASE_NAV_INIT\""), std::string::npos) << out;
 
   // A command sent while the gateway is down is retried with the same id;
   // the vehicle must execute it once.

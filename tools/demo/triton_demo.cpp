@@ -1,121 +1,580 @@
-// triton-demo: what `./triton demo` runs. Starts the real processes on
-// loopback, drives them through triton-ctl like a supervisor would, prints
-// what comes back, and stops everything cleanly.
+// triton-demo: what `./triton demo` runs. Starts triton-sim, triton-vehicle and
+// triton-gateway as separate processes on loopback (the vehicle on the simulator's clock,
+// the simulator in lock-step with it at N x real time), then supervises the mission like an
+// operator on the surface: it starts it through the gateway, prints each phase as it
+// begins and ends with the vehicle's estimated and the true distance to the panel (the
+// truth comes from the simulator's truth socket, which the vehicle never sees), and ends
+// with a summary and, with --report, a JSON report.
 #include <unistd.h>
 
+#include <Eigen/Geometry>
+#include <cmath>
 #include <cstdio>
-#include <cstdlib>
+#include <ctime>
+#include <deque>
+#include <fstream>
 #include <iostream>
+#include <optional>
+#include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "triton/clock.hpp"
+#include "triton/json.hpp"
+#include "triton/msg/command.hpp"
+#include "triton/msg/pubsub.hpp"
+#include "triton/phase.hpp"
 #include "triton/process.hpp"
+#include "triton/shutdown.hpp"
+#include "triton/sim.pb.h"
+#include "triton/sim/assets.hpp"
+#include "triton/sim/topics.hpp"
 
 namespace {
 
-constexpr const char* kUsage = R"(usage: triton-demo --bin-dir DIR --config-dir DIR [--headless]
+constexpr const char* kUsage =
+    R"(usage: triton-demo --bin-dir DIR [--root DIR] [--scenario NAME] [--seed N]
+                   [--rate N] [--max-sim-time S] [--report PATH] [--abort-in PHASE]
+                   [--headless]
 
-Starts triton-vehicle and triton-gateway on free loopback ports with the
-configs in --config-dir, then runs triton-ctl status/start/status/abort/status
-and prints each answer. --headless never opens a window (the default when
-there is no display; the console does not exist yet, so every run is headless).
-Exit 0 when every step answered as expected.
+Runs the simulated docking intervention through the real processes: triton-sim
+(config/scenarios/NAME.pbtxt, lock-step with the vehicle), triton-vehicle (on the
+simulator's clock) and triton-gateway, on free loopback ports, and supervises it
+from the surface side: the mission is started through the gateway and every phase
+is printed as it begins and ends with the estimated and true distance to the panel.
+
+  --root DIR          source tree (configs, scenarios, assets); default: the
+                      parent of --bin-dir's build tree, else the working directory
+  --scenario NAME     tank (default), tank_currents or sea
+  --seed N            simulator seed (default: the scenario's)
+  --rate N            simulated seconds per wall second (default 5; 0 = as fast
+                      as the processes go)
+  --max-sim-time S    give up after S simulated seconds (default 600, sea 900)
+  --report PATH       write the JSON report there
+  --abort-in PHASE    the operator aborts as soon as PHASE (e.g. DOCK_APPROACH)
+                      begins; the run then shows the abort manoeuvre
+  --headless          never open a window (the console is not part of this demo
+                      yet: every run is headless)
+Exit 0 when the mission succeeded (docked with the probes seated, undocked, no
+collision) or, with --abort-in, when the abort finished without a collision;
+1 when it failed, 2 on a usage error.
 )";
 
-struct Step {
-  std::vector<std::string> words;
-  int expect_exit;
-  std::string expect_text;
+struct Options {
+  std::string bin_dir, root, scenario = "tank", report, abort_in;
+  std::uint64_t seed = 0;
+  double rate = 5;
+  double max_sim_s = 0;
+  bool headless = false;
 };
+
+using Vec4 = Eigen::Vector4d;
+
+double wrap(double a) {
+  return std::remainder(a, 2 * M_PI);
+}
+
+Eigen::Isometry3d iso(const triton::common::Pose& p) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(p.p_m().x(), p.p_m().y(), p.p_m().z());
+  T.linear() = Eigen::Quaterniond(p.q().w(), p.q().x(), p.q().y(), p.q().z())
+                   .normalized()
+                   .toRotationMatrix();
+  return T;
+}
+
+// True vehicle pose in the panel frame: x y z (m), yaw (rad, 0 = facing the panel).
+Vec4 true_p(const triton::sim::GroundTruth& g) {
+  const Eigen::Isometry3d T_p_b = iso(g.t_w_p()).inverse() * iso(g.t_w_b());
+  const Eigen::Matrix3d& R = T_p_b.linear();
+  const double yaw = std::atan2(R(1, 0), R(0, 0));
+  return Vec4(T_p_b.translation().x(), T_p_b.translation().y(), T_p_b.translation().z(),
+              wrap(yaw - M_PI));
+}
+
+long peak_rss_kib(pid_t pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.rfind("VmHWM:", 0) == 0)
+      return std::stol(line.substr(6));
+  }
+  return -1;
+}
+
+struct PhaseRecord {
+  std::string name;
+  double start_s = 0, end_s = -1;
+  std::string result;
+};
+
+std::string fmt(const char* f, double a) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, a);
+  return buf;
+}
+
+std::string xyz_json(const Vec4& v) {
+  using triton::json::number;
+  return "{\"x\": " + number(v(0)) + ", \"y\": " + number(v(1)) + ", \"z\": " + number(v(2)) + "}";
+}
+
+int parse(int argc, char** argv, Options* o) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc)
+        throw std::invalid_argument(a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "--bin-dir")
+      o->bin_dir = value();
+    else if (a == "--root")
+      o->root = value();
+    else if (a == "--config-dir")
+      o->root = value() + "/..";  // the older form: the config folder of the source tree
+    else if (a == "--scenario")
+      o->scenario = value();
+    else if (a == "--seed")
+      o->seed = std::stoull(value());
+    else if (a == "--rate")
+      o->rate = std::stod(value());
+    else if (a == "--max-sim-time")
+      o->max_sim_s = std::stod(value());
+    else if (a == "--report")
+      o->report = value();
+    else if (a == "--abort-in")
+      o->abort_in = value();
+    else if (a == "--headless")
+      o->headless = true;
+    else if (a == "--help" || a == "-h")
+      return 0;
+    else
+      throw std::invalid_argument("unknown argument '" + a + "'");
+  }
+  if (o->bin_dir.empty())
+    throw std::invalid_argument("--bin-dir is required");
+  if (o->root.empty())
+    o->root = ".";
+  if (!(o->rate >= 0) || o->rate > 10000)
+    throw std::invalid_argument("--rate " + std::to_string(o->rate) + " is not in [0, 10000]");
+  triton::telemetry::Phase p;
+  if (!o->abort_in.empty() && !triton::telemetry::Phase_Parse("PHASE_" + o->abort_in, &p))
+    throw std::invalid_argument("--abort-in: '" + o->abort_in + "' is not a phase name");
+  if (o->max_sim_s <= 0)
+    o->max_sim_s = o->scenario.rfind("sea", 0) == 0 ? 900 : 600;
+  return 1;
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string bin_dir, config_dir;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if ((a == "--bin-dir" || a == "--config-dir") && i + 1 < argc) {
-      (a == "--bin-dir" ? bin_dir : config_dir) = argv[++i];
-    } else if (a == "--headless") {
-      // nothing opens a window yet
-    } else if (a == "--help" || a == "-h") {
+  using namespace triton;
+  Options opt;
+  try {
+    if (parse(argc, argv, &opt) == 0) {
       std::cout << kUsage;
       return 0;
-    } else {
-      std::cerr << "triton-demo: unknown argument '" << a << "'\n" << kUsage;
-      return 2;
     }
-  }
-  if (bin_dir.empty() || config_dir.empty()) {
-    std::cerr << kUsage;
+  } catch (const std::exception& e) {
+    std::cerr << "triton-demo: " << e.what() << "\n" << kUsage;
     return 2;
   }
-  using triton::free_tcp_port;
+  const std::string scenario_file = opt.root + "/config/scenarios/" + opt.scenario + ".pbtxt";
+  config::SimConfig scfg;
+  try {
+    scfg = sim::load_scenario(scenario_file);
+  } catch (const std::exception& e) {
+    std::cerr << "triton-demo: scenario '" << opt.scenario << "': " << e.what() << std::endl;
+    return 2;
+  }
+  const bool tank = opt.scenario.rfind("tank", 0) == 0;
+  const std::uint64_t seed = opt.seed != 0 ? opt.seed : scfg.seed();
+
+  install_shutdown_handlers();
   auto port = [] { return "tcp://127.0.0.1:" + std::to_string(free_tcp_port()); };
+  const std::string s_hw = port(), s_act = port(), s_truth = port(), s_surf = port();
   const std::string vt = port(), vc = port(), gt = port(), gc = port();
   std::string log_dir = "/tmp/triton-demo-XXXXXX";
   if (::mkdtemp(log_dir.data()) == nullptr) {
     std::perror("triton-demo: mkdtemp");
     return 1;
   }
+  const std::string cfg_dir = opt.root + "/config";
+  const double wall0 = monotonic_s();
+  std::cout << "[demo] scenario " << opt.scenario << ", seed " << seed << ", rate "
+            << (opt.rate > 0 ? std::to_string(opt.rate).substr(0, 5) + "x" : "as fast as possible")
+            << "; logs in " << log_dir << std::endl;
 
-  std::cout << "[demo] starting triton-vehicle and triton-gateway (logs in " << log_dir << ")"
-            << std::endl;
-  triton::Subprocess vehicle(
-      {bin_dir + "/triton-vehicle", "--config", config_dir + "/vehicle.pbtxt", "--set",
-       "telemetry_bind=" + vt, "--set", "command_bind=" + vc},
-      log_dir + "/vehicle.log");
-  triton::Subprocess gateway(
-      {bin_dir + "/triton-gateway", "--config", config_dir + "/gateway.pbtxt", "--set",
-       "vehicle_telemetry_connect=" + vt, "--set", "vehicle_command_connect=" + vc, "--set",
-       "client_telemetry_bind=" + gt, "--set", "client_command_bind=" + gc},
-      log_dir + "/gateway.log");
-  auto ctl = [&](const std::vector<std::string>& words, std::string* out) {
-    std::vector<std::string> a{
-        bin_dir + "/triton-ctl",           "--config", config_dir + "/ctl.pbtxt",      "--set",
-        "gateway_telemetry_connect=" + gt, "--set",    "gateway_command_connect=" + gc};
-    a.insert(a.end(), words.begin(), words.end());
-    out->clear();
-    return triton::run_capture(a, out, 60);
-  };
-
-  std::string out;
-  const double t0 = triton::monotonic_s();
-  bool up = false;
-  for (int i = 0; i < 30 && !up; ++i) {
-    up = ctl({"status"}, &out) == 0 && out.find("link tether: UP") != std::string::npos;
-  }
-  if (!up) {
-    std::cerr << "[demo] the gateway never reported the tether up; see " << log_dir << std::endl;
-    return 1;
-  }
-  std::printf("[demo] tether link up after %.1f s\n", triton::monotonic_s() - t0);
-
-  const std::vector<Step> steps = {
-      {{"status"}, 0, "phase IDLE"},    {{"start"}, 0, "ACCEPTED"},
-      {{"status"}, 0, "phase RUNNING"}, {{"start"}, 1, "TEMPORARILY_REJECTED"},
-      {{"abort"}, 0, "ACCEPTED"},       {{"status"}, 0, "phase ABORT"},
-  };
-  int failures = 0;
-  for (const auto& s : steps) {
-    std::string cmdline = "triton-ctl";
-    for (const auto& w : s.words)
-      cmdline += " " + w;
-    const int rc = ctl(s.words, &out);
-    std::cout << "\n$ " << cmdline << "   (exit " << rc << ")\n" << out;
-    if (rc != s.expect_exit || out.find(s.expect_text) == std::string::npos) {
-      std::cout << "[demo] UNEXPECTED: wanted exit " << s.expect_exit << " and '" << s.expect_text
-                << "'\n";
-      ++failures;
+  std::vector<std::string> vargs{opt.bin_dir + "/triton-vehicle",
+                                 "--config",
+                                 cfg_dir + "/vehicle.pbtxt",
+                                 "--set",
+                                 "telemetry_bind=" + vt,
+                                 "--set",
+                                 "command_bind=" + vc,
+                                 "--set",
+                                 "hardware_connect=" + s_hw,
+                                 "--set",
+                                 "actuator_connect=" + s_act,
+                                 "--set",
+                                 "clock.source=SIM",
+                                 "--set",
+                                 "clock.sim_connect=" + s_hw,
+                                 "--set",
+                                 "config_root=" + opt.root};
+  if (tank) {
+    // In the tank the operators put the vehicle at a known start (as in the paper).
+    const auto& p = scfg.initial_pose_w();
+    for (const auto& [k, v] :
+         std::vector<std::pair<std::string, double>>{{"x", p.x()}, {"y", p.y()}, {"z", p.z()}}) {
+      vargs.insert(vargs.end(), {"--set", "nav.init_" + k + "_m=" + std::to_string(v)});
     }
+    vargs.insert(vargs.end(), {"--set", "nav.init_mode=INIT_TANK"});
+  } else {
+    vargs.insert(vargs.end(), {"--set", "nav.init_mode=INIT_USBL"});
   }
-  const int v_rc = vehicle.stop();
-  const int g_rc = gateway.stop();
-  std::cout << "\n[demo] stopped: triton-vehicle exit " << v_rc << ", triton-gateway exit " << g_rc
-            << "\n";
-  const bool ok = failures == 0 && v_rc == 0 && g_rc == 0;
-  std::cout << "[demo] " << (ok ? "OK" : "FAILED") << ": " << steps.size() - failures << "/"
-            << steps.size() << " steps answered as expected\n";
+  auto vehicle = std::make_unique<Subprocess>(vargs, log_dir + "/vehicle.log");
+  auto gateway = std::make_unique<Subprocess>(
+      std::vector<std::string>{
+          opt.bin_dir + "/triton-gateway", "--config", cfg_dir + "/gateway.pbtxt", "--set",
+          "vehicle_telemetry_connect=" + vt, "--set", "vehicle_command_connect=" + vc, "--set",
+          "client_telemetry_bind=" + gt, "--set", "client_command_bind=" + gc},
+      log_dir + "/gateway.log");
+
+  zmq::context_t ctx(1);
+  msg::Subscriber tlm(ctx);
+  msg::Subscriber truth_sub(ctx);
+  std::optional<telemetry::MissionStatus> mission;
+  std::optional<telemetry::ControlStatus> control;
+  std::optional<telemetry::PanelEstimate> panel;
+  bool vehicle_heard = false;
+  tlm.on(msg::topics::kHeartbeat, [&](const telemetry::Heartbeat& h) {
+    if (h.process() == "triton-vehicle")
+      vehicle_heard = true;
+  });
+  std::deque<telemetry::ControlStatus> control_queue;
+  std::deque<telemetry::MissionStatus> mission_queue;
+  tlm.on(msg::topics::kMissionStatus,
+         [&](const telemetry::MissionStatus& m) { mission_queue.push_back(m); });
+  tlm.on(msg::topics::kControlStatus,
+         [&](const telemetry::ControlStatus& m) { control_queue.push_back(m); });
+  tlm.on(msg::topics::kPanelEstimate, [&](const telemetry::PanelEstimate& m) { panel = m; });
+  tlm.connect(gt);
+  std::deque<sim::GroundTruth> truths;  // the last few seconds
+  std::optional<sim::GroundTruth> truth;
+  truth_sub.on(sim::topics::kGroundTruth, [&](const sim::GroundTruth& g) {
+    truth = g;
+    truths.push_back(g);
+    while (truths.size() > 100)
+      truths.pop_front();
+  });
+  truth_sub.connect(s_truth);
+
+  auto fail_early = [&](const std::string& why) {
+    std::cerr << "[demo] " << why << "; see the logs in " << log_dir << std::endl;
+    return 1;
+  };
+  // 1. The vehicle is up and heard through the gateway before the simulator starts.
+  for (double t0 = monotonic_s(); !vehicle_heard && monotonic_s() - t0 < 20;) {
+    tlm.poll(std::chrono::milliseconds(50));
+    if (shutdown_requested())
+      return 1;
+  }
+  if (!vehicle_heard)
+    return fail_early("the vehicle's heartbeat never came through the gateway");
+  std::vector<std::string> sargs{opt.bin_dir + "/triton-sim",
+                                 "--scenario",
+                                 scenario_file,
+                                 "--root",
+                                 opt.root,
+                                 "--rate",
+                                 std::to_string(opt.rate),
+                                 "--seed",
+                                 std::to_string(seed),
+                                 "--set",
+                                 "step_s=0.1",
+                                 "--set",
+                                 "lockstep=true",
+                                 "--set",
+                                 "truth_rate_hz=10",
+                                 "--set",
+                                 "hw_bind=" + s_hw,
+                                 "--set",
+                                 "actuator_bind=" + s_act,
+                                 "--set",
+                                 "truth_bind=" + s_truth,
+                                 "--set",
+                                 "surface_bind=" + s_surf};
+  auto simulator = std::make_unique<Subprocess>(sargs, log_dir + "/sim.log");
+  std::printf("[demo] processes up after %.1f s: triton-vehicle, triton-gateway, triton-sim\n",
+              monotonic_s() - wall0);
+
+  // 2. The vehicle runs on the simulator's clock and the truth flows.
+  for (double t0 = monotonic_s();
+       !(truth && !mission_queue.empty() && mission_queue.back().header().stamp_s() > 0);) {
+    tlm.poll(std::chrono::milliseconds(20));
+    truth_sub.dispatch_pending();
+    if (monotonic_s() - t0 > 30 || shutdown_requested())
+      return fail_early("no simulated time from the vehicle or no ground truth after 30 s");
+  }
+
+  // 3. The operator starts the mission through the gateway.
+  msg::CommandClient client(ctx, gc, "demo-supervisor");
+  msg::CommandClient::Options copt;
+  copt.ack_timeout_s = 2;
+  copt.retries = 3;
+  auto command = [&](cmd::Command c, const std::string& what) {
+    const double t0 = monotonic_s();
+    const auto ack = client.request(c, copt);
+    if (!ack) {
+      std::printf("[demo] %s: no answer\n", what.c_str());
+      return false;
+    }
+    std::printf(
+        "[demo] %s: %s%s (%.1f ms)\n", what.c_str(), msg::result_name(ack->result()).c_str(),
+        ack->reason().empty() ? "" : (": " + ack->reason()).c_str(), 1e3 * (monotonic_s() - t0));
+    return ack->result() == cmd::RESULT_ACCEPTED || ack->result() == cmd::RESULT_DONE;
+  };
+  const double yaw_w_p =
+      std::atan2(iso(truth->t_w_p()).linear()(1, 0), iso(truth->t_w_p()).linear()(0, 0));
+  if (!tank) {
+    // The operator's heading prior for the panel from the deployment (about 3 deg error).
+    std::mt19937_64 rng(seed * 104729u + 7u);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    cmd::Command c = client.make(truth->header().stamp_s());
+    c.mutable_set_panel_heading_prior()->set_yaw_w_p_rad(wrap(yaw_w_p + 0.05 * n01(rng)));
+    c.mutable_set_panel_heading_prior()->set_sigma_rad(0.1);
+    if (!command(c, "panel heading prior"))
+      return fail_early("the heading prior was refused");
+  }
+  {
+    cmd::Command c = client.make(truth->header().stamp_s());
+    c.mutable_start();
+    if (!command(c, "start"))
+      return fail_early("start was refused");
+  }
+
+  // 4. Supervise until DONE, a finished abort, or the time limit.
+  std::vector<PhaseRecord> phases;
+  double t_start = -1;     // mission start, simulated s
+  std::string last_event;  // the vehicle's, for the failure reason
+  bool abort_sent = false;
+  bool declared = false, seated = false, predock_valid = false;
+  double docking_time_s = -1;
+  std::uint32_t collisions_at_dock = 0;
+  Vec4 predock_true = Vec4::Zero(), predock_est = Vec4::Zero();
+  std::string outcome;
+  double last_truth_wall = monotonic_s();
+  auto est_distance = [&]() -> std::string {
+    if (!panel || !panel->initialised())
+      return "unknown";
+    const auto& p = panel->p_p_b_m();
+    return fmt("%.2f m", std::hypot(p.x(), p.y(), p.z()));
+  };
+  auto true_distance = [&]() {
+    const Vec4 p = true_p(*truth);
+    return fmt("%.2f m", p.head<3>().norm());
+  };
+  auto nearest_truth = [&](double stamp) -> const sim::GroundTruth& {
+    const sim::GroundTruth* best = &truths.back();
+    for (const auto& g : truths) {
+      if (std::abs(g.header().stamp_s() - stamp) < std::abs(best->header().stamp_s() - stamp))
+        best = &g;
+    }
+    return *best;
+  };
+  while (outcome.empty()) {
+    tlm.poll(std::chrono::milliseconds(20));
+    if (truth_sub.dispatch_pending() > 0)
+      last_truth_wall = monotonic_s();
+    for (; !control_queue.empty(); control_queue.pop_front()) {
+      control = control_queue.front();
+      const double t = control->header().stamp_s();
+      if (control->docking_step() == "dock_near" && control->vehicle_p_size() == 4 &&
+          control->docking_waypoint_error_p_size() == 4 && !truths.empty()) {
+        Vec4 est_err, wp;
+        for (int k = 0; k < 4; ++k) {
+          est_err(k) = control->docking_waypoint_error_p(k);
+          wp(k) = control->vehicle_p(k) - est_err(k);  // the waypoint in P
+        }
+        predock_true = true_p(nearest_truth(t)) - wp;
+        predock_true(3) = wrap(predock_true(3));
+        predock_est = est_err;
+        predock_valid = true;
+      }
+      if (control->docking_step() == "docked" && !declared && t_start >= 0) {
+        declared = true;
+        docking_time_s = t - t_start;
+        collisions_at_dock = truths.empty() ? 0 : nearest_truth(t).collisions();
+        std::printf("[demo] t=%6.1f s  the vehicle declares itself docked after %.1f s\n",
+                    t - t_start, docking_time_s);
+      }
+    }
+    if (declared && truth && truth->docked())
+      seated = true;
+    for (; !mission_queue.empty(); mission_queue.pop_front()) {
+      mission = mission_queue.front();
+      const double t = mission->header().stamp_s();
+      if (mission->phase() != telemetry::PHASE_IDLE && t_start < 0)
+        t_start = t - mission->mission_time_s();
+      if (t_start < 0)
+        continue;
+      auto begin = [&](const std::string& name) {
+        if (!phases.empty() && phases.back().name == name)
+          return;
+        if (!phases.empty()) {
+          phases.back().end_s = t - t_start;
+          phases.back().result = name == "ABORT" ? "aborted" : "done";
+          std::printf("[demo] t=%6.1f s  end   %-16s estimated %s, true %s from the panel\n",
+                      t - t_start, phases.back().name.c_str(), est_distance().c_str(),
+                      true_distance().c_str());
+        }
+        phases.push_back({name, t - t_start, -1, ""});
+        std::printf("[demo] t=%6.1f s  begin %-16s estimated %s, true %s from the panel\n",
+                    t - t_start, name.c_str(), est_distance().c_str(), true_distance().c_str());
+        if (name == opt.abort_in && !abort_sent) {
+          abort_sent = true;
+          cmd::Command c = client.make(t);
+          c.mutable_abort();
+          command(c, "operator abort in " + name);
+        }
+      };
+      // Phase changes from the events, so that a phase begun and ended within one update
+      // (NAV_INIT and APPROACH in the tank, where the vehicle starts at the waypoint) shows.
+      for (const auto& e : mission->events()) {
+        std::printf("[demo]            event: %s\n", e.c_str());
+        const auto arrow = e.find(" -> "), colon = e.find(':');
+        telemetry::Phase to;
+        if (arrow != std::string::npos && colon != std::string::npos && colon > arrow &&
+            telemetry::Phase_Parse("PHASE_" + e.substr(arrow + 4, colon - arrow - 4), &to)) {
+          const std::string from = e.substr(0, arrow);
+          if (phases.empty() && from != "IDLE")
+            begin(from);
+          begin(phase_name(to));
+        }
+      }
+      begin(phase_name(mission->phase()));
+      last_event = mission->last_event();
+      if (mission->phase() == telemetry::PHASE_DONE)
+        outcome = "done";
+      if (mission->phase() == telemetry::PHASE_ABORT && control &&
+          (control->docking_step() == "aborted" || control->docking_step().empty() ||
+           control->docking_step() == "idle"))
+        outcome = "aborted";
+    }
+    const double t_sim = truth ? truth->header().stamp_s() - std::max(t_start, 0.0) : 0;
+    if (outcome.empty() && t_sim > opt.max_sim_s)
+      outcome = "timeout";
+    if (outcome.empty() && monotonic_s() - last_truth_wall > 30)
+      outcome = "simulator stalled (no ground truth for 30 s)";
+    if (outcome.empty() && (!simulator->running() || !vehicle->running() || !gateway->running()))
+      outcome = "a process died";
+    if (outcome.empty() && shutdown_requested())
+      outcome = "interrupted";
+  }
+  const double sim_time_s = truth->header().stamp_s();
+  if (!phases.empty() && phases.back().end_s < 0) {
+    phases.back().end_s = sim_time_s - t_start;
+    phases.back().result = outcome == "done" ? "done" : outcome == "aborted" ? "aborted" : outcome;
+    std::printf("[demo] t=%6.1f s  end   %-16s estimated %s, true %s from the panel (%s)\n",
+                phases.back().end_s, phases.back().name.c_str(), est_distance().c_str(),
+                true_distance().c_str(), outcome.c_str());
+  }
+
+  // 5. Peak memory, then stop everything.
+  struct Proc {
+    std::string name;
+    Subprocess* p;
+    long rss_kib = -1;
+    int rc = -1;
+  };
+  std::vector<Proc> procs{{"triton-sim", simulator.get()},
+                          {"triton-vehicle", vehicle.get()},
+                          {"triton-gateway", gateway.get()}};
+  for (auto& p : procs)
+    p.rss_kib = peak_rss_kib(p.p->pid());
+  for (auto& p : procs)
+    p.rc = p.p->stop();
+  const double wall_time_s = monotonic_s() - wall0;
+
+  const std::uint32_t collisions = truth->collisions();
+  std::string result;
+  if (abort_sent)
+    result = outcome != "aborted" ? "operator abort did not finish: " + outcome
+             : collisions > 0
+                 ? "collision during the abort"
+                 : "aborted by the operator in " + opt.abort_in + ", backed off and holding";
+  else if (outcome != "done")
+    result = outcome == "aborted" ? "aborted: " + last_event : outcome;
+  else if (!declared)
+    result = "finished without docking";
+  else if (!seated)
+    result = "false dock (the vehicle decided docked, the probes never seated)";
+  else if (collisions_at_dock > 0)
+    result = "collision before docking";
+  else
+    result = "success";
+
+  const bool ok = result == "success" || (abort_sent && result.rfind("aborted by", 0) == 0);
+  std::printf("\n[demo] %s: %s\n", ok ? "OK" : "FAILED", result.c_str());
+  if (declared)
+    std::printf("[demo] docking time %.1f s (paper: 115 s mean in the tank)\n", docking_time_s);
+  if (predock_valid) {
+    std::printf(
+        "[demo] pre-dock error at the 0.7 m waypoint, panel frame: true x %+.1f y %+.1f z %+.1f "
+        "cm yaw %+.2f deg; estimated x %+.1f y %+.1f z %+.1f cm yaw %+.2f deg\n",
+        100 * predock_true(0), 100 * predock_true(1), 100 * predock_true(2),
+        predock_true(3) * 180 / M_PI, 100 * predock_est(0), 100 * predock_est(1),
+        100 * predock_est(2), predock_est(3) * 180 / M_PI);
+  }
+  std::printf("[demo] %.1f s simulated in %.1f s wall (%.1fx)\n", sim_time_s, wall_time_s,
+              sim_time_s / std::max(wall_time_s, 1e-9));
+  for (const auto& p : procs)
+    std::printf("[demo] %-15s exit %d, peak RSS %.1f MiB\n", p.name.c_str(), p.rc,
+                p.rss_kib / 1024.0);
+
+  if (!opt.report.empty()) {
+    using json::number;
+    using json::quote;
+    std::ostringstream o;
+    o << "{\n  \"result\": " << quote(result) << ",\n  \"scenario\": " << quote(opt.scenario)
+      << ",\n  \"seed\": " << seed << ",\n  \"rate\": " << number(opt.rate)
+      << ",\n  \"operator_abort_in\": " << (abort_sent ? quote(opt.abort_in) : "null")
+      << ",\n  \"collisions\": " << collisions << ",\n  \"phases\": [";
+    for (std::size_t i = 0; i < phases.size(); ++i) {
+      o << (i ? "," : "") << "\n    {\"name\": " << quote(phases[i].name)
+        << ", \"start_s\": " << number(phases[i].start_s)
+        << ", \"end_s\": " << number(phases[i].end_s) << ", \"result\": " << quote(phases[i].result)
+        << "}";
+    }
+    o << "\n  ],\n  \"docking\": {\"docked\": " << (declared ? "true" : "false")
+      << ", \"seated\": " << (seated ? "true" : "false")
+      << ", \"time_s\": " << (declared ? number(docking_time_s) : "null");
+    if (predock_valid) {
+      o << ",\n    \"pre_dock_error_true_m\": " << xyz_json(predock_true)
+        << ", \"pre_dock_yaw_error_true_rad\": " << number(predock_true(3))
+        << ",\n    \"pre_dock_error_estimated_m\": " << xyz_json(predock_est)
+        << ", \"pre_dock_yaw_error_estimated_rad\": " << number(predock_est(3));
+    } else {
+      o << ", \"pre_dock_error_true_m\": null, \"pre_dock_yaw_error_true_rad\": null"
+        << ", \"pre_dock_error_estimated_m\": null, \"pre_dock_yaw_error_estimated_rad\": null";
+    }
+    o << "},\n  \"sim_time_s\": " << number(sim_time_s)
+      << ",\n  \"wall_time_s\": " << number(wall_time_s) << ",\n  \"processes\": [";
+    for (std::size_t i = 0; i < procs.size(); ++i) {
+      o << (i ? ", " : "") << "{\"name\": " << quote(procs[i].name) << ", \"exit\": " << procs[i].rc
+        << ", \"peak_rss_kib\": " << procs[i].rss_kib << "}";
+    }
+    o << "],\n  \"log_dir\": " << quote(log_dir) << "\n}\n";
+    std::ofstream f(opt.report);
+    f << o.str();
+    if (!f) {
+      std::cerr << "triton-demo: cannot write the report " << opt.report << std::endl;
+      return 1;
+    }
+    std::cout << "[demo] report written to " << opt.report << std::endl;
+  }
   return ok ? 0 : 1;
 }

@@ -1,16 +1,26 @@
-// triton-vehicle: the onboard node. Publishes heartbeat and mission status on
-// the tether telemetry socket, answers commands with acks.
+// triton-vehicle: the onboard node. Runs the autonomy pipeline (triton::autonomy::Autonomy:
+// EKF, panel detector, docking manoeuvre, cascade control, mission phases) on the hardware
+// interface: sensors in (hw.*), thruster set-points out; telemetry and camera frames on the
+// tether PUB, commands on the tether ROUTER, each answered with the pipeline's ack.
+//
+// Clock: WALL on real hardware (updates paced by control_rate_hz), or SIM under triton-sim,
+// whose hw.clock is read on the same socket as the sensors so a tick is handled after the
+// sensor data of its step. On every tick the current set-points are sent stamped with the
+// tick's time, so the simulator's lock-step mode works at any step size.
 #include <unistd.h>
 
 #include <cstdio>
 #include <iostream>
+#include <map>
+#include <opencv2/imgcodecs.hpp>
 
+#include "triton/autonomy/autonomy.hpp"
 #include "triton/config/vehicle.pb.h"
-#include "triton/mission/executive.hpp"
 #include "triton/msg/command.hpp"
 #include "triton/msg/loop.hpp"
 #include "triton/msg/pubsub.hpp"
 #include "triton/node.hpp"
+#include "triton/phase.hpp"
 #include "triton/shutdown.hpp"
 #include "triton/version.hpp"
 
@@ -21,74 +31,232 @@ constexpr const char* kUsage = R"(usage: triton-vehicle [--config FILE] [--set F
 The onboard autonomy node. Config schema: proto/triton/config/vehicle.proto
 (triton.config.VehicleConfig); --set overrides a field, e.g.
   --set telemetry_bind=tcp://127.0.0.1:5600 --set heartbeat.period_s=0.2
+  --set clock.source=SIM --set clock.sim_connect=tcp://127.0.0.1:5500
+  --set nav.init_mode=INIT_TANK --set nav.init_x_m=-4
 )";
+
+// The pipeline's configuration: the files under config_root, then the node's overrides.
+triton::autonomy::AutonomyConfig autonomy_config(const triton::config::VehicleConfig& cfg) {
+  triton::autonomy::AutonomyConfig a;
+  const std::string root = cfg.config_root().empty() ? TRITON_SOURCE_DIR : cfg.config_root();
+  try {
+    a = triton::autonomy::load_config(root);
+  } catch (const std::exception& e) {
+    // A missing or bad calibration, template or tuning file is a configuration problem:
+    // exit 2 before any socket is bound.
+    throw triton::config::ConfigError("onboard config under field 'config_root' ('" + root +
+                                      "'): " + e.what());
+  }
+  a.nav.MergeFrom(cfg.nav());
+  a.docking.MergeFrom(cfg.docking());
+  a.executive.command_memory = cfg.command_memory();
+  a.executive.responder = cfg.name();
+  a.detect_period_s = cfg.detect_period_s();
+  a.nav_init_timeout_s = cfg.nav_init_timeout_s();
+  a.docked_hold_s = cfg.docked_hold_s();
+  return a;
+}
+
+// Sensor messages that arrived since the last update.
+void subscribe_inputs(triton::msg::Subscriber& hw, triton::autonomy::Inputs* in) {
+  namespace t = triton::msg::topics;
+  hw.on(t::kAhrs, [in](const triton::hw::AhrsAttitude& m) { in->ahrs.push_back(m); });
+  hw.on(t::kDvl, [in](const triton::hw::DvlVelocity& m) { in->dvl.push_back(m); });
+  hw.on(t::kDepth, [in](const triton::hw::Depth& m) { in->depth.push_back(m); });
+  hw.on(t::kUsbl, [in](const triton::hw::UsblFix& m) { in->usbl.push_back(m); });
+}
 
 int run(const triton::NodeArgs& args) {
   using namespace triton;
   config::VehicleConfig cfg;
   load_node_config(args, &cfg);
   reject_unexpected_args(args);
+  const bool sim_clock = cfg.clock().source() == config::ClockConfig::SIM;
+  if (sim_clock && cfg.clock().sim_connect() != cfg.hardware_connect()) {
+    throw config::ConfigError(
+        "field 'clock.sim_connect': value '" + cfg.clock().sim_connect() +
+        "' differs from hardware_connect '" + cfg.hardware_connect() +
+        "': the vehicle reads hw.clock on the hardware socket, after the sensor data of the "
+        "same step");
+  }
+  autonomy::Autonomy pipeline(autonomy_config(cfg));
 
   install_shutdown_handlers();
   zmq::context_t ctx(1);
-  NodeClock node_clock(cfg.clock(), ctx);
-  const Clock& clock = node_clock.clock();
+  WallClock wall;
+  SteppedClock stepped;
+  const Clock& clock = sim_clock ? static_cast<const Clock&>(stepped) : wall;
+  unsigned long ticks = 0;
   const double started_wall = monotonic_s();
 
   msg::Publisher tlm(ctx, cfg.telemetry_bind());
   tlm.set_source("triton-vehicle");
+  msg::Publisher act(ctx, cfg.actuator_connect(), msg::Mode::kConnect);
+  act.set_source("triton-vehicle");
   msg::CommandServer commands(ctx, cfg.command_bind());
-  mission::Executive exec({cfg.command_memory(), cfg.name()});
+  msg::Subscriber hw(ctx);
 
   std::cerr << "triton-vehicle: telemetry on " << tlm.endpoint() << ", commands on "
-            << commands.endpoint() << ", clock "
-            << (node_clock.simulated() ? "SIM (" + cfg.clock().sim_connect() + ")" : "WALL")
-            << std::endl;
+            << commands.endpoint() << ", hardware " << cfg.hardware_connect() << " -> "
+            << cfg.actuator_connect() << ", clock " << (sim_clock ? "SIM" : "WALL") << ", control "
+            << cfg.control_rate_hz() << " Hz" << std::endl;
 
-  auto handle_commands = [&] {
-    while (auto req = commands.receive()) {
-      const double now = clock.now_s();
-      cmd::Ack ack = exec.handle(req->command, now);
-      commands.reply(req->identity, ack);
+  autonomy::Inputs pending;
+  subscribe_inputs(hw, &pending);
+  // Frames: the front camera feeds the detector; every camera is forwarded as JPEG.
+  std::map<int, double> last_forward_s;
+  hw.on(msg::topics::kCameraImage, [&](const hw::CameraImage& m) {
+    const double stamp = m.header().stamp_s();
+    auto [it, fresh] = last_forward_s.try_emplace(m.camera_id(), -1e18);
+    (void)fresh;
+    if (cfg.camera_forward_hz() > 0 && stamp - it->second >= 1.0 / cfg.camera_forward_hz() - 1e-6 &&
+        m.encoding() == hw::ENCODING_BGR8 && m.width_px() > 0 && m.height_px() > 0 &&
+        m.data().size() >= std::size_t{m.step_bytes()} * m.height_px()) {
+      it->second = stamp;
+      const cv::Mat bgr(static_cast<int>(m.height_px()), static_cast<int>(m.width_px()), CV_8UC3,
+                        const_cast<char*>(m.data().data()), m.step_bytes());
+      telemetry::CameraFrame f;
+      std::vector<uchar> jpeg;
+      if (cv::imencode(".jpg", bgr, jpeg,
+                       {cv::IMWRITE_JPEG_QUALITY, static_cast<int>(cfg.camera_jpeg_quality())})) {
+        *f.mutable_header() =
+            tlm.header(msg::topics::kCameraFrame.name, stamp, m.header().frame_id());
+        f.set_camera_id(m.camera_id());
+        f.set_width_px(m.width_px());
+        f.set_height_px(m.height_px());
+        f.set_jpeg(jpeg.data(), jpeg.size());
+        tlm.publish(msg::topics::kCameraFrame, f);
+      }
+    }
+    if (m.camera_id() == common::CAMERA_FRONT)
+      pending.images.push_back(m);
+  });
+  hw.connect(cfg.hardware_connect());
+
+  hw::ThrusterSetpoints setpoints;  // the last computed; zero thrust until the first update
+  double next_status_s = -1e18, next_nav_s = -1e18, next_control_s = -1e18;
+  unsigned long updates = 0;
+
+  // Periodic schedules that keep their phase (no drift from the update grid); after a gap
+  // they restart from now.
+  auto due = [](double* next_s, double now, double period_s) {
+    if (now < *next_s - 1e-6)
+      return false;
+    *next_s = *next_s < now - period_s ? now + period_s : *next_s + period_s;
+    return true;
+  };
+  auto send_setpoints = [&](double now) {
+    *setpoints.mutable_header() = act.header(msg::topics::kThrusters.name, now);
+    act.publish(msg::topics::kThrusters, setpoints);
+  };
+  // One autonomy update on what arrived, with the commands received (acks to their senders).
+  auto update = [&](double now, const std::vector<msg::CommandServer::Request>& reqs) {
+    for (const auto& r : reqs)
+      pending.commands.push_back(r.command);
+    autonomy::Outputs o = pipeline.update(pending, now);
+    pending = autonomy::Inputs();
+    ++updates;
+    for (std::size_t i = 0; i < reqs.size() && i < o.acks.size(); ++i) {
+      commands.reply(reqs[i].identity, o.acks[i]);
+      const cmd::Ack& ack = o.acks[i];
       // One write per line: stderr is unbuffered and this is the command path.
-      const std::string line = "triton-vehicle: " + msg::action_name(req->command) + " from " +
-                               req->command.issuer() + " -> " + msg::result_name(ack.result()) +
+      const std::string line = "triton-vehicle: " + msg::action_name(reqs[i].command) + " from " +
+                               reqs[i].command.issuer() + " -> " + msg::result_name(ack.result()) +
                                (ack.duplicate() ? " (duplicate, not executed again)" : "") +
                                (ack.reason().empty() ? "" : ": " + ack.reason()) + "\n";
       std::fwrite(line.data(), 1, line.size(), stderr);
     }
+    for (const auto& e : o.events) {
+      const std::string line = "triton-vehicle: t=" + std::to_string(now) + " s: " + e + "\n";
+      std::fwrite(line.data(), 1, line.size(), stderr);
+    }
+    setpoints = std::move(o.thrusters);
+    for (auto& d : o.detections) {
+      *d.mutable_header() = tlm.header(msg::topics::kDetection.name, now);
+      tlm.publish(msg::topics::kDetection, d);
+    }
+    // A phase change or an event goes out at once; otherwise at status_rate_hz.
+    if (due(&next_status_s, now, 1.0 / cfg.status_rate_hz()) || !o.events.empty()) {
+      for (const auto& e : o.events)
+        o.mission.add_events(e);
+      *o.mission.mutable_header() = tlm.header(msg::topics::kMissionStatus.name, now);
+      tlm.publish(msg::topics::kMissionStatus, o.mission);
+    }
+    if (due(&next_nav_s, now, 1.0 / cfg.nav_rate_hz())) {
+      *o.nav.mutable_header() = tlm.header(msg::topics::kNavState.name, now, "W");
+      tlm.publish(msg::topics::kNavState, o.nav);
+      *o.panel.mutable_header() = tlm.header(msg::topics::kPanelEstimate.name, now, "W");
+      tlm.publish(msg::topics::kPanelEstimate, o.panel);
+      *o.nav_health.mutable_header() = tlm.header(msg::topics::kNavHealth.name, now);
+      tlm.publish(msg::topics::kNavHealth, o.nav_health);
+      if (o.docking.step != docking::Step::kIdle) {
+        o.control.set_docking_step(docking::to_string(o.docking.step));
+        for (int k = 0; k < 4; ++k)
+          o.control.add_docking_waypoint_error_p(o.docking.waypoint_error_p(k));
+      }
+      if (o.panel.initialised()) {
+        for (int k = 0; k < 4; ++k)
+          o.control.add_vehicle_p(o.docking.vehicle_p(k));
+      }
+      *o.control.mutable_header() = tlm.header(msg::topics::kControlStatus.name, now);
+      tlm.publish(msg::topics::kControlStatus, o.control);
+    }
   };
-  auto publish_status = [&](double now) {
-    if (!node_clock.running())
-      return;
-    telemetry::MissionStatus s = exec.update(now);
-    *s.mutable_header() = tlm.header(msg::topics::kMissionStatus.name, now);
-    tlm.publish(msg::topics::kMissionStatus, s);
+  auto control_tick = [&](double now) {
+    if (due(&next_control_s, now, 1.0 / cfg.control_rate_hz()))
+      update(now, {});
+  };
+  if (sim_clock) {
+    hw.on(msg::topics::kClock, [&](const hw::SimClock& c) {
+      if (!stepped.set(c.sim_time_s()))
+        return;
+      ++ticks;
+      const double now = stepped.now_s();
+      control_tick(now);
+      send_setpoints(now);
+    });
+  }
+
+  auto handle_commands = [&] {
+    std::vector<msg::CommandServer::Request> reqs;
+    while (auto req = commands.receive())
+      reqs.push_back(std::move(*req));
+    if (!reqs.empty())
+      update(clock.now_s(), reqs);  // answered now, not at the next tick
   };
   auto heartbeat = [&](double now, telemetry::Heartbeat::State state) {
     auto hb = make_heartbeat(tlm, "triton-vehicle", state, cfg.heartbeat().period_s(),
                              monotonic_s() - started_wall, now);
-    if (!node_clock.running())
-      hb.set_detail("waiting for the simulator clock");
+    if (sim_clock && ticks == 0)
+      hb.set_detail("waiting for the simulator clock on " + cfg.hardware_connect());
+    else
+      hb.set_detail("phase " + phase_name(pipeline.phase()) + ", " + std::to_string(updates) +
+                    " updates, " + std::to_string(hw.malformed()) + " malformed hw messages");
     tlm.publish(msg::topics::kHeartbeat, hb);
   };
 
   msg::Loop loop(clock);
-  node_clock.attach(loop);
+  loop.add(hw.socket(), [&] { hw.dispatch_pending(); });
   loop.add(commands.socket(), handle_commands);
-  loop.every(1.0 / cfg.status_rate_hz(), publish_status);
+  if (!sim_clock) {
+    loop.every(1.0 / cfg.control_rate_hz(), [&](double now) {
+      update(now, {});
+      send_setpoints(now);
+    });
+  }
   loop.every_wall(cfg.heartbeat().period_s(), [&](double now) {
-    heartbeat(now, node_clock.running() ? telemetry::Heartbeat::STATE_OK
-                                        : telemetry::Heartbeat::STATE_STARTING);
+    heartbeat(now, sim_clock && ticks == 0 ? telemetry::Heartbeat::STATE_STARTING
+                                           : telemetry::Heartbeat::STATE_OK);
   });
   loop.run();
 
   // Clean shutdown: answer every command already received, say goodbye, and
   // let ZeroMQ flush (linger) what was queued.
   handle_commands();
-  publish_status(clock.now_s());
   heartbeat(clock.now_s(), telemetry::Heartbeat::STATE_STOPPING);
-  std::cerr << "triton-vehicle: stopping on signal " << shutdown_signal() << std::endl;
+  std::cerr << "triton-vehicle: stopping on signal " << shutdown_signal()
+            << " at t = " << clock.now_s() << " s in phase " << phase_name(pipeline.phase()) << ", "
+            << updates << " updates" << std::endl;
   return 0;
 }
 

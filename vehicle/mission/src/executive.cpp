@@ -143,9 +143,8 @@ cmd::Ack Executive::execute(const cmd::Command& c, double t_s) {
     case cmd::Command::kRequestControl:
     case cmd::Command::kReleaseControl:
       // Command authority is held at the surface gateway, which answers these itself.
-      return reject(cmd::RESULT_DENIED,
-                    "denied: " + msg::action_name(c) +
-                        " is answered by the gateway, not the vehicle");
+      return reject(cmd::RESULT_DENIED, "denied: " + msg::action_name(c) +
+                                            " is answered by the gateway, not the vehicle");
     case cmd::Command::ACTION_NOT_SET:
       break;
   }

@@ -1,0 +1,78 @@
+#!/usr/bin/env python3
+"""Runs triton-demo (the real triton-sim, triton-vehicle and triton-gateway processes) and
+checks its JSON report: the result, the phases in order with consistent times, the docking
+figures against the paper's tolerances, the process exits and memory.
+
+  check_demo.py --bin-dir DIR --root DIR [--scenario tank] [--abort-in PHASE]
+"""
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+
+ap = argparse.ArgumentParser()
+ap.add_argument("--bin-dir", required=True)
+ap.add_argument("--root", required=True)
+ap.add_argument("--scenario", default="tank")
+ap.add_argument("--abort-in", default="")
+args = ap.parse_args()
+
+failures = []
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what)
+    if not cond:
+        failures.append(what)
+
+
+report_path = os.path.join(tempfile.mkdtemp(prefix="triton-demo-check-"), "report.json")
+argv = [os.path.join(args.bin_dir, "triton-demo"), "--bin-dir", args.bin_dir, "--root", args.root,
+        "--scenario", args.scenario, "--rate", "0", "--headless", "--report", report_path]
+if args.abort_in:
+    argv += ["--abort-in", args.abort_in]
+run = subprocess.run(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                     timeout=600)
+print(run.stdout)
+check(run.returncode == 0, f"triton-demo exit 0 (got {run.returncode})")
+with open(report_path) as f:
+    r = json.load(f)
+
+names = [p["name"] for p in r["phases"]]
+check(names[0] == "NAV_INIT", f"the mission begins in NAV_INIT: {names}")
+for a, b in zip(r["phases"], r["phases"][1:]):
+    check(a["end_s"] == b["start_s"], f"{a['name']} ends when {b['name']} begins")
+for p in r["phases"]:
+    check(0 <= p["start_s"] <= p["end_s"] <= r["sim_time_s"], f"{p['name']} times in order")
+check(r["collisions"] == 0, "no collision")
+check(r["wall_time_s"] > 0 and r["sim_time_s"] > 0, "sim and wall time reported")
+for p in r["processes"]:
+    check(p["exit"] == 0, f"{p['name']} stopped cleanly")
+    check(0 < p["peak_rss_kib"] < 1024 * 1024, f"{p['name']} peak RSS {p['peak_rss_kib']} KiB")
+
+if args.abort_in:
+    check(r["operator_abort_in"] == args.abort_in, "the operator aborted")
+    check(r["result"].startswith("aborted by the operator in " + args.abort_in), r["result"])
+    check(names[-1] == "ABORT" and args.abort_in in names, f"{args.abort_in} then ABORT: {names}")
+    check(not r["docking"]["docked"], "not docked after an abort before the push")
+else:
+    check(r["result"] == "success", f"result success (got {r['result']!r})")
+    order = ["NAV_INIT", "CENTER", "DOCK_APPROACH", "DOCK_PUSH", "UNDOCK", "DONE"]
+    seen = [n for n in names if n in order]
+    check(seen == order, f"phases {names} follow {order}")
+    d = r["docking"]
+    check(d["docked"] and d["seated"], "docked and the probes seated")
+    check(0 < d["time_s"] < 300, f"docking time {d['time_s']} s")
+    e, y = d["pre_dock_error_true_m"], d["pre_dock_yaw_error_true_rad"]
+    # The paper's sigmas are 2.07 / 3.76 / 1.9 cm and 0.76 deg; one trial stays within 3 sigma.
+    check(abs(e["x"]) < 0.062 and abs(e["y"]) < 0.113 and abs(e["z"]) < 0.057,
+          f"true pre-dock error {e} within the paper's 3 sigma")
+    check(abs(y) < math.radians(2.3), f"true pre-dock yaw error {math.degrees(y):.2f} deg")
+    est = d["pre_dock_error_estimated_m"]
+    check(all(abs(est[k]) < 0.2 for k in "xyz"), f"estimated pre-dock error {est} is small")
+
+print(f"{len(failures)} failed" if failures else "all checks passed")
+sys.exit(1 if failures else 0)
