@@ -1,8 +1,8 @@
 # The surface gateway: relay components (no I/O) and the node shell.
 add_subdirectory(acoustic)
-add_library(triton_gateway STATIC src/command_relay.cpp src/authority.cpp)
+add_library(triton_gateway STATIC src/command_relay.cpp src/authority.cpp src/acoustic_link.cpp)
 target_include_directories(triton_gateway PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(triton_gateway PUBLIC triton_shared)
+target_link_libraries(triton_gateway PUBLIC triton_shared triton_acoustic)
 triton_strict(triton_gateway)
 # The gateway's MCAP recording (writes a file: node side).
 add_library(triton_gateway_record STATIC src/recorder.cpp)

@@ -11,6 +11,7 @@ add_library(triton_shared STATIC
   src/process.cpp
   src/pubsub.cpp
   src/shutdown.cpp
+  src/tcp.cpp
 )
 target_include_directories(triton_shared PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(triton_shared PUBLIC triton_proto PkgConfig::ZMQ Threads::Threads)

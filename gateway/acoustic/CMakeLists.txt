@@ -10,6 +10,7 @@ add_library(triton_acoustic STATIC
   src/usbl.cpp
   src/link.cpp
   src/modem.cpp
+  src/at_driver.cpp
 )
 target_include_directories(triton_acoustic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(triton_acoustic PUBLIC triton_proto triton_shared PRIVATE OpenSSL::Crypto)
@@ -30,3 +31,8 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   target_link_libraries(fuzz-acoustic PRIVATE triton_acoustic)
   triton_strict(fuzz-acoustic)
 endif()
+
+# triton-modem-emu: the emulator as a process, one TCP AT end per modem.
+add_executable(triton-modem-emu apps/triton_modem_emu.cpp)
+target_link_libraries(triton-modem-emu PRIVATE triton_acoustic triton_shared)
+triton_strict(triton-modem-emu)

@@ -1,0 +1,96 @@
+// The gateway's end of the acoustic link (a component: no I/O, time passed in).
+// Commands from surface clients (when the tether is down) are renumbered with
+// the gateway's own acoustic sequence (clients' sequences collide: every
+// triton-ctl run starts at 1), signed with a fresh counter on every
+// transmission, queued by priority (abort first) and retried until their
+// application ack or their TTL; acks come back with the client's command id
+// restored; status frames are decoded for the console; USBL fixes are queued
+// for the vehicle. The counter and the sequence are the state a restart must
+// keep (state()/the constructor), so the vehicle neither takes the restarted
+// gateway's frames for replays nor its new commands for duplicates.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "triton/acoustic/auth.hpp"
+#include "triton/acoustic/codec.hpp"
+#include "triton/acoustic/link.hpp"
+#include "triton/config/acoustic.pb.h"
+
+namespace triton::gateway {
+
+// The issuer every acoustic command carries (the client's name stays at the gateway).
+inline constexpr const char* kAcousticIssuer = "gateway";
+
+struct AcousticState {
+  std::uint32_t next_counter = 1;   // next authentication counter
+  std::uint32_t next_sequence = 1;  // next acoustic command sequence
+};
+
+class SurfaceAcousticLink {
+ public:
+  SurfaceAcousticLink(const config::AcousticConfig& cfg, acoustic::Bytes key, AcousticState state);
+
+  struct Ack {
+    std::string client;  // routing id of the client that sent the command
+    cmd::Ack ack;        // with the client's command id, sequence, issuer and round trip
+  };
+  struct Output {
+    std::vector<Ack> acks;
+    std::vector<acoustic::VehicleStatus> status;
+  };
+
+  // Send a command over the link. False (and why) if it cannot be carried.
+  bool submit(const std::string& client, const cmd::Command& c, double now_s, std::string* why);
+  bool submit_usbl(const hw::UsblFix& f, double now_s);
+  // A frame the surface modem received.
+  void on_frame(const acoustic::Bytes& frame, double now_s, Output* out);
+  // The next frame for the modem (call when it is free); runs retries and TTLs
+  // (a command given up gets a FAILED ack in out).
+  std::optional<acoustic::Bytes> next_frame(double now_s, Output* out);
+
+  AcousticState state() const;
+  std::size_t queued() const { return queue_.size(); }
+  std::size_t pending() const { return retry_.pending(); }
+  double last_heard_s() const { return last_heard_s_; }
+  double last_round_trip_s() const { return last_round_trip_s_; }
+  std::uint64_t delivered() const { return delivered_; }
+  std::uint64_t failed() const { return failed_; }
+  std::uint64_t bad_frames() const { return bad_frames_; }
+  std::uint64_t transmissions() const { return retry_.transmissions(); }
+
+ private:
+  struct Pending {
+    std::string client;
+    cmd::Command original;  // as the client sent it
+    cmd::Command wire;      // issuer kAcousticIssuer, acoustic sequence
+    double first_s = 0;
+    double forget_s = 0;  // drop the entry after this (late DONE/FAILED acks map until then)
+    bool final = false;
+    cmd::Result last_result = cmd::RESULT_UNSPECIFIED;  // last result passed on to the client
+  };
+
+  config::AcousticConfig cfg_;
+  acoustic::IssuerTable issuers_;
+  acoustic::CommandSigner signer_;
+  acoustic::LinkQueue queue_;
+  acoustic::CommandRetry retry_;
+  std::uint32_t next_sequence_;
+  std::map<std::uint32_t, Pending> pending_;  // by acoustic sequence mod 4096
+  double last_heard_s_ = 0;
+  double last_round_trip_s_ = 0;
+  std::uint64_t delivered_ = 0;
+  std::uint64_t failed_ = 0;
+  std::uint64_t bad_frames_ = 0;
+};
+
+// The state file: "counter sequence\n". load: nullopt if missing/unreadable;
+// save writes a temporary file and renames it (atomic).
+std::optional<AcousticState> load_acoustic_state(const std::string& path);
+bool save_acoustic_state(const std::string& path, const AcousticState& s);
+
+}  // namespace triton::gateway

@@ -1,0 +1,163 @@
+#include "triton/gateway/acoustic_link.hpp"
+
+#include <cstdio>
+#include <fstream>
+
+namespace triton::gateway {
+
+SurfaceAcousticLink::SurfaceAcousticLink(const config::AcousticConfig& cfg, acoustic::Bytes key,
+                                         AcousticState state)
+    : cfg_(cfg),
+      issuers_{kAcousticIssuer},
+      signer_(std::move(key), issuers_, state.next_counter),
+      queue_(cfg.link()),
+      retry_(cfg.link()),
+      next_sequence_(state.next_sequence) {}
+
+AcousticState SurfaceAcousticLink::state() const {
+  return {signer_.next_counter(), next_sequence_};
+}
+
+bool SurfaceAcousticLink::submit(const std::string& client, const cmd::Command& c, double now_s,
+                                 std::string* why) {
+  const std::uint32_t seq = next_sequence_ % 4096;
+  if (pending_.count(seq) != 0 && !pending_.at(seq).final) {
+    *why = "acoustic link: 4096 commands in flight";
+    return false;
+  }
+  Pending p;
+  p.client = client;
+  p.original = c;
+  p.wire = c;
+  p.wire.set_issuer(kAcousticIssuer);
+  p.wire.set_sequence(seq);
+  p.wire.set_issued_s(now_s);  // the gateway clock: the vehicle checks its age against it
+  p.first_s = now_s;
+  p.forget_s = now_s + 2 * cfg_.link().command_ttl_s();
+  // Check it can be encoded before taking it (e.g. a parameter out of range).
+  acoustic::Bytes probe;
+  acoustic::CommandSigner probe_signer(acoustic::Bytes(16, 0), issuers_);
+  const auto st = probe_signer.sign(p.wire, &probe);
+  if (st != acoustic::CodecStatus::kOk) {
+    *why = std::string("cannot be sent over the acoustic link: ") + acoustic::to_string(st);
+    return false;
+  }
+  ++next_sequence_;
+  retry_.submit(seq, now_s);
+  pending_[seq] = std::move(p);
+  return true;
+}
+
+bool SurfaceAcousticLink::submit_usbl(const hw::UsblFix& f, double now_s) {
+  acoustic::Bytes out;
+  if (acoustic::encode_usbl_fix(f, &out) != acoustic::CodecStatus::kOk)
+    return false;
+  return queue_.push(acoustic::Priority::kUsbl, std::move(out), now_s);
+}
+
+void SurfaceAcousticLink::on_frame(const acoustic::Bytes& frame, double now_s, Output* out) {
+  switch (static_cast<acoustic::FrameType>(acoustic::frame_type(frame))) {
+    case acoustic::FrameType::kStatus: {
+      acoustic::VehicleStatus s;
+      if (acoustic::decode_status(frame, now_s, &s) != acoustic::CodecStatus::kOk) {
+        ++bad_frames_;
+        return;
+      }
+      last_heard_s_ = now_s;
+      out->status.push_back(std::move(s));
+      return;
+    }
+    case acoustic::FrameType::kAck: {
+      cmd::Ack a;
+      if (acoustic::decode_ack(frame, issuers_, now_s, &a) != acoustic::CodecStatus::kOk) {
+        ++bad_frames_;
+        return;
+      }
+      last_heard_s_ = now_s;
+      auto it = pending_.find(a.sequence() % 4096);
+      if (it == pending_.end())
+        return;  // an ack of a command this gateway no longer knows
+      Pending& p = it->second;
+      if (auto rt = retry_.on_ack(it->first, now_s)) {
+        last_round_trip_s_ = *rt;
+        ++delivered_;
+      } else if (p.final && a.result() == p.last_result) {
+        return;  // another copy (a resend's answer, a modem-level duplicate): already passed on
+      }
+      p.final = true;
+      p.last_result = a.result();
+      Ack r;
+      r.client = p.client;
+      r.ack = a;
+      r.ack.set_command_id(p.original.command_id());
+      r.ack.set_sequence(p.original.sequence());
+      r.ack.set_issuer(p.original.issuer());
+      r.ack.set_round_trip_s(now_s - p.first_s);
+      out->acks.push_back(std::move(r));
+      return;
+    }
+    default:
+      ++bad_frames_;
+      return;
+  }
+}
+
+std::optional<acoustic::Bytes> SurfaceAcousticLink::next_frame(double now_s, Output* out) {
+  const auto due = retry_.update(now_s);
+  for (const auto seq : due.failed) {
+    auto it = pending_.find(seq);
+    if (it == pending_.end())
+      continue;
+    ++failed_;
+    it->second.final = true;
+    Ack r;
+    r.client = it->second.client;
+    r.ack.set_command_id(it->second.original.command_id());
+    r.ack.set_sequence(it->second.original.sequence());
+    r.ack.set_issuer(it->second.original.issuer());
+    r.ack.set_result(cmd::RESULT_FAILED);
+    r.ack.set_reason("no acoustic ack within the command TTL");
+    r.ack.mutable_header()->set_stamp_s(now_s);
+    out->acks.push_back(std::move(r));
+  }
+  for (const auto seq : due.send) {
+    auto it = pending_.find(seq);
+    if (it == pending_.end())
+      continue;
+    acoustic::Bytes frame;
+    if (signer_.sign(it->second.wire, &frame) != acoustic::CodecStatus::kOk)
+      continue;
+    const bool abort = it->second.wire.action_case() == cmd::Command::kAbort;
+    // One retry interval in the queue at most: the next resend replaces it.
+    queue_.push(abort ? acoustic::Priority::kAbort : acoustic::Priority::kCommand, std::move(frame),
+                now_s, cfg_.link().retry_interval_s());
+  }
+  for (auto it = pending_.begin(); it != pending_.end();) {
+    it = it->second.final && now_s > it->second.forget_s ? pending_.erase(it) : std::next(it);
+  }
+  auto f = queue_.pop(now_s);
+  if (!f)
+    return std::nullopt;
+  return std::move(f->bytes);
+}
+
+std::optional<AcousticState> load_acoustic_state(const std::string& path) {
+  std::ifstream in(path);
+  AcousticState s;
+  if (!(in >> s.next_counter >> s.next_sequence))
+    return std::nullopt;
+  return s;
+}
+
+bool save_acoustic_state(const std::string& path, const AcousticState& s) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << s.next_counter << " " << s.next_sequence << "\n";
+    if (!out.flush())
+      return false;
+  }
+  return std::rename(tmp.c_str(), path.c_str()) == 0;
+}
+
+}  // namespace triton::gateway

@@ -1,0 +1,301 @@
+// The two ends of the acoustic link as components, through the modem emulator
+// in simulated time: gateway::SurfaceAcousticLink (surface) and
+// link::AcousticEndpoint (vehicle). Commands delivered exactly once within TTL
+// at 30 % frame loss; status and USBL fixes cross; a replayed frame is
+// rejected; a gateway restarted with its saved state is neither a replayer nor
+// a duplicate; the link-loss failsafe table.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <map>
+
+#include "triton/acoustic/modem.hpp"
+#include "triton/config.hpp"
+#include "triton/gateway/acoustic_link.hpp"
+#include "triton/link/acoustic_endpoint.hpp"
+#include "triton/link/failsafe.hpp"
+
+using namespace triton;
+using acoustic::Bytes;
+using acoustic::ModemNode;
+
+namespace {
+
+config::AcousticConfig link_config(double loss) {
+  auto c = triton::config::parse<config::AcousticConfig>(
+      "emulator { bit_rate_bps: 1000 base_loss: 0 loss_per_km: 0 modem_retries: 1 seed: 42 } "
+      "link { command_ttl_s: 60 retry_interval_s: 4 } auth { max_age_s: 120 }",
+      "test");
+  c.mutable_emulator()->set_base_loss(loss);
+  return c;
+}
+
+const Bytes kKey(32, 0x5a);
+
+// The water between the two ends, stepped in simulated time.
+struct Channel {
+  explicit Channel(const config::AcousticConfig& c, gateway::AcousticState st = {})
+      : cfg(c), modem(c.emulator()), surface(c, kKey, st), vehicle(c, kKey, {"gateway"}) {}
+  config::AcousticConfig cfg;
+  acoustic::ModemEmulator modem;
+  gateway::SurfaceAcousticLink surface;
+  link::AcousticEndpoint vehicle;
+  std::vector<gateway::SurfaceAcousticLink::Ack> acks;
+  std::vector<acoustic::VehicleStatus> status;
+  std::map<std::string, int> executed;  // by command id
+  std::vector<hw::UsblFix> fixes;
+  std::vector<Bytes> vehicle_received;  // every frame the vehicle modem got
+  double range_m = 500;
+
+  void step(double t) {
+    gateway::SurfaceAcousticLink::Output out;
+    if (!modem.busy(ModemNode::kSurface)) {
+      if (auto f = surface.next_frame(t, &out))
+        modem.send(ModemNode::kSurface, *f, true, t);
+    }
+    if (!modem.busy(ModemNode::kVehicle)) {
+      if (auto f = vehicle.next_frame(t))
+        modem.send(ModemNode::kVehicle, *f, true, t);
+    }
+    for (const auto& e : modem.update(t, range_m)) {
+      if (e.kind != acoustic::ModemEvent::Kind::kReceived)
+        continue;
+      if (e.node == ModemNode::kSurface) {
+        surface.on_frame(e.payload, t, &out);
+      } else {
+        vehicle_received.push_back(e.payload);
+        auto r = vehicle.on_frame(e.payload, t);
+        if (r.command) {
+          ++executed[r.command->command_id()];
+          cmd::Ack a;
+          a.set_command_id(r.command->command_id());
+          a.set_sequence(r.command->sequence());
+          a.set_issuer(r.command->issuer());
+          a.set_result(cmd::RESULT_DONE);
+          a.mutable_header()->set_stamp_s(t);
+          vehicle.ack(a, t);
+        }
+        if (r.usbl)
+          fixes.push_back(*r.usbl);
+      }
+    }
+    acks.insert(acks.end(), out.acks.begin(), out.acks.end());
+    status.insert(status.end(), out.status.begin(), out.status.end());
+  }
+};
+
+cmd::Command client_command(const std::string& issuer, std::uint32_t seq, bool abort) {
+  cmd::Command c;
+  c.set_issuer(issuer);
+  c.set_sequence(seq);  // every triton-ctl run starts at 1: collisions are expected
+  c.set_command_id(issuer + "-run" + std::to_string(seq));
+  if (abort) {
+    c.mutable_abort();
+  } else {
+    c.mutable_ping();
+  }
+  return c;
+}
+
+}  // namespace
+
+TEST(AcousticLinkEnds, CommandsExactlyOnceWithinTtlAt30PercentLoss) {
+  Channel ch(link_config(0.3));
+  constexpr int kCommands = 30;
+  std::map<std::string, double> submitted;
+  double t = 0;
+  for (int step = 0; step < 40000 && ch.acks.size() < kCommands; ++step, t += 0.05) {
+    if (step % 300 == 0 && submitted.size() < kCommands) {
+      const int n = static_cast<int>(submitted.size());
+      // Two clients whose own sequences collide (both start at 1).
+      auto c = client_command(n % 2 == 0 ? "alice" : "bob", static_cast<std::uint32_t>(n / 2 + 1),
+                              n % 7 == 3);
+      std::string why;
+      ASSERT_TRUE(ch.surface.submit("client-" + c.issuer(), c, t, &why)) << why;
+      submitted[c.command_id()] = t;
+    }
+    ch.step(t);
+  }
+  ASSERT_EQ(ch.acks.size(), static_cast<std::size_t>(kCommands));
+  std::map<std::string, int> acked;
+  for (const auto& a : ch.acks) {
+    ++acked[a.ack.command_id()];
+    EXPECT_EQ(a.ack.result(), cmd::RESULT_DONE) << a.ack.reason();
+    EXPECT_EQ(a.client, "client-" + a.ack.issuer());
+    EXPECT_LE(a.ack.round_trip_s(), 60.0);  // within the TTL
+  }
+  for (const auto& [id, t0] : submitted) {
+    EXPECT_EQ(acked[id], 1) << id;
+    (void)t0;
+  }
+  // Executed once each: the vehicle sees the acoustic ids, one per command.
+  EXPECT_EQ(ch.executed.size(), static_cast<std::size_t>(kCommands));
+  for (const auto& [id, n] : ch.executed)
+    EXPECT_EQ(n, 1) << id;
+  // The loss did bite: resends, duplicates and modem-level replays happened.
+  EXPECT_GT(ch.surface.transmissions(), static_cast<std::uint64_t>(kCommands));
+  EXPECT_GT(ch.modem.counts().frames_lost, 0U);
+  EXPECT_EQ(ch.surface.failed(), 0U);
+}
+
+TEST(AcousticLinkEnds, StatusAndUsblCrossAndCommandsFailAtTtlWhenTheWaterIsDead) {
+  Channel ch(link_config(0.0));
+  acoustic::VehicleStatus s;
+  s.mission.set_phase(telemetry::PHASE_APPROACH);
+  s.nav.mutable_header()->set_stamp_s(10.0);
+  s.nav.mutable_p_w_b_m()->set_x(12.5);
+  ASSERT_TRUE(ch.vehicle.status(s, 10.0));
+  hw::UsblFix f;
+  f.mutable_header()->set_stamp_s(10.0);
+  f.set_transponder_id(2);
+  f.set_role(hw::TRANSPONDER_VEHICLE);
+  f.mutable_p_w_m()->set_x(3.0);
+  f.set_sigma_m(1.0);
+  ASSERT_TRUE(ch.surface.submit_usbl(f, 10.0));
+  for (double t = 10.0; t < 20.0; t += 0.05)
+    ch.step(t);
+  ASSERT_EQ(ch.status.size(), 1U);
+  EXPECT_EQ(ch.status[0].mission.phase(), telemetry::PHASE_APPROACH);
+  EXPECT_NEAR(ch.status[0].nav.p_w_b_m().x(), 12.5, 0.025);
+  ASSERT_EQ(ch.fixes.size(), 1U);
+  EXPECT_NEAR(ch.fixes[0].p_w_m().x(), 3.0, 0.025);
+  EXPECT_NEAR(ch.fixes[0].header().stamp_s(), 10.0, 1e-3);  // measurement time kept
+  EXPECT_GT(ch.fixes[0].received_s(), 10.0);
+  EXPECT_GT(ch.surface.last_heard_s(), 10.0);
+
+  // All frames lost: the command is given up at its TTL with FAILED, once.
+  Channel dead(link_config(1.0));
+  std::string why;
+  ASSERT_TRUE(dead.surface.submit("c", client_command("alice", 1, false), 0, &why));
+  for (double t = 0; t < 70; t += 0.05)
+    dead.step(t);
+  ASSERT_EQ(dead.acks.size(), 1U);
+  EXPECT_EQ(dead.acks[0].ack.result(), cmd::RESULT_FAILED);
+  EXPECT_EQ(dead.acks[0].ack.command_id(), "alice-run1");
+  EXPECT_TRUE(dead.executed.empty());
+}
+
+TEST(AcousticLinkEnds, ReplayedFrameRejectedAndCounted) {
+  Channel ch(link_config(0.0));
+  std::string why;
+  ASSERT_TRUE(ch.surface.submit("c", client_command("alice", 1, true), 0, &why));
+  for (double t = 0; t < 10; t += 0.05)
+    ch.step(t);
+  ASSERT_EQ(ch.executed.size(), 1U);
+  Bytes command_frame;
+  for (const auto& f : ch.vehicle_received) {
+    if (acoustic::frame_type(f) == static_cast<std::uint8_t>(acoustic::FrameType::kCommand))
+      command_frame = f;
+  }
+  ASSERT_FALSE(command_frame.empty());
+  // An attacker records the abort and plays it again later.
+  auto r = ch.vehicle.on_frame(command_frame, 20.0);
+  EXPECT_EQ(r.verify, acoustic::VerifyResult::kReplayed);
+  EXPECT_FALSE(r.command.has_value());
+  EXPECT_EQ(ch.vehicle.verifier_counts().replayed, 1U);
+  // A forged one (a flipped bit) is not executed either.
+  command_frame[5] ^= 0x01;
+  r = ch.vehicle.on_frame(command_frame, 20.0);
+  EXPECT_EQ(r.verify, acoustic::VerifyResult::kForged);
+  EXPECT_EQ(ch.executed.size(), 1U);
+}
+
+TEST(AcousticLinkEnds, RestartedGatewayWithSavedStateIsNeitherReplayNorDuplicate) {
+  const auto cfg = link_config(0.0);
+  acoustic::ModemEmulator modem(cfg.emulator());
+  link::AcousticEndpoint vehicle(cfg, kKey, {"gateway"});
+  int executed = 0;
+  int replayed = 0;
+  auto run = [&](gateway::SurfaceAcousticLink& surface, const cmd::Command& c, double t0) {
+    std::string why;
+    EXPECT_TRUE(surface.submit("c", c, t0, &why));
+    int acks = 0;
+    for (double t = t0; t < t0 + 10; t += 0.05) {
+      gateway::SurfaceAcousticLink::Output out;
+      if (!modem.busy(ModemNode::kSurface)) {
+        if (auto f = surface.next_frame(t, &out))
+          modem.send(ModemNode::kSurface, *f, true, t);
+      }
+      if (!modem.busy(ModemNode::kVehicle)) {
+        if (auto f = vehicle.next_frame(t))
+          modem.send(ModemNode::kVehicle, *f, true, t);
+      }
+      for (const auto& e : modem.update(t, 100)) {
+        if (e.kind != acoustic::ModemEvent::Kind::kReceived)
+          continue;
+        if (e.node == ModemNode::kSurface) {
+          surface.on_frame(e.payload, t, &out);
+          continue;
+        }
+        auto r = vehicle.on_frame(e.payload, t);
+        replayed += r.verify == acoustic::VerifyResult::kReplayed ? 1 : 0;
+        if (r.command) {
+          ++executed;
+          cmd::Ack a;
+          a.set_sequence(r.command->sequence());
+          a.set_issuer(r.command->issuer());
+          a.set_result(cmd::RESULT_DONE);
+          vehicle.ack(a, t);
+        }
+      }
+      acks += static_cast<int>(out.acks.size());
+    }
+    return acks;
+  };
+  const std::string state_path =
+      testing::TempDir() + "/acoustic-state-" + std::to_string(::getpid());
+  {
+    gateway::SurfaceAcousticLink first(cfg, kKey, {});
+    EXPECT_EQ(run(first, client_command("alice", 1, false), 0), 1);
+    EXPECT_EQ(run(first, client_command("alice", 2, false), 10), 1);
+    ASSERT_TRUE(gateway::save_acoustic_state(state_path, first.state()));
+  }  // the gateway dies
+  const auto restored = gateway::load_acoustic_state(state_path);
+  ASSERT_TRUE(restored.has_value());
+  EXPECT_EQ(restored->next_sequence, 3U);
+  gateway::SurfaceAcousticLink second(cfg, kKey, *restored);
+  EXPECT_EQ(run(second, client_command("alice", 1, false), 20), 1);  // a new ctl run: seq 1 again
+  EXPECT_EQ(executed, 3);
+  EXPECT_EQ(replayed, 0);
+
+  // Without the state a restarted gateway's frames are replays: never executed, then FAILED.
+  gateway::SurfaceAcousticLink amnesiac(cfg, kKey, {});
+  run(amnesiac, client_command("alice", 9, false), 30);
+  EXPECT_EQ(executed, 3);
+  EXPECT_GT(replayed, 0);
+  EXPECT_FALSE(gateway::load_acoustic_state(state_path + ".missing").has_value());
+}
+
+TEST(LinkLossFailsafe, TablePerPhaseTriggersOnceAndRecovers) {
+  using link::FailsafeAction;
+  EXPECT_EQ(link::failsafe_for(telemetry::PHASE_IDLE), FailsafeAction::kNone);
+  EXPECT_EQ(link::failsafe_for(telemetry::PHASE_NAV_INIT), FailsafeAction::kAbort);
+  EXPECT_EQ(link::failsafe_for(telemetry::PHASE_APPROACH), FailsafeAction::kStopAndHold);
+  EXPECT_EQ(link::failsafe_for(telemetry::PHASE_CENTER), FailsafeAction::kStopAndHold);
+  EXPECT_EQ(link::failsafe_for(telemetry::PHASE_DOCK_APPROACH), FailsafeAction::kStopAndHold);
+  EXPECT_EQ(link::failsafe_for(telemetry::PHASE_DOCK_PUSH), FailsafeAction::kStayDockedHold);
+  EXPECT_EQ(link::failsafe_for(telemetry::PHASE_DETECT), FailsafeAction::kStayDockedHold);
+  EXPECT_EQ(link::failsafe_for(telemetry::PHASE_VALVE_TURN), FailsafeAction::kFinishSafePark);
+  EXPECT_EQ(link::failsafe_for(telemetry::PHASE_CONNECTOR_UNPLUG), FailsafeAction::kFinishSafePark);
+  EXPECT_EQ(link::failsafe_for(telemetry::PHASE_UNDOCK), FailsafeAction::kStopAndHold);
+  EXPECT_EQ(link::failsafe_for(telemetry::PHASE_DONE), FailsafeAction::kNone);
+  EXPECT_EQ(link::failsafe_for(telemetry::PHASE_ABORT), FailsafeAction::kNone);
+
+  link::LinkLossFailsafe fs({30});
+  auto o = fs.update(29.9, telemetry::PHASE_VALVE_TURN, 0);
+  EXPECT_FALSE(o.lost);
+  o = fs.update(30.0, telemetry::PHASE_VALVE_TURN, 0);
+  EXPECT_TRUE(o.lost);
+  EXPECT_TRUE(o.triggered);
+  EXPECT_EQ(o.action, FailsafeAction::kFinishSafePark);
+  EXPECT_NE(o.reason.find("park the arm"), std::string::npos) << o.reason;
+  // Still lost, now parking: the action chosen at the loss stays; not triggered again.
+  o = fs.update(40.0, telemetry::PHASE_ARM_PARK, 0);
+  EXPECT_TRUE(o.lost);
+  EXPECT_FALSE(o.triggered);
+  EXPECT_EQ(o.action, FailsafeAction::kFinishSafePark);
+  o = fs.update(41.0, telemetry::PHASE_ARM_PARK, 40.5);  // a frame arrived
+  EXPECT_FALSE(o.lost);
+  EXPECT_TRUE(o.recovered);
+  EXPECT_THROW(link::LinkLossFailsafe({0}), std::invalid_argument);
+}

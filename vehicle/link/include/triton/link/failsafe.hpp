@@ -1,0 +1,50 @@
+// Link-loss failsafe of the vehicle (a component): when no message from the
+// surface has arrived on any link (tether or acoustic) for link_loss_s, the
+// vehicle takes the action the table in docs/acoustic.md defines for its
+// phase. The node applies the action to the executive; this decides it.
+#pragma once
+
+#include <string>
+
+#include "triton/telemetry.pb.h"
+
+namespace triton::link {
+
+enum class FailsafeAction {
+  kNone,            // not triggered, or nothing to do (idle, done, aborted)
+  kStayDockedHold,  // docked: keep the push, hold the seat, wait for the link
+  kStopAndHold,     // moving (approach, centring, docking approach): stop, hold station
+  kFinishSafePark,  // manipulating: finish the current safe step, then park the arm and hold
+  kAbort,           // before docking or when holding is unsafe: the mission's safe abort
+};
+
+const char* to_string(FailsafeAction a);
+
+// The table: what loss of every link does in each phase.
+FailsafeAction failsafe_for(telemetry::Phase phase);
+
+struct FailsafeConfig {
+  double link_loss_s = 60;  // no surface message on any link for this long -> failsafe, s
+};
+
+class LinkLossFailsafe {
+ public:
+  explicit LinkLossFailsafe(FailsafeConfig cfg);  // throws std::invalid_argument
+
+  struct Output {
+    bool lost = false;       // all links lost for link_loss_s
+    bool triggered = false;  // this update is the one that crossed the threshold
+    bool recovered = false;  // a link came back after a loss
+    FailsafeAction action = FailsafeAction::kNone;
+    std::string reason;
+  };
+  // `last_heard_s`: time of the last surface message on any link (vehicle clock).
+  Output update(double now_s, telemetry::Phase phase, double last_heard_s);
+
+ private:
+  FailsafeConfig cfg_;
+  bool lost_ = false;
+  FailsafeAction action_ = FailsafeAction::kNone;
+};
+
+}  // namespace triton::link

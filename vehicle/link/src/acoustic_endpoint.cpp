@@ -1,0 +1,85 @@
+#include "triton/link/acoustic_endpoint.hpp"
+
+namespace triton::link {
+
+AcousticEndpoint::AcousticEndpoint(const config::AcousticConfig& cfg, acoustic::Bytes key,
+                                   acoustic::IssuerTable issuers,
+                                   std::uint32_t last_accepted_counter)
+    : issuers_(issuers),
+      verifier_(cfg.auth(), std::move(key), std::move(issuers), last_accepted_counter),
+      dedup_(cfg.link()),
+      queue_(cfg.link()) {}
+
+AcousticEndpoint::Received AcousticEndpoint::on_frame(const acoustic::Bytes& frame, double now_s) {
+  ++counts_.frames;
+  Received r;
+  switch (static_cast<acoustic::FrameType>(acoustic::frame_type(frame))) {
+    case acoustic::FrameType::kCommand: {
+      cmd::Command c;
+      r.verify = verifier_.verify(frame, now_s, &c);
+      if (r.verify != acoustic::VerifyResult::kAccepted) {
+        ++counts_.rejected;
+        return r;
+      }
+      if (auto result = dedup_.seen(c.issuer(), c.sequence())) {
+        // A resend after a lost ack: answer again, do not execute again.
+        dedup_.count_duplicate();
+        ++counts_.duplicates;
+        r.duplicate = true;
+        cmd::Ack a;
+        a.set_command_id(c.command_id());
+        a.set_sequence(c.sequence());
+        a.set_issuer(c.issuer());
+        a.set_result(*result);
+        a.set_duplicate(true);
+        a.mutable_header()->set_stamp_s(now_s);
+        acoustic::Bytes out;
+        if (acoustic::encode_ack(a, issuers_, &out) == acoustic::CodecStatus::kOk)
+          queue_.push(acoustic::Priority::kAck, std::move(out), now_s);
+        return r;
+      }
+      ++counts_.commands;
+      r.command = std::move(c);
+      return r;
+    }
+    case acoustic::FrameType::kUsblFix: {
+      hw::UsblFix f;
+      if (acoustic::decode_usbl_fix(frame, now_s, &f) != acoustic::CodecStatus::kOk) {
+        ++counts_.bad_frames;
+        return r;
+      }
+      f.set_received_s(now_s);
+      ++counts_.usbl;
+      r.usbl = std::move(f);
+      return r;
+    }
+    default:
+      ++counts_.bad_frames;  // status/ack frames are surface-bound; anything else is noise
+      return r;
+  }
+}
+
+bool AcousticEndpoint::ack(const cmd::Ack& a, double now_s) {
+  dedup_.record(a.issuer(), a.sequence(), a.result());
+  acoustic::Bytes out;
+  if (acoustic::encode_ack(a, issuers_, &out) != acoustic::CodecStatus::kOk)
+    return false;
+  return queue_.push(acoustic::Priority::kAck, std::move(out), now_s);
+}
+
+bool AcousticEndpoint::status(const acoustic::VehicleStatus& s, double now_s) {
+  acoustic::Bytes out;
+  if (acoustic::encode_status(s, &out) != acoustic::CodecStatus::kOk)
+    return false;
+  ++counts_.status_sent;
+  return queue_.push(acoustic::Priority::kStatus, std::move(out), now_s);
+}
+
+std::optional<acoustic::Bytes> AcousticEndpoint::next_frame(double now_s) {
+  auto f = queue_.pop(now_s);
+  if (!f)
+    return std::nullopt;
+  return std::move(f->bytes);
+}
+
+}  // namespace triton::link
