@@ -17,3 +17,15 @@ add_dependencies(triton-demo triton-sim triton-vehicle triton-gateway triton-ctl
 if(TARGET triton_sim AND TARGET triton_autonomy)
   add_subdirectory(campaign)
 endif()
+
+# bench-docking: real-time factor of a docking trial (in-process and through the processes),
+# peak RSS and CPU per process.
+if(TARGET triton_campaign)
+  add_executable(bench-docking bench/bench_docking.cpp)
+  target_link_libraries(bench-docking PRIVATE triton_campaign triton_shared)
+  target_compile_definitions(bench-docking PRIVATE
+    TRITON_SOURCE_DIR_DEFAULT="${PROJECT_SOURCE_DIR}" TRITON_BIN_DIR_DEFAULT="${CMAKE_BINARY_DIR}/bin")
+  triton_strict(bench-docking)
+  triton_sim_target(bench-docking)
+  add_dependencies(bench-docking triton-demo)
+endif()

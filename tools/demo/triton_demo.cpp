@@ -103,6 +103,26 @@ long peak_rss_kib(pid_t pid) {
   return -1;
 }
 
+// CPU time (user + system) the process has used so far, s; -1 if unknown.
+double cpu_s(pid_t pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
+  std::string stat;
+  std::getline(f, stat);  // one line
+  const auto close = stat.rfind(')');  // the command name may hold spaces
+  if (close == std::string::npos)
+    return -1;
+  std::istringstream in(stat.substr(close + 2));
+  std::string field;
+  unsigned long long utime = 0, stime = 0;
+  for (int i = 3; i <= 15 && in >> field; ++i) {
+    if (i == 14)
+      utime = std::stoull(field);
+    if (i == 15)
+      stime = std::stoull(field);
+  }
+  return static_cast<double>(utime + stime) / static_cast<double>(::sysconf(_SC_CLK_TCK));
+}
+
 struct PhaseRecord {
   std::string name;
   double start_s = 0, end_s = -1;
@@ -488,13 +508,16 @@ int main(int argc, char** argv) {
     std::string name;
     Subprocess* p;
     long rss_kib = -1;
+    double cpu_s = -1;
     int rc = -1;
   };
   std::vector<Proc> procs{{"triton-sim", simulator.get()},
                           {"triton-vehicle", vehicle.get()},
                           {"triton-gateway", gateway.get()}};
-  for (auto& p : procs)
+  for (auto& p : procs) {
     p.rss_kib = peak_rss_kib(p.p->pid());
+    p.cpu_s = cpu_s(p.p->pid());
+  }
   for (auto& p : procs)
     p.rc = p.p->stop();
   const double wall_time_s = monotonic_s() - wall0;
@@ -532,8 +555,8 @@ int main(int argc, char** argv) {
   std::printf("[demo] %.1f s simulated in %.1f s wall (%.1fx)\n", sim_time_s, wall_time_s,
               sim_time_s / std::max(wall_time_s, 1e-9));
   for (const auto& p : procs)
-    std::printf("[demo] %-15s exit %d, peak RSS %.1f MiB\n", p.name.c_str(), p.rc,
-                p.rss_kib / 1024.0);
+    std::printf("[demo] %-15s exit %d, peak RSS %.1f MiB, CPU %.1f s (%.0f %% of the wall time)\n",
+                p.name.c_str(), p.rc, p.rss_kib / 1024.0, p.cpu_s, 100 * p.cpu_s / wall_time_s);
 
   if (!opt.report.empty()) {
     using json::number;
@@ -565,7 +588,8 @@ int main(int argc, char** argv) {
       << ",\n  \"wall_time_s\": " << number(wall_time_s) << ",\n  \"processes\": [";
     for (std::size_t i = 0; i < procs.size(); ++i) {
       o << (i ? ", " : "") << "{\"name\": " << quote(procs[i].name) << ", \"exit\": " << procs[i].rc
-        << ", \"peak_rss_kib\": " << procs[i].rss_kib << "}";
+        << ", \"peak_rss_kib\": " << procs[i].rss_kib << ", \"cpu_s\": " << number(procs[i].cpu_s)
+        << "}";
     }
     o << "],\n  \"log_dir\": " << quote(log_dir) << "\n}\n";
     std::ofstream f(opt.report);
