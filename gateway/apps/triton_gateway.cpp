@@ -5,7 +5,10 @@
 
 #include <iostream>
 
+#include "triton/acoustic/at_driver.hpp"
+#include "triton/acoustic/usbl.hpp"
 #include "triton/config/gateway.pb.h"
+#include "triton/gateway/acoustic_link.hpp"
 #include "triton/gateway/authority.hpp"
 #include "triton/gateway/command_relay.hpp"
 #include "triton/gateway/recorder.hpp"
@@ -16,6 +19,7 @@
 #include "triton/msg/pubsub.hpp"
 #include "triton/node.hpp"
 #include "triton/shutdown.hpp"
+#include "triton/tcp.hpp"
 #include "triton/version.hpp"
 
 namespace {
@@ -32,6 +36,69 @@ The surface gateway. Config schema: proto/triton/config/gateway.proto
 )";
 
 constexpr const char* kTether = "tether";
+constexpr const char* kAcoustic = "acoustic";
+
+// A TCP text stream to a device (the modem, the USBL head), reconnected every
+// second while it is down. Node-side I/O.
+class TcpStream {
+ public:
+  TcpStream(std::string endpoint, std::string name)
+      : endpoint_(std::move(endpoint)), name_(std::move(name)) {}
+  ~TcpStream() { triton::tcp::close(fd_); }
+  TcpStream(const TcpStream&) = delete;
+  TcpStream& operator=(const TcpStream&) = delete;
+
+  // Connect as needed and read what is waiting into *in. True while connected;
+  // *dropped is set when the connection was just lost.
+  bool pump(double now_s, std::string* in, bool* dropped) {
+    *dropped = false;
+    if (fd_ < 0) {
+      if (now_s < next_try_s_)
+        return false;
+      next_try_s_ = now_s + 1.0;
+      fd_ = triton::tcp::connect(endpoint_);
+      connected_ = false;
+      return false;
+    }
+    if (!connected_) {
+      const int r = triton::tcp::connect_result(fd_);
+      if (r < 0)
+        close_now();
+      if (r <= 0)
+        return false;
+      connected_ = true;
+      std::cerr << "triton-gateway: " << name_ << " connected at " << endpoint_ << std::endl;
+    }
+    const long n = triton::tcp::read_some(fd_, in);
+    if (n == 0 || n == -2) {
+      std::cerr << "triton-gateway: " << name_ << " at " << endpoint_ << " disconnected"
+                << std::endl;
+      close_now();
+      *dropped = true;
+      return false;
+    }
+    return true;
+  }
+  bool write(const std::string& bytes) {
+    if (!connected_ || !triton::tcp::write_all(fd_, bytes, 200)) {
+      return false;
+    }
+    return true;
+  }
+  bool connected() const { return connected_; }
+
+ private:
+  void close_now() {
+    triton::tcp::close(fd_);
+    fd_ = -1;
+    connected_ = false;
+  }
+  std::string endpoint_;
+  std::string name_;
+  int fd_ = -1;
+  bool connected_ = false;
+  double next_try_s_ = 0;
+};
 constexpr const char* kVehicleProcess = "triton-vehicle";
 
 int run(const triton::NodeArgs& args) {
@@ -127,6 +194,35 @@ int run(const triton::NodeArgs& args) {
             << cfg.vehicle_command_connect() << "; clients " << clients_pub.endpoint() << " / "
             << clients_cmd.endpoint() << std::endl;
 
+  // Acoustic link: the modem driver over TCP and the link component.
+  std::unique_ptr<gateway::SurfaceAcousticLink> alink;
+  std::unique_ptr<TcpStream> modem;
+  acoustic::ModemDriver driver(cfg.acoustic().emulator().vehicle_address());
+  if (!cfg.acoustic_modem_connect().empty()) {
+    gateway::AcousticState state;
+    if (!cfg.acoustic_state_path().empty()) {
+      if (auto st = gateway::load_acoustic_state(cfg.acoustic_state_path())) {
+        state = *st;
+        std::cerr << "triton-gateway: acoustic state restored from " << cfg.acoustic_state_path()
+                  << " (counter " << state.next_counter << ", sequence " << state.next_sequence
+                  << ")" << std::endl;
+      }
+    }
+    alink = std::make_unique<gateway::SurfaceAcousticLink>(
+        cfg.acoustic(), acoustic::load_key_file(cfg.acoustic().auth().key_file()), state);
+    modem = std::make_unique<TcpStream>(cfg.acoustic_modem_connect(), "acoustic modem");
+    std::cerr << "triton-gateway: acoustic link via modem " << cfg.acoustic_modem_connect()
+              << " (vehicle modem address " << cfg.acoustic().emulator().vehicle_address() << ")"
+              << std::endl;
+  }
+  std::unique_ptr<TcpStream> usbl_head;
+  acoustic::UsblParser usbl_parser(cfg.acoustic().usbl());
+  std::string usbl_buffer;
+  if (!cfg.usbl_connect().empty())
+    usbl_head = std::make_unique<TcpStream>(cfg.usbl_connect(), "USBL head");
+  auto tether_up = [&] { return liveness.alive(kVehicleProcess); };
+  auto acoustic_ready = [&] { return alink && modem->connected(); };
+
   auto send_reply = [&](const gateway::CommandRelay::Reply& r) {
     clients_cmd.reply(r.client, r.ack);
   };
@@ -189,9 +285,19 @@ int run(const triton::NodeArgs& args) {
         send_reply(*reject);
         continue;
       }
-      if (!liveness.alive(kVehicleProcess) || !vehicle_cmd.send_payload(req->payload)) {
+      if (!tether_up() && acoustic_ready()) {
+        // Tether down: the acoustic link carries the command (its own acks, retries, TTL).
+        std::string why;
+        if (!alink->submit(req->identity, req->command, clock.now_s(), &why))
+          send_reply(relay.forward_failed(req->identity, req->command, why, now));
+        continue;
+      }
+      if (!tether_up() || !vehicle_cmd.send_payload(req->payload)) {
         send_reply(relay.forward_failed(req->identity, req->command,
-                                        "vehicle not reachable on the tether", now));
+                                        alink ? "vehicle not reachable on the tether nor the "
+                                                "acoustic modem"
+                                              : "vehicle not reachable on the tether",
+                                        now));
         continue;
       }
       relay.forwarded(req->identity, req->command, now);
@@ -230,8 +336,101 @@ int run(const triton::NodeArgs& args) {
     l->set_queue_depth(static_cast<unsigned>(relay.pending()));
     l->set_delivered(relay.delivered());
     l->set_failed(relay.failed());
+    if (alink) {
+      auto* a = ls.add_links();
+      a->set_name(kAcoustic);
+      a->set_up(modem->connected() && alink->last_heard_s() > 0 &&
+                now - alink->last_heard_s() < cfg.acoustic_lost_s());
+      a->set_last_heard_s(alink->last_heard_s());
+      a->set_latency_s(alink->last_round_trip_s());
+      a->set_queue_depth(static_cast<unsigned>(alink->queued() + alink->pending()));
+      a->set_delivered(alink->delivered());
+      a->set_failed(alink->failed());
+    }
     emit(msg::topics::kLinkStatus.name, ls);
   };
+  // The acoustic pump: modem bytes in, link outputs out, one frame to the modem when free.
+  std::string modem_in;
+  auto publish_acoustic_status = [&](acoustic::VehicleStatus& st) {
+    for (auto* h :
+         {st.mission.mutable_header(), st.nav.mutable_header(), st.panel.mutable_header()}) {
+      h->set_source("acoustic");
+    }
+    if (tether_up()) {
+      // The tether carries the full-rate telemetry: keep the acoustic status in the record only.
+      record(msg::topics::kMissionStatus.name, st.mission.SerializeAsString(),
+             gateway::Recorder::kVehicleToSurface, kAcoustic);
+      return;
+    }
+    std::string b;
+    for (const auto& [topic, m] : {std::pair<std::string_view, const google::protobuf::Message*>{
+                                       msg::topics::kMissionStatus.name, &st.mission},
+                                   {msg::topics::kNavState.name, &st.nav},
+                                   {msg::topics::kPanelEstimate.name, &st.panel}}) {
+      b = m->SerializeAsString();
+      clients_pub.send_raw(topic, b);
+      record(topic, b, gateway::Recorder::kVehicleToSurface, kAcoustic);
+    }
+  };
+  auto pump_acoustic = [&] {
+    const double now = clock.now_s();
+    gateway::SurfaceAcousticLink::Output out;
+    if (alink) {
+      modem_in.clear();
+      bool dropped = false;
+      modem->pump(monotonic_s(), &modem_in, &dropped);
+      if (dropped)
+        driver.reset();
+      if (!modem_in.empty()) {
+        for (const auto& e : driver.feed(modem_in.data(), modem_in.size())) {
+          if (e.kind == acoustic::ModemDriver::Event::Kind::kReceived)
+            alink->on_frame(e.payload, now, &out);
+        }
+      }
+      if (modem->connected() && !driver.busy()) {
+        if (auto frame = alink->next_frame(now, &out)) {
+          // Keep the counter before the frame leaves: a restart never reuses it.
+          if (!cfg.acoustic_state_path().empty() &&
+              !gateway::save_acoustic_state(cfg.acoustic_state_path(), alink->state())) {
+            std::cerr << "triton-gateway: cannot write " << cfg.acoustic_state_path() << std::endl;
+          }
+          if (!modem->write(driver.send(*frame, true)))
+            driver.reset();
+        }
+      }
+    }
+    for (const auto& a : out.acks) {
+      clients_cmd.reply(a.client, a.ack);
+      emit(msg::topics::kAck.name, a.ack);
+    }
+    for (auto& st : out.status)
+      publish_acoustic_status(st);
+    if (usbl_head) {
+      bool dropped = false;
+      usbl_head->pump(monotonic_s(), &usbl_buffer, &dropped);
+      std::size_t eol;
+      while ((eol = usbl_buffer.find('\n')) != std::string::npos) {
+        const std::string line = usbl_buffer.substr(0, eol);
+        usbl_buffer.erase(0, eol + 1);
+        hw::UsblFix fix;
+        const auto err = usbl_parser.parse(line, &fix);
+        if (err != acoustic::UsblLineError::kNone) {
+          const auto n = usbl_parser.counts().rejected;
+          if (n <= 3 || n % 100 == 0) {
+            std::cerr << "triton-gateway: USBL line rejected (" << acoustic::to_string(err) << "), "
+                      << n << " so far" << std::endl;
+          }
+          continue;
+        }
+        record("surface.usbl", fix.SerializeAsString(), gateway::Recorder::kGateway);
+        if (alink)
+          alink->submit_usbl(fix, now);
+      }
+      if (usbl_buffer.size() > 4096)
+        usbl_buffer.clear();  // no line end in 4 kB: not a USBLLONG stream
+    }
+  };
+
   auto heartbeat = [&](double now, telemetry::Heartbeat::State state) {
     auto hb = make_heartbeat(clients_pub, "triton-gateway", state, cfg.heartbeat().period_s(),
                              monotonic_s() - started, now);
@@ -249,6 +448,8 @@ int run(const triton::NodeArgs& args) {
                                                    : telemetry::Heartbeat::STATE_DEGRADED);
     publish_links(now);
   });
+  if (alink || usbl_head)
+    loop.every_wall(0.005, [&](double) { pump_acoustic(); });
   if (recorder) {
     loop.every_wall(cfg.record_flush_s(), [&](double) {
       if (!recorder->flush())
@@ -265,6 +466,16 @@ int run(const triton::NodeArgs& args) {
   heartbeat(clock.now_s(), telemetry::Heartbeat::STATE_STOPPING);
   std::cerr << "triton-gateway: stopping on signal " << shutdown_signal() << " after relaying "
             << forwarded_tlm << " telemetry messages" << std::endl;
+  if (alink) {
+    std::cerr << "triton-gateway: acoustic link: " << alink->delivered() << " commands delivered, "
+              << alink->failed() << " failed, " << alink->transmissions()
+              << " transmissions; modem " << driver.counts().sent << " sent, "
+              << driver.counts().received << " received" << std::endl;
+  }
+  if (usbl_head) {
+    std::cerr << "triton-gateway: USBL lines: " << usbl_parser.counts().accepted << " accepted, "
+              << usbl_parser.counts().rejected << " rejected" << std::endl;
+  }
   if (recorder) {
     recorder->close();
     std::cerr << "triton-gateway: recorded " << recorder->messages() << " messages to "

@@ -93,6 +93,8 @@ void SurfaceAcousticLink::on_frame(const acoustic::Bytes& frame, double now_s, O
       r.ack.set_sequence(p.original.sequence());
       r.ack.set_issuer(p.original.issuer());
       r.ack.set_round_trip_s(now_s - p.first_s);
+      // The client sent it once: the resends were the gateway's, not the client's.
+      r.ack.set_duplicate(false);
       out->acks.push_back(std::move(r));
       return;
     }

@@ -39,6 +39,7 @@ const google::protobuf::Descriptor* topic_descriptor(std::string_view topic) {
     add(kAck);
     add(kAuthority);
     t[Recorder::kCommandTopic] = cmd::Command::descriptor();
+    t["surface.usbl"] = hw::UsblFix::descriptor();  // fixes the gateway parsed from the USBL head
     return t;
   }();
   auto it = table.find(topic);
@@ -60,7 +61,7 @@ Recorder::Recorder(const std::string& path) : writer_(prepare(path)) {}
 
 void Recorder::record(std::string_view topic, std::string_view payload, double receive_s,
                       const char* direction, const char* link) {
-  auto key = std::make_pair(std::string(topic), std::string(direction));
+  auto key = std::make_pair(std::string(topic), std::string(direction) + "/" + link);
   auto it = channels_.find(key);
   if (it == channels_.end()) {
     const auto* d = topic_descriptor(topic);

@@ -14,10 +14,24 @@
 
 #include <set>
 
+#include <sys/stat.h>
+
+#include <atomic>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "triton/acoustic/at_driver.hpp"
+#include "triton/acoustic/auth.hpp"
 #include "triton/clock.hpp"
+#include "triton/config.hpp"
+#include "triton/gateway/acoustic_link.hpp"
+#include "triton/link/acoustic_endpoint.hpp"
 #include "triton/mcap/mcap.hpp"
 #include "triton/msg/curve.hpp"
 #include "triton/process.hpp"
+#include "triton/tcp.hpp"
 #include "triton_test_paths.hpp"
 
 using namespace triton;
@@ -589,4 +603,227 @@ TEST(GatewayRecording, KilledGatewayLosesAtMostTheLastSecond) {
   }
   EXPECT_FALSE(complete);  // no summary: it was killed
   EXPECT_EQ(on_disk, sent);
+}
+
+// ---------------------------------------------------------------------------
+// The acoustic link with real processes: triton-modem-emu between the real
+// gateway and the test, which plays the vehicle (its tether sockets, and its
+// modem end running the vehicle's link component, vehicle/link).
+
+namespace {
+
+struct VehicleSide {
+  // Shared with the test thread.
+  std::atomic<bool> tether{true};  // heartbeats and tether answers on/off
+  std::atomic<bool> stop{false};
+  std::mutex mu;
+  std::map<std::string, int> tether_executed;    // by client command id
+  std::map<std::string, int> acoustic_executed;  // by acoustic command id
+  std::uint64_t replayed = 0;
+  std::uint64_t status_sent = 0;
+};
+
+void run_vehicle(VehicleSide* vs, TetherVehicle* v, const std::string& modem_ep,
+                 const config::AcousticConfig& acfg, const acoustic::Bytes& key) {
+  link::AcousticEndpoint endpoint(acfg, key, {gateway::kAcousticIssuer});
+  acoustic::ModemDriver driver(acfg.emulator().surface_address());
+  int fd = -1;
+  double next_hb = 0;
+  double next_status = 0;
+  std::string in;
+  while (!vs->stop) {
+    const double now = WallClock().now_s();
+    if (vs->tether) {
+      if (monotonic_s() >= next_hb) {
+        v->heartbeat();
+        next_hb = monotonic_s() + 0.1;
+      }
+      while (auto r = v->cmd.receive()) {
+        {
+          std::lock_guard<std::mutex> l(vs->mu);
+          ++vs->tether_executed[r->command.command_id()];
+        }
+        cmd::Ack a;
+        a.set_command_id(r->command.command_id());
+        a.set_sequence(r->command.sequence());
+        a.set_issuer(r->command.issuer());
+        a.set_result(cmd::RESULT_DONE);
+        v->cmd.reply(r->identity, a);
+      }
+    } else {
+      // Cable cut: whatever reaches the tether socket is lost.
+      while (v->cmd.receive()) {
+      }
+    }
+    if (fd < 0) {
+      fd = tcp::connect(modem_ep);
+    } else {
+      in.clear();
+      const long n = tcp::read_some(fd, &in);
+      for (const auto& e : driver.feed(in.data(), in.size())) {
+        if (e.kind != acoustic::ModemDriver::Event::Kind::kReceived)
+          continue;
+        auto r = endpoint.on_frame(e.payload, now);
+        std::lock_guard<std::mutex> l(vs->mu);
+        vs->replayed = endpoint.verifier_counts().replayed;
+        if (r.command) {
+          ++vs->acoustic_executed[r.command->command_id()];
+          cmd::Ack a;
+          a.set_command_id(r.command->command_id());
+          a.set_sequence(r.command->sequence());
+          a.set_issuer(r.command->issuer());
+          a.set_result(cmd::RESULT_DONE);
+          a.mutable_header()->set_stamp_s(now);
+          endpoint.ack(a, now);
+        }
+      }
+      if (n == 0 || n == -2) {
+        tcp::close(fd);
+        fd = -1;
+        driver.reset();
+      }
+      if (monotonic_s() >= next_status) {
+        acoustic::VehicleStatus s;
+        s.mission.set_phase(telemetry::PHASE_APPROACH);
+        s.nav.mutable_header()->set_stamp_s(now);
+        s.nav.mutable_p_w_b_m()->set_x(42.0);
+        endpoint.status(s, now);
+        next_status = monotonic_s() + 1.0;
+        std::lock_guard<std::mutex> l(vs->mu);
+        ++vs->status_sent;
+      }
+      if (fd >= 0 && !driver.busy()) {
+        if (auto f = endpoint.next_frame(now)) {
+          if (!tcp::write_all(fd, driver.send(*f, true)))
+            driver.reset();
+        }
+      }
+    }
+    tcp::wait_readable(fd >= 0 ? fd : 0, 5);
+  }
+  tcp::close(fd);
+}
+
+}  // namespace
+
+// Tether up -> tether cut (the acoustic link carries commands and status, at
+// 30 % frame loss; the gateway is SIGKILLed and restarted in the middle) ->
+// tether back. Every command is acknowledged DONE once and executed once.
+TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothingLost) {
+  const std::string dir = make_dir();
+  ASSERT_FALSE(dir.empty());
+  const std::string key_path = dir + "/acoustic.key";
+  {
+    std::ofstream k(key_path);
+    k << "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff\n";
+  }
+  ::chmod(key_path.c_str(), 0600);
+  const acoustic::Bytes key = acoustic::load_key_file(key_path);
+  const std::string modem_s = tcp_port();
+  const std::string modem_v = tcp_port();
+  const std::string emu_settings =
+      "emulator { bit_rate_bps: 2000 base_loss: 0.3 loss_per_km: 0 modem_retries: 1 seed: 5 }";
+  Subprocess emu({bin("triton-modem-emu"), "--set", "surface_listen=" + modem_s, "--set",
+                  "vehicle_listen=" + modem_v, "--set", "range_m=100", "--set",
+                  "emulator.bit_rate_bps=2000", "--set", "emulator.base_loss=0.3", "--set",
+                  "emulator.loss_per_km=0", "--set", "emulator.modem_retries=1"},
+                 dir + "/emu.log");
+  auto acfg = triton::config::parse<config::AcousticConfig>(
+      emu_settings + " link { retry_interval_s: 1.5 command_ttl_s: 60 }", "test");
+
+  TetherVehicle v;
+  VehicleSide vs;
+  const std::string tlm = tcp_port();
+  const std::string cmd = tcp_port();
+  auto args = gateway_args(v, tlm, cmd);
+  args.insert(
+      args.end(),
+      {"--set", "acoustic_modem_connect=" + modem_s, "--set", "acoustic.auth.key_file=" + key_path,
+       "--set", "acoustic.link.retry_interval_s=1.5", "--set",
+       "acoustic_state_path=" + dir + "/acoustic.state", "--record", dir + "/surface.mcap"});
+  auto gw = std::make_unique<Subprocess>(args, dir + "/gateway.log");
+  std::thread vehicle(run_vehicle, &vs, &v, modem_v, acfg, key);
+
+  zmq::context_t ctx(1);
+  msg::Subscriber sub(ctx);
+  std::atomic<int> acoustic_status{0};
+  std::optional<telemetry::LinkStatus> links;
+  sub.on(msg::topics::kMissionStatus, [&](const telemetry::MissionStatus& m) {
+    acoustic_status += m.header().source() == "acoustic" ? 1 : 0;
+  });
+  sub.on(msg::topics::kLinkStatus, [&](const telemetry::LinkStatus& l) { links = l; });
+  sub.connect(tlm);
+  auto link_up = [&](const std::string& name) {
+    if (!links)
+      return false;
+    for (const auto& l : links->links()) {
+      if (l.name() == name)
+        return l.up();
+    }
+    return false;
+  };
+  auto wait_for = [&](const std::function<bool()>& cond, double timeout_s) {
+    const double deadline = monotonic_s() + timeout_s;
+    while (!cond() && monotonic_s() < deadline)
+      sub.poll(std::chrono::milliseconds(50));
+    return cond();
+  };
+  msg::CommandClient client(ctx, cmd, "alice");
+  msg::CommandClient::Options opt;
+  opt.ack_timeout_s = 45;  // the acoustic link retries by itself within its TTL
+  opt.retries = 0;
+  std::vector<std::string> ids;
+  auto command = [&](const char* what) {
+    auto c = client.make(WallClock().now_s());
+    c.mutable_ping();
+    ids.push_back(c.command_id());
+    auto ack = client.request(c, opt);
+    EXPECT_TRUE(ack.has_value()) << what;
+    if (ack) {
+      EXPECT_EQ(ack->result(), cmd::RESULT_DONE) << what << ": " << ack->reason();
+      EXPECT_FALSE(ack->duplicate()) << what;
+    }
+  };
+
+  // 1. Tether up.
+  ASSERT_TRUE(wait_for([&] { return link_up("tether"); }, 15)) << slurp(dir + "/gateway.log");
+  command("tether 1");
+  command("tether 2");
+  // 2. Cable cut: the gateway falls back to the acoustic link.
+  vs.tether = false;
+  ASSERT_TRUE(wait_for([&] { return links && !link_up("tether"); }, 10));
+  command("acoustic 1");
+  command("acoustic 2");
+  EXPECT_TRUE(wait_for([&] { return link_up("acoustic") && acoustic_status > 0; }, 20))
+      << "no acoustic status reached the console";
+  // 3. The gateway dies mid-mission and comes back (state file: counter and sequence).
+  gw->signal(SIGKILL);
+  ASSERT_TRUE(gw->wait(5).has_value());
+  gw = std::make_unique<Subprocess>(args, dir + "/gateway2.log");
+  links.reset();
+  ASSERT_TRUE(wait_for([&] { return links.has_value(); }, 15));
+  command("acoustic after restart 1");
+  command("acoustic after restart 2");
+  // 4. Tether back.
+  vs.tether = true;
+  ASSERT_TRUE(wait_for([&] { return link_up("tether"); }, 15));
+  command("tether 3");
+
+  EXPECT_EQ(gw->stop(), 0);
+  vs.stop = true;
+  vehicle.join();
+  EXPECT_EQ(emu.stop(), 0);
+  std::lock_guard<std::mutex> l(vs.mu);
+  EXPECT_EQ(vs.tether_executed.size(), 3U);
+  for (const auto& [id, n] : vs.tether_executed)
+    EXPECT_EQ(n, 1) << id;
+  EXPECT_EQ(vs.acoustic_executed.size(), 4U);  // four distinct acoustic commands
+  for (const auto& [id, n] : vs.acoustic_executed)
+    EXPECT_EQ(n, 1) << id;
+  // (Replays the vehicle counted are the modem-level duplicates a lost modem ack causes;
+  // had the restarted gateway reused counters, its commands would not have executed.)
+  const std::string log2 = slurp(dir + "/gateway2.log");
+  EXPECT_NE(log2.find("acoustic state restored"), std::string::npos) << log2;
+  EXPECT_NE(slurp(dir + "/emu.log").find("frames sent"), std::string::npos)
+      << slurp(dir + "/emu.log");
 }

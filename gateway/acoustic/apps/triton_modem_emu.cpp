@@ -8,6 +8,7 @@
 #include <zmq.hpp>
 
 #include <array>
+#include <cerrno>
 #include <cmath>
 #include <iostream>
 
@@ -120,8 +121,14 @@ int run(const triton::NodeArgs& args) {
     }
     if (!cfg.truth_connect().empty())
       items.push_back({truth.socket().handle(), 0, ZMQ_POLLIN, 0});
-    zmq::poll(items.data(), items.size(),
-              std::chrono::milliseconds(static_cast<long>(cfg.step_s() * 1000.0 + 0.5)));
+    try {
+      zmq::poll(items.data(), items.size(),
+                std::chrono::milliseconds(static_cast<long>(cfg.step_s() * 1000.0 + 0.5)));
+    } catch (const zmq::error_t& e) {
+      if (e.num() != EINTR)
+        throw;
+      continue;  // a signal: the loop condition decides
+    }
     for (std::size_t i = 0; i < ends.size(); ++i) {
       End& e = ends[i];
       if ((items[2 * i].revents & ZMQ_POLLIN) != 0) {
