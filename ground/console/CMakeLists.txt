@@ -1,0 +1,29 @@
+# The Qt supervisor console: library triton_console (model, gateway
+# connection, views) and the thin app triton-ground.
+set(CMAKE_AUTOMOC ON)
+
+add_library(triton_console STATIC
+  include/triton/ground/console.hpp
+  include/triton/ground/console_model.hpp
+  include/triton/ground/gateway_connection.hpp
+  include/triton/ground/views.hpp
+  include/triton/ground/main_window.hpp
+  include/triton/ground/replay.hpp
+  src/console_model.cpp
+  src/gateway_connection.cpp
+  src/views.cpp
+  src/main_window.cpp
+  src/replay.cpp
+)
+target_include_directories(triton_console PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(triton_console PUBLIC triton_shared triton_mcap Qt5::Widgets Qt5::Charts Eigen3::Eigen)
+triton_strict(triton_console)
+
+add_executable(triton-ground apps/triton_ground.cpp)
+target_link_libraries(triton-ground PRIVATE triton_console)
+triton_strict(triton-ground)
+
+# Frame-to-screen latency, CPU and memory of the console (docs/console.md).
+add_executable(bench-ground bench/bench_ground.cpp)
+target_link_libraries(bench-ground PRIVATE triton_console)
+triton_strict(bench-ground)

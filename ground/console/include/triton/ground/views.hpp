@@ -1,0 +1,233 @@
+// The console's views. Each reads the ConsoleModel and repaints on its
+// signals (plots at most plot_rate_hz). Commands go through a CommandSink so
+// the views do not own sockets.
+#pragma once
+
+#include <QCheckBox>
+#include <QComboBox>
+#include <QLabel>
+#include <QLineEdit>
+#include <QListWidget>
+#include <QPushButton>
+#include <QTableWidget>
+#include <QTimer>
+#include <QWidget>
+#include <QtCharts/QChartView>
+#include <QtCharts/QLineSeries>
+#include <QtCharts/QValueAxis>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "triton/ground/console_model.hpp"
+
+namespace triton::ground {
+
+// Sends a command whose action the function sets; returns its id or "".
+using CommandSink = std::function<std::string(const std::function<void(cmd::Command&)>&)>;
+// Asks the operator to confirm; true = go. Default: a modal QMessageBox.
+using Confirmer = std::function<bool(QWidget* parent, const QString& title, const QString& text)>;
+bool confirm_with_dialog(QWidget* parent, const QString& title, const QString& text);
+
+// Colours shared by the views (one palette: phases, states, alarms).
+namespace colors {
+inline const QColor kCurrent{0x1f, 0x6f, 0xeb};  // current phase, estimate
+inline const QColor kOk{0x2e, 0xa0, 0x43};
+inline const QColor kWarn{0xd2, 0x99, 0x22};
+inline const QColor kAlarm{0xcf, 0x22, 0x2e};
+inline const QColor kMuted{0x6e, 0x77, 0x81};
+inline const QColor kPanel{0x24, 0x29, 0x2f};
+}  // namespace colors
+
+// A time plot (Qt Charts) of one or more series with the phase changes marked.
+class TimePlot : public QtCharts::QChartView {
+  Q_OBJECT
+ public:
+  TimePlot(const QString& title, const QString& unit, const QStringList& series,
+           QWidget* parent = nullptr);
+  // Replace the data; phase marks are drawn as labelled vertical lines.
+  void set_data(const std::vector<QVector<QPointF>>& series_data,
+                const std::vector<PhaseMark>& marks);
+  int points() const;
+
+ private:
+  std::vector<QtCharts::QLineSeries*> series_;
+  std::vector<QtCharts::QLineSeries*> marks_;
+  QtCharts::QValueAxis* x_;
+  QtCharts::QValueAxis* y_;
+};
+
+class MissionView : public QWidget {
+  Q_OBJECT
+ public:
+  MissionView(ConsoleModel& model, CommandSink sink, QWidget* parent = nullptr);
+  void set_confirmer(Confirmer c) { confirm_ = std::move(c); }
+  void refresh();
+
+ private:
+  void refresh_commands();
+  void command(const QString& what, bool ask, const std::function<void(cmd::Command&)>& fill);
+
+  ConsoleModel& model_;
+  CommandSink sink_;
+  Confirmer confirm_ = confirm_with_dialog;
+  QListWidget* phases_;
+  QLabel* phase_;
+  QLabel* time_in_phase_;
+  QLabel* mission_time_;
+  QLabel* step_;
+  QLabel* paused_;
+  QLabel* controller_;
+  QLabel* last_event_;
+  QPushButton* start_;
+  QPushButton* pause_;
+  QPushButton* step_button_;
+  QPushButton* step_mode_;
+  QPushButton* request_control_;
+  QPushButton* release_control_;
+  QTableWidget* commands_;
+};
+
+// Top or side view of the vehicle relative to the panel, in P.
+class PanelPlane : public QWidget {
+  Q_OBJECT
+ public:
+  enum class Plane { kTop, kSide };
+  PanelPlane(ConsoleModel& model, Plane plane, QWidget* parent = nullptr);
+  QSize sizeHint() const override { return {520, 300}; }
+
+ protected:
+  void paintEvent(QPaintEvent*) override;
+
+ private:
+  ConsoleModel& model_;
+  Plane plane_;
+};
+
+class PanelView : public QWidget {
+  Q_OBJECT
+ public:
+  explicit PanelView(ConsoleModel& model, QWidget* parent = nullptr);
+  void refresh();
+
+ private:
+  ConsoleModel& model_;
+  PanelPlane* top_;
+  PanelPlane* side_;
+  QLabel* fixes_;
+  std::vector<TimePlot*> plots_;
+};
+
+// End-effector trajectory in the arm base A (one plane).
+class ArmPlane : public QWidget {
+  Q_OBJECT
+ public:
+  ArmPlane(ConsoleModel& model, bool top, QWidget* parent = nullptr);
+  QSize sizeHint() const override { return {400, 300}; }
+
+ protected:
+  void paintEvent(QPaintEvent*) override;
+
+ private:
+  ConsoleModel& model_;
+  bool top_;
+};
+
+class ArmView : public QWidget {
+  Q_OBJECT
+ public:
+  explicit ArmView(ConsoleModel& model, QWidget* parent = nullptr);
+  void refresh();
+  bool showing_no_data() const;
+
+ private:
+  ConsoleModel& model_;
+  QLabel* no_data_;
+  QWidget* content_;
+  TimePlot* error_;
+  QTableWidget* joints_;
+  QLabel* summary_;
+  ArmPlane* top_;
+  ArmPlane* side_;
+};
+
+// One camera image with its detection overlay.
+class CameraImage : public QWidget {
+  Q_OBJECT
+ public:
+  CameraImage(ConsoleModel& model, int camera_id, QString title, std::function<double()> clock,
+              QWidget* parent = nullptr);
+  QSize sizeHint() const override { return {640, 480}; }
+  // Console wall time at which each new frame was first painted minus its
+  // exposure stamp, s (frame-to-screen latency; the bench reads it).
+  const std::vector<double>& latencies_s() const { return latencies_; }
+  const std::vector<double>& paint_delays_s() const { return paint_delays_; }
+  // What the view says instead of an image ("" when it shows one).
+  QString message() const;
+  void frame_arrived();
+  void clear();
+
+ protected:
+  void paintEvent(QPaintEvent*) override;
+
+ private:
+  ConsoleModel& model_;
+  int camera_id_;
+  std::function<double()> clock_;
+  QString title_;
+  QImage image_;
+  double image_stamp_s_ = 0;
+  double image_received_s_ = 0;
+  bool painted_ = true;
+  std::vector<double> latencies_;
+  std::vector<double> paint_delays_;
+};
+
+class CameraView : public QWidget {
+  Q_OBJECT
+ public:
+  explicit CameraView(ConsoleModel& model, std::function<double()> wall_clock,
+                      QWidget* parent = nullptr);
+  void refresh();
+  CameraImage* front() const { return front_; }
+
+ private:
+  ConsoleModel& model_;
+  CameraImage* front_;
+  CameraImage* left_;
+  CameraImage* right_;
+  QLabel* stats_;
+};
+
+class LinksView : public QWidget {
+  Q_OBJECT
+ public:
+  explicit LinksView(ConsoleModel& model, QWidget* parent = nullptr);
+  void refresh();
+
+ private:
+  ConsoleModel& model_;
+  QLabel* state_;
+  QTableWidget* links_;
+  QTableWidget* peers_;
+  QTableWidget* sensors_;
+};
+
+class EventsView : public QWidget {
+  Q_OBJECT
+ public:
+  explicit EventsView(ConsoleModel& model, QWidget* parent = nullptr);
+  void refresh();
+  int visible_rows() const;
+
+ private:
+  void apply_filter();
+  ConsoleModel& model_;
+  QComboBox* kind_;
+  QLineEdit* text_;
+  QTableWidget* table_;
+  unsigned long shown_total_ = 0;
+};
+
+}  // namespace triton::ground

@@ -1,0 +1,22 @@
+# The supervisor console: model unit tests and the QTest suite against real
+# processes (offscreen platform).
+if(NOT TARGET triton_console)
+  return()
+endif()
+
+triton_add_gtest(test_console_model LABELS unit
+  SOURCES test_console_model.cpp
+  LIBS triton_console triton_mission)
+
+add_executable(test_console_live test_console_live.cpp)
+set_target_properties(test_console_live PROPERTIES AUTOMOC ON
+                      RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+target_link_libraries(test_console_live PRIVATE triton_console Qt5::Test)
+target_include_directories(test_console_live PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+target_compile_definitions(test_console_live PRIVATE
+  TRITON_SOURCE_DIR_DEFAULT="${PROJECT_SOURCE_DIR}" TRITON_BIN_DIR_DEFAULT="${CMAKE_BINARY_DIR}/bin")
+triton_strict(test_console_live)
+add_dependencies(test_console_live triton-vehicle triton-gateway)
+add_test(NAME ground.console_live COMMAND test_console_live)
+set_tests_properties(ground.console_live PROPERTIES LABELS integration TIMEOUT 120
+                     ENVIRONMENT "QT_QPA_PLATFORM=offscreen")

@@ -1,0 +1,265 @@
+// The console model driven directly: the shared command-legality table
+// against the real executive, ack states and latencies, the link alarm from
+// heartbeats and link status, the covariance in the panel frame.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "triton/ground/console_model.hpp"
+#include "triton/mission/executive.hpp"
+#include "triton/mission_rules.hpp"
+#include "triton/msg/command.hpp"
+#include "triton/msg/topics.hpp"
+
+using namespace triton;
+using triton::ground::AckState;
+using triton::ground::ConsoleModel;
+using triton::ground::LinkAlarm;
+
+namespace {
+
+// An executive brought to `phase` (with step mode and pause as asked).
+mission::Executive executive_in(telemetry::Phase phase, bool step_mode, bool paused) {
+  mission::ExecutiveConfig cfg;
+  cfg.phases_driven = true;
+  mission::Executive e(cfg);
+  int id = 0;
+  auto send = [&](auto fill) {
+    cmd::Command c;
+    c.set_issuer("setup");
+    c.set_command_id("setup-" + std::to_string(++id));
+    fill(c);
+    return e.handle(c, 1.0);
+  };
+  if (step_mode)
+    send([](cmd::Command& c) { c.mutable_set_step_mode()->set_enabled(true); });
+  if (phase != telemetry::PHASE_IDLE) {
+    send([](cmd::Command& c) { c.mutable_start(); });
+    if (phase != telemetry::PHASE_NAV_INIT)
+      e.advance(phase, 2.0, "test");
+  }
+  if (paused)
+    send([](cmd::Command& c) { c.mutable_pause(); });
+  return e;
+}
+
+std::string bytes(const google::protobuf::Message& m) {
+  std::string s;
+  m.SerializeToString(&s);
+  return s;
+}
+
+telemetry::Heartbeat beat(const std::string& process, double period_s) {
+  telemetry::Heartbeat hb;
+  hb.set_process(process);
+  hb.set_period_s(period_s);
+  hb.set_state(telemetry::Heartbeat::STATE_OK);
+  return hb;
+}
+
+telemetry::LinkStatus tether(bool up) {
+  telemetry::LinkStatus ls;
+  auto* l = ls.add_links();
+  l->set_name("tether");
+  l->set_up(up);
+  return ls;
+}
+
+config::GroundConfig ground_config() {
+  config::GroundConfig c;
+  c.set_missed_before_lost(4);
+  c.set_connect_timeout_s(3);
+  return c;
+}
+
+}  // namespace
+
+TEST(CommandLegality, MatchesTheExecutiveInEveryPhaseAndState) {
+  const std::vector<std::pair<const char*, std::function<void(cmd::Command&)>>> actions = {
+      {"start", [](cmd::Command& c) { c.mutable_start(); }},
+      {"abort", [](cmd::Command& c) { c.mutable_abort(); }},
+      {"pause", [](cmd::Command& c) { c.mutable_pause(); }},
+      {"resume", [](cmd::Command& c) { c.mutable_resume(); }},
+      {"step", [](cmd::Command& c) { c.mutable_step(); }},
+      {"set_step_mode", [](cmd::Command& c) { c.mutable_set_step_mode()->set_enabled(false); }},
+      {"ping", [](cmd::Command& c) { c.mutable_ping(); }},
+  };
+  int checked = 0, legal = 0;
+  for (int p = telemetry::PHASE_IDLE; p <= telemetry::PHASE_ABORT; ++p) {
+    const auto phase = static_cast<telemetry::Phase>(p);
+    for (bool step_mode : {false, true}) {
+      for (bool paused : {false, true}) {
+        if (paused && !phase_active(phase))
+          continue;  // pause is refused there; that state cannot be reached
+        for (const auto& [name, fill] : actions) {
+          mission::Executive e = executive_in(phase, step_mode, paused);
+          const telemetry::MissionStatus s = e.update(3.0);
+          ASSERT_EQ(s.phase(), phase);
+          ASSERT_EQ(s.paused(), paused);
+          cmd::Command c;
+          c.set_issuer("table");
+          c.set_command_id("probe");
+          fill(c);
+          const Legality l = command_legality(c.action_case(), s);
+          const cmd::Ack a = e.handle(c, 4.0);
+          const bool took = a.result() == cmd::RESULT_ACCEPTED || a.result() == cmd::RESULT_DONE;
+          EXPECT_EQ(l.legal, took)
+              << name << " in " << phase_name(phase) << " step_mode " << step_mode << " waiting "
+              << s.waiting_for_step() << " paused " << paused << ": vehicle says "
+              << msg::result_name(a.result()) << " " << a.reason() << "; table says " << l.why;
+          if (!l.legal) {
+            EXPECT_FALSE(l.why.empty());
+          }
+          ++checked;
+          legal += l.legal ? 1 : 0;
+        }
+      }
+    }
+  }
+  EXPECT_GT(checked, 300);
+  EXPECT_GT(legal, 50);
+  EXPECT_LT(legal, checked);
+}
+
+TEST(ConsoleModel, AckStatesAndLatencyOfMyCommands) {
+  ConsoleModel m(ground_config(), 100.0);
+  cmd::Command c;
+  c.set_command_id("console-1");
+  c.set_issuer("console");
+  c.mutable_start();
+  m.command_sent(c, 100.0);
+  ASSERT_NE(m.command("console-1"), nullptr);
+  EXPECT_EQ(m.command("console-1")->state, AckState::kSent);
+  EXPECT_EQ(m.command("console-1")->action, "start");
+
+  cmd::Ack a;
+  a.set_command_id("console-1");
+  a.set_issuer("console");
+  a.set_result(cmd::RESULT_ACCEPTED);
+  a.set_round_trip_s(0.004);
+  m.ack_received(a, 100.025);
+  const auto* r = m.command("console-1");
+  EXPECT_EQ(r->state, AckState::kAccepted);
+  EXPECT_NEAR(r->latency_s, 0.025, 1e-9);
+  EXPECT_NEAR(r->round_trip_s, 0.004, 1e-12);
+  // The same ack again on tlm.ack changes nothing; a later DONE moves it on.
+  m.ack_received(a, 100.1);
+  EXPECT_NEAR(m.command("console-1")->latency_s, 0.025, 1e-9);
+  a.set_result(cmd::RESULT_DONE);
+  m.ingest(msg::topics::kAck.name, bytes(a), 101.0);
+  EXPECT_EQ(m.command("console-1")->state, AckState::kDone);
+  // ...and a late ACCEPTED does not move it back.
+  a.set_result(cmd::RESULT_ACCEPTED);
+  m.ack_received(a, 101.5);
+  EXPECT_EQ(m.command("console-1")->state, AckState::kDone);
+
+  cmd::Command s;
+  s.set_command_id("console-2");
+  s.mutable_step();
+  m.command_sent(s, 102.0);
+  cmd::Ack rej;
+  rej.set_command_id("console-2");
+  rej.set_result(cmd::RESULT_TEMPORARILY_REJECTED);
+  rej.set_reason("step not allowed: step mode is off");
+  m.ack_received(rej, 102.01);
+  EXPECT_EQ(m.command("console-2")->state, AckState::kRejected);
+  EXPECT_EQ(m.command("console-2")->reason, "step not allowed: step mode is off");
+
+  cmd::Command q;
+  q.set_command_id("console-3");
+  q.mutable_ping();
+  m.command_sent(q, 103.0);
+  m.command_resent("console-3", 105.0);
+  m.command_unanswered("console-3", 107.0);
+  EXPECT_EQ(m.command("console-3")->state, AckState::kNoAnswer);
+  EXPECT_EQ(m.command("console-3")->sends, 2u);
+
+  // Someone else's command seen only on tlm.ack.
+  cmd::Ack other;
+  other.set_command_id("ctl-9");
+  other.set_issuer("operator");
+  other.set_result(cmd::RESULT_ACCEPTED);
+  m.ingest(msg::topics::kAck.name, bytes(other), 108.0);
+  ASSERT_NE(m.command("ctl-9"), nullptr);
+  EXPECT_FALSE(m.command("ctl-9")->mine);
+  EXPECT_EQ(m.command("ctl-9")->issuer, "operator");
+}
+
+TEST(ConsoleModel, LinkAlarmFollowsHeartbeatsAndTheTether) {
+  ConsoleModel m(ground_config(), 0.0);
+  EXPECT_EQ(m.alarm().level, LinkAlarm::Level::kDegraded);  // connecting
+  m.tick(3.5);
+  EXPECT_EQ(m.alarm().level, LinkAlarm::Level::kLost);
+  EXPECT_NE(m.alarm().text.find("NO CONTACT WITH THE GATEWAY"), std::string::npos);
+
+  m.ingest(msg::topics::kHeartbeat.name, bytes(beat("triton-gateway", 0.5)), 4.0);
+  m.ingest(msg::topics::kHeartbeat.name, bytes(beat("triton-vehicle", 0.5)), 4.0);
+  m.ingest(msg::topics::kLinkStatus.name, bytes(tether(true)), 4.0);
+  EXPECT_EQ(m.alarm().level, LinkAlarm::Level::kOk) << m.alarm().text;
+  EXPECT_TRUE(m.tether_up());
+
+  m.ingest(msg::topics::kLinkStatus.name, bytes(tether(false)), 4.5);
+  EXPECT_EQ(m.alarm().level, LinkAlarm::Level::kLost);
+  EXPECT_NE(m.alarm().text.find("VEHICLE LINK LOST"), std::string::npos) << m.alarm().text;
+  m.ingest(msg::topics::kLinkStatus.name, bytes(tether(true)), 4.6);
+  EXPECT_EQ(m.alarm().level, LinkAlarm::Level::kOk);
+
+  // Gateway silent: lost after missed_before_lost periods (4 x 0.5 s), not before.
+  m.ingest(msg::topics::kHeartbeat.name, bytes(beat("triton-gateway", 0.5)), 5.0);
+  m.ingest(msg::topics::kHeartbeat.name, bytes(beat("triton-vehicle", 0.5)), 5.0);
+  m.tick(6.9);
+  EXPECT_EQ(m.alarm().level, LinkAlarm::Level::kOk);
+  m.tick(7.1);
+  EXPECT_EQ(m.alarm().level, LinkAlarm::Level::kLost);
+  EXPECT_FALSE(m.tether_up());
+  EXPECT_FALSE(m.legality(cmd::Command::kStart).legal);
+  bool logged = false;
+  for (const auto& e : m.events())
+    logged |= e.kind == "link" && e.text.find("NO CONTACT") != std::string::npos;
+  EXPECT_TRUE(logged);
+}
+
+TEST(ConsoleModel, CovarianceIsRotatedIntoThePanelFrame) {
+  ConsoleModel m(ground_config(), 0.0);
+  telemetry::NavState n;
+  n.set_initialised(true);
+  for (int i = 0; i < 36; ++i)
+    n.add_covariance(0);
+  n.set_covariance(0, 4.0);    // var x_W
+  n.set_covariance(7, 1.0);    // var y_W
+  n.set_covariance(14, 0.25);  // var z_W
+  telemetry::PanelEstimate p;
+  p.set_initialised(true);
+  p.set_yaw_rad(M_PI / 2);  // x_P along y_W
+  for (int i = 0; i < 36; ++i)
+    p.add_covariance(0);
+  m.ingest(msg::topics::kNavState.name, bytes(n), 1.0);
+  m.ingest(msg::topics::kPanelEstimate.name, bytes(p), 1.0);
+  auto cov = m.relative_covariance();
+  ASSERT_TRUE(cov.has_value());
+  EXPECT_NEAR((*cov)[0].a, 1.0, 1e-9);  // x_P = y_W
+  EXPECT_NEAR((*cov)[0].c, 4.0, 1e-9);  // y_P = -x_W
+  EXPECT_NEAR((*cov)[0].b, 0.0, 1e-9);
+  EXPECT_NEAR((*cov)[1].c, 0.25, 1e-9);
+  EXPECT_EQ(m.relative_history().size(), 1u);
+}
+
+TEST(ConsoleModel, MalformedAndUnknownTopicsAreCounted) {
+  ConsoleModel m(ground_config(), 0.0);
+  EXPECT_FALSE(m.ingest(msg::topics::kMissionStatus.name, "\xff\xff\xff", 1.0));
+  EXPECT_EQ(m.malformed(), 1u);
+  EXPECT_FALSE(m.ingest("tlm.future_topic", "", 1.0));
+  EXPECT_EQ(m.malformed(), 1u);
+  telemetry::MissionStatus s;
+  s.set_phase(telemetry::PHASE_APPROACH);
+  EXPECT_TRUE(m.ingest(msg::topics::kMissionStatus.name, bytes(s), 2.0));
+  ASSERT_TRUE(m.mission().has_value());
+  EXPECT_EQ(m.mission()->phase(), telemetry::PHASE_APPROACH);
+  ASSERT_EQ(m.phase_marks().size(), 1u);
+}
+
+TEST(ConsoleModel, RejectsANonsenseConfig) {
+  config::GroundConfig c = ground_config();
+  c.set_plot_window_s(0);
+  EXPECT_THROW(ConsoleModel(c, 0.0), std::invalid_argument);
+}
