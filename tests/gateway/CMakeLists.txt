@@ -11,3 +11,9 @@ add_dependencies(test_gateway_process triton-gateway triton-keygen triton-ctl tr
 triton_add_gtest(test_gateway LABELS unit
   SOURCES test_authority.cpp
   LIBS triton_gateway)
+# The USBL relay: the simulator's USBLLONG TCP output read by the gateway's parser.
+if(TARGET triton_sim_usbllong)
+  triton_add_gtest(test_usbllong_relay LABELS unit
+    SOURCES test_usbllong_relay.cpp
+    LIBS triton_sim_usbllong triton_acoustic)
+endif()

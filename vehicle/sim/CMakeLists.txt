@@ -34,7 +34,13 @@ target_link_libraries(triton-sim-snapshot PRIVATE triton_sim)
 triton_strict(triton-sim-snapshot)
 
 # The triton-sim process (node shell: sockets, pacing).
+# The surface USBL head's USBLLONG TCP output (issue 6 USBL relay).
+add_library(triton_sim_usbllong STATIC apps/usbllong_server.cpp)
+target_include_directories(triton_sim_usbllong PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/apps)
+target_link_libraries(triton_sim_usbllong PUBLIC triton_proto triton_shared)
+triton_strict(triton_sim_usbllong)
+triton_sim_target(triton_sim_usbllong)
 add_executable(triton-sim apps/triton_sim.cpp)
-target_link_libraries(triton-sim PRIVATE triton_sim triton_shared)
+target_link_libraries(triton-sim PRIVATE triton_sim triton_shared triton_sim_usbllong)
 triton_strict(triton-sim)
 triton_sim_target(triton-sim)

@@ -15,6 +15,7 @@
 #include "triton/shutdown.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/topics.hpp"
+#include "usbllong_server.hpp"
 
 namespace {
 
@@ -67,6 +68,8 @@ int run(const triton::NodeArgs& args) {
   hw.set_source("triton-sim");
   msg::Publisher truth(ctx, cfg.truth_bind());
   msg::Publisher surface(ctx, cfg.surface_bind());
+  sim::UsbllongServer usbllong(cfg.usbllong_listen(), scenario.usbl().head_w_m(),
+                               scenario.usbl().sound_speed_mps());
   msg::Subscriber act(ctx);
   act.bind(cfg.actuator_bind());
   double last_setpoint_stamp_s = -1;
@@ -106,6 +109,7 @@ int run(const triton::NodeArgs& args) {
       hw.publish(msg::topics::kCameraImage, m);
     for (const auto& m : out.usbl_surface)
       surface.publish(sim::topics::kSurfaceUsbl, m);
+    usbllong.publish(out.usbl_surface, t);
     if (cfg.deliver_usbl_to_vehicle()) {
       for (const auto& m : out.usbl_delivered)
         hw.publish(msg::topics::kUsbl, m);
