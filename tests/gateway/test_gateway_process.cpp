@@ -33,6 +33,7 @@
 #include "triton/process.hpp"
 #include "triton/tcp.hpp"
 #include "triton_test_paths.hpp"
+#include "usbllong_server.hpp"
 
 using namespace triton;
 namespace curve = triton::msg::curve;
@@ -621,6 +622,7 @@ struct VehicleSide {
   std::map<std::string, int> acoustic_executed;  // by acoustic command id
   std::uint64_t replayed = 0;
   std::uint64_t status_sent = 0;
+  std::vector<hw::UsblFix> fixes;  // delivered to the "EKF"
 };
 
 void run_vehicle(VehicleSide* vs, TetherVehicle* v, const std::string& modem_ep,
@@ -666,6 +668,8 @@ void run_vehicle(VehicleSide* vs, TetherVehicle* v, const std::string& modem_ep,
         auto r = endpoint.on_frame(e.payload, now);
         std::lock_guard<std::mutex> l(vs->mu);
         vs->replayed = endpoint.verifier_counts().replayed;
+        if (r.usbl)
+          vs->fixes.push_back(*r.usbl);
         if (r.command) {
           ++vs->acoustic_executed[r.command->command_id()];
           cmd::Ack a;
@@ -826,4 +830,92 @@ TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothing
   EXPECT_NE(log2.find("acoustic state restored"), std::string::npos) << log2;
   EXPECT_NE(slurp(dir + "/emu.log").find("frames sent"), std::string::npos)
       << slurp(dir + "/emu.log");
+}
+
+// The USBL relay end to end: the simulator's USBLLONG server -> the gateway
+// (usbl_connect, parser) -> acoustic link (triton-modem-emu) -> the vehicle's
+// endpoint, which hands hw::UsblFix to the EKF with the measurement time kept.
+TEST(GatewayAcoustic, UsblFixesRelayedToTheVehicle) {
+  const std::string dir = make_dir();
+  ASSERT_FALSE(dir.empty());
+  const std::string key_path = dir + "/acoustic.key";
+  {
+    std::ofstream k(key_path);
+    k << "0f1e2d3c4b5a69788796a5b4c3d2e1f00f1e2d3c4b5a69788796a5b4c3d2e1f0\n";
+  }
+  ::chmod(key_path.c_str(), 0600);
+  const std::string modem_s = tcp_port();
+  const std::string modem_v = tcp_port();
+  Subprocess emu(
+      {bin("triton-modem-emu"), "--set", "surface_listen=" + modem_s, "--set",
+       "vehicle_listen=" + modem_v, "--set", "range_m=200", "--set", "emulator.bit_rate_bps=2000"},
+      dir + "/emu.log");
+  auto acfg = triton::config::parse<config::AcousticConfig>(
+      "emulator { bit_rate_bps: 2000 } usbl { vehicle_address: 1 panel_address: 2 }", "test");
+  config::SimVec3 head;
+  head.set_x(-10);
+  head.set_y(5);
+  head.set_z(0.5);
+  const std::string usbl_ep = tcp_port();
+  sim::UsbllongServer head_out(usbl_ep, head, 1500);
+
+  TetherVehicle v;
+  VehicleSide vs;
+  vs.tether = false;  // the vehicle is only on the acoustic link
+  auto args = gateway_args(v, tcp_port(), tcp_port());
+  args.insert(
+      args.end(),
+      {"--set", "acoustic_modem_connect=" + modem_s, "--set", "acoustic.auth.key_file=" + key_path,
+       "--set", "acoustic.usbl.vehicle_address=1", "--set", "acoustic.usbl.panel_address=2",
+       "--set", "acoustic.usbl.head_n_m=-10", "--set", "acoustic.usbl.head_e_m=5", "--set",
+       "acoustic.usbl.head_d_m=0.5", "--set", "usbl_connect=" + usbl_ep});
+  Subprocess gw(args, dir + "/gateway.log");
+  std::thread vehicle(run_vehicle, &vs, &v, modem_v, acfg, acoustic::load_key_file(key_path));
+  // Wait for the gateway to connect to the head, then emit fixes at the sim's measurement times.
+  const double deadline = monotonic_s() + 15;
+  while (head_out.clients() == 0 && monotonic_s() < deadline) {
+    head_out.publish({}, 0);
+    tcp::wait_readable(-1, 20);
+  }
+  ASSERT_EQ(head_out.clients(), 1U) << slurp(dir + "/gateway.log");
+  const double t0 = WallClock().now_s();
+  std::vector<hw::UsblFix> sent;
+  for (int i = 0; i < 4; ++i) {
+    hw::UsblFix f;
+    f.mutable_header()->set_stamp_s(t0 + i * 0.5);
+    f.set_transponder_id(i == 2 ? 2 : 1);
+    f.mutable_p_w_m()->set_x(20.0 + i);
+    f.mutable_p_w_m()->set_y(-7.0);
+    f.mutable_p_w_m()->set_z(12.0);
+    f.set_sigma_m(1.0);
+    sent.push_back(f);
+    head_out.publish({f}, t0 + i * 0.5 + 0.1);
+  }
+  const double until = monotonic_s() + 20;
+  while (monotonic_s() < until) {
+    {
+      std::lock_guard<std::mutex> l(vs.mu);
+      if (vs.fixes.size() >= sent.size())
+        break;
+    }
+    tcp::wait_readable(-1, 50);
+  }
+  EXPECT_EQ(gw.stop(), 0);
+  vs.stop = true;
+  vehicle.join();
+  emu.stop();
+  std::lock_guard<std::mutex> l(vs.mu);
+  // Each fix once (a modem-level duplicate is dropped by the endpoint), in order.
+  ASSERT_EQ(vs.fixes.size(), sent.size()) << slurp(dir + "/gateway.log");
+  for (std::size_t i = 0; i < sent.size(); ++i) {
+    EXPECT_NEAR(vs.fixes[i].p_w_m().x(), sent[i].p_w_m().x(), 0.03);
+    EXPECT_NEAR(vs.fixes[i].p_w_m().y(), sent[i].p_w_m().y(), 0.03);
+    EXPECT_NEAR(vs.fixes[i].p_w_m().z(), sent[i].p_w_m().z(), 0.03);
+    EXPECT_NEAR(vs.fixes[i].header().stamp_s(), sent[i].header().stamp_s(), 2e-3);
+    EXPECT_GT(vs.fixes[i].received_s(), sent[i].header().stamp_s());
+    EXPECT_EQ(vs.fixes[i].role(), i == 2 ? hw::TRANSPONDER_PANEL : hw::TRANSPONDER_VEHICLE);
+  }
+  EXPECT_NE(slurp(dir + "/gateway.log").find("USBL lines: 4 accepted, 0 rejected"),
+            std::string::npos)
+      << slurp(dir + "/gateway.log");
 }

@@ -158,6 +158,11 @@ TEST(AcousticLinkEnds, StatusAndUsblCrossAndCommandsFailAtTtlWhenTheWaterIsDead)
   EXPECT_EQ(ch.status[0].mission.phase(), telemetry::PHASE_APPROACH);
   EXPECT_NEAR(ch.status[0].nav.p_w_b_m().x(), 12.5, 0.025);
   ASSERT_EQ(ch.fixes.size(), 1U);
+  // The same frame again (a lost modem ack makes the modem repeat it) is not fused twice.
+  Bytes fix_frame;
+  ASSERT_EQ(acoustic::encode_usbl_fix(f, &fix_frame), acoustic::CodecStatus::kOk);
+  EXPECT_FALSE(ch.vehicle.on_frame(fix_frame, 20.0).usbl.has_value());
+  EXPECT_EQ(ch.vehicle.counts().usbl_duplicates, 1U);
   EXPECT_NEAR(ch.fixes[0].p_w_m().x(), 3.0, 0.025);
   EXPECT_NEAR(ch.fixes[0].header().stamp_s(), 10.0, 1e-3);  // measurement time kept
   EXPECT_GT(ch.fixes[0].received_s(), 10.0);

@@ -1,5 +1,8 @@
 #include "triton/link/acoustic_endpoint.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 namespace triton::link {
 
 AcousticEndpoint::AcousticEndpoint(const config::AcousticConfig& cfg, acoustic::Bytes key,
@@ -48,6 +51,15 @@ AcousticEndpoint::Received AcousticEndpoint::on_frame(const acoustic::Bytes& fra
         ++counts_.bad_frames;
         return r;
       }
+      const std::pair<std::int64_t, std::uint32_t> key{std::llround(f.header().stamp_s() * 1000.0),
+                                                       f.transponder_id()};
+      if (std::find(recent_fixes_.begin(), recent_fixes_.end(), key) != recent_fixes_.end()) {
+        ++counts_.usbl_duplicates;
+        return r;
+      }
+      recent_fixes_.push_back(key);
+      if (recent_fixes_.size() > 64)
+        recent_fixes_.pop_front();
       f.set_received_s(now_s);
       ++counts_.usbl;
       r.usbl = std::move(f);

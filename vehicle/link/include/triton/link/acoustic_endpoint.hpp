@@ -4,14 +4,17 @@
 //    malformed rejected and counted), then the duplicate filter: a resend of a
 //    command already executed is answered with the same result and not executed;
 //  - USBL fix frames -> hw::UsblFix (received_s = now) for the EKF, the same
-//    hardware-interface message the tether/simulator delivers on hw.usbl;
+//    hardware-interface message the tether/simulator delivers on hw.usbl; the
+//    same fix twice (a modem-level duplicate) is dropped, never fused twice;
 //  - status and acks out through a priority queue with TTL (acks first, status
 //    newest-first, stale status dropped).
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include "triton/acoustic/auth.hpp"
 #include "triton/acoustic/codec.hpp"
@@ -21,13 +24,14 @@
 namespace triton::link {
 
 struct EndpointCounts {
-  std::uint64_t frames = 0;       // frames received
-  std::uint64_t commands = 0;     // new commands handed to the executive
-  std::uint64_t duplicates = 0;   // resends answered from the duplicate filter
-  std::uint64_t rejected = 0;     // forged + replayed + stale + malformed commands
-  std::uint64_t usbl = 0;         // fixes decoded
-  std::uint64_t bad_frames = 0;   // undecodable non-command frames
-  std::uint64_t status_sent = 0;  // status frames queued
+  std::uint64_t frames = 0;           // frames received
+  std::uint64_t commands = 0;         // new commands handed to the executive
+  std::uint64_t duplicates = 0;       // resends answered from the duplicate filter
+  std::uint64_t rejected = 0;         // forged + replayed + stale + malformed commands
+  std::uint64_t usbl = 0;             // fixes decoded and handed on
+  std::uint64_t usbl_duplicates = 0;  // the same fix again (a lost modem ack): dropped
+  std::uint64_t bad_frames = 0;       // undecodable non-command frames
+  std::uint64_t status_sent = 0;      // status frames queued
 };
 
 class AcousticEndpoint {
@@ -62,6 +66,7 @@ class AcousticEndpoint {
   acoustic::DuplicateFilter dedup_;
   acoustic::LinkQueue queue_;
   EndpointCounts counts_;
+  std::deque<std::pair<std::int64_t, std::uint32_t>> recent_fixes_;  // (stamp ms, transponder)
 };
 
 }  // namespace triton::link
