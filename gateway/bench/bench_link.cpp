@@ -202,7 +202,7 @@ Throughput tether(const std::string& pub_ep, const std::string& sub_ep, double s
     nav_sent = std::max(nav_sent, due);
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(500));  // drain what is in flight
-  const double dt = seconds;  // rate over the offered period
+  const double dt = seconds;                                    // rate over the offered period
   stop = true;
   console.join();
   return {static_cast<double>(n) / dt,
