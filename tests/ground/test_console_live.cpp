@@ -12,6 +12,7 @@
 #include <set>
 
 #include "triton/ground/console.hpp"
+#include "triton/ground/replay.hpp"
 #include "triton/phase.hpp"
 #include "triton/process.hpp"
 #include "triton_test_paths.hpp"
@@ -50,6 +51,11 @@ class ConsoleLive : public QObject {
   QTemporaryDir logs_;
   std::unique_ptr<Subprocess> vehicle_, gateway_;
   std::unique_ptr<ground::Console> console_;
+  int gateway_runs_ = 0;
+  std::vector<int> live_phases_;  // phases the live console showed, in order
+  std::string recording(int run) {
+    return logs_.path().toStdString() + "/gateway-" + std::to_string(run) + ".mcap";
+  }
 
   void start_vehicle() {
     vehicle_ = std::make_unique<Subprocess>(
@@ -65,7 +71,8 @@ class ConsoleLive : public QObject {
             test::bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + v_tlm_, "--set",
             "vehicle_command_connect=" + v_cmd_, "--set", "client_telemetry_bind=" + g_tlm_,
             "--set", "client_command_bind=" + g_cmd_, "--set",
-            "heartbeat.period_s=" + std::to_string(kHeartbeatPeriodS)},
+            "heartbeat.period_s=" + std::to_string(kHeartbeatPeriodS), "--set",
+            "record_path=" + recording(++gateway_runs_)},
         logs_.path().toStdString() + "/gateway.log");
   }
   ground::ConsoleModel& model() { return console_->model(); }
@@ -104,6 +111,8 @@ class ConsoleLive : public QObject {
     cfg.set_ack_timeout_s(0.5);
     cfg.set_missed_before_lost(kMissed);
     console_ = std::make_unique<ground::Console>(cfg);
+    connect(&model(), &ground::ConsoleModel::phaseChanged, this,
+            [this](int p) { live_phases_.push_back(p); });
     window().show();
     QTRY_VERIFY_WITH_TIMEOUT(links_ok(), 15000);
   }
@@ -250,6 +259,44 @@ class ConsoleLive : public QObject {
     QVERIFY(QColor(mission.pixel(b)) != ground::colors::kAlarm);
     // The arm view says honestly that no arm data came.
     QVERIFY(window().arm_view()->showing_no_data());
+  }
+
+  void replayReproducesTheRecordedPhases() {
+    QVERIFY(live_phases_.size() >= 4);  // IDLE, a running phase, ABORT, ...
+    const std::vector<int> live = live_phases_;
+    QCOMPARE(gateway_->stop(5), 0);  // SIGTERM: the recording is closed
+    QTRY_VERIFY_WITH_TIMEOUT(model().alarm().level == ground::LinkAlarm::Level::kLost, 3000);
+    QVERIFY2(QFile::exists(QString::fromStdString(recording(1))),
+             (recording(1) + " missing; gateway log:\n" +
+              [&] {
+                QFile f(logs_.path() + "/gateway.log");
+                f.open(QIODevice::ReadOnly);
+                return f.readAll().toStdString();
+              }())
+                 .c_str());
+    config::GroundConfig cfg;
+    ground::Console replay(cfg, recording(1));
+    QVERIFY(replay.replay() != nullptr);
+    QVERIFY(replay.replay()->complete());
+    QVERIFY(replay.replay()->messages() > 50);
+    replay.replay()->seek(replay.replay()->end_s());
+    std::vector<int> replayed;
+    for (const auto& mk : replay.model().phase_marks())
+      replayed.push_back(mk.phase);
+    QCOMPARE(replayed, live);
+    QVERIFY(replay.window()
+                .findChild<QLabel*>("currentPhase")
+                ->text()
+                .startsWith(QString::fromStdString(
+                    phase_name(static_cast<telemetry::Phase>(live.back())))));
+    // Nothing can be commanded from a replay.
+    QVERIFY(!replay.window().abort_button()->isEnabled());
+    QVERIFY(!replay.window().findChild<QPushButton*>("startButton")->isEnabled());
+    // Seeking back replays from the start: the first phase again.
+    replay.replay()->seek(replay.replay()->start_s());
+    QVERIFY(replay.model().phase_marks().size() <= 1);
+    start_gateway();
+    QTRY_VERIFY_WITH_TIMEOUT(links_ok(), 10000);
   }
 
   void gatewayLossShowsWithinTheHeartbeatTimeout() {

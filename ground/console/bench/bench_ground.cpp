@@ -20,8 +20,8 @@
 #include <fstream>
 #include <iostream>
 #include <random>
-#include <thread>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "triton/clock.hpp"

@@ -565,7 +565,7 @@ void ConsoleModel::ack_received(const cmd::Ack& a, double now_s) {
   const bool repeat = r->result == a.result() && r->latency_s >= 0;
   if (repeat)
     return;
-  if (r->latency_s < 0 && r->mine)
+  if (r->latency_s < 0 && (r->mine || r->sends > 0))
     r->latency_s = now_s - r->sent_s;
   if (a.round_trip_s() > 0)
     r->round_trip_s = a.round_trip_s();

@@ -83,7 +83,7 @@ MainWindow::MainWindow(ConsoleModel& model, CommandSink sink, std::function<doub
   plot_timer_.start(static_cast<int>(1000.0 / model_.config().plot_rate_hz()));
   connect(tabs_, &QTabWidget::currentChanged, this, [this] { refresh_plots(); });
   refresh_top();
-  resize(1360, 860);
+  resize(1500, 960);
 }
 
 void MainWindow::add_replay_bar(Replay& replay) {
@@ -187,6 +187,7 @@ std::vector<std::string> MainWindow::screenshots(const std::string& dir) {
   std::vector<std::string> out;
   const auto names = view_names();
   const int was = tabs_->currentIndex();
+  resize(1500, 960);
   for (int i = 0; i < tabs_->count() && i < static_cast<int>(names.size()); ++i) {
     tabs_->setCurrentIndex(i);
     panel_->refresh();

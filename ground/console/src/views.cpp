@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 
 #include "triton/phase.hpp"
 
@@ -62,18 +63,23 @@ void set_cell(QTableWidget* t, int row, int col, const QString& text, const QCol
     item->setBackground(bg);
 }
 
+// Row backgrounds (soft, so the text stays readable).
+const QColor kRowOk{0xda, 0xfb, 0xe1};
+const QColor kRowWarn{0xff, 0xf8, 0xc5};
+const QColor kRowAlarm{0xff, 0xeb, 0xe9};
+
 QColor state_color(AckState s) {
   switch (s) {
     case AckState::kSent:
     case AckState::kInProgress:
-      return colors::kWarn.lighter(160);
+      return kRowWarn;
     case AckState::kAccepted:
     case AckState::kDone:
-      return colors::kOk.lighter(190);
+      return kRowOk;
     case AckState::kRejected:
     case AckState::kFailed:
     case AckState::kNoAnswer:
-      return colors::kAlarm.lighter(180);
+      return kRowAlarm;
   }
   return {};
 }
@@ -99,6 +105,16 @@ struct Mapper {
   double x0, x1, y0, y1;
   bool y_down;  // true: +y is down on screen
   double scale() const { return std::min(r.width() / (x1 - x0), r.height() / (y1 - y0)); }
+  // Widen the range of the axis with room to spare so the view fills r.
+  void fill() {
+    const double s = scale();
+    const double wx = r.width() / s, wy = r.height() / s;
+    const double cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
+    x0 = cx - wx / 2;
+    x1 = cx + wx / 2;
+    y0 = cy - wy / 2;
+    y1 = cy + wy / 2;
+  }
   QPointF operator()(double x, double y) const {
     const double s = scale();
     const double cx = r.center().x() - (x0 + x1) / 2 * s;
@@ -186,6 +202,10 @@ TimePlot::TimePlot(const QString& title, const QString& unit, const QStringList&
     : QChartView(parent) {
   auto* chart = new QChart;
   chart->setTitle(title);
+  QFont tf = chart->titleFont();
+  tf.setPointSizeF(9);
+  tf.setBold(true);
+  chart->setTitleFont(tf);
   chart->setMargins(QMargins(4, 2, 4, 2));
   chart->legend()->setVisible(series.size() > 1);
   chart->legend()->setAlignment(Qt::AlignTop);
@@ -195,6 +215,12 @@ TimePlot::TimePlot(const QString& title, const QString& unit, const QStringList&
   y_ = new QValueAxis;
   y_->setTitleText(unit);
   y_->setLabelFormat("%.2f");
+  QFont af;
+  af.setPointSizeF(8);
+  for (auto* a : {x_, y_}) {
+    a->setLabelsFont(af);
+    a->setTitleFont(af);
+  }
   chart->addAxis(x_, Qt::AlignBottom);
   chart->addAxis(y_, Qt::AlignLeft);
   const QColor palette[] = {colors::kCurrent, colors::kAlarm, colors::kOk};
@@ -210,6 +236,31 @@ TimePlot::TimePlot(const QString& title, const QString& unit, const QStringList&
   setChart(chart);
   setRenderHint(QPainter::Antialiasing);
   setMinimumHeight(150);
+}
+
+void TimePlot::drawForeground(QPainter* p, const QRectF& rect) {
+  QChartView::drawForeground(p, rect);
+  if (series_.empty())
+    return;
+  // Phase names beside their lines, rotated, at the top of the plot area.
+  p->save();
+  QFont f = p->font();
+  f.setPointSizeF(7);
+  p->setFont(f);
+  p->setPen(colors::kMuted.darker(130));
+  double last_x = -1e9;
+  for (const auto& mk : marks_shown_) {
+    const QPointF top = chart()->mapToPosition(QPointF(mk.t_s, hi_), series_[0]);
+    if (top.x() - last_x < 11)
+      continue;  // too close to the previous label
+    last_x = top.x();
+    p->save();
+    p->translate(top.x() + 2, top.y() + 2);
+    p->rotate(90);
+    p->drawText(QPointF(0, 0), QString::fromStdString(phase_name(mk.phase)));
+    p->restore();
+  }
+  p->restore();
 }
 
 int TimePlot::points() const {
@@ -245,6 +296,10 @@ void TimePlot::set_data(const std::vector<QVector<QPointF>>& series_data,
   const double pad = std::max(0.05, (hi - lo) * 0.08);
   x_->setRange(t0, t1);
   y_->setRange(lo - pad, hi + pad);
+  y_->applyNiceNumbers();
+  lo_ = y_->min();
+  hi_ = y_->max();
+  marks_shown_.clear();
   // Phase marks: one vertical line each, named after the phase entered.
   std::size_t k = 0;
   for (const auto& mk : marks) {
@@ -258,7 +313,8 @@ void TimePlot::set_data(const std::vector<QVector<QPointF>>& series_data,
       s->attachAxis(y_);
       marks_.push_back(s);
     }
-    marks_[k]->replace(QVector<QPointF>{{mk.t_s, lo - pad}, {mk.t_s, hi + pad}});
+    marks_[k]->replace(QVector<QPointF>{{mk.t_s, lo_}, {mk.t_s, hi_}});
+    marks_shown_.push_back(mk);
     marks_[k]->setName(QString::fromStdString(phase_name(mk.phase)));
     ++k;
   }
@@ -311,6 +367,7 @@ MissionView::MissionView(ConsoleModel& model, CommandSink sink, QWidget* parent)
   step_->setObjectName("stepIndicator");
   paused_ = new QLabel("-", status);
   controller_ = new QLabel("-", status);
+  controller_->setTextFormat(Qt::RichText);
   last_event_ = new QLabel("-", status);
   last_event_->setObjectName("lastEvent");
   last_event_->setWordWrap(true);
@@ -404,6 +461,9 @@ void MissionView::command(const QString& what, bool ask,
 void MissionView::refresh() {
   const auto& m = model_.mission();
   const telemetry::Phase cur = m ? m->phase() : telemetry::PHASE_UNSPECIFIED;
+  std::set<int> visited;
+  for (const auto& mk : model_.phase_marks())
+    visited.insert(mk.phase);
   for (int i = 0; i < phases_->count(); ++i) {
     auto* item = phases_->item(i);
     const auto p = static_cast<telemetry::Phase>(item->data(Qt::UserRole).toInt());
@@ -420,8 +480,9 @@ void MissionView::refresh() {
       item->setText(QString::fromStdString(phase_name(p)) + "   \u25c0 now");
     } else {
       item->setBackground(QBrush());
-      item->setForeground(QBrush());
-      item->setText(QString::fromStdString(phase_name(p)));
+      const bool seen = visited.count(p) > 0;
+      item->setForeground(seen ? QBrush(colors::kMuted) : QBrush());
+      item->setText(QString::fromStdString(phase_name(p)) + (seen ? "   \u2713" : ""));
     }
   }
   if (m) {
@@ -522,6 +583,14 @@ void PanelPlane::paintEvent(QPaintEvent*) {
     m.y0 = std::min(m.y0, vy - 1.0);
     m.y1 = std::max(m.y1, vy + 1.0);
   }
+  // Keep the panel near the left edge when widening.
+  {
+    const double keep_x0 = m.x0;
+    m.fill();
+    const double shift = m.x0 - keep_x0;
+    m.x0 -= shift;
+    m.x1 -= shift;
+  }
   draw_grid(p, m, top ? "x_P, m (out of the face)" : "x_P, m",
             top ? "y_P, m (top view)" : "z_P, m, down (side view)");
   p.setPen(Qt::black);
@@ -548,13 +617,15 @@ void PanelPlane::paintEvent(QPaintEvent*) {
                     {d.dock_far_m(), "far"},
                     {d.dock_near_m(), "near"},
                     {d.docked_x_p_m(), "docked"}};
+  int wi = 0;
   for (const auto& w : wps) {
     const QPointF c = m(w.x, wz);
+    const double dy = (wi++ % 2 == 0) ? 18 : -9;
     p.setPen(QPen(colors::kOk, 2));
     p.drawLine(c + QPointF(-5, -5), c + QPointF(5, 5));
     p.drawLine(c + QPointF(-5, 5), c + QPointF(5, -5));
     p.setPen(colors::kOk.darker(130));
-    p.drawText(c + QPointF(-14, 18), w.name);
+    p.drawText(c + QPointF(-14, dy), w.name);
   }
 
   if (!pe || !pe->initialised()) {
@@ -587,7 +658,7 @@ void PanelPlane::paintEvent(QPaintEvent*) {
     const QPointF c = m((*sp)[0], top ? (*sp)[1] : (*sp)[2]);
     p.setPen(QPen(colors::kWarn, 2));
     p.drawEllipse(c, 6, 6);
-    p.drawText(c + QPointF(8, -6), "set-point");
+    p.drawText(c + QPointF(-20, 22), "set-point");
   }
   // The vehicle: an arrow along its heading (top) or a box (side).
   const QPointF c = m(vx, vy);
@@ -632,7 +703,7 @@ PanelView::PanelView(ConsoleModel& model, QWidget* parent) : QWidget(parent), mo
   plots_.push_back(new TimePlot("x relative to the panel", "x_P, m", {"x"}, this));
   plots_.push_back(new TimePlot("y relative to the panel", "y_P, m", {"y"}, this));
   plots_.push_back(new TimePlot("z relative to the panel", "z_P, m", {"z"}, this));
-  plots_.push_back(new TimePlot("yaw relative to the panel", "deg", {"yaw"}, this));
+  plots_.push_back(new TimePlot("heading relative to facing the panel", "yaw, deg", {"yaw"}, this));
   for (int i = 0; i < 4; ++i)
     grid->addWidget(plots_[static_cast<std::size_t>(i)], i / 2, i % 2);
   outer->addLayout(grid, 3);
@@ -645,7 +716,8 @@ void PanelView::refresh() {
     d[0].push_back({s.t_s, s.x_m});
     d[1].push_back({s.t_s, s.y_m});
     d[2].push_back({s.t_s, s.z_m});
-    d[3].push_back({s.t_s, s.yaw_rad * kRadToDeg});
+    // 0 = facing the panel (heading along -x_P), so docking does not wrap at 180 deg.
+    d[3].push_back({s.t_s, std::remainder(s.yaw_rad - M_PI, 2 * M_PI) * kRadToDeg});
   }
   for (std::size_t i = 0; i < 4; ++i)
     plots_[i]->set_data({d[i]}, model_.phase_marks());
@@ -701,6 +773,7 @@ void ArmPlane::paintEvent(QPaintEvent*) {
     y1 = std::max(y1, y + 0.05);
   }
   Mapper m{QRectF(rect()).adjusted(34, 26, -10, -22), x0, x1, y0, y1, !top_};
+  m.fill();
   draw_grid(p, m, "x_A, m", top_ ? "y_A, m (top)" : "z_A, m, down (side)");
   QFont title = p.font();
   title.setBold(true);
@@ -955,6 +1028,7 @@ CameraView::CameraView(ConsoleModel& model, std::function<double()> wall_clock, 
   outer->setColumnStretch(1, 2);
   stats_ = new QLabel(this);
   stats_->setObjectName("cameraStats");
+  stats_->setWordWrap(true);
   outer->addWidget(stats_, 2, 0, 1, 2);
   connect(&model_, &ConsoleModel::cameraFrame, this, [this](int id) {
     if (id == common::CAMERA_FRONT)
@@ -1053,7 +1127,7 @@ void LinksView::refresh() {
     for (int i = 0; i < l->links_size(); ++i) {
       const auto& k = l->links(i);
       const bool up = gw && k.up();
-      const QColor bg = up ? colors::kOk.lighter(190) : colors::kAlarm.lighter(170);
+      const QColor bg = up ? kRowOk : kRowAlarm;
       set_cell(links_, i, 0, QString::fromStdString(k.name()), bg);
       set_cell(links_, i, 1, up ? "UP" : (gw ? "DOWN" : "UNKNOWN (gateway silent)"), bg);
       // last_heard_s is on the gateway's wall clock, like the console's.
@@ -1071,7 +1145,7 @@ void LinksView::refresh() {
   for (std::size_t i = 0; i < peers.size(); ++i) {
     const auto& p = peers[i];
     const int r = static_cast<int>(i);
-    const QColor bg = p.alive ? colors::kOk.lighter(190) : colors::kAlarm.lighter(170);
+    const QColor bg = p.alive ? kRowOk : kRowAlarm;
     set_cell(peers_, r, 0, QString::fromStdString(p.name), bg);
     set_cell(peers_, r, 1, p.alive ? "alive" : "LOST", bg);
     set_cell(peers_, r, 2,
@@ -1095,6 +1169,10 @@ void LinksView::refresh() {
       set_cell(sensors_, i, 6, num(s.last_nis(), 2));
       set_cell(sensors_, i, 7, age(model_, model_.last_update_s(s.sensor())));
     }
+  }
+  for (auto* t : {links_, peers_, sensors_}) {
+    t->resizeColumnsToContents();
+    t->horizontalHeader()->setStretchLastSection(true);
   }
 }
 

@@ -51,7 +51,12 @@ class TimePlot : public QtCharts::QChartView {
                 const std::vector<PhaseMark>& marks);
   int points() const;
 
+ protected:
+  void drawForeground(QPainter* p, const QRectF& rect) override;
+
  private:
+  std::vector<PhaseMark> marks_shown_;
+  double lo_ = -1, hi_ = 1;
   std::vector<QtCharts::QLineSeries*> series_;
   std::vector<QtCharts::QLineSeries*> marks_;
   QtCharts::QValueAxis* x_;
