@@ -5,7 +5,7 @@ triton_add_gtest(test_acoustic LABELS unit
 # The real triton-gateway process on loopback (CURVE, authority, recording).
 triton_add_gtest(test_gateway_process LABELS integration
   SOURCES test_gateway_process.cpp
-  LIBS triton_shared triton_mcap triton_gateway triton_link triton_sim_usbllong)
+  LIBS triton_shared triton_mcap triton_gateway triton_link_node triton_sim_usbllong)
 add_dependencies(test_gateway_process triton-gateway triton-keygen triton-ctl triton-modem-emu)
 # Gateway components (no I/O).
 triton_add_gtest(test_gateway LABELS unit

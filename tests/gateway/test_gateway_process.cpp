@@ -28,6 +28,7 @@
 #include "triton/config.hpp"
 #include "triton/gateway/acoustic_link.hpp"
 #include "triton/link/acoustic_endpoint.hpp"
+#include "triton/link/acoustic_port.hpp"
 #include "triton/mcap/mcap.hpp"
 #include "triton/msg/curve.hpp"
 #include "triton/process.hpp"
@@ -623,16 +624,15 @@ struct VehicleSide {
   std::uint64_t replayed = 0;
   std::uint64_t status_sent = 0;
   std::vector<hw::UsblFix> fixes;  // delivered to the "EKF"
+  link::EndpointCounts counts;
+  std::atomic<bool> modem_connected{false};
 };
 
-void run_vehicle(VehicleSide* vs, TetherVehicle* v, const std::string& modem_ep,
-                 const config::AcousticConfig& acfg, const acoustic::Bytes& key) {
-  link::AcousticEndpoint endpoint(acfg, key, {gateway::kAcousticIssuer});
-  acoustic::ModemDriver driver(acfg.emulator().surface_address());
-  int fd = -1;
+void run_vehicle(VehicleSide* vs, TetherVehicle* v, const config::VehicleLinkConfig& lcfg) {
+  // The vehicle node's acoustic side: the helper the vehicle shell uses.
+  link::VehicleAcousticPort port(lcfg);
   double next_hb = 0;
   double next_status = 0;
-  std::string in;
   while (!vs->stop) {
     const double now = WallClock().now_s();
     if (vs->tether) {
@@ -657,55 +657,54 @@ void run_vehicle(VehicleSide* vs, TetherVehicle* v, const std::string& modem_ep,
       while (v->cmd.receive()) {
       }
     }
-    if (fd < 0) {
-      fd = tcp::connect(modem_ep);
-    } else {
-      in.clear();
-      const long n = tcp::read_some(fd, &in);
-      for (const auto& e : driver.feed(in.data(), in.size())) {
-        if (e.kind != acoustic::ModemDriver::Event::Kind::kReceived)
-          continue;
-        auto r = endpoint.on_frame(e.payload, now);
-        std::lock_guard<std::mutex> l(vs->mu);
-        vs->replayed = endpoint.verifier_counts().replayed;
-        if (r.usbl)
-          vs->fixes.push_back(*r.usbl);
-        if (r.command) {
-          ++vs->acoustic_executed[r.command->command_id()];
+    port.poll(
+        now,
+        [&](const cmd::Command& c) {
+          {
+            std::lock_guard<std::mutex> l(vs->mu);
+            ++vs->acoustic_executed[c.command_id()];
+          }
           cmd::Ack a;
-          a.set_command_id(r.command->command_id());
-          a.set_sequence(r.command->sequence());
-          a.set_issuer(r.command->issuer());
+          a.set_command_id(c.command_id());
+          a.set_sequence(c.sequence());
+          a.set_issuer(c.issuer());
           a.set_result(cmd::RESULT_DONE);
           a.mutable_header()->set_stamp_s(now);
-          endpoint.ack(a, now);
-        }
-      }
-      if (n == 0 || n == -2) {
-        tcp::close(fd);
-        fd = -1;
-        driver.reset();
-      }
-      if (monotonic_s() >= next_status) {
-        acoustic::VehicleStatus s;
-        s.mission.set_phase(telemetry::PHASE_APPROACH);
-        s.nav.mutable_header()->set_stamp_s(now);
-        s.nav.mutable_p_w_b_m()->set_x(42.0);
-        endpoint.status(s, now);
-        next_status = monotonic_s() + 1.0;
-        std::lock_guard<std::mutex> l(vs->mu);
-        ++vs->status_sent;
-      }
-      if (fd >= 0 && !driver.busy()) {
-        if (auto f = endpoint.next_frame(now)) {
-          if (!tcp::write_all(fd, driver.send(*f, true)))
-            driver.reset();
-        }
-      }
+          port.ack(a, now);
+        },
+        [&](const hw::UsblFix& f) {
+          std::lock_guard<std::mutex> l(vs->mu);
+          vs->fixes.push_back(f);
+        });
+    {
+      std::lock_guard<std::mutex> l(vs->mu);
+      vs->replayed = port.endpoint().verifier_counts().replayed;
+      vs->counts = port.endpoint().counts();
+      vs->modem_connected = port.connected();
     }
-    tcp::wait_readable(fd >= 0 ? fd : 0, 5);
+    if (port.connected() && monotonic_s() >= next_status) {
+      acoustic::VehicleStatus st;
+      st.mission.set_phase(telemetry::PHASE_APPROACH);
+      st.nav.mutable_header()->set_stamp_s(now);
+      st.nav.mutable_p_w_b_m()->set_x(42.0);
+      port.status(st, now);
+      next_status = monotonic_s() + 1.0;
+      std::lock_guard<std::mutex> l(vs->mu);
+      ++vs->status_sent;
+    }
+    tcp::wait_readable(-1, 5);
   }
-  tcp::close(fd);
+}
+
+config::VehicleLinkConfig vehicle_link(const std::string& modem_ep,
+                                       const config::AcousticConfig& acfg,
+                                       const std::string& key_path, const std::string& state) {
+  config::VehicleLinkConfig c;
+  c.set_modem_connect(modem_ep);
+  *c.mutable_acoustic() = acfg;
+  c.mutable_acoustic()->mutable_auth()->set_key_file(key_path);
+  c.set_state_path(state);
+  return c;
 }
 
 }  // namespace
@@ -722,7 +721,6 @@ TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothing
     k << "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff\n";
   }
   ::chmod(key_path.c_str(), 0600);
-  const acoustic::Bytes key = acoustic::load_key_file(key_path);
   const std::string modem_s = tcp_port();
   const std::string modem_v = tcp_port();
   const std::string emu_settings =
@@ -746,7 +744,8 @@ TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothing
        "--set", "acoustic.link.retry_interval_s=1.5", "--set",
        "acoustic_state_path=" + dir + "/acoustic.state", "--record", dir + "/surface.mcap"});
   auto gw = std::make_unique<Subprocess>(args, dir + "/gateway.log");
-  std::thread vehicle(run_vehicle, &vs, &v, modem_v, acfg, key);
+  std::thread vehicle(run_vehicle, &vs, &v,
+                      vehicle_link(modem_v, acfg, key_path, dir + "/vehicle.state"));
 
   zmq::context_t ctx(1);
   msg::Subscriber sub(ctx);
@@ -870,7 +869,7 @@ TEST(GatewayAcoustic, UsblFixesRelayedToTheVehicle) {
        "--set", "acoustic.usbl.head_n_m=-10", "--set", "acoustic.usbl.head_e_m=5", "--set",
        "acoustic.usbl.head_d_m=0.5", "--set", "usbl_connect=" + usbl_ep});
   Subprocess gw(args, dir + "/gateway.log");
-  std::thread vehicle(run_vehicle, &vs, &v, modem_v, acfg, acoustic::load_key_file(key_path));
+  std::thread vehicle(run_vehicle, &vs, &v, vehicle_link(modem_v, acfg, key_path, ""));
   // Wait for the gateway to connect to the head, then emit fixes at the sim's measurement times.
   const double deadline = monotonic_s() + 15;
   while (head_out.clients() == 0 && monotonic_s() < deadline) {
@@ -878,6 +877,10 @@ TEST(GatewayAcoustic, UsblFixesRelayedToTheVehicle) {
     tcp::wait_readable(-1, 20);
   }
   ASSERT_EQ(head_out.clients(), 1U) << slurp(dir + "/gateway.log");
+  // A modem with no host drops what it receives: wait for the vehicle's connection.
+  while (!vs.modem_connected && monotonic_s() < deadline)
+    tcp::wait_readable(-1, 20);
+  ASSERT_TRUE(vs.modem_connected);
   const double t0 = WallClock().now_s();
   std::vector<hw::UsblFix> sent;
   for (int i = 0; i < 4; ++i) {
@@ -906,7 +909,10 @@ TEST(GatewayAcoustic, UsblFixesRelayedToTheVehicle) {
   emu.stop();
   std::lock_guard<std::mutex> l(vs.mu);
   // Each fix once (a modem-level duplicate is dropped by the endpoint), in order.
-  ASSERT_EQ(vs.fixes.size(), sent.size()) << slurp(dir + "/gateway.log");
+  ASSERT_EQ(vs.fixes.size(), sent.size())
+      << "vehicle frames " << vs.counts.frames << ", fixes " << vs.counts.usbl << ", duplicates "
+      << vs.counts.usbl_duplicates << ", bad " << vs.counts.bad_frames << "\n"
+      << slurp(dir + "/gateway.log");
   for (std::size_t i = 0; i < sent.size(); ++i) {
     EXPECT_NEAR(vs.fixes[i].p_w_m().x(), sent[i].p_w_m().x(), 0.03);
     EXPECT_NEAR(vs.fixes[i].p_w_m().y(), sent[i].p_w_m().y(), 0.03);

@@ -1,0 +1,55 @@
+// Node-side helper for the vehicle shell (it owns a TCP connection, so it is
+// not a component): the vehicle modem over TCP (acoustic::ModemDriver) in
+// front of link::AcousticEndpoint, with the verifier's counter kept in a file.
+// The shell calls poll() from its loop and routes what comes out exactly as
+// tether commands and hw.usbl fixes:
+//   VehicleAcousticPort port(cfg);                      // VehicleLinkConfig
+//   loop.every_wall(0.01, [&](double) { port.poll(now, on_command, on_usbl); });
+//   on_command(c) -> executive ack -> port.ack(ack, now);
+//   every cfg.status_period_s: port.status({mission, nav, panel, health}, now);
+//   failsafe: port.last_heard_s() with the tether's last-heard time.
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include "triton/acoustic/at_driver.hpp"
+#include "triton/config/acoustic.pb.h"
+#include "triton/link/acoustic_endpoint.hpp"
+
+namespace triton::link {
+
+class VehicleAcousticPort {
+ public:
+  // Loads the key (acoustic.auth.key_file) and the counter (state_path). Throws on a bad key.
+  explicit VehicleAcousticPort(const config::VehicleLinkConfig& cfg);
+  ~VehicleAcousticPort();
+  VehicleAcousticPort(const VehicleAcousticPort&) = delete;
+  VehicleAcousticPort& operator=(const VehicleAcousticPort&) = delete;
+
+  using OnCommand = std::function<void(const cmd::Command&)>;
+  using OnUsbl = std::function<void(const hw::UsblFix&)>;
+  // Connect (retried every second), read the modem, hand on commands and fixes,
+  // send one queued frame when the modem is free. Time `now_s` on the gateway's
+  // time base (wall clock) for the commands' age check.
+  void poll(double now_s, const OnCommand& on_command, const OnUsbl& on_usbl);
+  bool ack(const cmd::Ack& a, double now_s) { return endpoint_.ack(a, now_s); }
+  bool status(const acoustic::VehicleStatus& s, double now_s) { return endpoint_.status(s, now_s); }
+
+  bool connected() const { return connected_; }
+  double last_heard_s() const { return last_heard_s_; }  // any frame from the surface
+  const AcousticEndpoint& endpoint() const { return endpoint_; }
+  const acoustic::ModemDriver& driver() const { return driver_; }
+
+ private:
+  config::VehicleLinkConfig cfg_;
+  AcousticEndpoint endpoint_;
+  acoustic::ModemDriver driver_;
+  int fd_ = -1;
+  bool connected_ = false;
+  double next_try_s_ = 0;
+  double last_heard_s_ = 0;
+  std::string in_;
+};
+
+}  // namespace triton::link
