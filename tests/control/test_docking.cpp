@@ -208,7 +208,9 @@ TEST(DockingManoeuvre, FullSequenceFromApproachToUndocked) {
 }
 
 TEST(DockingManoeuvre, PanelLostWhileCentringBacksOffAndRetriesThenAborts) {
-  DockingManoeuvre m(fast_config());  // max_retries 2, panel_lost_s 3
+  auto cfg = fast_config();  // max_retries 2, panel_lost_s 3
+  cfg.set_search_step_m(0);  // no search closer first (PanelNeverSeen... below)
+  DockingManoeuvre m(cfg);
   double t = 0.0;
   m.start(t);
   Output o = m.update(at(3.0), t);
@@ -235,6 +237,52 @@ TEST(DockingManoeuvre, PanelLostWhileCentringBacksOffAndRetriesThenAborts) {
   EXPECT_EQ(o.step, Step::kAborted);
   EXPECT_TRUE(o.finished);
   EXPECT_NEAR(o.request.pose(1), 5 + 6.0, 1e-6);
+}
+
+// A panel never seen while centring is out of the camera's range, not lost: centre again
+// search_step_m closer, down to search_min_standoff_m; then the back-off recovery as above.
+// Retries are not used up by the search; a detection at the closer waypoint goes on to dock.
+TEST(DockingManoeuvre, PanelNeverSeenWhileCentringSearchesCloserThenBacksOff) {
+  auto cfg = fast_config();  // standoff 3.0 m, search 0.5 m down to 2.0 m, panel_lost_s 3
+  {
+    auto bad = cfg;
+    bad.set_search_min_standoff_m(1.0);  // below dock_far_m 1.5
+    EXPECT_THROW(
+        {
+          try {
+            DockingManoeuvre bad_m(bad);
+          } catch (const std::invalid_argument& e) {
+            EXPECT_NE(std::string(e.what()).find("search_min_standoff_m"), std::string::npos);
+            throw;
+          }
+        },
+        std::invalid_argument);
+  }
+  DockingManoeuvre m(cfg);
+  double t = 0.0;
+  m.start(t);
+  Output o = m.update(at(3.0), t);
+  ASSERT_EQ(o.step, Step::kCenter);
+  EXPECT_NEAR(o.request.pose(1), 5 + 3.0, 1e-6);
+  o = run(m, at(3.0), t, 3.3, {}, false);
+  EXPECT_EQ(o.step, Step::kCenter);
+  EXPECT_EQ(o.attempt, 1u);
+  EXPECT_NEAR(o.request.pose(1), 5 + 2.5, 1e-6);  // 0.5 m closer
+  o = run(m, at(2.5), t, 3.3, {}, false);
+  EXPECT_EQ(o.step, Step::kCenter);
+  EXPECT_NEAR(o.request.pose(1), 5 + 2.0, 1e-6);  // the closest the search goes
+  o = run(m, at(2.0), t, 3.3, {}, false);         // still nothing: back off as for a loss
+  EXPECT_EQ(o.step, Step::kBackoff);
+  EXPECT_EQ(o.attempt, 2u);
+  EXPECT_NEAR(o.request.pose(1), 5 + 3.0, 1e-6);  // 1 m out from where it is
+  // Back at the centring waypoint (still the searched 2.0 m) the panel is seen: dock.
+  o = run(m, at(3.0), t, 0.2);
+  EXPECT_EQ(o.step, Step::kCenter);
+  EXPECT_NEAR(o.request.pose(1), 5 + 2.0, 1e-6);
+  Inputs seen = at(2.0);
+  o = run(m, seen, t, 1.0, [](Inputs& in) { ++in.vision_updates; });
+  EXPECT_EQ(o.step, Step::kDockFar);
+  EXPECT_FALSE(o.failed);
 }
 
 TEST(DockingManoeuvre, AbortWhilePushingReversesFirst) {

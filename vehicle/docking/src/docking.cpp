@@ -95,6 +95,13 @@ DockingManoeuvre::DockingManoeuvre(const triton::config::DockingConfig& cfg) : c
                                 fmt(cfg_.approach_standoff_m()) + " must be at least dock_far_m (" +
                                 fmt(cfg_.dock_far_m()) + ")");
   }
+  if (!(cfg_.search_min_standoff_m() >= cfg_.dock_far_m() &&
+        cfg_.search_min_standoff_m() <= cfg_.approach_standoff_m())) {
+    throw std::invalid_argument("DockingConfig: field 'search_min_standoff_m': value " +
+                                fmt(cfg_.search_min_standoff_m()) + " must be within [dock_far_m " +
+                                fmt(cfg_.dock_far_m()) + ", approach_standoff_m " +
+                                fmt(cfg_.approach_standoff_m()) + "]");
+  }
   if (!(cfg_.docked_x_p_m() < origin_x_p(cfg_.dock_near_m()))) {
     throw std::invalid_argument(
         "DockingConfig: field 'docked_x_p_m': value " + fmt(cfg_.docked_x_p_m()) +
@@ -132,6 +139,7 @@ bool DockingManoeuvre::start(double t_s) {
   attempt_ = 1;
   failed_ = false;
   failure_.clear();
+  center_standoff_m_ = cfg_.approach_standoff_m();
   enter(Step::kApproach, t_s, "start");
   return true;
 }
@@ -254,13 +262,21 @@ Output DockingManoeuvre::update(const Inputs& in, double t_s) {
             vision_base_set_ = true;
           }
           const std::uint64_t collected = in.vision_updates - vision_at_step_start_;
-          Eigen::Vector4d wp = waypoint_w(panel, origin_x_p(cfg_.approach_standoff_m()));
+          Eigen::Vector4d wp = waypoint_w(panel, origin_x_p(center_standoff_m_));
           // Centre the panel in the camera's field of view: point at the panel centre.
           const Eigen::Vector3d to_panel = panel.p_w_p_m - v.p_w_b_m;
           wp(3) = std::atan2(to_panel.y(), to_panel.x());
           req = Request::pose_4dof(wp, "center");
+          const double closer_m = center_standoff_m_ - cfg_.search_step_m();
           if (collected >= cfg_.min_vision_updates()) {
             enter(Step::kDockFar, t_s, std::to_string(collected) + " vision updates collected");
+          } else if (since_detection > cfg_.panel_lost_s() && collected == 0 &&
+                     cfg_.search_step_m() > 0 && closer_m >= cfg_.search_min_standoff_m() - 1e-9) {
+            // Never seen here: out of the camera's range (turbid water), not lost. Closer.
+            enter(Step::kCenter, t_s,
+                  "panel not seen in " + fmt(in_step) + " s at " + fmt(center_standoff_m_) +
+                      " m; searching closer, at " + fmt(closer_m) + " m");
+            center_standoff_m_ = closer_m;
           } else if (since_detection > cfg_.panel_lost_s()) {
             recover(t_s, "panel lost while centring (" + std::to_string(collected) + " updates)",
                     v_p(0));

@@ -116,7 +116,9 @@ class DockingManoeuvre {
   std::uint64_t vision_at_step_start_ = 0;
   bool vision_base_set_ = false;
   double settled_since_s_ = -1.0;
-  double backoff_d_m_ = 0.0;  // target x_P of a back-off
+  double backoff_d_m_ = 0.0;        // target x_P of a back-off
+  double center_standoff_m_ = 0.0;  // centring distance now: approach_standoff_m, less after
+                                    // a search step
   bool failed_ = false;
   std::string failure_;
   std::vector<std::string> events_;
