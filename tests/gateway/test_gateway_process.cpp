@@ -716,11 +716,8 @@ TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothing
   const std::string dir = make_dir();
   ASSERT_FALSE(dir.empty());
   const std::string key_path = dir + "/acoustic.key";
-  {
-    std::ofstream k(key_path);
-    k << "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff\n";
-  }
-  ::chmod(key_path.c_str(), 0600);
+  std::string keygen_out;
+  ASSERT_EQ(run_capture({bin("triton-keygen"), "--acoustic", key_path}, &keygen_out), 0);
   const std::string modem_s = tcp_port();
   const std::string modem_v = tcp_port();
   const std::string emu_settings =

@@ -304,3 +304,17 @@ TEST(LinkLossFailsafe, TablePerPhaseTriggersOnceAndRecovers) {
   EXPECT_TRUE(o.recovered);
   EXPECT_THROW(link::LinkLossFailsafe({0}), std::invalid_argument);
 }
+
+TEST(AcousticLinkEnds, ShippedConfigsLoad) {
+  const std::string root = TRITON_SOURCE_DIR_DEFAULT;
+  const auto emu =
+      triton::config::load<config::ModemEmuNodeConfig>(root + "/config/acoustic/modem_emu.pbtxt");
+  EXPECT_EQ(emu.vehicle_listen(), "tcp://127.0.0.1:6101");
+  EXPECT_FALSE(emu.truth_connect().empty());
+  const auto v =
+      triton::config::load<config::VehicleLinkConfig>(root + "/config/acoustic/vehicle_link.pbtxt");
+  EXPECT_EQ(v.modem_connect(), emu.vehicle_listen());
+  EXPECT_DOUBLE_EQ(v.link_loss_s(), 60);
+  link::LinkLossFailsafe fs({v.link_loss_s()});  // valid for the component
+  (void)fs;
+}

@@ -3,10 +3,46 @@
 // writes BASE.key (public + secret, mode 0600) and BASE.pub (public, 0644), and
 // prints the allowed-keys line "<public key> NAME" for the gateway's
 // curve_allowed_keys_file.
+//   triton-keygen --acoustic PATH
+// writes a fresh 32-byte acoustic HMAC key as hex (mode 0600) for
+// AcousticAuthConfig.key_file (the same file on the gateway and the vehicle).
+#include <sys/stat.h>
+
+#include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <string>
 
 #include "triton/msg/curve.hpp"
+
+namespace {
+
+int acoustic_key(const std::string& path) {
+  std::ifstream rnd("/dev/urandom", std::ios::binary);
+  unsigned char key[32];
+  if (!rnd.read(reinterpret_cast<char*>(key), sizeof key)) {
+    std::cerr << "triton-keygen: cannot read /dev/urandom\n";
+    return 1;
+  }
+  std::remove(path.c_str());
+  std::ofstream out(path);
+  if (!out || ::chmod(path.c_str(), 0600) != 0) {
+    std::cerr << "triton-keygen: cannot write '" << path << "'\n";
+    return 1;
+  }
+  static const char* hex = "0123456789abcdef";
+  for (unsigned char b : key)
+    out << hex[b >> 4] << hex[b & 15];
+  out << "\n";
+  if (!out.flush()) {
+    std::cerr << "triton-keygen: cannot write '" << path << "'\n";
+    return 1;
+  }
+  std::cout << path << "\n";
+  return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   std::string name;
@@ -15,9 +51,13 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
       std::cout << "usage: triton-keygen [--name NAME] BASE\n"
-                   "Writes BASE.key (mode 0600) and BASE.pub; prints the allowed-keys line.\n";
+                   "       triton-keygen --acoustic PATH\n"
+                   "Writes BASE.key (mode 0600) and BASE.pub; prints the allowed-keys line.\n"
+                   "--acoustic: a 32-byte HMAC key (hex, mode 0600) for the acoustic link.\n";
       return 0;
     }
+    if (a == "--acoustic" && i + 1 < argc && argc == 3)
+      return acoustic_key(argv[i + 1]);
     if (a == "--name" && i + 1 < argc) {
       name = argv[++i];
     } else if (base.empty() && !a.empty() && a[0] != '-') {
