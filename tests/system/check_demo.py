@@ -29,9 +29,12 @@ def check(cond, what):
         failures.append(what)
 
 
-report_path = os.path.join(tempfile.mkdtemp(prefix="triton-demo-check-"), "report.json")
+tmp = tempfile.mkdtemp(prefix="triton-demo-check-")
+report_path = os.path.join(tmp, "report.json")
+record_path = os.path.join(tmp, "surface.mcap")
 argv = [os.path.join(args.bin_dir, "triton-demo"), "--bin-dir", args.bin_dir, "--root", args.root,
-        "--scenario", args.scenario, "--rate", "0", "--headless", "--report", report_path]
+        "--scenario", args.scenario, "--rate", "0", "--headless", "--report", report_path,
+        "--record", record_path]
 if args.abort_in:
     argv += ["--abort-in", args.abort_in]
 run = subprocess.run(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -40,6 +43,15 @@ print(run.stdout)
 check(run.returncode == 0, f"triton-demo exit 0 (got {run.returncode})")
 with open(report_path) as f:
     r = json.load(f)
+
+# The gateway's recording: a complete MCAP file (magic at both ends; its content is checked
+# message by message by the gateway's own tests).
+check(r["recording"] == record_path, "the report names the recording")
+with open(record_path, "rb") as f:
+    mcap = f.read()
+magic = b"\x89MCAP0\r\n"
+check(len(mcap) > 10000 and mcap.startswith(magic) and mcap.endswith(magic),
+      f"the recording is a closed MCAP file ({len(mcap)} bytes)")
 
 names = [p["name"] for p in r["phases"]]
 check(names[0] == "NAV_INIT", f"the mission begins in NAV_INIT: {names}")

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <ctime>
 #include <deque>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <optional>
@@ -36,7 +37,7 @@ namespace {
 constexpr const char* kUsage =
     R"(usage: triton-demo --bin-dir DIR [--root DIR] [--scenario NAME] [--seed N]
                    [--rate N] [--max-sim-time S] [--report PATH] [--abort-in PHASE]
-                   [--headless]
+                   [--record PATH | --no-record] [--headless]
 
 Runs the simulated docking intervention through the real processes: triton-sim
 (config/scenarios/NAME.pbtxt, lock-step with the vehicle), triton-vehicle (on the
@@ -52,6 +53,9 @@ is printed as it begins and ends with the estimated and true distance to the pan
                       as the processes go)
   --max-sim-time S    give up after S simulated seconds (default 600, sea 900)
   --report PATH       write the JSON report there
+  --record PATH       the gateway records every message it bridges to this MCAP
+                      file (default ROOT/runs/<UTC time>/surface.mcap)
+  --no-record         no recording
   --abort-in PHASE    the operator aborts as soon as PHASE (e.g. DOCK_APPROACH)
                       begins; the run then shows the abort manoeuvre
   --headless          never open a window (the console is not part of this demo
@@ -62,7 +66,8 @@ collision) or, with --abort-in, when the abort finished without a collision;
 )";
 
 struct Options {
-  std::string bin_dir, root, scenario = "tank", report, abort_in;
+  std::string bin_dir, root, scenario = "tank", report, abort_in, record;
+  bool no_record = false;
   std::uint64_t seed = 0;
   double rate = 5;
   double max_sim_s = 0;
@@ -107,7 +112,7 @@ long peak_rss_kib(pid_t pid) {
 double cpu_s(pid_t pid) {
   std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
   std::string stat;
-  std::getline(f, stat);  // one line
+  std::getline(f, stat);               // one line
   const auto close = stat.rfind(')');  // the command name may hold spaces
   if (close == std::string::npos)
     return -1;
@@ -164,6 +169,10 @@ int parse(int argc, char** argv, Options* o) {
       o->max_sim_s = std::stod(value());
     else if (a == "--report")
       o->report = value();
+    else if (a == "--record")
+      o->record = value();
+    else if (a == "--no-record")
+      o->no_record = true;
     else if (a == "--abort-in")
       o->abort_in = value();
     else if (a == "--headless")
@@ -182,6 +191,12 @@ int parse(int argc, char** argv, Options* o) {
   triton::telemetry::Phase p;
   if (!o->abort_in.empty() && !triton::telemetry::Phase_Parse("PHASE_" + o->abort_in, &p))
     throw std::invalid_argument("--abort-in: '" + o->abort_in + "' is not a phase name");
+  if (!o->no_record && o->record.empty()) {
+    char stamp[32];
+    const std::time_t now = std::time(nullptr);
+    std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", std::gmtime(&now));
+    o->record = o->root + "/runs/" + stamp + "/surface.mcap";
+  }
   if (o->max_sim_s <= 0)
     o->max_sim_s = o->scenario.rfind("sea", 0) == 0 ? 900 : 600;
   return 1;
@@ -256,12 +271,22 @@ int main(int argc, char** argv) {
     vargs.insert(vargs.end(), {"--set", "nav.init_mode=INIT_USBL"});
   }
   auto vehicle = std::make_unique<Subprocess>(vargs, log_dir + "/vehicle.log");
-  auto gateway = std::make_unique<Subprocess>(
-      std::vector<std::string>{
-          opt.bin_dir + "/triton-gateway", "--config", cfg_dir + "/gateway.pbtxt", "--set",
-          "vehicle_telemetry_connect=" + vt, "--set", "vehicle_command_connect=" + vc, "--set",
-          "client_telemetry_bind=" + gt, "--set", "client_command_bind=" + gc},
-      log_dir + "/gateway.log");
+  std::vector<std::string> gargs{
+      opt.bin_dir + "/triton-gateway",   "--config", cfg_dir + "/gateway.pbtxt",      "--set",
+      "vehicle_telemetry_connect=" + vt, "--set",    "vehicle_command_connect=" + vc, "--set",
+      "client_telemetry_bind=" + gt,     "--set",    "client_command_bind=" + gc};
+  if (!opt.no_record) {
+    std::error_code ec;
+    std::filesystem::create_directories(std::filesystem::path(opt.record).parent_path(), ec);
+    if (ec) {
+      std::cerr << "triton-demo: cannot create the folder of " << opt.record << ": " << ec.message()
+                << std::endl;
+      return 2;
+    }
+    gargs.insert(gargs.end(), {"--set", "record_path=" + opt.record});
+    std::cout << "[demo] recording the surface side to " << opt.record << std::endl;
+  }
+  auto gateway = std::make_unique<Subprocess>(gargs, log_dir + "/gateway.log");
 
   zmq::context_t ctx(1);
   msg::Subscriber tlm(ctx);
@@ -558,6 +583,12 @@ int main(int argc, char** argv) {
     std::printf("[demo] %-15s exit %d, peak RSS %.1f MiB, CPU %.1f s (%.0f %% of the wall time)\n",
                 p.name.c_str(), p.rc, p.rss_kib / 1024.0, p.cpu_s, 100 * p.cpu_s / wall_time_s);
 
+  if (!opt.no_record) {
+    std::error_code ec;
+    const auto bytes = std::filesystem::file_size(opt.record, ec);
+    std::printf("[demo] surface recording (MCAP): %s (%.1f MiB)\n", opt.record.c_str(),
+                ec ? 0.0 : static_cast<double>(bytes) / (1024.0 * 1024.0));
+  }
   if (!opt.report.empty()) {
     using json::number;
     using json::quote;
@@ -591,7 +622,8 @@ int main(int argc, char** argv) {
         << ", \"peak_rss_kib\": " << procs[i].rss_kib << ", \"cpu_s\": " << number(procs[i].cpu_s)
         << "}";
     }
-    o << "],\n  \"log_dir\": " << quote(log_dir) << "\n}\n";
+    o << "],\n  \"recording\": " << (opt.no_record ? "null" : quote(opt.record))
+      << ",\n  \"log_dir\": " << quote(log_dir) << "\n}\n";
     std::ofstream f(opt.report);
     f << o.str();
     if (!f) {
