@@ -388,7 +388,10 @@ int run(const triton::NodeArgs& args) {
         }
       }
       if (modem->connected() && !driver.busy()) {
-        if (auto frame = alink->next_frame(now, &out)) {
+        if (auto again = driver.take_refused()) {
+          if (!modem->write(driver.send(*again, true)))
+            driver.reset();
+        } else if (auto frame = alink->next_frame(now, &out)) {
           // Keep the counter before the frame leaves: a restart never reuses it.
           if (!cfg.acoustic_state_path().empty() &&
               !gateway::save_acoustic_state(cfg.acoustic_state_path(), alink->state())) {

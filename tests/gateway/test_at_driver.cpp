@@ -68,6 +68,9 @@ TEST(AcousticAt, DriverIsBusyUntilTheModemReportsAndCountsEverything) {
   ASSERT_EQ(ev.size(), 1U);
   EXPECT_EQ(ev[0].kind, ModemDriver::Event::Kind::kRefused);
   EXPECT_FALSE(d.busy());
+  // The refused payload is handed back once, for a resend.
+  EXPECT_EQ(d.take_refused(), Bytes{5});
+  EXPECT_FALSE(d.take_refused().has_value());
   EXPECT_NE(d.send({6}, false), "");
   d.feed("OK\r\n", 4);
   EXPECT_FALSE(d.busy());  // without ack: done once the modem took it

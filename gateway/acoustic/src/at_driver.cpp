@@ -86,12 +86,19 @@ std::string ModemDriver::send(const Bytes& payload, bool ack) {
     return {};
   outstanding_ = true;
   want_ack_ = ack;
+  last_payload_ = payload;
   ++counts_.sent;
   return format_sendim({peer_, ack, payload}) + "\r\n";
 }
 
 void ModemDriver::reset() {
   outstanding_ = false;
+}
+
+std::optional<Bytes> ModemDriver::take_refused() {
+  auto r = std::move(refused_);
+  refused_.reset();
+  return r;
 }
 
 std::vector<ModemDriver::Event> ModemDriver::feed(const char* data, std::size_t n) {
@@ -122,6 +129,8 @@ std::vector<ModemDriver::Event> ModemDriver::feed(const char* data, std::size_t 
     } else if (line->rfind("ERROR", 0) == 0 || line->rfind("BUSY", 0) == 0) {
       e.kind = Event::Kind::kRefused;
       e.peer = peer_;
+      if (outstanding_)
+        refused_ = last_payload_;
       outstanding_ = false;
       ++counts_.refused;
     } else {

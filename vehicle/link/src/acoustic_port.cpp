@@ -84,7 +84,10 @@ void VehicleAcousticPort::poll(double now_s, const OnCommand& on_command, const 
     return;
   }
   if (!driver_.busy()) {
-    if (auto f = endpoint_.next_frame(now_s)) {
+    auto f = driver_.take_refused();
+    if (!f)
+      f = endpoint_.next_frame(now_s);
+    if (f) {
       if (!tcp::write_all(fd_, driver_.send(*f, true), 200))
         driver_.reset();
     }

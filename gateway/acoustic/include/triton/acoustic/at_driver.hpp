@@ -60,6 +60,9 @@ class ModemDriver {
   // until the modem's OK. Returns "" if busy or the payload is empty/too long.
   std::string send(const Bytes& payload, bool ack);
   bool busy() const { return outstanding_; }
+  // The payload of the last send the modem refused (ERROR ...), once: resend it
+  // before anything new so a refusal loses nothing.
+  std::optional<Bytes> take_refused();
   // Bytes read from the modem -> events.
   std::vector<Event> feed(const char* data, std::size_t n);
   // The connection to the modem was lost: nothing is outstanding any more.
@@ -71,6 +74,8 @@ class ModemDriver {
   AtFramer framer_;
   bool outstanding_ = false;
   bool want_ack_ = false;
+  Bytes last_payload_;
+  std::optional<Bytes> refused_;
   ModemDriverCounts counts_;
 };
 
