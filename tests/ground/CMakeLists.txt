@@ -16,7 +16,7 @@ target_include_directories(test_console_live PRIVATE ${PROJECT_SOURCE_DIR}/tests
 target_compile_definitions(test_console_live PRIVATE
   TRITON_SOURCE_DIR_DEFAULT="${PROJECT_SOURCE_DIR}" TRITON_BIN_DIR_DEFAULT="${CMAKE_BINARY_DIR}/bin")
 triton_strict(test_console_live)
-add_dependencies(test_console_live triton-vehicle triton-gateway)
+add_dependencies(test_console_live triton-vehicle triton-gateway triton-keygen)
 add_test(NAME ground.console_live COMMAND test_console_live)
 set_tests_properties(ground.console_live PROPERTIES LABELS integration TIMEOUT 120
                      ENVIRONMENT "QT_QPA_PLATFORM=offscreen")

@@ -331,6 +331,62 @@ class ConsoleLive : public QObject {
     QTRY_VERIFY_WITH_TIMEOUT(links_ok(), 10000);
   }
 
+  // CURVE: a console whose key the gateway lists is served and can take
+  // control (shown as the holder); one with an unlisted key hears nothing.
+  void curveKeysFromConfigAndControlAuthority() {
+    const std::string dir = logs_.path().toStdString();
+    std::string out;
+    QCOMPARE(run_capture({test::bin("triton-keygen"), dir + "/gateway"}, &out), 0);
+    out.clear();
+    QCOMPARE(run_capture({test::bin("triton-keygen"), "--name", "alice", dir + "/alice"}, &out), 0);
+    {
+      QFile f(QString::fromStdString(dir + "/allowed_keys"));
+      QVERIFY(f.open(QIODevice::WriteOnly));
+      f.write(out.c_str());
+    }
+    out.clear();
+    QCOMPARE(run_capture({test::bin("triton-keygen"), dir + "/mallory"}, &out), 0);
+    const std::string tlm = endpoint(), cmdp = endpoint();
+    Subprocess gw(
+        {test::bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + v_tlm_, "--set",
+         "vehicle_command_connect=" + v_cmd_, "--set", "client_telemetry_bind=" + tlm, "--set",
+         "client_command_bind=" + cmdp, "--set", "heartbeat.period_s=0.1", "--set",
+         "curve_secret_key_file=" + dir + "/gateway.key", "--set",
+         "curve_allowed_keys_file=" + dir + "/allowed_keys"},
+        dir + "/gateway-curve.log");
+    auto make = [&](const std::string& who) {
+      config::GroundConfig cfg;
+      cfg.set_gateway_telemetry_connect(tlm);
+      cfg.set_gateway_command_connect(cmdp);
+      cfg.set_issuer(who);
+      cfg.set_curve_secret_key_file(dir + "/" + who + ".key");
+      cfg.set_curve_server_public_key_file(dir + "/gateway.pub");
+      return std::make_unique<ground::Console>(cfg);
+    };
+    auto alice = make("alice");
+    auto mallory = make("mallory");
+    QVERIFY(alice->link()->security_log()[0].find("CURVE") != std::string::npos);
+    QTRY_VERIFY_WITH_TIMEOUT(alice->model().gateway_alive(), 10000);
+    QTRY_VERIFY_WITH_TIMEOUT(alice->model().vehicle_alive(), 10000);
+    QTRY_VERIFY(alice->model().authority().has_value());
+    auto* request = alice->window().findChild<QPushButton*>("requestControlButton");
+    QTRY_VERIFY(request->isEnabled());
+    request->click();
+    QTRY_VERIFY_WITH_TIMEOUT(alice->model().in_control(), 5000);
+    QCOMPARE(alice->model().authority()->holder(), std::string("alice"));
+    QTRY_VERIFY(alice->window().findChild<QPushButton*>("releaseControlButton")->isEnabled());
+    QVERIFY(!request->isEnabled());
+    // Mallory: refused at the handshake, so no telemetry at all while alice
+    // keeps hearing the gateway.
+    const auto heard = alice->model().received();
+    QTRY_VERIFY_WITH_TIMEOUT(alice->model().received() > heard + 20, 5000);
+    QCOMPARE(mallory->model().received(), std::uint64_t{0});
+    QVERIFY(!mallory->model().gateway_alive());
+    alice->window().findChild<QPushButton*>("releaseControlButton")->click();
+    QTRY_VERIFY_WITH_TIMEOUT(!alice->model().in_control(), 5000);
+    QCOMPARE(gw.stop(5), 0);
+  }
+
   void cleanupTestCase() {
     console_.reset();
     if (gateway_)

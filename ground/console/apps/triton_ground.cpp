@@ -2,6 +2,8 @@
 #include <QApplication>
 #include <QTimer>
 
+#include <algorithm>
+
 #include <cstdlib>
 #include <cstring>
 #include <iostream>
@@ -30,6 +32,8 @@ options:
                           through the views instead of connecting; with --screenshot the
                           views show the state at the end of the recording (or at --replay-at)
   --replay-at S           with --replay --screenshot: s from the start of the recording
+  --view NAME             the view shown first: mission (default), panel, arm, cameras,
+                          links or events
 )";
 
 }  // namespace
@@ -51,11 +55,18 @@ int main(int argc, char** argv) {
         std::string replay_path, replay_at_text;
         has_flag(args, "--replay", &replay_path);
         const bool replay_at = has_flag(args, "--replay-at", &replay_at_text);
+        std::string view = "mission";
+        has_flag(args, "--view", &view);
+        const auto names = ground::MainWindow::view_names();
+        const auto view_it = std::find(names.begin(), names.end(), view);
+        if (view_it == names.end())
+          throw config::ConfigError("--view: unknown view '" + view + "'");
         const bool shot = has_flag(args, "--screenshot", &shot_dir);
         has_flag(args, "--screenshot-wait", &wait_text);
         for (const auto& f : args.flags) {
           if (f.rfind("--screenshot=", 0) != 0 && f.rfind("--screenshot-wait=", 0) != 0 &&
-              f.rfind("--replay=", 0) != 0 && f.rfind("--replay-at=", 0) != 0)
+              f.rfind("--replay=", 0) != 0 && f.rfind("--replay-at=", 0) != 0 &&
+              f.rfind("--view=", 0) != 0)
             throw config::ConfigError("unknown option '" + f + "' (see --help)");
         }
         if (!args.positional.empty())
@@ -86,6 +97,7 @@ int main(int argc, char** argv) {
                     << std::endl;
         }
         auto& window = console.window();
+        window.tabs()->setCurrentIndex(static_cast<int>(view_it - names.begin()));
         if (shot) {
           if (auto* r = console.replay())
             r->seek(replay_at ? r->start_s() + at_s : r->end_s());
@@ -104,5 +116,5 @@ int main(int argc, char** argv) {
         window.show();
         return app.exec();
       },
-      {"--screenshot", "--screenshot-wait", "--replay", "--replay-at"});
+      {"--screenshot", "--screenshot-wait", "--replay", "--replay-at", "--view"});
 }
