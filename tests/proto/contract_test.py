@@ -136,6 +136,26 @@ try:
     ack = request(command("py-5", abort=command_pb2.Abort()))
     check(ack.result == command_pb2.RESULT_ACCEPTED, "malformed frames are ignored; abort still works")
 
+    # Command authority (docs/protocol.md): the gateway answers request/release itself and
+    # denies the others' commands with a reason while someone holds control.
+    ack = request(command("py-6", request_control=command_pb2.RequestControl()))
+    check(ack.result == command_pb2.RESULT_DONE, "request_control with nobody in control is DONE")
+    other = command_pb2.Command(command_id="py-7", sequence=1, issuer="python-watcher",
+                                issued_s=time.time(), pause=command_pb2.Pause())
+    ack = request(other)
+    check(ack.result == command_pb2.RESULT_DENIED and "python-contract" in ack.reason,
+          "a watcher's command is DENIED naming the holder")
+    holder = None
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and holder is None:
+        if sub.poll(100):
+            t, p = sub.recv_multipart()
+            if t == b"tlm.authority":
+                holder = command_pb2.ControlState.FromString(p).holder
+    check(holder == "python-contract", "tlm.authority names the operator in control")
+    ack = request(command("py-8", release_control=command_pb2.ReleaseControl()))
+    check(ack.result == command_pb2.RESULT_DONE, "release_control by the holder is DONE")
+
     print(f"{CHECKS} passed, 0 failed")
 finally:
     for p in procs:
