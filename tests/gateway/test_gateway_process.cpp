@@ -658,7 +658,7 @@ void run_vehicle(VehicleSide* vs, TetherVehicle* v, const config::VehicleLinkCon
       }
     }
     port.poll(
-        now,
+        now, now,
         [&](const cmd::Command& c) {
           {
             std::lock_guard<std::mutex> l(vs->mu);

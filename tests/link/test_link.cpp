@@ -318,3 +318,37 @@ TEST(AcousticLinkEnds, ShippedConfigsLoad) {
   link::LinkLossFailsafe fs({v.link_loss_s()});  // valid for the component
   (void)fs;
 }
+
+TEST(AcousticLinkEnds, SimulatedVehicleClockForFixesWallClockForCommandAge) {
+  const auto cfg = link_config(0.0);
+  link::AcousticEndpoint vehicle(cfg, kKey, {"gateway"});
+  gateway::SurfaceAcousticLink surface(cfg, kKey, {});
+  const double wall = 1.797e9;  // the gateway's clock
+  const double sim = 105.0;     // the vehicle's simulated clock
+  hw::UsblFix f;
+  f.mutable_header()->set_stamp_s(100.0);  // measured at sim time 100 s
+  f.set_transponder_id(1);
+  f.set_role(hw::TRANSPONDER_VEHICLE);
+  f.set_sigma_m(1.0);
+  ASSERT_TRUE(surface.submit_usbl(f, wall));
+  std::string why;
+  ASSERT_TRUE(surface.submit("c", client_command("alice", 1, false), wall, &why));
+  gateway::SurfaceAcousticLink::Output out;
+  int commands = 0;
+  while (auto frame = surface.next_frame(wall, &out)) {
+    auto r = vehicle.on_frame(*frame, sim, wall + 1.0);
+    if (r.usbl) {
+      EXPECT_NEAR(r.usbl->header().stamp_s(), 100.0, 1e-3);
+      EXPECT_DOUBLE_EQ(r.usbl->received_s(), sim);
+    }
+    commands += r.command ? 1 : 0;
+  }
+  EXPECT_EQ(commands, 1);  // accepted: its age is checked against the wall clock
+  // Checked against the simulated clock instead, the same command would be stale.
+  link::AcousticEndpoint confused(cfg, kKey, {"gateway"});
+  gateway::SurfaceAcousticLink s2(cfg, kKey, {});
+  ASSERT_TRUE(s2.submit("c", client_command("alice", 1, false), wall, &why));
+  auto frame = s2.next_frame(wall, &out);
+  ASSERT_TRUE(frame);
+  EXPECT_EQ(confused.on_frame(*frame, sim).verify, acoustic::VerifyResult::kStale);
+}

@@ -13,13 +13,14 @@ AcousticEndpoint::AcousticEndpoint(const config::AcousticConfig& cfg, acoustic::
       dedup_(cfg.link()),
       queue_(cfg.link()) {}
 
-AcousticEndpoint::Received AcousticEndpoint::on_frame(const acoustic::Bytes& frame, double now_s) {
+AcousticEndpoint::Received AcousticEndpoint::on_frame(const acoustic::Bytes& frame, double now_s,
+                                                      double command_clock_s) {
   ++counts_.frames;
   Received r;
   switch (static_cast<acoustic::FrameType>(acoustic::frame_type(frame))) {
     case acoustic::FrameType::kCommand: {
       cmd::Command c;
-      r.verify = verifier_.verify(frame, now_s, &c);
+      r.verify = verifier_.verify(frame, command_clock_s, &c);
       if (r.verify != acoustic::VerifyResult::kAccepted) {
         ++counts_.rejected;
         return r;

@@ -41,7 +41,8 @@ VehicleAcousticPort::~VehicleAcousticPort() {
   tcp::close(fd_);
 }
 
-void VehicleAcousticPort::poll(double now_s, const OnCommand& on_command, const OnUsbl& on_usbl) {
+void VehicleAcousticPort::poll(double now_s, double wall_s, const OnCommand& on_command,
+                               const OnUsbl& on_usbl) {
   const double mono = monotonic_s();
   if (fd_ < 0) {
     if (mono < next_try_s_)
@@ -68,7 +69,7 @@ void VehicleAcousticPort::poll(double now_s, const OnCommand& on_command, const 
       continue;
     last_heard_s_ = now_s;
     const std::uint32_t before = endpoint_.last_counter();
-    auto r = endpoint_.on_frame(e.payload, now_s);
+    auto r = endpoint_.on_frame(e.payload, now_s, wall_s);
     if (endpoint_.last_counter() != before)
       save_counter(cfg_.state_path(), endpoint_.last_counter());
     if (r.usbl && on_usbl)

@@ -46,7 +46,13 @@ class AcousticEndpoint {
     acoustic::VerifyResult verify = acoustic::VerifyResult::kAccepted;  // command frames
     bool duplicate = false;  // a resend: its ack was queued again, nothing to execute
   };
-  Received on_frame(const acoustic::Bytes& frame, double now_s);
+  // `now_s`: the vehicle's clock (USBL stamps unwrap against it, received_s is set from it);
+  // `command_clock_s`: the gateway's time base (wall clock) for the commands' age check. The
+  // two differ when the vehicle runs on the simulator's clock.
+  Received on_frame(const acoustic::Bytes& frame, double now_s, double command_clock_s);
+  Received on_frame(const acoustic::Bytes& frame, double now_s) {
+    return on_frame(frame, now_s, now_s);
+  }
   // The executive's (final) ack of a command from on_frame: remembered for
   // duplicates and queued. False if it cannot be encoded.
   bool ack(const cmd::Ack& a, double now_s);

@@ -4,7 +4,7 @@
 // The shell calls poll() from its loop and routes what comes out exactly as
 // tether commands and hw.usbl fixes:
 //   VehicleAcousticPort port(cfg);                      // VehicleLinkConfig
-//   loop.every_wall(0.01, [&](double) { port.poll(now, on_command, on_usbl); });
+//   loop.every_wall(0.01, [&](double) { port.poll(now, wall_now, on_command, on_usbl); });
 //   on_command(c) -> executive ack -> port.ack(ack, now);
 //   every cfg.status_period_s: port.status({mission, nav, panel, health}, now);
 //   failsafe: port.last_heard_s() with the tether's last-heard time.
@@ -30,9 +30,9 @@ class VehicleAcousticPort {
   using OnCommand = std::function<void(const cmd::Command&)>;
   using OnUsbl = std::function<void(const hw::UsblFix&)>;
   // Connect (retried every second), read the modem, hand on commands and fixes,
-  // send one queued frame when the modem is free. Time `now_s` on the gateway's
-  // time base (wall clock) for the commands' age check.
-  void poll(double now_s, const OnCommand& on_command, const OnUsbl& on_usbl);
+  // send one queued frame when the modem is free. `now_s`: the vehicle's clock
+  // (simulated or wall); `wall_s`: the gateway's time base for the commands' age check.
+  void poll(double now_s, double wall_s, const OnCommand& on_command, const OnUsbl& on_usbl);
   bool ack(const cmd::Ack& a, double now_s) { return endpoint_.ack(a, now_s); }
   bool status(const acoustic::VehicleStatus& s, double now_s) { return endpoint_.status(s, now_s); }
 
