@@ -182,7 +182,12 @@ int run(const triton::NodeArgs& args) {
     record(topic, payload, gateway::Recorder::kVehicleToSurface, kTether);
     ++forwarded_tlm;
   });
+  // The vehicle's clock relative to ours (it may run on the simulator's clock), from its
+  // heartbeats: the acoustic frames' modular stamps are unwrapped against it.
+  double vehicle_clock_offset_s = 0;
   vehicle_tlm.on(msg::topics::kHeartbeat, [&](const telemetry::Heartbeat& hb) {
+    if (hb.process() == kVehicleProcess && hb.header().stamp_s() > 0)
+      vehicle_clock_offset_s = hb.header().stamp_s() - clock.now_s();
     for (const auto& t : liveness.heard(hb.process(), hb.period_s(), monotonic_s())) {
       std::cerr << "triton-gateway: " << t.peer << " is " << (t.alive ? "up" : "lost")
                 << " on the tether" << std::endl;
@@ -384,7 +389,7 @@ int run(const triton::NodeArgs& args) {
       if (!modem_in.empty()) {
         for (const auto& e : driver.feed(modem_in.data(), modem_in.size())) {
           if (e.kind == acoustic::ModemDriver::Event::Kind::kReceived)
-            alink->on_frame(e.payload, now, &out);
+            alink->on_frame(e.payload, now, &out, now + vehicle_clock_offset_s);
         }
       }
       if (modem->connected() && !driver.busy()) {

@@ -55,11 +55,12 @@ bool SurfaceAcousticLink::submit_usbl(const hw::UsblFix& f, double now_s) {
   return queue_.push(acoustic::Priority::kUsbl, std::move(out), now_s);
 }
 
-void SurfaceAcousticLink::on_frame(const acoustic::Bytes& frame, double now_s, Output* out) {
+void SurfaceAcousticLink::on_frame(const acoustic::Bytes& frame, double now_s, Output* out,
+                                   double vehicle_time_s) {
   switch (static_cast<acoustic::FrameType>(acoustic::frame_type(frame))) {
     case acoustic::FrameType::kStatus: {
       acoustic::VehicleStatus s;
-      if (acoustic::decode_status(frame, now_s, &s) != acoustic::CodecStatus::kOk) {
+      if (acoustic::decode_status(frame, vehicle_time_s, &s) != acoustic::CodecStatus::kOk) {
         ++bad_frames_;
         return;
       }
@@ -69,7 +70,7 @@ void SurfaceAcousticLink::on_frame(const acoustic::Bytes& frame, double now_s, O
     }
     case acoustic::FrameType::kAck: {
       cmd::Ack a;
-      if (acoustic::decode_ack(frame, issuers_, now_s, &a) != acoustic::CodecStatus::kOk) {
+      if (acoustic::decode_ack(frame, issuers_, vehicle_time_s, &a) != acoustic::CodecStatus::kOk) {
         ++bad_frames_;
         return;
       }

@@ -801,7 +801,8 @@ TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothing
   ASSERT_TRUE(gw->wait(5).has_value());
   gw = std::make_unique<Subprocess>(args, dir + "/gateway2.log");
   links.reset();
-  ASSERT_TRUE(wait_for([&] { return links.has_value(); }, 15));
+  // Back on its modem and hearing the vehicle's status frames again.
+  ASSERT_TRUE(wait_for([&] { return link_up("acoustic"); }, 15));
   command("acoustic after restart 1");
   command("acoustic after restart 2");
   // 4. Tether back.

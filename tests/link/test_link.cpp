@@ -352,3 +352,20 @@ TEST(AcousticLinkEnds, SimulatedVehicleClockForFixesWallClockForCommandAge) {
   ASSERT_TRUE(frame);
   EXPECT_EQ(confused.on_frame(*frame, sim).verify, acoustic::VerifyResult::kStale);
 }
+
+TEST(AcousticLinkEnds, GatewayUnwrapsStatusStampsOnTheVehicleClock) {
+  const auto cfg = link_config(0.0);
+  link::AcousticEndpoint vehicle(cfg, kKey, {"gateway"});
+  gateway::SurfaceAcousticLink surface(cfg, kKey, {});
+  acoustic::VehicleStatus s;
+  s.mission.set_phase(telemetry::PHASE_CENTER);
+  s.nav.mutable_header()->set_stamp_s(100.0);  // the vehicle's simulated clock
+  ASSERT_TRUE(vehicle.status(s, 100.0));
+  auto frame = vehicle.next_frame(100.0);
+  ASSERT_TRUE(frame);
+  gateway::SurfaceAcousticLink::Output out;
+  surface.on_frame(*frame, 1.797e9, &out, 101.0);  // gateway wall clock, vehicle clock ~101 s
+  ASSERT_EQ(out.status.size(), 1U);
+  EXPECT_NEAR(out.status[0].nav.header().stamp_s(), 100.0, 1e-3);
+  EXPECT_DOUBLE_EQ(surface.last_heard_s(), 1.797e9);
+}

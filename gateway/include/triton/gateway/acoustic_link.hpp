@@ -47,8 +47,13 @@ class SurfaceAcousticLink {
   // Send a command over the link. False (and why) if it cannot be carried.
   bool submit(const std::string& client, const cmd::Command& c, double now_s, std::string* why);
   bool submit_usbl(const hw::UsblFix& f, double now_s);
-  // A frame the surface modem received.
-  void on_frame(const acoustic::Bytes& frame, double now_s, Output* out);
+  // A frame the surface modem received. The frames' modular stamps are unwrapped
+  // against `vehicle_time_s` (the vehicle's clock as best known: it may run on the
+  // simulator's clock); the 3-argument form uses now_s.
+  void on_frame(const acoustic::Bytes& frame, double now_s, Output* out, double vehicle_time_s);
+  void on_frame(const acoustic::Bytes& frame, double now_s, Output* out) {
+    on_frame(frame, now_s, out, now_s);
+  }
   // The next frame for the modem (call when it is free); runs retries and TTLs
   // (a command given up gets a FAILED ack in out).
   std::optional<acoustic::Bytes> next_frame(double now_s, Output* out);
