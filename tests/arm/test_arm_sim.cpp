@@ -26,7 +26,7 @@ triton::config::ArmConfig arm_cfg() {
 // The vehicle's view of the arm: last joint reading and currents.
 struct ArmIo {
   ta::JointVec reading = ta::JointVec::Zero(), current = ta::JointVec::Zero();
-  std::optional<cv::Mat> left;
+  std::optional<cv::Mat> left, right;
   void take(const ts::SensorOutputs& out) {
     if (!out.arm_state.empty()) {
       for (int j = 0; j < ta::kJoints; ++j) {
@@ -39,11 +39,15 @@ struct ArmIo {
       }
     }
     left.reset();
+    right.reset();
     for (const auto& im : out.images) {
+      const cv::Mat m = cv::Mat(static_cast<int>(im.height_px()), static_cast<int>(im.width_px()),
+                                CV_8UC3, const_cast<char*>(im.data().data()), im.step_bytes())
+                            .clone();
       if (im.camera_id() == triton::common::CAMERA_STEREO_LEFT) {
-        left = cv::Mat(static_cast<int>(im.height_px()), static_cast<int>(im.width_px()), CV_8UC3,
-                       const_cast<char*>(im.data().data()), im.step_bytes())
-                   .clone();
+        left = m;
+      } else if (im.camera_id() == triton::common::CAMERA_STEREO_RIGHT) {
+        right = m;
       }
     }
   }
@@ -166,12 +170,20 @@ TEST(ArmSim, VisualServoingRemovesAnInjectedOffsetAndHoldsItWhenUnseen) {
   ArmIo io;
   double took = 0;
   ta::JointVec zero = home(sim, io, acfg, &took);
+  const auto stereo = tp::load_stereo_yaml(src_dir() + "/config/sim/stereo_camera.yaml");
+  // The gripper marker: orientation from the left image, centre triangulated in the pair.
   auto marker = [&]() -> std::optional<Eigen::Isometry3d> {
-    if (!io.left) {
+    if (!io.left || !io.right) {
       return std::nullopt;
     }
-    const auto m = mdet.gripper(mdet.detect_configured(*io.left));
-    return m ? std::optional<Eigen::Isometry3d>(m->T_c_m) : std::nullopt;
+    const auto l = mdet.gripper(mdet.detect_configured(*io.left));
+    const auto r = mdet.gripper(mdet.detect_configured(*io.right));
+    if (!l || !r) {
+      return std::nullopt;
+    }
+    Eigen::Isometry3d T = l->T_c_m;
+    T.translation() = tp::MarkerDetector::triangulate_centre(stereo, *l, *r);
+    return T;
   };
   const auto& poses = acfg.calibration_pose_rad();
   for (int k = 0; k + 3 < poses.size(); k += 4) {
@@ -189,14 +201,28 @@ TEST(ArmSim, VisualServoingRemovesAnInjectedOffsetAndHoldsItWhenUnseen) {
   const ts::Pose T_a_c_true =
       (sim.body().pose() * sim.arm().true_geometry().T_b_a).inverse() * sim.T_w_stereo_left();
   const double cal_err = (servo.T_a_c().translation() - T_a_c_true.translation()).norm();
-  std::printf("T_a_c error %.1f mm\n", cal_err * 1e3);
+  std::printf("T_a_c error %.1f mm, fit residual %.2f mm\n", cal_err * 1e3,
+              servo.calibration_rms_m() * 1e3);
+  // The detected gripper marker against its true position (true link lengths).
+  {
+    const auto m = marker();
+    if (m) {
+      const auto& tg = sim.arm().true_geometry();
+      const Eigen::Vector3d p_true =
+          sim.T_w_stereo_left().inverse() * (sim.body().pose() * tg.T_b_a * tg.fk(sim.arm().q()) *
+                                             Eigen::Vector3d(-0.7 * tg.lt, 0, -0.046));
+      std::printf("gripper marker in C: detected %.4f %.4f %.4f true %.4f %.4f %.4f\n",
+                  m->translation().x(), m->translation().y(), m->translation().z(), p_true.x(),
+                  p_true.y(), p_true.z());
+    }
+  }
   EXPECT_LT(cal_err, 0.03);
 
   // Encoder slip: the shoulder reads 0.04 rad high, the elbow 0.03 low.
   const ta::JointVec slip(0, 0.04, -0.03, 0);
   const ta::JointVec q_ref_err_before = true_q(sim) - (io.reading + zero);
   zero += slip;
-  const ta::JointVec second(0.35, -0.75, -0.9, -1.5708);
+  const ta::JointVec second(-0.4, -0.15, -1.85, 1.5708);
   move_joints(sim, io, ctl, zero, servo.offset(), second);
   int seen = 0;
   for (int i = 0; i < 60; ++i) {

@@ -9,6 +9,9 @@ if(TARGET triton_campaign)
   triton_add_gtest(test_autonomy LABELS integration TIMEOUT 600
     SOURCES test_autonomy.cpp
     LIBS triton_campaign)
+  triton_add_gtest(test_intervention LABELS integration TIMEOUT 600
+    SOURCES test_intervention.cpp
+    LIBS triton_campaign)
   triton_add_gtest(test_campaign LABELS integration TIMEOUT 300
     SOURCES test_campaign.cpp
     LIBS triton_campaign)

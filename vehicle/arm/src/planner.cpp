@@ -113,8 +113,10 @@ std::vector<Waypoint> GraspPlanner::valve(const Eigen::Isometry3d& T_a_v) const 
   const Eigen::Vector3d up = -T_a_v.linear().col(2);  // out of the panel (-z_V)
   const Eigen::Vector3d bar = T_a_v.linear().col(1);
   const double turn = cfg_.valve_turn_rad();
-  auto manip = at("valve_manipulation", c, bar, turn);
-  auto pre = at("valve_pre", c + cfg_.valve_approach_height_m() * up, bar, turn);
+  // Room for the quarter turn plus the push past it at the end stop.
+  const double room = turn + std::copysign(0.3, turn);
+  auto manip = at("valve_manipulation", c, bar, room);
+  auto pre = at("valve_pre", c + cfg_.valve_approach_height_m() * up, bar, room);
   if (!manip || !pre) {
     return {};
   }

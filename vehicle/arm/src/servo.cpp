@@ -12,6 +12,9 @@ VisualServo::VisualServo(const triton::config::ArmConfig& cfg, const Kinematics&
 
 void VisualServo::reset() {
   samples_.clear();
+  cal_a_.clear();
+  cal_c_.clear();
+  qs_.clear();
   calibrated_ = false;
   offset_.setZero();
   accepted_ = rejected_ = 0;
@@ -23,6 +26,7 @@ void VisualServo::add_calibration(const JointVec& q_internal, const Eigen::Isome
   samples_.push_back(T_a_m * T_c_m.inverse());
   cal_a_.push_back(T_a_m.translation());
   cal_c_.push_back(T_c_m.translation());
+  qs_.push_back(q_internal);
 }
 
 bool VisualServo::finish_calibration() {
@@ -40,8 +44,57 @@ bool VisualServo::finish_calibration() {
   }
   const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(S).eigenvalues();
   const auto fit = triton::perception::fit_rigid(cal_c_, cal_a_);
+  JointVec dq = JointVec::Zero();
   if (ev(1) > 0.03 * 0.03 && fit.ok) {
     T_a_c_ = fit.T;
+    cal_rms_m_ = fit.rms_m;
+
+    if (cal_a_.size() >= 6) {
+      // Refine T_a_c together with offsets of slew, shoulder and elbow (what homing left:
+      // the limits' own miscalibration): Gauss-Newton on the marker centres,
+      // r_i = T_a_c p_c_i - fk(q_i + dq) p_e_m, numerical Jacobian.
+      const Eigen::Vector3d p_e_m = T_e_m_.translation();
+      auto residual = [&](const Eigen::Matrix<double, 9, 1>& x) {
+        Eigen::Isometry3d T = T_a_c_;
+        const Eigen::Vector3d w = x.head<3>();
+        if (w.norm() > 0)
+          T.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * T.linear();
+        T.translation() += x.segment<3>(3);
+        Eigen::VectorXd r(3 * static_cast<Eigen::Index>(cal_a_.size()));
+        for (size_t i = 0; i < cal_a_.size(); ++i) {
+          JointVec q = qs_[i];
+          q.head<3>() += x.tail<3>();
+          r.segment<3>(3 * static_cast<Eigen::Index>(i)) = T * cal_c_[i] - kin_->fk(q) * p_e_m;
+        }
+        return r;
+      };
+      Eigen::Matrix<double, 9, 1> x = Eigen::Matrix<double, 9, 1>::Zero();
+      for (int it = 0; it < 10; ++it) {
+        const Eigen::VectorXd r0 = residual(x);
+        Eigen::MatrixXd J(r0.size(), 9);
+        for (int k = 0; k < 9; ++k) {
+          Eigen::Matrix<double, 9, 1> xk = x;
+          xk(k) += 1e-6;
+          J.col(k) = (residual(xk) - r0) / 1e-6;
+        }
+        const Eigen::Matrix<double, 9, 1> step =
+            (J.transpose() * J + 1e-9 * Eigen::Matrix<double, 9, 9>::Identity())
+                .ldlt()
+                .solve(-J.transpose() * r0);
+        x += step;
+        if (step.norm() < 1e-9)
+          break;
+      }
+      cal_rms_m_ = std::sqrt(residual(x).squaredNorm() / static_cast<double>(cal_a_.size()));
+      if (x.tail<3>().cwiseAbs().maxCoeff() < cfg_.max_offset_rad()) {
+        const Eigen::Vector3d w = x.head<3>();
+        if (w.norm() > 0)
+          T_a_c_.linear() =
+              Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * T_a_c_.linear();
+        T_a_c_.translation() += x.segment<3>(3);
+        dq.head<3>() = x.tail<3>();
+      }
+    }
   } else {
     // One pose: mean translation; mean rotation by the normalised sum of sign-aligned quaternions.
     Eigen::Vector3d t = Eigen::Vector3d::Zero();
@@ -63,7 +116,8 @@ bool VisualServo::finish_calibration() {
   samples_.clear();
   cal_a_.clear();
   cal_c_.clear();
-  offset_.setZero();
+  qs_.clear();
+  offset_ = dq;
   return true;
 }
 
@@ -72,28 +126,27 @@ bool VisualServo::update(const JointVec& q_internal,
   if (!calibrated_ || !T_c_m) {
     return false;  // offset held while the marker is unseen
   }
-  // Gauss-Newton on the marker centre over the first three joints.
+  // The marker centre: damped Gauss-Newton over slew, shoulder and elbow.
   const Eigen::Vector3d target = T_a_c_ * T_c_m->translation();
   const Eigen::Vector3d p_e_m = T_e_m_.translation();
+  auto res = [&](const JointVec& qq) { return Eigen::Vector3d(kin_->fk(qq) * p_e_m - target); };
   JointVec q = q_internal + offset_;
   for (int it = 0; it < 8; ++it) {
-    const Eigen::Isometry3d T = kin_->fk(q);
-    const Eigen::Vector3d pm = T * p_e_m;
-    const Eigen::Vector3d r = target - pm;
-    const auto J = kin_->jacobian(q);
-    Eigen::Matrix3d Jm;
+    const Eigen::Vector3d r0 = res(q);
+    Eigen::Matrix3d J;
     for (int j = 0; j < 3; ++j) {
-      const Eigen::Vector3d w = J.col(j).tail<3>();
-      Jm.col(j) = J.col(j).head<3>() + w.cross(pm - T.translation());
+      JointVec qj = q;
+      qj(j) += 1e-6;
+      J.col(j) = (res(qj) - r0) / 1e-6;
     }
     const Eigen::Vector3d dq =
-        (Jm.transpose() * Jm + 1e-8 * Eigen::Matrix3d::Identity()).ldlt().solve(Jm.transpose() * r);
+        (J.transpose() * J + 1e-6 * Eigen::Matrix3d::Identity()).ldlt().solve(-J.transpose() * r0);
     q.head<3>() += dq;
     if (dq.norm() < 1e-9) {
       break;
     }
   }
-  if ((target - kin_->fk(q) * p_e_m).norm() > 0.005) {
+  if (res(q).norm() > 0.005) {
     ++rejected_;  // no joint solution reaches the detected marker
     return false;
   }

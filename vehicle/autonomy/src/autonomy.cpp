@@ -62,7 +62,10 @@ Autonomy::Autonomy(AutonomyConfig cfg)
       detector_(cfg_.detector, cfg_.panel_template, cfg_.front_camera),
       manoeuvre_(cfg_.docking),
       controller_(cfg_.control),
-      exec_(cfg_.executive) {}
+      exec_(cfg_.executive) {
+  if (cfg_.manipulation.enabled)
+    manip_.emplace(cfg_.manipulation);
+}
 
 void Autonomy::set_phase(Phase p, double t_s, const std::string& why, Outputs* out) {
   if (p == exec_.phase())
@@ -97,6 +100,10 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
       hold_set_ = false;
       docked_since_m_s_ = -1;
       undock_sent_ = false;
+      if (manip_)
+        manip_.emplace(cfg_.manipulation);
+      manip_started_ = redock_undock_sent_ = redocking_ = abort_after_arm_ = false;
+      docked_request_valid_ = false;
       out.events.push_back(phase_name(before) + " -> " + phase_name(exec_.phase()) + ": start");
     }
     if (ran && c.has_abort()) {
@@ -106,8 +113,19 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
         frozen_ = false;
       }
       hold_set_ = false;
-      if (manoeuvre_started_)
-        manoeuvre_.abort(t_s - frozen_total_s_, "operator abort by " + c.issuer());
+      const std::string why = "operator abort by " + c.issuer();
+      if (manip_ && manip_started_) {
+        manip_->abort(t_s, why);
+        out.events.push_back("manipulation: abort: " + why);
+      }
+      if (manip_ && manip_started_ && manoeuvre_.step() == Step::kDocked) {
+        // Docked with the arm out: release where safe and park first, then undock.
+        abort_after_arm_ = true;
+        abort_reason_ = why;
+        exec_.advance(telemetry::PHASE_ABORT, t_s, why);
+      } else if (manoeuvre_started_) {
+        manoeuvre_.abort(t_s - frozen_total_s_, why);
+      }
     }
     out.acks.push_back(std::move(ack));
   }
@@ -122,6 +140,13 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
   ni.dvl = in.dvl;
   ni.depth = in.depth;
   ni.usbl = in.usbl;
+  arm_in_ = in.arm_state;
+  currents_in_ = in.arm_currents;
+  stereo_in_.clear();
+  for (const auto& img : in.images)
+    if (img.camera_id() == common::CAMERA_STEREO_LEFT ||
+        img.camera_id() == common::CAMERA_STEREO_RIGHT)
+      stereo_in_.push_back(img);
   const bool docked_now = manoeuvre_.step() == Step::kDocked;
   for (const auto& img : in.images) {
     if (img.camera_id() != common::CAMERA_FRONT || img.encoding() != hw::ENCODING_BGR8)
@@ -207,25 +232,44 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
       manoeuvre_name = req.manoeuvre;
       out.docking.step = manoeuvre_.step();
     } else {
-      out.docking = manoeuvre_.update(din, tm);
+      const bool arm_out = manip_ && manip_started_ && (manip_->arm_active() || abort_after_arm_) &&
+                           docked_request_valid_;
+      if (arm_out) {
+        // The arm is out on the panel: the vehicle stays seated and pushing whatever the
+        // filter drifts to (no undock, re-push or backoff from the manoeuvre meanwhile).
+        out.docking = docking::Output();
+        out.docking.step = Step::kDocked;
+        out.docking.docked = true;
+        out.docking.request = docked_request_;
+      } else {
+        out.docking = manoeuvre_.update(din, tm);
+      }
+      if (out.docking.step == Step::kDocked && !arm_out) {
+        docked_request_ = out.docking.request;
+        docked_request_valid_ = true;
+      }
       for (const auto& e : out.docking.events)
         out.events.push_back(e);
       if (out.docking.docked) {
         if (docked_since_m_s_ < 0)
           docked_since_m_s_ = tm;
-        if (!undock_sent_ && tm - docked_since_m_s_ >= cfg_.docked_hold_s) {
+        if (!manip_ && !undock_sent_ && tm - docked_since_m_s_ >= cfg_.docked_hold_s) {
           undock_sent_ = manoeuvre_.undock(tm);
           out.docking = manoeuvre_.update(din, tm);
         }
       }
-      const Phase want = phase_of(out.docking.step);
+      Phase want = phase_of(out.docking.step);
+      if (manip_)
+        want = intervention(din, tm, t_s, want, &out);
       std::string why = out.docking.events.empty()
                             ? std::string(docking::to_string(out.docking.step))
                             : out.docking.events.back();
       if (out.docking.failed)
         why = "failure: " + out.docking.failure;
       set_phase(want, t_s, why, &out);
-      exec_.set_phase_attempt(out.docking.attempt);
+      exec_.set_phase_attempt(manip_ && manip_started_ && manip_->arm_active()
+                                  ? manip_->attempt()
+                                  : out.docking.attempt);
       req = out.docking.request;
       thrust = true;
       manoeuvre_name = req.manoeuvre;
@@ -251,8 +295,75 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
       out.control.add_thruster_setpoints(0.0);
     }
   }
+  if (manip_ && out.arm_qdot.qdot_radps_size() == 0) {
+    out.arm_qdot.mutable_header()->set_stamp_s(t_s);
+    for (int j = 0; j < arm::kJoints; ++j)
+      out.arm_qdot.add_qdot_radps(0.0);
+  }
   out.mission = exec_.update(t_s);
   return out;
+}
+
+Phase Autonomy::intervention(const docking::Inputs& din, double tm, double t_s, Phase want,
+                             Outputs* out) {
+  using S = ManipStage;
+  const Step step = out->docking.step;
+  const bool docked = out->docking.docked;
+  if (!manip_started_) {
+    if (docked && exec_.phase() != telemetry::PHASE_ABORT) {
+      manip_->start(t_s);
+      manip_started_ = true;
+    } else {
+      return want;
+    }
+  }
+  const S before = manip_->stage();
+  ManipInputs mi;
+  mi.arm_state = arm_in_;
+  mi.arm_currents = currents_in_;
+  mi.images = stereo_in_;
+  ManipOutputs mo = manip_->update(mi, t_s);
+  for (auto& e : mo.events)
+    out->events.push_back(std::move(e));
+  out->arm_qdot = mo.arm_qdot;
+  out->gripper = mo.gripper;
+  const S s = manip_->stage();
+  if (s != before && (s == S::kAbortArm || s == S::kAbortDone) && docked)
+    abort_after_arm_ = true, abort_reason_ = manip_->report().failure;
+  if (s == S::kAbortDone && abort_after_arm_ && step == Step::kDocked) {
+    manoeuvre_.abort(tm, abort_reason_);
+    out->docking = manoeuvre_.update(din, tm);
+    abort_after_arm_ = false;
+  }
+  if (s == S::kUndockRequested) {
+    if (!redock_undock_sent_ && step == Step::kDocked) {
+      redock_undock_sent_ = manoeuvre_.undock(tm);
+      out->docking = manoeuvre_.update(din, tm);
+    } else if (redock_undock_sent_ && !redocking_ && step == Step::kUndocked) {
+      redocking_ = manoeuvre_.start(tm);
+      out->docking = manoeuvre_.update(din, tm);
+    } else if (redocking_ && docked) {
+      manip_->redocked(t_s);
+      redocking_ = false;
+    }
+  }
+  if (s == S::kDone && !undock_sent_ && step == Step::kDocked) {
+    undock_sent_ = manoeuvre_.undock(tm);
+    out->docking = manoeuvre_.update(din, tm);
+  }
+  const Phase dock_phase = phase_of(out->docking.step);
+  if (dock_phase == telemetry::PHASE_ABORT || s == S::kAbortArm || s == S::kAbortDone ||
+      abort_after_arm_)
+    return telemetry::PHASE_ABORT;
+  switch (manip_->stage()) {
+    case S::kUndockRequested:
+      return redocking_ || out->docking.step == Step::kUndocked ? telemetry::PHASE_REDOCK
+                                                                : telemetry::PHASE_UNDOCK;
+    case S::kDone:
+      return dock_phase == telemetry::PHASE_DOCK_PUSH ? telemetry::PHASE_UNDOCK : dock_phase;
+    default:
+      return autonomy::phase_of(manip_->stage());
+  }
 }
 
 }  // namespace triton::autonomy

@@ -22,4 +22,18 @@ AutonomyConfig load_config(const std::string& root) {
   return c;
 }
 
+ManipulationConfig load_manipulation_config(const std::string& root) {
+  ManipulationConfig m;
+  m.arm = triton::config::load<triton::config::ArmConfig>(root + "/config/arm/arm.pbtxt");
+  m.valve = triton::config::load<triton::config::ValveDetectorConfig>(
+      root + "/config/perception/valve_detector.pbtxt");
+  const std::string h = m.valve.histogram_file();
+  m.valve_histogram = triton::perception::load_histogram(
+      h.rfind('/', 0) == 0 ? h : root + "/config/perception/" + h);
+  m.marker = triton::config::load<triton::config::MarkerDetectorConfig>(
+      root + "/config/perception/marker_detector.pbtxt");
+  m.stereo = triton::perception::load_stereo_yaml(root + "/config/sim/stereo_camera.yaml");
+  return m;
+}
+
 }  // namespace triton::autonomy

@@ -1,5 +1,7 @@
 #include "triton/perception/marker_detector.hpp"
 
+#include "triton/perception/valve_detector.hpp"
+
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -145,6 +147,17 @@ std::optional<MarkerPose> MarkerDetector::gripper(const std::vector<MarkerPose>&
     }
   }
   return std::nullopt;
+}
+
+Eigen::Vector3d MarkerDetector::triangulate_centre(const StereoModel& stereo,
+                                                   const MarkerPose& left,
+                                                   const MarkerPose& right) {
+  cv::Point2d l(0, 0), r(0, 0);
+  for (size_t k = 0; k < 4; ++k) {
+    l += cv::Point2d(left.corners_px[k]) * 0.25;
+    r += cv::Point2d(right.corners_px[k]) * 0.25;
+  }
+  return triangulate(stereo, l, r);
 }
 
 ConnectorEstimate MarkerDetector::handle(const std::optional<MarkerPose>& connector_marker,

@@ -200,6 +200,19 @@ RigidFit fit_rigid(const std::vector<Eigen::Vector3d>& a, const std::vector<Eige
   return f;
 }
 
+Eigen::Vector3d triangulate(const StereoModel& stereo, const cv::Point2d& left_px,
+                            const cv::Point2d& right_px) {
+  cv::Matx34d rt2;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      rt2(i, j) = stereo.r(i, j);
+    }
+    rt2(i, 3) = stereo.t_m[i];
+  }
+  return triangulate(stereo.left.k * cv::Matx34d::eye(), stereo.right.k * rt2,
+                     ideal(stereo.left, left_px), ideal(stereo.right, right_px));
+}
+
 Eigen::Vector4d quat_xyzw(const Eigen::Matrix3d& r) {
   Eigen::Quaterniond q(r);
   q.normalize();

@@ -80,7 +80,9 @@ class Homing {
 // from three or more poses, the SVD rigid fit of the marker centres predicted
 // by forward kinematics (A) to the detected ones (C), which does not depend
 // on the marker's orientation estimate (the least accurate part of a small
-// marker's pose). Thereafter each gripper-marker detection gives the marker
+// marker's pose); with six or more samples refined together with offsets of
+// slew, shoulder and elbow (what homing leaves: the limits' miscalibration),
+// which become the initial joint offsets. Thereafter each gripper-marker detection gives the marker
 // centre in A = T_a_c * p_c_m; the joint estimate is the IK of that point
 // (Gauss-Newton over slew, shoulder and elbow from the internal estimate;
 // the wrist roll does not move the tip and keeps its reading), and the
@@ -95,6 +97,8 @@ class VisualServo {
   int calibration_size() const { return static_cast<int>(samples_.size()); }
   bool calibrated() const { return calibrated_; }
   const Eigen::Isometry3d& T_a_c() const { return T_a_c_; }
+  // RMS residual of the marker centres after the calibration fit, m (0 for one pose).
+  double calibration_rms_m() const { return cal_rms_m_; }
   // A frame: internal joint estimate and the gripper marker if seen. Returns
   // whether the offset was updated.
   bool update(const JointVec& q_internal, const std::optional<Eigen::Isometry3d>& T_c_m);
@@ -110,7 +114,9 @@ class VisualServo {
   Eigen::Isometry3d T_e_m_, T_a_c_ = Eigen::Isometry3d::Identity();
   std::vector<Eigen::Isometry3d> samples_;      // T_a_c per sample
   std::vector<Eigen::Vector3d> cal_a_, cal_c_;  // marker centre in A (FK), in C
+  std::vector<JointVec> qs_;                    // joints of each calibration sample
   bool calibrated_ = false;
+  double cal_rms_m_ = 0;
   JointVec offset_ = JointVec::Zero();
   int accepted_ = 0, rejected_ = 0;
 };

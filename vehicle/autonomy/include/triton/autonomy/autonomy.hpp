@@ -1,15 +1,20 @@
 // The onboard autonomy pipeline as one component (no I/O): the navigation EKF, the panel
 // detector on the front camera, the docking manoeuvre, the cascade controller and the
 // mission phases of the executive (IDLE -> NAV_INIT -> APPROACH -> CENTER -> DOCK_APPROACH
-// -> DOCK_PUSH -> UNDOCK -> DONE, ABORT from every phase). Inputs are the hardware-interface
-// messages and commands that arrived; outputs are the thruster set-points and the telemetry.
+// -> DOCK_PUSH -> UNDOCK -> DONE, ABORT from every phase). With manipulation.enabled the
+// docked intervention runs between DOCK_PUSH and the final UNDOCK (issue 8): DETECT ->
+// ARM_INIT -> VALVE_TURN -> CONNECTOR_UNPLUG -> UNDOCK -> REDOCK -> CONNECTOR_PLUG -> ARM_PARK
+// -> UNDOCK -> DONE. Inputs are the hardware-interface messages and commands that arrived;
+// outputs are the thruster set-points, the arm and gripper commands and the telemetry.
 // It never sees simulator ground truth.
 #pragma once
 
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "triton/autonomy/manipulation.hpp"
 #include "triton/command.pb.h"
 #include "triton/config/control.pb.h"
 #include "triton/config/nav.pb.h"
@@ -36,15 +41,20 @@ struct AutonomyConfig {
   double nav_init_timeout_s = 120;  // NAV_INIT longer than this: abort, s
   double docked_hold_s = 10;  // pushing while docked before undocking, s (manipulation goes here)
   bool detect_when_docked = false;  // run the detector while docked (the panel fills the view)
+  // The docked intervention; enabled = false keeps the docking-only mission (docked_hold_s).
+  ManipulationConfig manipulation;
 };
 
 struct Inputs {
   std::vector<triton::hw::AhrsAttitude> ahrs;
   std::vector<triton::hw::DvlVelocity> dvl;
   std::vector<triton::hw::Depth> depth;
-  std::vector<triton::hw::UsblFix> usbl;        // fixes delivered to the vehicle
-  std::vector<triton::hw::CameraImage> images;  // front camera frames (others ignored)
+  std::vector<triton::hw::UsblFix> usbl;  // fixes delivered to the vehicle
+  // Camera frames: front (panel detector) and the stereo pair (valve, markers).
+  std::vector<triton::hw::CameraImage> images;
   std::vector<triton::cmd::Command> commands;
+  std::vector<triton::hw::ArmJointState> arm_state;        // hw.arm_joints
+  std::vector<triton::hw::ArmMotorCurrents> arm_currents;  // hw.arm_currents
 };
 
 struct Outputs {
@@ -59,6 +69,11 @@ struct Outputs {
   triton::docking::Output
       docking;  // the manoeuvre's output of this update (step kIdle before it starts)
   std::vector<std::string> events;  // phase changes and manoeuvre events of this update
+  // Arm joint velocities (hw.arm_qdot): filled every update when manipulation is enabled
+  // (zeros while the arm is idle), empty otherwise.
+  triton::hw::ArmJointVelocityCommand arm_qdot;
+  // Gripper action (hw.gripper) when it changes.
+  std::optional<triton::hw::GripperCommand> gripper;
 };
 
 class Autonomy {
@@ -73,12 +88,18 @@ class Autonomy {
   const triton::docking::DockingManoeuvre& manoeuvre() const { return manoeuvre_; }
   const triton::nav::Ekf& ekf() const { return ekf_; }
   const AutonomyConfig& config() const { return cfg_; }
+  // The docked intervention (nullptr when manipulation is disabled).
+  const Manipulation* manipulation() const { return manip_ ? &*manip_ : nullptr; }
   // The phase the mission is in for a docking step.
   static triton::telemetry::Phase phase_of(triton::docking::Step s);
 
  private:
   void set_phase(triton::telemetry::Phase p, double t_s, const std::string& why, Outputs* out);
   control::Request hold_request(const control::VehicleState& v, const std::string& name);
+  // The docked intervention's step: runs the manipulation, undocks / redocks for it and
+  // returns the mission phase (want = the docking manoeuvre's phase).
+  triton::telemetry::Phase intervention(const docking::Inputs& din, double tm, double t_s,
+                                        triton::telemetry::Phase want, Outputs* out);
 
   AutonomyConfig cfg_;
   triton::nav::Ekf ekf_;
@@ -103,6 +124,17 @@ class Autonomy {
   Eigen::Vector4d hold_pose_w_ = Eigen::Vector4d::Zero();
   double docked_since_m_s_ = -1;  // manoeuvre clock when docked
   bool undock_sent_ = false;
+  std::optional<Manipulation> manip_;
+  std::vector<triton::hw::ArmJointState> arm_in_;
+  std::vector<triton::hw::ArmMotorCurrents> currents_in_;
+  std::vector<triton::hw::CameraImage> stereo_in_;
+  bool manip_started_ = false;
+  bool redock_undock_sent_ = false;  // undock before the redock requested
+  bool redocking_ = false;           // redock manoeuvre running
+  bool abort_after_arm_ = false;     // operator abort waiting for the arm to park
+  control::Request docked_request_;  // the manoeuvre's docked push, held while the arm is out
+  bool docked_request_valid_ = false;
+  std::string abort_reason_;
 };
 
 // Node/tool-side helper (file I/O, not used by the component): the shipped vehicle config
@@ -110,5 +142,9 @@ class Autonomy {
 // config/sim/front_camera.yaml (the calibration the simulator renders with),
 // config/sim/panel_template.png, config/vehicle/control.pbtxt, config/vehicle/docking.pbtxt.
 AutonomyConfig load_config(const std::string& root);
+// The shipped manipulation config under root (enabled = false; the caller enables it):
+// config/arm/arm.pbtxt, config/perception/{valve_detector,marker_detector}.pbtxt, the
+// valve histogram next to them, config/sim/stereo_camera.yaml.
+ManipulationConfig load_manipulation_config(const std::string& root);
 
 }  // namespace triton::autonomy

@@ -19,6 +19,8 @@
 
 namespace triton::perception {
 
+struct StereoModel;
+
 // R = Rz(yaw) Ry(pitch) Rx(roll), translation (x, y, z).
 Eigen::Isometry3d to_isometry(const triton::config::PoseConfig& p);
 
@@ -55,6 +57,10 @@ class MarkerDetector {
   std::optional<MarkerPose> gripper(const std::vector<MarkerPose>& markers) const;
   std::vector<MarkerPose> detect_configured(const cv::Mat& image) const;
 
+  // The marker's centre (mean of its corners) in both rectified stereo images,
+  // triangulated in the left camera, m (more accurate than one image's PnP range).
+  static Eigen::Vector3d triangulate_centre(const StereoModel& stereo, const MarkerPose& left,
+                                            const MarkerPose& right);
   // T_c_h from the marker, else from the valve pose (valve turned by valve_angle_rad).
   ConnectorEstimate handle(const std::optional<MarkerPose>& connector_marker,
                            const std::optional<Eigen::Isometry3d>& T_c_v,

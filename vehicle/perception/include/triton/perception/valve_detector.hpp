@@ -90,6 +90,10 @@ class ValveDetector {
   cv::Matx34d p_left_, p_right_;
 };
 
+// A point seen at left_px / right_px (image pixels), triangulated (DLT) in the left camera, m.
+Eigen::Vector3d triangulate(const StereoModel& stereo, const cv::Point2d& left_px,
+                            const cv::Point2d& right_px);
+
 // Quaternion (x, y, z, w) of a rotation matrix.
 Eigen::Vector4d quat_xyzw(const Eigen::Matrix3d& r);
 

@@ -1,0 +1,160 @@
+// The docked intervention (issue 8) as one component: DETECT (valve and
+// connector from the down-looking stereo pair), ARM_INIT (homing, T_a_c
+// calibration with the gripper marker), VALVE_TURN, CONNECTOR_UNPLUG, then
+// (after the owner undocks and redocks the vehicle) CONNECTOR_PLUG from fresh
+// detections, and ARM_PARK. Every phase has a timeout and retries; abort
+// opens the gripper only where that is safe (never with a free hot stab in
+// it), lifts the tool clear, parks the arm and then lets the owner undock.
+// No I/O; never sees simulator ground truth.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "triton/arm/arm.hpp"
+#include "triton/config/arm.pb.h"
+#include "triton/config/perception.pb.h"
+#include "triton/hw.pb.h"
+#include "triton/perception/marker_detector.hpp"
+#include "triton/perception/valve_detector.hpp"
+#include "triton/telemetry.pb.h"
+
+namespace triton::autonomy {
+
+struct ManipulationConfig {
+  bool enabled = false;  // false: the docking-only mission (dock, hold, undock)
+  triton::config::ArmConfig arm;
+  triton::config::ValveDetectorConfig valve;
+  triton::perception::HueSatHistogram valve_histogram;
+  triton::config::MarkerDetectorConfig marker;
+  triton::perception::StereoModel stereo;
+  int detect_frames = 3;              // stereo pairs averaged per object estimate, count
+  double detect_timeout_s = 30;       // DETECT, s
+  double arm_init_timeout_s = 120;    // ARM_INIT (homing + calibration), s
+  double valve_timeout_s = 90;        // VALVE_TURN per attempt, s
+  double unplug_timeout_s = 90;       // CONNECTOR_UNPLUG per attempt, s
+  double plug_timeout_s = 90;         // CONNECTOR_PLUG per attempt, s
+  double park_timeout_s = 60;         // ARM_PARK and the abort's arm retreat, s
+  int max_retries = 2;                // retries per phase before the abort, count
+  double turn_stall_current_a = 1.5;  // wrist current at the valve's end stop, A
+  double turn_stall_s = 0.3;          // held that long: the valve is at its stop, s
+  double turn_overshoot_rad = 0.15;   // wrist commanded past the quarter turn, rad
+  double plug_push_m = 0.006;         // plug waypoint below the seated handle, m
+  double grasp_min_opening = 0.12;    // closed jaws stopped above this: holding, unitless
+  double valve_initial_rad = 0;       // the valve's angle before the turn (closed), rad
+};
+
+// Stage of the intervention (the owner maps stages to mission phases).
+enum class ManipStage {
+  kIdle,
+  kDetect,
+  kArmInit,
+  kValveTurn,
+  kUnplug,
+  kUndockRequested,  // owner: undock, then redock, then call redocked()
+  kPlug,
+  kPark,
+  kDone,       // owner: final undock
+  kAbortArm,   // abort: release where safe, lift, park
+  kAbortDone,  // arm parked after an abort: owner undocks
+};
+triton::telemetry::Phase phase_of(ManipStage s);
+
+struct ManipInputs {
+  std::vector<triton::hw::ArmJointState> arm_state;
+  std::vector<triton::hw::ArmMotorCurrents> arm_currents;
+  std::vector<triton::hw::CameraImage> images;  // stereo left/right frames (others ignored)
+};
+
+struct ManipOutputs {
+  triton::hw::ArmJointVelocityCommand arm_qdot;       // always filled (zeros when idle)
+  std::optional<triton::hw::GripperCommand> gripper;  // when the action changes
+  std::vector<std::string> events;
+};
+
+// What the vehicle believes it did (for reports; the truth is the simulator's).
+struct ManipReport {
+  bool valve_detected = false, connector_detected = false, connector_from_marker = false;
+  bool homed = false, calibrated = false;
+  bool valve_turned = false, unplugged = false, plugged = false, parked = false;
+  struct Reached {
+    std::string name;
+    double t_s = 0;
+    double error_est_m = 0;  // tip error by the vehicle's own estimate, m
+    Eigen::Vector3d target_a = Eigen::Vector3d::Zero();  // in A, m
+  };
+  std::vector<Reached> waypoints;
+  std::string failure;
+  int valve_detections = 0, marker_detections = 0, gripper_detections = 0;
+};
+
+class Manipulation {
+ public:
+  explicit Manipulation(ManipulationConfig cfg);  // throws std::invalid_argument
+  // Begin the docked intervention (vehicle docked).
+  void start(double t_s);
+  // The owner redocked after kUndockRequested: plug from fresh detections.
+  void redocked(double t_s);
+  // Abort: release where safe, lift, park (then kAbortDone).
+  void abort(double t_s, const std::string& why);
+  ManipOutputs update(const ManipInputs& in, double t_s);
+
+  ManipStage stage() const { return stage_; }
+  bool arm_active() const {
+    return stage_ != ManipStage::kIdle && stage_ != ManipStage::kDone &&
+           stage_ != ManipStage::kAbortDone && stage_ != ManipStage::kUndockRequested;
+  }
+  const ManipReport& report() const { return report_; }
+  const ManipulationConfig& config() const { return cfg_; }
+  unsigned attempt() const { return static_cast<unsigned>(retries_ + 1); }
+  // Joint estimate (homed and servo-corrected), rad.
+  arm::JointVec q() const { return servo_.corrected(reading_ + zero_); }
+  const arm::Kinematics& kinematics() const { return kin_; }
+  const arm::VisualServo& servo() const { return servo_; }
+
+ private:
+  void enter(ManipStage s, double t_s, const std::string& why, ManipOutputs* out);
+  void fail_or_retry(double t_s, const std::string& why, ManipOutputs* out);
+  void perceive(const ManipInputs& in, double t_s);
+  bool move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out);
+  void grip(triton::hw::GripperCommand::Action a, ManipOutputs* out);
+  bool gripper_settled(double t_s) const;
+  std::optional<Eigen::Isometry3d> average(const std::vector<Eigen::Isometry3d>& v) const;
+
+  ManipulationConfig cfg_;
+  arm::Kinematics kin_;
+  arm::Homing homing_;
+  arm::VisualServo servo_;
+  arm::Controller ctl_;
+  arm::GraspPlanner planner_;
+  triton::perception::ValveDetector valve_det_;
+  triton::perception::MarkerDetector marker_det_;
+
+  ManipStage stage_ = ManipStage::kIdle;
+  ManipStage aborted_from_ = ManipStage::kIdle;
+  int sub_ = 0;
+  int retries_ = 0;
+  double stage_start_s_ = 0, sub_start_s_ = 0;
+  arm::JointVec reading_ = arm::JointVec::Zero(), current_ = arm::JointVec::Zero();
+  arm::JointVec zero_ = arm::JointVec::Zero();
+  arm::JointVec qdot_ = arm::JointVec::Zero();
+  double gripper_opening_ = 1.0, gripper_changed_s_ = 0, last_opening_ = 1.0;
+  triton::hw::GripperCommand::Action grip_action_ = triton::hw::GripperCommand::ACTION_UNSPECIFIED;
+  bool have_state_ = false;
+  // Latest detections (camera frame) and their times.
+  std::vector<Eigen::Isometry3d> valve_samples_, handle_samples_;
+  std::optional<Eigen::Isometry3d> T_c_v_, T_c_h_;
+  bool handle_from_marker_ = false;
+  std::optional<Eigen::Isometry3d> gripper_T_c_m_;
+  double valve_angle_rad_ = 0;
+  bool holding_free_stab_ = false;  // grasped and out of the socket: never open
+  std::vector<arm::Waypoint> plan_;
+  size_t wp_ = 0;
+  double stall_since_s_ = -1;
+  int cal_pose_ = 0, cal_frames_ = 0;
+  ManipReport report_;
+};
+
+}  // namespace triton::autonomy

@@ -1,0 +1,573 @@
+#include "triton/autonomy/manipulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace triton::autonomy {
+
+using arm::JointVec;
+using hw::GripperCommand;
+
+namespace {
+
+ManipulationConfig checked(ManipulationConfig c) {
+  auto bad = [](const std::string& field, double v) {
+    throw std::invalid_argument("ManipulationConfig." + field +
+                                " out of range: " + std::to_string(v));
+  };
+  if (c.detect_frames < 1 || c.detect_frames > 100)
+    bad("detect_frames", c.detect_frames);
+  for (const auto& [name, v] :
+       {std::pair<const char*, double>{"detect_timeout_s", c.detect_timeout_s},
+        {"arm_init_timeout_s", c.arm_init_timeout_s},
+        {"valve_timeout_s", c.valve_timeout_s},
+        {"unplug_timeout_s", c.unplug_timeout_s},
+        {"plug_timeout_s", c.plug_timeout_s},
+        {"park_timeout_s", c.park_timeout_s}}) {
+    if (!(v > 0) || v > 36000)
+      bad(name, v);
+  }
+  if (c.max_retries < 0 || c.max_retries > 20)
+    bad("max_retries", c.max_retries);
+  if (!(c.turn_stall_current_a > 0))
+    bad("turn_stall_current_a", c.turn_stall_current_a);
+  if (!(c.plug_push_m >= 0) || c.plug_push_m > 0.05)
+    bad("plug_push_m", c.plug_push_m);
+  if (c.arm.calibration_pose_rad_size() < arm::kJoints)
+    throw std::invalid_argument("ManipulationConfig.arm.calibration_pose_rad: no pose");
+  arm::joints_of(c.arm.park_pose_rad(), "ManipulationConfig.arm.park_pose_rad");
+  return c;
+}
+
+cv::Mat as_mat(const hw::CameraImage& im) {
+  return cv::Mat(static_cast<int>(im.height_px()), static_cast<int>(im.width_px()), CV_8UC3,
+                 const_cast<char*>(im.data().data()), im.step_bytes());
+}
+
+bool usable(const hw::CameraImage& im) {
+  return im.encoding() == hw::ENCODING_BGR8 && im.width_px() > 0 &&
+         im.data().size() >= static_cast<size_t>(im.step_bytes()) * im.height_px();
+}
+
+}  // namespace
+
+telemetry::Phase phase_of(ManipStage s) {
+  switch (s) {
+    case ManipStage::kIdle:
+      return telemetry::PHASE_DOCK_PUSH;
+    case ManipStage::kDetect:
+      return telemetry::PHASE_DETECT;
+    case ManipStage::kArmInit:
+      return telemetry::PHASE_ARM_INIT;
+    case ManipStage::kValveTurn:
+      return telemetry::PHASE_VALVE_TURN;
+    case ManipStage::kUnplug:
+      return telemetry::PHASE_CONNECTOR_UNPLUG;
+    case ManipStage::kUndockRequested:
+      return telemetry::PHASE_UNDOCK;
+    case ManipStage::kPlug:
+      return telemetry::PHASE_CONNECTOR_PLUG;
+    case ManipStage::kPark:
+      return telemetry::PHASE_ARM_PARK;
+    case ManipStage::kDone:
+      return telemetry::PHASE_UNDOCK;
+    case ManipStage::kAbortArm:
+    case ManipStage::kAbortDone:
+      return telemetry::PHASE_ABORT;
+  }
+  return telemetry::PHASE_UNSPECIFIED;
+}
+
+Manipulation::Manipulation(ManipulationConfig cfg)
+    : cfg_(checked(std::move(cfg))),
+      kin_(cfg_.arm),
+      homing_(cfg_.arm),
+      servo_(cfg_.arm, kin_),
+      ctl_(cfg_.arm, kin_),
+      planner_(cfg_.arm, kin_),
+      valve_det_(cfg_.valve, cfg_.valve_histogram, cfg_.stereo),
+      marker_det_(cfg_.marker, cfg_.stereo.left),
+      valve_angle_rad_(cfg_.valve_initial_rad) {}
+
+void Manipulation::enter(ManipStage s, double t_s, const std::string& why, ManipOutputs* out) {
+  if (out)
+    out->events.push_back("manipulation: " + why);
+  if (s != stage_)
+    retries_ = 0;
+  stage_ = s;
+  sub_ = 0;
+  stage_start_s_ = sub_start_s_ = t_s;
+  wp_ = 0;
+  stall_since_s_ = -1;
+}
+
+void Manipulation::start(double t_s) {
+  report_ = ManipReport();
+  valve_samples_.clear();
+  handle_samples_.clear();
+  T_c_v_.reset();
+  T_c_h_.reset();
+  enter(ManipStage::kDetect, t_s, "start", nullptr);
+}
+
+void Manipulation::redocked(double t_s) {
+  if (stage_ == ManipStage::kUndockRequested)
+    enter(ManipStage::kPlug, t_s, "redocked: plug from fresh detections", nullptr);
+}
+
+void Manipulation::abort(double t_s, const std::string& why) {
+  if (stage_ == ManipStage::kAbortArm || stage_ == ManipStage::kAbortDone)
+    return;
+  aborted_from_ = stage_;
+  report_.failure = why;
+  // Without homing the joint angles are unknown: stop the arm where it is.
+  const bool can_move = homing_.state() == arm::Homing::State::kDone;
+  enter(can_move ? ManipStage::kAbortArm : ManipStage::kAbortDone, t_s, "abort: " + why, nullptr);
+}
+
+void Manipulation::fail_or_retry(double t_s, const std::string& why, ManipOutputs* out) {
+  out->events.push_back("manipulation: " + why);
+  if (retries_ >= cfg_.max_retries) {
+    abort(t_s, why + " (after " + std::to_string(retries_) + " retries)");
+    return;
+  }
+  const int r = retries_ + 1;
+  enter(stage_, t_s, "retry " + std::to_string(r), out);
+  retries_ = r;
+}
+
+void Manipulation::grip(GripperCommand::Action a, ManipOutputs* out) {
+  if (a == grip_action_)
+    return;
+  GripperCommand g;
+  g.set_action(a);
+  g.set_speed(1.0);
+  out->gripper = g;
+  grip_action_ = a;
+  gripper_changed_s_ = sub_start_s_;
+}
+
+bool Manipulation::gripper_settled(double t_s) const {
+  return t_s - gripper_changed_s_ > 0.6;
+}
+
+std::optional<Eigen::Isometry3d> Manipulation::average(
+    const std::vector<Eigen::Isometry3d>& v) const {
+  if (v.empty())
+    return std::nullopt;
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  Eigen::Vector4d qs = Eigen::Vector4d::Zero();
+  const Eigen::Quaterniond ref(v.front().linear());
+  for (const auto& T : v) {
+    t += T.translation();
+    Eigen::Quaterniond q(T.linear());
+    if (q.dot(ref) < 0)
+      q.coeffs() = -q.coeffs();
+    qs += q.coeffs();
+  }
+  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
+  out.translation() = t / static_cast<double>(v.size());
+  out.linear() = Eigen::Quaterniond(qs.normalized()).toRotationMatrix();
+  return out;
+}
+
+void Manipulation::perceive(const ManipInputs& in, double t_s) {
+  for (const auto& s : in.arm_state) {
+    if (s.position_rad_size() < arm::kJoints)
+      continue;
+    for (int j = 0; j < arm::kJoints; ++j)
+      reading_(j) = s.position_rad(j);
+    if (std::abs(s.gripper_opening() - last_opening_) > 1e-3)
+      gripper_changed_s_ = t_s;
+    last_opening_ = gripper_opening_ = s.gripper_opening();
+    have_state_ = true;
+  }
+  for (const auto& c : in.arm_currents) {
+    if (c.current_a_size() < arm::kJoints)
+      continue;
+    for (int j = 0; j < arm::kJoints; ++j)
+      current_(j) = c.current_a(j);
+  }
+  // The newest stereo pair with matching stamps.
+  const hw::CameraImage *left = nullptr, *right = nullptr;
+  for (const auto& im : in.images) {
+    if (!usable(im))
+      continue;
+    if (im.camera_id() == common::CAMERA_STEREO_LEFT)
+      left = &im;
+    if (im.camera_id() == common::CAMERA_STEREO_RIGHT)
+      right = &im;
+  }
+  gripper_T_c_m_.reset();
+  if (left == nullptr)
+    return;
+  const cv::Mat l = as_mat(*left);
+  const auto markers = marker_det_.detect_configured(l);
+  const bool pair =
+      right != nullptr && std::abs(right->header().stamp_s() - left->header().stamp_s()) < 1e-6;
+  if (const auto g = marker_det_.gripper(markers); g && pair) {
+    // Orientation from the left image, centre triangulated in the pair.
+    if (const auto gr = marker_det_.gripper(marker_det_.detect_configured(as_mat(*right)))) {
+      gripper_T_c_m_ = g->T_c_m;
+      gripper_T_c_m_->translation() =
+          perception::MarkerDetector::triangulate_centre(cfg_.stereo, *g, *gr);
+      ++report_.gripper_detections;
+    }
+  }
+  const bool want_objects =
+      stage_ == ManipStage::kDetect || (stage_ == ManipStage::kPlug && sub_ == 0);
+  if (!want_objects)
+    return;
+  std::optional<Eigen::Isometry3d> T_c_v;
+  if (pair) {
+    const auto d = valve_det_.detect(l, as_mat(*right));
+    if (d.found) {
+      T_c_v = d.T_c_v;
+      valve_samples_.push_back(d.T_c_v);
+      ++report_.valve_detections;
+    }
+  }
+  const auto c = marker_det_.connector(markers);
+  if (c) {
+    ++report_.marker_detections;
+    handle_samples_.push_back(marker_det_.handle(c, std::nullopt, 0).T_c_h);
+  }
+}
+
+bool Manipulation::move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out) {
+  const auto o = ctl_.update(q(), w);
+  qdot_ = o.qdot_radps;
+  if (o.reached) {
+    qdot_.setZero();
+    ManipReport::Reached r;
+    r.name = w.name;
+    r.t_s = t_s;
+    r.error_est_m = o.error_m;
+    r.target_a = w.p_a;
+    report_.waypoints.push_back(r);
+    out->events.push_back("manipulation: reached " + w.name);
+  }
+  return o.reached;
+}
+
+ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
+  ManipOutputs out;
+  perceive(in, t_s);
+  qdot_.setZero();
+  const JointVec q_int = reading_ + zero_;
+  if (servo_.calibrated())
+    servo_.update(q_int, gripper_T_c_m_);
+  const double in_stage = t_s - stage_start_s_;
+  const double in_sub = t_s - sub_start_s_;
+  auto next = [&](int s) {
+    sub_ = s;
+    sub_start_s_ = t_s;
+  };
+  auto T_a_c = [&]() { return servo_.T_a_c(); };
+
+  switch (stage_) {
+    case ManipStage::kIdle:
+    case ManipStage::kDone:
+    case ManipStage::kAbortDone:
+    case ManipStage::kUndockRequested:
+      break;
+
+    case ManipStage::kDetect: {
+      const int n = cfg_.detect_frames;
+      const bool valve_ok = static_cast<int>(valve_samples_.size()) >= n;
+      const bool marker_ok = static_cast<int>(handle_samples_.size()) >= n;
+      if (valve_ok && (marker_ok || in_stage > 0.5 * cfg_.detect_timeout_s)) {
+        T_c_v_ = average(valve_samples_);
+        report_.valve_detected = true;
+        if (marker_ok) {
+          T_c_h_ = average(handle_samples_);
+          handle_from_marker_ = true;
+        } else {
+          T_c_h_ = marker_det_.handle(std::nullopt, T_c_v_, valve_angle_rad_).T_c_h;
+          handle_from_marker_ = false;
+        }
+        report_.connector_detected = true;
+        report_.connector_from_marker = handle_from_marker_;
+        enter(report_.calibrated ? ManipStage::kValveTurn : ManipStage::kArmInit, t_s,
+              std::string("valve and connector detected (connector from ") +
+                  (handle_from_marker_ ? "the marker)" : "the valve, less accurate)"),
+              &out);
+      } else if (in_stage > cfg_.detect_timeout_s) {
+        const std::string why = "detect timeout: valve frames " +
+                                std::to_string(valve_samples_.size()) + ", marker frames " +
+                                std::to_string(handle_samples_.size());
+        valve_samples_.clear();
+        handle_samples_.clear();
+        fail_or_retry(t_s, why, &out);
+      }
+      break;
+    }
+
+    case ManipStage::kArmInit: {
+      if (in_stage > cfg_.arm_init_timeout_s) {
+        fail_or_retry(t_s, sub_ <= 1 ? "homing timeout" : "calibration timeout", &out);
+        break;
+      }
+      if (sub_ == 0) {
+        homing_.start(t_s);
+        servo_.reset();
+        cal_pose_ = 0;
+        next(1);
+      }
+      if (sub_ == 1) {
+        if (!have_state_)
+          break;
+        const auto h = homing_.update(reading_, current_, t_s);
+        qdot_ = h.qdot_radps;
+        if (h.state == arm::Homing::State::kDone) {
+          zero_ = homing_.zero();
+          report_.homed = true;
+          out.events.push_back("manipulation: homed");
+          next(2);
+        } else if (h.state == arm::Homing::State::kFailed) {
+          fail_or_retry(t_s, h.detail, &out);
+        }
+        break;
+      }
+      const auto& poses = cfg_.arm.calibration_pose_rad();
+      const int n_poses = poses.size() / arm::kJoints;
+      if (sub_ == 2) {  // move to the calibration pose (joint space, homed estimate)
+        const int k = cal_pose_ * arm::kJoints;
+        const JointVec target(poses.Get(k), poses.Get(k + 1), poses.Get(k + 2), poses.Get(k + 3));
+        const auto o = ctl_.joint_move(q_int, target, 0.003);
+        qdot_ = o.qdot_radps;
+        if (o.reached) {
+          qdot_.setZero();
+          cal_frames_ = 0;
+          next(3);
+        }
+        break;
+      }
+      if (sub_ == 3) {  // collect gripper-marker detections at the pose
+        if (gripper_T_c_m_ && in_sub > 0.3) {
+          servo_.add_calibration(q_int, *gripper_T_c_m_);
+          ++cal_frames_;
+        }
+        if (cal_frames_ >= 3 || in_sub > 3.0) {
+          if (++cal_pose_ < n_poses) {
+            next(2);
+          } else if (servo_.finish_calibration()) {
+            report_.calibrated = true;
+            enter(ManipStage::kValveTurn, t_s, "arm initialised (homed, T_a_c calibrated)", &out);
+          } else {
+            fail_or_retry(t_s,
+                          "calibration: " + std::to_string(servo_.calibration_size()) +
+                              " gripper-marker detections",
+                          &out);
+          }
+        }
+      }
+      break;
+    }
+
+    case ManipStage::kValveTurn: {
+      if (in_stage > cfg_.valve_timeout_s) {
+        fail_or_retry(t_s, "valve turn timeout", &out);
+        break;
+      }
+      if (sub_ == 0) {
+        if (!T_c_v_) {
+          abort(t_s, "valve pose unknown");
+          break;
+        }
+        plan_ = planner_.valve(T_a_c() * *T_c_v_);
+        if (plan_.empty()) {
+          abort(t_s, "valve out of the arm's reach");
+          break;
+        }
+        next(1);
+      }
+      if (sub_ == 1 && move_to(plan_[0], t_s, &out))
+        next(2);
+      else if (sub_ == 2 && move_to(plan_[1], t_s, &out))
+        next(3);
+      else if (sub_ == 3) {
+        arm::Waypoint turn = plan_[1];
+        turn.name = "valve_turn";
+        const double dir = cfg_.arm.valve_turn_rad() >= 0 ? 1.0 : -1.0;
+        turn.roll_rad =
+            plan_[1].roll_rad + cfg_.arm.valve_turn_rad() + dir * cfg_.turn_overshoot_rad;
+        const auto o = ctl_.update(q(), turn);
+        qdot_ = o.qdot_radps;
+        if (current_(3) > cfg_.turn_stall_current_a) {
+          if (stall_since_s_ < 0)
+            stall_since_s_ = t_s;
+        } else {
+          stall_since_s_ = -1;
+        }
+        const double turned = q()(3) - plan_[1].roll_rad;
+        if (stall_since_s_ >= 0 && t_s - stall_since_s_ >= cfg_.turn_stall_s &&
+            std::abs(turned) > 0.8 * std::abs(cfg_.arm.valve_turn_rad())) {
+          report_.valve_turned = true;
+          valve_angle_rad_ = cfg_.valve_initial_rad + turned;
+          out.events.push_back("manipulation: valve at its end stop (wrist turned " +
+                               std::to_string(turned) + " rad)");
+          qdot_.setZero();
+          plan_[2].roll_rad = q()(3);
+          next(4);
+        } else if (std::abs(turned) >
+                   std::abs(cfg_.arm.valve_turn_rad()) + 0.5 * cfg_.turn_overshoot_rad) {
+          fail_or_retry(t_s, "the wrist turned freely: valve not engaged", &out);
+        } else if (stall_since_s_ >= 0 && t_s - stall_since_s_ >= cfg_.turn_stall_s) {
+          fail_or_retry(t_s, "the valve is stuck (wrist blocked early)", &out);
+        }
+      } else if (sub_ == 4 && move_to(plan_[2], t_s, &out)) {
+        enter(ManipStage::kUnplug, t_s, "valve turned", &out);
+      }
+      break;
+    }
+
+    case ManipStage::kUnplug: {
+      if (in_stage > cfg_.unplug_timeout_s) {
+        fail_or_retry(t_s, "unplug timeout", &out);
+        break;
+      }
+      if (sub_ == 0) {
+        if (!T_c_h_) {
+          abort(t_s, "connector pose unknown");
+          break;
+        }
+        plan_ = planner_.connector_unplug(T_a_c() * *T_c_h_);
+        if (plan_.empty()) {
+          abort(t_s, "connector out of the arm's reach");
+          break;
+        }
+        grip(GripperCommand::ACTION_OPEN, &out);
+        gripper_changed_s_ = t_s;
+        next(1);
+      }
+      if (sub_ == 1 && move_to(plan_[0], t_s, &out) && gripper_settled(t_s))
+        next(2);
+      else if (sub_ == 2 && move_to(plan_[1], t_s, &out)) {
+        grip(GripperCommand::ACTION_CLOSE, &out);
+        gripper_changed_s_ = t_s;
+        next(3);
+      } else if (sub_ == 3 && gripper_settled(t_s)) {
+        if (gripper_opening_ > cfg_.grasp_min_opening) {
+          next(4);
+        } else {
+          grip(GripperCommand::ACTION_OPEN, &out);
+          fail_or_retry(t_s, "grasp missed the handle", &out);
+        }
+      } else if (sub_ == 4) {
+        holding_free_stab_ = true;  // from here on the stab may be out of its socket
+        if (move_to(plan_[2], t_s, &out)) {
+          report_.unplugged = true;
+          enter(ManipStage::kUndockRequested, t_s, "connector unplugged: undock and redock", &out);
+        }
+      }
+      break;
+    }
+
+    case ManipStage::kPlug: {
+      if (in_stage > cfg_.plug_timeout_s) {
+        fail_or_retry(t_s, "plug timeout", &out);
+        break;
+      }
+      if (sub_ == 0) {  // fresh detections: the arm base moved relative to the panel
+        if (in_sub < 0.05) {
+          valve_samples_.clear();
+          handle_samples_.clear();
+        }
+        const int n = cfg_.detect_frames;
+        const bool marker_ok = static_cast<int>(handle_samples_.size()) >= n;
+        const bool valve_ok = static_cast<int>(valve_samples_.size()) >= n;
+        if (marker_ok || (valve_ok && in_sub > 4.0)) {
+          if (marker_ok) {
+            T_c_h_ = average(handle_samples_);
+          } else {
+            T_c_h_ =
+                marker_det_.handle(std::nullopt, average(valve_samples_), valve_angle_rad_).T_c_h;
+          }
+          report_.connector_from_marker = marker_ok;
+          Eigen::Isometry3d seat = T_a_c() * *T_c_h_;
+          seat.translation() += cfg_.plug_push_m * seat.linear().col(2);  // into the socket
+          plan_ = planner_.connector_plug(seat);
+          if (plan_.empty()) {
+            abort(t_s, "socket out of the arm's reach");
+            break;
+          }
+          out.events.push_back(std::string("manipulation: socket from ") +
+                               (marker_ok ? "the marker" : "the valve (less accurate)"));
+          next(1);
+        }
+        break;
+      }
+      if (sub_ == 1 && move_to(plan_[0], t_s, &out))
+        next(2);
+      else if (sub_ == 2 && move_to(plan_[1], t_s, &out)) {
+        grip(GripperCommand::ACTION_OPEN, &out);
+        gripper_changed_s_ = t_s;
+        next(3);
+      } else if (sub_ == 3 && gripper_settled(t_s)) {
+        holding_free_stab_ = false;
+        report_.plugged = true;
+        next(4);
+      } else if (sub_ == 4) {
+        arm::Waypoint up = plan_[0];
+        up.name = "connector_post";
+        up.p_a = plan_[1].p_a + cfg_.arm.connector_approach_height_m() *
+                                    (plan_[0].p_a - plan_[1].p_a).normalized();
+        if (move_to(up, t_s, &out))
+          enter(ManipStage::kPark, t_s, "connector plugged", &out);
+      }
+      break;
+    }
+
+    case ManipStage::kPark: {
+      const auto o =
+          ctl_.joint_move(q(), arm::joints_of(cfg_.arm.park_pose_rad(), "park_pose_rad"), 0.01);
+      qdot_ = o.qdot_radps;
+      if (o.reached) {
+        qdot_.setZero();
+        report_.parked = true;
+        enter(ManipStage::kDone, t_s, "arm parked", &out);
+      } else if (in_stage > cfg_.park_timeout_s) {
+        fail_or_retry(t_s, "park timeout", &out);
+      }
+      break;
+    }
+
+    case ManipStage::kAbortArm: {
+      if (sub_ == 0) {
+        // Open only where it is safe: never with a free hot stab in the jaws.
+        if (!holding_free_stab_ && grip_action_ == GripperCommand::ACTION_CLOSE) {
+          grip(GripperCommand::ACTION_OPEN, &out);
+          gripper_changed_s_ = t_s;
+        }
+        plan_ = {planner_.transition(kin_.fk(q()).translation(), q()(3))};
+        plan_[0].name = "abort_lift";
+        next(1);
+      }
+      if (sub_ == 1) {
+        if ((gripper_settled(t_s) && move_to(plan_[0], t_s, &out)) ||
+            in_sub > 0.5 * cfg_.park_timeout_s)
+          next(2);
+      } else if (sub_ == 2) {
+        const auto o =
+            ctl_.joint_move(q(), arm::joints_of(cfg_.arm.park_pose_rad(), "park_pose_rad"), 0.01);
+        qdot_ = o.qdot_radps;
+        if (o.reached || in_sub > cfg_.park_timeout_s) {
+          qdot_.setZero();
+          report_.parked = o.reached;
+          enter(ManipStage::kAbortDone, t_s,
+                o.reached ? "arm parked after the abort" : "arm park timeout after the abort",
+                &out);
+        }
+      }
+      break;
+    }
+  }
+  out.arm_qdot.mutable_header()->set_stamp_s(t_s);
+  for (int j = 0; j < arm::kJoints; ++j)
+    out.arm_qdot.add_qdot_radps(qdot_(j));
+  return out;
+}
+
+}  // namespace triton::autonomy
