@@ -32,6 +32,7 @@ options:
                           through the views instead of connecting; with --screenshot the
                           views show the state at the end of the recording (or at --replay-at)
   --replay-at S           with --replay --screenshot: s from the start of the recording
+  --screenshot-small      with --screenshot: 1100 px wide (docs/images)
   --view NAME             the view shown first: mission (default), panel, arm, cameras,
                           links or events
 )";
@@ -62,11 +63,12 @@ int main(int argc, char** argv) {
         if (view_it == names.end())
           throw config::ConfigError("--view: unknown view '" + view + "'");
         const bool shot = has_flag(args, "--screenshot", &shot_dir);
+        const bool small = has_flag(args, "--screenshot-small");
         has_flag(args, "--screenshot-wait", &wait_text);
         for (const auto& f : args.flags) {
           if (f.rfind("--screenshot=", 0) != 0 && f.rfind("--screenshot-wait=", 0) != 0 &&
               f.rfind("--replay=", 0) != 0 && f.rfind("--replay-at=", 0) != 0 &&
-              f.rfind("--view=", 0) != 0)
+              f.rfind("--view=", 0) != 0 && f != "--screenshot-small")
             throw config::ConfigError("unknown option '" + f + "' (see --help)");
         }
         if (!args.positional.empty())
@@ -105,7 +107,7 @@ int main(int argc, char** argv) {
           QTimer::singleShot(wait_ms, &app, [&] {
             if (!console.replay())
               console.model().tick(console.now_s());
-            for (const auto& f : window.screenshots(shot_dir))
+            for (const auto& f : window.screenshots(shot_dir, small))
               std::cout << f << "\n";
             std::cout.flush();
             app.quit();

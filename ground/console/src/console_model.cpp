@@ -185,6 +185,17 @@ bool ConsoleModel::ingest(std::string_view topic, std::string_view payload, doub
       return bad();
     add_event("command",
               msg::action_name(m) + " sent by " + m.issuer() + " (" + m.command_id() + ")", now_s);
+    if (find(m.command_id()) == nullptr) {
+      CommandRecord r;
+      r.command_id = m.command_id();
+      r.action = msg::action_name(m);
+      r.issuer = m.issuer();
+      r.mine = false;
+      r.sent_s = now_s;
+      r.sends = 1;
+      commands_.push_back(r);
+      emit commandsChanged();
+    }
   } else if (topic == topics::kAck.name) {
     cmd::Ack m;
     if (!parse(payload, &m))

@@ -159,11 +159,14 @@ void MainWindow::refresh_top() {
   }
   statusBar()->showMessage(
       QString("telemetry messages %1 (malformed %2) \u00b7 issuer '%3' "
-              "\u00b7 gateway %4")
+              "\u00b7 %4")
           .arg(model_.received())
           .arg(model_.malformed())
-          .arg(QString::fromStdString(model_.config().issuer()),
-               QString::fromStdString(model_.config().gateway_telemetry_connect())));
+          .arg(
+              QString::fromStdString(model_.config().issuer()),
+              model_.read_only().empty()
+                  ? QString::fromStdString("gateway " + model_.config().gateway_telemetry_connect())
+                  : QString("replay")));
 }
 
 void MainWindow::refresh_plots() {
@@ -182,7 +185,7 @@ void MainWindow::refresh_plots() {
     refresh_top();  // "last heard N s ago" keeps counting
 }
 
-std::vector<std::string> MainWindow::screenshots(const std::string& dir) {
+std::vector<std::string> MainWindow::screenshots(const std::string& dir, bool small) {
   QDir().mkpath(QString::fromStdString(dir));
   std::vector<std::string> out;
   const auto names = view_names();
@@ -197,9 +200,13 @@ std::vector<std::string> MainWindow::screenshots(const std::string& dir) {
     events_->refresh();
     refresh_top();
     QApplication::processEvents();
-    const QPixmap pix = grab();
+    QImage img = grab().toImage();
+    if (small) {
+      // For docs: 1100 px wide.
+      img = img.scaledToWidth(1100, Qt::SmoothTransformation);
+    }
     const std::string path = dir + "/console-" + names[static_cast<std::size_t>(i)] + ".png";
-    if (pix.save(QString::fromStdString(path), "PNG"))
+    if (img.save(QString::fromStdString(path), "PNG"))
       out.push_back(path);
   }
   tabs_->setCurrentIndex(was);

@@ -634,6 +634,7 @@ void PanelPlane::paintEvent(QPaintEvent*) {
                     : "No panel estimate (tlm.panel) received");
     return;
   }
+  p.setClipRect(m.r.adjusted(-30, -4, 4, 4));
   // Trail of the estimate.
   const auto& hist = model_.relative_history();
   if (hist.size() > 1) {
@@ -658,7 +659,7 @@ void PanelPlane::paintEvent(QPaintEvent*) {
     const QPointF c = m((*sp)[0], top ? (*sp)[1] : (*sp)[2]);
     p.setPen(QPen(colors::kWarn, 2));
     p.drawEllipse(c, 6, 6);
-    p.drawText(c + QPointF(-20, 22), "set-point");
+    p.drawText(c + QPointF(9, 18), "set-point");
   }
   // The vehicle: an arrow along its heading (top) or a box (side).
   const QPointF c = m(vx, vy);
@@ -1195,6 +1196,8 @@ EventsView::EventsView(ConsoleModel& model, QWidget* parent) : QWidget(parent), 
   outer->addLayout(bar);
   table_ = make_table({"time (UTC)", "kind", "event"}, this);
   table_->setObjectName("eventTable");
+  table_->setColumnWidth(0, 130);
+  table_->setColumnWidth(1, 95);
   outer->addWidget(table_, 1);
   connect(kind_, &QComboBox::currentTextChanged, this, [this] { apply_filter(); });
   connect(text_, &QLineEdit::textChanged, this, [this] { apply_filter(); });
@@ -1221,7 +1224,10 @@ void EventsView::refresh() {
     set_cell(table_, r, 0, t.toString("HH:mm:ss.zzz"));
     set_cell(table_, r, 1, QString::fromStdString(e.kind));
     set_cell(table_, r, 2, QString::fromStdString(e.text));
-    if (e.kind == "link" && e.text != "links OK")
+    const bool bad =
+        e.text.find("DOWN") != std::string::npos || e.text.find("LOST") != std::string::npos ||
+        e.text.find("lost") != std::string::npos || e.text.find("NO ") != std::string::npos;
+    if ((e.kind == "link" || e.kind == "process" || e.kind == "command") && bad)
       for (int c = 0; c < 3; ++c)
         table_->item(r, c)->setForeground(colors::kAlarm);
   }

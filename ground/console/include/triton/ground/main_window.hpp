@@ -27,7 +27,8 @@ class MainWindow : public QMainWindow {
              QWidget* parent = nullptr);
 
   // Render every view to DIR/console-<name>.png; returns the files written.
-  std::vector<std::string> screenshots(const std::string& dir);
+  // small: 1100 px wide (for docs/images).
+  std::vector<std::string> screenshots(const std::string& dir, bool small = false);
   // Names of the views in tab order ("mission", "panel", ...).
   static std::vector<std::string> view_names();
 
