@@ -1072,6 +1072,18 @@ void CameraView::refresh() {
              .arg(lat >= 0 && lat < 60 ? num(lat * 1000, 1) + " ms"
                                        : QString("n/a (vehicle on simulated clock)"));
   }
+  // Console side of the latency (receive -> painted), whatever clock the vehicle runs on.
+  const auto& d = front_->paint_delays_s();
+  if (!d.empty()) {
+    std::vector<double> last(d.end() - static_cast<long>(std::min<std::size_t>(d.size(), 100)),
+                             d.end());
+    std::sort(last.begin(), last.end());
+    s += QString(
+             "<br>front camera in the console, received -> painted (last %1 frames): "
+             "median %2 ms, max %3 ms")
+             .arg(last.size())
+             .arg(num(last[last.size() / 2] * 1000, 1), num(last.back() * 1000, 1));
+  }
   stats_->setText(s);
 }
 
