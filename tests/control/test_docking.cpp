@@ -340,6 +340,33 @@ TEST(DockingManoeuvre, SeatCheckIsOneSidedAndPurePushIsAvailable) {
   EXPECT_EQ(o.step, Step::kDocked);
 }
 
+// Stopped at the seat depth but beside the funnels (0.5 m along the face, or 0.3 m high):
+// not docked. On the docking line: docked.
+TEST(DockingManoeuvre, SeatCheckNeedsTheDockingLine) {
+  auto c = fast_config();  // seat at 0.45 m, offset tolerance 0.15 m
+  DockingManoeuvre m(c);
+  double t = 0.0;
+  m.start(t);
+  m.update(at(3.0), t);
+  run(m, at(3.0), t, 0.7, [&](Inputs& i) { ++i.vision_updates; });
+  run(m, at(1.5), t, 1.2);
+  Output o = run(m, at(0.7), t, 1.2);
+  ASSERT_EQ(o.step, Step::kPush);
+  Inputs beside = at(0.45, 0.0);
+  beside.vehicle.p_w_b_m.x() += 0.5;  // along the panel face
+  o = run(m, beside, t, 3.0);
+  EXPECT_EQ(o.step, Step::kPush);
+  EXPECT_NEAR(std::abs(o.vehicle_p(1)), 0.5, 1e-6);
+  Inputs high = at(0.45, 0.0);
+  high.vehicle.p_w_b_m.z() -= 0.3;
+  o = run(m, high, t, 3.0);
+  EXPECT_EQ(o.step, Step::kPush);
+  Inputs on_line = at(0.45, 0.0);
+  on_line.vehicle.p_w_b_m.x() += 0.1;  // within the tolerance
+  o = run(m, on_line, t, 1.2);
+  EXPECT_EQ(o.step, Step::kDocked);
+}
+
 TEST(DockingManoeuvre, PushTimeoutRecovers) {
   auto c = fast_config();
   c.set_push_timeout_s(5.0);

@@ -333,11 +333,15 @@ Output DockingManoeuvre::update(const Inputs& in, double t_s) {
             req.pose(0) = wp(0);
             req.pose(1) = wp(1);
           }
-          // Seated: stopped while pushing, and not farther out than the seat (+ tolerance).
-          // One-sided: an estimate inside the seat is physically the seat (the filter can
-          // overshoot when contact stops the vehicle faster than its velocity model).
-          const bool seated = std::abs(v.twist_b(0)) < cfg_.docked_speed_mps() &&
-                              v_p(0) <= cfg_.docked_x_p_m() + cfg_.docked_tolerance_m();
+          // Seated: stopped while pushing, not farther out than the seat (+ tolerance), and on
+          // the docking line. One-sided along x_P: an estimate inside the seat is physically
+          // the seat (the filter can overshoot when contact stops the vehicle faster than
+          // its velocity model); a stop beside the funnels is not.
+          const bool seated =
+              std::abs(v.twist_b(0)) < cfg_.docked_speed_mps() &&
+              v_p(0) <= cfg_.docked_x_p_m() + cfg_.docked_tolerance_m() &&
+              std::abs(v_p(1)) <= cfg_.docked_offset_tolerance_m() &&
+              std::abs(v_p(2) - cfg_.dock_z_offset_m()) <= cfg_.docked_offset_tolerance_m();
           const bool want = step_ == Step::kPush ? seated : !seated;
           if (want) {
             if (settled_since_s_ < 0.0)
