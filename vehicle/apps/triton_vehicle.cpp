@@ -41,6 +41,10 @@ triton::autonomy::AutonomyConfig autonomy_config(const triton::config::VehicleCo
   const std::string root = cfg.config_root().empty() ? TRITON_SOURCE_DIR : cfg.config_root();
   try {
     a = triton::autonomy::load_config(root);
+    if (cfg.manipulation()) {
+      a.manipulation = triton::autonomy::load_manipulation_config(root);
+      a.manipulation.enabled = true;
+    }
   } catch (const std::exception& e) {
     // A missing or bad calibration, template or tuning file is a configuration problem:
     // exit 2 before any socket is bound.
@@ -64,6 +68,9 @@ void subscribe_inputs(triton::msg::Subscriber& hw, triton::autonomy::Inputs* in)
   hw.on(t::kDvl, [in](const triton::hw::DvlVelocity& m) { in->dvl.push_back(m); });
   hw.on(t::kDepth, [in](const triton::hw::Depth& m) { in->depth.push_back(m); });
   hw.on(t::kUsbl, [in](const triton::hw::UsblFix& m) { in->usbl.push_back(m); });
+  hw.on(t::kArmJoints, [in](const triton::hw::ArmJointState& m) { in->arm_state.push_back(m); });
+  hw.on(t::kArmCurrents,
+        [in](const triton::hw::ArmMotorCurrents& m) { in->arm_currents.push_back(m); });
 }
 
 int run(const triton::NodeArgs& args) {
@@ -103,7 +110,8 @@ int run(const triton::NodeArgs& args) {
 
   autonomy::Inputs pending;
   subscribe_inputs(hw, &pending);
-  // Frames: the front camera feeds the detector; every camera is forwarded as JPEG.
+  // Frames: the front camera feeds the panel detector, the down-looking stereo pair the
+  // manipulation's detectors (when enabled); every camera is forwarded as JPEG.
   std::map<int, double> last_forward_s;
   hw.on(msg::topics::kCameraImage, [&](const hw::CameraImage& m) {
     const double stamp = m.header().stamp_s();
@@ -128,10 +136,53 @@ int run(const triton::NodeArgs& args) {
         tlm.publish(msg::topics::kCameraFrame, f);
       }
     }
-    if (m.camera_id() == common::CAMERA_FRONT)
+    if (m.camera_id() == common::CAMERA_FRONT || cfg.manipulation())
       pending.images.push_back(m);
   });
+  double gripper_opening = 1.0;  // the last reading, unitless
+  hw.on(msg::topics::kArmJoints,
+        [&](const hw::ArmJointState& m) { gripper_opening = m.gripper_opening(); });
   hw.connect(cfg.hardware_connect());
+
+  // The arm as the vehicle estimates it (only with the intervention enabled).
+  auto arm_telemetry = [&](double now) {
+    const autonomy::Manipulation* m = pipeline.manipulation();
+    if (m == nullptr)
+      return;
+    telemetry::ArmState a;
+    *a.mutable_header() = tlm.header(msg::topics::kArmState.name, now, "A");
+    const autonomy::ManipReport& rep = m->report();
+    a.set_homed(rep.homed);
+    a.set_calibrated(m->servo().calibrated());
+    const arm::JointVec q = m->q();
+    for (int j = 0; j < q.size(); ++j) {
+      a.add_q_rad(q(j));
+      a.add_q_offset_rad(m->servo().offset()(j));
+    }
+    const Eigen::Isometry3d T_a_e = m->kinematics().fk(q);
+    const Eigen::Quaterniond r(T_a_e.linear());
+    auto* p = a.mutable_t_a_e();
+    p->mutable_p_m()->set_x(T_a_e.translation().x());
+    p->mutable_p_m()->set_y(T_a_e.translation().y());
+    p->mutable_p_m()->set_z(T_a_e.translation().z());
+    p->mutable_q()->set_w(r.w());
+    p->mutable_q()->set_x(r.x());
+    p->mutable_q()->set_y(r.y());
+    p->mutable_q()->set_z(r.z());
+    a.set_gripper_opening(gripper_opening);
+    a.set_waypoints_reached(static_cast<std::uint32_t>(rep.waypoints.size()));
+    if (!rep.waypoints.empty()) {
+      const auto& w = rep.waypoints.back();
+      a.set_reached_name(w.name);
+      a.mutable_reached_p_a_m()->set_x(w.target_a.x());
+      a.mutable_reached_p_a_m()->set_y(w.target_a.y());
+      a.mutable_reached_p_a_m()->set_z(w.target_a.z());
+      a.set_reached_error_m(w.error_est_m);
+      a.set_reached_t_s(w.t_s);
+    }
+    a.set_stage(phase_name(autonomy::phase_of(m->stage())));
+    tlm.publish(msg::topics::kArmState, a);
+  };
 
   hw::ThrusterSetpoints setpoints;  // the last computed; zero thrust until the first update
   double next_status_s = -1e18, next_nav_s = -1e18, next_control_s = -1e18;
@@ -171,6 +222,14 @@ int run(const triton::NodeArgs& args) {
       std::fwrite(line.data(), 1, line.size(), stderr);
     }
     setpoints = std::move(o.thrusters);
+    if (o.arm_qdot.qdot_radps_size() > 0) {
+      *o.arm_qdot.mutable_header() = act.header(msg::topics::kArmVelocity.name, now);
+      act.publish(msg::topics::kArmVelocity, o.arm_qdot);
+    }
+    if (o.gripper) {
+      *o.gripper->mutable_header() = act.header(msg::topics::kGripper.name, now);
+      act.publish(msg::topics::kGripper, *o.gripper);
+    }
     for (auto& d : o.detections) {
       *d.mutable_header() = tlm.header(msg::topics::kDetection.name, now);
       tlm.publish(msg::topics::kDetection, d);
@@ -200,6 +259,7 @@ int run(const triton::NodeArgs& args) {
       }
       *o.control.mutable_header() = tlm.header(msg::topics::kControlStatus.name, now);
       tlm.publish(msg::topics::kControlStatus, o.control);
+      arm_telemetry(now);
     }
   };
   auto control_tick = [&](double now) {
