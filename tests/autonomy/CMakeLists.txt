@@ -9,9 +9,18 @@ if(TARGET triton_campaign)
   triton_add_gtest(test_autonomy LABELS integration TIMEOUT 600
     SOURCES test_autonomy.cpp
     LIBS triton_campaign)
+  # The full intervention (~45 s) and the abort in each manipulation phase (four docked
+  # rigs, ~2 min: label slow, outside the default suite).
   triton_add_gtest(test_intervention LABELS integration TIMEOUT 600
     SOURCES test_intervention.cpp
     LIBS triton_campaign)
+  triton_add_gtest(test_intervention_abort LABELS slow TIMEOUT 900
+    SOURCES test_intervention_abort.cpp
+    LIBS triton_campaign)
+  add_test(NAME campaign_paper_manipulation
+    COMMAND triton-campaign --protocol paper-manipulation --trials 20 --seed 1 --jobs 2
+            --report ${CMAKE_BINARY_DIR}/campaign_paper_manipulation.json --min-successes 19)
+  set_tests_properties(campaign_paper_manipulation PROPERTIES LABELS slow TIMEOUT 3600)
   triton_add_gtest(test_campaign LABELS integration TIMEOUT 300
     SOURCES test_campaign.cpp
     LIBS triton_campaign)

@@ -13,3 +13,11 @@ target_link_libraries(triton-campaign PRIVATE triton_campaign Threads::Threads)
 target_compile_definitions(triton-campaign PRIVATE TRITON_SOURCE_DIR_DEFAULT="${PROJECT_SOURCE_DIR}")
 triton_strict(triton-campaign)
 triton_sim_target(triton-campaign)
+
+# bench-manip: valve and marker detection ms/frame beside bare cv::aruco::detectMarkers
+# (run by ./triton bench with every bin/bench-*).
+add_executable(bench-manip bench_manip.cpp)
+target_link_libraries(bench-manip PRIVATE triton_campaign triton_shared opencv_aruco)
+target_compile_definitions(bench-manip PRIVATE TRITON_SOURCE_DIR_DEFAULT="${PROJECT_SOURCE_DIR}")
+triton_strict(bench-manip)
+triton_sim_target(bench-manip)

@@ -7,6 +7,9 @@
 #include <random>
 
 #include "triton/autonomy/autonomy.hpp"
+#include "triton/config.hpp"
+#include "triton/perception/marker_detector.hpp"
+#include "triton/perception/valve_detector.hpp"
 #include "triton/phase.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/geometry.hpp"
@@ -45,6 +48,186 @@ autonomy::AutonomyConfig vehicle_config(const std::string& root, const std::stri
     acfg.nav.set_init_mode(triton::config::NavConfig::INIT_USBL);
   }
   return acfg;
+}
+
+namespace {
+
+// The true target point (P) of a named waypoint: the same definition as the planner's,
+// on the true valve and hot-stab positions.
+bool true_target(const std::string& name, const triton::sim::Simulator& sim,
+                 const autonomy::ManipulationConfig& mc, Eigen::Vector3d* p) {
+  const Eigen::Vector3d up(0, 0, -1);  // -z_P
+  const Eigen::Vector3d cross = sim.valve().cross_p();
+  const Eigen::Vector3d seat = sim.hotstab().socket_top_p();
+  const auto& a = mc.arm;
+  const Eigen::Vector3d push = seat - mc.plug_push_m * up;
+  if (name == "valve_pre" || name == "valve_post")
+    *p = cross + a.valve_approach_height_m() * up;
+  else if (name == "valve_manipulation")
+    *p = cross;
+  else if (name == "connector_pre")
+    *p = seat + a.connector_approach_height_m() * up;
+  else if (name == "connector_manipulation")
+    *p = seat;
+  else if (name == "connector_unplug")
+    *p = seat + a.unplug_lift_m() * up;
+  else if (name == "connector_plug_pre")
+    *p = push + a.unplug_lift_m() * up;
+  else if (name == "connector_plug")
+    *p = push;
+  else if (name == "connector_post")
+    *p = push + a.connector_approach_height_m() * up;
+  else
+    return false;
+  return true;
+}
+
+}  // namespace
+
+ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t seed,
+                                        double max_time_s) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  ManipTrialResult r;
+  r.seed = seed;
+  auto scfg = triton::sim::load_scenario(root + "/config/scenarios/tank.pbtxt");
+  triton::sim::Simulator sim(scfg, triton::sim::load_assets(scfg, root), seed);
+  autonomy::AutonomyConfig acfg = vehicle_config(root, "tank", scfg);
+  acfg.manipulation = autonomy::load_manipulation_config(root);
+  acfg.manipulation.enabled = true;
+  autonomy::Autonomy a(acfg);
+  autonomy::Inputs in;
+  {
+    cmd::Command c = make_command("start", 1, 0.0);
+    c.mutable_start();
+    in.commands.push_back(c);
+  }
+  while (sim.time_s() < max_time_s) {
+    const double t = sim.time_s();
+    const autonomy::Outputs out = a.update(in, t);
+    in = autonomy::Inputs();
+    for (const auto& e : out.events) {
+      r.log += std::to_string(t) + " s: " + e + "\n";
+      const std::string key = "manipulation: reached ";
+      const auto k = e.find(key);
+      Eigen::Vector3d target;
+      if (k != std::string::npos &&
+          true_target(e.substr(k + key.size()), sim, acfg.manipulation, &target)) {
+        const Eigen::Vector3d tip = (sim.T_w_p().inverse() * sim.T_w_e()).translation();
+        r.waypoint_errors_true_m.emplace_back(e.substr(k + key.size()), (tip - target).norm());
+      }
+    }
+    sim.set_thrusters(out.thrusters);
+    if (out.arm_qdot.qdot_radps_size() > 0)
+      sim.set_arm_velocity(out.arm_qdot);
+    if (out.gripper)
+      sim.set_gripper(*out.gripper);
+    const auto so = sim.step(0.1);
+    in.ahrs = so.ahrs;
+    in.dvl = so.dvl;
+    in.depth = so.depth;
+    in.usbl = so.usbl_delivered;
+    in.images = so.images;
+    in.arm_state = so.arm_state;
+    in.arm_currents = so.arm_currents;
+    if (a.phase() == telemetry::PHASE_DONE || a.phase() == telemetry::PHASE_ABORT)
+      break;
+  }
+  const auto g = sim.truth();
+  r.final_phase = a.phase();
+  r.valve_angle_true_rad = g.valve_angle_rad();
+  r.valve_turned = std::abs(g.valve_angle_rad() - scfg.valve().range_rad()) < 1e-3;
+  r.plugged = g.hotstab_state() == triton::sim::HOTSTAB_PLUGGED;
+  if (const auto* m = a.manipulation())
+    r.unplugged = m->report().unplugged;
+  r.collisions = sim.collisions();
+  r.sim_time_s = sim.time_s();
+  if (r.final_phase != telemetry::PHASE_DONE)
+    r.failure = std::string("ended in ") + phase_name(r.final_phase) +
+                (a.manipulation() && !a.manipulation()->report().failure.empty()
+                     ? ": " + a.manipulation()->report().failure
+                     : "");
+  else if (!r.valve_turned)
+    r.failure = "valve not at its end stop";
+  else if (!r.plugged)
+    r.failure = "hot stab not plugged";
+  else if (sim.hotstab().jams() > 0)
+    r.failure = "hot stab jammed";
+  else if (r.collisions > 0)
+    r.failure = "collision";
+  r.success = r.failure.empty();
+  r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  return r;
+}
+
+Repeatability run_static_repeatability(const std::string& root, const std::string& scenario,
+                                       std::uint64_t seed, double duration_s) {
+  auto scfg = triton::sim::load_scenario(root + "/config/scenarios/" + scenario + ".pbtxt");
+  scfg.mutable_front_camera()->set_enabled(false);
+  scfg.mutable_vehicle()->set_w_minus_b_n(0);
+  triton::sim::Simulator sim(scfg, triton::sim::load_assets(scfg, root), seed);
+  const auto mc = autonomy::load_manipulation_config(root);
+  const perception::ValveDetector vdet(mc.valve, mc.valve_histogram, mc.stereo);
+  const perception::MarkerDetector mdet(mc.marker, mc.stereo.left);
+  // Held at the docked pose (as the docked vehicle is: seated, still).
+  const triton::sim::Pose T = sim.T_w_p() * sim.panel().T_p_b_dock();
+  std::vector<Eigen::Vector3d> valve, marker;
+  Repeatability out;
+  Eigen::Vector3d valve_truth = Eigen::Vector3d::Zero(), marker_truth = Eigen::Vector3d::Zero();
+  for (double t = 0; t < duration_s; t += 0.1) {
+    sim.body().p_w = T.translation();
+    sim.body().q_w_b = Eigen::Quaterniond(T.linear());
+    sim.body().v_b.setZero();
+    sim.body().w_b.setZero();
+    const auto so = sim.step(0.1);
+    const triton::hw::CameraImage *l = nullptr, *rt = nullptr;
+    for (const auto& im : so.images) {
+      if (im.camera_id() == common::CAMERA_STEREO_LEFT)
+        l = &im;
+      if (im.camera_id() == common::CAMERA_STEREO_RIGHT)
+        rt = &im;
+    }
+    if (!l || !rt)
+      continue;
+    auto mat = [](const triton::hw::CameraImage& im) {
+      return cv::Mat(static_cast<int>(im.height_px()), static_cast<int>(im.width_px()), CV_8UC3,
+                     const_cast<char*>(im.data().data()), im.step_bytes());
+    };
+    ++out.frames;
+    const triton::sim::Pose T_c_p = sim.T_w_stereo_left().inverse() * sim.T_w_p();
+    valve_truth = T_c_p * sim.valve().cross_p();
+    const auto& hs = scfg.hotstab();
+    marker_truth = T_c_p * Eigen::Vector3d(hs.marker_p_m().x(), hs.marker_p_m().y(),
+                                           scfg.panel().shelf_z_m() - 0.001);
+    const auto d = vdet.detect(mat(*l), mat(*rt));
+    if (d.found)
+      valve.push_back(d.T_c_v.translation());
+    if (const auto c = mdet.connector(mdet.detect_configured(mat(*l))))
+      marker.push_back(c->T_c_m.translation());
+  }
+  auto spread = [](const std::vector<Eigen::Vector3d>& v, const Eigen::Vector3d& truth,
+                   double* mean, double* sd, double* bias) {
+    if (v.empty())
+      return;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const auto& p : v)
+      c += p / static_cast<double>(v.size());
+    std::vector<double> d;
+    for (const auto& p : v)
+      d.push_back((p - c).norm());
+    *mean = 0;
+    for (double x : d)
+      *mean += x / static_cast<double>(d.size());
+    *sd = 0;
+    for (double x : d)
+      *sd += (x - *mean) * (x - *mean);
+    *sd = d.size() > 1 ? std::sqrt(*sd / static_cast<double>(d.size() - 1)) : 0.0;
+    *bias = (c - truth).norm();
+  };
+  out.valve_found = static_cast<int>(valve.size());
+  out.marker_found = static_cast<int>(marker.size());
+  spread(valve, valve_truth, &out.valve_mean_m, &out.valve_sd_m, &out.valve_bias_m);
+  spread(marker, marker_truth, &out.marker_mean_m, &out.marker_sd_m, &out.marker_bias_m);
+  return out;
 }
 
 std::pair<double, double> wilson95(int k, int n) {

@@ -61,6 +61,35 @@ triton::cmd::Command make_command(const std::string& id, std::uint32_t seq, doub
 // root: the source tree (configs). Deterministic for a spec.
 TrialResult run_trial(const std::string& root, const TrialSpec& spec);
 
+// The full intervention (issue 8) in lock-step: dock, detect, arm init, valve turn, unplug,
+// undock, redock, plug, park, undock. Scored with the simulator's truth.
+struct ManipTrialResult {
+  std::uint64_t seed = 1;
+  bool success = false;  // DONE, valve at its end stop, hot stab plugged, no jam, no collision
+  std::string failure;
+  bool valve_turned = false, unplugged = false, plugged = false;
+  double valve_angle_true_rad = 0;
+  // Each waypoint reached: its name and the true tip error to the true target point, m.
+  std::vector<std::pair<std::string, double>> waypoint_errors_true_m;
+  double sim_time_s = 0, wall_time_s = 0;
+  std::uint32_t collisions = 0;
+  triton::telemetry::Phase final_phase = triton::telemetry::PHASE_IDLE;
+  std::string log;
+};
+ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t seed,
+                                        double max_time_s = 900);
+
+// Detection repeatability over a static test (the paper's Figure 9): the vehicle held at
+// the docked pose, duration_s of stereo frames (5 Hz); for the valve (T_c_v origin) and the
+// connector marker (T_c_m origin), the distance of each detection from the mean detection.
+struct Repeatability {
+  int frames = 0, valve_found = 0, marker_found = 0;
+  double valve_mean_m = 0, valve_sd_m = 0, marker_mean_m = 0, marker_sd_m = 0;
+  double valve_bias_m = 0, marker_bias_m = 0;  // mean detection vs truth, m
+};
+Repeatability run_static_repeatability(const std::string& root, const std::string& scenario,
+                                       std::uint64_t seed, double duration_s = 30);
+
 // Wilson score interval (95 %) of k successes in n.
 std::pair<double, double> wilson95(int k, int n);
 

@@ -3,6 +3,7 @@
 //   triton-campaign --scenario NAME --trials N --seed K --jobs J --report out.json [--plots DIR]
 //   triton-campaign --protocol paper-tank|paper-sea [--seed K] [--jobs J] [--report ..] [--plots
 //   ..]
+//   triton-campaign --protocol paper-manipulation [--trials N] [--seed K] [--jobs J] [--report ..]
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -173,10 +174,146 @@ void print_table(const std::string& title, const Summary& s, const char* paper_s
     std::printf("| failure: %s | %d | |\n", k.c_str(), v);
 }
 
+// The full intervention (issue 8): N trials in the tank and the 30 s static repeatability.
+int run_manipulation(const std::string& root, int trials, std::uint64_t seed, int jobs,
+                     const std::string& report, int min_successes) {
+  if (trials <= 0)
+    trials = 20;
+  std::vector<tc::ManipTrialResult> results(static_cast<std::size_t>(trials));
+  std::atomic<int> next{0}, done{0}, ok{0};
+  std::mutex mu;
+  std::string error_text;
+  auto worker = [&]() {
+    for (;;) {
+      const int i = next++;
+      if (i >= trials)
+        return;
+      try {
+        results[static_cast<std::size_t>(i)] =
+            tc::run_manipulation_trial(root, seed + static_cast<std::uint64_t>(i));
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> l(mu);
+        error_text = e.what();
+        continue;
+      }
+      const auto& r = results[static_cast<std::size_t>(i)];
+      if (r.success)
+        ++ok;
+      const int d = ++done;
+      std::lock_guard<std::mutex> l(mu);
+      std::fprintf(stderr,
+                   "\r[%d/%d] %d succeeded; last: seed %llu %s (%.0f s sim, %.1f s wall)   ", d,
+                   trials, ok.load(), static_cast<unsigned long long>(r.seed),
+                   r.success ? "success" : r.failure.c_str(), r.sim_time_s, r.wall_time_s);
+      std::fflush(stderr);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int j = 0; j < std::clamp(jobs, 1, 64); ++j)
+    pool.emplace_back(worker);
+  for (auto& t : pool)
+    t.join();
+  std::fprintf(stderr, "\n");
+  if (!error_text.empty()) {
+    std::fprintf(stderr, "triton-campaign: %s\n", error_text.c_str());
+    return 1;
+  }
+  const tc::Repeatability rep = tc::run_static_repeatability(root, "tank", seed, 30.0);
+  int k = 0;
+  std::map<std::string, std::vector<double>> wp;
+  std::vector<std::string> order;
+  std::map<std::string, int> failures;
+  for (const auto& r : results) {
+    k += r.success ? 1 : 0;
+    if (!r.success)
+      ++failures[r.failure.substr(0, r.failure.find(" ("))];
+    for (const auto& [name, e] : r.waypoint_errors_true_m) {
+      if (!wp.count(name))
+        order.push_back(name);
+      wp[name].push_back(e);
+    }
+  }
+  const auto [lo, hi] = tc::wilson95(k, trials);
+  std::printf("\npaper-manipulation: %d trials in the tank\n", trials);
+  std::printf("| figure | this run | paper / goal |\n|---|---|---|\n");
+  std::printf(
+      "| manipulation success | %d/%d (Wilson 95 %% %.2f-%.2f) | ~80 %% tank / >= 95 %% |\n", k,
+      trials, lo, hi);
+  std::ostringstream wj;
+  wj.precision(6);
+  bool first = true;
+  for (const auto& name : order) {
+    const auto& v = wp[name];
+    double se = 0, mx = 0;
+    for (double e : v) {
+      se += e * e;
+      mx = std::max(mx, e);
+    }
+    const double rms = std::sqrt(se / static_cast<double>(v.size()));
+    std::printf("| waypoint %s: RMS (max) true error, n | %.1f mm (%.1f), %zu | 2 mm |\n",
+                name.c_str(), rms * 1e3, mx * 1e3, v.size());
+    wj << (first ? "" : ", ") << jstr(name) << ": {\"rms_m\": " << rms << ", \"max_m\": " << mx
+       << ", \"n\": " << v.size() << "}";
+    first = false;
+  }
+  std::printf(
+      "| valve detection repeatability, 30 s static: mean (sd) | %.2f mm (%.2f), %d/%d "
+      "frames | 0.57 mm (0.53) |\n",
+      rep.valve_mean_m * 1e3, rep.valve_sd_m * 1e3, rep.valve_found, rep.frames);
+  std::printf(
+      "| marker detection repeatability, 30 s static: mean (sd) | %.2f mm (%.2f), %d/%d "
+      "frames | 0.9 mm (0.79) |\n",
+      rep.marker_mean_m * 1e3, rep.marker_sd_m * 1e3, rep.marker_found, rep.frames);
+  std::printf("| valve / marker bias (mean detection - truth) | %.2f / %.2f mm | |\n",
+              rep.valve_bias_m * 1e3, rep.marker_bias_m * 1e3);
+  for (const auto& [f, n] : failures)
+    std::printf("| failure: %s | %d | |\n", f.c_str(), n);
+  if (!report.empty()) {
+    std::ofstream f(report);
+    f.precision(6);
+    f << "{\"protocol\": \"paper-manipulation\", \"seed\": " << seed
+      << ", \"summary\": {\"trials\": " << trials << ", \"successes\": " << k << ", \"wilson95\": ["
+      << lo << ", " << hi << "], \"waypoint_errors_true_m\": {" << wj.str()
+      << "}, \"repeatability\": {\"frames\": " << rep.frames
+      << ", \"valve\": {\"mean_m\": " << rep.valve_mean_m << ", \"sd_m\": " << rep.valve_sd_m
+      << ", \"found\": " << rep.valve_found << ", \"bias_m\": " << rep.valve_bias_m
+      << "}, \"marker\": {\"mean_m\": " << rep.marker_mean_m << ", \"sd_m\": " << rep.marker_sd_m
+      << ", \"found\": " << rep.marker_found << ", \"bias_m\": " << rep.marker_bias_m
+      << "}}}, \"trials\": [\n";
+    for (std::size_t i = 0; i < results.size(); ++i) {
+      const auto& r = results[i];
+      f << (i ? ",\n" : "") << "{\"seed\": " << r.seed
+        << ", \"result\": " << jstr(r.success ? "success" : r.failure)
+        << ", \"valve\": {\"turned\": " << (r.valve_turned ? "true" : "false")
+        << ", \"angle_true_rad\": " << r.valve_angle_true_rad
+        << "}, \"connector\": {\"unplugged\": " << (r.unplugged ? "true" : "false")
+        << ", \"plugged\": " << (r.plugged ? "true" : "false")
+        << "}, \"arm\": {\"waypoint_errors_true_m\": [";
+      for (std::size_t j = 0; j < r.waypoint_errors_true_m.size(); ++j)
+        f << (j ? ", " : "") << "{\"name\": " << jstr(r.waypoint_errors_true_m[j].first)
+          << ", \"error_m\": " << r.waypoint_errors_true_m[j].second << "}";
+      f << "]}, \"sim_time_s\": " << r.sim_time_s << ", \"wall_time_s\": " << r.wall_time_s
+        << ", \"final_phase\": " << jstr(triton::telemetry::Phase_Name(r.final_phase)) << "}";
+    }
+    f << "]}\n";
+    if (!f) {
+      std::fprintf(stderr, "cannot write %s\n", report.c_str());
+      return 1;
+    }
+  }
+  if (min_successes >= 0 && k < min_successes) {
+    std::fprintf(stderr, "triton-campaign: %d successes, fewer than --min-successes %d\n", k,
+                 min_successes);
+    return 3;
+  }
+  return 0;
+}
+
 int usage() {
   std::fprintf(stderr,
                "usage: triton-campaign (--scenario NAME --trials N | --protocol "
-               "paper-tank|paper-sea) [--seed K] [--jobs J] [--report out.json] [--plots DIR] "
+               "paper-tank|paper-sea|paper-manipulation) [--seed K] [--jobs J] [--report out.json] "
+               "[--plots DIR] "
                "[--min-successes M] [--root SRC]\n");
   return 2;
 }
@@ -224,6 +361,8 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  if (protocol == "paper-manipulation")
+    return run_manipulation(root, trials, seed, jobs, report, min_successes);
   std::vector<tc::TrialSpec> specs;
   std::vector<std::string> groups;  // per spec
   if (protocol == "paper-tank") {
