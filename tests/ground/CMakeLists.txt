@@ -20,3 +20,7 @@ add_dependencies(test_console_live triton-vehicle triton-gateway triton-keygen)
 add_test(NAME ground.console_live COMMAND test_console_live)
 set_tests_properties(ground.console_live PROPERTIES LABELS integration TIMEOUT 120
                      ENVIRONMENT "QT_QPA_PLATFORM=offscreen")
+
+triton_add_gtest(test_console_views LABELS unit
+  SOURCES test_console_views.cpp
+  LIBS triton_console)

@@ -263,3 +263,32 @@ TEST(ConsoleModel, RejectsANonsenseConfig) {
   c.set_plot_window_s(0);
   EXPECT_THROW(ConsoleModel(c, 0.0), std::invalid_argument);
 }
+
+TEST(ConsoleModel, UsblFixesOfTheSurfaceHeadInThePanelFrame) {
+  ConsoleModel m(ground_config(), 0.0);
+  EXPECT_FALSE(m.to_panel(1, 2, 3).has_value());  // no panel estimate yet
+  telemetry::PanelEstimate p;
+  p.set_initialised(true);
+  p.mutable_p_w_p_m()->set_x(10);
+  p.mutable_p_w_p_m()->set_y(5);
+  p.mutable_p_w_p_m()->set_z(4);
+  p.set_yaw_rad(M_PI);  // x_P along -x_W
+  m.ingest(msg::topics::kPanelEstimate.name, bytes(p), 1.0);
+  hw::UsblFix f;
+  f.set_role(hw::TRANSPONDER_VEHICLE);
+  f.mutable_p_w_m()->set_x(7);  // 3 m in front of the face
+  f.mutable_p_w_m()->set_y(5.5);
+  f.mutable_p_w_m()->set_z(4.2);
+  f.set_sigma_m(1.0);
+  for (int i = 0; i < 40; ++i)
+    EXPECT_TRUE(m.ingest("surface.usbl", bytes(f), 2.0 + i));
+  ASSERT_EQ(m.usbl_fixes().count(hw::TRANSPONDER_VEHICLE), 1u);
+  const auto& q = m.usbl_fixes().at(hw::TRANSPONDER_VEHICLE);
+  EXPECT_EQ(q.size(), 30u);  // bounded
+  EXPECT_DOUBLE_EQ(q.back().received_s, 41.0);
+  auto pp = m.to_panel(f.p_w_m().x(), f.p_w_m().y(), f.p_w_m().z());
+  ASSERT_TRUE(pp.has_value());
+  EXPECT_NEAR((*pp)[0], 3.0, 1e-9);
+  EXPECT_NEAR((*pp)[1], -0.5, 1e-9);
+  EXPECT_NEAR((*pp)[2], 0.2, 1e-9);
+}

@@ -20,6 +20,9 @@ constexpr const char* kGateway = "triton-gateway";
 constexpr const char* kVehicle = "triton-vehicle";
 // Commands as the gateway records them (gateway/include/triton/gateway/recorder.hpp).
 constexpr std::string_view kRecordedCommandTopic = "surface.cmd";
+// USBL fixes as parsed by the gateway from the surface head (recorded only).
+constexpr std::string_view kSurfaceUsblTopic = "surface.usbl";
+constexpr std::size_t kUsblKept = 30;
 
 template <class T>
 bool parse(std::string_view payload, T* out) {
@@ -196,6 +199,15 @@ bool ConsoleModel::ingest(std::string_view topic, std::string_view payload, doub
       commands_.push_back(r);
       emit commandsChanged();
     }
+  } else if (topic == kSurfaceUsblTopic) {
+    hw::UsblFix m;
+    if (!parse(payload, &m))
+      return bad();
+    auto& q = usbl_[m.role()];
+    q.push_back({m, now_s});
+    while (q.size() > kUsblKept)
+      q.pop_front();
+    emit navChanged();
   } else if (topic == topics::kAck.name) {
     cmd::Ack m;
     if (!parse(payload, &m))
@@ -465,6 +477,7 @@ void ConsoleModel::reset(double start_s) {
   cameras_.clear();
   sensor_totals_.clear();
   sensor_last_s_.clear();
+  usbl_.clear();
   relative_.clear();
   phase_marks_.clear();
   arm_history_.clear();
@@ -498,6 +511,16 @@ std::optional<std::array<Cov2, 2>> ConsoleModel::relative_covariance() const {
   out[0] = {sp(0, 0), sp(0, 1), sp(1, 1)};
   out[1] = {sp(0, 0), sp(0, 2), sp(2, 2)};
   return out;
+}
+
+std::optional<std::array<double, 3>> ConsoleModel::to_panel(double x_w, double y_w,
+                                                            double z_w) const {
+  if (!panel_ || !panel_->initialised())
+    return std::nullopt;
+  const Eigen::Vector3d p_w_p(panel_->p_w_p_m().x(), panel_->p_w_p_m().y(), panel_->p_w_p_m().z());
+  const Eigen::Matrix3d R = rot_zyx(panel_->roll_rad(), panel_->pitch_rad(), panel_->yaw_rad());
+  const Eigen::Vector3d q = R.transpose() * (Eigen::Vector3d(x_w, y_w, z_w) - p_w_p);
+  return std::array<double, 3>{q.x(), q.y(), q.z()};
 }
 
 std::optional<std::array<double, 3>> ConsoleModel::setpoint_p_m() const {

@@ -661,6 +661,35 @@ void PanelPlane::paintEvent(QPaintEvent*) {
     p.drawEllipse(c, 6, 6);
     p.drawText(c + QPointF(9, 18), "set-point");
   }
+  // USBL fixes of the surface head (vehicle orange, panel purple), the
+  // newest labelled with its age.
+  for (const auto& [role, fixes] : model_.usbl_fixes()) {
+    const bool veh = role == hw::TRANSPONDER_VEHICLE;
+    const QColor col = veh ? QColor(0xe3, 0x6c, 0x09) : QColor(0x82, 0x50, 0xdf);
+    for (std::size_t i = 0; i < fixes.size(); ++i) {
+      const auto& f = fixes[i].fix;
+      auto q = model_.to_panel(f.p_w_m().x(), f.p_w_m().y(), f.p_w_m().z());
+      if (!q)
+        continue;
+      const QPointF c = m((*q)[0], top ? (*q)[1] : (*q)[2]);
+      const bool newest = i + 1 == fixes.size();
+      QColor fc = col;
+      fc.setAlpha(newest ? 255 : 90);
+      p.setPen(QPen(fc, newest ? 2 : 1));
+      QPolygonF diamond;
+      diamond << c + QPointF(0, -5) << c + QPointF(5, 0) << c + QPointF(0, 5) << c + QPointF(-5, 0);
+      p.drawPolygon(diamond);
+      if (newest) {
+        const double r = f.sigma_m() * m.scale();
+        p.setPen(QPen(fc, 1, Qt::DotLine));
+        p.drawEllipse(c, r, r);
+        p.setPen(fc);
+        p.drawText(c + QPointF(7, 14), QString("USBL %1, %2 s old")
+                                           .arg(veh ? "vehicle" : "panel")
+                                           .arg(num(model_.now_s() - fixes[i].received_s, 1)));
+      }
+    }
+  }
   // The vehicle: an arrow along its heading (top) or a box (side).
   const QPointF c = m(vx, vy);
   p.setPen(QPen(colors::kCurrent.darker(140), 1.5));
@@ -736,9 +765,23 @@ void PanelView::refresh() {
         .arg(acc)
         .arg(gated);
   };
-  text = sensor_line("usbl_vehicle", "USBL vehicle fix") + " &nbsp; | &nbsp; " +
-         sensor_line("usbl_panel", "USBL panel fix") + " &nbsp; | &nbsp; " +
-         sensor_line("vision_panel", "vision update");
+  for (const auto& [role, fixes] : model_.usbl_fixes()) {
+    if (fixes.empty())
+      continue;
+    const auto& f = fixes.back();
+    text += QString(
+                "<b>USBL head, %1 transponder</b>: last fix %2 s ago, sigma %3 m, %4 kept "
+                "&nbsp; | &nbsp; ")
+                .arg(role == hw::TRANSPONDER_VEHICLE ? "vehicle" : "panel")
+                .arg(num(model_.now_s() - f.received_s, 1))
+                .arg(num(f.fix.sigma_m(), 2))
+                .arg(fixes.size());
+  }
+  if (!text.isEmpty())
+    text += "<br>";
+  text += sensor_line("usbl_vehicle", "USBL vehicle fix") + " &nbsp; | &nbsp; " +
+          sensor_line("usbl_panel", "USBL panel fix") + " &nbsp; | &nbsp; " +
+          sensor_line("vision_panel", "vision update");
   if (auto cov = model_.relative_covariance()) {
     text += QString(
                 "<br>95 % ellipse of the vehicle position in P (vehicle + panel covariance; "

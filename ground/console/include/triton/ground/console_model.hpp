@@ -18,6 +18,7 @@
 
 #include "triton/command.pb.h"
 #include "triton/config/ground.pb.h"
+#include "triton/hw.pb.h"
 #include "triton/liveness.hpp"
 #include "triton/mission_rules.hpp"
 #include "triton/telemetry.pb.h"
@@ -160,6 +161,16 @@ class ConsoleModel : public QObject {
   std::optional<std::array<Cov2, 2>> relative_covariance() const;
   // The control set-point (estimate + pose error) in P, m; nullopt without one.
   std::optional<std::array<double, 3>> setpoint_p_m() const;
+  // USBL fixes of the surface head ("surface.usbl": recorded by the gateway,
+  // so seen in replays), newest last, per transponder role; with the console
+  // time each was received.
+  struct UsblSeen {
+    hw::UsblFix fix;
+    double received_s = 0;
+  };
+  const std::map<int, std::deque<UsblSeen>>& usbl_fixes() const { return usbl_; }
+  // A point in W expressed in P with the current panel estimate; nullopt without one.
+  std::optional<std::array<double, 3>> to_panel(double x_w, double y_w, double z_w) const;
   // Console time of the last accepted/rejected measurement of a sensor by
   // the filter ("usbl_vehicle", "usbl_panel", "vision_panel"); -1 if never.
   double last_update_s(const std::string& sensor) const;
@@ -227,6 +238,7 @@ class ConsoleModel : public QObject {
   std::map<int, CameraState> cameras_;
   std::map<std::string, std::uint64_t> sensor_totals_;
   std::map<std::string, double> sensor_last_s_;
+  std::map<int, std::deque<UsblSeen>> usbl_;
 
   std::deque<RelativeSample> relative_;
   std::vector<PhaseMark> phase_marks_;
