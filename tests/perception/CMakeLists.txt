@@ -14,8 +14,9 @@ endif()
 # Valve and marker detectors (issue 8) on the simulator's stereo frames.
 if(TARGET triton_sim)
   triton_add_gtest(test_manip_perception_sim LABELS unit SOURCES test_manip_perception_sim.cpp
-                   LIBS triton_perception triton_sim triton_shared)
+                   LIBS triton_perception triton_sim triton_shared opencv_imgcodecs)
   target_compile_definitions(test_manip_perception_sim PRIVATE TRITON_SOURCE_DIR_FALLBACK="${PROJECT_SOURCE_DIR}")
+  add_dependencies(test_manip_perception_sim triton-detect)
 endif()
 if(TARGET triton_sim)
   add_executable(make-valve-training make_valve_training.cpp)

@@ -2,9 +2,11 @@
 // frames, against ground truth; the SVD rigid fit against Eigen::umeyama.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
 #include <Eigen/Geometry>
 #include <cstdio>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 #include <random>
 
 #include "manip_sim_util.hpp"
@@ -200,4 +202,62 @@ TEST(MarkerDetector, OccludedConnectorFallsBackToTheValve) {
   auto bad = marker_cfg();
   bad.set_dictionary("DICT_9X9_1");
   EXPECT_THROW(tp::MarkerDetector(bad, stereo().left), std::invalid_argument);
+}
+
+namespace {
+int run(const std::string& cmd, std::string* out) {
+  FILE* p = ::popen((cmd + " 2>/dev/null").c_str(), "r");
+  if (p == nullptr) {
+    return -1;
+  }
+  char buf[4096];
+  out->clear();
+  while (std::fgets(buf, sizeof buf, p) != nullptr) {
+    *out += buf;
+  }
+  const int st = ::pclose(p);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+}  // namespace
+
+// triton-detect valve / marker on image files: JSON poses, exit codes 0 / 1 / 2.
+TEST(TritonDetect, ValveAndMarkerSubcommands) {
+  auto cfg = scenario("tank");
+  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 6);
+  place_docked(sim);
+  const auto [l, r] = sim.render_stereo();
+  const std::string dir =
+      (std::filesystem::temp_directory_path() / ("triton_detect_" + std::to_string(::getpid())))
+          .string();
+  std::filesystem::create_directories(dir);
+  cv::imwrite(dir + "/l.png", l);
+  cv::imwrite(dir + "/r.png", r);
+  place_docked(sim, 3.0);
+  const auto [l2, r2] = sim.render_stereo();
+  cv::imwrite(dir + "/l2.png", l2);
+  cv::imwrite(dir + "/r2.png", r2);
+  const char* b = std::getenv("TRITON_BIN_DIR");
+  const std::string tool = std::string(b ? b : TRITON_BIN_DIR_DEFAULT) + "/triton-detect";
+  const std::string valve = tool + " valve --stereo " + src_dir() +
+                            "/config/sim/stereo_camera.yaml --config " + src_dir() +
+                            "/config/perception/valve_detector.pbtxt";
+  std::string out;
+  EXPECT_EQ(run(valve + " --left " + dir + "/l.png --right " + dir + "/r.png --json", &out), 0);
+  EXPECT_NE(out.find("\"found\": true"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"q_xyzw\": ["), std::string::npos) << out;
+  EXPECT_NE(out.find("\"rpy_rad\": ["), std::string::npos) << out;
+  EXPECT_EQ(run(valve + " --left " + dir + "/l2.png --right " + dir + "/r2.png --json", &out), 1);
+  EXPECT_NE(out.find("\"found\": false"), std::string::npos) << out;
+  EXPECT_EQ(run(valve + " --left " + dir + "/missing.png --right " + dir + "/r.png", &out), 2);
+  const std::string marker = tool + " marker --camera " + src_dir() +
+                             "/config/sim/stereo_camera.yaml --dictionary DICT_4X4_50 "
+                             "--marker-size 0.08 --json --image ";
+  EXPECT_EQ(run(marker + dir + "/l.png", &out), 0);
+  EXPECT_NE(out.find("\"id\": 7"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"t_m\": ["), std::string::npos) << out;
+  EXPECT_EQ(run(tool + " marker --camera x.yml --dictionary DICT_NOPE --marker-size 0.08 --image " +
+                    dir + "/l.png",
+                &out),
+            2);
+  std::filesystem::remove_all(dir);
 }
