@@ -583,6 +583,19 @@ void PanelPlane::paintEvent(QPaintEvent*) {
     m.y0 = std::min(m.y0, vy - 1.0);
     m.y1 = std::max(m.y1, vy + 1.0);
   }
+  // ...and the newest USBL fixes.
+  for (const auto& [role, fixes] : model_.usbl_fixes()) {
+    if (fixes.empty())
+      continue;
+    const auto& f = fixes.back().fix;
+    if (auto q = model_.to_panel(f.p_w_m().x(), f.p_w_m().y(), f.p_w_m().z())) {
+      const double fx = (*q)[0], fy = top ? (*q)[1] : (*q)[2];
+      m.x1 = std::max(m.x1, fx + 0.5);
+      m.x0 = std::min(m.x0, fx - 0.5);
+      m.y0 = std::min(m.y0, fy - 0.5);
+      m.y1 = std::max(m.y1, fy + 0.5);
+    }
+  }
   // Keep the panel near the left edge when widening.
   {
     const double keep_x0 = m.x0;
