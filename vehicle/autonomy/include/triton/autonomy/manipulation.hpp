@@ -41,9 +41,9 @@ struct ManipulationConfig {
   double turn_stall_current_a = 1.5;  // wrist current at the valve's end stop, A
   double turn_stall_s = 0.3;          // held that long: the valve is at its stop, s
   double turn_overshoot_rad = 0.15;   // wrist commanded past the quarter turn, rad
-  double plug_push_m = 0.006;         // plug waypoint below the seated handle, m
-  double grasp_min_opening = 0.12;    // closed jaws stopped above this: holding, unitless
-  double valve_initial_rad = 0;       // the valve's angle before the turn (closed), rad
+  double plug_push_m = 0.015;  // plug waypoint below the seated handle, m (covers ~1 cm z error)
+  double grasp_min_opening = 0.12;  // closed jaws stopped above this: holding, unitless
+  double valve_initial_rad = 0;     // the valve's angle before the turn (closed), rad
 };
 
 // Stage of the intervention (the owner maps stages to mission phases).
