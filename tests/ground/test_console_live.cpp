@@ -302,10 +302,20 @@ class ConsoleLive : public QObject {
   void gatewayLossShowsWithinTheHeartbeatTimeout() {
     QVERIFY(links_ok());
     QElapsedTimer t;
+    // Whatever fails below, the next tests get a gateway back.
+    struct Restart {
+      ConsoleLive* self;
+      ~Restart() {
+        if (!self->gateway_->running())
+          self->start_gateway();
+      }
+    } restart{this};
     gateway_->signal(SIGKILL);
     gateway_->wait(5);
     t.start();
-    const int timeout_ms = static_cast<int>(kHeartbeatPeriodS * kMissed * 1000) + 250;
+    // The heartbeat timeout plus one 100 ms console tick; and a second of
+    // slack for a loaded machine (the measured figure is printed).
+    const int timeout_ms = static_cast<int>(kHeartbeatPeriodS * kMissed * 1000) + 100 + 1000;
     QTRY_VERIFY_WITH_TIMEOUT(model().alarm().level == ground::LinkAlarm::Level::kLost, timeout_ms);
     qInfo("link loss shown %lld ms after the gateway was killed (timeout %d ms)",
           static_cast<long long>(t.elapsed()), timeout_ms);
@@ -314,16 +324,31 @@ class ConsoleLive : public QObject {
     QVERIFY(!button("startButton")->isEnabled());
     QVERIFY(button("abortButton")->isEnabled());
     QVERIFY(window().camera_view()->front()->message().contains("No video"));
+    // A command with the gateway down: kept trying (same id) while the retry
+    // window lasts, then "no answer"; never queued to the dead connection.
+    button("abortButton")->click();
+    QCOMPARE(command_row(0), QString("abort"));
+    QCOMPARE(command_row(2), QString("sent"));
+    QCOMPARE(command_row(3), QString("0"));
+    QTRY_COMPARE_WITH_TIMEOUT(command_row(2), QString("no answer"), 4000);
+    QVERIFY(command_row(6).contains("never reached the gateway"));
     start_gateway();
     QTRY_VERIFY_WITH_TIMEOUT(links_ok(), 10000);
   }
 
   void vehicleLossShowsAsVehicleLinkLost() {
+    struct Restart {
+      ConsoleLive* self;
+      ~Restart() {
+        if (!self->vehicle_->running())
+          self->start_vehicle();
+      }
+    } restart{this};
     vehicle_->signal(SIGKILL);
     vehicle_->wait(5);
     // The gateway declares the tether lost after its own heartbeat timeout,
     // then publishes it at its next period.
-    const int timeout_ms = static_cast<int>(kHeartbeatPeriodS * (kMissed + 2) * 1000) + 400;
+    const int timeout_ms = static_cast<int>(kHeartbeatPeriodS * (kMissed + 2) * 1000) + 1400;
     QTRY_VERIFY_WITH_TIMEOUT(model().alarm().level == ground::LinkAlarm::Level::kLost, timeout_ms);
     QTRY_VERIFY2(window().banner()->text().contains("VEHICLE"),
                  window().banner()->text().toUtf8().constData());

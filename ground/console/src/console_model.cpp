@@ -550,16 +550,25 @@ const CommandRecord* ConsoleModel::command(const std::string& id) const {
   return nullptr;
 }
 
-void ConsoleModel::command_sent(const cmd::Command& c, double now_s) {
+void ConsoleModel::command_queued(const std::string& command_id, double now_s) {
+  if (auto* r = find(command_id)) {
+    r->sends = 1;
+    add_event("command", r->action + " queued to the gateway", now_s);
+    emit commandsChanged();
+  }
+}
+
+void ConsoleModel::command_sent(const cmd::Command& c, double now_s, bool queued) {
   CommandRecord r;
   r.command_id = c.command_id();
   r.action = msg::action_name(c);
   r.issuer = c.issuer();
   r.mine = true;
   r.sent_s = now_s;
-  r.sends = 1;
+  r.sends = queued ? 1 : 0;
   commands_.push_back(r);
-  add_event("command", r.action + " sent (" + r.command_id + ")", now_s);
+  add_event("command", r.action + (queued ? " sent (" : " not sent yet (") + r.command_id + ")",
+            now_s);
   emit commandsChanged();
 }
 
@@ -576,7 +585,8 @@ void ConsoleModel::command_unanswered(const std::string& command_id, double now_
     if (r->state != AckState::kSent)
       return;
     r->state = AckState::kNoAnswer;
-    r->reason = "no ack after " + std::to_string(r->sends) + " tries";
+    r->reason = r->sends == 0 ? std::string("never reached the gateway (no connection)")
+                              : "no ack after " + std::to_string(r->sends) + " tries";
     add_event("command", r->action + ": NO ANSWER (" + r->reason + ")", now_s);
     emit commandsChanged();
   }

@@ -38,7 +38,7 @@ GatewayConnection::GatewayConnection(const config::GroundConfig& cfg, ConsoleMod
       security_log_(2) {
   const msg::curve::Security sec = security(cfg);
   client_ = msg::curve::make_command_client(ctx_, cfg.gateway_command_connect(), cfg.issuer(), sec,
-                                            /*immediate=*/false, &security_log_[1]);
+                                            /*immediate=*/true, &security_log_[1]);
   sub_.on_any([this](std::string_view topic, std::string_view payload) {
     model_.ingest(topic, payload, clock_());
   });
@@ -91,12 +91,18 @@ std::string GatewayConnection::send(const std::function<void(cmd::Command&)>& fi
   fill(c);
   std::string payload;
   c.SerializeToString(&payload);
-  if (!client_->send_payload(payload)) {
-    model_.note("command", msg::action_name(c) + ": could not be queued to the gateway", now);
-    return "";
+  // ZMQ_IMMEDIATE: queued only to a live connection, so a command is never
+  // delivered late after the console has reported it unanswered.
+  const bool queued = client_->send_payload(payload);
+  pending_[c.command_id()] = {payload, now, now, queued ? 1u : 0u};
+  model_.command_sent(c, now, queued);
+  if (!queued) {
+    model_.note("command",
+                msg::action_name(c) + ": no connection to the gateway, retrying for " +
+                    std::to_string(static_cast<int>(cfg_.ack_timeout_s() * (cfg_.retries() + 1))) +
+                    " s",
+                now);
   }
-  pending_[c.command_id()] = {payload, now, 1};
-  model_.command_sent(c, now);
   drain_acks();  // a send can consume the fd edge
   return c.command_id();
 }
@@ -105,21 +111,29 @@ void GatewayConnection::on_timer() {
   const double now = clock_();
   drain_telemetry();
   drain_acks();
+  const double give_up_s = cfg_.ack_timeout_s() * (cfg_.retries() + 1);
   for (auto it = pending_.begin(); it != pending_.end();) {
     Pending& p = it->second;
-    if (now - p.last_send_s < cfg_.ack_timeout_s()) {
+    // Not queued yet (no connection): try at every tick. Queued: resend
+    // after ack_timeout_s without an ack.
+    const bool due = p.sends == 0 || now - p.last_send_s >= cfg_.ack_timeout_s();
+    if (!due) {
       ++it;
       continue;
     }
-    if (p.sends > cfg_.retries()) {
+    if (now - p.first_s >= give_up_s || p.sends > cfg_.retries()) {
       model_.command_unanswered(it->first, now);
       it = pending_.erase(it);
       continue;
     }
-    client_->send_payload(p.payload);  // same id: never executed twice
-    ++p.sends;
-    p.last_send_s = now;
-    model_.command_resent(it->first, now);
+    if (client_->send_payload(p.payload)) {  // same id: never executed twice
+      ++p.sends;
+      p.last_send_s = now;
+      if (p.sends > 1)
+        model_.command_resent(it->first, now);
+      else
+        model_.command_queued(it->first, now);
+    }
     ++it;
   }
   model_.tick(now);

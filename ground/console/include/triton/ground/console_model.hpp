@@ -115,7 +115,10 @@ class ConsoleModel : public QObject {
   void tick(double now_s);
 
   // The command path (this console's own commands).
-  void command_sent(const cmd::Command& c, double now_s);
+  // queued = false: there was no connection to queue it to (yet).
+  void command_sent(const cmd::Command& c, double now_s, bool queued = true);
+  // A command that could not be queued at first now is.
+  void command_queued(const std::string& command_id, double now_s);
   void command_resent(const std::string& command_id, double now_s);
   void command_unanswered(const std::string& command_id, double now_s);
   // An ack from the command socket (mine) or tlm.ack (anyone's).

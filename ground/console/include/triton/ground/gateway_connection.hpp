@@ -61,8 +61,9 @@ class GatewayConnection : public QObject {
   QTimer timer_;
   struct Pending {
     std::string payload;
-    double last_send_s = 0;
-    unsigned sends = 1;
+    double first_s = 0;      // console time of send(), s
+    double last_send_s = 0;  // last time it was queued, s
+    unsigned sends = 0;      // times queued to the gateway
   };
   std::map<std::string, Pending> pending_;  // commands with no ack yet
   std::vector<std::string> security_log_;
