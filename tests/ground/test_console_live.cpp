@@ -316,10 +316,13 @@ class ConsoleLive : public QObject {
     // The heartbeat timeout plus one 100 ms console tick; and a second of
     // slack for a loaded machine (the measured figure is printed).
     const int timeout_ms = static_cast<int>(kHeartbeatPeriodS * kMissed * 1000) + 100 + 1000;
+    // The relayed vehicle heartbeat may lapse a tick before the gateway's own:
+    // the banner is red from the first, and names the gateway by the second.
     QTRY_VERIFY_WITH_TIMEOUT(model().alarm().level == ground::LinkAlarm::Level::kLost, timeout_ms);
     qInfo("link loss shown %lld ms after the gateway was killed (timeout %d ms)",
           static_cast<long long>(t.elapsed()), timeout_ms);
-    QVERIFY(window().banner()->text().contains("NO CONTACT WITH THE GATEWAY"));
+    QTRY_VERIFY_WITH_TIMEOUT(window().banner()->text().contains("NO CONTACT WITH THE GATEWAY"),
+                             timeout_ms);
     QVERIFY(window().banner()->styleSheet().contains("#cf222e"));
     QVERIFY(!button("startButton")->isEnabled());
     QVERIFY(button("abortButton")->isEnabled());
