@@ -6,7 +6,8 @@ triton_add_gtest(test_acoustic LABELS unit
 triton_add_gtest(test_gateway_process LABELS integration
   SOURCES test_gateway_process.cpp
   LIBS triton_shared triton_mcap triton_gateway triton_link_node triton_sim_usbllong)
-add_dependencies(test_gateway_process triton-gateway triton-keygen triton-ctl triton-modem-emu)
+add_dependencies(test_gateway_process triton-gateway triton-keygen triton-ctl triton-modem-emu
+                 triton-vehicle)
 # Gateway components (no I/O).
 triton_add_gtest(test_gateway LABELS unit
   SOURCES test_authority.cpp

@@ -923,3 +923,83 @@ TEST(GatewayAcoustic, UsblFixesRelayedToTheVehicle) {
             std::string::npos)
       << slurp(dir + "/gateway.log");
 }
+
+// The real vehicle on the acoustic link only (its tether never reaches the
+// gateway): triton-ctl -> triton-gateway -> triton-modem-emu -> triton-vehicle
+// (--acoustic) -> the autonomy pipeline, acks and status back the same way.
+TEST(GatewayAcoustic, RealVehicleCommandedOverTheAcousticLinkOnly) {
+  const std::string dir = make_dir();
+  ASSERT_FALSE(dir.empty());
+  const std::string key_path = dir + "/acoustic.key";
+  std::string out;
+  ASSERT_EQ(run_capture({bin("triton-keygen"), "--acoustic", key_path}, &out), 0);
+  const std::string modem_s = tcp_port();
+  const std::string modem_v = tcp_port();
+  Subprocess emu(
+      {bin("triton-modem-emu"), "--set", "surface_listen=" + modem_s, "--set",
+       "vehicle_listen=" + modem_v, "--set", "range_m=100", "--set", "emulator.bit_rate_bps=2000"},
+      dir + "/emu.log");
+  {
+    std::ofstream f(dir + "/vehicle_link.pbtxt");
+    f << "modem_connect: \"" << modem_v << "\"\n"
+      << "acoustic { auth { key_file: \"" << key_path << "\" } }\n"
+      << "state_path: \"" << dir << "/vehicle_acoustic.state\"\n"
+      << "status_period_s: 1\n";
+  }
+  Subprocess vehicle({bin("triton-vehicle"), "--set", "telemetry_bind=" + tcp_port(), "--set",
+                      "command_bind=" + tcp_port(), "--set", "heartbeat.period_s=0.1", "--acoustic",
+                      dir + "/vehicle_link.pbtxt"},
+                     dir + "/vehicle.log");
+  const std::string tlm = tcp_port();
+  const std::string cmd = tcp_port();
+  // The gateway's tether endpoints lead nowhere: the acoustic link is all there is.
+  Subprocess gw(
+      {bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + tcp_port(), "--set",
+       "vehicle_command_connect=" + tcp_port(), "--set", "client_telemetry_bind=" + tlm, "--set",
+       "client_command_bind=" + cmd, "--set", "heartbeat.period_s=0.1", "--set",
+       "acoustic_modem_connect=" + modem_s, "--set", "acoustic.auth.key_file=" + key_path},
+      dir + "/gateway.log");
+  auto ctl = [&](std::vector<std::string> words, std::string* o) {
+    std::vector<std::string> a{bin("triton-ctl"),
+                               "--set",
+                               "gateway_telemetry_connect=" + tlm,
+                               "--set",
+                               "gateway_command_connect=" + cmd,
+                               "--set",
+                               "ack_timeout_s=30",
+                               "--set",
+                               "retries=0"};
+    a.insert(a.end(), words.begin(), words.end());
+    o->clear();
+    return run_capture(a, o, 60);
+  };
+  // Status first: the vehicle's acoustic status reaches the console.
+  zmq::context_t ctx(1);
+  msg::Subscriber sub(ctx);
+  std::optional<telemetry::MissionStatus> mission;
+  sub.on(msg::topics::kMissionStatus, [&](const telemetry::MissionStatus& m) { mission = m; });
+  sub.connect(tlm);
+  const double deadline = monotonic_s() + 20;
+  while (!mission && monotonic_s() < deadline)
+    sub.poll(std::chrono::milliseconds(100));
+  ASSERT_TRUE(mission.has_value()) << slurp(dir + "/vehicle.log") << slurp(dir + "/gateway.log");
+  EXPECT_EQ(mission->header().source(), "acoustic");
+  EXPECT_EQ(mission->phase(), telemetry::PHASE_IDLE);
+
+  EXPECT_EQ(ctl({"ping"}, &out), 0) << out << slurp(dir + "/vehicle.log");
+  EXPECT_NE(out.find("ping: DONE"), std::string::npos) << out;
+  EXPECT_EQ(ctl({"start"}, &out), 0) << out;
+  EXPECT_NE(out.find("start: ACCEPTED"), std::string::npos) << out;
+  // The next acoustic status shows the mission running (NAV_INIT after start).
+  mission.reset();
+  const double until = monotonic_s() + 20;
+  while ((!mission || mission->phase() == telemetry::PHASE_IDLE) && monotonic_s() < until)
+    sub.poll(std::chrono::milliseconds(100));
+  ASSERT_TRUE(mission.has_value());
+  EXPECT_NE(mission->phase(), telemetry::PHASE_IDLE);
+  EXPECT_EQ(gw.stop(), 0);
+  EXPECT_EQ(vehicle.stop(), 0);
+  emu.stop();
+  const std::string vlog = slurp(dir + "/vehicle.log");
+  EXPECT_NE(vlog.find("start (acoustic) -> ACCEPTED"), std::string::npos) << vlog;
+}

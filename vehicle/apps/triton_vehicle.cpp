@@ -15,7 +15,9 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "triton/autonomy/autonomy.hpp"
+#include "triton/config/acoustic.pb.h"
 #include "triton/config/vehicle.pb.h"
+#include "triton/link/acoustic_port.hpp"
 #include "triton/msg/command.hpp"
 #include "triton/msg/loop.hpp"
 #include "triton/msg/pubsub.hpp"
@@ -33,6 +35,8 @@ The onboard autonomy node. Config schema: proto/triton/config/vehicle.proto
   --set telemetry_bind=tcp://127.0.0.1:5600 --set heartbeat.period_s=0.2
   --set clock.source=SIM --set clock.sim_connect=tcp://127.0.0.1:5500
   --set nav.init_mode=INIT_TANK --set nav.init_x_m=-4
+--acoustic FILE: also command/status over the acoustic modem (triton.config.VehicleLinkConfig,
+  proto/triton/config/acoustic.proto, e.g. config/acoustic/vehicle_link.pbtxt).
 )";
 
 // The pipeline's configuration: the files under config_root, then the node's overrides.
@@ -77,7 +81,21 @@ int run(const triton::NodeArgs& args) {
   using namespace triton;
   config::VehicleConfig cfg;
   load_node_config(args, &cfg);
-  reject_unexpected_args(args);
+  // --acoustic FILE: the acoustic link (docs/acoustic.md "Vehicle node").
+  NodeArgs rest = args;
+  std::string acoustic_file;
+  for (auto it = rest.flags.begin(); it != rest.flags.end();) {
+    if (it->rfind("--acoustic=", 0) == 0) {
+      acoustic_file = it->substr(11);
+      it = rest.flags.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  reject_unexpected_args(rest);
+  config::VehicleLinkConfig link_cfg;
+  if (!acoustic_file.empty())
+    link_cfg = config::load<config::VehicleLinkConfig>(acoustic_file);
   const bool sim_clock = cfg.clock().source() == config::ClockConfig::SIM;
   if (sim_clock && cfg.clock().sim_connect() != cfg.hardware_connect()) {
     throw config::ConfigError(
@@ -102,6 +120,13 @@ int run(const triton::NodeArgs& args) {
   act.set_source("triton-vehicle");
   msg::CommandServer commands(ctx, cfg.command_bind());
   msg::Subscriber hw(ctx);
+  std::unique_ptr<link::VehicleAcousticPort> acoustic_port;
+  if (!acoustic_file.empty()) {
+    acoustic_port = std::make_unique<link::VehicleAcousticPort>(link_cfg);
+    std::cerr << "triton-vehicle: acoustic link via modem " << link_cfg.modem_connect()
+              << std::endl;
+  }
+  acoustic::VehicleStatus last_status;  // what the next acoustic status frame carries
 
   std::cerr << "triton-vehicle: telemetry on " << tlm.endpoint() << ", commands on "
             << commands.endpoint() << ", hardware " << cfg.hardware_connect() << " -> "
@@ -201,10 +226,27 @@ int run(const triton::NodeArgs& args) {
     act.publish(msg::topics::kThrusters, setpoints);
   };
   // One autonomy update on what arrived, with the commands received (acks to their senders).
-  auto update = [&](double now, const std::vector<msg::CommandServer::Request>& reqs) {
+  auto update = [&](double now, const std::vector<msg::CommandServer::Request>& reqs,
+                    const std::vector<cmd::Command>& acoustic_cmds = {}) {
     for (const auto& r : reqs)
       pending.commands.push_back(r.command);
+    for (const auto& c : acoustic_cmds)
+      pending.commands.push_back(c);
     autonomy::Outputs o = pipeline.update(pending, now);
+    // Acks of acoustic commands go back over the acoustic link.
+    for (std::size_t j = 0; j < acoustic_cmds.size() && reqs.size() + j < o.acks.size(); ++j) {
+      acoustic_port->ack(o.acks[reqs.size() + j], now);
+      const std::string line = "triton-vehicle: " + msg::action_name(acoustic_cmds[j]) +
+                               " (acoustic) -> " +
+                               msg::result_name(o.acks[reqs.size() + j].result()) + "\n";
+      std::fwrite(line.data(), 1, line.size(), stderr);
+    }
+    if (acoustic_port) {
+      last_status.mission = o.mission;
+      last_status.nav = o.nav;
+      last_status.panel = o.panel;
+      last_status.nav.mutable_header()->set_stamp_s(now);
+    }
     pending = autonomy::Inputs();
     ++updates;
     for (std::size_t i = 0; i < reqs.size() && i < o.acks.size(); ++i) {
@@ -308,6 +350,20 @@ int run(const triton::NodeArgs& args) {
     heartbeat(now, sim_clock && ticks == 0 ? telemetry::Heartbeat::STATE_STARTING
                                            : telemetry::Heartbeat::STATE_OK);
   });
+  if (acoustic_port) {
+    loop.every_wall(0.01, [&](double now) {
+      std::vector<cmd::Command> cmds;
+      acoustic_port->poll(
+          now, wall.now_s(), [&](const cmd::Command& c) { cmds.push_back(c); },
+          [&](const hw::UsblFix& f) { pending.usbl.push_back(f); });
+      if (!cmds.empty())
+        update(now, {}, cmds);  // answered now, not at the next tick
+    });
+    loop.every_wall(link_cfg.status_period_s(), [&](double now) {
+      if (acoustic_port->connected())
+        acoustic_port->status(last_status, now);
+    });
+  }
   loop.run();
 
   // Clean shutdown: answer every command already received, say goodbye, and
@@ -323,5 +379,5 @@ int run(const triton::NodeArgs& args) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return triton::node_main(argc, argv, "triton-vehicle", kUsage, run);
+  return triton::node_main(argc, argv, "triton-vehicle", kUsage, run, {"--acoustic"});
 }
