@@ -8,10 +8,16 @@ add_subdirectory(keygen)
 
 add_executable(triton-demo demo/triton_demo.cpp)
 # The demo is a surface-side supervisor: it reads the scenario (for the tank start the
-# operators know) and the simulator's ground truth for scoring; it runs no autonomy code.
-target_link_libraries(triton-demo PRIVATE triton_sim triton_shared)
+# operators know) and the simulator's ground truth for scoring, with the campaign's scoring
+# of the arm's waypoints (triton_campaign); it runs no autonomy in-process.
+target_link_libraries(triton-demo PRIVATE triton_campaign triton_sim triton_shared)
 triton_strict(triton-demo)
-add_dependencies(triton-demo triton-sim triton-vehicle triton-gateway triton-ctl)
+triton_sim_target(triton-demo)
+add_dependencies(triton-demo triton-sim triton-vehicle triton-gateway triton-ctl triton-keygen
+                 triton-modem-emu)
+if(TARGET triton-ground)
+  add_dependencies(triton-demo triton-ground)
+endif()
 
 # triton-campaign: docking trials in lock-step in-process (needs the simulator library).
 if(TARGET triton_sim AND TARGET triton_autonomy)

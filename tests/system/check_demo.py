@@ -18,6 +18,7 @@ ap.add_argument("--bin-dir", required=True)
 ap.add_argument("--root", required=True)
 ap.add_argument("--scenario", default="tank")
 ap.add_argument("--abort-in", default="")
+ap.add_argument("--intervention", action="store_true")
 args = ap.parse_args()
 
 failures = []
@@ -37,6 +38,7 @@ argv = [os.path.join(args.bin_dir, "triton-demo"), "--bin-dir", args.bin_dir, "-
         "--record", record_path]
 if args.abort_in:
     argv += ["--abort-in", args.abort_in]
+argv += ["--intervention" if args.intervention else "--docking-only"]
 run = subprocess.run(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                      timeout=600)
 print(run.stdout)
@@ -72,7 +74,10 @@ if args.abort_in:
     check(not r["docking"]["docked"], "not docked after an abort before the push")
 else:
     check(r["result"] == "success", f"result success (got {r['result']!r})")
-    order = ["NAV_INIT", "CENTER", "DOCK_APPROACH", "DOCK_PUSH", "UNDOCK", "DONE"]
+    order = (["NAV_INIT", "CENTER", "DOCK_APPROACH", "DOCK_PUSH", "DETECT", "ARM_INIT",
+              "VALVE_TURN", "CONNECTOR_UNPLUG", "UNDOCK", "REDOCK", "CONNECTOR_PLUG", "ARM_PARK",
+              "UNDOCK", "DONE"] if args.intervention else
+             ["NAV_INIT", "CENTER", "DOCK_APPROACH", "DOCK_PUSH", "UNDOCK", "DONE"])
     seen = [n for n in names if n in order]
     check(seen == order, f"phases {names} follow {order}")
     d = r["docking"]
@@ -85,6 +90,19 @@ else:
     check(abs(y) < math.radians(2.3), f"true pre-dock yaw error {math.degrees(y):.2f} deg")
     est = d["pre_dock_error_estimated_m"]
     check(all(abs(est[k]) < 0.2 for k in "xyz"), f"estimated pre-dock error {est} is small")
+
+if args.intervention:
+    check(r["mission"] == "intervention", "the intervention mission ran")
+    check(r["valve"]["turned"], f"valve turned, true angle {r['valve']['angle_true_rad']} rad")
+    check(r["connector"]["unplugged"] and r["connector"]["plugged"],
+          f"hot stab unplugged and plugged back: {r['connector']}")
+    wps = r["arm"]["waypoint_errors_true_m"]
+    check(len(wps) >= 9, f"every grasp waypoint scored ({len(wps)})")
+    # docs/manipulation.md: the arm reaches its waypoints to 1-2 cm (the 2 mm goal is not
+    # met); a waypoint 5 cm off would be a miss.
+    check(all(0 <= w["error_true_m"] < 0.05 for w in wps),
+          "true waypoint errors below 5 cm: " +
+          ", ".join(f"{w['name']} {1000 * w['error_true_m']:.1f} mm" for w in wps))
 
 print(f"{len(failures)} failed" if failures else "all checks passed")
 sys.exit(1 if failures else 0)

@@ -50,10 +50,6 @@ autonomy::AutonomyConfig vehicle_config(const std::string& root, const std::stri
   return acfg;
 }
 
-namespace {
-
-// The true target point (P) of a named waypoint: the same definition as the planner's,
-// on the true valve and hot-stab positions.
 bool true_target(const std::string& name, const triton::sim::Simulator& sim,
                  const autonomy::ManipulationConfig& mc, Eigen::Vector3d* p) {
   const Eigen::Vector3d up(0, 0, -1);  // -z_P
@@ -81,8 +77,6 @@ bool true_target(const std::string& name, const triton::sim::Simulator& sim,
     return false;
   return true;
 }
-
-}  // namespace
 
 ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t seed,
                                         double max_time_s) {

@@ -13,6 +13,10 @@
 #include "triton/config/sim.pb.h"
 #include "triton/telemetry.pb.h"
 
+namespace triton::sim {
+class Simulator;
+}
+
 namespace triton::campaign {
 
 struct TrialSpec {
@@ -78,6 +82,12 @@ struct ManipTrialResult {
 };
 ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t seed,
                                         double max_time_s = 900);
+
+// The true target point in P of a named grasp waypoint ("valve_pre", "connector_plug", ...):
+// the planner's definition on the simulator's true valve cross and hot-stab socket. False
+// for an unknown name. Used by the campaign and by triton-demo to score the arm.
+bool true_target(const std::string& name, const triton::sim::Simulator& sim,
+                 const autonomy::ManipulationConfig& mc, Eigen::Vector3d* p);
 
 // Detection repeatability over a static test (the paper's Figure 9): the vehicle held at
 // the docked pose, duration_s of stereo frames (5 Hz); for the valve (T_c_v origin) and the

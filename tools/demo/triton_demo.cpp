@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <deque>
 #include <filesystem>
@@ -21,7 +22,12 @@
 #include <string>
 #include <vector>
 
+#include <google/protobuf/text_format.h>
+
+#include "campaign.hpp"
 #include "triton/clock.hpp"
+#include "triton/config.hpp"
+#include "triton/config/acoustic.pb.h"
 #include "triton/json.hpp"
 #include "triton/msg/command.hpp"
 #include "triton/msg/pubsub.hpp"
@@ -30,6 +36,7 @@
 #include "triton/shutdown.hpp"
 #include "triton/sim.pb.h"
 #include "triton/sim/assets.hpp"
+#include "triton/sim/simulator.hpp"
 #include "triton/sim/topics.hpp"
 
 namespace {
@@ -37,7 +44,8 @@ namespace {
 constexpr const char* kUsage =
     R"(usage: triton-demo --bin-dir DIR [--root DIR] [--scenario NAME] [--seed N]
                    [--rate N] [--max-sim-time S] [--report PATH] [--abort-in PHASE]
-                   [--record PATH | --no-record] [--headless]
+                   [--record PATH | --no-record] [--intervention | --docking-only]
+                   [--headless]
 
 Runs the simulated docking intervention through the real processes: triton-sim
 (config/scenarios/NAME.pbtxt, lock-step with the vehicle), triton-vehicle (on the
@@ -56,10 +64,19 @@ is printed as it begins and ends with the estimated and true distance to the pan
   --record PATH       the gateway records every message it bridges to this MCAP
                       file (default ROOT/runs/<UTC time>/surface.mcap)
   --no-record         no recording
+  --no-acoustic       no acoustic link; by default triton-modem-emu carries commands
+                      and status beside the tether (range from the simulator's truth),
+                      and at sea the USBL fixes from the simulated surface head
+                      (USBLLONG over TCP) reach the vehicle through the gateway and
+                      the acoustic link
   --abort-in PHASE    the operator aborts as soon as PHASE (e.g. DOCK_APPROACH)
                       begins; the run then shows the abort manoeuvre
-  --headless          never open a window (the console is not part of this demo
-                      yet: every run is headless)
+  --docking-only      dock, hold, undock; the default (--intervention) runs the
+                      whole intervention once docked: valve turn, hot-stab unplug,
+                      undock, redock, plug, arm park, undock
+  --headless          never open the console (triton-ground); without it the
+                      console opens when a display ($DISPLAY) is present, shows
+                      the run, and the demo ends when its window is closed
 Exit 0 when the mission succeeded (docked with the probes seated, undocked, no
 collision) or, with --abort-in, when the abort finished without a collision;
 1 when it failed, 2 on a usage error.
@@ -68,6 +85,8 @@ collision) or, with --abort-in, when the abort finished without a collision;
 struct Options {
   std::string bin_dir, root, scenario = "tank", report, abort_in, record;
   bool no_record = false;
+  bool intervention = true;
+  bool acoustic = true;
   std::uint64_t seed = 0;
   double rate = 5;
   double max_sim_s = 0;
@@ -171,6 +190,12 @@ int parse(int argc, char** argv, Options* o) {
       o->report = value();
     else if (a == "--record")
       o->record = value();
+    else if (a == "--intervention")
+      o->intervention = true;
+    else if (a == "--docking-only")
+      o->intervention = false;
+    else if (a == "--no-acoustic")
+      o->acoustic = false;
     else if (a == "--no-record")
       o->no_record = true;
     else if (a == "--abort-in")
@@ -206,6 +231,7 @@ int parse(int argc, char** argv, Options* o) {
 
 int main(int argc, char** argv) {
   using namespace triton;
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // line by line, also into a pipe or a file
   Options opt;
   try {
     if (parse(argc, argv, &opt) == 0) {
@@ -242,6 +268,42 @@ int main(int argc, char** argv) {
             << (opt.rate > 0 ? std::to_string(opt.rate).substr(0, 5) + "x" : "as fast as possible")
             << "; logs in " << log_dir << std::endl;
 
+  // The acoustic link: an HMAC key shared by the gateway and the vehicle, the modem
+  // emulator between them, the vehicle's link config written next to the logs.
+  const bool sea_usbl = opt.acoustic && scfg.usbl().enabled() && !tank;
+  const std::string m_surf = port(), m_veh = port(), usbl_listen = port();
+  const std::string key = log_dir + "/acoustic.key", link_file = log_dir + "/vehicle_link.pbtxt";
+  std::unique_ptr<Subprocess> modem;
+  if (opt.acoustic) {
+    std::string out;
+    if (run_capture({opt.bin_dir + "/triton-keygen", "--acoustic", key}, &out) != 0) {
+      std::cerr << "triton-demo: triton-keygen --acoustic failed: " << out << std::endl;
+      return 1;
+    }
+    config::VehicleLinkConfig link;
+    try {
+      link = config::load<config::VehicleLinkConfig>(cfg_dir + "/acoustic/vehicle_link.pbtxt");
+    } catch (const std::exception& e) {
+      std::cerr << "triton-demo: " << e.what() << std::endl;
+      return 2;
+    }
+    link.set_modem_connect(m_veh);
+    link.mutable_acoustic()->mutable_auth()->set_key_file(key);
+    std::string text;
+    google::protobuf::TextFormat::PrintToString(link, &text);
+    std::ofstream(link_file) << "# written by triton-demo from config/acoustic/vehicle_link.pbtxt\n"
+                             << text;
+    const auto& head = scfg.usbl().head_w_m();
+    modem = std::make_unique<Subprocess>(
+        std::vector<std::string>{
+            opt.bin_dir + "/triton-modem-emu", "--config", cfg_dir + "/acoustic/modem_emu.pbtxt",
+            "--set", "surface_listen=" + m_surf, "--set", "vehicle_listen=" + m_veh, "--set",
+            "truth_connect=" + s_truth, "--set", "surface_n_m=" + std::to_string(head.x()), "--set",
+            "surface_e_m=" + std::to_string(head.y()), "--set",
+            "surface_d_m=" + std::to_string(head.z())},
+        log_dir + "/modem.log");
+  }
+
   std::vector<std::string> vargs{opt.bin_dir + "/triton-vehicle",
                                  "--config",
                                  cfg_dir + "/vehicle.pbtxt",
@@ -259,6 +321,10 @@ int main(int argc, char** argv) {
                                  "clock.sim_connect=" + s_hw,
                                  "--set",
                                  "config_root=" + opt.root};
+  if (opt.intervention)
+    vargs.insert(vargs.end(), {"--set", "manipulation=true"});
+  if (opt.acoustic)
+    vargs.push_back("--acoustic=" + link_file);
   if (tank) {
     // In the tank the operators put the vehicle at a known start (as in the paper).
     const auto& p = scfg.initial_pose_w();
@@ -275,6 +341,21 @@ int main(int argc, char** argv) {
       opt.bin_dir + "/triton-gateway",   "--config", cfg_dir + "/gateway.pbtxt",      "--set",
       "vehicle_telemetry_connect=" + vt, "--set",    "vehicle_command_connect=" + vc, "--set",
       "client_telemetry_bind=" + gt,     "--set",    "client_command_bind=" + gc};
+  if (opt.acoustic) {
+    const auto& u = scfg.usbl();
+    gargs.insert(gargs.end(), {"--set", "acoustic_modem_connect=" + m_surf, "--set",
+                               "acoustic.auth.key_file=" + key, "--set",
+                               "acoustic_state_path=" + log_dir + "/gateway_acoustic.state"});
+    if (sea_usbl) {
+      gargs.insert(gargs.end(),
+                   {"--set", "usbl_connect=" + usbl_listen, "--set",
+                    "acoustic.usbl.vehicle_address=" + std::to_string(u.vehicle_id()), "--set",
+                    "acoustic.usbl.panel_address=" + std::to_string(u.panel_id()), "--set",
+                    "acoustic.usbl.head_n_m=" + std::to_string(u.head_w_m().x()), "--set",
+                    "acoustic.usbl.head_e_m=" + std::to_string(u.head_w_m().y()), "--set",
+                    "acoustic.usbl.head_d_m=" + std::to_string(u.head_w_m().z())});
+    }
+  }
   if (!opt.no_record) {
     std::error_code ec;
     std::filesystem::create_directories(std::filesystem::path(opt.record).parent_path(), ec);
@@ -294,6 +375,7 @@ int main(int argc, char** argv) {
   std::optional<telemetry::MissionStatus> mission;
   std::optional<telemetry::ControlStatus> control;
   std::optional<telemetry::PanelEstimate> panel;
+  std::deque<telemetry::ArmState> arm_queue;
   bool vehicle_heard = false;
   tlm.on(msg::topics::kHeartbeat, [&](const telemetry::Heartbeat& h) {
     if (h.process() == "triton-vehicle")
@@ -306,6 +388,7 @@ int main(int argc, char** argv) {
   tlm.on(msg::topics::kControlStatus,
          [&](const telemetry::ControlStatus& m) { control_queue.push_back(m); });
   tlm.on(msg::topics::kPanelEstimate, [&](const telemetry::PanelEstimate& m) { panel = m; });
+  tlm.on(msg::topics::kArmState, [&](const telemetry::ArmState& m) { arm_queue.push_back(m); });
   tlm.connect(gt);
   std::deque<sim::GroundTruth> truths;  // the last few seconds
   std::optional<sim::GroundTruth> truth;
@@ -352,7 +435,24 @@ int main(int argc, char** argv) {
                                  "truth_bind=" + s_truth,
                                  "--set",
                                  "surface_bind=" + s_surf};
+  if (sea_usbl) {
+    // The vehicle gets its USBL fixes the way it would at sea: from the surface head through
+    // the gateway and the acoustic link, not straight from the simulator.
+    sargs.insert(sargs.end(), {"--set", "usbllong_listen=" + usbl_listen, "--set",
+                               "deliver_usbl_to_vehicle=false"});
+  }
   auto simulator = std::make_unique<Subprocess>(sargs, log_dir + "/sim.log");
+  // The console for the supervisor, when there is a display to show it on.
+  std::unique_ptr<Subprocess> console;
+  const std::string console_bin = opt.bin_dir + "/triton-ground";
+  if (!opt.headless && std::getenv("DISPLAY") != nullptr &&
+      ::access(console_bin.c_str(), X_OK) == 0) {
+    console = std::make_unique<Subprocess>(
+        std::vector<std::string>{console_bin, "--set", "gateway_telemetry_connect=" + gt, "--set",
+                                 "gateway_command_connect=" + gc, "--set", "issuer=supervisor"},
+        log_dir + "/ground.log");
+    std::printf("[demo] console opened on %s (triton-ground)\n", std::getenv("DISPLAY"));
+  }
   std::printf("[demo] processes up after %.1f s: triton-vehicle, triton-gateway, triton-sim\n",
               monotonic_s() - wall0);
 
@@ -430,10 +530,44 @@ int main(int argc, char** argv) {
     }
     return *best;
   };
+  // The intervention, scored with the truth: each waypoint the vehicle reports reached
+  // against the true target point in P (the planner's definition on the simulator's true
+  // valve and hot-stab geometry, as triton-campaign scores it) at that time.
+  struct WaypointScore {
+    std::string name;
+    double error_true_m, error_est_m;
+  };
+  std::vector<WaypointScore> waypoint_scores;
+  std::uint32_t reached = 0;
+  bool unplugged = false;
+  std::unique_ptr<sim::Simulator> geometry;  // the same scenario and seed: the true geometry
+  autonomy::ManipulationConfig mcfg;
+  if (opt.intervention) {
+    geometry = std::make_unique<sim::Simulator>(scfg, sim::load_assets(scfg, opt.root), seed);
+    mcfg = autonomy::load_manipulation_config(opt.root);
+  }
   while (outcome.empty()) {
     tlm.poll(std::chrono::milliseconds(20));
     if (truth_sub.dispatch_pending() > 0)
       last_truth_wall = monotonic_s();
+    if (truth && truth->hotstab_state() == sim::HOTSTAB_FREE && truth->hotstab_grasped())
+      unplugged = true;
+    for (; !arm_queue.empty() && !truths.empty(); arm_queue.pop_front()) {
+      const telemetry::ArmState& a = arm_queue.front();
+      if (a.waypoints_reached() <= reached)
+        continue;
+      reached = a.waypoints_reached();
+      Eigen::Vector3d target_p;
+      if (!geometry || !campaign::true_target(a.reached_name(), *geometry, mcfg, &target_p))
+        continue;
+      const sim::GroundTruth& g = nearest_truth(a.reached_t_s());
+      const Eigen::Vector3d tip_p = (iso(g.t_w_p()).inverse() * iso(g.t_w_e())).translation();
+      waypoint_scores.push_back({a.reached_name(), (tip_p - target_p).norm(), a.reached_error_m()});
+      std::printf(
+          "[demo]            arm waypoint %-22s reached: error true %.1f mm, estimated %.1f mm\n",
+          a.reached_name().c_str(), 1e3 * waypoint_scores.back().error_true_m,
+          1e3 * a.reached_error_m());
+    }
     for (; !control_queue.empty(); control_queue.pop_front()) {
       control = control_queue.front();
       const double t = control->header().stamp_s();
@@ -521,13 +655,23 @@ int main(int argc, char** argv) {
   }
   const double sim_time_s = truth->header().stamp_s();
   if (!phases.empty() && phases.back().end_s < 0) {
-    phases.back().end_s = sim_time_s - t_start;
+    // The last truth can be a step older than the status that began this phase.
+    phases.back().end_s = std::max(phases.back().start_s, sim_time_s - t_start);
     phases.back().result = outcome == "done" ? "done" : outcome == "aborted" ? "aborted" : outcome;
     std::printf("[demo] t=%6.1f s  end   %-16s estimated %s, true %s from the panel (%s)\n",
                 phases.back().end_s, phases.back().name.c_str(), est_distance().c_str(),
                 true_distance().c_str(), outcome.c_str());
   }
 
+  if (console && console->running()) {
+    std::printf(
+        "[demo] the mission is over (%s): close the console window to stop the "
+        "simulation\n",
+        outcome.c_str());
+    while (console->running() && !shutdown_requested())
+      console->wait(0.2);
+    console->stop();
+  }
   // 5. Peak memory, then stop everything.
   struct Proc {
     std::string name;
@@ -536,6 +680,8 @@ int main(int argc, char** argv) {
     double cpu_s = -1;
     int rc = -1;
   };
+  if (modem)
+    modem->stop();  // not scored: the emulator stands in for the water
   std::vector<Proc> procs{{"triton-sim", simulator.get()},
                           {"triton-vehicle", vehicle.get()},
                           {"triton-gateway", gateway.get()}};
@@ -548,6 +694,9 @@ int main(int argc, char** argv) {
   const double wall_time_s = monotonic_s() - wall0;
 
   const std::uint32_t collisions = truth->collisions();
+  const double valve_angle_rad = truth->valve_angle_rad();
+  const bool valve_turned = std::abs(valve_angle_rad - scfg.valve().range_rad()) < 0.05;
+  const bool plugged = unplugged && truth->hotstab_state() == sim::HOTSTAB_PLUGGED;
   std::string result;
   if (abort_sent)
     result = outcome != "aborted" ? "operator abort did not finish: " + outcome
@@ -562,6 +711,12 @@ int main(int argc, char** argv) {
     result = "false dock (the vehicle decided docked, the probes never seated)";
   else if (collisions_at_dock > 0)
     result = "collision before docking";
+  else if (opt.intervention && !valve_turned)
+    result = "valve not turned (true angle " + fmt("%.3f", valve_angle_rad) + " rad)";
+  else if (opt.intervention && !unplugged)
+    result = "hot stab never unplugged";
+  else if (opt.intervention && !plugged)
+    result = "hot stab not plugged back in";
   else
     result = "success";
 
@@ -576,6 +731,14 @@ int main(int argc, char** argv) {
         100 * predock_true(0), 100 * predock_true(1), 100 * predock_true(2),
         predock_true(3) * 180 / M_PI, 100 * predock_est(0), 100 * predock_est(1),
         100 * predock_est(2), predock_est(3) * 180 / M_PI);
+  }
+  if (opt.intervention) {
+    std::printf(
+        "[demo] valve %s (true angle %.3f rad of %.3f), hot stab %s and %s, %zu arm "
+        "waypoints scored\n",
+        valve_turned ? "turned" : "NOT turned", valve_angle_rad, scfg.valve().range_rad(),
+        unplugged ? "unplugged" : "NOT unplugged", plugged ? "plugged" : "NOT plugged",
+        waypoint_scores.size());
   }
   std::printf("[demo] %.1f s simulated in %.1f s wall (%.1fx)\n", sim_time_s, wall_time_s,
               sim_time_s / std::max(wall_time_s, 1e-9));
@@ -615,7 +778,22 @@ int main(int argc, char** argv) {
       o << ", \"pre_dock_error_true_m\": null, \"pre_dock_yaw_error_true_rad\": null"
         << ", \"pre_dock_error_estimated_m\": null, \"pre_dock_yaw_error_estimated_rad\": null";
     }
-    o << "},\n  \"sim_time_s\": " << number(sim_time_s)
+    o << "}";
+    if (opt.intervention) {
+      o << ",\n  \"valve\": {\"turned\": " << (valve_turned ? "true" : "false")
+        << ", \"angle_true_rad\": " << number(valve_angle_rad) << "}"
+        << ",\n  \"connector\": {\"unplugged\": " << (unplugged ? "true" : "false")
+        << ", \"plugged\": " << (plugged ? "true" : "false") << "}"
+        << ",\n  \"arm\": {\"waypoint_errors_true_m\": [";
+      for (std::size_t i = 0; i < waypoint_scores.size(); ++i) {
+        o << (i ? "," : "") << "\n    {\"name\": " << quote(waypoint_scores[i].name)
+          << ", \"error_true_m\": " << number(waypoint_scores[i].error_true_m)
+          << ", \"error_estimated_m\": " << number(waypoint_scores[i].error_est_m) << "}";
+      }
+      o << "]}";
+    }
+    o << ",\n  \"mission\": " << quote(opt.intervention ? "intervention" : "docking")
+      << ",\n  \"sim_time_s\": " << number(sim_time_s)
       << ",\n  \"wall_time_s\": " << number(wall_time_s) << ",\n  \"processes\": [";
     for (std::size_t i = 0; i < procs.size(); ++i) {
       o << (i ? ", " : "") << "{\"name\": " << quote(procs[i].name) << ", \"exit\": " << procs[i].rc
