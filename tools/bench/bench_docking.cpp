@@ -65,8 +65,10 @@ int main(int argc, char** argv) {
   std::printf("docking trial in-process (%s, seed 1, %s, %.1f s simulated, %llu detector runs)\n",
               scenario.c_str(), r.success ? "docked" : r.failure.c_str(), r.sim_time_s,
               static_cast<unsigned long long>(r.detections));
-  std::printf("  lock-step real-time factor        %8.1f x   (%.2f ms wall per 0.1 s step, sim + autonomy)\n",
-              trial_rtf, 1e3 * r.wall_time_s / (r.sim_time_s / 0.1));
+  std::printf(
+      "  lock-step real-time factor        %8.1f x   (%.2f ms wall per 0.1 s step, sim + "
+      "autonomy)\n",
+      trial_rtf, 1e3 * r.wall_time_s / (r.sim_time_s / 0.1));
   std::printf("  baseline: simulator alone         %8.1f x   (%zu frames rendered)\n", sim_rtf,
               frames);
   std::printf("  ratio simulator-alone / trial     %8.2f     (the autonomy's share of the cost)\n",
@@ -75,10 +77,10 @@ int main(int argc, char** argv) {
   // 2. The real processes.
   const std::string report = "/tmp/bench-docking-" + std::to_string(::getpid()) + ".json";
   std::string out;
-  const int rc =
-      triton::run_capture({bin_dir + "/triton-demo", "--bin-dir", bin_dir, "--root", root,
-                           "--scenario", scenario, "--rate", "0", "--headless", "--report", report},
-                          &out, 900);
+  const int rc = triton::run_capture(
+      {bin_dir + "/triton-demo", "--bin-dir", bin_dir, "--root", root, "--scenario", scenario,
+       "--rate", "0", "--headless", "--docking-only", "--no-record", "--report", report},
+      &out, 900);
   std::ifstream f(report);
   std::stringstream ss;
   ss << f.rdbuf();
@@ -94,7 +96,8 @@ int main(int argc, char** argv) {
     std::printf("triton-demo failed (exit %d):\n%s\n", rc, out.c_str());
     return 1;
   }
-  std::printf("docking through the processes (triton-demo --rate 0, %s)\n", scenario.c_str());
+  std::printf("docking through the processes (triton-demo --rate 0 --docking-only, %s)\n",
+              scenario.c_str());
   std::printf("  lock-step real-time factor        %8.1f x   (%.1f s simulated in %.1f s)\n",
               sim_s / wall_s, sim_s, wall_s);
   const std::regex proc(
