@@ -58,7 +58,6 @@ struct Rig {
   const Outputs& step() {
     const double t = sim.time_s();
     last = a.update(in, t);
-    in = Inputs();
     for (const auto& e : last.events) {
       log += std::to_string(t) + " s: " + e + "\n";
       if (e.find("reached ") != std::string::npos) {
@@ -74,19 +73,7 @@ struct Rig {
         log += buf;
       }
     }
-    sim.set_thrusters(last.thrusters);
-    if (last.arm_qdot.qdot_radps_size() > 0)
-      sim.set_arm_velocity(last.arm_qdot);
-    if (last.gripper)
-      sim.set_gripper(*last.gripper);
-    const auto so = sim.step(0.1);
-    in.ahrs = so.ahrs;
-    in.dvl = so.dvl;
-    in.depth = so.depth;
-    in.usbl = so.usbl_delivered;
-    in.images = so.images;
-    in.arm_state = so.arm_state;
-    in.arm_currents = so.arm_currents;
+    in = campaign::step_sim(sim, last, 0.1);
     return last;
   }
   bool run_until(const std::function<bool()>& pred, double max_s) {

@@ -63,16 +63,9 @@ struct Rig {
   const Outputs& step() {
     const double t = sim.time_s();
     last = a.update(in, t);
-    in = Inputs();
     for (const auto& e : last.events)
       log += std::to_string(t) + " s: " + e + "\n";
-    sim.set_thrusters(last.thrusters);
-    const auto so = sim.step(0.1);
-    in.ahrs = so.ahrs;
-    in.dvl = so.dvl;
-    in.depth = so.depth;
-    in.usbl = so.usbl_delivered;
-    in.images = so.images;
+    in = campaign::step_sim(sim, last, 0.1);
     return last;
   }
   // Step until pred() or max_s of simulated time more; true if pred() became true.

@@ -50,6 +50,24 @@ autonomy::AutonomyConfig vehicle_config(const std::string& root, const std::stri
   return acfg;
 }
 
+autonomy::Inputs step_sim(triton::sim::Simulator& sim, const autonomy::Outputs& out, double dt_s) {
+  sim.set_thrusters(out.thrusters);
+  if (out.arm_qdot.qdot_radps_size() > 0)
+    sim.set_arm_velocity(out.arm_qdot);
+  if (out.gripper)
+    sim.set_gripper(*out.gripper);
+  const triton::sim::SensorOutputs so = sim.step(dt_s);
+  autonomy::Inputs in;
+  in.ahrs = so.ahrs;
+  in.dvl = so.dvl;
+  in.depth = so.depth;
+  in.usbl = so.usbl_delivered;
+  in.images = so.images;
+  in.arm_state = so.arm_state;
+  in.arm_currents = so.arm_currents;
+  return in;
+}
+
 bool true_target(const std::string& name, const triton::sim::Simulator& sim,
                  const autonomy::ManipulationConfig& mc, Eigen::Vector3d* p) {
   const Eigen::Vector3d up(0, 0, -1);  // -z_P
@@ -98,7 +116,6 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
   while (sim.time_s() < max_time_s) {
     const double t = sim.time_s();
     const autonomy::Outputs out = a.update(in, t);
-    in = autonomy::Inputs();
     for (const auto& e : out.events) {
       r.log += std::to_string(t) + " s: " + e + "\n";
       const std::string key = "manipulation: reached ";
@@ -110,19 +127,7 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
         r.waypoint_errors_true_m.emplace_back(e.substr(k + key.size()), (tip - target).norm());
       }
     }
-    sim.set_thrusters(out.thrusters);
-    if (out.arm_qdot.qdot_radps_size() > 0)
-      sim.set_arm_velocity(out.arm_qdot);
-    if (out.gripper)
-      sim.set_gripper(*out.gripper);
-    const auto so = sim.step(0.1);
-    in.ahrs = so.ahrs;
-    in.dvl = so.dvl;
-    in.depth = so.depth;
-    in.usbl = so.usbl_delivered;
-    in.images = so.images;
-    in.arm_state = so.arm_state;
-    in.arm_currents = so.arm_currents;
+    in = step_sim(sim, out, 0.1);
     if (a.phase() == telemetry::PHASE_DONE || a.phase() == telemetry::PHASE_ABORT)
       break;
   }
@@ -275,7 +280,6 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
   while (sim.time_s() < spec.max_time_s) {
     const double t = sim.time_s();
     const autonomy::Outputs o = a.update(in, t);
-    in = autonomy::Inputs();
     for (const auto& e : o.events)
       r.log += std::to_string(t) + " s: " + e + "\n";
     for (const auto& d : o.detections) {
@@ -325,13 +329,7 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
         (ph == telemetry::PHASE_ABORT && (a.manoeuvre().step() == docking::Step::kAborted ||
                                           a.manoeuvre().step() == docking::Step::kIdle)))
       break;
-    sim.set_thrusters(o.thrusters);
-    const triton::sim::SensorOutputs so = sim.step(dt);
-    in.ahrs = so.ahrs;
-    in.dvl = so.dvl;
-    in.depth = so.depth;
-    in.usbl = so.usbl_delivered;
-    in.images = so.images;
+    in = step_sim(sim, o, dt);
   }
   r.final_phase = a.phase();
   r.sim_time_s = sim.time_s();

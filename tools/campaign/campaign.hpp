@@ -83,6 +83,12 @@ struct ManipTrialResult {
 ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t seed,
                                         double max_time_s = 900);
 
+// One lock-step exchange between the vehicle's pipeline and the simulator: the pipeline's
+// actuator outputs (thrusters, arm joint velocities when filled, the gripper when it
+// changes) to the simulator, dt_s of simulation, and its sensor data back as the pipeline's
+// next inputs (the USBL fixes as delivered to the vehicle; no commands).
+autonomy::Inputs step_sim(triton::sim::Simulator& sim, const autonomy::Outputs& out, double dt_s);
+
 // The true target point in P of a named grasp waypoint ("valve_pre", "connector_plug", ...):
 // the planner's definition on the simulator's true valve cross and hot-stab socket. False
 // for an unknown name. Used by the campaign and by triton-demo to score the arm.
