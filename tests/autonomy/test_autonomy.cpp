@@ -259,5 +259,31 @@ TEST(Autonomy, PauseHoldsAndFreezesTheManoeuvreClock) {
       << r.log;
 }
 
+// Paused while docked, the vehicle keeps its docked push (a pose hold would follow the
+// filter's drift while seated): the probes stay seated for the whole pause, and the mission
+// goes on to undock after the resume.
+TEST(Autonomy, PauseWhileDockedKeepsThePush) {
+  Rig r("tank", 1);
+  r.command().mutable_start();
+  ASSERT_TRUE(r.run_until([&] { return r.a.manoeuvre().step() == docking::Step::kDocked; }, 300.0))
+      << r.log;
+  r.command().mutable_pause();
+  r.step();
+  ASSERT_TRUE(r.last.mission.paused());
+  EXPECT_EQ(r.last.control.manoeuvre(), "paused, docked push");
+  bool always_seated = true;
+  r.run_until(
+      [&] {
+        always_seated = always_seated && r.sim.docked();
+        return false;
+      },
+      60.0);
+  EXPECT_TRUE(always_seated) << r.log;
+  EXPECT_EQ(r.phase(), telemetry::PHASE_DOCK_PUSH);
+  r.command().mutable_resume();
+  ASSERT_TRUE(r.run_until([&] { return r.phase() == telemetry::PHASE_DONE; }, 120.0)) << r.log;
+  EXPECT_EQ(r.sim.collisions(), 0u);
+}
+
 }  // namespace
 }  // namespace triton::autonomy

@@ -20,6 +20,10 @@ AutonomyConfig checked(AutonomyConfig c) {
     bad("nav_init_timeout_s", c.nav_init_timeout_s);
   if (!(c.docked_hold_s >= 0) || c.docked_hold_s > 36000)
     bad("docked_hold_s", c.docked_hold_s);
+  if (!(c.seat_sigma_m >= 0) || c.seat_sigma_m > 1)
+    bad("seat_sigma_m", c.seat_sigma_m);
+  if (!(c.seat_sigma_rad >= 0) || c.seat_sigma_rad > 1)
+    bad("seat_sigma_rad", c.seat_sigma_rad);
   if (c.panel_template.empty())
     throw std::invalid_argument("AutonomyConfig.panel_template is empty");
   c.executive.phases_driven = true;
@@ -172,6 +176,29 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
       ni.vision.push_back(v);
     }
   }
+  // Seated (docked, or held seated while the arm is out): the seat as a panel observation.
+  const bool on_seat = docked_now || (manip_ && manip_started_ && docked_request_valid_ &&
+                                      exec_.phase() != telemetry::PHASE_UNDOCK &&
+                                      exec_.phase() != telemetry::PHASE_REDOCK);
+  if (on_seat && cfg_.seat_sigma_m > 0 && cfg_.seat_sigma_rad > 0 &&
+      t_s - last_seat_s_ >= cfg_.detect_period_s - 1e-9) {
+    last_seat_s_ = t_s;
+    // T_p_b at the seat: origin at docked_x_p_m on the docking line, facing -x_P.
+    const Eigen::Matrix3d r_p_b = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).matrix();
+    const Eigen::Vector3d p_p_b(cfg_.docking.docked_x_p_m(), 0.0, cfg_.docking.dock_z_offset_m());
+    const Eigen::Matrix3d r_b_p = r_p_b.transpose();
+    const Eigen::Vector3d p_b_p = -(r_b_p * p_p_b);
+    nav::VisionPanelMeasurement v;
+    v.stamp_s = t_s;
+    v.r_c_p = ekf_.r_b_c().transpose() * r_b_p;
+    v.p_c_p_m = ekf_.r_b_c().transpose() * (p_b_p - ekf_.t_b_c());
+    v.covariance.setZero();
+    v.covariance.topLeftCorner<3, 3>().diagonal().setConstant(cfg_.seat_sigma_m *
+                                                              cfg_.seat_sigma_m);
+    v.covariance.bottomRightCorner<3, 3>().diagonal().setConstant(cfg_.seat_sigma_rad *
+                                                                  cfg_.seat_sigma_rad);
+    ni.vision.push_back(v);
+  }
   if (!in.ahrs.empty())
     yaw_rate_radps_ = in.ahrs.back().omega_b_radps().z();
 
@@ -227,7 +254,16 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
   }
   if (manoeuvre_started_) {
     if (frozen_ && exec_.phase() != telemetry::PHASE_ABORT) {
-      req = hold_request(v, exec_.paused() ? "paused hold" : "step hold");
+      // Held by the operator. Seated, the hold is the docked push: a pose hold would track
+      // the filter's drift while docked and could pull the probes out of the funnels.
+      const bool seated = docked_request_valid_ &&
+                          (manoeuvre_.step() == Step::kDocked || (manip_ && manip_started_));
+      if (seated) {
+        req = docked_request_;
+        req.manoeuvre = exec_.paused() ? "paused, docked push" : "step hold, docked push";
+      } else {
+        req = hold_request(v, exec_.paused() ? "paused hold" : "step hold");
+      }
       thrust = true;
       manoeuvre_name = req.manoeuvre;
       out.docking.step = manoeuvre_.step();

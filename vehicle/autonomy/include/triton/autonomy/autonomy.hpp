@@ -41,6 +41,12 @@ struct AutonomyConfig {
   double nav_init_timeout_s = 120;  // NAV_INIT longer than this: abort, s
   double docked_hold_s = 10;  // pushing while docked before undocking, s (manipulation goes here)
   bool detect_when_docked = false;  // run the detector while docked (the panel fills the view)
+  // Seated, the vehicle's pose in P is known (docking.docked_x_p_m, on the docking line,
+  // facing the panel): fed to the filter as a panel observation every detect_period_s, with
+  // these 1-sigmas (m; rad), so the estimate does not dead-reckon away while docked (the
+  // DVL's bias moved it ~18 cm in 60 s without it). 0 = off.
+  double seat_sigma_m = 0.02;
+  double seat_sigma_rad = 0.02;
   // The docked intervention; enabled = false keeps the docking-only mission (docked_hold_s).
   ManipulationConfig manipulation;
 };
@@ -110,6 +116,7 @@ class Autonomy {
 
   double yaw_rate_radps_ = 0;
   double last_detect_s_ = -1e18;
+  double last_seat_s_ = -1e18;  // the last seat observation, s
   std::uint64_t vision_seen_ = 0;
   double last_detection_s_ = -1e18;
   unsigned long prior_count_ = 0;

@@ -99,6 +99,9 @@ class Ekf {
   void predict_to(double t_s);
 
   bool initialised() const { return initialised_; }
+  // The front camera's mount in B (from the config): R_b_c and the origin of C in B, m.
+  const Mat3& r_b_c() const { return r_b_c_; }
+  const Vec3& t_b_c() const { return t_b_c_; }
   double time_s() const { return t_s_; }
   const State& state() const { return x_; }
   const Cov& covariance() const { return p_; }
