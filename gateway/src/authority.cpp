@@ -1,5 +1,7 @@
 #include "triton/gateway/authority.hpp"
 
+#include "triton/gateway/command_relay.hpp"
+
 #include <cmath>
 #include <stdexcept>
 
@@ -11,19 +13,6 @@ Authority::Authority(AuthorityConfig config) : config_(config) {
                                 std::to_string(config_.lapse_s));
 }
 
-cmd::Ack Authority::ack(const cmd::Command& c, cmd::Result r, const std::string& reason,
-                        double now_s) const {
-  cmd::Ack a;
-  a.mutable_header()->set_stamp_s(now_s);
-  a.mutable_header()->set_source("triton-gateway");
-  a.set_command_id(c.command_id());
-  a.set_sequence(c.sequence());
-  a.set_issuer(c.issuer());
-  a.set_result(r);
-  a.set_reason(reason);
-  return a;
-}
-
 std::optional<cmd::Ack> Authority::check(const std::string& who, const cmd::Command& c,
                                          double now_s) {
   update(now_s);
@@ -33,28 +22,30 @@ std::optional<cmd::Ack> Authority::check(const std::string& who, const cmd::Comm
   switch (c.action_case()) {
     case cmd::Command::kRequestControl:
       if (holds)
-        return ack(c, cmd::RESULT_DONE, "", now_s);
+        return make_gateway_ack(c, cmd::RESULT_DONE, "", now_s);
       if (!holder_.empty()) {
         ++denied_;
-        return ack(c, cmd::RESULT_DENIED,
-                   "control is held by '" + holder_ + "': ask them to release it", now_s);
+        return make_gateway_ack(c, cmd::RESULT_DENIED,
+                                "control is held by '" + holder_ + "': ask them to release it",
+                                now_s);
       }
       holder_ = who;
       since_s_ = now_s;
       last_heard_s_ = now_s;
       ++changes_;
-      return ack(c, cmd::RESULT_DONE, "", now_s);
+      return make_gateway_ack(c, cmd::RESULT_DONE, "", now_s);
     case cmd::Command::kReleaseControl:
       if (!holds) {
         ++denied_;
-        return ack(c, cmd::RESULT_DENIED,
-                   holder_.empty() ? "nobody holds control"
-                                   : "control is held by '" + holder_ + "', not by '" + who + "'",
-                   now_s);
+        return make_gateway_ack(c, cmd::RESULT_DENIED,
+                                holder_.empty()
+                                    ? "nobody holds control"
+                                    : "control is held by '" + holder_ + "', not by '" + who + "'",
+                                now_s);
       }
       holder_.clear();
       ++changes_;
-      return ack(c, cmd::RESULT_DONE, "", now_s);
+      return make_gateway_ack(c, cmd::RESULT_DONE, "", now_s);
     case cmd::Command::kPing:
       return std::nullopt;  // a link check: anyone may ping
     default:
@@ -64,12 +55,14 @@ std::optional<cmd::Ack> Authority::check(const std::string& who, const cmd::Comm
     return std::nullopt;
   if (!holder_.empty()) {
     ++denied_;
-    return ack(c, cmd::RESULT_DENIED,
-               "'" + who + "' is watching: control is held by '" + holder_ + "'", now_s);
+    return make_gateway_ack(c, cmd::RESULT_DENIED,
+                            "'" + who + "' is watching: control is held by '" + holder_ + "'",
+                            now_s);
   }
   if (config_.require_control) {
     ++denied_;
-    return ack(c, cmd::RESULT_DENIED, "nobody holds control: request control first", now_s);
+    return make_gateway_ack(c, cmd::RESULT_DENIED, "nobody holds control: request control first",
+                            now_s);
   }
   return std::nullopt;
 }

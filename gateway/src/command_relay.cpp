@@ -16,8 +16,8 @@ CommandRelay::CommandRelay(CommandRelayConfig config) : config_(config) {
   }
 }
 
-cmd::Ack CommandRelay::make_ack(const cmd::Command& c, cmd::Result r, const std::string& why,
-                                double now_s) {
+cmd::Ack make_gateway_ack(const cmd::Command& c, cmd::Result r, const std::string& why,
+                          double now_s) {
   cmd::Ack a;
   a.mutable_header()->set_stamp_s(now_s);
   a.mutable_header()->set_source("triton-gateway");
@@ -34,10 +34,10 @@ std::optional<CommandRelay::Reply> CommandRelay::admit(const std::string& client
   const Key key{c.issuer(), c.command_id()};
   if (pending_.count(key) == 0 && pending_.size() >= config_.max_pending) {
     ++failed_;
-    return Reply{client, make_ack(c, cmd::RESULT_TEMPORARILY_REJECTED,
-                                  "gateway: " + std::to_string(pending_.size()) +
-                                      " commands already in flight (max_pending_commands)",
-                                  now_s)};
+    return Reply{client, make_gateway_ack(c, cmd::RESULT_TEMPORARILY_REJECTED,
+                                          "gateway: " + std::to_string(pending_.size()) +
+                                              " commands already in flight (max_pending_commands)",
+                                          now_s)};
   }
   return std::nullopt;
 }
@@ -57,7 +57,8 @@ void CommandRelay::forwarded(const std::string& client, const cmd::Command& c, d
 CommandRelay::Reply CommandRelay::forward_failed(const std::string& client, const cmd::Command& c,
                                                  const std::string& why, double now_s) {
   ++failed_;
-  return Reply{client, make_ack(c, cmd::RESULT_TEMPORARILY_REJECTED, "gateway: " + why, now_s)};
+  return Reply{client,
+               make_gateway_ack(c, cmd::RESULT_TEMPORARILY_REJECTED, "gateway: " + why, now_s)};
 }
 
 std::optional<CommandRelay::Reply> CommandRelay::on_ack(const cmd::Ack& ack, double now_s) {
@@ -88,10 +89,11 @@ std::vector<CommandRelay::Reply> CommandRelay::expire(double now_s) {
     }
     if (!e.acked) {
       ++failed_;
-      out.push_back({e.client, make_ack(e.command, cmd::RESULT_FAILED,
-                                        "gateway: no ack from the vehicle within " +
-                                            std::to_string(config_.command_timeout_s) + " s",
-                                        now_s)});
+      out.push_back(
+          {e.client, make_gateway_ack(e.command, cmd::RESULT_FAILED,
+                                      "gateway: no ack from the vehicle within " +
+                                          std::to_string(config_.command_timeout_s) + " s",
+                                      now_s)});
     }
     it = pending_.erase(it);
   }

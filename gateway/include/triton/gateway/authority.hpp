@@ -38,8 +38,6 @@ class Authority {
   cmd::ControlState state() const;
 
  private:
-  cmd::Ack ack(const cmd::Command& c, cmd::Result r, const std::string& reason, double now_s) const;
-
   AuthorityConfig config_;
   std::string holder_;
   double since_s_ = 0;

@@ -19,6 +19,11 @@ struct CommandRelayConfig {
   std::size_t max_pending = 1024;  // commands in flight at once, count
 };
 
+// An ack the gateway gives itself (refusals, authority answers, failures at the timeout):
+// the command's id, sequence and issuer, stamped now_s, source "triton-gateway".
+cmd::Ack make_gateway_ack(const cmd::Command& c, cmd::Result r, const std::string& why,
+                          double now_s);
+
 class CommandRelay {
  public:
   struct Reply {
@@ -58,8 +63,6 @@ class CommandRelay {
     bool acked;
   };
   using Key = std::pair<std::string, std::string>;  // issuer, command id
-  static cmd::Ack make_ack(const cmd::Command& c, cmd::Result r, const std::string& why,
-                           double now_s);
 
   CommandRelayConfig config_;
   std::map<Key, Entry> pending_;
