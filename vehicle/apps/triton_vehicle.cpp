@@ -195,6 +195,13 @@ int run(const triton::NodeArgs& args) {
     p->mutable_q()->set_y(r.y());
     p->mutable_q()->set_z(r.z());
     a.set_gripper_opening(gripper_opening);
+    if (const auto& w = m->target()) {
+      a.set_waypoint_name(w->name);
+      a.mutable_waypoint_p_a_m()->set_x(w->p_a.x());
+      a.mutable_waypoint_p_a_m()->set_y(w->p_a.y());
+      a.mutable_waypoint_p_a_m()->set_z(w->p_a.z());
+      a.set_waypoint_error_m((T_a_e.translation() - w->p_a).norm());
+    }
     a.set_waypoints_reached(static_cast<std::uint32_t>(rep.waypoints.size()));
     if (!rep.waypoints.empty()) {
       const auto& w = rep.waypoints.back();
@@ -273,7 +280,9 @@ int run(const triton::NodeArgs& args) {
       act.publish(msg::topics::kGripper, *o.gripper);
     }
     for (auto& d : o.detections) {
-      *d.mutable_header() = tlm.header(msg::topics::kDetection.name, now);
+      // Stamped with the frame's exposure time when the detector gave it.
+      const double stamp = d.header().stamp_s() > 0 ? d.header().stamp_s() : now;
+      *d.mutable_header() = tlm.header(msg::topics::kDetection.name, stamp, d.header().frame_id());
       tlm.publish(msg::topics::kDetection, d);
     }
     // A phase change or an event goes out at once; otherwise at status_rate_hz.

@@ -363,6 +363,8 @@ Phase Autonomy::intervention(const docking::Inputs& din, double tm, double t_s, 
     out->events.push_back(std::move(e));
   out->arm_qdot = mo.arm_qdot;
   out->gripper = mo.gripper;
+  for (auto& d : mo.detections)
+    out->detections.push_back(std::move(d));
   const S s = manip_->stage();
   if (s != before && (s == S::kAbortArm || s == S::kAbortDone) && docked)
     abort_after_arm_ = true, abort_reason_ = manip_->report().failure;

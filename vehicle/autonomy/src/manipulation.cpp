@@ -236,6 +236,7 @@ void Manipulation::perceive(const ManipInputs& in, double t_s) {
 }
 
 bool Manipulation::move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out) {
+  target_ = w;
   const auto o = ctl_.update(q(), w);
   qdot_ = o.qdot_radps;
   if (o.reached) {
@@ -255,6 +256,7 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
   ManipOutputs out;
   perceive(in, t_s);
   qdot_.setZero();
+  target_.reset();
   const JointVec q_int = reading_ + zero_;
   if (servo_.calibrated())
     servo_.update(q_int, gripper_T_c_m_);
@@ -393,6 +395,7 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
         const double dir = cfg_.arm.valve_turn_rad() >= 0 ? 1.0 : -1.0;
         turn.roll_rad =
             plan_[1].roll_rad + cfg_.arm.valve_turn_rad() + dir * cfg_.turn_overshoot_rad;
+        target_ = turn;
         const auto o = ctl_.update(q(), turn);
         qdot_ = o.qdot_radps;
         if (current_(3) > cfg_.turn_stall_current_a) {

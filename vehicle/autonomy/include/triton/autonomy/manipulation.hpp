@@ -72,6 +72,10 @@ struct ManipOutputs {
   triton::hw::ArmJointVelocityCommand arm_qdot;       // always filled (zeros when idle)
   std::optional<triton::hw::GripperCommand> gripper;  // when the action changes
   std::vector<std::string> events;
+  // Valve, connector and gripper-marker detections of this update, for the surface
+  // (tlm.detection): one report per camera image, outline_px = the valve's blob centroids
+  // or the marker's corners in that image, axes_px = the object frame drawn in it.
+  std::vector<triton::telemetry::DetectionReport> detections;
 };
 
 // What the vehicle believes it did (for reports; the truth is the simulator's).
@@ -113,6 +117,9 @@ class Manipulation {
   arm::JointVec q() const { return servo_.corrected(reading_ + zero_); }
   const arm::Kinematics& kinematics() const { return kin_; }
   const arm::VisualServo& servo() const { return servo_; }
+  // The Cartesian waypoint the arm is servoing to in this update (none while idle, homing,
+  // calibrating or in a joint-space move such as the park).
+  const std::optional<arm::Waypoint>& target() const { return target_; }
 
  private:
   void enter(ManipStage s, double t_s, const std::string& why, ManipOutputs* out);
@@ -151,6 +158,7 @@ class Manipulation {
   double valve_angle_rad_ = 0;
   bool holding_free_stab_ = false;  // grasped and out of the socket: never open
   std::vector<arm::Waypoint> plan_;
+  std::optional<arm::Waypoint> target_;  // the waypoint servoed to in this update
   size_t wp_ = 0;
   double stall_since_s_ = -1;
   int cal_pose_ = 0, cal_frames_ = 0;
