@@ -1,11 +1,17 @@
 // The console's views fed through the real model (no sockets): the arm view
 // with and without arm data, "no video on the acoustic link", authority
-// gating the buttons, the events filters, Abort never asking.
+// gating the buttons, the events filters, Abort never asking; the stereo
+// overlays (valve blobs, marker outline, object axes) read back from the
+// rendered pixels, matched to their frame by stamp and not drawn when stale;
+// the Figure-11 error plot (mm, gaps without a waypoint, waypoint names).
 #include <gtest/gtest.h>
 
 #include <QApplication>
+#include <QBuffer>
+#include <QImage>
 #include <QLineEdit>
 
+#include <cmath>
 #include <cstdlib>
 #include <memory>
 
@@ -66,6 +72,74 @@ class Views : public ::testing::Test {
     model_->ingest(msg::topics::kMissionStatus.name, bytes(m), t);
   }
   QPushButton* button(const char* name) { return window_->findChild<QPushButton*>(name); }
+  // A uniform grey 640x480 frame of `camera` exposed at stamp_s, through the model.
+  void frame(common::CameraId camera, double stamp_s, double now_s) {
+    QImage img(640, 480, QImage::Format_RGB32);
+    img.fill(QColor(90, 90, 90));
+    QByteArray jpg;
+    QBuffer buf(&jpg);
+    buf.open(QIODevice::WriteOnly);
+    ASSERT_TRUE(img.save(&buf, "JPG"));
+    telemetry::CameraFrame f;
+    f.mutable_header()->set_stamp_s(stamp_s);
+    f.set_camera_id(camera);
+    f.set_width_px(640);
+    f.set_height_px(480);
+    f.set_jpeg(jpg.data(), static_cast<std::size_t>(jpg.size()));
+    ASSERT_TRUE(model_->ingest(msg::topics::kCameraFrame.name, bytes(f), now_s));
+  }
+  static void px(google::protobuf::RepeatedPtrField<common::Pixel>* out, double u, double v) {
+    auto* q = out->Add();
+    q->set_u_px(u);
+    q->set_v_px(v);
+  }
+  // A valve report on `camera` at stamp_s: blobs around (cu, cv), axes from (ou, ov).
+  telemetry::DetectionReport valve(common::CameraId camera, double stamp_s, double cu, double cv,
+                                   double ou = 400, double ov = 300) {
+    telemetry::DetectionReport d;
+    d.mutable_header()->set_stamp_s(stamp_s);
+    d.set_target(telemetry::DETECTION_TARGET_VALVE);
+    d.set_camera_id(camera);
+    d.set_found(true);
+    d.set_inliers(3);
+    d.set_residual(0.0012);
+    px(d.mutable_outline_px(), cu, cv);
+    px(d.mutable_outline_px(), cu + 100, cv + 20);
+    px(d.mutable_outline_px(), cu + 50, cv + 100);
+    px(d.mutable_axes_px(), ou, ov);            // origin
+    px(d.mutable_axes_px(), ou + 120, ov);      // x tip: right
+    px(d.mutable_axes_px(), ou, ov - 120);      // y tip: up
+    px(d.mutable_axes_px(), ou - 90, ov + 90);  // z tip: down-left
+    d.set_axes_length_m(0.05);
+    return d;
+  }
+  // The cameras tab rendered; the image of `which` as painted.
+  QImage render(ground::CameraImage* which) {
+    window_->resize(1500, 960);
+    window_->tabs()->setCurrentWidget(window_->camera_view());
+    window_->grab();
+    return which->grab().toImage();
+  }
+  // Some pixel within r of widget point c matches `pred`.
+  template <class Pred>
+  static bool near(const QImage& img, QPointF c, int r, Pred pred) {
+    for (int dy = -r; dy <= r; ++dy)
+      for (int dx = -r; dx <= r; ++dx) {
+        const int x = static_cast<int>(std::lround(c.x())) + dx;
+        const int y = static_cast<int>(std::lround(c.y())) + dy;
+        if (img.valid(x, y) && pred(QColor(img.pixel(x, y))))
+          return true;
+      }
+    return false;
+  }
+  static bool red(const QColor& c) { return c.red() > 200 && c.green() < 110 && c.blue() < 110; }
+  static bool green(const QColor& c) { return c.green() > 200 && c.red() < 110 && c.blue() < 110; }
+  static bool blue(const QColor& c) { return c.blue() > 200 && c.red() < 110 && c.green() < 150; }
+  static bool yellow(const QColor& c) { return c.red() > 200 && c.green() > 160 && c.blue() < 110; }
+  static bool cyan(const QColor& c) { return c.blue() > 200 && c.green() > 180 && c.red() < 110; }
+  static bool overlay(const QColor& c) {
+    return red(c) || green(c) || blue(c) || yellow(c) || cyan(c);
+  }
 
   static QApplication* app_;
   config::GroundConfig cfg_;
@@ -146,4 +220,126 @@ TEST_F(Views, EventsFilterByKindAndText) {
   ev->findChild<QComboBox*>("eventKind")->setCurrentText("all");
   ev->findChild<QLineEdit*>("eventText")->setText("");
   EXPECT_EQ(ev->visible_rows(), all);
+}
+
+TEST_F(Views, StereoViewDrawsValveBlobsAndAxesOnTheFrameTheyWereMadeOn) {
+  live(true, telemetry::PHASE_DETECT, 1.0);
+  frame(common::CAMERA_STEREO_LEFT, 10.0, 1.1);
+  frame(common::CAMERA_STEREO_RIGHT, 10.0, 1.1);
+  // Left: the report on this frame and one on the next frame (blobs elsewhere).
+  ASSERT_TRUE(model_->ingest(msg::topics::kDetection.name,
+                             bytes(valve(common::CAMERA_STEREO_LEFT, 10.0, 150, 120)), 1.2));
+  ASSERT_TRUE(model_->ingest(msg::topics::kDetection.name,
+                             bytes(valve(common::CAMERA_STEREO_LEFT, 10.2, 150, 330, 500, 330)),
+                             1.3));
+  auto* left = window_->camera_view()->left();
+  auto* right = window_->camera_view()->right();
+  QImage img = render(left);
+  ASSERT_FALSE(img.isNull());
+  // Axes from the projected origin: x red, y green, z blue (halfway along each).
+  const QPointF o = left->to_widget(400, 300);
+  EXPECT_TRUE(near(img, (o + left->to_widget(520, 300)) / 2, 2, red));
+  EXPECT_TRUE(near(img, (o + left->to_widget(400, 180)) / 2, 2, green));
+  EXPECT_TRUE(near(img, (o + left->to_widget(310, 390)) / 2, 2, blue));
+  // Blob circles (radius 9 px on screen) around each centroid of the frame's report, the
+  // centroid itself left clear.
+  for (auto [u, v] : {std::pair{150.0, 120.0}, {250.0, 140.0}, {200.0, 220.0}}) {
+    const QPointF c = left->to_widget(u, v);
+    EXPECT_TRUE(near(img, c + QPointF(9, 0), 2, yellow)) << u << "," << v;
+    EXPECT_TRUE(near(img, c - QPointF(0, 9), 2, yellow)) << u << "," << v;
+    EXPECT_FALSE(near(img, c, 2, overlay)) << u << "," << v;
+  }
+  // Not the next frame's blobs or axes.
+  EXPECT_FALSE(near(img, left->to_widget(150, 330) + QPointF(9, 0), 3, yellow));
+  EXPECT_FALSE(near(img, (left->to_widget(500, 330) + left->to_widget(620, 330)) / 2, 3, red));
+  ASSERT_EQ(left->captions().size(), 1);
+  EXPECT_TRUE(left->captions()[0].contains("valve: found, 3 blobs, residual 1.2 mm, age 0.00 s"))
+      << left->captions()[0].toStdString();
+  // The right image has no report of its own: nothing drawn from the left's.
+  QImage rimg = render(right);
+  EXPECT_TRUE(right->captions().isEmpty());
+  EXPECT_FALSE(near(rimg, (right->to_widget(400, 300) + right->to_widget(520, 300)) / 2, 3, red));
+
+  // The next frame arrives: its own report is drawn.
+  frame(common::CAMERA_STEREO_LEFT, 10.2, 1.4);
+  img = render(left);
+  EXPECT_TRUE(near(img, left->to_widget(150, 330) + QPointF(9, 0), 2, yellow));
+  EXPECT_TRUE(near(img, (left->to_widget(500, 330) + left->to_widget(620, 330)) / 2, 2, red));
+  EXPECT_FALSE(near(img, left->to_widget(150, 120) + QPointF(9, 0), 3, yellow));
+}
+
+TEST_F(Views, StaleDetectionIsNotDrawn) {
+  live(true, telemetry::PHASE_DETECT, 1.0);
+  ASSERT_TRUE(model_->ingest(msg::topics::kDetection.name,
+                             bytes(valve(common::CAMERA_STEREO_LEFT, 10.0, 150, 120)), 1.0));
+  frame(common::CAMERA_STEREO_LEFT, 12.5, 1.1);  // 2.5 s after the last report
+  auto* left = window_->camera_view()->left();
+  const QImage img = render(left);
+  const QPointF o = left->to_widget(400, 300);
+  EXPECT_FALSE(near(img, (o + left->to_widget(520, 300)) / 2, 3, red));
+  EXPECT_FALSE(near(img, left->to_widget(150, 120) + QPointF(9, 0), 3, yellow));
+  ASSERT_EQ(left->captions().size(), 1);
+  EXPECT_TRUE(left->captions()[0].contains("age 2.50 s"));
+  EXPECT_TRUE(left->captions()[0].contains("stale, not drawn"));
+}
+
+TEST_F(Views, MarkerOutlineAndAxesOnTheLeftImage) {
+  live(true, telemetry::PHASE_ARM_INIT, 1.0);
+  frame(common::CAMERA_STEREO_LEFT, 20.0, 1.1);
+  telemetry::DetectionReport d;
+  d.mutable_header()->set_stamp_s(20.0);
+  d.set_target(telemetry::DETECTION_TARGET_GRIPPER_MARKER);
+  d.set_camera_id(common::CAMERA_STEREO_LEFT);
+  d.set_found(true);
+  d.set_inliers(4);
+  d.set_residual(0.4);
+  for (auto [u, v] : {std::pair{100.0, 100.0}, {220.0, 100.0}, {220.0, 220.0}, {100.0, 220.0}})
+    px(d.mutable_outline_px(), u, v);
+  px(d.mutable_axes_px(), 160, 160);
+  px(d.mutable_axes_px(), 260, 160);
+  px(d.mutable_axes_px(), 160, 60);
+  px(d.mutable_axes_px(), 100, 260);
+  ASSERT_TRUE(model_->ingest(msg::topics::kDetection.name, bytes(d), 1.2));
+  auto* left = window_->camera_view()->left();
+  const QImage img = render(left);
+  // Each side of the outline, halfway: away from the axes.
+  EXPECT_TRUE(near(img, left->to_widget(130, 100), 2, cyan));
+  EXPECT_TRUE(near(img, left->to_widget(220, 190), 2, cyan));
+  EXPECT_TRUE(near(img, left->to_widget(190, 220), 2, cyan));
+  EXPECT_TRUE(near(img, left->to_widget(240, 160), 2, red));
+  EXPECT_TRUE(near(img, left->to_widget(160, 80), 2, green));
+  ASSERT_EQ(left->captions().size(), 1);
+  EXPECT_TRUE(left->captions()[0].startsWith("gripper marker: found, 4 inliers, residual 0.40 px"));
+}
+
+TEST_F(Views, ArmErrorPlotInMillimetresWithGapsAndWaypointNames) {
+  live(true, telemetry::PHASE_VALVE_TURN, 1.0);
+  auto arm = [&](double t, const char* wp, double err_m) {
+    telemetry::ArmState a;
+    a.mutable_header()->set_stamp_s(t);
+    a.set_homed(true);
+    a.set_waypoint_name(wp);
+    a.mutable_waypoint_p_a_m()->set_x(0.5);
+    a.set_waypoint_error_m(err_m);
+    a.mutable_t_a_e()->mutable_p_m()->set_x(0.5 - err_m);
+    ASSERT_TRUE(model_->ingest(msg::topics::kArmState.name, bytes(a), t));
+  };
+  for (int i = 0; i < 5; ++i)
+    arm(1.0 + 0.1 * i, "valve_pre", 0.030 - 0.005 * i);  // 30 .. 10 mm
+  for (int i = 0; i < 3; ++i)
+    arm(1.5 + 0.1 * i, "", 0.0);  // no waypoint: a gap, not a zero
+  for (int i = 0; i < 5; ++i)
+    arm(1.8 + 0.1 * i, "valve_grasp", 0.004);
+  window_->arm_view()->refresh();
+  const auto* plot = window_->arm_view()->error_plot();
+  EXPECT_EQ(plot->points(), 10);
+  EXPECT_EQ(plot->pieces(0), 2);
+  ASSERT_EQ(plot->marks_shown().size(), 2u);
+  EXPECT_EQ(plot->marks_shown()[0].text, "valve_pre");
+  EXPECT_EQ(plot->marks_shown()[1].text, "valve_grasp");
+  EXPECT_DOUBLE_EQ(plot->y_min(), 0.0);
+  EXPECT_GE(plot->y_max(), 30.0);  // mm, not m
+  EXPECT_LE(plot->y_max(), 50.0);
+  ASSERT_EQ(model_->arm_waypoints().size(), 2u);
+  EXPECT_EQ(model_->arm_waypoints()[1].name, "valve_grasp");
 }

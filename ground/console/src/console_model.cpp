@@ -23,6 +23,8 @@ constexpr std::string_view kRecordedCommandTopic = "surface.cmd";
 // USBL fixes as parsed by the gateway from the surface head (recorded only).
 constexpr std::string_view kSurfaceUsblTopic = "surface.usbl";
 constexpr std::size_t kUsblKept = 30;
+// Detection reports kept per (target, camera) for matching to frames, s of stamps.
+constexpr double kDetectionKeptS = 5.0;
 
 template <class T>
 bool parse(std::string_view payload, T* out) {
@@ -159,6 +161,13 @@ bool ConsoleModel::ingest(std::string_view topic, std::string_view payload, doub
                 now_s);
     }
     last = m;
+    auto& hist = detection_history_[{m.target(), m.camera_id()}];
+    hist.push_back(m);
+    // The last few seconds (frames are matched within about 1 s) and at most 64.
+    while (hist.size() > 64 ||
+           (hist.size() > 1 &&
+            hist.back().header().stamp_s() - hist.front().header().stamp_s() > kDetectionKeptS))
+      hist.pop_front();
     emit detectionChanged();
   } else if (topic == topics::kCameraFrame.name) {
     telemetry::CameraFrame m;
@@ -291,14 +300,60 @@ double ConsoleModel::last_update_s(const std::string& sensor) const {
 }
 
 void ConsoleModel::on_arm(const telemetry::ArmState& a) {
+  const bool new_waypoint =
+      !a.waypoint_name().empty() && (!arm_ || arm_->waypoint_name() != a.waypoint_name() ||
+                                     arm_history_.empty() || arm_history_.back().waypoint.empty());
   arm_ = a;
   const double t = rel_time(a.header().stamp_s());
-  arm_history_.push_back(
-      {t, a.t_a_e().p_m().x(), a.t_a_e().p_m().y(), a.t_a_e().p_m().z(), a.waypoint_error_m()});
+  arm_history_.push_back({t, a.t_a_e().p_m().x(), a.t_a_e().p_m().y(), a.t_a_e().p_m().z(),
+                          a.waypoint_name().empty() ? 0.0 : a.waypoint_error_m(),
+                          a.waypoint_name()});
+  if (new_waypoint) {
+    const auto& w = a.waypoint_p_a_m();
+    arm_waypoints_.push_back({t, a.waypoint_name(), w.x(), w.y(), w.z()});
+  } else if (!a.waypoint_name().empty() && !arm_waypoints_.empty()) {
+    // The same waypoint can be re-planned (e.g. the valve turn target): follow it.
+    const auto& w = a.waypoint_p_a_m();
+    auto& last = arm_waypoints_.back();
+    last.x_m = w.x();
+    last.y_m = w.y();
+    last.z_m = w.z();
+  }
   while (!arm_history_.empty() &&
          arm_history_.back().t_s - arm_history_.front().t_s > config_.plot_window_s())
     arm_history_.pop_front();
+  // Waypoints that began before the window, except the one still in force at its start.
+  while (arm_waypoints_.size() > 1 && !arm_history_.empty() &&
+         arm_waypoints_[1].t_s <= arm_history_.front().t_s)
+    arm_waypoints_.pop_front();
   emit armChanged();
+}
+
+std::vector<FrameDetection> ConsoleModel::detections_for_frame(int camera_id,
+                                                               double frame_stamp_s) const {
+  std::vector<FrameDetection> out;
+  for (const auto& [key, hist] : detection_history_) {
+    if (key.second != camera_id || hist.empty())
+      continue;
+    const telemetry::DetectionReport* best = nullptr;
+    double best_age = 0;
+    for (const auto& r : hist) {
+      const double age = frame_stamp_s - r.header().stamp_s();
+      if (std::abs(age) < 1e-4) {  // made on this frame
+        best = &r;
+        best_age = 0;
+        break;
+      }
+      if (!best)
+        best = &r, best_age = age;
+      else if (age >= 0 && (best_age < 0 || age < best_age))
+        best = &r, best_age = age;  // the latest before the frame
+      else if (age < 0 && best_age < 0 && age > best_age)
+        best = &r, best_age = age;  // none before: the earliest after
+    }
+    out.push_back({*best, best_age});
+  }
+  return out;
 }
 
 void ConsoleModel::on_camera(const telemetry::CameraFrame& f, double now_s) {
@@ -474,6 +529,7 @@ void ConsoleModel::reset(double start_s) {
   links_received_s_ = -1;
   authority_.reset();
   detections_.clear();
+  detection_history_.clear();
   cameras_.clear();
   sensor_totals_.clear();
   sensor_last_s_.clear();
@@ -481,6 +537,7 @@ void ConsoleModel::reset(double start_s) {
   relative_.clear();
   phase_marks_.clear();
   arm_history_.clear();
+  arm_waypoints_.clear();
   commands_.clear();
   events_.clear();
   events_total_ = 0;

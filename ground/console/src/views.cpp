@@ -242,80 +242,131 @@ void TimePlot::drawForeground(QPainter* p, const QRectF& rect) {
   QChartView::drawForeground(p, rect);
   if (series_.empty())
     return;
-  // Phase names beside their lines, rotated, at the top of the plot area.
+  // Mark names beside their lines, rotated, at the top of the plot area.
   p->save();
   QFont f = p->font();
   f.setPointSizeF(7);
   p->setFont(f);
-  p->setPen(colors::kMuted.darker(130));
   double last_x = -1e9;
   for (const auto& mk : marks_shown_) {
     const QPointF top = chart()->mapToPosition(QPointF(mk.t_s, hi_), series_[0]);
     if (top.x() - last_x < 11)
       continue;  // too close to the previous label
     last_x = top.x();
+    p->setPen(mk.color.isValid() ? mk.color.darker(130) : colors::kMuted.darker(130));
     p->save();
     p->translate(top.x() + 2, top.y() + 2);
     p->rotate(90);
-    p->drawText(QPointF(0, 0), QString::fromStdString(phase_name(mk.phase)));
+    p->drawText(QPointF(0, 0), mk.text);
     p->restore();
   }
   p->restore();
+}
+
+QLineSeries* TimePlot::add_line(const QPen& pen) {
+  auto* s = new QLineSeries;
+  s->setPen(pen);
+  chart()->addSeries(s);
+  s->attachAxis(x_);
+  s->attachAxis(y_);
+  return s;
+}
+
+void TimePlot::set_y_label_format(const QString& f) {
+  y_->setLabelFormat(f);
 }
 
 int TimePlot::points() const {
   int n = 0;
   for (auto* s : series_)
     n += s->count();
+  for (const auto& e : extra_)
+    for (auto* s : e)
+      n += s->count();
   return n;
+}
+
+int TimePlot::pieces(int i) const {
+  return i >= 0 && static_cast<std::size_t>(i) < pieces_.size() ? pieces_[i] : 0;
 }
 
 void TimePlot::set_data(const std::vector<QVector<QPointF>>& series_data,
                         const std::vector<PhaseMark>& marks) {
+  std::vector<PlotMark> m;
+  m.reserve(marks.size());
+  for (const auto& mk : marks)
+    m.push_back({mk.t_s, QString::fromStdString(phase_name(mk.phase)), QColor()});
+  set_data(series_data, m);
+}
+
+void TimePlot::set_data(const std::vector<QVector<QPointF>>& series_data,
+                        const std::vector<PlotMark>& marks) {
   double t0 = 0, t1 = 1, lo = 1e300, hi = -1e300;
   bool any = false;
-  for (std::size_t i = 0; i < series_.size() && i < series_data.size(); ++i) {
-    series_[i]->replace(series_data[i]);
-    for (const auto& pt : series_data[i]) {
-      if (!any) {
-        t0 = t1 = pt.x();
-        any = true;
+  extra_.resize(series_.size());
+  pieces_.assign(series_.size(), 0);
+  for (std::size_t i = 0; i < series_.size(); ++i) {
+    // Split at NaN: the first piece in the series itself, the others in extra lines.
+    std::vector<QVector<QPointF>> pieces;
+    bool open = false;
+    if (i < series_data.size()) {
+      for (const auto& pt : series_data[i]) {
+        if (!std::isfinite(pt.y()) || !std::isfinite(pt.x())) {
+          open = false;
+          continue;
+        }
+        if (!open)
+          pieces.emplace_back();
+        open = true;
+        pieces.back().push_back(pt);
+        if (!any) {
+          t0 = t1 = pt.x();
+          any = true;
+        }
+        t0 = std::min(t0, pt.x());
+        t1 = std::max(t1, pt.x());
+        lo = std::min(lo, pt.y());
+        hi = std::max(hi, pt.y());
       }
-      t0 = std::min(t0, pt.x());
-      t1 = std::max(t1, pt.x());
-      lo = std::min(lo, pt.y());
-      hi = std::max(hi, pt.y());
     }
+    pieces_[i] = static_cast<int>(pieces.size());
+    series_[i]->replace(pieces.empty() ? QVector<QPointF>() : pieces[0]);
+    for (std::size_t k = 1; k < pieces.size(); ++k) {
+      if (k - 1 == extra_[i].size())
+        extra_[i].push_back(add_line(series_[i]->pen()));
+      extra_[i][k - 1]->replace(pieces[k]);
+    }
+    for (std::size_t k = pieces.empty() ? 0 : pieces.size() - 1; k < extra_[i].size(); ++k)
+      extra_[i][k]->clear();
   }
   if (!any) {
-    lo = -1;
-    hi = 1;
+    lo = y_floor_ ? *y_floor_ : -1;
+    hi = y_floor_ ? *y_floor_ + 1 : 1;
+  }
+  if (y_floor_) {
+    lo = std::min(lo, *y_floor_);
+    hi = std::max(hi, *y_floor_ + 1e-9);
   }
   if (t1 - t0 < 1)
     t1 = t0 + 1;
   const double pad = std::max(0.05, (hi - lo) * 0.08);
   x_->setRange(t0, t1);
-  y_->setRange(lo - pad, hi + pad);
+  y_->setRange(y_floor_ && lo >= *y_floor_ ? *y_floor_ : lo - pad, hi + pad);
   y_->applyNiceNumbers();
   lo_ = y_->min();
   hi_ = y_->max();
   marks_shown_.clear();
-  // Phase marks: one vertical line each, named after the phase entered.
+  // Marks: one vertical line each, named.
   std::size_t k = 0;
   for (const auto& mk : marks) {
     if (!any || mk.t_s < t0 || mk.t_s > t1)
       continue;
-    if (k == marks_.size()) {
-      auto* s = new QLineSeries;
-      s->setPen(QPen(colors::kMuted, 1, Qt::DashLine));
-      chart()->addSeries(s);
-      s->attachAxis(x_);
-      s->attachAxis(y_);
-      marks_.push_back(s);
-    }
+    if (k == marks_.size())
+      marks_.push_back(add_line(QPen(colors::kMuted, 1, Qt::DashLine)));
+    marks_[k]->setPen(QPen(mk.color.isValid() ? mk.color : colors::kMuted, 1, Qt::DashLine));
     marks_[k]->replace(QVector<QPointF>{{mk.t_s, lo_}, {mk.t_s, hi_}});
     marks_shown_.push_back(mk);
-    marks_[k]->setName(QString::fromStdString(phase_name(mk.phase)));
+    marks_[k]->setName(mk.text);
     ++k;
   }
   for (; k < marks_.size(); ++k)
@@ -323,8 +374,8 @@ void TimePlot::set_data(const std::vector<QVector<QPointF>>& series_data,
   // Only the data series in the legend.
   const auto legend_markers = chart()->legend()->markers();
   for (auto* lm : legend_markers) {
-    const bool is_mark = std::find(marks_.begin(), marks_.end(), lm->series()) != marks_.end();
-    lm->setVisible(!is_mark);
+    const bool is_data = std::find(series_.begin(), series_.end(), lm->series()) != series_.end();
+    lm->setVisible(is_data);
   }
 }
 
@@ -821,14 +872,18 @@ void ArmPlane::paintEvent(QPaintEvent*) {
   p.setRenderHint(QPainter::Antialiasing);
   p.fillRect(rect(), Qt::white);
   const auto& h = model_.arm_history();
+  const auto& wps = model_.arm_waypoints();
   double x0 = -0.1, x1 = 0.8, y0 = -0.4, y1 = 0.6;
-  for (const auto& s : h) {
-    x0 = std::min(x0, s.x_m - 0.05);
-    x1 = std::max(x1, s.x_m + 0.05);
-    const double y = top_ ? s.y_m : s.z_m;
+  auto include = [&](double x, double y) {
+    x0 = std::min(x0, x - 0.05);
+    x1 = std::max(x1, x + 0.05);
     y0 = std::min(y0, y - 0.05);
     y1 = std::max(y1, y + 0.05);
-  }
+  };
+  for (const auto& s : h)
+    include(s.x_m, top_ ? s.y_m : s.z_m);
+  for (const auto& w : wps)
+    include(w.x_m, top_ ? w.y_m : w.z_m);
   Mapper m{QRectF(rect()).adjusted(34, 26, -10, -22), x0, x1, y0, y1, !top_};
   m.fill();
   draw_grid(p, m, "x_A, m", top_ ? "y_A, m (top)" : "z_A, m, down (side)");
@@ -853,18 +908,46 @@ void ArmPlane::paintEvent(QPaintEvent*) {
     p.setPen(QPen(colors::kCurrent, 1.5));
     p.drawPath(path);
   }
-  if (const auto& a = model_.arm()) {
-    const auto& wp = a->waypoint_p_a_m();
-    if (!a->waypoint_name().empty()) {
-      const QPointF c = m(wp.x(), top_ ? wp.y() : wp.z());
-      p.setPen(QPen(colors::kOk, 2));
-      p.drawLine(c + QPointF(-5, -5), c + QPointF(5, 5));
-      p.drawLine(c + QPointF(-5, 5), c + QPointF(5, -5));
-      p.drawText(c + QPointF(8, -6), QString::fromStdString(a->waypoint_name()));
-    }
+  const auto& a = model_.arm();
+  const bool current_wp = a && !a->waypoint_name().empty();
+  // Earlier waypoints (in the plot window) small and grey; the current one green and named.
+  QFont small = p.font();
+  small.setPointSizeF(7);
+  for (std::size_t i = 0; i < wps.size(); ++i) {
+    const bool is_current = current_wp && i + 1 == wps.size();
+    if (is_current)
+      continue;
+    const QPointF c = m(wps[i].x_m, top_ ? wps[i].y_m : wps[i].z_m);
+    p.setPen(QPen(colors::kMuted, 1.2));
+    p.drawLine(c + QPointF(-3, -3), c + QPointF(3, 3));
+    p.drawLine(c + QPointF(-3, 3), c + QPointF(3, -3));
+    p.setFont(small);
+    p.drawText(c + QPointF(5, 10), QString::fromStdString(wps[i].name));
+    p.setFont(QFont());
+  }
+  if (a) {
     const auto& e = a->t_a_e().p_m();
+    const QPointF ee = m(e.x(), top_ ? e.y() : e.z());
+    if (current_wp) {
+      const auto& wp = a->waypoint_p_a_m();
+      const QPointF c = m(wp.x(), top_ ? wp.y() : wp.z());
+      p.setPen(QPen(colors::kOk, 1, Qt::DashLine));
+      p.drawLine(ee, c);
+      p.setPen(QPen(colors::kOk, 2.5));
+      p.drawLine(c + QPointF(-6, -6), c + QPointF(6, 6));
+      p.drawLine(c + QPointF(-6, 6), c + QPointF(6, -6));
+      QFont b = p.font();
+      b.setBold(true);
+      p.setFont(b);
+      p.drawText(c + QPointF(9, -7),
+                 QString::fromStdString(a->waypoint_name()) +
+                     QString(" (%1 mm)").arg(num(a->waypoint_error_m() * 1000, 1)));
+      p.setFont(QFont());
+    }
+    p.setPen(QPen(colors::kCurrent, 1));
     p.setBrush(colors::kCurrent);
-    p.drawEllipse(m(e.x(), top_ ? e.y() : e.z()), 4, 4);
+    p.drawEllipse(ee, 4, 4);
+    p.setBrush(Qt::NoBrush);
   }
 }
 
@@ -889,7 +972,9 @@ ArmView::ArmView(ConsoleModel& model, QWidget* parent) : QWidget(parent), model_
   side_ = new ArmPlane(model, false, content_);
   cl->addWidget(top_, 0, 0);
   cl->addWidget(side_, 0, 1);
-  error_ = new TimePlot("Error to the current waypoint", "m", {"error"}, content_);
+  error_ = new TimePlot("Error to the waypoint servoed to (Figure 11)", "mm", {"error"}, content_);
+  error_->set_y_floor(0);
+  error_->set_y_label_format("%.0f");
   cl->addWidget(error_, 1, 0);
   auto* right = new QVBoxLayout;
   summary_ = new QLabel(content_);
@@ -912,24 +997,48 @@ void ArmView::refresh() {
   content_->setVisible(a.has_value());
   if (!a)
     return;
+  // Error in mm; a gap while no waypoint is servoed to (homing, calibration, park).
   QVector<QPointF> err;
-  double sq = 0;
-  int n = 0;
-  for (const auto& s : model_.arm_history()) {
-    err.push_back({s.t_s, s.error_m});
+  double sq = 0, sq_wp = 0;
+  int n = 0, n_wp = 0;
+  const auto& hist = model_.arm_history();
+  for (const auto& s : hist) {
+    if (s.waypoint.empty()) {
+      err.push_back({s.t_s, std::nan("")});
+      continue;
+    }
+    err.push_back({s.t_s, s.error_m * 1000});
     sq += s.error_m * s.error_m;
     ++n;
   }
-  error_->set_data({err}, model_.phase_marks());
+  // RMS since the current waypoint began.
+  for (auto it = hist.rbegin(); it != hist.rend() && !a->waypoint_name().empty(); ++it) {
+    if (it->waypoint != a->waypoint_name())
+      break;
+    sq_wp += it->error_m * it->error_m;
+    ++n_wp;
+  }
+  std::vector<PlotMark> marks;
+  for (const auto& w : model_.arm_waypoints())
+    marks.push_back({w.t_s, QString::fromStdString(w.name), colors::kOk});
+  error_->set_data({err}, marks);
   summary_->setText(
       QString("<b>Homed</b>: %1 &nbsp; <b>calibrated</b> (T_a_c from the gripper "
-              "marker): %2<br><b>Waypoint</b>: %3, error %4 mm (RMS over the "
-              "plot %5 mm)<br><b>Gripper</b>: %6 % open")
+              "marker): %2<br><b>Waypoint</b>: %3, error %4 mm (RMS on this waypoint %5 mm, "
+              "over the plot %6 mm)<br><b>Reached</b>: %7 waypoint(s)%8<br><b>Gripper</b>: "
+              "%9 % open")
           .arg(a->homed() ? "yes" : "NO", a->calibrated() ? "yes" : "NO",
                a->waypoint_name().empty() ? QString("none")
                                           : QString::fromStdString(a->waypoint_name()),
-               num(a->waypoint_error_m() * 1000, 1), num(n > 0 ? std::sqrt(sq / n) * 1000 : 0, 1),
-               num(a->gripper_opening() * 100, 0)));
+               a->waypoint_name().empty() ? QString("-") : num(a->waypoint_error_m() * 1000, 1),
+               n_wp > 0 ? num(std::sqrt(sq_wp / n_wp) * 1000, 1) : QString("-"),
+               n > 0 ? num(std::sqrt(sq / n) * 1000, 1) : QString("-"))
+          .arg(a->waypoints_reached())
+          .arg(a->reached_name().empty() ? QString()
+                                         : QString(", last %1 at %2 mm")
+                                               .arg(QString::fromStdString(a->reached_name()),
+                                                    num(a->reached_error_m() * 1000, 1)))
+          .arg(num(a->gripper_opening() * 100, 0)));
   joints_->setRowCount(a->q_rad_size());
   for (int i = 0; i < a->q_rad_size(); ++i) {
     set_cell(joints_, i, 0, QString("q%1").arg(i + 1));
@@ -1013,48 +1122,12 @@ void CameraImage::paintEvent(QPaintEvent*) {
   const QRect target(area.x() + (area.width() - sz.width()) / 2,
                      area.y() + (area.height() - sz.height()) / 2, sz.width(), sz.height());
   p.drawImage(target, image_);
-  const double sx = static_cast<double>(target.width()) / image_.width();
-  const double sy = static_cast<double>(target.height()) / image_.height();
-  auto px = [&](const common::Pixel& q) {
-    return QPointF(target.x() + q.u_px() * sx, target.y() + q.v_px() * sy);
-  };
-  // Detections made on this camera's frames.
+  drawn_ = QRectF(target);
+  // Detections made on this camera's images, matched to the frame shown by stamp.
+  captions_.clear();
   int row = 0;
-  for (const auto& [target_id, d] : model_.detections()) {
-    if (static_cast<int>(d.camera_id()) != camera_id_)
-      continue;
-    const bool panel = d.target() == telemetry::DETECTION_TARGET_PANEL;
-    const QColor col = d.found() ? (panel ? QColor(0x3f, 0xe0, 0x6a) : QColor(0xff, 0x55, 0x55))
-                                 : QColor(0xa0, 0xa8, 0xb0);
-    if (d.found() && d.outline_px_size() > 0) {
-      if (panel && d.outline_px_size() >= 3) {
-        QPolygonF poly;
-        for (const auto& q : d.outline_px())
-          poly << px(q);
-        p.setPen(QPen(col, 2.5));
-        p.drawPolygon(poly);
-      } else {
-        p.setPen(QPen(col, 2));
-        for (const auto& q : d.outline_px())
-          p.drawEllipse(px(q), 6, 6);
-      }
-    }
-    QString name = QString::fromStdString(telemetry::DetectionTarget_Name(d.target()))
-                       .remove("DETECTION_TARGET_")
-                       .toLower();
-    QString label =
-        d.found() ? QString("%1: found, %2 inliers, residual %3")
-                        .arg(name)
-                        .arg(d.inliers())
-                        .arg(num(d.residual(), 2))
-                  : QString("%1: not found%2")
-                        .arg(name, d.detail().empty() ? QString()
-                                                      : " - " + QString::fromStdString(d.detail()));
-    p.fillRect(QRect(target.x() + 4, target.y() + 4 + row * 20, 360, 18), QColor(0, 0, 0, 150));
-    p.setPen(col);
-    p.drawText(QRect(target.x() + 8, target.y() + 4 + row * 20, 356, 18), Qt::AlignVCenter, label);
-    ++row;
-  }
+  for (const auto& fd : model_.detections_for_frame(camera_id_, image_stamp_s_))
+    draw_detection(p, fd, target, row++);
   if (!painted_) {
     painted_ = true;
     const double now = clock_();
@@ -1065,6 +1138,106 @@ void CameraImage::paintEvent(QPaintEvent*) {
       paint_delays_.erase(paint_delays_.begin(), paint_delays_.begin() + 50000);
     }
   }
+}
+
+QPointF CameraImage::to_widget(double u_px, double v_px) const {
+  if (image_.isNull() || drawn_.isEmpty())
+    return {};
+  return {drawn_.x() + u_px * drawn_.width() / image_.width(),
+          drawn_.y() + v_px * drawn_.height() / image_.height()};
+}
+
+void CameraImage::draw_detection(QPainter& p, const FrameDetection& fd, const QRect& target,
+                                 int row) {
+  const auto& d = fd.report;
+  const bool stale = std::abs(fd.age_s) > kStaleS;
+  auto px = [&](const common::Pixel& q) { return to_widget(q.u_px(), q.v_px()); };
+  const auto t = d.target();
+  const bool panel = t == telemetry::DETECTION_TARGET_PANEL;
+  const bool valve = t == telemetry::DETECTION_TARGET_VALVE;
+  const QColor found_col = panel   ? QColor(0x3f, 0xe0, 0x6a)
+                           : valve ? QColor(0xff, 0xd0, 0x30)
+                                   : QColor(0x40, 0xe0, 0xff);
+  QColor col = d.found() ? found_col : QColor(0xa0, 0xa8, 0xb0);
+  if (stale)
+    col.setAlpha(110);
+  QFont f = p.font();
+  if (d.found() && !stale) {
+    if (valve) {
+      // The blobs: circles at their centroids, numbered in the report's order.
+      int i = 0;
+      for (const auto& q : d.outline_px()) {
+        const QPointF c = px(q);
+        p.setPen(QPen(QColor(0, 0, 0, 160), 4));
+        p.drawEllipse(c, 9, 9);
+        p.setPen(QPen(col, 2));
+        p.drawEllipse(c, 9, 9);
+        p.drawText(c + QPointF(11, -9), QString::number(++i));
+      }
+    } else if (d.outline_px_size() >= 3) {
+      // Panel outline or marker corners: a polygon, the first corner marked.
+      QPolygonF poly;
+      for (const auto& q : d.outline_px())
+        poly << px(q);
+      p.setPen(QPen(col, panel ? 2.5 : 2));
+      p.drawPolygon(poly);
+      if (!panel) {
+        p.setBrush(col);
+        p.drawEllipse(poly.front(), 3, 3);
+        p.setBrush(Qt::NoBrush);
+        QString n = QString::fromStdString(telemetry::DetectionTarget_Name(t))
+                        .remove("DETECTION_TARGET_")
+                        .toLower();
+        p.drawText(poly.boundingRect().bottomLeft() + QPointF(0, 14), n);
+      }
+    } else {
+      p.setPen(QPen(col, 2));
+      for (const auto& q : d.outline_px())
+        p.drawEllipse(px(q), 6, 6);
+    }
+    // The object frame: x red, y green, z blue, from the projected origin.
+    if (d.axes_px_size() >= 4) {
+      const QPointF o = px(d.axes_px(0));
+      const QColor axis[3] = {QColor(0xff, 0x20, 0x20), QColor(0x20, 0xff, 0x20),
+                              QColor(0x30, 0x60, 0xff)};
+      const char* names[3] = {"x", "y", "z"};
+      for (int k = 0; k < 3; ++k) {
+        const QPointF tip = px(d.axes_px(k + 1));
+        p.setPen(QPen(axis[k], 3, Qt::SolidLine, Qt::RoundCap));
+        p.drawLine(o, tip);
+        p.drawText(tip + QPointF(3, -3), names[k]);
+      }
+    }
+  }
+  QString name = QString::fromStdString(telemetry::DetectionTarget_Name(t))
+                     .remove("DETECTION_TARGET_")
+                     .toLower()
+                     .replace('_', ' ');
+  // Valve: rigid-fit residual in m; the others: reprojection in px.
+  const QString residual =
+      valve ? num(d.residual() * 1000, 1) + " mm" : num(d.residual(), 2) + " px";
+  const QString age = QString("age %1 s").arg(num(fd.age_s, 2));
+  QString label =
+      d.found()
+          ? QString("%1: found, %2 %3, residual %4, %5")
+                .arg(name)
+                .arg(d.inliers())
+                .arg(valve ? "blobs" : "inliers", residual, age)
+          : QString("%1: not found%2, %3")
+                .arg(name,
+                     d.detail().empty() ? QString() : " - " + QString::fromStdString(d.detail()),
+                     age);
+  if (stale)
+    label += " (stale, not drawn)";
+  captions_ << label;
+  const int w = std::min(target.width() - 8, 420);
+  p.fillRect(QRect(target.x() + 4, target.y() + 4 + row * 18, w, 17), QColor(0, 0, 0, 150));
+  p.setPen(col);
+  f.setPointSizeF(std::max(6.5, f.pointSizeF() * 0.85));
+  p.setFont(f);
+  p.drawText(QRect(target.x() + 8, target.y() + 4 + row * 18, w - 4, 17),
+             Qt::AlignVCenter | Qt::TextSingleLine, label);
+  p.setFont(QFont());
 }
 
 // --------------------------------------------------------------- CameraView
@@ -1095,7 +1268,10 @@ CameraView::CameraView(ConsoleModel& model, std::function<double()> wall_clock, 
     else if (id == common::CAMERA_STEREO_RIGHT)
       right_->frame_arrived();
   });
-  connect(&model_, &ConsoleModel::detectionChanged, front_, [this] { front_->update(); });
+  connect(&model_, &ConsoleModel::detectionChanged, this, [this] {
+    for (auto* c : {front_, left_, right_})
+      c->update();
+  });
   connect(&model_, &ConsoleModel::modelReset, this, [this] {
     for (auto* c : {front_, left_, right_})
       c->clear();

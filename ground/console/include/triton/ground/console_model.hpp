@@ -14,6 +14,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "triton/command.pb.h"
@@ -88,7 +89,22 @@ struct LinkAlarm {
 struct ArmSample {
   double t_s = 0;                    // vehicle clock, s since the first telemetry message
   double x_m = 0, y_m = 0, z_m = 0;  // end-effector in A, m
-  double error_m = 0;                // to the current waypoint, m
+  double error_m = 0;                // to the current waypoint, m (0 when none)
+  std::string waypoint;              // the waypoint servoed to, "" when none
+};
+
+// A waypoint the arm servoed to (ArmState.waypoint_name), from when it began.
+struct ArmWaypoint {
+  double t_s = 0;  // same time base as ArmSample
+  std::string name;
+  double x_m = 0, y_m = 0, z_m = 0;  // in A, m
+};
+
+// A detection matched to a camera frame: the report on that camera whose
+// stamp (exposure time) is nearest the frame's, and how far apart they are.
+struct FrameDetection {
+  telemetry::DetectionReport report;
+  double age_s = 0;  // frame stamp - report stamp, s (0: made on this very frame)
 };
 
 struct CameraState {
@@ -152,12 +168,21 @@ class ConsoleModel : public QObject {
   double links_received_s() const { return links_received_s_; }
   // Last detection per target.
   const std::map<int, telemetry::DetectionReport>& detections() const { return detections_; }
+  // For the frame of camera_id exposed at frame_stamp_s (vehicle clock): per
+  // target, the report made on that camera's images nearest in stamp (the one
+  // on that frame when there is one; else the latest before it; else the
+  // earliest after it), with its age. Reports are kept for the last few
+  // seconds per (target, camera).
+  std::vector<FrameDetection> detections_for_frame(int camera_id, double frame_stamp_s) const;
   const std::map<int, CameraState>& cameras() const { return cameras_; }
   double frame_rate_hz(int camera_id) const;
 
   const std::deque<RelativeSample>& relative_history() const { return relative_; }
   const std::vector<PhaseMark>& phase_marks() const { return phase_marks_; }
   const std::deque<ArmSample>& arm_history() const { return arm_history_; }
+  // The waypoints the arm servoed to, in order (a new entry at each change of
+  // waypoint_name), within the plot window.
+  const std::deque<ArmWaypoint>& arm_waypoints() const { return arm_waypoints_; }
   // Vehicle position covariance relative to the panel, in the P planes
   // (x_P, y_P) and (x_P, z_P): vehicle + panel position covariance rotated
   // into P (their cross-covariance is not on the wire). nullopt without both.
@@ -238,6 +263,8 @@ class ConsoleModel : public QObject {
   std::string read_only_;
   double links_received_s_ = -1;
   std::map<int, telemetry::DetectionReport> detections_;
+  // (target, camera) -> recent reports, oldest first.
+  std::map<std::pair<int, int>, std::deque<telemetry::DetectionReport>> detection_history_;
   std::map<int, CameraState> cameras_;
   std::map<std::string, std::uint64_t> sensor_totals_;
   std::map<std::string, double> sensor_last_s_;
@@ -246,6 +273,7 @@ class ConsoleModel : public QObject {
   std::deque<RelativeSample> relative_;
   std::vector<PhaseMark> phase_marks_;
   std::deque<ArmSample> arm_history_;
+  std::deque<ArmWaypoint> arm_waypoints_;
   std::vector<CommandRecord> commands_;
   std::deque<Event> events_;
   unsigned long events_total_ = 0;

@@ -17,6 +17,7 @@
 #include <QtCharts/QValueAxis>
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,13 @@ inline const QColor kMuted{0x6e, 0x77, 0x81};
 inline const QColor kPanel{0x24, 0x29, 0x2f};
 }  // namespace colors
 
+// A labelled vertical line on a time plot.
+struct PlotMark {
+  double t_s = 0;
+  QString text;
+  QColor color;
+};
+
 // A time plot (Qt Charts) of one or more series with the phase changes marked.
 class TimePlot : public QtCharts::QChartView {
   Q_OBJECT
@@ -49,15 +57,33 @@ class TimePlot : public QtCharts::QChartView {
   // Replace the data; phase marks are drawn as labelled vertical lines.
   void set_data(const std::vector<QVector<QPointF>>& series_data,
                 const std::vector<PhaseMark>& marks);
+  // The same with any marks. A NaN y ends a line: the series has a gap there.
+  void set_data(const std::vector<QVector<QPointF>>& series_data,
+                const std::vector<PlotMark>& marks);
+  // The y axis always includes `lo` (e.g. 0 for an error); default: fit the data.
+  void set_y_floor(double lo) { y_floor_ = lo; }
+  void set_y_label_format(const QString& f);
+  // Finite points drawn, over all series and their pieces.
   int points() const;
+  // Separate lines drawn for series i (1 + gaps), 0 with no points.
+  int pieces(int i) const;
+  // The marks drawn by the last set_data (inside the time range).
+  const std::vector<PlotMark>& marks_shown() const { return marks_shown_; }
+  double y_min() const { return lo_; }
+  double y_max() const { return hi_; }
 
  protected:
   void drawForeground(QPainter* p, const QRectF& rect) override;
 
  private:
-  std::vector<PhaseMark> marks_shown_;
+  QtCharts::QLineSeries* add_line(const QPen& pen);
+  std::vector<PlotMark> marks_shown_;
   double lo_ = -1, hi_ = 1;
+  std::optional<double> y_floor_;
   std::vector<QtCharts::QLineSeries*> series_;
+  // Pieces after the first, per series (a series with gaps).
+  std::vector<std::vector<QtCharts::QLineSeries*>> extra_;
+  std::vector<int> pieces_;
   std::vector<QtCharts::QLineSeries*> marks_;
   QtCharts::QValueAxis* x_;
   QtCharts::QValueAxis* y_;
@@ -145,6 +171,8 @@ class ArmView : public QWidget {
   explicit ArmView(ConsoleModel& model, QWidget* parent = nullptr);
   void refresh();
   bool showing_no_data() const;
+  // Figure 11: error to the waypoint servoed to, mm, with gaps and waypoint names.
+  TimePlot* error_plot() const { return error_; }
 
  private:
   ConsoleModel& model_;
@@ -170,6 +198,15 @@ class CameraImage : public QWidget {
   const std::vector<double>& paint_delays_s() const { return paint_delays_; }
   // What the view says instead of an image ("" when it shows one).
   QString message() const;
+  // A detection older (or newer) than this relative to the frame shown is
+  // stale: its caption says so, faded, and nothing is drawn over the image.
+  static constexpr double kStaleS = 1.0;
+  // Where an image pixel is drawn in this widget (from the last paint).
+  QPointF to_widget(double u_px, double v_px) const;
+  // The captions of the last paint, one per detection shown.
+  const QStringList& captions() const { return captions_; }
+  // Exposure stamp of the frame shown, s (vehicle clock).
+  double image_stamp_s() const { return image_stamp_s_; }
   void frame_arrived();
   void clear();
 
@@ -181,7 +218,10 @@ class CameraImage : public QWidget {
   int camera_id_;
   std::function<double()> clock_;
   QString title_;
+  void draw_detection(QPainter& p, const FrameDetection& fd, const QRect& target, int row);
   QImage image_;
+  QRectF drawn_;  // image rectangle in the widget at the last paint
+  QStringList captions_;
   double image_stamp_s_ = 0;
   double image_received_s_ = 0;
   bool painted_ = true;
@@ -196,6 +236,8 @@ class CameraView : public QWidget {
                       QWidget* parent = nullptr);
   void refresh();
   CameraImage* front() const { return front_; }
+  CameraImage* left() const { return left_; }
+  CameraImage* right() const { return right_; }
 
  private:
   ConsoleModel& model_;
