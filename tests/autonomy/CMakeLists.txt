@@ -14,6 +14,11 @@ if(TARGET triton_campaign)
   triton_add_gtest(test_intervention LABELS integration TIMEOUT 600
     SOURCES test_intervention.cpp
     LIBS triton_campaign)
+  # Manipulation driven directly on the simulator (manip_rig.hpp): the link-loss failsafe in
+  # each stage and resume (one docked intervention).
+  triton_add_gtest(test_manipulation_failsafe LABELS integration TIMEOUT 600
+    SOURCES test_manipulation_failsafe.cpp
+    LIBS triton_campaign)
   triton_add_gtest(test_intervention_abort LABELS slow TIMEOUT 900
     SOURCES test_intervention_abort.cpp
     LIBS triton_campaign)

@@ -50,6 +50,53 @@ bool usable(const hw::CameraImage& im) {
          im.data().size() >= static_cast<size_t>(im.step_bytes()) * im.height_px();
 }
 
+const char* stage_name(ManipStage s) {
+  switch (s) {
+    case ManipStage::kIdle:
+      return "idle";
+    case ManipStage::kDetect:
+      return "detect";
+    case ManipStage::kArmInit:
+      return "arm init";
+    case ManipStage::kValveTurn:
+      return "valve turn";
+    case ManipStage::kUnplug:
+      return "connector unplug";
+    case ManipStage::kUndockRequested:
+      return "undock requested";
+    case ManipStage::kPlug:
+      return "connector plug";
+    case ManipStage::kPark:
+      return "arm park";
+    case ManipStage::kDone:
+      return "done";
+    case ManipStage::kAbortArm:
+      return "abort arm";
+    case ManipStage::kAbortDone:
+      return "abort done";
+    case ManipStage::kSafePark:
+      return "failsafe park";
+    case ManipStage::kHeld:
+      return "held";
+  }
+  return "?";
+}
+
+// kSafePark's steps (sub_).
+enum SafeStep : int {
+  kSafeTurn = 1,    // finish the valve turn (end stop)
+  kSafeValvePost,   // lift to valve_post
+  kSafeGraspCheck,  // jaws closing on the handle: holding?
+  kSafePull,        // pull the stab out to connector_unplug, grip kept
+  kSafeInsertPre,   // holding the free stab: to connector_plug_pre
+  kSafeInsert,      // down to connector_plug
+  kSafeRelease,     // open on the seated stab
+  kSafePlugPost,    // up to connector_post
+  kSafeOpen,        // open (only without a free stab), then lift
+  kSafeLift,        // lift clear (transition), then park
+  kSafeParkMove,    // joint move to park_pose_rad
+};
+
 }  // namespace
 
 telemetry::Phase phase_of(ManipStage s) {
@@ -75,6 +122,9 @@ telemetry::Phase phase_of(ManipStage s) {
     case ManipStage::kAbortArm:
     case ManipStage::kAbortDone:
       return telemetry::PHASE_ABORT;
+    case ManipStage::kSafePark:
+    case ManipStage::kHeld:
+      return telemetry::PHASE_ARM_PARK;
   }
   return telemetry::PHASE_UNSPECIFIED;
 }
@@ -252,6 +302,307 @@ bool Manipulation::move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out
   return o.reached;
 }
 
+Manipulation::Turn Manipulation::turn_valve(double t_s, ManipOutputs* out) {
+  arm::Waypoint turn = plan_[1];
+  turn.name = "valve_turn";
+  const double dir = cfg_.arm.valve_turn_rad() >= 0 ? 1.0 : -1.0;
+  turn.roll_rad = plan_[1].roll_rad + cfg_.arm.valve_turn_rad() + dir * cfg_.turn_overshoot_rad;
+  target_ = turn;
+  const auto o = ctl_.update(q(), turn);
+  qdot_ = o.qdot_radps;
+  if (current_(3) > cfg_.turn_stall_current_a) {
+    if (stall_since_s_ < 0)
+      stall_since_s_ = t_s;
+  } else {
+    stall_since_s_ = -1;
+  }
+  const double turned = q()(3) - plan_[1].roll_rad;
+  if (stall_since_s_ >= 0 && t_s - stall_since_s_ >= cfg_.turn_stall_s &&
+      std::abs(turned) > 0.8 * std::abs(cfg_.arm.valve_turn_rad())) {
+    report_.valve_turned = true;
+    valve_angle_rad_ = cfg_.valve_initial_rad + turned;
+    out->events.push_back("manipulation: valve at its end stop (wrist turned " +
+                          std::to_string(turned) + " rad)");
+    qdot_.setZero();
+    plan_[2].roll_rad = q()(3);
+    return Turn::kAtStop;
+  }
+  if (std::abs(turned) > std::abs(cfg_.arm.valve_turn_rad()) + 0.5 * cfg_.turn_overshoot_rad)
+    return Turn::kFreeTurn;
+  if (stall_since_s_ >= 0 && t_s - stall_since_s_ >= cfg_.turn_stall_s)
+    return Turn::kStuck;
+  return Turn::kTurning;
+}
+
+arm::Waypoint Manipulation::plug_post() const {
+  arm::Waypoint up = plan_[0];
+  up.name = "connector_post";
+  up.p_a = plan_[1].p_a +
+           cfg_.arm.connector_approach_height_m() * (plan_[0].p_a - plan_[1].p_a).normalized();
+  return up;
+}
+
+double Manipulation::stage_timeout_s(ManipStage s) const {
+  switch (s) {
+    case ManipStage::kDetect:
+      return cfg_.detect_timeout_s;
+    case ManipStage::kArmInit:
+      return cfg_.arm_init_timeout_s;
+    case ManipStage::kValveTurn:
+      return cfg_.valve_timeout_s;
+    case ManipStage::kUnplug:
+      return cfg_.unplug_timeout_s;
+    case ManipStage::kPlug:
+      return cfg_.plug_timeout_s;
+    case ManipStage::kPark:
+      return cfg_.park_timeout_s;
+    default:
+      return 0;
+  }
+}
+
+void Manipulation::safe_park(double t_s, const std::string& why) {
+  using S = ManipStage;
+  switch (stage_) {
+    case S::kIdle:
+    case S::kDone:
+    case S::kUndockRequested:
+    case S::kAbortArm:
+    case S::kAbortDone:
+    case S::kSafePark:
+    case S::kHeld:
+      return;
+    default:
+      break;
+  }
+  const S from = stage_;
+  const int from_sub = sub_;
+  const bool homed = homing_.state() == arm::Homing::State::kDone;
+  safe_from_ = from;
+  safe_retries_ = retries_;
+  resume_stage_ = from;  // afresh, unless the safe step finishes a task (below)
+  finishing_ = resume_pending_ = false;
+  int step = kSafeParkMove;
+  std::string what = "the park";
+  switch (from) {
+    case S::kDetect:
+      step = 0;
+      what = "nothing (the arm is still)";
+      break;
+    case S::kArmInit:
+      if (!homed) {
+        step = 0;
+        what = "nothing (not homed: the arm stops where it is)";
+      }
+      break;
+    case S::kValveTurn:
+      if (from_sub >= 3) {  // the tool is on the valve: finish the turn and the lift to post
+        step = from_sub == 3 ? kSafeTurn : kSafeValvePost;
+        what =
+            from_sub == 3 ? "the valve turn and the lift to valve_post" : "the lift to valve_post";
+        resume_stage_ = S::kUnplug;
+        finishing_ = true;
+      } else {
+        step = kSafeLift;
+        what = "the lift clear";
+      }
+      break;
+    case S::kUnplug:
+      if (from_sub == 3) {
+        step = kSafeGraspCheck;
+        what = "the grasp (then the pull-out to connector_unplug, grip kept)";
+        resume_stage_ = S::kUndockRequested;
+        finishing_ = true;
+      } else if (from_sub >= 4) {
+        step = kSafePull;
+        what = "the pull-out to connector_unplug (grip kept)";
+        resume_stage_ = S::kUndockRequested;
+        finishing_ = true;
+      } else {
+        step = kSafeOpen;
+        what = "the release and the lift clear";
+      }
+      break;
+    case S::kPlug:
+      if (from_sub == 0) {
+        what = "the park (the stab kept in the jaws)";
+      } else {
+        step = from_sub == 1   ? kSafeInsertPre
+               : from_sub == 2 ? kSafeInsert
+               : from_sub == 3 ? kSafeRelease
+                               : kSafePlugPost;
+        what = "the plug (insert, release, lift to connector_post)";
+        resume_stage_ = S::kPark;
+        finishing_ = true;
+      }
+      break;
+    default:
+      break;
+  }
+  pending_events_.push_back("manipulation: failsafe: " + why + ": finishing " + what);
+  if (step == 0) {
+    enter(S::kHeld, t_s, "failsafe", nullptr);
+    qdot_.setZero();
+    pending_events_.push_back("manipulation: failsafe: arm still, holding");
+    return;
+  }
+  enter(S::kSafePark, t_s, "failsafe", nullptr);
+  sub_ = step;
+}
+
+ManipStage Manipulation::resume_stage() const {
+  return stage_ == ManipStage::kSafePark || stage_ == ManipStage::kHeld ? resume_stage_ : stage_;
+}
+
+void Manipulation::resume(double t_s) {
+  if (stage_ != ManipStage::kHeld && stage_ != ManipStage::kSafePark)
+    return;
+  if (stage_ == ManipStage::kSafePark && finishing_) {
+    if (!resume_pending_)
+      pending_events_.push_back("manipulation: resume: finishing the safe step first");
+    resume_pending_ = true;
+    return;
+  }
+  const ManipStage to = resume_stage_;
+  resume_pending_ = finishing_ = false;
+  if (to == ManipStage::kDetect) {
+    valve_samples_.clear();
+    handle_samples_.clear();
+  }
+  enter(to, t_s, "resumed", nullptr);
+  if (to == safe_from_)
+    retries_ = safe_retries_;
+  pending_events_.push_back(std::string("manipulation: resumed: ") + stage_name(to));
+}
+
+void Manipulation::safe_step(double t_s, ManipOutputs* out) {
+  using S = ManipStage;
+  auto next = [&](int s) {
+    sub_ = s;
+    sub_start_s_ = t_s;
+  };
+  auto lift = [&]() {
+    safe_lift_ = planner_.transition(kin_.fk(q()).translation(), q()(3));
+    safe_lift_.name = "failsafe_lift";
+    next(kSafeLift);
+  };
+  // The safe part is done: resume if the operator already asked, else park.
+  auto finished = [&](S then) {
+    finishing_ = false;
+    resume_stage_ = then;
+    if (resume_pending_) {
+      resume(t_s);
+      return;
+    }
+    next(kSafeParkMove);
+  };
+  // The safe part failed: back to where it can be done afresh.
+  auto failed = [&](const std::string& why, S afresh) {
+    out->events.push_back("manipulation: failsafe: " + why);
+    finishing_ = resume_pending_ = false;
+    resume_stage_ = afresh;
+  };
+  const double limit_s = cfg_.park_timeout_s + stage_timeout_s(safe_from_);
+  if (t_s - stage_start_s_ > limit_s) {
+    qdot_.setZero();
+    if (finishing_) {
+      // Not finished: resume where the task can start again; a stab in the jaws stays there
+      // (the owner undocks with it, then plugs it from fresh detections).
+      resume_stage_ =
+          holding_free_stab_ && safe_from_ == S::kUnplug ? S::kUndockRequested : safe_from_;
+      finishing_ = resume_pending_ = false;
+    }
+    enter(S::kHeld, t_s,
+          "failsafe: timeout after " + std::to_string(limit_s) + " s: arm stopped, holding", out);
+    return;
+  }
+  switch (sub_) {
+    case kSafeTurn: {
+      const Turn r = turn_valve(t_s, out);
+      if (r == Turn::kAtStop) {
+        next(kSafeValvePost);
+      } else if (r != Turn::kTurning) {
+        failed(r == Turn::kFreeTurn ? "the wrist turned freely: lifting clear"
+                                    : "the valve is stuck: lifting clear",
+               S::kValveTurn);
+        lift();
+      }
+      break;
+    }
+    case kSafeValvePost:
+      if (move_to(plan_[2], t_s, out))
+        finished(S::kUnplug);
+      break;
+    case kSafeGraspCheck:
+      if (gripper_settled(t_s)) {
+        if (gripper_opening_ > cfg_.grasp_min_opening) {
+          next(kSafePull);
+        } else {
+          failed("grasp missed the handle: opening, lifting clear", S::kUnplug);
+          next(kSafeOpen);
+        }
+      }
+      break;
+    case kSafePull:
+      holding_free_stab_ = true;  // as in CONNECTOR_UNPLUG: never open from here
+      if (move_to(plan_[2], t_s, out)) {
+        report_.unplugged = true;
+        finished(S::kUndockRequested);
+      }
+      break;
+    case kSafeInsertPre:
+      if (move_to(plan_[0], t_s, out))
+        next(kSafeInsert);
+      break;
+    case kSafeInsert:
+      if (move_to(plan_[1], t_s, out)) {
+        grip(GripperCommand::ACTION_OPEN, out);
+        gripper_changed_s_ = t_s;
+        next(kSafeRelease);
+      }
+      break;
+    case kSafeRelease:
+      if (gripper_settled(t_s)) {
+        holding_free_stab_ = false;
+        report_.plugged = true;
+        next(kSafePlugPost);
+      }
+      break;
+    case kSafePlugPost:
+      if (move_to(plug_post(), t_s, out))
+        finished(S::kPark);
+      break;
+    case kSafeOpen:
+      if (!holding_free_stab_ && grip_action_ == GripperCommand::ACTION_CLOSE) {
+        grip(GripperCommand::ACTION_OPEN, out);
+        gripper_changed_s_ = t_s;
+      }
+      if (gripper_settled(t_s))
+        lift();
+      break;
+    case kSafeLift:
+      if (move_to(safe_lift_, t_s, out) || t_s - sub_start_s_ > 0.5 * cfg_.park_timeout_s)
+        next(kSafeParkMove);
+      break;
+    case kSafeParkMove: {
+      const auto o =
+          ctl_.joint_move(q(), arm::joints_of(cfg_.arm.park_pose_rad(), "park_pose_rad"), 0.01);
+      qdot_ = o.qdot_radps;
+      if (o.reached) {
+        qdot_.setZero();
+        if (resume_stage_ == S::kPark) {  // the intervention's own park: done
+          resume_stage_ = S::kDone;
+          report_.parked = true;
+        }
+        enter(S::kHeld, t_s, "failsafe: arm parked, holding", out);
+      }
+      break;
+    }
+    default:
+      break;
+  }
+}
+
 ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
   ManipOutputs out;
   perceive(in, t_s);
@@ -390,36 +741,13 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
       else if (sub_ == 2 && move_to(plan_[1], t_s, &out))
         next(3);
       else if (sub_ == 3) {
-        arm::Waypoint turn = plan_[1];
-        turn.name = "valve_turn";
-        const double dir = cfg_.arm.valve_turn_rad() >= 0 ? 1.0 : -1.0;
-        turn.roll_rad =
-            plan_[1].roll_rad + cfg_.arm.valve_turn_rad() + dir * cfg_.turn_overshoot_rad;
-        target_ = turn;
-        const auto o = ctl_.update(q(), turn);
-        qdot_ = o.qdot_radps;
-        if (current_(3) > cfg_.turn_stall_current_a) {
-          if (stall_since_s_ < 0)
-            stall_since_s_ = t_s;
-        } else {
-          stall_since_s_ = -1;
-        }
-        const double turned = q()(3) - plan_[1].roll_rad;
-        if (stall_since_s_ >= 0 && t_s - stall_since_s_ >= cfg_.turn_stall_s &&
-            std::abs(turned) > 0.8 * std::abs(cfg_.arm.valve_turn_rad())) {
-          report_.valve_turned = true;
-          valve_angle_rad_ = cfg_.valve_initial_rad + turned;
-          out.events.push_back("manipulation: valve at its end stop (wrist turned " +
-                               std::to_string(turned) + " rad)");
-          qdot_.setZero();
-          plan_[2].roll_rad = q()(3);
+        const Turn r = turn_valve(t_s, &out);
+        if (r == Turn::kAtStop)
           next(4);
-        } else if (std::abs(turned) >
-                   std::abs(cfg_.arm.valve_turn_rad()) + 0.5 * cfg_.turn_overshoot_rad) {
+        else if (r == Turn::kFreeTurn)
           fail_or_retry(t_s, "the wrist turned freely: valve not engaged", &out);
-        } else if (stall_since_s_ >= 0 && t_s - stall_since_s_ >= cfg_.turn_stall_s) {
+        else if (r == Turn::kStuck)
           fail_or_retry(t_s, "the valve is stuck (wrist blocked early)", &out);
-        }
       } else if (sub_ == 4 && move_to(plan_[2], t_s, &out)) {
         enter(ManipStage::kUnplug, t_s, "valve turned", &out);
       }
@@ -513,11 +841,7 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
         report_.plugged = true;
         next(4);
       } else if (sub_ == 4) {
-        arm::Waypoint up = plan_[0];
-        up.name = "connector_post";
-        up.p_a = plan_[1].p_a + cfg_.arm.connector_approach_height_m() *
-                                    (plan_[0].p_a - plan_[1].p_a).normalized();
-        if (move_to(up, t_s, &out))
+        if (move_to(plug_post(), t_s, &out))
           enter(ManipStage::kPark, t_s, "connector plugged", &out);
       }
       break;
@@ -566,7 +890,16 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
       }
       break;
     }
+
+    case ManipStage::kSafePark:
+      safe_step(t_s, &out);
+      break;
+    case ManipStage::kHeld:  // parked (or stopped) by the failsafe: wait for resume()
+      break;
   }
+  for (auto& e : pending_events_)
+    out.events.push_back(std::move(e));
+  pending_events_.clear();
   out.arm_qdot.mutable_header()->set_stamp_s(t_s);
   for (int j = 0; j < arm::kJoints; ++j)
     out.arm_qdot.add_qdot_radps(qdot_(j));

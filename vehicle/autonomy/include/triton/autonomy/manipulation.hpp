@@ -59,6 +59,8 @@ enum class ManipStage {
   kDone,       // owner: final undock
   kAbortArm,   // abort: release where safe, lift, park
   kAbortDone,  // arm parked after an abort: owner undocks
+  kSafePark,   // link-loss failsafe: finishing the safe step, then parking the arm
+  kHeld,       // link-loss failsafe: arm parked (or stopped), holding until resume()
 };
 triton::telemetry::Phase phase_of(ManipStage s);
 
@@ -103,12 +105,23 @@ class Manipulation {
   void redocked(double t_s);
   // Abort: release where safe, lift, park (then kAbortDone).
   void abort(double t_s, const std::string& why);
+  // Link-loss failsafe (issue 6): finish the current safe step, then park the arm and hold
+  // (stage kSafePark, then kHeld). Nothing to do in kIdle, kDone, kUndockRequested or the
+  // abort stages (an abort already ends parked). Idempotent.
+  void safe_park(double t_s, const std::string& why);
+  // Link back and the operator resumed: continue the intervention where the failsafe left it
+  // (stage resume_stage(), planned afresh from the current detections). No-op unless kHeld
+  // or kSafePark.
+  void resume(double t_s);
+  bool held() const { return stage_ == ManipStage::kHeld; }
+  ManipStage resume_stage() const;  // where resume() continues
   ManipOutputs update(const ManipInputs& in, double t_s);
 
   ManipStage stage() const { return stage_; }
   bool arm_active() const {
     return stage_ != ManipStage::kIdle && stage_ != ManipStage::kDone &&
-           stage_ != ManipStage::kAbortDone && stage_ != ManipStage::kUndockRequested;
+           stage_ != ManipStage::kAbortDone && stage_ != ManipStage::kUndockRequested &&
+           stage_ != ManipStage::kHeld;
   }
   const ManipReport& report() const { return report_; }
   const ManipulationConfig& config() const { return cfg_; }
@@ -128,6 +141,12 @@ class Manipulation {
   bool move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out);
   void grip(triton::hw::GripperCommand::Action a, ManipOutputs* out);
   bool gripper_settled(double t_s) const;
+  // VALVE_TURN's turn step (wrist past the quarter turn until the end-stop current).
+  enum class Turn { kTurning, kAtStop, kFreeTurn, kStuck };
+  Turn turn_valve(double t_s, ManipOutputs* out);
+  arm::Waypoint plug_post() const;                // above the seated stab after the release
+  void safe_step(double t_s, ManipOutputs* out);  // kSafePark
+  double stage_timeout_s(ManipStage s) const;
   std::optional<Eigen::Isometry3d> average(const std::vector<Eigen::Isometry3d>& v) const;
 
   ManipulationConfig cfg_;
@@ -163,6 +182,14 @@ class Manipulation {
   double stall_since_s_ = -1;
   int cal_pose_ = 0, cal_frames_ = 0;
   ManipReport report_;
+  // Link-loss failsafe: the stage it interrupted, where resume() continues, the retries of
+  // the interrupted stage, and events raised outside update() (emitted by the next update).
+  ManipStage safe_from_ = ManipStage::kIdle, resume_stage_ = ManipStage::kIdle;
+  int safe_retries_ = 0;
+  bool finishing_ = false;       // kSafePark: the safe step (turn, pull, plug) not yet done
+  bool resume_pending_ = false;  // resume() came while finishing: continue once it is done
+  arm::Waypoint safe_lift_;      // kSafePark: the lift clear before the park
+  std::vector<std::string> pending_events_;
 };
 
 }  // namespace triton::autonomy
