@@ -253,7 +253,7 @@ TEST_F(Views, StereoViewDrawsValveBlobsAndAxesOnTheFrameTheyWereMadeOn) {
   EXPECT_FALSE(near(img, left->to_widget(150, 330) + QPointF(9, 0), 3, yellow));
   EXPECT_FALSE(near(img, (left->to_widget(500, 330) + left->to_widget(620, 330)) / 2, 3, red));
   ASSERT_EQ(left->captions().size(), 1);
-  EXPECT_TRUE(left->captions()[0].contains("valve: found, 3 blobs, residual 1.2 mm, age 0.00 s"))
+  EXPECT_TRUE(left->captions()[0].contains("valve: found, 3 blobs, res 1.2 mm, age 0.00 s"))
       << left->captions()[0].toStdString();
   // The right image has no report of its own: nothing drawn from the left's.
   QImage rimg = render(right);
@@ -309,7 +309,7 @@ TEST_F(Views, MarkerOutlineAndAxesOnTheLeftImage) {
   EXPECT_TRUE(near(img, left->to_widget(240, 160), 2, red));
   EXPECT_TRUE(near(img, left->to_widget(160, 80), 2, green));
   ASSERT_EQ(left->captions().size(), 1);
-  EXPECT_TRUE(left->captions()[0].startsWith("gripper marker: found, 4 inliers, residual 0.40 px"));
+  EXPECT_TRUE(left->captions()[0].startsWith("gripper marker: found, 4 inliers, res 0.40 px"));
 }
 
 TEST_F(Views, ArmErrorPlotInMillimetresWithGapsAndWaypointNames) {

@@ -1,6 +1,7 @@
 // bench-ground: frame-to-screen latency of the console's camera view with
 // frames published over a real TCP socket, and the console's CPU and memory
-// while it shows telemetry and 10 Hz video. The publisher is a child process
+// while it shows telemetry, 10 Hz front video and the 5 Hz stereo pair with
+// valve/marker overlays (the demo's rates). The publisher is a child process
 // (this program with --publish) so its CPU is not counted. Baseline, measured
 // in the same run on the same frames: a bare subscriber that receives and
 // JPEG-decodes each frame (socket + decode, no widgets).
@@ -117,6 +118,54 @@ int publish(const std::string& endpoint, double seconds) {
       px->set_v_px(v);
     }
     pub.publish(msg::topics::kDetection, d);
+    // 5 Hz: the down-looking stereo pair (as the vehicle sends it) with a valve report on
+    // each image (3 blobs + axes, stamped with the frame) and the gripper marker on the left.
+    if (k % 2 == 0) {
+      for (auto cam : {common::CAMERA_STEREO_LEFT, common::CAMERA_STEREO_RIGHT}) {
+        telemetry::CameraFrame sf;
+        *sf.mutable_header() = pub.header(msg::topics::kCameraFrame.name, now_wall);
+        sf.set_camera_id(cam);
+        sf.set_width_px(640);
+        sf.set_height_px(480);
+        sf.set_jpeg(frames[static_cast<std::size_t>((k + 5) % 10)]);
+        pub.publish(msg::topics::kCameraFrame, sf);
+        const double du = cam == common::CAMERA_STEREO_LEFT ? 0 : -40;
+        auto add = [](auto* list, double u, double v) {
+          auto* q = list->Add();
+          q->set_u_px(u);
+          q->set_v_px(v);
+        };
+        telemetry::DetectionReport vr;
+        *vr.mutable_header() = pub.header(msg::topics::kDetection.name, now_wall);
+        vr.set_target(telemetry::DETECTION_TARGET_VALVE);
+        vr.set_camera_id(cam);
+        vr.set_found(true);
+        vr.set_inliers(3);
+        vr.set_residual(0.001);
+        for (auto [u, v] : {std::pair{280.0, 200.0}, {360.0, 210.0}, {320.0, 280.0}})
+          add(vr.mutable_outline_px(), u + du, v);
+        for (auto [u, v] :
+             {std::pair{320.0, 230.0}, {400.0, 230.0}, {320.0, 150.0}, {280.0, 290.0}})
+          add(vr.mutable_axes_px(), u + du, v);
+        vr.set_axes_length_m(0.05);
+        pub.publish(msg::topics::kDetection, vr);
+        if (cam == common::CAMERA_STEREO_LEFT) {
+          telemetry::DetectionReport mr;
+          *mr.mutable_header() = pub.header(msg::topics::kDetection.name, now_wall);
+          mr.set_target(telemetry::DETECTION_TARGET_GRIPPER_MARKER);
+          mr.set_camera_id(cam);
+          mr.set_found(true);
+          mr.set_inliers(4);
+          for (auto [u, v] :
+               {std::pair{450.0, 330.0}, {530.0, 330.0}, {530.0, 410.0}, {450.0, 410.0}})
+            add(mr.mutable_outline_px(), u, v);
+          for (auto [u, v] :
+               {std::pair{490.0, 370.0}, {550.0, 370.0}, {490.0, 310.0}, {460.0, 400.0}})
+            add(mr.mutable_axes_px(), u, v);
+          pub.publish(msg::topics::kDetection, mr);
+        }
+      }
+    }
     if (k % 5 == 0) {
       for (const char* proc : {"triton-gateway", "triton-vehicle"}) {
         telemetry::Heartbeat hb;
@@ -201,7 +250,7 @@ int main(int argc, char** argv) {
       QImage img;
       img.loadFromData(reinterpret_cast<const uchar*>(f.jpeg().data()),
                        static_cast<int>(f.jpeg().size()), "JPG");
-      if (!img.isNull())
+      if (!img.isNull() && f.camera_id() == common::CAMERA_FRONT)
         base.push_back(wall.now_s() - f.header().stamp_s());
     });
     sub.connect(ep);
@@ -219,6 +268,7 @@ int main(int argc, char** argv) {
   console.window().show();
   run_for(app, 1.0);  // warm-up: first frames, layouts, fonts
   const std::size_t skip = console.window().camera_view()->front()->latencies_s().size();
+  const std::size_t skip_left = console.window().camera_view()->left()->latencies_s().size();
   const double cpu0 = cpu_s(), w0 = monotonic_s();
   run_for(app, seconds);
   const double cpu = cpu_s() - cpu0, elapsed = monotonic_s() - w0;
@@ -226,12 +276,16 @@ int main(int argc, char** argv) {
   const std::vector<double> lat(all.begin() + static_cast<long>(skip), all.end());
   const auto& pd = console.window().camera_view()->front()->paint_delays_s();
   const std::vector<double> delay(pd.begin() + static_cast<long>(skip), pd.end());
+  const auto& la = console.window().camera_view()->left()->latencies_s();
+  const std::vector<double> left(la.begin() + static_cast<long>(skip_left), la.end());
   source.stop(2);
 
   const double p50 = percentile(lat, 0.5) * 1000, p99 = percentile(lat, 0.99) * 1000;
   const double b50 = percentile(base, 0.5) * 1000, b99 = percentile(base, 0.99) * 1000;
-  std::printf("bench-ground: 640x480 JPEG frames at 10 Hz + telemetry over tcp loopback, %.0f s\n",
-              seconds);
+  std::printf(
+      "bench-ground: 640x480 JPEG front frames at 10 Hz, stereo pair at 5 Hz with valve and "
+      "marker overlays, + telemetry over tcp loopback, %.0f s\n",
+      seconds);
   std::printf(
       "  frame-to-screen latency (publish -> painted), camera view: p50 %.2f ms, p99 %.2f ms"
       " (%zu frames)\n",
@@ -239,6 +293,10 @@ int main(int argc, char** argv) {
   std::printf(
       "  of which receive -> painted in the console:                p50 %.2f ms, p99 %.2f ms\n",
       percentile(delay, 0.5) * 1000, percentile(delay, 0.99) * 1000);
+  std::printf(
+      "  stereo left with its overlays (publish -> painted):         p50 %.2f ms, p99 %.2f ms"
+      " (%zu frames)\n",
+      percentile(left, 0.5) * 1000, percentile(left, 0.99) * 1000, left.size());
   std::printf(
       "  baseline: bare subscriber, receive + JPEG decode:          p50 %.2f ms, p99 %.2f ms"
       " (%zu frames)\n",

@@ -302,7 +302,8 @@ void TimePlot::set_data(const std::vector<QVector<QPointF>>& series_data,
 void TimePlot::set_data(const std::vector<QVector<QPointF>>& series_data,
                         const std::vector<PlotMark>& marks) {
   double t0 = 0, t1 = 1, lo = 1e300, hi = -1e300;
-  bool any = false;
+  double gt0 = 0, gt1 = 0;  // times of the gaps
+  bool any = false, any_t = false;
   extra_.resize(series_.size());
   pieces_.assign(series_.size(), 0);
   for (std::size_t i = 0; i < series_.size(); ++i) {
@@ -311,8 +312,16 @@ void TimePlot::set_data(const std::vector<QVector<QPointF>>& series_data,
     bool open = false;
     if (i < series_data.size()) {
       for (const auto& pt : series_data[i]) {
-        if (!std::isfinite(pt.y()) || !std::isfinite(pt.x())) {
-          open = false;
+        if (!std::isfinite(pt.x()))
+          continue;
+        if (!std::isfinite(pt.y())) {
+          open = false;  // a gap: ends the line, but its time is in the range
+          if (!any_t) {
+            gt0 = gt1 = pt.x();
+            any_t = true;
+          }
+          gt0 = std::min(gt0, pt.x());
+          gt1 = std::max(gt1, pt.x());
           continue;
         }
         if (!open)
@@ -338,6 +347,10 @@ void TimePlot::set_data(const std::vector<QVector<QPointF>>& series_data,
     }
     for (std::size_t k = pieces.empty() ? 0 : pieces.size() - 1; k < extra_[i].size(); ++k)
       extra_[i][k]->clear();
+  }
+  if (any && any_t) {
+    t0 = std::min(t0, gt0);
+    t1 = std::max(t1, gt1);
   }
   if (!any) {
     lo = y_floor_ ? *y_floor_ : -1;
@@ -1219,7 +1232,7 @@ void CameraImage::draw_detection(QPainter& p, const FrameDetection& fd, const QR
   const QString age = QString("age %1 s").arg(num(fd.age_s, 2));
   QString label =
       d.found()
-          ? QString("%1: found, %2 %3, residual %4, %5")
+          ? QString("%1: found, %2 %3, res %4, %5")
                 .arg(name)
                 .arg(d.inliers())
                 .arg(valve ? "blobs" : "inliers", residual, age)
@@ -1228,15 +1241,17 @@ void CameraImage::draw_detection(QPainter& p, const FrameDetection& fd, const QR
                      d.detail().empty() ? QString() : " - " + QString::fromStdString(d.detail()),
                      age);
   if (stale)
-    label += " (stale, not drawn)";
+    label += " - stale, not drawn";
   captions_ << label;
-  const int w = std::min(target.width() - 8, 420);
-  p.fillRect(QRect(target.x() + 4, target.y() + 4 + row * 18, w, 17), QColor(0, 0, 0, 150));
-  p.setPen(col);
   f.setPointSizeF(std::max(6.5, f.pointSizeF() * 0.85));
   p.setFont(f);
-  p.drawText(QRect(target.x() + 8, target.y() + 4 + row * 18, w - 4, 17),
-             Qt::AlignVCenter | Qt::TextSingleLine, label);
+  const QFontMetrics fm(f);
+  const int w = std::min(target.width() - 8, fm.horizontalAdvance(label) + 10);
+  const QRect box(target.x() + 4, target.y() + 4 + row * 18, w, 17);
+  p.fillRect(box, QColor(0, 0, 0, 150));
+  p.setPen(col);
+  p.drawText(box.adjusted(4, 0, -2, 0), Qt::AlignVCenter | Qt::TextSingleLine,
+             fm.elidedText(label, Qt::ElideRight, w - 6));
   p.setFont(QFont());
 }
 
