@@ -63,7 +63,7 @@ std::string make_jpeg(int k) {
   return out.toStdString();
 }
 
-int publish(const std::string& endpoint, double seconds) {
+int publish(const std::string& endpoint, double seconds, bool stereo) {
   install_shutdown_handlers();
   zmq::context_t ctx(1);
   msg::Publisher pub(ctx, endpoint);
@@ -120,7 +120,7 @@ int publish(const std::string& endpoint, double seconds) {
     pub.publish(msg::topics::kDetection, d);
     // 5 Hz: the down-looking stereo pair (as the vehicle sends it) with a valve report on
     // each image (3 blobs + axes, stamped with the frame) and the gripper marker on the left.
-    if (k % 2 == 0) {
+    if (stereo && k % 2 == 0) {
       for (auto cam : {common::CAMERA_STEREO_LEFT, common::CAMERA_STEREO_RIGHT}) {
         telemetry::CameraFrame sf;
         *sf.mutable_header() = pub.header(msg::topics::kCameraFrame.name, now_wall);
@@ -226,9 +226,12 @@ void run_for(QApplication& app, double seconds) {
 
 int main(int argc, char** argv) {
   double seconds = 10;
+  bool stereo = true;  // --no-stereo: the front camera only (the figures before the overlays)
   for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--publish") == 0 && i + 2 < argc)
-      return publish(argv[i + 1], std::stod(argv[i + 2]));
+    if (std::strcmp(argv[i], "--publish") == 0 && i + 3 < argc)
+      return publish(argv[i + 1], std::stod(argv[i + 2]), std::strcmp(argv[i + 3], "1") == 0);
+    if (std::strcmp(argv[i], "--no-stereo") == 0)
+      stereo = false;
     if (std::strcmp(argv[i], "--seconds") == 0 && i + 1 < argc)
       seconds = std::stod(argv[++i]);
   }
@@ -239,7 +242,8 @@ int main(int argc, char** argv) {
   QApplication app(qargc, qargv);
   WallClock wall;
   const std::string ep = "tcp://127.0.0.1:" + std::to_string(free_tcp_port());
-  Subprocess source({argv[0], "--publish", ep, std::to_string(2 * seconds + 6)});
+  Subprocess source(
+      {argv[0], "--publish", ep, std::to_string(2 * seconds + 6), stereo ? "1" : "0"});
 
   // Baseline: receive + decode, no widgets.
   std::vector<double> base;
@@ -283,8 +287,9 @@ int main(int argc, char** argv) {
   const double p50 = percentile(lat, 0.5) * 1000, p99 = percentile(lat, 0.99) * 1000;
   const double b50 = percentile(base, 0.5) * 1000, b99 = percentile(base, 0.99) * 1000;
   std::printf(
-      "bench-ground: 640x480 JPEG front frames at 10 Hz, stereo pair at 5 Hz with valve and "
-      "marker overlays, + telemetry over tcp loopback, %.0f s\n",
+      "bench-ground: 640x480 JPEG front frames at 10 Hz, %s, + telemetry over tcp loopback, "
+      "%.0f s\n",
+      stereo ? "stereo pair at 5 Hz with valve and marker overlays" : "no stereo (--no-stereo)",
       seconds);
   std::printf(
       "  frame-to-screen latency (publish -> painted), camera view: p50 %.2f ms, p99 %.2f ms"
@@ -293,10 +298,11 @@ int main(int argc, char** argv) {
   std::printf(
       "  of which receive -> painted in the console:                p50 %.2f ms, p99 %.2f ms\n",
       percentile(delay, 0.5) * 1000, percentile(delay, 0.99) * 1000);
-  std::printf(
-      "  stereo left with its overlays (publish -> painted):         p50 %.2f ms, p99 %.2f ms"
-      " (%zu frames)\n",
-      percentile(left, 0.5) * 1000, percentile(left, 0.99) * 1000, left.size());
+  if (stereo)
+    std::printf(
+        "  stereo left with its overlays (publish -> painted):         p50 %.2f ms, p99 %.2f ms"
+        " (%zu frames)\n",
+        percentile(left, 0.5) * 1000, percentile(left, 0.99) * 1000, left.size());
   std::printf(
       "  baseline: bare subscriber, receive + JPEG decode:          p50 %.2f ms, p99 %.2f ms"
       " (%zu frames)\n",
