@@ -3,6 +3,7 @@
 // acks back (with round-trip latency), and publishes link state.
 #include <unistd.h>
 
+#include <algorithm>
 #include <iostream>
 
 #include "triton/acoustic/at_driver.hpp"
@@ -227,6 +228,7 @@ int run(const triton::NodeArgs& args) {
     usbl_head = std::make_unique<TcpStream>(cfg.usbl_connect(), "USBL head");
   auto tether_up = [&] { return liveness.alive(kVehicleProcess); };
   auto acoustic_ready = [&] { return alink && modem->connected(); };
+  double acoustic_command_s = clock.now_s();  // the last command given to the acoustic link
 
   auto send_reply = [&](const gateway::CommandRelay::Reply& r) {
     clients_cmd.reply(r.client, r.ack);
@@ -295,6 +297,8 @@ int run(const triton::NodeArgs& args) {
         std::string why;
         if (!alink->submit(req->identity, req->command, clock.now_s(), &why))
           send_reply(relay.forward_failed(req->identity, req->command, why, now));
+        else
+          acoustic_command_s = clock.now_s();
         continue;
       }
       if (!tether_up() || !vehicle_cmd.send_payload(req->payload)) {
@@ -308,11 +312,33 @@ int run(const triton::NodeArgs& args) {
       relay.forwarded(req->identity, req->command, now);
     }
   };
+  // Tether link checks (GatewayConfig.link_ping_period_s): a Ping the vehicle node answers
+  // itself; the vehicle takes it as the surface being there, the gateway gets the latency.
+  std::uint64_t link_pings = 0;
+  std::string link_ping_id;
+  double link_ping_sent_s = 0, link_ping_rtt_s = -1;
+  auto send_link_ping = [&] {
+    cmd::Command c;
+    c.set_command_id("link-" + std::to_string(++link_pings));
+    c.set_sequence(static_cast<std::uint32_t>(link_pings));
+    c.set_issuer(std::string(msg::kLinkPingIssuer));
+    c.set_issued_s(clock.now_s());
+    c.mutable_ping();
+    if (vehicle_cmd.send_payload(c.SerializeAsString())) {
+      link_ping_id = c.command_id();
+      link_ping_sent_s = monotonic_s();
+    }
+  };
   auto from_vehicle = [&] {
     // Every ack goes back to its issuer and, for watchers (other consoles,
     // recorders), onto tlm.ack. Publishing here rather than on the vehicle
     // saves a tether message and a gateway wake-up per command.
     while (auto ack = vehicle_cmd.receive(std::chrono::milliseconds(0))) {
+      if (ack->issuer() == msg::kLinkPingIssuer) {
+        if (ack->command_id() == link_ping_id)
+          link_ping_rtt_s = monotonic_s() - link_ping_sent_s;
+        continue;  // the gateway's own link check: not a client's business
+      }
       if (auto r = relay.on_ack(*ack, monotonic_s())) {
         send_reply(*r);
         emit(msg::topics::kAck.name, r->ack);
@@ -337,7 +363,7 @@ int run(const triton::NodeArgs& args) {
     l->set_name(kTether);
     l->set_up(liveness.alive(kVehicleProcess));
     l->set_last_heard_s(last_heard_s);
-    l->set_latency_s(relay.last_round_trip_s());
+    l->set_latency_s(link_ping_rtt_s >= 0 ? link_ping_rtt_s : relay.last_round_trip_s());
     l->set_queue_depth(static_cast<unsigned>(relay.pending()));
     l->set_delivered(relay.delivered());
     l->set_failed(relay.failed());
@@ -408,6 +434,8 @@ int run(const triton::NodeArgs& args) {
       }
     }
     for (const auto& a : out.acks) {
+      if (a.client.empty())
+        continue;  // the gateway's own keep-alive ping
       clients_cmd.reply(a.client, a.ack);
       emit(msg::topics::kAck.name, a.ack);
     }
@@ -458,6 +486,23 @@ int run(const triton::NodeArgs& args) {
   });
   if (alink || usbl_head)
     loop.every_wall(0.005, [&](double) { pump_acoustic(); });
+  if (cfg.link_ping_period_s() > 0)
+    loop.every_wall(cfg.link_ping_period_s(), [&](double) { send_link_ping(); });
+  if (alink && cfg.acoustic_keepalive_s() > 0) {
+    // A quiet operator with the tether down: keep the vehicle hearing the surface.
+    loop.every_wall(std::min(1.0, cfg.acoustic_keepalive_s()), [&](double now) {
+      if (tether_up() || !acoustic_ready() || now - acoustic_command_s < cfg.acoustic_keepalive_s())
+        return;
+      cmd::Command c;
+      c.set_command_id("keepalive-" + std::to_string(++link_pings));
+      c.set_issuer(std::string(msg::kLinkPingIssuer));
+      c.set_issued_s(now);
+      c.mutable_ping();
+      std::string why;
+      if (alink->submit("", c, now, &why))
+        acoustic_command_s = now;
+    });
+  }
   if (recorder) {
     loop.every_wall(cfg.record_flush_s(), [&](double) {
       if (!recorder->flush())

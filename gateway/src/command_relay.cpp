@@ -18,15 +18,7 @@ CommandRelay::CommandRelay(CommandRelayConfig config) : config_(config) {
 
 cmd::Ack make_gateway_ack(const cmd::Command& c, cmd::Result r, const std::string& why,
                           double now_s) {
-  cmd::Ack a;
-  a.mutable_header()->set_stamp_s(now_s);
-  a.mutable_header()->set_source("triton-gateway");
-  a.set_command_id(c.command_id());
-  a.set_sequence(c.sequence());
-  a.set_issuer(c.issuer());
-  a.set_result(r);
-  a.set_reason(why);
-  return a;
+  return msg::ack_for(c, r, why, now_s, "triton-gateway");
 }
 
 std::optional<CommandRelay::Reply> CommandRelay::admit(const std::string& client,

@@ -30,6 +30,19 @@ std::string result_name(cmd::Result r) {
   return n.empty() ? "UNKNOWN" : n;
 }
 
+cmd::Ack ack_for(const cmd::Command& c, cmd::Result result, const std::string& reason,
+                 double stamp_s, std::string_view source) {
+  cmd::Ack a;
+  a.mutable_header()->set_stamp_s(stamp_s);
+  a.mutable_header()->set_source(std::string(source));
+  a.set_command_id(c.command_id());
+  a.set_sequence(c.sequence());
+  a.set_issuer(c.issuer());
+  a.set_result(result);
+  a.set_reason(reason);
+  return a;
+}
+
 std::string action_name(const cmd::Command& c) {
   if (c.action_case() == cmd::Command::ACTION_NOT_SET)
     return "unknown";

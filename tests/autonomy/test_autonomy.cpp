@@ -39,6 +39,7 @@ struct Rig {
   Outputs last;
   std::uint32_t seq = 0;
   std::string log;
+  bool surface = true;  // the surface is heard every step (the gateway's link pings)
 
   Rig(const std::string& name, std::uint64_t seed,
       const std::function<void(AutonomyConfig&)>& tweak = {})
@@ -62,6 +63,7 @@ struct Rig {
   }
   const Outputs& step() {
     const double t = sim.time_s();
+    in.surface_heard = surface;
     last = a.update(in, t);
     for (const auto& e : last.events)
       log += std::to_string(t) + " s: " + e + "\n";
@@ -283,6 +285,94 @@ TEST(Autonomy, PauseWhileDockedKeepsThePush) {
   r.command().mutable_resume();
   ASSERT_TRUE(r.run_until([&] { return r.phase() == telemetry::PHASE_DONE; }, 120.0)) << r.log;
   EXPECT_EQ(r.sim.collisions(), 0u);
+}
+
+// Link-loss failsafe (docs/acoustic.md): the surface goes silent while the vehicle swims
+// toward the panel: it stops and holds station, stays held when a link is back, and goes on
+// only on the operator's resume.
+TEST(Autonomy, LinkLossWhileApproachingStopsAndHoldsUntilResume) {
+  Rig r("tank", 7, [](AutonomyConfig& c) { c.link_loss_s = 10; });
+  r.command().mutable_start();
+  ASSERT_TRUE(r.run_until(
+      [&] {
+        return r.phase() == telemetry::PHASE_APPROACH || r.phase() == telemetry::PHASE_CENTER;
+      },
+      200.0))
+      << r.log;
+  r.surface = false;
+  const double lost_s = r.sim.time_s();
+  ASSERT_TRUE(r.run_until([&] { return !r.last.mission.failsafe().empty(); }, 15.0)) << r.log;
+  EXPECT_NEAR(r.sim.time_s() - lost_s, 10.0, 0.25);
+  const Phase p = r.phase();  // centring or the docking approach: free-swimming either way
+  EXPECT_TRUE(p == telemetry::PHASE_CENTER || p == telemetry::PHASE_DOCK_APPROACH) << r.log;
+  EXPECT_EQ(r.last.mission.failsafe(), "stop and hold station");
+  EXPECT_TRUE(r.last.mission.paused());
+  EXPECT_GE(r.last.mission.surface_silent_s(), 10.0);
+  EXPECT_EQ(r.phase(), p);
+  EXPECT_NE(r.log.find("link-loss failsafe: no surface message"), std::string::npos) << r.log;
+  const Eigen::Vector3d here = r.sim.body().p_w;
+  r.run_until([] { return false; }, 30.0);
+  EXPECT_LT((r.sim.body().p_w - here).norm(), 0.3) << r.log;
+  EXPECT_EQ(r.phase(), p);
+  // A link is back: still held (the operator decides), and the vehicle says so.
+  r.surface = true;
+  r.run_until([] { return false; }, 5.0);
+  EXPECT_TRUE(r.last.mission.paused());
+  EXPECT_EQ(r.last.mission.failsafe(), "stop and hold station");
+  EXPECT_NE(r.log.find("the surface is heard again"), std::string::npos) << r.log;
+  r.command().mutable_resume();
+  r.step();
+  EXPECT_TRUE(r.last.mission.failsafe().empty());
+  EXPECT_FALSE(r.last.mission.paused());
+  ASSERT_TRUE(r.run_until([&] { return r.a.manoeuvre().step() == docking::Step::kDocked; }, 300.0))
+      << r.log;
+}
+
+// Docked when the surface goes silent: the vehicle keeps its docked push, seated throughout;
+// after the resume it finishes the mission.
+TEST(Autonomy, LinkLossWhileDockedStaysDockedAndPushing) {
+  Rig r("tank", 1, [](AutonomyConfig& c) { c.link_loss_s = 10; });
+  r.command().mutable_start();
+  ASSERT_TRUE(r.run_until([&] { return r.a.manoeuvre().step() == docking::Step::kDocked; }, 300.0))
+      << r.log;
+  r.surface = false;
+  ASSERT_TRUE(r.run_until([&] { return !r.last.mission.failsafe().empty(); }, 15.0)) << r.log;
+  EXPECT_EQ(r.last.mission.failsafe(), "stay docked and hold");
+  EXPECT_EQ(r.phase(), telemetry::PHASE_DOCK_PUSH);
+  EXPECT_EQ(r.last.control.manoeuvre(), "paused, docked push");
+  bool always_seated = true;
+  r.run_until(
+      [&] {
+        always_seated = always_seated && r.sim.docked();
+        return false;
+      },
+      60.0);
+  EXPECT_TRUE(always_seated) << r.log;
+  EXPECT_EQ(r.phase(), telemetry::PHASE_DOCK_PUSH);  // no undock without the surface
+  r.surface = true;
+  r.command().mutable_resume();
+  ASSERT_TRUE(r.run_until([&] { return r.phase() == telemetry::PHASE_DONE; }, 120.0)) << r.log;
+  EXPECT_EQ(r.sim.collisions(), 0u);
+}
+
+// Silent from the start at sea (NAV_INIT waits for USBL fixes there): the mission does not
+// begin blind (NAV_INIT -> ABORT), and a configuration error names the field.
+TEST(Autonomy, LinkLossInNavInitAbortsAndTheLimitIsValidated) {
+  Rig r("sea", 3, [](AutonomyConfig& c) { c.link_loss_s = 0.5; });
+  r.surface = false;
+  r.command().mutable_start();
+  r.step();
+  ASSERT_EQ(r.phase(), telemetry::PHASE_NAV_INIT);
+  ASSERT_TRUE(r.run_until([&] { return r.phase() == telemetry::PHASE_ABORT; }, 5.0)) << r.log;
+  EXPECT_NE(r.log.find("NAV_INIT -> ABORT: link-loss failsafe"), std::string::npos) << r.log;
+  EXPECT_TRUE(r.last.mission.failsafe().empty());  // the abort is the end state, not a hold
+  EXPECT_FALSE(r.last.mission.paused());
+  try {
+    Rig bad("tank", 3, [](AutonomyConfig& c) { c.link_loss_s = -1; });
+    ADD_FAILURE() << "a negative link_loss_s was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("link_loss_s"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

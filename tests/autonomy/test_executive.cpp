@@ -74,4 +74,34 @@ TEST(ExecutiveDriven, HeadingPriorKeptWithSigma) {
 }
 
 }  // namespace
+TEST(ExecutiveDriven, OwnersHoldIsReleasedByResumeAndOwnersAbortEndsTheMission) {
+  ExecutiveConfig cfg;
+  cfg.phases_driven = true;
+  Executive e(cfg);
+  EXPECT_FALSE(e.hold(0, "idle"));  // nothing running: nothing to hold
+  EXPECT_FALSE(e.abort(0, "idle"));
+  auto s = cmd_with("s");
+  s.mutable_start();
+  e.handle(s, 0);
+  e.advance(telemetry::PHASE_DOCK_PUSH, 1, "pushing");
+  EXPECT_TRUE(e.hold(2, "link-loss failsafe: stay docked and hold"));
+  EXPECT_FALSE(e.hold(2, "again"));  // already held
+  auto st = e.update(3);
+  EXPECT_TRUE(st.paused());
+  EXPECT_EQ(st.phase(), telemetry::PHASE_DOCK_PUSH);
+  EXPECT_NE(st.last_event().find("link-loss failsafe"), std::string::npos);
+  auto r = cmd_with("r");
+  r.mutable_resume();
+  const auto ack = e.handle(r, 4);
+  EXPECT_EQ(ack.result(), cmd::RESULT_DONE);
+  EXPECT_EQ(ack.command_id(), "r");
+  EXPECT_EQ(ack.issuer(), "op");
+  EXPECT_FALSE(e.paused());
+  EXPECT_TRUE(e.hold(5, "held again"));
+  EXPECT_TRUE(e.abort(6, "link-loss failsafe: abort"));
+  EXPECT_EQ(e.phase(), telemetry::PHASE_ABORT);
+  EXPECT_FALSE(e.paused());  // an abort is never left paused
+  EXPECT_FALSE(e.active());
+}
+
 }  // namespace triton::mission

@@ -332,17 +332,16 @@ struct TetherVehicle {
     hb.set_state(telemetry::Heartbeat::STATE_OK);
     pub.publish(msg::topics::kHeartbeat, hb);
   }
-  // Answer every command waiting with DONE.
+  std::uint64_t link_pings = 0;  // the gateway's own link checks (not counted by answer())
+  // Answer every command waiting with DONE; returns how many were the clients'.
   int answer() {
     int n = 0;
     while (auto r = cmd.receive()) {
-      cmd::Ack a;
-      a.set_command_id(r->command.command_id());
-      a.set_sequence(r->command.sequence());
-      a.set_issuer(r->command.issuer());
-      a.set_result(cmd::RESULT_DONE);
-      cmd.reply(r->identity, a);
-      ++n;
+      cmd.reply(r->identity, msg::ack_for(r->command, cmd::RESULT_DONE, "", 0, "test-vehicle"));
+      if (r->command.issuer() == msg::kLinkPingIssuer)
+        ++link_pings;
+      else
+        ++n;
     }
     return n;
   }
@@ -621,6 +620,7 @@ struct VehicleSide {
   std::mutex mu;
   std::map<std::string, int> tether_executed;    // by client command id
   std::map<std::string, int> acoustic_executed;  // by acoustic command id
+  std::uint64_t link_pings = 0;                  // the gateway's tether link checks
   std::uint64_t replayed = 0;
   std::uint64_t status_sent = 0;
   std::vector<hw::UsblFix> fixes;  // delivered to the "EKF"
@@ -643,14 +643,13 @@ void run_vehicle(VehicleSide* vs, TetherVehicle* v, const config::VehicleLinkCon
       while (auto r = v->cmd.receive()) {
         {
           std::lock_guard<std::mutex> l(vs->mu);
-          ++vs->tether_executed[r->command.command_id()];
+          if (r->command.issuer() == msg::kLinkPingIssuer)
+            ++vs->link_pings;
+          else
+            ++vs->tether_executed[r->command.command_id()];
         }
-        cmd::Ack a;
-        a.set_command_id(r->command.command_id());
-        a.set_sequence(r->command.sequence());
-        a.set_issuer(r->command.issuer());
-        a.set_result(cmd::RESULT_DONE);
-        v->cmd.reply(r->identity, a);
+        v->cmd.reply(r->identity,
+                     msg::ack_for(r->command, cmd::RESULT_DONE, "", now, "test-vehicle"));
       }
     } else {
       // Cable cut: whatever reaches the tether socket is lost.
@@ -739,7 +738,9 @@ TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothing
       args.end(),
       {"--set", "acoustic_modem_connect=" + modem_s, "--set", "acoustic.auth.key_file=" + key_path,
        "--set", "acoustic.link.retry_interval_s=1.5", "--set",
-       "acoustic_state_path=" + dir + "/acoustic.state", "--record", dir + "/surface.mcap"});
+       "acoustic_state_path=" + dir + "/acoustic.state", "--record", dir + "/surface.mcap",
+       // No keep-alive pings: every acoustic command here is the client's.
+       "--set", "acoustic_keepalive_s=0"});
   auto gw = std::make_unique<Subprocess>(args, dir + "/gateway.log");
   std::thread vehicle(run_vehicle, &vs, &v,
                       vehicle_link(modem_v, acfg, key_path, dir + "/vehicle.state"));
@@ -827,6 +828,83 @@ TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothing
   EXPECT_NE(log2.find("acoustic state restored"), std::string::npos) << log2;
   EXPECT_NE(slurp(dir + "/emu.log").find("frames sent"), std::string::npos)
       << slurp(dir + "/emu.log");
+}
+
+// The gateway's link checks, which the vehicle's link-loss failsafe relies on: a Ping on the
+// tether every link_ping_period_s (answered by the vehicle, never shown to the clients, its
+// round trip the tether latency in tlm.link), and with the tether cut and the operator quiet,
+// a keep-alive Ping over the acoustic link every acoustic_keepalive_s.
+TEST(GatewayAcoustic, LinkPingsOnTheTetherAndKeepAlivesOverAcousticWhenItIsCut) {
+  const std::string dir = make_dir();
+  ASSERT_FALSE(dir.empty());
+  const std::string key_path = dir + "/acoustic.key";
+  std::string keygen_out;
+  ASSERT_EQ(run_capture({bin("triton-keygen"), "--acoustic", key_path}, &keygen_out), 0);
+  const std::string modem_s = tcp_port();
+  const std::string modem_v = tcp_port();
+  Subprocess emu({bin("triton-modem-emu"), "--set", "surface_listen=" + modem_s, "--set",
+                  "vehicle_listen=" + modem_v, "--set", "range_m=100", "--set",
+                  "emulator.base_loss=0", "--set", "emulator.loss_per_km=0"},
+                 dir + "/emu.log");
+  auto acfg = triton::config::parse<config::AcousticConfig>("", "test");
+  TetherVehicle v;
+  VehicleSide vs;
+  const std::string tlm = tcp_port();
+  const std::string cmd = tcp_port();
+  auto args = gateway_args(v, tlm, cmd);
+  args.insert(args.end(), {"--set", "acoustic_modem_connect=" + modem_s, "--set",
+                           "acoustic.auth.key_file=" + key_path, "--set", "link_ping_period_s=0.2",
+                           "--set", "acoustic_keepalive_s=1"});
+  Subprocess gw(args, dir + "/gateway.log");
+  std::thread vehicle(run_vehicle, &vs, &v,
+                      vehicle_link(modem_v, acfg, key_path, dir + "/vehicle.state"));
+  zmq::context_t ctx(1);
+  msg::Subscriber sub(ctx);
+  std::optional<telemetry::LinkStatus> links;
+  int acks_seen = 0;
+  sub.on(msg::topics::kLinkStatus, [&](const telemetry::LinkStatus& l) { links = l; });
+  sub.on(msg::topics::kAck, [&](const cmd::Ack&) { ++acks_seen; });
+  sub.connect(tlm);
+  // The tether's state as last published (up = false, latency 0 before any).
+  auto tether = [&]() {
+    telemetry::Link t;
+    if (links)
+      for (const auto& l : links->links())
+        if (l.name() == "tether")
+          t = l;
+    return t;
+  };
+  auto wait_for = [&](const std::function<bool()>& cond, double timeout_s) {
+    const double deadline = monotonic_s() + timeout_s;
+    while (!cond() && monotonic_s() < deadline)
+      sub.poll(std::chrono::milliseconds(50));
+    return cond();
+  };
+  auto pings = [&] {
+    std::lock_guard<std::mutex> l(vs.mu);
+    return vs.link_pings;
+  };
+  auto acoustic_pings = [&] {
+    std::lock_guard<std::mutex> l(vs.mu);
+    return vs.acoustic_executed.size();
+  };
+  // 1. Tether up: pings about every 0.2 s, and the tether's latency is their round trip.
+  ASSERT_TRUE(wait_for([&] { return tether().up() && pings() >= 5; }, 15))
+      << slurp(dir + "/gateway.log");
+  ASSERT_TRUE(wait_for([&] { return tether().latency_s() > 0; }, 5));
+  EXPECT_LT(tether().latency_s(), 1.0);
+  EXPECT_EQ(acoustic_pings(), 0U);  // the tether is up: nothing needed over the water
+  // 2. Tether cut, nobody commanding: keep-alive pings cross the acoustic link.
+  vs.tether = false;
+  ASSERT_TRUE(wait_for([&] { return links && !tether().up(); }, 10));
+  EXPECT_TRUE(wait_for([&] { return acoustic_pings() >= 2; }, 20)) << slurp(dir + "/gateway.log");
+  EXPECT_EQ(gw.stop(), 0);
+  vs.stop = true;
+  vehicle.join();
+  EXPECT_EQ(emu.stop(), 0);
+  std::lock_guard<std::mutex> l(vs.mu);
+  EXPECT_TRUE(vs.tether_executed.empty());  // no link check passed for a client's command
+  EXPECT_EQ(acks_seen, 0);                  // and none of their acks reached the clients
 }
 
 // The USBL relay end to end: the simulator's USBLLONG server -> the gateway

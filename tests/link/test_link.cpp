@@ -11,6 +11,7 @@
 
 #include "triton/acoustic/modem.hpp"
 #include "triton/config.hpp"
+#include "triton/config/vehicle.pb.h"
 #include "triton/gateway/acoustic_link.hpp"
 #include "triton/link/acoustic_endpoint.hpp"
 #include "triton/link/failsafe.hpp"
@@ -314,8 +315,9 @@ TEST(AcousticLinkEnds, ShippedConfigsLoad) {
   const auto v =
       triton::config::load<config::VehicleLinkConfig>(root + "/config/acoustic/vehicle_link.pbtxt");
   EXPECT_EQ(v.modem_connect(), emu.vehicle_listen());
-  EXPECT_DOUBLE_EQ(v.link_loss_s(), 60);
-  link::LinkLossFailsafe fs({v.link_loss_s()});  // valid for the component
+  const auto vc = triton::config::load<config::VehicleConfig>(root + "/config/vehicle.pbtxt");
+  EXPECT_DOUBLE_EQ(vc.link_loss_s(), 60);
+  link::LinkLossFailsafe fs({vc.link_loss_s()});  // valid for the component
   (void)fs;
 }
 

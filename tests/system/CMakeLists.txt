@@ -13,8 +13,16 @@ if(TRITON_DEBIAN_PYTHON)
   add_test(NAME demo.abort_dock_approach COMMAND ${_demo} --scenario tank --abort-in DOCK_APPROACH)
   add_test(NAME demo.sea COMMAND ${_demo} --scenario sea)
   add_test(NAME demo.intervention COMMAND ${_demo} --scenario tank --intervention)
-  set_tests_properties(demo.tank demo.abort_dock_approach PROPERTIES LABELS integration
-                       TIMEOUT 300)
+  # The link-loss failsafe (docs/acoustic.md): the gateway killed in the phase, restarted 20 s
+  # after the vehicle's failsafe acted, then the operator resumes.
+  add_test(NAME demo.link_loss_dock_approach
+           COMMAND ${_demo} --scenario tank --link-loss-in DOCK_APPROACH
+                   --expect-failsafe "stop and hold station")
+  add_test(NAME demo.link_loss_dock_push
+           COMMAND ${_demo} --scenario tank --link-loss-in DOCK_PUSH
+                   --expect-failsafe "stay docked and hold")
+  set_tests_properties(demo.tank demo.abort_dock_approach demo.link_loss_dock_approach
+                       demo.link_loss_dock_push PROPERTIES LABELS integration TIMEOUT 300)
   set_tests_properties(demo.intervention PROPERTIES LABELS integration TIMEOUT 600)
   set_tests_properties(demo.sea PROPERTIES LABELS slow TIMEOUT 600)
 endif()

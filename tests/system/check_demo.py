@@ -4,6 +4,11 @@ checks its JSON report: the result, the phases in order with consistent times, t
 figures against the paper's tolerances, the process exits and memory.
 
   check_demo.py --bin-dir DIR --root DIR [--scenario tank] [--abort-in PHASE]
+                [--intervention] [--link-loss-in PHASE --expect-failsafe ACTION]
+
+With --link-loss-in the surface (the gateway) is lost when PHASE begins: the vehicle's
+link-loss failsafe must take ACTION (docs/acoustic.md's table), hold without leaving the
+seat (docked) or drifting (free-swimming), and finish the mission after the operator's resume.
 """
 import argparse
 import json
@@ -19,6 +24,8 @@ ap.add_argument("--root", required=True)
 ap.add_argument("--scenario", default="tank")
 ap.add_argument("--abort-in", default="")
 ap.add_argument("--intervention", action="store_true")
+ap.add_argument("--link-loss-in", default="")
+ap.add_argument("--expect-failsafe", default="")
 args = ap.parse_args()
 
 failures = []
@@ -38,6 +45,8 @@ argv = [os.path.join(args.bin_dir, "triton-demo"), "--bin-dir", args.bin_dir, "-
         "--record", record_path]
 if args.abort_in:
     argv += ["--abort-in", args.abort_in]
+if args.link_loss_in:
+    argv += ["--link-loss-in", args.link_loss_in, "--link-loss-s", "10"]
 argv += ["--intervention" if args.intervention else "--docking-only"]
 run = subprocess.run(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                      timeout=600)
@@ -52,6 +61,13 @@ check(r["recording"] == record_path, "the report names the recording")
 with open(record_path, "rb") as f:
     mcap = f.read()
 magic = b"\x89MCAP0\r\n"
+if args.link_loss_in:
+    # The gateway killed at the loss leaves a file cut at its last flush; the one restarted
+    # after the outage closes its own.
+    check(len(mcap) > 10000 and mcap.startswith(magic),
+          f"the recording up to the loss is an MCAP file ({len(mcap)} bytes)")
+    with open(record_path.replace(".mcap", ".after-outage.mcap"), "rb") as f:
+        mcap = f.read()
 check(len(mcap) > 10000 and mcap.startswith(magic) and mcap.endswith(magic),
       f"the recording is a closed MCAP file ({len(mcap)} bytes)")
 
@@ -66,6 +82,24 @@ check(r["wall_time_s"] > 0 and r["sim_time_s"] > 0, "sim and wall time reported"
 for p in r["processes"]:
     check(p["exit"] == 0, f"{p['name']} stopped cleanly")
     check(0 < p["peak_rss_kib"] < 1024 * 1024, f"{p['name']} peak RSS {p['peak_rss_kib']} KiB")
+
+if args.link_loss_in:
+    ll = r["link_loss"]
+    check(ll is not None and ll["phase"] == args.link_loss_in,
+          f"the surface was lost in {args.link_loss_in}: {ll}")
+    check(ll["action"] == args.expect_failsafe == ll["expected_action"],
+          f"failsafe {ll['action']!r}, expected {args.expect_failsafe!r} (the table: "
+          f"{ll['expected_action']!r})")
+    check(10 <= ll["silent_at_failsafe_s"] < 10.5,
+          f"it acted after {ll['silent_at_failsafe_s']} s of silence (link_loss_s 10)")
+    check(ll["held_s"] is not None and ll["held_s"] >= 19, f"held {ll['held_s']} s")
+    if ll["docked_at_loss"]:
+        check(ll["stayed_docked"], "seated throughout the hold")
+    check(ll["moved_m"] < (0.05 if ll["docked_at_loss"] else 0.3),
+          f"moved {ll['moved_m']} m while held")
+    check(ll["resumed"], "the operator resumed once the surface was back")
+else:
+    check(r["link_loss"] is None, "no link loss")
 
 if args.abort_in:
     check(r["operator_abort_in"] == args.abort_in, "the operator aborted")

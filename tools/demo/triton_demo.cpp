@@ -9,6 +9,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
@@ -29,6 +30,7 @@
 #include "triton/config.hpp"
 #include "triton/config/acoustic.pb.h"
 #include "triton/json.hpp"
+#include "triton/link/failsafe.hpp"
 #include "triton/msg/command.hpp"
 #include "triton/msg/pubsub.hpp"
 #include "triton/phase.hpp"
@@ -45,7 +47,7 @@ constexpr const char* kUsage =
     R"(usage: triton-demo --bin-dir DIR [--root DIR] [--scenario NAME] [--seed N]
                    [--rate N] [--max-sim-time S] [--report PATH] [--abort-in PHASE]
                    [--record PATH | --no-record] [--intervention | --docking-only]
-                   [--headless]
+                   [--headless] [--link-loss-in PHASE [--link-loss-s S]]
 
 Runs the simulated docking intervention through the real processes: triton-sim
 (config/scenarios/NAME.pbtxt, lock-step with the vehicle), triton-vehicle (on the
@@ -71,6 +73,12 @@ is printed as it begins and ends with the estimated and true distance to the pan
                       the acoustic link
   --abort-in PHASE    the operator aborts as soon as PHASE (e.g. DOCK_APPROACH)
                       begins; the run then shows the abort manoeuvre
+  --link-loss-in PHASE  the surface is lost as soon as PHASE begins: the gateway is
+                      killed (no tether link pings, no acoustic frames); the vehicle's
+                      link-loss failsafe must act after --link-loss-s (default 10 s,
+                      simulated) as docs/acoustic.md's table says; the demo watches
+                      the vehicle on its own tether port meanwhile, restarts the
+                      gateway 20 s after the failsafe, and the operator resumes
   --docking-only      dock, hold, undock; the default (--intervention) runs the
                       whole intervention once docked: valve turn, hot-stab unplug,
                       undock, redock, plug, arm park, undock
@@ -83,7 +91,9 @@ collision) or, with --abort-in, when the abort finished without a collision;
 )";
 
 struct Options {
-  std::string bin_dir, root, scenario = "tank", report, abort_in, record;
+  std::string bin_dir, root, scenario = "tank", report, abort_in, record, link_loss_in;
+  double link_loss_s = 10;    // the vehicle's link_loss_s with --link-loss-in, s
+  double outage_hold_s = 20;  // the surface stays away this long after the failsafe, s
   bool no_record = false;
   bool intervention = true;
   bool acoustic = true;
@@ -202,6 +212,10 @@ int parse(int argc, char** argv, Options* o) {
       o->abort_in = value();
     else if (a == "--headless")
       o->headless = true;
+    else if (a == "--link-loss-in")
+      o->link_loss_in = value();
+    else if (a == "--link-loss-s")
+      o->link_loss_s = std::stod(value());
     else if (a == "--help" || a == "-h")
       return 0;
     else
@@ -216,6 +230,11 @@ int parse(int argc, char** argv, Options* o) {
   triton::telemetry::Phase p;
   if (!o->abort_in.empty() && !triton::telemetry::Phase_Parse("PHASE_" + o->abort_in, &p))
     throw std::invalid_argument("--abort-in: '" + o->abort_in + "' is not a phase name");
+  if (!o->link_loss_in.empty() && !triton::telemetry::Phase_Parse("PHASE_" + o->link_loss_in, &p))
+    throw std::invalid_argument("--link-loss-in: '" + o->link_loss_in + "' is not a phase name");
+  if (!(o->link_loss_s > 0) || o->link_loss_s > 3600)
+    throw std::invalid_argument("--link-loss-s " + std::to_string(o->link_loss_s) +
+                                " is not in (0, 3600]");
   if (!o->no_record && o->record.empty()) {
     char stamp[32];
     const std::time_t now = std::time(nullptr);
@@ -323,6 +342,8 @@ int main(int argc, char** argv) {
                                  "config_root=" + opt.root};
   if (opt.intervention)
     vargs.insert(vargs.end(), {"--set", "manipulation=true"});
+  if (!opt.link_loss_in.empty())
+    vargs.insert(vargs.end(), {"--set", "link_loss_s=" + std::to_string(opt.link_loss_s)});
   if (opt.acoustic)
     vargs.push_back("--acoustic=" + link_file);
   if (tank) {
@@ -338,9 +359,12 @@ int main(int argc, char** argv) {
   }
   auto vehicle = std::make_unique<Subprocess>(vargs, log_dir + "/vehicle.log");
   std::vector<std::string> gargs{
-      opt.bin_dir + "/triton-gateway",   "--config", cfg_dir + "/gateway.pbtxt",      "--set",
-      "vehicle_telemetry_connect=" + vt, "--set",    "vehicle_command_connect=" + vc, "--set",
-      "client_telemetry_bind=" + gt,     "--set",    "client_command_bind=" + gc};
+      opt.bin_dir + "/triton-gateway", "--config", cfg_dir + "/gateway.pbtxt", "--set",
+      "vehicle_telemetry_connect=" + vt, "--set", "vehicle_command_connect=" + vc, "--set",
+      "client_telemetry_bind=" + gt, "--set", "client_command_bind=" + gc,
+      // The gateway pings on the wall clock, the vehicle counts silence on the simulated one:
+      // at --rate 0 (up to ~70x) a 1 s ping period would read as 70 s of silence.
+      "--set", "link_ping_period_s=0.05"};
   if (opt.acoustic) {
     const auto& u = scfg.usbl();
     gargs.insert(gargs.end(), {"--set", "acoustic_modem_connect=" + m_surf, "--set",
@@ -368,6 +392,16 @@ int main(int argc, char** argv) {
     std::cout << "[demo] recording the surface side to " << opt.record << std::endl;
   }
   auto gateway = std::make_unique<Subprocess>(gargs, log_dir + "/gateway.log");
+  // --link-loss-in: the gateway restarted after the outage records to a file of its own.
+  std::vector<std::string> gargs_after = gargs;
+  for (auto& a : gargs_after) {
+    if (a.rfind("record_path=", 0) == 0) {
+      std::string path = a.substr(12);
+      const auto dot = path.rfind(".mcap");
+      path = dot == std::string::npos ? path + ".after-outage" : path.insert(dot, ".after-outage");
+      a = "record_path=" + path;
+    }
+  }
 
   zmq::context_t ctx(1);
   msg::Subscriber tlm(ctx);
@@ -390,6 +424,21 @@ int main(int argc, char** argv) {
   tlm.on(msg::topics::kPanelEstimate, [&](const telemetry::PanelEstimate& m) { panel = m; });
   tlm.on(msg::topics::kArmState, [&](const telemetry::ArmState& m) { arm_queue.push_back(m); });
   tlm.connect(gt);
+  // --link-loss-in: while the gateway is down the demo watches the vehicle on its tether PUB.
+  struct LinkLoss {
+    bool started = false, detected = false, restarted = false, resumed = false;
+    double start_sim_s = -1, detected_sim_s = -1, restart_sim_s = -1;
+    std::string phase, action;
+    double silent_s = -1;                               // the vehicle's own count at the failsafe
+    Eigen::Vector3d p_w_m = Eigen::Vector3d::Zero();    // true position at the failsafe
+    double moved_m = 0;                                 // true displacement since the failsafe
+    bool docked_at_loss = false, stayed_docked = true;  // seated at the failsafe, and after
+  } loss;
+  msg::Subscriber direct(ctx);
+  direct.on(msg::topics::kMissionStatus, [&](const telemetry::MissionStatus& m) {
+    if (loss.started && !loss.restarted)
+      mission_queue.push_back(m);
+  });
   std::deque<sim::GroundTruth> truths;  // the last few seconds
   std::optional<sim::GroundTruth> truth;
   truth_sub.on(sim::topics::kGroundTruth, [&](const sim::GroundTruth& g) {
@@ -613,6 +662,18 @@ int main(int argc, char** argv) {
         phases.push_back({name, t - t_start, -1, ""});
         std::printf("[demo] t=%6.1f s  begin %-16s estimated %s, true %s from the panel\n",
                     t - t_start, name.c_str(), est_distance().c_str(), true_distance().c_str());
+        if (name == opt.link_loss_in && !loss.started && truth) {
+          // All surface links lost: the gateway dies (no link pings on the tether, nothing on
+          // the acoustic link from the surface).
+          gateway->signal(SIGKILL);
+          gateway->wait(5);
+          direct.connect(vt);
+          loss.started = true;
+          loss.phase = name;
+          loss.start_sim_s = truth->header().stamp_s();
+          std::printf("[demo] t=%6.1f s  the surface is lost in %s: triton-gateway killed\n",
+                      t - t_start, name.c_str());
+        }
         if (name == opt.abort_in && !abort_sent) {
           abort_sent = true;
           cmd::Command c = client.make(t);
@@ -624,6 +685,22 @@ int main(int argc, char** argv) {
       // (NAV_INIT and APPROACH in the tank, where the vehicle starts at the waypoint) shows.
       for (const auto& e : mission->events()) {
         std::printf("[demo]            event: %s\n", e.c_str());
+        const auto fs = e.find("link-loss failsafe: no surface message");
+        if (loss.started && !loss.detected && fs != std::string::npos) {
+          loss.detected = true;
+          loss.detected_sim_s = t;
+          const auto act = e.find("s): ", fs);
+          loss.action = act == std::string::npos ? e : e.substr(act + 4);
+          const auto for_s = e.find(" for ", fs);
+          if (for_s != std::string::npos)
+            loss.silent_s = std::atof(e.c_str() + for_s + 5);
+          loss.p_w_m = iso(truth->t_w_b()).translation();
+          loss.docked_at_loss = truth->docked();
+          std::printf(
+              "[demo] t=%6.1f s  the vehicle's link-loss failsafe: %s, after %.1f s of "
+              "silence\n",
+              t - t_start, loss.action.c_str(), loss.silent_s);
+        }
         const auto arrow = e.find(" -> "), colon = e.find(':');
         telemetry::Phase to;
         if (arrow != std::string::npos && colon != std::string::npos && colon > arrow &&
@@ -643,12 +720,41 @@ int main(int argc, char** argv) {
            control->docking_step() == "idle"))
         outcome = "aborted";
     }
+    if (loss.started && !loss.restarted && truth) {
+      direct.dispatch_pending();
+    }
+    if (loss.detected && !loss.restarted && truth) {
+      loss.moved_m =
+          std::max(loss.moved_m, (iso(truth->t_w_b()).translation() - loss.p_w_m).norm());
+      if (loss.docked_at_loss && !truth->docked())
+        loss.stayed_docked = false;
+      if (loss.detected && truth->header().stamp_s() >= loss.detected_sim_s + opt.outage_hold_s) {
+        // The surface comes back: a new gateway on the same ports, then the operator resumes.
+        vehicle_heard = false;
+        gateway = std::make_unique<Subprocess>(gargs_after, log_dir + "/gateway-after-outage.log");
+        loss.restarted = true;
+        loss.restart_sim_s = truth->header().stamp_s();
+        std::printf(
+            "[demo] t=%6.1f s  the surface is back after %.1f s: triton-gateway "
+            "restarted\n",
+            loss.restart_sim_s - t_start, loss.restart_sim_s - loss.start_sim_s);
+      }
+    }
+    if (loss.restarted && !loss.resumed && vehicle_heard && mission &&
+        mission->phase() != telemetry::PHASE_ABORT) {
+      loss.resumed = true;
+      cmd::Command c = client.make(truth->header().stamp_s());
+      c.mutable_resume();
+      command(c, "operator resume after the link loss");
+    }
     const double t_sim = truth ? truth->header().stamp_s() - std::max(t_start, 0.0) : 0;
     if (outcome.empty() && t_sim > opt.max_sim_s)
       outcome = "timeout";
     if (outcome.empty() && monotonic_s() - last_truth_wall > 30)
       outcome = "simulator stalled (no ground truth for 30 s)";
-    if (outcome.empty() && (!simulator->running() || !vehicle->running() || !gateway->running()))
+    const bool gateway_down_on_purpose = loss.started && !loss.restarted;
+    if (outcome.empty() && (!simulator->running() || !vehicle->running() ||
+                            (!gateway_down_on_purpose && !gateway->running())))
       outcome = "a process died";
     if (outcome.empty() && shutdown_requested())
       outcome = "interrupted";
@@ -697,8 +803,34 @@ int main(int argc, char** argv) {
   const double valve_angle_rad = truth->valve_angle_rad();
   const bool valve_turned = std::abs(valve_angle_rad - scfg.valve().range_rad()) < 0.05;
   const bool plugged = unplugged && truth->hotstab_state() == sim::HOTSTAB_PLUGGED;
+  // --link-loss-in: the failsafe the vehicle took against the table (docs/acoustic.md).
+  std::string loss_expected, loss_problem;
+  if (!opt.link_loss_in.empty()) {
+    telemetry::Phase ph = telemetry::PHASE_UNSPECIFIED;
+    telemetry::Phase_Parse("PHASE_" + opt.link_loss_in, &ph);
+    loss_expected = link::to_string(link::failsafe_for(ph));
+    if (!loss.started)
+      loss_problem = "the surface was never lost: " + opt.link_loss_in + " not reached";
+    else if (!loss.detected)
+      loss_problem = "the vehicle's link-loss failsafe never acted";
+    else if (loss.action != loss_expected)
+      loss_problem =
+          "link-loss failsafe '" + loss.action + "' where the table says '" + loss_expected + "'";
+    else if (loss.docked_at_loss && !loss.stayed_docked)
+      loss_problem = "the vehicle left the seat during the link loss";
+    else if (!loss.docked_at_loss && loss.moved_m > 0.5)
+      loss_problem = "the vehicle moved " + fmt("%.2f", loss.moved_m) + " m during the link loss";
+  }
+  const bool loss_abort = loss.detected && loss_problem.empty() &&
+                          loss.action == link::to_string(link::FailsafeAction::kAbort);
   std::string result;
-  if (abort_sent)
+  if (!loss_problem.empty())
+    result = loss_problem;
+  else if (loss_abort)
+    result = outcome != "aborted" ? "link-loss abort did not finish: " + outcome
+             : collisions > 0     ? "collision during the abort"
+                                  : "aborted by the link-loss failsafe in " + opt.link_loss_in;
+  else if (abort_sent)
     result = outcome != "aborted" ? "operator abort did not finish: " + outcome
              : collisions > 0
                  ? "collision during the abort"
@@ -720,7 +852,17 @@ int main(int argc, char** argv) {
   else
     result = "success";
 
-  const bool ok = result == "success" || (abort_sent && result.rfind("aborted by", 0) == 0);
+  const bool ok =
+      result == "success" || ((abort_sent || loss_abort) && result.rfind("aborted by", 0) == 0);
+  if (loss.started) {
+    std::printf(
+        "[demo] link loss in %s: failsafe '%s' after %.1f s of silence (link_loss_s %.1f); held "
+        "%.1f s, moved %.3f m meanwhile%s; %s\n",
+        loss.phase.c_str(), loss.action.c_str(), loss.silent_s, opt.link_loss_s,
+        loss.restart_sim_s - loss.detected_sim_s, loss.moved_m,
+        loss.docked_at_loss ? (loss.stayed_docked ? ", seated throughout" : ", LEFT THE SEAT") : "",
+        loss.resumed ? "resumed by the operator" : "not resumed");
+  }
   std::printf("\n[demo] %s: %s\n", ok ? "OK" : "FAILED", result.c_str());
   if (declared)
     std::printf("[demo] docking time %.1f s (paper: 115 s mean in the tank)\n", docking_time_s);
@@ -758,8 +900,23 @@ int main(int argc, char** argv) {
     std::ostringstream o;
     o << "{\n  \"result\": " << quote(result) << ",\n  \"scenario\": " << quote(opt.scenario)
       << ",\n  \"seed\": " << seed << ",\n  \"rate\": " << number(opt.rate)
-      << ",\n  \"operator_abort_in\": " << (abort_sent ? quote(opt.abort_in) : "null")
-      << ",\n  \"collisions\": " << collisions << ",\n  \"phases\": [";
+      << ",\n  \"operator_abort_in\": " << (abort_sent ? quote(opt.abort_in) : "null");
+    if (loss.started) {
+      o << ",\n  \"link_loss\": {\"phase\": " << quote(loss.phase)
+        << ", \"action\": " << quote(loss.action)
+        << ", \"expected_action\": " << quote(loss_expected)
+        << ", \"link_loss_s\": " << number(opt.link_loss_s)
+        << ",\n    \"silent_at_failsafe_s\": " << (loss.detected ? number(loss.silent_s) : "null")
+        << ", \"held_s\": "
+        << (loss.restarted ? number(loss.restart_sim_s - loss.detected_sim_s) : "null")
+        << ", \"moved_m\": " << number(loss.moved_m)
+        << ", \"docked_at_loss\": " << (loss.docked_at_loss ? "true" : "false")
+        << ", \"stayed_docked\": " << (loss.stayed_docked ? "true" : "false")
+        << ", \"resumed\": " << (loss.resumed ? "true" : "false") << "}";
+    } else {
+      o << ",\n  \"link_loss\": null";
+    }
+    o << ",\n  \"collisions\": " << collisions << ",\n  \"phases\": [";
     for (std::size_t i = 0; i < phases.size(); ++i) {
       o << (i ? "," : "") << "\n    {\"name\": " << quote(phases[i].name)
         << ", \"start_s\": " << number(phases[i].start_s)

@@ -62,6 +62,7 @@ triton::autonomy::AutonomyConfig autonomy_config(const triton::config::VehicleCo
   a.detect_period_s = cfg.detect_period_s();
   a.nav_init_timeout_s = cfg.nav_init_timeout_s();
   a.docked_hold_s = cfg.docked_hold_s();
+  a.link_loss_s = cfg.link_loss_s();
   return a;
 }
 
@@ -330,8 +331,17 @@ int run(const triton::NodeArgs& args) {
 
   auto handle_commands = [&] {
     std::vector<msg::CommandServer::Request> reqs;
-    while (auto req = commands.receive())
+    while (auto req = commands.receive()) {
+      if (req->command.issuer() == msg::kLinkPingIssuer && req->command.has_ping()) {
+        // The gateway's tether link check: the surface is there. Answered here, outside the
+        // mission (no update, no log line), for the gateway's latency figure.
+        pending.surface_heard = true;
+        commands.reply(req->identity, msg::ack_for(req->command, cmd::RESULT_DONE, "link ping",
+                                                   clock.now_s(), cfg.name()));
+        continue;
+      }
       reqs.push_back(std::move(*req));
+    }
     if (!reqs.empty())
       update(clock.now_s(), reqs);  // answered now, not at the next tick
   };
@@ -364,7 +374,10 @@ int run(const triton::NodeArgs& args) {
       std::vector<cmd::Command> cmds;
       acoustic_port->poll(
           now, wall.now_s(), [&](const cmd::Command& c) { cmds.push_back(c); },
-          [&](const hw::UsblFix& f) { pending.usbl.push_back(f); });
+          [&](const hw::UsblFix& f) {
+            pending.usbl.push_back(f);
+            pending.surface_heard = true;  // relayed by the gateway: the surface is there
+          });
       if (!cmds.empty())
         update(now, {}, cmds);  // answered now, not at the next tick
     });

@@ -24,6 +24,8 @@ AutonomyConfig checked(AutonomyConfig c) {
     bad("seat_sigma_m", c.seat_sigma_m);
   if (!(c.seat_sigma_rad >= 0) || c.seat_sigma_rad > 1)
     bad("seat_sigma_rad", c.seat_sigma_rad);
+  if (!(c.link_loss_s >= 0) || c.link_loss_s > 86400)
+    bad("link_loss_s", c.link_loss_s);
   if (c.panel_template.empty())
     throw std::invalid_argument("AutonomyConfig.panel_template is empty");
   c.executive.phases_driven = true;
@@ -69,6 +71,72 @@ Autonomy::Autonomy(AutonomyConfig cfg)
       exec_(cfg_.executive) {
   if (cfg_.manipulation.enabled)
     manip_.emplace(cfg_.manipulation);
+  if (cfg_.link_loss_s > 0)
+    link_loss_.emplace(link::FailsafeConfig{cfg_.link_loss_s});
+}
+
+void Autonomy::begin_abort(double t_s, const std::string& why, Outputs* out) {
+  if (frozen_) {
+    frozen_total_s_ += t_s - frozen_since_s_;
+    frozen_ = false;
+  }
+  hold_set_ = false;
+  failsafe_action_ = link::FailsafeAction::kNone;
+  if (manip_ && manip_started_) {
+    manip_->abort(t_s, why);
+    out->events.push_back("manipulation: abort: " + why);
+  }
+  if (manip_ && manip_started_ && manoeuvre_.step() == Step::kDocked) {
+    // Docked with the arm out: release where safe and park first, then undock.
+    abort_after_arm_ = true;
+    abort_reason_ = why;
+    exec_.advance(telemetry::PHASE_ABORT, t_s, why);
+  } else if (manoeuvre_started_) {
+    manoeuvre_.abort(t_s - frozen_total_s_, why);
+  }
+}
+
+void Autonomy::link_failsafe(const Inputs& in, double t_s, Outputs* out) {
+  if (!surface_seen_ || in.surface_heard || !in.commands.empty()) {
+    surface_heard_s_ = t_s;  // the clock starts at power-on: a vehicle never commanded is idle
+    surface_seen_ = true;
+  }
+  if (!link_loss_)
+    return;
+  const link::LinkLossFailsafe::Output f = link_loss_->update(t_s, exec_.phase(), surface_heard_s_);
+  if (f.recovered && failsafe_action_ != link::FailsafeAction::kNone) {
+    out->events.push_back(std::string("link-loss failsafe: the surface is heard again; still ") +
+                          link::to_string(failsafe_action_) + " until a resume or an abort");
+  }
+  if (!f.triggered)
+    return;
+  const std::string why = "link-loss failsafe: " + f.reason;
+  out->events.push_back(why);
+  exec_.note(why);
+  switch (f.action) {
+    case link::FailsafeAction::kNone:
+      return;
+    case link::FailsafeAction::kAbort: {
+      const Phase before = exec_.phase();
+      if (exec_.abort(t_s, why)) {
+        out->events.push_back(phase_name(before) + " -> ABORT: " + why);
+        begin_abort(t_s, why, out);
+      }
+      return;
+    }
+    case link::FailsafeAction::kStopAndHold:
+    case link::FailsafeAction::kStayDockedHold:
+      // Held as by a pause: a pose hold where it is, or the docked push when seated.
+      exec_.hold(t_s, why);
+      failsafe_action_ = f.action;
+      return;
+    case link::FailsafeAction::kFinishSafePark:
+      exec_.hold(t_s, why);
+      failsafe_action_ = f.action;
+      if (manip_ && manip_started_)
+        manip_->safe_park(t_s, why);
+      return;
+  }
 }
 
 void Autonomy::set_phase(Phase p, double t_s, const std::string& why, Outputs* out) {
@@ -108,31 +176,23 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
         manip_.emplace(cfg_.manipulation);
       manip_started_ = redock_undock_sent_ = redocking_ = abort_after_arm_ = false;
       docked_request_valid_ = false;
+      failsafe_action_ = link::FailsafeAction::kNone;
       out.events.push_back(phase_name(before) + " -> " + phase_name(exec_.phase()) + ": start");
     }
     if (ran && c.has_abort()) {
       out.events.push_back(phase_name(before) + " -> ABORT: operator abort by " + c.issuer());
-      if (frozen_) {
-        frozen_total_s_ += t_s - frozen_since_s_;
-        frozen_ = false;
-      }
-      hold_set_ = false;
-      const std::string why = "operator abort by " + c.issuer();
-      if (manip_ && manip_started_) {
-        manip_->abort(t_s, why);
-        out.events.push_back("manipulation: abort: " + why);
-      }
-      if (manip_ && manip_started_ && manoeuvre_.step() == Step::kDocked) {
-        // Docked with the arm out: release where safe and park first, then undock.
-        abort_after_arm_ = true;
-        abort_reason_ = why;
-        exec_.advance(telemetry::PHASE_ABORT, t_s, why);
-      } else if (manoeuvre_started_) {
-        manoeuvre_.abort(t_s - frozen_total_s_, why);
-      }
+      begin_abort(t_s, "operator abort by " + c.issuer(), &out);
+    }
+    if (ran && c.has_resume() && failsafe_action_ != link::FailsafeAction::kNone) {
+      out.events.push_back(std::string("link-loss failsafe (") + link::to_string(failsafe_action_) +
+                           ") released: resume by " + c.issuer());
+      failsafe_action_ = link::FailsafeAction::kNone;
+      if (manip_ && manip_started_ && (manip_->held() || manip_->stage() == ManipStage::kSafePark))
+        manip_->resume(t_s);
     }
     out.acks.push_back(std::move(ack));
   }
+  link_failsafe(in, t_s, &out);
   if (exec_.heading_prior_count() != prior_count_) {
     prior_count_ = exec_.heading_prior_count();
     ekf_.set_panel_heading(exec_.heading_prior_rad(), exec_.heading_prior_sigma_rad());
@@ -256,11 +316,18 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
     if (frozen_ && exec_.phase() != telemetry::PHASE_ABORT) {
       // Held by the operator. Seated, the hold is the docked push: a pose hold would track
       // the filter's drift while docked and could pull the probes out of the funnels.
-      const bool seated = docked_request_valid_ &&
-                          (manoeuvre_.step() == Step::kDocked || (manip_ && manip_started_));
+      // (Seated: docked, or the arm out on the panel; not swimming to or from it.)
+      const bool seated =
+          docked_request_valid_ && (manoeuvre_.step() == Step::kDocked ||
+                                    (manip_ && manip_started_ && manip_->arm_active()));
       if (seated) {
         req = docked_request_;
         req.manoeuvre = exec_.paused() ? "paused, docked push" : "step hold, docked push";
+        // The link-loss failsafe lets the arm finish its safe step and park meanwhile.
+        if (manip_ && manip_started_ && manip_->stage() == ManipStage::kSafePark) {
+          step_arm(t_s, &out);
+          req.manoeuvre = "failsafe: docked push, arm parking";
+        }
       } else {
         req = hold_request(v, exec_.paused() ? "paused hold" : "step hold");
       }
@@ -337,7 +404,26 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
       out.arm_qdot.add_qdot_radps(0.0);
   }
   out.mission = exec_.update(t_s);
+  out.mission.set_failsafe(
+      failsafe_action_ == link::FailsafeAction::kNone ? "" : link::to_string(failsafe_action_));
+  out.mission.set_surface_silent_s(t_s - surface_heard_s_);
   return out;
+}
+
+ManipStage Autonomy::step_arm(double t_s, Outputs* out) {
+  const ManipStage before = manip_->stage();
+  ManipInputs mi;
+  mi.arm_state = arm_in_;
+  mi.arm_currents = currents_in_;
+  mi.images = stereo_in_;
+  ManipOutputs mo = manip_->update(mi, t_s);
+  for (auto& e : mo.events)
+    out->events.push_back(std::move(e));
+  out->arm_qdot = mo.arm_qdot;
+  out->gripper = mo.gripper;
+  for (auto& d : mo.detections)
+    out->detections.push_back(std::move(d));
+  return before;
 }
 
 Phase Autonomy::intervention(const docking::Inputs& din, double tm, double t_s, Phase want,
@@ -353,18 +439,7 @@ Phase Autonomy::intervention(const docking::Inputs& din, double tm, double t_s, 
       return want;
     }
   }
-  const S before = manip_->stage();
-  ManipInputs mi;
-  mi.arm_state = arm_in_;
-  mi.arm_currents = currents_in_;
-  mi.images = stereo_in_;
-  ManipOutputs mo = manip_->update(mi, t_s);
-  for (auto& e : mo.events)
-    out->events.push_back(std::move(e));
-  out->arm_qdot = mo.arm_qdot;
-  out->gripper = mo.gripper;
-  for (auto& d : mo.detections)
-    out->detections.push_back(std::move(d));
+  const S before = step_arm(t_s, out);
   const S s = manip_->stage();
   if (s != before && (s == S::kAbortArm || s == S::kAbortDone) && docked)
     abort_after_arm_ = true, abort_reason_ = manip_->report().failure;

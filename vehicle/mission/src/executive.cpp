@@ -40,14 +40,33 @@ cmd::Ack Executive::handle(const cmd::Command& command, double t_s) {
     seen->set_duplicate(true);
     return *seen;
   }
-  cmd::Ack ack = execute(command, t_s);
-  ack.mutable_header()->set_stamp_s(t_s);
-  ack.mutable_header()->set_source(config_.responder);
-  ack.set_command_id(command.command_id());
-  ack.set_sequence(command.sequence());
-  ack.set_issuer(command.issuer());
+  const cmd::Ack result = execute(command, t_s);
+  cmd::Ack ack = msg::ack_for(command, result.result(), result.reason(), t_s, config_.responder);
   ledger_.record(ack);
   return ack;
+}
+
+bool Executive::active() const {
+  return phase_ != telemetry::PHASE_IDLE && phase_ != telemetry::PHASE_DONE &&
+         phase_ != telemetry::PHASE_ABORT;
+}
+
+bool Executive::hold(double t_s, const std::string& why) {
+  observe_time(t_s);
+  if (!active() || paused_)
+    return false;
+  paused_ = true;
+  last_event_ = why;
+  return true;
+}
+
+bool Executive::abort(double t_s, const std::string& why) {
+  observe_time(t_s);
+  if (!active())
+    return false;
+  paused_ = false;
+  enter(telemetry::PHASE_ABORT, t_s, why);
+  return true;
 }
 
 cmd::Ack Executive::execute(const cmd::Command& c, double t_s) {
@@ -65,8 +84,7 @@ cmd::Ack Executive::execute(const cmd::Command& c, double t_s) {
     return ack;
   };
   const std::string in_phase = "in phase " + phase_name(phase_);
-  const bool active = phase_ != telemetry::PHASE_IDLE && phase_ != telemetry::PHASE_DONE &&
-                      phase_ != telemetry::PHASE_ABORT;
+  const bool active = this->active();
 
   switch (c.action_case()) {
     case cmd::Command::kStart:

@@ -8,6 +8,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <zmq.hpp>
 
 #include "triton/command.pb.h"
@@ -22,6 +23,9 @@ bool is_final(cmd::Result r);
 std::string result_name(cmd::Result r);
 // Name of the command's action, e.g. "start", or "unknown".
 std::string action_name(const cmd::Command& c);
+// The ack of `c` (its id, sequence and issuer) with a result and reason, stamped by `source`.
+cmd::Ack ack_for(const cmd::Command& c, cmd::Result result, const std::string& reason,
+                 double stamp_s, std::string_view source);
 
 // Server side: a ROUTER that receives commands and replies to their sender.
 class CommandServer {
@@ -48,6 +52,11 @@ class CommandServer {
   zmq::socket_t socket_;
   std::uint64_t malformed_ = 0;
 };
+
+// The gateway's tether link checks: Ping commands from this issuer (one per
+// GatewayConfig.link_ping_period_s) that the vehicle node answers itself, outside the
+// mission, as proof that the surface is there (its link-loss failsafe).
+inline constexpr std::string_view kLinkPingIssuer = "triton-gateway/link";
 
 // Client side: a DEALER that sends commands and collects their acks.
 class CommandClient {

@@ -22,6 +22,7 @@
 #include "triton/control/cascade.hpp"
 #include "triton/docking/docking.hpp"
 #include "triton/hw.pb.h"
+#include "triton/link/failsafe.hpp"
 #include "triton/mission/executive.hpp"
 #include "triton/nav/ekf.hpp"
 #include "triton/perception/panel_detector.hpp"
@@ -49,6 +50,12 @@ struct AutonomyConfig {
   double seat_sigma_rad = 0.02;
   // The docked intervention; enabled = false keeps the docking-only mission (docked_hold_s).
   ManipulationConfig manipulation;
+  // Link-loss failsafe (docs/acoustic.md): no message from the surface (Inputs::
+  // surface_heard, or a command) for this long -> the action of the phase, chosen by
+  // triton::link::failsafe_for: abort (NAV_INIT), stop and hold station (free-swimming),
+  // stay docked and hold (docked), or finish the arm's safe step, park it and hold docked
+  // (manipulating). It holds until a Resume or an Abort; s, 0 = off.
+  double link_loss_s = 0;
 };
 
 struct Inputs {
@@ -61,6 +68,9 @@ struct Inputs {
   std::vector<triton::cmd::Command> commands;
   std::vector<triton::hw::ArmJointState> arm_state;        // hw.arm_joints
   std::vector<triton::hw::ArmMotorCurrents> arm_currents;  // hw.arm_currents
+  // A message from the surface arrived since the last update on any link (the gateway's
+  // tether link ping, an acoustic frame); commands count as heard without it.
+  bool surface_heard = false;
 };
 
 struct Outputs {
@@ -96,12 +106,20 @@ class Autonomy {
   const AutonomyConfig& config() const { return cfg_; }
   // The docked intervention (nullptr when manipulation is disabled).
   const Manipulation* manipulation() const { return manip_ ? &*manip_ : nullptr; }
+  // The link-loss failsafe in force (kNone when none), and s since the surface was heard.
+  triton::link::FailsafeAction failsafe() const { return failsafe_action_; }
   // The phase the mission is in for a docking step.
   static triton::telemetry::Phase phase_of(triton::docking::Step s);
 
  private:
   void set_phase(triton::telemetry::Phase p, double t_s, const std::string& why, Outputs* out);
   control::Request hold_request(const control::VehicleState& v, const std::string& name);
+  // The mission's safe abort (operator or failsafe): the arm parks first when it is out.
+  void begin_abort(double t_s, const std::string& why, Outputs* out);
+  // Link-loss failsafe: track the surface, apply the table's action once per loss.
+  void link_failsafe(const Inputs& in, double t_s, Outputs* out);
+  // One step of the manipulation: its outputs into out; returns its stage before the step.
+  ManipStage step_arm(double t_s, Outputs* out);
   // The docked intervention's step: runs the manipulation, undocks / redocks for it and
   // returns the mission phase (want = the docking manoeuvre's phase).
   triton::telemetry::Phase intervention(const docking::Inputs& din, double tm, double t_s,
@@ -142,6 +160,10 @@ class Autonomy {
   control::Request docked_request_;  // the manoeuvre's docked push, held while the arm is out
   bool docked_request_valid_ = false;
   std::string abort_reason_;
+  std::optional<triton::link::LinkLossFailsafe> link_loss_;  // when link_loss_s > 0
+  double surface_heard_s_ = 0;
+  bool surface_seen_ = false;  // surface_heard_s_ set (from the first update)
+  triton::link::FailsafeAction failsafe_action_ = triton::link::FailsafeAction::kNone;
 };
 
 // Node/tool-side helper (file I/O, not used by the component): the shipped vehicle config

@@ -37,6 +37,14 @@ class Executive {
   // Phase change decided by the owner of the mission logic (docking steps, timeouts).
   // In step mode the new phase waits for an explicit step (as for every phase).
   void advance(telemetry::Phase p, double t_s, const std::string& why) { enter(p, t_s, why); }
+  // The owner's own pause (the link-loss failsafe): as a Pause command, without one; a Resume
+  // command releases it. False when nothing is running or already paused.
+  bool hold(double t_s, const std::string& why);
+  // The owner's own abort (the link-loss failsafe): as an Abort command, without one. False
+  // when nothing is running.
+  bool abort(double t_s, const std::string& why);
+  // A mission is running (not IDLE, DONE or ABORT).
+  bool active() const;
   // Record an event without a phase change (shown as MissionStatus.last_event).
   void note(const std::string& event) { last_event_ = event; }
   void set_phase_attempt(unsigned a) { phase_attempt_ = a; }
