@@ -19,6 +19,10 @@ if(TARGET triton_campaign)
   triton_add_gtest(test_manipulation_failsafe LABELS integration TIMEOUT 600
     SOURCES test_manipulation_failsafe.cpp
     LIBS triton_campaign)
+  # Manipulation's detection reports on the simulator's docked frames, against the truth.
+  triton_add_gtest(test_manipulation_reports LABELS unit TIMEOUT 120
+    SOURCES test_manipulation_reports.cpp
+    LIBS triton_campaign)
   triton_add_gtest(test_intervention_abort LABELS slow TIMEOUT 900
     SOURCES test_intervention_abort.cpp
     LIBS triton_campaign)

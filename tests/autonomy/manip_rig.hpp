@@ -32,6 +32,8 @@ struct ManipRig {
   std::string log;
   // The gripper was commanded open while a free hot stab was in the jaws (never allowed).
   bool opened_with_free_stab = false;
+  // Pin the vehicle on the docking seat every step (perception tests: no docking run).
+  bool pin_on_seat = false;
 
   explicit ManipRig(std::uint64_t seed)
       : scfg(triton::sim::load_scenario(manip_root() + "/config/scenarios/tank.pbtxt")),
@@ -79,6 +81,13 @@ struct ManipRig {
           g0.hotstab_state() == triton::sim::HOTSTAB_FREE && g0.hotstab_grasped())
         opened_with_free_stab = true;
       sim.set_gripper(*last.gripper);
+    }
+    if (pin_on_seat) {
+      const triton::sim::Pose T = sim.T_w_p() * sim.panel().T_p_b_dock();
+      sim.body().p_w = T.translation();
+      sim.body().q_w_b = Eigen::Quaterniond(T.linear());
+      sim.body().v_b.setZero();
+      sim.body().w_b.setZero();
     }
     const triton::sim::SensorOutputs so = sim.step(0.1);
     in = ManipInputs();

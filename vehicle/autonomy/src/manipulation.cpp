@@ -1,5 +1,7 @@
 #include "triton/autonomy/manipulation.hpp"
 
+#include <time.h>
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -48,6 +50,72 @@ cv::Mat as_mat(const hw::CameraImage& im) {
 bool usable(const hw::CameraImage& im) {
   return im.encoding() == hw::ENCODING_BGR8 && im.width_px() > 0 &&
          im.data().size() >= static_cast<size_t>(im.step_bytes()) * im.height_px();
+}
+
+constexpr double kAxesLengthM = 0.05;  // axes drawn in the detection reports, m
+constexpr const char* kFrameLeft = "C_left";
+constexpr const char* kFrameRight = "C_right";
+
+// CPU time of this thread, ms (the detections' cost for the reports).
+double thread_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
+void add_px(google::protobuf::RepeatedPtrField<common::Pixel>* f, const cv::Point2d& p) {
+  auto* px = f->Add();
+  px->set_u_px(p.x);
+  px->set_v_px(p.y);
+}
+
+// A detection report on one camera image; with a pose, t_c_o and the axes drawn with the
+// camera's model.
+telemetry::DetectionReport detection(telemetry::DetectionTarget target, const hw::CameraImage& im,
+                                     const char* frame, const char* source, double time_ms,
+                                     const std::string& detail) {
+  telemetry::DetectionReport r;
+  r.mutable_header()->set_stamp_s(im.header().stamp_s());
+  r.mutable_header()->set_frame_id(frame);
+  r.mutable_header()->set_source(source);
+  r.set_target(target);
+  r.set_camera_id(im.camera_id());
+  r.set_time_ms(time_ms);
+  r.set_detail(detail);
+  return r;
+}
+
+void set_pose(telemetry::DetectionReport* r, const perception::CameraModel& cam,
+              const Eigen::Isometry3d& T_c_o) {
+  auto* p = r->mutable_t_c_o();
+  p->mutable_p_m()->set_x(T_c_o.translation().x());
+  p->mutable_p_m()->set_y(T_c_o.translation().y());
+  p->mutable_p_m()->set_z(T_c_o.translation().z());
+  const Eigen::Quaterniond q(T_c_o.linear());
+  p->mutable_q()->set_x(q.x());
+  p->mutable_q()->set_y(q.y());
+  p->mutable_q()->set_z(q.z());
+  p->mutable_q()->set_w(q.w());
+  for (const auto& a : perception::project_axes(cam, T_c_o, kAxesLengthM))
+    add_px(r->mutable_axes_px(), a);
+  r->set_axes_length_m(kAxesLengthM);
+}
+
+// A marker (connector or gripper) seen in the left image.
+telemetry::DetectionReport marker_report(telemetry::DetectionTarget target,
+                                         const hw::CameraImage& left,
+                                         const perception::CameraModel& cam,
+                                         const perception::MarkerPose& m,
+                                         const Eigen::Isometry3d& T_c_m, double time_ms,
+                                         const std::string& detail) {
+  auto r = detection(target, left, kFrameLeft, "marker_detector", time_ms, detail);
+  r.set_found(true);
+  r.set_inliers(4);
+  r.set_residual(m.reprojection_px);
+  for (const auto& c : m.corners_px)
+    add_px(r.mutable_outline_px(), cv::Point2d(c.x, c.y));
+  set_pose(&r, cam, T_c_m);
+  return r;
 }
 
 const char* stage_name(ManipStage s) {
@@ -222,7 +290,7 @@ std::optional<Eigen::Isometry3d> Manipulation::average(
   return out;
 }
 
-void Manipulation::perceive(const ManipInputs& in, double t_s) {
+void Manipulation::perceive(const ManipInputs& in, double t_s, ManipOutputs* out) {
   for (const auto& s : in.arm_state) {
     if (s.position_rad_size() < arm::kJoints)
       continue;
@@ -253,32 +321,65 @@ void Manipulation::perceive(const ManipInputs& in, double t_s) {
   if (left == nullptr)
     return;
   const cv::Mat l = as_mat(*left);
+  double t0 = thread_cpu_ms();
   const auto markers = marker_det_.detect_configured(l);
+  double marker_ms = thread_cpu_ms() - t0;
   const bool pair =
       right != nullptr && std::abs(right->header().stamp_s() - left->header().stamp_s()) < 1e-6;
-  if (const auto g = marker_det_.gripper(markers); g && pair) {
-    // Orientation from the left image, centre triangulated in the pair.
-    if (const auto gr = marker_det_.gripper(marker_det_.detect_configured(as_mat(*right)))) {
-      gripper_T_c_m_ = g->T_c_m;
-      gripper_T_c_m_->translation() =
-          perception::MarkerDetector::triangulate_centre(cfg_.stereo, *g, *gr);
-      ++report_.gripper_detections;
+  if (const auto g = marker_det_.gripper(markers)) {
+    if (pair) {
+      // Orientation from the left image, centre triangulated in the pair.
+      t0 = thread_cpu_ms();
+      const auto gr = marker_det_.gripper(marker_det_.detect_configured(as_mat(*right)));
+      marker_ms += thread_cpu_ms() - t0;
+      if (gr) {
+        gripper_T_c_m_ = g->T_c_m;
+        gripper_T_c_m_->translation() =
+            perception::MarkerDetector::triangulate_centre(cfg_.stereo, *g, *gr);
+        ++report_.gripper_detections;
+      }
     }
+    out->detections.push_back(marker_report(
+        telemetry::DETECTION_TARGET_GRIPPER_MARKER, *left, cfg_.stereo.left, *g,
+        gripper_T_c_m_ ? *gripper_T_c_m_ : g->T_c_m, marker_ms,
+        gripper_T_c_m_ ? "ok (centre triangulated in the stereo pair)" : "ok (single-image pose)"));
   }
+  const auto c = marker_det_.connector(markers);
+  if (c)
+    out->detections.push_back(marker_report(telemetry::DETECTION_TARGET_CONNECTOR, *left,
+                                            cfg_.stereo.left, *c, c->T_c_m, marker_ms, "ok"));
   const bool want_objects =
       stage_ == ManipStage::kDetect || (stage_ == ManipStage::kPlug && sub_ == 0);
   if (!want_objects)
     return;
-  std::optional<Eigen::Isometry3d> T_c_v;
   if (pair) {
+    t0 = thread_cpu_ms();
     const auto d = valve_det_.detect(l, as_mat(*right));
+    const double valve_ms = thread_cpu_ms() - t0;
     if (d.found) {
-      T_c_v = d.T_c_v;
       valve_samples_.push_back(d.T_c_v);
       ++report_.valve_detections;
     }
+    // One report per camera when found; a single (left) one when not.
+    for (const bool is_left : {true, false}) {
+      if (!is_left && !d.found)
+        break;
+      auto r = detection(telemetry::DETECTION_TARGET_VALVE, is_left ? *left : *right,
+                         is_left ? kFrameLeft : kFrameRight, "valve_detector", valve_ms, d.detail);
+      r.set_found(d.found);
+      r.set_inliers(static_cast<uint32_t>(std::max(0, d.matches)));
+      r.set_residual(d.residual_m);
+      if (d.found) {
+        for (const auto& p : is_left ? d.left_px : d.right_px)
+          add_px(r.mutable_outline_px(), p);
+        if (is_left)
+          set_pose(&r, cfg_.stereo.left, d.T_c_v);
+        else
+          set_pose(&r, cfg_.stereo.right, perception::T_right_left(cfg_.stereo) * d.T_c_v);
+      }
+      out->detections.push_back(std::move(r));
+    }
   }
-  const auto c = marker_det_.connector(markers);
   if (c) {
     ++report_.marker_detections;
     handle_samples_.push_back(marker_det_.handle(c, std::nullopt, 0).T_c_h);
@@ -405,6 +506,8 @@ void Manipulation::safe_park(double t_s, const std::string& why) {
       } else {
         step = kSafeLift;
         what = "the lift clear";
+        safe_lift_ = planner_.transition(kin_.fk(q()).translation(), q()(3));
+        safe_lift_.name = "failsafe_lift";
       }
       break;
     case S::kUnplug:
@@ -605,7 +708,7 @@ void Manipulation::safe_step(double t_s, ManipOutputs* out) {
 
 ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
   ManipOutputs out;
-  perceive(in, t_s);
+  perceive(in, t_s, &out);
   qdot_.setZero();
   target_.reset();
   const JointVec q_int = reading_ + zero_;

@@ -213,6 +213,41 @@ Eigen::Vector3d triangulate(const StereoModel& stereo, const cv::Point2d& left_p
                      ideal(stereo.left, left_px), ideal(stereo.right, right_px));
 }
 
+std::vector<cv::Point2d> project(const CameraModel& camera, const Eigen::Isometry3d& T_c_o,
+                                 const std::vector<Eigen::Vector3d>& p_o) {
+  std::vector<cv::Point3d> obj;
+  obj.reserve(p_o.size());
+  for (const auto& p : p_o) {
+    const Eigen::Vector3d c = T_c_o * p;
+    obj.emplace_back(c.x(), c.y(), c.z());
+  }
+  std::vector<cv::Point2d> img;
+  if (!obj.empty()) {
+    cv::projectPoints(obj, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), camera.k, camera.dist, img);
+  }
+  return img;
+}
+
+std::array<cv::Point2d, 4> project_axes(const CameraModel& camera, const Eigen::Isometry3d& T_c_o,
+                                        double length_m) {
+  const auto img =
+      project(camera, T_c_o,
+              {Eigen::Vector3d::Zero(), length_m * Eigen::Vector3d::UnitX(),
+               length_m * Eigen::Vector3d::UnitY(), length_m * Eigen::Vector3d::UnitZ()});
+  return {img[0], img[1], img[2], img[3]};
+}
+
+Eigen::Isometry3d T_right_left(const StereoModel& stereo) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      T.linear()(i, j) = stereo.r(i, j);
+    }
+    T.translation()(i) = stereo.t_m[i];
+  }
+  return T;
+}
+
 Eigen::Vector4d quat_xyzw(const Eigen::Matrix3d& r) {
   Eigen::Quaterniond q(r);
   q.normalize();
@@ -376,10 +411,11 @@ ValveDetection ValveDetector::detect(const cv::Mat& left_bgr, const cv::Mat& rig
     return d;
   }
   std::array<Eigen::Vector3d, 3> P;
-  std::array<cv::Point2d, 3> px;
+  std::array<cv::Point2d, 3> px, rpx;
   for (size_t k = 0; k < 3; ++k) {
     P[k] = X[bl[k]][br[k]];
     px[k] = L[bl[k]];
+    rpx[k] = R[br[k]];
   }
   // Label: the crossbar is the farthest pair; +y is the end for which
   // (stem - cross) x (end - cross) points away from the camera (z_V into the panel).
@@ -399,6 +435,7 @@ ValveDetection ValveDetector::detect(const cv::Mat& left_bgr, const cv::Mat& rig
   }
   d.points_c = {P[bp], P[bm], P[s], cross};
   d.left_px = {px[bp], px[bm], px[s]};
+  d.right_px = {rpx[bp], rpx[bm], rpx[s]};
   const RigidFit f = fit_rigid({M.begin(), M.end()}, {d.points_c.begin(), d.points_c.end()});
   d.residual_m = f.rms_m;
   if (!f.ok || f.rms_m > cfg_.max_residual_m()) {

@@ -137,7 +137,7 @@ class Manipulation {
  private:
   void enter(ManipStage s, double t_s, const std::string& why, ManipOutputs* out);
   void fail_or_retry(double t_s, const std::string& why, ManipOutputs* out);
-  void perceive(const ManipInputs& in, double t_s);
+  void perceive(const ManipInputs& in, double t_s, ManipOutputs* out);
   bool move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out);
   void grip(triton::hw::GripperCommand::Action a, ManipOutputs* out);
   bool gripper_settled(double t_s) const;

@@ -60,6 +60,7 @@ struct ValveDetection {
   int blobs_left = 0, blobs_right = 0;      // candidate blobs per image
   int matches = 0;                          // left/right matches triangulated
   std::array<cv::Point2d, 3> left_px{};     // bar +y, bar -y, stem (left image)
+  std::array<cv::Point2d, 3> right_px{};    // bar +y, bar -y, stem (right image), px
   std::array<Eigen::Vector3d, 4> points_c;  // triangulated bar +y, bar -y, stem, cross (C), m
   Eigen::Isometry3d T_c_v = Eigen::Isometry3d::Identity();
   double residual_m = 0;  // RMS residual of the rigid fit, m
@@ -93,6 +94,16 @@ class ValveDetector {
 // A point seen at left_px / right_px (image pixels), triangulated (DLT) in the left camera, m.
 Eigen::Vector3d triangulate(const StereoModel& stereo, const cv::Point2d& left_px,
                             const cv::Point2d& right_px);
+
+// Points p_o of an object at T_c_o projected into the camera's image (its distortion
+// included), px.
+std::vector<cv::Point2d> project(const CameraModel& camera, const Eigen::Isometry3d& T_c_o,
+                                 const std::vector<Eigen::Vector3d>& p_o);
+// The object's frame drawn in the image: [origin, x tip, y tip, z tip] (axes length_m long), px.
+std::array<cv::Point2d, 4> project_axes(const CameraModel& camera, const Eigen::Isometry3d& T_c_o,
+                                        double length_m);
+// The left camera in the right one (p_right = R p_left + T): T_cr_cl.
+Eigen::Isometry3d T_right_left(const StereoModel& stereo);
 
 // Quaternion (x, y, z, w) of a rotation matrix.
 Eigen::Vector4d quat_xyzw(const Eigen::Matrix3d& r);
