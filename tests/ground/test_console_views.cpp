@@ -3,7 +3,7 @@
 // gating the buttons, the events filters, Abort never asking; the stereo
 // overlays (valve blobs, marker outline, object axes) read back from the
 // rendered pixels, matched to their frame by stamp and not drawn when stale;
-// the Figure-11 error plot (mm, gaps without a waypoint, waypoint names).
+// the Figure-11 error plot (mm, log axis, gaps without a waypoint, waypoint names).
 #include <gtest/gtest.h>
 
 #include <QApplication>
@@ -337,9 +337,10 @@ TEST_F(Views, ArmErrorPlotInMillimetresWithGapsAndWaypointNames) {
   ASSERT_EQ(plot->marks_shown().size(), 2u);
   EXPECT_EQ(plot->marks_shown()[0].text, "valve_pre");
   EXPECT_EQ(plot->marks_shown()[1].text, "valve_grasp");
-  EXPECT_DOUBLE_EQ(plot->y_min(), 0.0);
-  EXPECT_GE(plot->y_max(), 30.0);  // mm, not m
-  EXPECT_LE(plot->y_max(), 50.0);
+  // mm on a log axis, whole decades around 4 .. 30 mm.
+  EXPECT_TRUE(plot->log_y());
+  EXPECT_DOUBLE_EQ(plot->y_min(), 1.0);
+  EXPECT_DOUBLE_EQ(plot->y_max(), 100.0);
   ASSERT_EQ(model_->arm_waypoints().size(), 2u);
   EXPECT_EQ(model_->arm_waypoints()[1].name, "valve_grasp");
 }

@@ -268,8 +268,30 @@ QLineSeries* TimePlot::add_line(const QPen& pen) {
   s->setPen(pen);
   chart()->addSeries(s);
   s->attachAxis(x_);
-  s->attachAxis(y_);
+  if (ylog_)
+    s->attachAxis(ylog_);
+  else
+    s->attachAxis(y_);
   return s;
+}
+
+void TimePlot::set_log_y(double smallest) {
+  if (ylog_)
+    return;
+  log_smallest_ = smallest;
+  ylog_ = new QtCharts::QLogValueAxis;
+  ylog_->setBase(10);
+  ylog_->setLabelFormat("%g");
+  ylog_->setTitleText(y_->titleText() + " (log)");
+  ylog_->setLabelsFont(y_->labelsFont());
+  ylog_->setTitleFont(y_->titleFont());
+  chart()->addAxis(ylog_, Qt::AlignLeft);
+  for (auto* s : series_) {
+    s->detachAxis(y_);
+    s->attachAxis(ylog_);
+  }
+  chart()->removeAxis(y_);
+  y_->setParent(this);  // kept for its settings, owned by the view
 }
 
 void TimePlot::set_y_label_format(const QString& f) {
@@ -315,7 +337,9 @@ void TimePlot::set_data(const std::vector<QVector<QPointF>>& series_data,
         if (!std::isfinite(pt.x()))
           continue;
         if (!std::isfinite(pt.y())) {
-          open = false;  // a gap: ends the line, but its time is in the range
+          open = false;  // a gap: ends the line; after the first point, its time is shown
+          if (!any)
+            continue;
           if (!any_t) {
             gt0 = gt1 = pt.x();
             any_t = true;
@@ -327,7 +351,7 @@ void TimePlot::set_data(const std::vector<QVector<QPointF>>& series_data,
         if (!open)
           pieces.emplace_back();
         open = true;
-        pieces.back().push_back(pt);
+        pieces.back().push_back(ylog_ ? QPointF(pt.x(), std::max(pt.y(), log_smallest_)) : pt);
         if (!any) {
           t0 = t1 = pt.x();
           any = true;
@@ -364,10 +388,21 @@ void TimePlot::set_data(const std::vector<QVector<QPointF>>& series_data,
     t1 = t0 + 1;
   const double pad = std::max(0.05, (hi - lo) * 0.08);
   x_->setRange(t0, t1);
-  y_->setRange(y_floor_ && lo >= *y_floor_ ? *y_floor_ : lo - pad, hi + pad);
-  y_->applyNiceNumbers();
-  lo_ = y_->min();
-  hi_ = y_->max();
+  if (ylog_) {
+    // Whole decades: from the smallest value drawn to the largest.
+    const double l = std::max(log_smallest_, any ? lo : log_smallest_);
+    const double h = std::max(l * 10, any ? hi : l * 10);
+    lo_ = std::pow(10.0, std::floor(std::log10(l) + 1e-9));
+    hi_ = std::pow(10.0, std::ceil(std::log10(h) - 1e-9));
+    if (hi_ <= lo_)
+      hi_ = lo_ * 10;
+    ylog_->setRange(lo_, hi_);
+  } else {
+    y_->setRange(y_floor_ && lo >= *y_floor_ ? *y_floor_ : lo - pad, hi + pad);
+    y_->applyNiceNumbers();
+    lo_ = y_->min();
+    hi_ = y_->max();
+  }
   marks_shown_.clear();
   // Marks: one vertical line each, named.
   std::size_t k = 0;
@@ -985,9 +1020,9 @@ ArmView::ArmView(ConsoleModel& model, QWidget* parent) : QWidget(parent), model_
   side_ = new ArmPlane(model, false, content_);
   cl->addWidget(top_, 0, 0);
   cl->addWidget(side_, 0, 1);
-  error_ = new TimePlot("Error to the waypoint servoed to (Figure 11)", "mm", {"error"}, content_);
-  error_->set_y_floor(0);
-  error_->set_y_label_format("%.0f");
+  error_ = new TimePlot("Error to the waypoint servoed to (Figure 11)", "error, mm", {"error"},
+                        content_);
+  error_->set_log_y(0.1);  // 0.1 mm .. the approach from decimetres
   cl->addWidget(error_, 1, 0);
   auto* right = new QVBoxLayout;
   summary_ = new QLabel(content_);

@@ -14,6 +14,7 @@
 #include <QWidget>
 #include <QtCharts/QChartView>
 #include <QtCharts/QLineSeries>
+#include <QtCharts/QLogValueAxis>
 #include <QtCharts/QValueAxis>
 
 #include <functional>
@@ -62,6 +63,10 @@ class TimePlot : public QtCharts::QChartView {
                 const std::vector<PlotMark>& marks);
   // The y axis always includes `lo` (e.g. 0 for an error); default: fit the data.
   void set_y_floor(double lo) { y_floor_ = lo; }
+  // A log10 y axis (errors spanning mm to decimetres): values below `smallest` are drawn at
+  // it; the range is whole decades around the data.
+  void set_log_y(double smallest);
+  bool log_y() const { return ylog_ != nullptr; }
   void set_y_label_format(const QString& f);
   // Finite points drawn, over all series and their pieces.
   int points() const;
@@ -87,6 +92,8 @@ class TimePlot : public QtCharts::QChartView {
   std::vector<QtCharts::QLineSeries*> marks_;
   QtCharts::QValueAxis* x_;
   QtCharts::QValueAxis* y_;
+  QtCharts::QLogValueAxis* ylog_ = nullptr;
+  double log_smallest_ = 0.1;
 };
 
 class MissionView : public QWidget {
