@@ -80,6 +80,17 @@ struct Rig {
     }
     return false;
   }
+  // Step max_s of simulated time; true if the probes stayed seated throughout.
+  bool seated_for(double max_s) {
+    bool always = true;
+    run_until(
+        [&] {
+          always = always && sim.docked();
+          return false;
+        },
+        max_s);
+    return always;
+  }
   double x_p() { return sim.T_p_b().translation().x(); }
   Phase phase() const { return a.phase(); }
 };
@@ -273,14 +284,7 @@ TEST(Autonomy, PauseWhileDockedKeepsThePush) {
   r.step();
   ASSERT_TRUE(r.last.mission.paused());
   EXPECT_EQ(r.last.control.manoeuvre(), "paused, docked push");
-  bool always_seated = true;
-  r.run_until(
-      [&] {
-        always_seated = always_seated && r.sim.docked();
-        return false;
-      },
-      60.0);
-  EXPECT_TRUE(always_seated) << r.log;
+  EXPECT_TRUE(r.seated_for(60.0)) << r.log;
   EXPECT_EQ(r.phase(), telemetry::PHASE_DOCK_PUSH);
   r.command().mutable_resume();
   ASSERT_TRUE(r.run_until([&] { return r.phase() == telemetry::PHASE_DONE; }, 120.0)) << r.log;
@@ -340,14 +344,7 @@ TEST(Autonomy, LinkLossWhileDockedStaysDockedAndPushing) {
   EXPECT_EQ(r.last.mission.failsafe(), "stay docked and hold");
   EXPECT_EQ(r.phase(), telemetry::PHASE_DOCK_PUSH);
   EXPECT_EQ(r.last.control.manoeuvre(), "paused, docked push");
-  bool always_seated = true;
-  r.run_until(
-      [&] {
-        always_seated = always_seated && r.sim.docked();
-        return false;
-      },
-      60.0);
-  EXPECT_TRUE(always_seated) << r.log;
+  EXPECT_TRUE(r.seated_for(60.0)) << r.log;
   EXPECT_EQ(r.phase(), telemetry::PHASE_DOCK_PUSH);  // no undock without the surface
   r.surface = true;
   r.command().mutable_resume();

@@ -695,6 +695,20 @@ void run_vehicle(VehicleSide* vs, TetherVehicle* v, const config::VehicleLinkCon
   }
 }
 
+// Poll sub until cond() or timeout_s (wall clock); cond() at the end.
+bool poll_until(msg::Subscriber& sub, const std::function<bool()>& cond, double timeout_s) {
+  const double deadline = monotonic_s() + timeout_s;
+  while (!cond() && monotonic_s() < deadline)
+    sub.poll(std::chrono::milliseconds(50));
+  return cond();
+}
+
+// A fresh acoustic HMAC key from the real triton-keygen.
+bool make_acoustic_key(const std::string& path) {
+  std::string out;
+  return run_capture({bin("triton-keygen"), "--acoustic", path}, &out) == 0;
+}
+
 config::VehicleLinkConfig vehicle_link(const std::string& modem_ep,
                                        const config::AcousticConfig& acfg,
                                        const std::string& key_path, const std::string& state) {
@@ -715,8 +729,7 @@ TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothing
   const std::string dir = make_dir();
   ASSERT_FALSE(dir.empty());
   const std::string key_path = dir + "/acoustic.key";
-  std::string keygen_out;
-  ASSERT_EQ(run_capture({bin("triton-keygen"), "--acoustic", key_path}, &keygen_out), 0);
+  ASSERT_TRUE(make_acoustic_key(key_path));
   const std::string modem_s = tcp_port();
   const std::string modem_v = tcp_port();
   const std::string emu_settings =
@@ -764,10 +777,7 @@ TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothing
     return false;
   };
   auto wait_for = [&](const std::function<bool()>& cond, double timeout_s) {
-    const double deadline = monotonic_s() + timeout_s;
-    while (!cond() && monotonic_s() < deadline)
-      sub.poll(std::chrono::milliseconds(50));
-    return cond();
+    return poll_until(sub, cond, timeout_s);
   };
   msg::CommandClient client(ctx, cmd, "alice");
   msg::CommandClient::Options opt;
@@ -838,8 +848,7 @@ TEST(GatewayAcoustic, LinkPingsOnTheTetherAndKeepAlivesOverAcousticWhenItIsCut) 
   const std::string dir = make_dir();
   ASSERT_FALSE(dir.empty());
   const std::string key_path = dir + "/acoustic.key";
-  std::string keygen_out;
-  ASSERT_EQ(run_capture({bin("triton-keygen"), "--acoustic", key_path}, &keygen_out), 0);
+  ASSERT_TRUE(make_acoustic_key(key_path));
   const std::string modem_s = tcp_port();
   const std::string modem_v = tcp_port();
   Subprocess emu({bin("triton-modem-emu"), "--set", "surface_listen=" + modem_s, "--set",
@@ -875,10 +884,7 @@ TEST(GatewayAcoustic, LinkPingsOnTheTetherAndKeepAlivesOverAcousticWhenItIsCut) 
     return t;
   };
   auto wait_for = [&](const std::function<bool()>& cond, double timeout_s) {
-    const double deadline = monotonic_s() + timeout_s;
-    while (!cond() && monotonic_s() < deadline)
-      sub.poll(std::chrono::milliseconds(50));
-    return cond();
+    return poll_until(sub, cond, timeout_s);
   };
   auto pings = [&] {
     std::lock_guard<std::mutex> l(vs.mu);

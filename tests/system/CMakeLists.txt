@@ -21,6 +21,10 @@ if(TRITON_DEBIAN_PYTHON)
   add_test(NAME demo.link_loss_dock_push
            COMMAND ${_demo} --scenario tank --link-loss-in DOCK_PUSH
                    --expect-failsafe "stay docked and hold")
+  add_test(NAME demo.link_loss_valve_turn
+           COMMAND ${_demo} --scenario tank --intervention --link-loss-in VALVE_TURN
+                   --expect-failsafe "finish the safe part, park the arm, hold")
+  set_tests_properties(demo.link_loss_valve_turn PROPERTIES LABELS integration TIMEOUT 900)
   set_tests_properties(demo.tank demo.abort_dock_approach demo.link_loss_dock_approach
                        demo.link_loss_dock_push PROPERTIES LABELS integration TIMEOUT 300)
   set_tests_properties(demo.intervention PROPERTIES LABELS integration TIMEOUT 600)
