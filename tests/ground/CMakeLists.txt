@@ -24,3 +24,10 @@ set_tests_properties(ground.console_live PROPERTIES LABELS integration TIMEOUT 1
 triton_add_gtest(test_console_views LABELS unit
   SOURCES test_console_views.cpp
   LIBS triton_console)
+
+# The console on a recorded intervention run of the real processes (triton-demo, ~30-60 s).
+triton_add_gtest(test_console_intervention LABELS integration TIMEOUT 240
+  SOURCES test_console_intervention.cpp
+  LIBS triton_console)
+add_dependencies(test_console_intervention triton-demo triton-vehicle triton-gateway triton-sim
+                 triton-keygen triton-modem-emu)
