@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 
 #include "triton/ground/console_model.hpp"
 #include "triton/mission/executive.hpp"
@@ -291,4 +292,86 @@ TEST(ConsoleModel, UsblFixesOfTheSurfaceHeadInThePanelFrame) {
   EXPECT_NEAR((*pp)[0], 3.0, 1e-9);
   EXPECT_NEAR((*pp)[1], -0.5, 1e-9);
   EXPECT_NEAR((*pp)[2], 0.2, 1e-9);
+}
+
+TEST(ConsoleModel, DetectionsMatchedToAFrameByCameraAndStamp) {
+  ConsoleModel m(ground_config(), 0.0);
+  auto report = [&](telemetry::DetectionTarget target, common::CameraId cam, double stamp_s,
+                    unsigned inliers) {
+    telemetry::DetectionReport d;
+    d.mutable_header()->set_stamp_s(stamp_s);
+    d.set_target(target);
+    d.set_camera_id(cam);
+    d.set_found(true);
+    d.set_inliers(inliers);
+    ASSERT_TRUE(m.ingest(msg::topics::kDetection.name, bytes(d), 1.0));
+  };
+  const auto valve = telemetry::DETECTION_TARGET_VALVE;
+  report(valve, common::CAMERA_STEREO_LEFT, 10.0, 1);
+  report(valve, common::CAMERA_STEREO_LEFT, 10.2, 2);
+  report(valve, common::CAMERA_STEREO_LEFT, 10.4, 3);
+  report(valve, common::CAMERA_STEREO_RIGHT, 10.2, 20);
+  report(telemetry::DETECTION_TARGET_GRIPPER_MARKER, common::CAMERA_STEREO_LEFT, 10.2, 40);
+  auto pick = [&](common::CameraId cam, double stamp_s) {
+    std::map<int, std::pair<unsigned, double>> out;  // target -> (inliers, age)
+    for (const auto& fd : m.detections_for_frame(cam, stamp_s))
+      out[fd.report.target()] = {fd.report.inliers(), fd.age_s};
+    return out;
+  };
+  // The report on the frame itself, per target, on that camera only.
+  auto left = pick(common::CAMERA_STEREO_LEFT, 10.2);
+  ASSERT_EQ(left.size(), 2u);
+  EXPECT_EQ(left[valve].first, 2u);
+  EXPECT_EQ(left[valve].second, 0.0);
+  EXPECT_EQ(left[telemetry::DETECTION_TARGET_GRIPPER_MARKER].first, 40u);
+  auto right = pick(common::CAMERA_STEREO_RIGHT, 10.2);
+  ASSERT_EQ(right.size(), 1u);
+  EXPECT_EQ(right[valve].first, 20u);
+  // Between reports: the latest before the frame, with its age.
+  left = pick(common::CAMERA_STEREO_LEFT, 10.3);
+  EXPECT_EQ(left[valve].first, 2u);
+  EXPECT_NEAR(left[valve].second, 0.1, 1e-9);
+  // Before every report: the earliest after it (negative age).
+  left = pick(common::CAMERA_STEREO_LEFT, 9.9);
+  EXPECT_EQ(left[valve].first, 1u);
+  EXPECT_NEAR(left[valve].second, -0.1, 1e-9);
+  // Long after: the newest, old.
+  left = pick(common::CAMERA_STEREO_LEFT, 13.4);
+  EXPECT_EQ(left[valve].first, 3u);
+  EXPECT_NEAR(left[valve].second, 3.0, 1e-9);
+  // No report for the front camera.
+  EXPECT_TRUE(m.detections_for_frame(common::CAMERA_FRONT, 10.2).empty());
+  // Forgotten on reset.
+  m.reset(2.0);
+  EXPECT_TRUE(m.detections_for_frame(common::CAMERA_STEREO_LEFT, 10.2).empty());
+}
+
+TEST(ConsoleModel, ArmWaypointsInOrderWithTheirStart) {
+  ConsoleModel m(ground_config(), 0.0);
+  auto arm = [&](double t, const std::string& wp, double x) {
+    telemetry::ArmState a;
+    a.mutable_header()->set_stamp_s(t);
+    a.set_waypoint_name(wp);
+    a.mutable_waypoint_p_a_m()->set_x(x);
+    a.set_waypoint_error_m(0.01);
+    ASSERT_TRUE(m.ingest(msg::topics::kArmState.name, bytes(a), t));
+  };
+  arm(1.0, "", 0);
+  arm(1.1, "valve_pre", 0.5);
+  arm(1.2, "valve_pre", 0.51);  // re-planned: followed
+  arm(1.3, "", 0);
+  arm(1.4, "valve_pre", 0.52);  // the same name again after a gap: a new entry
+  arm(1.5, "valve_manipulation", 0.6);
+  const auto& w = m.arm_waypoints();
+  ASSERT_EQ(w.size(), 3u);
+  EXPECT_EQ(w[0].name, "valve_pre");
+  EXPECT_DOUBLE_EQ(w[0].x_m, 0.51);
+  EXPECT_NEAR(w[1].t_s - w[0].t_s, 0.3, 1e-9);
+  EXPECT_EQ(w[2].name, "valve_manipulation");
+  // The samples without a waypoint carry none (the plot's gaps).
+  const auto& h = m.arm_history();
+  ASSERT_EQ(h.size(), 6u);
+  EXPECT_TRUE(h[0].waypoint.empty());
+  EXPECT_EQ(h[0].error_m, 0.0);
+  EXPECT_EQ(h[1].waypoint, "valve_pre");
 }
