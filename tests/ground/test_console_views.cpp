@@ -253,7 +253,7 @@ TEST_F(Views, StereoViewDrawsValveBlobsAndAxesOnTheFrameTheyWereMadeOn) {
   EXPECT_FALSE(near(img, left->to_widget(150, 330) + QPointF(9, 0), 3, yellow));
   EXPECT_FALSE(near(img, (left->to_widget(500, 330) + left->to_widget(620, 330)) / 2, 3, red));
   ASSERT_EQ(left->captions().size(), 1);
-  EXPECT_TRUE(left->captions()[0].contains("valve: found, 3 blobs, res 1.2 mm, age 0.00 s"))
+  EXPECT_TRUE(left->captions()[0].contains("valve: found, 3 points used, res 1.2 mm, age 0.00 s"))
       << left->captions()[0].toStdString();
   // The right image has no report of its own: nothing drawn from the left's.
   QImage rimg = render(right);

@@ -1270,7 +1270,7 @@ void CameraImage::draw_detection(QPainter& p, const FrameDetection& fd, const QR
           ? QString("%1: found, %2 %3, res %4, %5")
                 .arg(name)
                 .arg(d.inliers())
-                .arg(valve ? "blobs" : "inliers", residual, age)
+                .arg(valve ? "points used" : "inliers", residual, age)
           : QString("%1: not found%2, %3")
                 .arg(name,
                      d.detail().empty() ? QString() : " - " + QString::fromStdString(d.detail()),
