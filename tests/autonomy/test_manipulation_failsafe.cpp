@@ -28,8 +28,8 @@ void expect_holds(ManipRig& r, double s) {
 }
 
 // One docked intervention with the failsafe raised in DETECT, ARM_INIT (homed, then not yet
-// homed), VALVE_TURN mid-turn, CONNECTOR_UNPLUG before and after the grasp and CONNECTOR_PLUG
-// mid-insert, each resumed; the intervention still completes (kDone).
+// homed), VALVE_TURN before the valve and mid-turn, CONNECTOR_UNPLUG before and after the grasp and
+// CONNECTOR_PLUG mid-insert, each resumed; the intervention still completes (kDone).
 TEST(ManipulationFailsafe, EachStageFinishesTheSafeStepParksHoldsAndResumes) {
   ManipRig r(1);
   ASSERT_TRUE(r.dock());
@@ -77,6 +77,22 @@ TEST(ManipulationFailsafe, EachStageFinishesTheSafeStepParksHoldsAndResumes) {
     EXPECT_EQ(r.last.arm_qdot.qdot_radps(j), 0.0);
   r.m.resume(r.sim.time_s());
   EXPECT_EQ(r.m.stage(), S::kArmInit);
+
+  // VALVE_TURN on the way to valve_pre (the tool not on the valve): lift clear, park, the valve
+  // untouched; resume -> VALVE_TURN afresh.
+  ASSERT_TRUE(r.run_until([&] { return r.targeting("valve_pre"); }, 150)) << r.log;
+  r.run_until([&] { return false; }, 1.0);
+  ASSERT_TRUE(r.targeting("valve_pre")) << r.log;
+  const double valve0_rad = r.sim.truth().valve_angle_rad();
+  r.m.safe_park(r.sim.time_s(), "link lost");
+  EXPECT_EQ(r.m.resume_stage(), S::kValveTurn);
+  ASSERT_TRUE(r.run_until([&] { return r.m.held(); }, 120)) << r.log;
+  EXPECT_FALSE(r.sim.truth().valve_engaged());
+  EXPECT_NEAR(r.sim.truth().valve_angle_rad(), valve0_rad, 1e-6);
+  EXPECT_LT(r.from_park_rad(), 0.02);
+  EXPECT_TRUE(has_event(r.log, "finishing the lift clear")) << r.log;
+  r.m.resume(r.sim.time_s());
+  EXPECT_EQ(r.m.stage(), S::kValveTurn);
 
   // VALVE_TURN mid-turn: finish the turn and the lift to post, park; resume -> UNPLUG.
   ASSERT_TRUE(r.run_until([&] { return r.targeting("valve_turn"); }, 150)) << r.log;
