@@ -7,3 +7,11 @@ if(TARGET triton_sim)
                    LIBS triton_arm triton_perception triton_sim triton_shared)
   target_compile_definitions(test_arm_sim PRIVATE TRITON_SOURCE_DIR_FALLBACK="${PROJECT_SOURCE_DIR}")
 endif()
+
+# Design aid for the calibration poses (not a test): gripper-marker visibility per pose.
+if(TARGET triton_sim)
+  add_executable(arm-pose-survey arm_pose_survey.cpp)
+  target_link_libraries(arm-pose-survey PRIVATE triton_perception triton_sim triton_shared)
+  target_compile_definitions(arm-pose-survey PRIVATE TRITON_SOURCE_DIR_FALLBACK="${PROJECT_SOURCE_DIR}")
+  triton_strict(arm-pose-survey)
+endif()

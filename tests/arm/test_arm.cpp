@@ -168,3 +168,73 @@ TEST(GraspPlanner, ValveAndConnectorWaypointsRelativeToTheObject) {
   T_a_v.translation() = Eigen::Vector3d(1.5, 0, 0.6);
   EXPECT_TRUE(plan.valve(T_a_v).empty());
 }
+
+// The T_a_c / joint-offset / link-length calibration on synthetic detections: a true arm
+// whose links are off by a few mm and whose homed zeros are off by ~0.01 rad, a known
+// camera, marker centres detected with 0.5 mm noise at the configured calibration poses.
+// The fit must recover T_a_c and put the tip the vehicle believes in on the true tip at
+// work poses the camera never saw the marker at (x_E down over the shelf), within 1 mm;
+// the nominal arm with the old rigid fit is several mm off there.
+TEST(VisualServo, CalibrationRecoversTacAndLinkLengthsFromNoisyDetections) {
+  const auto cfg = arm_cfg();
+  const ta::Kinematics nominal(cfg);
+  auto true_cfg = cfg;
+  true_cfg.set_shoulder_offset_m(cfg.shoulder_offset_m() + 0.004);
+  true_cfg.set_upper_arm_m(cfg.upper_arm_m() - 0.005);
+  true_cfg.set_forearm_m(cfg.forearm_m() + 0.003);
+  const ta::Kinematics truth(true_cfg);
+  const ta::JointVec zero_err(0.0, 0.012, -0.009, 0.0);  // true = internal + zero_err
+  Eigen::Isometry3d T_a_c = Eigen::Isometry3d::Identity();
+  T_a_c.linear() = (Eigen::AngleAxisd(1.5708, Eigen::Vector3d::UnitZ()) *
+                    Eigen::AngleAxisd(-0.26, Eigen::Vector3d::UnitX()))
+                       .toRotationMatrix();
+  T_a_c.translation() = Eigen::Vector3d(0.35, -0.06, 0.05);
+  const Eigen::Isometry3d T_e_m = ta::pose_of(cfg.t_e_m());
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.0005);
+  auto calibrate = [&](bool lengths) {
+    auto c = cfg;
+    c.set_calibrate_lengths(lengths);
+    ta::VisualServo servo(c, nominal);
+    const auto& poses = cfg.calibration_pose_rad();
+    for (int k = 0; k + 3 < poses.size(); k += 4) {
+      const ta::JointVec q_int(poses.Get(k), poses.Get(k + 1), poses.Get(k + 2), poses.Get(k + 3));
+      for (int f = 0; f < 3; ++f) {
+        Eigen::Isometry3d T_c_m = T_a_c.inverse() * truth.fk(q_int + zero_err) * T_e_m;
+        T_c_m.translation() += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+        servo.add_calibration(q_int, T_c_m);
+      }
+    }
+    EXPECT_TRUE(servo.finish_calibration());
+    return servo;
+  };
+  const ta::VisualServo servo = calibrate(true);
+  const ta::VisualServo rigid = calibrate(false);
+  // T_a_c at the work volume (the points it maps there, 0.5-0.7 m below the camera).
+  double worst_tip = 0, worst_tip_rigid = 0, worst_map = 0;
+  for (const ta::JointVec& q_int :
+       {ta::JointVec(0.0, -0.82, -0.75, 0.0), ta::JointVec(-0.3, -0.7, -1.0, 0.5),
+        ta::JointVec(0.25, -0.9, -0.6, -0.3), ta::JointVec(-0.1, -0.6, -1.1, 1.0)}) {
+    const Eigen::Vector3d tip_true = truth.fk(q_int + zero_err).translation();
+    // Objects seen by the camera at the true tip are mapped into A with the estimate.
+    const Eigen::Vector3d p_c = T_a_c.inverse() * tip_true;
+    const Eigen::Vector3d obj_est = servo.T_a_c() * p_c;
+    // The relative error tip - object is what the grasp needs.
+    const Eigen::Vector3d tip_est = nominal.fk(servo.corrected(q_int)).translation();
+    worst_tip = std::max(worst_tip, (tip_est - obj_est).norm());
+    worst_map = std::max(worst_map, (obj_est - tip_true).norm());
+    const Eigen::Vector3d tip_rigid = nominal.fk(rigid.corrected(q_int)).translation();
+    worst_tip_rigid = std::max(worst_tip_rigid, ((tip_rigid - rigid.T_a_c() * p_c)).norm());
+  }
+  std::printf(
+      "tip vs object at work poses: %.2f mm (rigid fit, nominal lengths %.2f mm); "
+      "object mapping %.2f mm; lengths %.1f %.1f %.1f mm; fit rms %.2f mm\n",
+      worst_tip * 1e3, worst_tip_rigid * 1e3, worst_map * 1e3,
+      servo.length_corrections_m()(0) * 1e3, servo.length_corrections_m()(1) * 1e3,
+      servo.length_corrections_m()(2) * 1e3, servo.calibration_rms_m() * 1e3);
+  EXPECT_LT(worst_tip, 0.001);
+  EXPECT_GT(worst_tip_rigid, 2 * worst_tip);
+  EXPECT_NEAR(servo.length_corrections_m()(1), -0.005, 0.002);
+  EXPECT_NEAR(servo.length_corrections_m()(2), 0.003, 0.002);
+  EXPECT_LT(servo.calibration_rms_m(), 0.0012);
+}

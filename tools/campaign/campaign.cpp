@@ -125,6 +125,24 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
           true_target(e.substr(k + key.size()), sim, acfg.manipulation, &target)) {
         const Eigen::Vector3d tip = (sim.T_w_p().inverse() * sim.T_w_e()).translation();
         r.waypoint_errors_true_m.emplace_back(e.substr(k + key.size()), (tip - target).norm());
+        const auto* m = a.manipulation();
+        if (m != nullptr && !m->report().waypoints.empty()) {
+          const auto& g = sim.arm().true_geometry();
+          const Eigen::Isometry3d T_p_a = sim.T_p_b() * g.T_b_a;
+          const Eigen::Isometry3d T_a_c_true =
+              T_p_a.inverse() * sim.T_w_p().inverse() * sim.T_w_stereo_left();
+          const Eigen::Isometry3d& T_a_c = m->servo().T_a_c();
+          const Eigen::Vector3d target_a = m->report().waypoints.back().target_a;
+          const Eigen::Vector3d p_c = T_a_c.inverse() * target_a;
+          ManipTrialResult::WaypointSplit w;
+          w.name = e.substr(k + key.size());
+          w.tip_p = tip - T_p_a * m->kinematics().fk(m->q()).translation();
+          w.target_p = T_p_a * target_a - target;
+          w.extrinsic_p = T_p_a.linear() * (T_a_c * p_c - T_a_c_true * p_c);
+          for (int j = 0; j < 4; ++j)
+            w.joint_rad(j) = m->q()(j) - sim.arm().q()[static_cast<std::size_t>(j)];
+          r.waypoint_split.push_back(w);
+        }
       }
     }
     in = step_sim(sim, out, 0.1);

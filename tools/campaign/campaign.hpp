@@ -75,6 +75,18 @@ struct ManipTrialResult {
   double valve_angle_true_rad = 0;
   // Each waypoint reached: its name and the true tip error to the true target point, m.
   std::vector<std::pair<std::string, double>> waypoint_errors_true_m;
+  // The same waypoints' error split with the truth (all vectors in P, m): true tip minus
+  // the tip the vehicle believes (kinematics and joint estimate), the vehicle's target
+  // minus the true target (perception and T_a_c), and of the latter the part due to the
+  // T_a_c estimate alone; joint error = the vehicle's joint estimate minus the true
+  // joints, rad. Diagnostics for the accuracy work (docs/manipulation.md).
+  struct WaypointSplit {
+    std::string name;
+    Eigen::Vector3d tip_p = Eigen::Vector3d::Zero(), target_p = Eigen::Vector3d::Zero(),
+                    extrinsic_p = Eigen::Vector3d::Zero();
+    Eigen::Vector4d joint_rad = Eigen::Vector4d::Zero();
+  };
+  std::vector<WaypointSplit> waypoint_split;
   double sim_time_s = 0, wall_time_s = 0;
   std::uint32_t collisions = 0;
   triton::telemetry::Phase final_phase = triton::telemetry::PHASE_IDLE;

@@ -268,6 +268,34 @@ int run_manipulation(const std::string& root, int trials, std::uint64_t seed, in
               rep.valve_bias_m * 1e3, rep.marker_bias_m * 1e3);
   for (const auto& [f, n] : failures)
     std::printf("| failure: %s | %d | |\n", f.c_str(), n);
+  // Where the waypoint error comes from (scored with the truth; vectors in P, mean over the
+  // trials, mm): true tip - believed tip (kinematics, joint estimate), the vehicle's target -
+  // the true target (perception and T_a_c), and of that the part of the T_a_c estimate.
+  std::map<std::string, std::vector<const tc::ManipTrialResult::WaypointSplit*>> split;
+  for (const auto& r : results)
+    for (const auto& w : r.waypoint_split)
+      split[w.name].push_back(&w);
+  std::printf(
+      "\nerror split, mean over trials (x y z in P, mm; joints mrad):\n| waypoint | true - "
+      "believed tip | target - true target | of which T_a_c | joint est - true |\n|---|---|---|"
+      "---|---|\n");
+  for (const auto& name : order) {
+    const auto& v = split[name];
+    if (v.empty())
+      continue;
+    Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = a, c = a;
+    Eigen::Vector4d q = Eigen::Vector4d::Zero();
+    for (const auto* w : v) {
+      a += w->tip_p / static_cast<double>(v.size());
+      b += w->target_p / static_cast<double>(v.size());
+      c += w->extrinsic_p / static_cast<double>(v.size());
+      q += w->joint_rad / static_cast<double>(v.size());
+    }
+    std::printf("| %s | %.1f %.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f %.1f |\n",
+                name.c_str(), a.x() * 1e3, a.y() * 1e3, a.z() * 1e3, b.x() * 1e3, b.y() * 1e3,
+                b.z() * 1e3, c.x() * 1e3, c.y() * 1e3, c.z() * 1e3, q(0) * 1e3, q(1) * 1e3,
+                q(2) * 1e3, q(3) * 1e3);
+  }
   if (!report.empty()) {
     std::ofstream f(report);
     f.precision(6);

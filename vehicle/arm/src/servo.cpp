@@ -5,9 +5,36 @@
 
 namespace triton::arm {
 
+namespace {
+
+// The arm with its link lengths corrected by dl (shoulder offset, upper arm, forearm + tool).
+Kinematics with_lengths(triton::config::ArmConfig cfg, const Eigen::Vector3d& dl) {
+  cfg.set_shoulder_offset_m(cfg.shoulder_offset_m() + dl(0));
+  cfg.set_upper_arm_m(cfg.upper_arm_m() + dl(1));
+  cfg.set_forearm_m(cfg.forearm_m() + dl(2));
+  return Kinematics(cfg);
+}
+
+Eigen::Matrix3d rotvec(const Eigen::Vector3d& w) {
+  return w.norm() > 0 ? Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix()
+                      : Eigen::Matrix3d::Identity();
+}
+
+}  // namespace
+
 VisualServo::VisualServo(const triton::config::ArmConfig& cfg, const Kinematics& kin)
-    : cfg_(cfg), kin_(&kin), T_e_m_(pose_of(cfg.t_e_m())) {
+    : cfg_(cfg), kin_(&kin), cal_kin_(cfg), T_e_m_(pose_of(cfg.t_e_m())) {
   validate(cfg_);
+}
+
+JointVec VisualServo::corrected(const JointVec& q_internal) const {
+  const JointVec qc = q_internal + offset_;
+  if (dl_m_.isZero()) {
+    return qc;
+  }
+  // The nominal arm's joints that put its tip where the calibrated arm's tip is.
+  const auto q = kin_->ik(Eigen::Vector3d(cal_kin_.fk(qc).translation()), qc(3));
+  return q ? *q : qc;
 }
 
 void VisualServo::reset() {
@@ -17,6 +44,8 @@ void VisualServo::reset() {
   qs_.clear();
   calibrated_ = false;
   offset_.setZero();
+  dl_m_.setZero();
+  cal_kin_ = Kinematics(cfg_);
   accepted_ = rejected_ = 0;
 }
 
@@ -51,48 +80,66 @@ bool VisualServo::finish_calibration() {
 
     if (cal_a_.size() >= 6) {
       // Refine T_a_c together with offsets of slew, shoulder and elbow (what homing left:
-      // the limits' own miscalibration): Gauss-Newton on the marker centres,
-      // r_i = T_a_c p_c_i - fk(q_i + dq) p_e_m, numerical Jacobian.
+      // the limits' own miscalibration) and, with calibrate_lengths, corrections of the
+      // three link lengths the marker sees: least squares on the marker centres,
+      // r_i = (T_a_c p_c_i - fk(q_i + dq; l + dl) p_e_m) / sigma_marker, with the priors
+      // dq / sigma_zero and dl / sigma_length (the slew offset and T_a_c's yaw about z_A are
+      // one and the same motion: the prior settles it). Gauss-Newton, numerical Jacobian.
       const Eigen::Vector3d p_e_m = T_e_m_.translation();
-      auto residual = [&](const Eigen::Matrix<double, 9, 1>& x) {
+      const bool lengths = cfg_.calibrate_lengths();
+      const int np = lengths ? 12 : 9;
+      const double sm = cfg_.calibration_marker_sigma_m();
+      auto residual = [&](const Eigen::VectorXd& x) {
         Eigen::Isometry3d T = T_a_c_;
-        const Eigen::Vector3d w = x.head<3>();
-        if (w.norm() > 0)
-          T.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * T.linear();
+        T.linear() = rotvec(x.head<3>()) * T.linear();
         T.translation() += x.segment<3>(3);
-        Eigen::VectorXd r(3 * static_cast<Eigen::Index>(cal_a_.size()));
-        for (size_t i = 0; i < cal_a_.size(); ++i) {
-          JointVec q = qs_[i];
-          q.head<3>() += x.tail<3>();
-          r.segment<3>(3 * static_cast<Eigen::Index>(i)) = T * cal_c_[i] - kin_->fk(q) * p_e_m;
+        const Eigen::Vector3d dl =
+            lengths ? Eigen::Vector3d(x.segment<3>(9)) : Eigen::Vector3d::Zero();
+        const Kinematics k = with_lengths(cfg_, dl);
+        const auto n = static_cast<Eigen::Index>(cal_a_.size());
+        Eigen::VectorXd r(3 * n + np - 6);
+        for (Eigen::Index i = 0; i < n; ++i) {
+          const auto u = static_cast<size_t>(i);
+          JointVec q = qs_[u];
+          q.head<3>() += x.segment<3>(6);
+          r.segment<3>(3 * i) = (T * cal_c_[u] - k.fk(q) * p_e_m) / sm;
+        }
+        r.segment<3>(3 * n) = x.segment<3>(6) / cfg_.calibration_zero_sigma_rad();
+        if (lengths) {
+          r.segment<3>(3 * n + 3) = dl / cfg_.calibration_length_sigma_m();
         }
         return r;
       };
-      Eigen::Matrix<double, 9, 1> x = Eigen::Matrix<double, 9, 1>::Zero();
-      for (int it = 0; it < 10; ++it) {
+      Eigen::VectorXd x = Eigen::VectorXd::Zero(np);
+      for (int it = 0; it < 15; ++it) {
         const Eigen::VectorXd r0 = residual(x);
-        Eigen::MatrixXd J(r0.size(), 9);
-        for (int k = 0; k < 9; ++k) {
-          Eigen::Matrix<double, 9, 1> xk = x;
+        Eigen::MatrixXd J(r0.size(), np);
+        for (int k = 0; k < np; ++k) {
+          Eigen::VectorXd xk = x;
           xk(k) += 1e-6;
           J.col(k) = (residual(xk) - r0) / 1e-6;
         }
-        const Eigen::Matrix<double, 9, 1> step =
-            (J.transpose() * J + 1e-9 * Eigen::Matrix<double, 9, 9>::Identity())
-                .ldlt()
-                .solve(-J.transpose() * r0);
+        const Eigen::VectorXd step = (J.transpose() * J + 1e-9 * Eigen::MatrixXd::Identity(np, np))
+                                         .ldlt()
+                                         .solve(-J.transpose() * r0);
         x += step;
-        if (step.norm() < 1e-9)
+        if (step.norm() < 1e-10)
           break;
       }
-      cal_rms_m_ = std::sqrt(residual(x).squaredNorm() / static_cast<double>(cal_a_.size()));
-      if (x.tail<3>().cwiseAbs().maxCoeff() < cfg_.max_offset_rad()) {
-        const Eigen::Vector3d w = x.head<3>();
-        if (w.norm() > 0)
-          T_a_c_.linear() =
-              Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * T_a_c_.linear();
+      // Marker-centre RMS of the fit, m (the priors' terms left out).
+      const Eigen::VectorXd rf = residual(x);
+      const auto n3 = static_cast<Eigen::Index>(3 * cal_a_.size());
+      cal_rms_m_ = sm * std::sqrt(rf.head(n3).squaredNorm() / static_cast<double>(cal_a_.size()));
+      const bool dl_ok =
+          !lengths || x.segment<3>(9).cwiseAbs().maxCoeff() < 5 * cfg_.calibration_length_sigma_m();
+      if (x.segment<3>(6).cwiseAbs().maxCoeff() < cfg_.max_offset_rad() && dl_ok) {
+        T_a_c_.linear() = rotvec(x.head<3>()) * T_a_c_.linear();
         T_a_c_.translation() += x.segment<3>(3);
-        dq.head<3>() = x.tail<3>();
+        dq.head<3>() = x.segment<3>(6);
+        if (lengths) {
+          dl_m_ = x.segment<3>(9);
+          cal_kin_ = with_lengths(cfg_, dl_m_);
+        }
       }
     }
   } else {
@@ -129,7 +176,7 @@ bool VisualServo::update(const JointVec& q_internal,
   // The marker centre: damped Gauss-Newton over slew, shoulder and elbow.
   const Eigen::Vector3d target = T_a_c_ * T_c_m->translation();
   const Eigen::Vector3d p_e_m = T_e_m_.translation();
-  auto res = [&](const JointVec& qq) { return Eigen::Vector3d(kin_->fk(qq) * p_e_m - target); };
+  auto res = [&](const JointVec& qq) { return Eigen::Vector3d(cal_kin_.fk(qq) * p_e_m - target); };
   JointVec q = q_internal + offset_;
   for (int it = 0; it < 8; ++it) {
     const Eigen::Vector3d r0 = res(q);

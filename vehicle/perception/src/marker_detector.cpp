@@ -57,6 +57,18 @@ MarkerDetector::MarkerDetector(const triton::config::MarkerDetectorConfig& confi
   params_ = cv::aruco::DetectorParameters::create();
   params_->cornerRefinementMethod =
       cfg_.corner_refine_subpix() ? cv::aruco::CORNER_REFINE_SUBPIX : cv::aruco::CORNER_REFINE_NONE;
+  gripper_params_ = cv::aruco::DetectorParameters::create();
+  const std::string& method = cfg_.gripper_corner_refinement();
+  if (method == "contour") {
+    gripper_params_->cornerRefinementMethod = cv::aruco::CORNER_REFINE_CONTOUR;
+  } else if (method == "subpix") {
+    gripper_params_->cornerRefinementMethod = cv::aruco::CORNER_REFINE_SUBPIX;
+  } else if (method == "none") {
+    gripper_params_->cornerRefinementMethod = cv::aruco::CORNER_REFINE_NONE;
+  } else {
+    throw std::invalid_argument("gripper_corner_refinement: '" + method +
+                                "' is not one of contour, subpix, none");
+  }
   T_m_h_ = to_isometry(cfg_.t_m_h());
   T_v_h_ = to_isometry(cfg_.t_v_h());
 }
@@ -66,16 +78,38 @@ std::vector<MarkerPose> MarkerDetector::detect(const cv::Mat& image) const {
 }
 
 std::vector<MarkerPose> MarkerDetector::detect_configured(const cv::Mat& image) const {
-  return detect_sized(
-      image,
-      {{static_cast<int>(cfg_.connector_marker_id()), cfg_.connector_marker_size_m()},
-       {static_cast<int>(cfg_.gripper_marker_id()), cfg_.gripper_marker_size_m()}},
-      cfg_.connector_marker_size_m());
+  const std::map<int, double> sizes = {
+      {static_cast<int>(cfg_.connector_marker_id()), cfg_.connector_marker_size_m()},
+      {static_cast<int>(cfg_.gripper_marker_id()), cfg_.gripper_marker_size_m()}};
+  std::vector<MarkerPose> out = detect_with(image, sizes, cfg_.connector_marker_size_m(), params_);
+  if (gripper_params_->cornerRefinementMethod == params_->cornerRefinementMethod) {
+    return out;
+  }
+  // The gripper marker again with its own corner refinement.
+  const int gid = static_cast<int>(cfg_.gripper_marker_id());
+  const auto again = detect_with(image, sizes, cfg_.connector_marker_size_m(), gripper_params_);
+  const auto g = gripper(again);
+  std::vector<MarkerPose> merged;
+  for (const auto& m : out) {
+    if (m.id != gid) {
+      merged.push_back(m);
+    }
+  }
+  if (g) {
+    merged.push_back(*g);
+  }
+  return merged;
 }
 
 std::vector<MarkerPose> MarkerDetector::detect_sized(const cv::Mat& image,
                                                      const std::map<int, double>& size_by_id_m,
                                                      double default_size_m) const {
+  return detect_with(image, size_by_id_m, default_size_m, params_);
+}
+
+std::vector<MarkerPose> MarkerDetector::detect_with(
+    const cv::Mat& image, const std::map<int, double>& size_by_id_m, double default_size_m,
+    const cv::Ptr<cv::aruco::DetectorParameters>& params) const {
   std::vector<MarkerPose> out;
   if (image.empty()) {
     return out;
@@ -88,7 +122,7 @@ std::vector<MarkerPose> MarkerDetector::detect_sized(const cv::Mat& image,
   }
   std::vector<int> ids;
   std::vector<std::vector<cv::Point2f>> corners, rejected;
-  cv::aruco::detectMarkers(grey, dict_, corners, ids, params_, rejected);
+  cv::aruco::detectMarkers(grey, dict_, corners, ids, params, rejected);
   for (size_t i = 0; i < ids.size(); ++i) {
     const auto it = size_by_id_m.find(ids[i]);
     const double s = it != size_by_id_m.end() ? it->second : default_size_m;
@@ -152,12 +186,15 @@ std::optional<MarkerPose> MarkerDetector::gripper(const std::vector<MarkerPose>&
 Eigen::Vector3d MarkerDetector::triangulate_centre(const StereoModel& stereo,
                                                    const MarkerPose& left,
                                                    const MarkerPose& right) {
-  cv::Point2d l(0, 0), r(0, 0);
+  // The mean of the four triangulated corners is the centre exactly; the mean of the
+  // image corners is not the centre's image under perspective (a tilted 5 cm marker at
+  // 0.4 m: up to ~4 mm off once triangulated).
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
   for (size_t k = 0; k < 4; ++k) {
-    l += cv::Point2d(left.corners_px[k]) * 0.25;
-    r += cv::Point2d(right.corners_px[k]) * 0.25;
+    c += 0.25 *
+         triangulate(stereo, cv::Point2d(left.corners_px[k]), cv::Point2d(right.corners_px[k]));
   }
-  return triangulate(stereo, l, r);
+  return c;
 }
 
 ConnectorEstimate MarkerDetector::handle(const std::optional<MarkerPose>& connector_marker,

@@ -82,11 +82,17 @@ class Homing {
 // on the marker's orientation estimate (the least accurate part of a small
 // marker's pose); with six or more samples refined together with offsets of
 // slew, shoulder and elbow (what homing leaves: the limits' miscalibration),
-// which become the initial joint offsets. Thereafter each gripper-marker detection gives the marker
-// centre in A = T_a_c * p_c_m; the joint estimate is the IK of that point
-// (Gauss-Newton over slew, shoulder and elbow from the internal estimate;
-// the wrist roll does not move the tip and keeps its reading), and the
+// which become the initial joint offsets; with calibrate_lengths also with
+// corrections of the shoulder offset, upper arm and forearm + tool lengths, a
+// least-squares fit with priors (the arm's tolerances, config) over all the
+// poses' marker centres. Thereafter each gripper-marker detection gives the marker
+// centre in A = T_a_c * p_c_m; the joint estimate is the IK of that point on the
+// calibrated arm (Gauss-Newton over slew, shoulder and elbow from the internal
+// estimate; the wrist roll does not move the tip and keeps its reading), and the
 // offset = estimated - internal (low-pass), held while the marker is unseen.
+// corrected() gives the joints of the nominal arm whose tip is the calibrated
+// arm's tip, so the planner and controller (nominal kinematics) put the
+// calibrated tip on their targets.
 class VisualServo {
  public:
   VisualServo(const triton::config::ArmConfig& cfg, const Kinematics& kin);
@@ -103,7 +109,12 @@ class VisualServo {
   // whether the offset was updated.
   bool update(const JointVec& q_internal, const std::optional<Eigen::Isometry3d>& T_c_m);
   const JointVec& offset() const { return offset_; }
-  JointVec corrected(const JointVec& q_internal) const { return q_internal + offset_; }
+  // Joint estimate in the nominal arm's joints (see above), rad.
+  JointVec corrected(const JointVec& q_internal) const;
+  // The calibrated arm (nominal until a length fit) and its length corrections:
+  // shoulder offset, upper arm, forearm + tool, m.
+  const Kinematics& calibrated_kinematics() const { return cal_kin_; }
+  const Eigen::Vector3d& length_corrections_m() const { return dl_m_; }
   int accepted() const { return accepted_; }
   int rejected() const { return rejected_; }
   void reset();
@@ -111,6 +122,8 @@ class VisualServo {
  private:
   triton::config::ArmConfig cfg_;
   const Kinematics* kin_;
+  Kinematics cal_kin_;
+  Eigen::Vector3d dl_m_ = Eigen::Vector3d::Zero();
   Eigen::Isometry3d T_e_m_, T_a_c_ = Eigen::Isometry3d::Identity();
   std::vector<Eigen::Isometry3d> samples_;      // T_a_c per sample
   std::vector<Eigen::Vector3d> cal_a_, cal_c_;  // marker centre in A (FK), in C

@@ -57,8 +57,8 @@ class MarkerDetector {
   std::optional<MarkerPose> gripper(const std::vector<MarkerPose>& markers) const;
   std::vector<MarkerPose> detect_configured(const cv::Mat& image) const;
 
-  // The marker's centre (mean of its corners) in both rectified stereo images,
-  // triangulated in the left camera, m (more accurate than one image's PnP range).
+  // The marker's centre (the mean of its four corners triangulated in both rectified
+  // stereo images) in the left camera, m (more accurate than one image's PnP range).
   static Eigen::Vector3d triangulate_centre(const StereoModel& stereo, const MarkerPose& left,
                                             const MarkerPose& right);
   // T_c_h from the marker, else from the valve pose (valve turned by valve_angle_rad).
@@ -74,7 +74,11 @@ class MarkerDetector {
   triton::config::MarkerDetectorConfig cfg_;
   CameraModel cam_;
   cv::Ptr<cv::aruco::Dictionary> dict_;
-  cv::Ptr<cv::aruco::DetectorParameters> params_;
+  std::vector<MarkerPose> detect_with(const cv::Mat& image,
+                                      const std::map<int, double>& size_by_id_m,
+                                      double default_size_m,
+                                      const cv::Ptr<cv::aruco::DetectorParameters>& params) const;
+  cv::Ptr<cv::aruco::DetectorParameters> params_, gripper_params_;  // connector / others; gripper
   Eigen::Isometry3d T_m_h_, T_v_h_;
 };
 
