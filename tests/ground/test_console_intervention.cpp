@@ -88,10 +88,11 @@ TEST(ConsoleIntervention, StereoOverlaysAndArmPlotFromARealRun) {
   auto* left = window.camera_view()->left();
 
   // Walk the recording until the left image shows a frame with a valve found on it (or
-  // within the stale limit of it: the detector does not run on every forwarded frame).
+  // within the stale limit of it: the detector does not run on every forwarded frame). The
+  // valve is found in DETECT, a fraction of a second of log time: small steps.
   bool drawn = false;
   int candidates = 0;
-  for (double t = replay->start_s(); t <= replay->end_s() && !drawn; t += 0.25) {
+  for (double t = replay->start_s(); t <= replay->end_s() && !drawn; t += 0.02) {
     replay->seek(t);
     const auto cam = console.model().cameras().find(common::CAMERA_STEREO_LEFT);
     if (cam == console.model().cameras().end())
@@ -125,6 +126,7 @@ TEST(ConsoleIntervention, StereoOverlaysAndArmPlotFromARealRun) {
         drawn = true;
     }
   }
+  RecordProperty("valve_frames_checked", candidates);
   EXPECT_GT(candidates, 0) << "no valve report on a left stereo frame in the recording";
   EXPECT_TRUE(drawn) << "valve found on " << candidates << " frames, overlay never drawn";
 
