@@ -220,6 +220,37 @@ TEST(ConsoleModel, LinkAlarmFollowsHeartbeatsAndTheTether) {
   EXPECT_TRUE(logged);
 }
 
+// The vehicle's link-loss failsafe outlives the loss: with every link back the console keeps
+// an alarm up until the vehicle reports it released (the operator's Resume), and logs both.
+TEST(ConsoleModel, LinkLossFailsafeStaysAlarmedUntilTheVehicleReleasesIt) {
+  ConsoleModel m(ground_config(), 0.0);
+  m.ingest(msg::topics::kHeartbeat.name, bytes(beat("triton-gateway", 0.5)), 1.0);
+  m.ingest(msg::topics::kHeartbeat.name, bytes(beat("triton-vehicle", 0.5)), 1.0);
+  m.ingest(msg::topics::kLinkStatus.name, bytes(tether(true)), 1.0);
+  telemetry::MissionStatus st;
+  st.set_phase(telemetry::PHASE_DOCK_PUSH);
+  st.set_paused(true);
+  st.set_failsafe("stay docked and hold");
+  st.set_surface_silent_s(0.4);
+  m.ingest(msg::topics::kMissionStatus.name, bytes(st), 1.1);
+  EXPECT_EQ(m.alarm().level, LinkAlarm::Level::kDegraded);
+  EXPECT_NE(m.alarm().text.find("LINK-LOSS FAILSAFE: stay docked and hold"), std::string::npos)
+      << m.alarm().text;
+  EXPECT_TRUE(m.legality(cmd::Command::kResume).legal);  // the way out is open
+  EXPECT_TRUE(m.legality(cmd::Command::kAbort).legal);
+  st.clear_failsafe();
+  st.set_paused(false);
+  m.ingest(msg::topics::kMissionStatus.name, bytes(st), 2.0);
+  EXPECT_EQ(m.alarm().level, LinkAlarm::Level::kOk) << m.alarm().text;
+  std::vector<std::string> link_events;
+  for (const auto& e : m.events())
+    if (e.kind == "link")
+      link_events.push_back(e.text);
+  ASSERT_GE(link_events.size(), 2u);
+  EXPECT_NE(link_events[link_events.size() - 2].find("LINK-LOSS FAILSAFE"), std::string::npos);
+  EXPECT_EQ(link_events.back(), "links OK");
+}
+
 TEST(ConsoleModel, CovarianceIsRotatedIntoThePanelFrame) {
   ConsoleModel m(ground_config(), 0.0);
   telemetry::NavState n;

@@ -261,8 +261,11 @@ void ConsoleModel::on_mission(const telemetry::MissionStatus& m, double now_s) {
     add_event("mission", m.last_event(), now_s);
   if (!mission_ && !m.last_event().empty())
     add_event("mission", m.last_event(), now_s);
+  const bool failsafe_changed = !mission_ || mission_->failsafe() != m.failsafe();
   mission_ = m;
   mission_received_s_ = now_s;
+  if (failsafe_changed)
+    update_alarm();
   emit missionChanged();
   if (phase_changed)
     emit phaseChanged(m.phase());
@@ -477,8 +480,13 @@ void ConsoleModel::update_alarm() {
   } else if (!vehicle_alive()) {
     a.level = LinkAlarm::Level::kLost;
     a.text = "VEHICLE HEARTBEAT LOST";
+  } else if (mission_ && !mission_->failsafe().empty()) {
+    // The links are back, but the vehicle holds in its link-loss failsafe until told.
+    a.level = LinkAlarm::Level::kDegraded;
+    a.text = "VEHICLE IN LINK-LOSS FAILSAFE: " + mission_->failsafe() +
+             " - it holds until Resume (or Abort)";
   }
-  const bool changed = a.level != alarm_.level;
+  const bool changed = a.level != alarm_.level || a.text != alarm_.text;
   alarm_ = a;
   if (changed) {
     if (a.level != LinkAlarm::Level::kOk)

@@ -600,8 +600,16 @@ void MissionView::refresh() {
       step_->setText("off");
       step_->setStyleSheet("");
     }
-    paused_->setText(m->paused() ? "PAUSED" : "running");
-    paused_->setStyleSheet(m->paused() ? "color:#d29922;font-weight:bold" : "");
+    if (!m->failsafe().empty()) {
+      paused_->setText(QString("LINK-LOSS FAILSAFE: %1 (the surface was silent %2 s) - Resume "
+                               "when ready")
+                           .arg(QString::fromStdString(m->failsafe()))
+                           .arg(num(m->surface_silent_s(), 0)));
+      paused_->setStyleSheet("background:#cf222e;color:white;font-weight:bold;padding:2px");
+    } else {
+      paused_->setText(m->paused() ? "PAUSED" : "running");
+      paused_->setStyleSheet(m->paused() ? "color:#d29922;font-weight:bold" : "");
+    }
     last_event_->setText(QString::fromStdString(m->last_event()));
   } else {
     phase_->setText("no mission status yet");
