@@ -234,6 +234,19 @@ TEST(VisualServo, CalibrationRecoversTacAndLinkLengthsFromNoisyDetections) {
       servo.length_corrections_m()(2) * 1e3, servo.calibration_rms_m() * 1e3);
   EXPECT_LT(worst_tip, 0.001);
   EXPECT_GT(worst_tip_rigid, 2 * worst_tip);
+  // corrected() stays on the arm's own branch at every pose, the folded calibration poses
+  // too (tip behind the slew axis): the nominal tip there is the calibrated arm's tip.
+  const auto& poses = cfg.calibration_pose_rad();
+  for (int k = 0; k + 3 < poses.size(); k += 4) {
+    const ta::JointVec q_int(poses.Get(k), poses.Get(k + 1), poses.Get(k + 2), poses.Get(k + 3));
+    const ta::JointVec qc = servo.corrected(q_int);
+    EXPECT_LT((qc - q_int).cwiseAbs().maxCoeff(), 0.1) << "pose " << k / 4;
+    EXPECT_LT((nominal.fk(qc).translation() -
+               servo.calibrated_kinematics().fk(q_int + servo.offset()).translation())
+                  .norm(),
+              1e-5)
+        << "pose " << k / 4;
+  }
   EXPECT_NEAR(servo.length_corrections_m()(1), -0.005, 0.002);
   EXPECT_NEAR(servo.length_corrections_m()(2), 0.003, 0.002);
   EXPECT_LT(servo.calibration_rms_m(), 0.0012);

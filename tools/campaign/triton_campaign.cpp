@@ -268,6 +268,11 @@ int run_manipulation(const std::string& root, int trials, std::uint64_t seed, in
               rep.valve_bias_m * 1e3, rep.marker_bias_m * 1e3);
   for (const auto& [f, n] : failures)
     std::printf("| failure: %s | %d | |\n", f.c_str(), n);
+  if (std::getenv("TRITON_CAMPAIGN_FAILURE_LOGS") != nullptr)  // the event log of each failure
+    for (const auto& r : results)
+      if (!r.success)
+        std::fprintf(stderr, "--- seed %llu: %s\n%s", static_cast<unsigned long long>(r.seed),
+                     r.failure.c_str(), r.log.c_str());
   // Where the waypoint error comes from (scored with the truth; vectors in P, mean over the
   // trials, mm): true tip - believed tip (kinematics, joint estimate), the vehicle's target -
   // the true target (perception and T_a_c), and of that the part of the T_a_c estimate.

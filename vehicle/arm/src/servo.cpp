@@ -32,9 +32,21 @@ JointVec VisualServo::corrected(const JointVec& q_internal) const {
   if (dl_m_.isZero()) {
     return qc;
   }
-  // The nominal arm's joints that put its tip where the calibrated arm's tip is.
-  const auto q = kin_->ik(Eigen::Vector3d(cal_kin_.fk(qc).translation()), qc(3));
-  return q ? *q : qc;
+  // The nominal arm's joints near qc that put its tip where the calibrated arm's tip is:
+  // Gauss-Newton from qc (the closed-form IK takes a tip behind the slew axis, as at the
+  // folded calibration poses, for one on the other side: slew off by pi).
+  const Eigen::Vector3d p = cal_kin_.fk(qc).translation();
+  JointVec q = qc;
+  for (int it = 0; it < 6; ++it) {
+    const Eigen::Vector3d r = p - kin_->fk(q).translation();
+    if (r.norm() < 1e-9) {
+      break;
+    }
+    const Eigen::Matrix3d J = kin_->jacobian(q).topLeftCorner<3, 3>();
+    q.head<3>() +=
+        (J.transpose() * J + 1e-9 * Eigen::Matrix3d::Identity()).ldlt().solve(J.transpose() * r);
+  }
+  return (kin_->fk(q).translation() - p).norm() < 1e-6 ? q : qc;
 }
 
 void VisualServo::reset() {

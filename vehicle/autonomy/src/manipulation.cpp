@@ -824,7 +824,20 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
 
     case ManipStage::kValveTurn: {
       if (in_stage > cfg_.valve_timeout_s) {
-        fail_or_retry(t_s, "valve turn timeout", &out);
+        std::string why = "valve turn timeout";
+        if (sub_ >= 1 && sub_ <= 4 && sub_ != 3 && plan_.size() >= 3) {
+          // Where it stuck: the waypoint and its remaining tip / roll error.
+          const auto& w = plan_[static_cast<size_t>(sub_ == 4 ? 2 : sub_ - 1)];
+          const auto o = ctl_.update(q(), w);
+          why += " (at " + w.name + ": tip " + std::to_string(o.error_m * 1e3) + " mm, roll " +
+                 std::to_string(o.roll_error_rad) + " rad; q " + std::to_string(q()(0)) + " " +
+                 std::to_string(q()(1)) + " " + std::to_string(q()(2)) + " qdot " +
+                 std::to_string(o.qdot_radps(0)) + " " + std::to_string(o.qdot_radps(1)) + " " +
+                 std::to_string(o.qdot_radps(2)) + ")";
+        } else if (sub_ == 3) {
+          why += " (turning)";
+        }
+        fail_or_retry(t_s, why, &out);
         break;
       }
       if (sub_ == 0) {
