@@ -18,6 +18,7 @@
 #include "triton/ground/console.hpp"
 #include "triton/process.hpp"
 #include "triton_test_paths.hpp"
+#include "triton_test_pixels.hpp"
 
 using namespace triton;
 
@@ -32,23 +33,9 @@ QApplication* app() {
   return a;
 }
 
-bool yellow(const QColor& c) {
-  return c.red() > 200 && c.green() > 160 && c.blue() < 110;
-}
-bool red(const QColor& c) {
-  return c.red() > 200 && c.green() < 110 && c.blue() < 110;
-}
-template <class Pred>
-bool near(const QImage& img, QPointF c, int r, Pred pred) {
-  for (int dy = -r; dy <= r; ++dy)
-    for (int dx = -r; dx <= r; ++dx) {
-      const int x = static_cast<int>(std::lround(c.x())) + dx;
-      const int y = static_cast<int>(std::lround(c.y())) + dy;
-      if (img.valid(x, y) && pred(QColor(img.pixel(x, y))))
-        return true;
-    }
-  return false;
-}
+using triton::test::pixels::near;
+using triton::test::pixels::red;
+using triton::test::pixels::yellow;
 
 std::string slurp(const std::string& path) {
   std::ifstream in(path);

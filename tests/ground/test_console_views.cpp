@@ -17,8 +17,16 @@
 
 #include "triton/ground/main_window.hpp"
 #include "triton/msg/topics.hpp"
+#include "triton_test_pixels.hpp"
 
 using namespace triton;
+using triton::test::pixels::blue;
+using triton::test::pixels::cyan;
+using triton::test::pixels::green;
+using triton::test::pixels::near;
+using triton::test::pixels::overlay;
+using triton::test::pixels::red;
+using triton::test::pixels::yellow;
 
 namespace {
 
@@ -120,27 +128,6 @@ class Views : public ::testing::Test {
     window_->grab();
     return which->grab().toImage();
   }
-  // Some pixel within r of widget point c matches `pred`.
-  template <class Pred>
-  static bool near(const QImage& img, QPointF c, int r, Pred pred) {
-    for (int dy = -r; dy <= r; ++dy)
-      for (int dx = -r; dx <= r; ++dx) {
-        const int x = static_cast<int>(std::lround(c.x())) + dx;
-        const int y = static_cast<int>(std::lround(c.y())) + dy;
-        if (img.valid(x, y) && pred(QColor(img.pixel(x, y))))
-          return true;
-      }
-    return false;
-  }
-  static bool red(const QColor& c) { return c.red() > 200 && c.green() < 110 && c.blue() < 110; }
-  static bool green(const QColor& c) { return c.green() > 200 && c.red() < 110 && c.blue() < 110; }
-  static bool blue(const QColor& c) { return c.blue() > 200 && c.red() < 110 && c.green() < 150; }
-  static bool yellow(const QColor& c) { return c.red() > 200 && c.green() > 160 && c.blue() < 110; }
-  static bool cyan(const QColor& c) { return c.blue() > 200 && c.green() > 180 && c.red() < 110; }
-  static bool overlay(const QColor& c) {
-    return red(c) || green(c) || blue(c) || yellow(c) || cyan(c);
-  }
-
   static QApplication* app_;
   config::GroundConfig cfg_;
   std::unique_ptr<ground::ConsoleModel> model_;
