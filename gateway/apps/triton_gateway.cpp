@@ -107,14 +107,8 @@ int run(const triton::NodeArgs& args) {
   config::GatewayConfig cfg;
   load_node_config(args, &cfg);
   NodeArgs rest = args;
-  for (auto it = rest.flags.begin(); it != rest.flags.end();) {
-    if (it->rfind("--record=", 0) == 0) {
-      cfg.set_record_path(it->substr(9));
-      it = rest.flags.erase(it);
-    } else {
-      ++it;
-    }
-  }
+  if (const auto record = take_flag(&rest, "--record"))
+    cfg.set_record_path(*record);
   reject_unexpected_args(rest);
   install_shutdown_handlers();
   zmq::context_t ctx(1);
@@ -314,16 +308,21 @@ int run(const triton::NodeArgs& args) {
   };
   // Tether link checks (GatewayConfig.link_ping_period_s): a Ping the vehicle node answers
   // itself; the vehicle takes it as the surface being there, the gateway gets the latency.
+  // (The acoustic keep-alive below is the same Ping, with ids of its own.)
   std::uint64_t link_pings = 0;
+  auto link_ping = [&](const char* id_prefix, double now) {
+    cmd::Command c;
+    c.set_command_id(id_prefix + std::to_string(++link_pings));
+    c.set_sequence(static_cast<std::uint32_t>(link_pings));
+    c.set_issuer(std::string(msg::kLinkPingIssuer));
+    c.set_issued_s(now);
+    c.mutable_ping();
+    return c;
+  };
   std::string link_ping_id;
   double link_ping_sent_s = 0, link_ping_rtt_s = -1;
   auto send_link_ping = [&] {
-    cmd::Command c;
-    c.set_command_id("link-" + std::to_string(++link_pings));
-    c.set_sequence(static_cast<std::uint32_t>(link_pings));
-    c.set_issuer(std::string(msg::kLinkPingIssuer));
-    c.set_issued_s(clock.now_s());
-    c.mutable_ping();
+    const cmd::Command c = link_ping("link-", clock.now_s());
     if (vehicle_cmd.send_payload(c.SerializeAsString())) {
       link_ping_id = c.command_id();
       link_ping_sent_s = monotonic_s();
@@ -493,13 +492,8 @@ int run(const triton::NodeArgs& args) {
     loop.every_wall(std::min(1.0, cfg.acoustic_keepalive_s()), [&](double now) {
       if (tether_up() || !acoustic_ready() || now - acoustic_command_s < cfg.acoustic_keepalive_s())
         return;
-      cmd::Command c;
-      c.set_command_id("keepalive-" + std::to_string(++link_pings));
-      c.set_issuer(std::string(msg::kLinkPingIssuer));
-      c.set_issued_s(now);
-      c.mutable_ping();
       std::string why;
-      if (alink->submit("", c, now, &why))
+      if (alink->submit("", link_ping("keepalive-", now), now, &why))
         acoustic_command_s = now;
     });
   }

@@ -110,6 +110,20 @@ int node_main(int argc, char** argv, const std::string& name, const char* usage,
   }
 }
 
+std::optional<std::string> take_flag(NodeArgs* args, const std::string& name) {
+  std::optional<std::string> value;
+  const std::string prefix = name + "=";
+  for (auto it = args->flags.begin(); it != args->flags.end();) {
+    if (it->rfind(prefix, 0) == 0) {
+      value = it->substr(prefix.size());
+      it = args->flags.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  return value;
+}
+
 void reject_unexpected_args(const NodeArgs& args) {
   if (!args.positional.empty() || !args.flags.empty()) {
     throw config::ConfigError("unexpected argument '" +

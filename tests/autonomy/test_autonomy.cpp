@@ -80,6 +80,12 @@ struct Rig {
     }
     return false;
   }
+  // Step until the vehicle swims toward the panel (APPROACH or CENTER), at most max_s.
+  bool run_until_approaching(double max_s) {
+    return run_until(
+        [&] { return phase() == telemetry::PHASE_APPROACH || phase() == telemetry::PHASE_CENTER; },
+        max_s);
+  }
   // Step max_s of simulated time; true if the probes stayed seated throughout.
   bool seated_for(double max_s) {
     bool always = true;
@@ -253,12 +259,7 @@ TEST(Autonomy, PanelLostWhileCentringBacksOffRetriesThenAborts) {
 TEST(Autonomy, PauseHoldsAndFreezesTheManoeuvreClock) {
   Rig r("tank", 7);
   r.command().mutable_start();
-  ASSERT_TRUE(r.run_until(
-      [&] {
-        return r.phase() == telemetry::PHASE_APPROACH || r.phase() == telemetry::PHASE_CENTER;
-      },
-      200.0))
-      << r.log;
+  ASSERT_TRUE(r.run_until_approaching(200.0)) << r.log;
   const Phase p = r.phase();
   r.command().mutable_pause();
   r.step();
@@ -297,12 +298,7 @@ TEST(Autonomy, PauseWhileDockedKeepsThePush) {
 TEST(Autonomy, LinkLossWhileApproachingStopsAndHoldsUntilResume) {
   Rig r("tank", 7, [](AutonomyConfig& c) { c.link_loss_s = 10; });
   r.command().mutable_start();
-  ASSERT_TRUE(r.run_until(
-      [&] {
-        return r.phase() == telemetry::PHASE_APPROACH || r.phase() == telemetry::PHASE_CENTER;
-      },
-      200.0))
-      << r.log;
+  ASSERT_TRUE(r.run_until_approaching(200.0)) << r.log;
   r.surface = false;
   const double lost_s = r.sim.time_s();
   ASSERT_TRUE(r.run_until([&] { return !r.last.mission.failsafe().empty(); }, 15.0)) << r.log;

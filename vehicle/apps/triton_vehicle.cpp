@@ -23,6 +23,7 @@
 #include "triton/msg/pubsub.hpp"
 #include "triton/node.hpp"
 #include "triton/phase.hpp"
+#include "triton/proto_eigen.hpp"
 #include "triton/shutdown.hpp"
 #include "triton/version.hpp"
 
@@ -84,15 +85,7 @@ int run(const triton::NodeArgs& args) {
   load_node_config(args, &cfg);
   // --acoustic FILE: the acoustic link (docs/acoustic.md "Vehicle node").
   NodeArgs rest = args;
-  std::string acoustic_file;
-  for (auto it = rest.flags.begin(); it != rest.flags.end();) {
-    if (it->rfind("--acoustic=", 0) == 0) {
-      acoustic_file = it->substr(11);
-      it = rest.flags.erase(it);
-    } else {
-      ++it;
-    }
-  }
+  const std::string acoustic_file = take_flag(&rest, "--acoustic").value_or("");
   reject_unexpected_args(rest);
   config::VehicleLinkConfig link_cfg;
   if (!acoustic_file.empty())
@@ -186,30 +179,18 @@ int run(const triton::NodeArgs& args) {
       a.add_q_offset_rad(m->servo().offset()(j));
     }
     const Eigen::Isometry3d T_a_e = m->kinematics().fk(q);
-    const Eigen::Quaterniond r(T_a_e.linear());
-    auto* p = a.mutable_t_a_e();
-    p->mutable_p_m()->set_x(T_a_e.translation().x());
-    p->mutable_p_m()->set_y(T_a_e.translation().y());
-    p->mutable_p_m()->set_z(T_a_e.translation().z());
-    p->mutable_q()->set_w(r.w());
-    p->mutable_q()->set_x(r.x());
-    p->mutable_q()->set_y(r.y());
-    p->mutable_q()->set_z(r.z());
+    set_pose(a.mutable_t_a_e(), T_a_e);
     a.set_gripper_opening(gripper_opening);
     if (const auto& w = m->target()) {
       a.set_waypoint_name(w->name);
-      a.mutable_waypoint_p_a_m()->set_x(w->p_a.x());
-      a.mutable_waypoint_p_a_m()->set_y(w->p_a.y());
-      a.mutable_waypoint_p_a_m()->set_z(w->p_a.z());
+      set_vector3(a.mutable_waypoint_p_a_m(), w->p_a);
       a.set_waypoint_error_m((T_a_e.translation() - w->p_a).norm());
     }
     a.set_waypoints_reached(static_cast<std::uint32_t>(rep.waypoints.size()));
     if (!rep.waypoints.empty()) {
       const auto& w = rep.waypoints.back();
       a.set_reached_name(w.name);
-      a.mutable_reached_p_a_m()->set_x(w.target_a.x());
-      a.mutable_reached_p_a_m()->set_y(w.target_a.y());
-      a.mutable_reached_p_a_m()->set_z(w.target_a.z());
+      set_vector3(a.mutable_reached_p_a_m(), w.target_a);
       a.set_reached_error_m(w.error_est_m);
       a.set_reached_t_s(w.t_s);
     }

@@ -6,6 +6,7 @@
 #include <google/protobuf/message.h>
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -59,6 +60,10 @@ int node_main(int argc, char** argv, const std::string& name, const char* usage,
 
 // Throws ConfigError naming the first positional or unknown flag argument.
 void reject_unexpected_args(const NodeArgs& args);
+
+// A node's own flag: removes every "NAME=VALUE" (NAME e.g. "--record") from args->flags
+// and returns the last VALUE, or nullopt when it was not given.
+std::optional<std::string> take_flag(NodeArgs* args, const std::string& name);
 
 // A heartbeat of this process with the publisher's next header.
 telemetry::Heartbeat make_heartbeat(msg::Publisher& pub, const std::string& process,

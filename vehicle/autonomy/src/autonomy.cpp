@@ -126,14 +126,12 @@ void Autonomy::link_failsafe(const Inputs& in, double t_s, Outputs* out) {
     }
     case link::FailsafeAction::kStopAndHold:
     case link::FailsafeAction::kStayDockedHold:
-      // Held as by a pause: a pose hold where it is, or the docked push when seated.
-      exec_.hold(t_s, why);
-      failsafe_action_ = f.action;
-      return;
     case link::FailsafeAction::kFinishSafePark:
+      // Held as by a pause: a pose hold where it is, or the docked push when seated; the arm
+      // meanwhile finishes its safe step and parks.
       exec_.hold(t_s, why);
       failsafe_action_ = f.action;
-      if (manip_ && manip_started_)
+      if (f.action == link::FailsafeAction::kFinishSafePark && manip_ && manip_started_)
         manip_->safe_park(t_s, why);
       return;
   }
@@ -187,8 +185,8 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
       out.events.push_back(std::string("link-loss failsafe (") + link::to_string(failsafe_action_) +
                            ") released: resume by " + c.issuer());
       failsafe_action_ = link::FailsafeAction::kNone;
-      if (manip_ && manip_started_ && (manip_->held() || manip_->stage() == ManipStage::kSafePark))
-        manip_->resume(t_s);
+      if (manip_ && manip_started_)
+        manip_->resume(t_s);  // the arm parked by the failsafe (a no-op otherwise)
     }
     out.acks.push_back(std::move(ack));
   }

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "triton/proto_eigen.hpp"
+
 namespace triton::autonomy {
 
 using arm::JointVec;
@@ -87,15 +89,7 @@ telemetry::DetectionReport detection(telemetry::DetectionTarget target, const hw
 
 void set_pose(telemetry::DetectionReport* r, const perception::CameraModel& cam,
               const Eigen::Isometry3d& T_c_o) {
-  auto* p = r->mutable_t_c_o();
-  p->mutable_p_m()->set_x(T_c_o.translation().x());
-  p->mutable_p_m()->set_y(T_c_o.translation().y());
-  p->mutable_p_m()->set_z(T_c_o.translation().z());
-  const Eigen::Quaterniond q(T_c_o.linear());
-  p->mutable_q()->set_x(q.x());
-  p->mutable_q()->set_y(q.y());
-  p->mutable_q()->set_z(q.z());
-  p->mutable_q()->set_w(q.w());
+  triton::set_pose(r->mutable_t_c_o(), T_c_o);
   for (const auto& a : perception::project_axes(cam, T_c_o, kAxesLengthM))
     add_px(r->mutable_axes_px(), a);
   r->set_axes_length_m(kAxesLengthM);

@@ -104,17 +104,14 @@ cmd::Ack Executive::execute(const cmd::Command& c, double t_s) {
         return reject(cmd::RESULT_TEMPORARILY_REJECTED,
                       "not allowed " + in_phase + ": nothing is running to abort");
       }
-      paused_ = false;
-      enter(telemetry::PHASE_ABORT, t_s, "abort by " + c.issuer());
+      abort(t_s, "abort by " + c.issuer());
       return accept(cmd::RESULT_ACCEPTED, "aborting: release, reverse thrust, back off, hold");
     case cmd::Command::kPause:
       if (!active) {
         return reject(cmd::RESULT_TEMPORARILY_REJECTED, "not allowed " + in_phase);
       }
-      if (paused_)
+      if (!hold(t_s, "paused by " + c.issuer()))
         return reject(cmd::RESULT_TEMPORARILY_REJECTED, "ignored: already paused");
-      paused_ = true;
-      last_event_ = "paused by " + c.issuer();
       return accept(cmd::RESULT_DONE, "paused");
     case cmd::Command::kResume:
       if (!paused_) {

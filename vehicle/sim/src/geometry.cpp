@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "triton/proto_eigen.hpp"
+
 namespace triton::sim {
 
 Mat3 rot_zyx(double roll_rad, double pitch_rad, double yaw_rad) {
@@ -37,18 +39,11 @@ Pose to_pose(const triton::config::SimPose& p) {
 }
 
 void fill(const Vec3& v, triton::common::Vector3* out) {
-  out->set_x(v.x());
-  out->set_y(v.y());
-  out->set_z(v.z());
+  triton::set_vector3(out, v);
 }
 
 void fill(const Pose& T, triton::common::Pose* out) {
-  fill(Vec3(T.translation()), out->mutable_p_m());
-  const Eigen::Quaterniond q(T.linear());
-  out->mutable_q()->set_x(q.x());
-  out->mutable_q()->set_y(q.y());
-  out->mutable_q()->set_z(q.z());
-  out->mutable_q()->set_w(q.w());
+  triton::set_pose(out, T);
 }
 
 }  // namespace triton::sim
