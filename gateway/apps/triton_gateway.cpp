@@ -220,7 +220,9 @@ int run(const triton::NodeArgs& args) {
   std::string usbl_buffer;
   if (!cfg.usbl_connect().empty())
     usbl_head = std::make_unique<TcpStream>(cfg.usbl_connect(), "USBL head");
-  auto tether_up = [&] { return liveness.alive(kVehicleProcess); };
+  // The tether is up when the vehicle's heartbeats arrive and the command socket is connected
+  // (after a restart the telemetry can be back before the command connection is).
+  auto tether_up = [&] { return liveness.alive(kVehicleProcess) && vehicle_cmd.connected(); };
   auto acoustic_ready = [&] { return alink && modem->connected(); };
   double acoustic_command_s = clock.now_s();  // the last command given to the acoustic link
 
@@ -360,7 +362,7 @@ int run(const triton::NodeArgs& args) {
     *ls.mutable_header() = clients_pub.header(msg::topics::kLinkStatus.name, now);
     auto* l = ls.add_links();
     l->set_name(kTether);
-    l->set_up(liveness.alive(kVehicleProcess));
+    l->set_up(tether_up());
     l->set_last_heard_s(last_heard_s);
     l->set_latency_s(link_ping_rtt_s >= 0 ? link_ping_rtt_s : relay.last_round_trip_s());
     l->set_queue_depth(static_cast<unsigned>(relay.pending()));
@@ -471,6 +473,8 @@ int run(const triton::NodeArgs& args) {
                              monotonic_s() - started, now);
     if (!liveness.alive(kVehicleProcess))
       hb.set_detail("vehicle not heard on the tether");
+    else if (!vehicle_cmd.connected())
+      hb.set_detail("vehicle heard, but its command port is not connected");
     emit(msg::topics::kHeartbeat.name, hb);
   };
 
@@ -479,8 +483,8 @@ int run(const triton::NodeArgs& args) {
   loop.add(clients_cmd.socket(), from_clients);
   loop.add(vehicle_cmd.socket(), from_vehicle);
   loop.every_wall(cfg.heartbeat().period_s(), [&](double now) {
-    heartbeat(now, liveness.alive(kVehicleProcess) ? telemetry::Heartbeat::STATE_OK
-                                                   : telemetry::Heartbeat::STATE_DEGRADED);
+    heartbeat(now,
+              tether_up() ? telemetry::Heartbeat::STATE_OK : telemetry::Heartbeat::STATE_DEGRADED);
     publish_links(now);
   });
   if (alink || usbl_head)

@@ -118,7 +118,7 @@ try:
         return c
 
     ack = request(command("py-1", ping=command_pb2.Ping()))
-    check(ack is not None and ack.result == command_pb2.RESULT_DONE, "ping answered DONE")
+    check(ack is not None and ack.result == command_pb2.RESULT_DONE, f"ping answered DONE (got: {ack})")
     check(ack.round_trip_s > 0, "gateway fills round_trip_s")
     start = command("py-2", start=command_pb2.Start())
     ack = request(start)

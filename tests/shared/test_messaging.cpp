@@ -199,6 +199,40 @@ TEST(Command, ImmediateClientRefusesWhenNoPeerIsConnected) {
   auto c = client.make(0);
   c.mutable_start();
   EXPECT_FALSE(client.send(c));
+  EXPECT_FALSE(client.connected());
+}
+
+// The gateway counts the tether up only once its command socket is connected: a vehicle's
+// telemetry can be back before the command connection is (contract.python flaked on it).
+TEST(Command, ImmediateClientReportsItsConnectionComingAndGoing) {
+  zmq::context_t ctx;
+  const auto ep = tcp();
+  msg::CommandClient client(ctx, ep, "gw", /*immediate=*/true);
+  EXPECT_FALSE(client.connected());
+  auto c = client.make(0);
+  c.mutable_ping();
+  {
+    msg::CommandServer server(ctx, ep);
+    ASSERT_TRUE(client.await_connected(true, 5s)) << "never connected to " << ep;
+    EXPECT_TRUE(client.send(c));  // connected() means a send can be queued
+    std::optional<msg::CommandServer::Request> req;
+    for (int i = 0; i < 500 && !req; ++i) {
+      zmq::pollitem_t item{server.socket().handle(), 0, ZMQ_POLLIN, 0};
+      zmq::poll(&item, 1, 10ms);
+      req = server.receive();
+    }
+    ASSERT_TRUE(req.has_value());
+    EXPECT_EQ(req->command.command_id(), c.command_id());
+  }
+  EXPECT_TRUE(client.await_connected(false, 5s)) << "the server's close was not seen";
+  msg::CommandServer again(ctx, ep);
+  EXPECT_TRUE(client.await_connected(true, 5s)) << "no reconnection";
+}
+
+TEST(Command, OrdinaryClientIsAlwaysConnected) {
+  zmq::context_t ctx;
+  msg::CommandClient client(ctx, tcp(), "console");
+  EXPECT_TRUE(client.connected());  // it queues until a peer comes: nothing to watch
 }
 
 TEST(Command, MalformedRequestsAreCountedAndSkipped) {

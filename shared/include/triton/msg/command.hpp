@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -70,6 +71,7 @@ class CommandClient {
   // immediate = true: commands are only queued to a connected peer; send()
   // fails at once when there is none (the gateway uses this toward the
   // vehicle so that no stale command is delivered after a link comes back).
+  // Such a client also watches its connection: see connected().
   CommandClient(zmq::context_t& ctx, const std::string& endpoint, std::string issuer,
                 bool immediate = false);
   // Commands still queued when the client goes are dropped, not delivered
@@ -98,8 +100,18 @@ class CommandClient {
   std::uint64_t malformed() const { return malformed_; }
   zmq::socket_t& socket() { return socket_; }
 
+  // (immediate clients) True while a peer is connected with its handshake
+  // done, so that send() can queue to it: telemetry on another socket can
+  // arrive before this one has (re)connected. Always true otherwise.
+  bool connected();
+  // Wait up to `timeout` until connected() == want; returns whether it is.
+  bool await_connected(bool want, std::chrono::milliseconds timeout);
+
  private:
   zmq::socket_t socket_;
+  // ZMQ socket monitor of socket_ (immediate clients): handshakes minus disconnects.
+  std::unique_ptr<zmq::socket_t> monitor_;
+  int peers_ = 0;
   std::string issuer_;
   std::string id_prefix_;
   std::uint32_t sequence_ = 0;
