@@ -1,4 +1,5 @@
-# Project-wide helpers: warnings and the autonomy/simulator link-graph rule.
+# Project-wide helpers: warnings and the link-graph rules (the autonomy never reaches the
+# simulator; vehicle, simulator, gateway and ground code never reach each other).
 include_guard(GLOBAL)
 
 # Strict warnings for our own code. Generated and third-party headers are
@@ -17,6 +18,18 @@ endfunction()
 # Register a target as part of the onboard autonomy (it must never link the sim).
 function(triton_autonomy_target target)
   set_property(GLOBAL APPEND PROPERTY TRITON_AUTONOMY_TARGETS ${target})
+  triton_domain(${target} vehicle)
+endfunction()
+
+# Register a target as code of one program: vehicle (autonomy targets are), sim, gateway or
+# ground. Those depend on proto and shared only, never on each other; tools and tests that
+# drive several of them (demo, campaign, benches of both link ends) are not registered.
+function(triton_domain target domain)
+  if(NOT domain MATCHES "^(vehicle|sim|gateway|ground)$")
+    message(FATAL_ERROR "triton_domain(${target} ${domain}): domain must be vehicle, sim, gateway or ground")
+  endif()
+  set_property(TARGET ${target} PROPERTY TRITON_DOMAIN ${domain})
+  set_property(GLOBAL APPEND PROPERTY TRITON_DOMAIN_TARGETS ${target})
 endfunction()
 
 # Register a target as simulator code (ground truth lives here).
@@ -73,6 +86,22 @@ function(triton_check_link_graph)
     math(EXPR checked "${checked} + 1")
   endforeach()
   message(STATUS "link graph: ${checked} autonomy target(s) checked, none reaches the simulator")
+  get_property(registered GLOBAL PROPERTY TRITON_DOMAIN_TARGETS)
+  set(checked 0)
+  foreach(a IN LISTS registered)
+    get_target_property(mine ${a} TRITON_DOMAIN)
+    _triton_link_closure(${a} closure)
+    foreach(d IN LISTS closure)
+      get_target_property(theirs ${d} TRITON_DOMAIN)
+      if(theirs AND NOT theirs STREQUAL mine)
+        message(FATAL_ERROR "link graph: ${mine} target '${a}' must not link ${theirs} target '${d}' "
+                            "(vehicle, simulator, gateway and ground depend on proto and shared only; "
+                            "move what both need to shared/)")
+      endif()
+    endforeach()
+    math(EXPR checked "${checked} + 1")
+  endforeach()
+  message(STATUS "link graph: ${checked} program target(s) checked, none reaches another program's code")
 endfunction()
 
 # A GoogleTest executable whose tests are registered with ctest.

@@ -2,6 +2,7 @@
 add_executable(triton-ctl ctl/triton_ctl.cpp)
 target_link_libraries(triton-ctl PRIVATE triton_shared)
 triton_strict(triton-ctl)
+triton_domain(triton-ctl ground)
 
 if(Qt5Widgets_FOUND AND Qt5Charts_FOUND)
   add_subdirectory(console)

@@ -17,3 +17,5 @@ target_include_directories(triton_shared PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/incl
 target_link_libraries(triton_shared PUBLIC triton_proto PkgConfig::ZMQ Threads::Threads)
 triton_strict(triton_shared)
 add_subdirectory(mcap)
+# triton_acoustic: the acoustic link's wire format and components, used by both ends.
+add_subdirectory(acoustic)

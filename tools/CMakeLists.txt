@@ -4,6 +4,13 @@ target_link_libraries(bench-msg PRIVATE triton_shared)
 triton_strict(bench-msg)
 add_dependencies(bench-msg triton-vehicle triton-gateway)
 
+# bench-link: acoustic latency (simulated, both link ends) and tether throughput through the
+# gateway.
+add_executable(bench-link bench/bench_link.cpp)
+target_link_libraries(bench-link PRIVATE triton_gateway triton_link triton_shared)
+triton_strict(bench-link)
+add_dependencies(bench-link triton-gateway)
+
 add_subdirectory(keygen)
 
 add_executable(triton-demo demo/triton_demo.cpp)

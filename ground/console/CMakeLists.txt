@@ -18,12 +18,15 @@ add_library(triton_console STATIC
 target_include_directories(triton_console PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(triton_console PUBLIC triton_shared triton_mcap Qt5::Widgets Qt5::Charts Eigen3::Eigen)
 triton_strict(triton_console)
+triton_domain(triton_console ground)
 
 add_executable(triton-ground apps/triton_ground.cpp)
 target_link_libraries(triton-ground PRIVATE triton_console)
 triton_strict(triton-ground)
+triton_domain(triton-ground ground)
 
 # Frame-to-screen latency, CPU and memory of the console (docs/console.md).
 add_executable(bench-ground bench/bench_ground.cpp)
 target_link_libraries(bench-ground PRIVATE triton_console)
 triton_strict(bench-ground)
+triton_domain(bench-ground ground)

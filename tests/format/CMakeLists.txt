@@ -2,11 +2,17 @@
 add_test(NAME format.check COMMAND ${PROJECT_SOURCE_DIR}/tools/format.sh)
 set_tests_properties(format.check PROPERTIES LABELS unit)
 
-# The link-graph check must be able to fail: configure a tiny project in
-# which an autonomy target links a simulator target and expect an error.
-add_test(NAME linkgraph.rejects_autonomy_linking_sim
-         COMMAND ${CMAKE_COMMAND} -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/linkgraph
-                 -DBINARY=${CMAKE_CURRENT_BINARY_DIR}/linkgraph-probe
-                 -DMODULE_DIR=${PROJECT_SOURCE_DIR}/cmake
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_linkgraph_failure.cmake)
-set_tests_properties(linkgraph.rejects_autonomy_linking_sim PROPERTIES LABELS unit)
+# The link-graph checks must be able to fail: configure a tiny project that breaks a rule
+# and expect the error.
+function(triton_linkgraph_probe name case expect)
+  add_test(NAME linkgraph.${name}
+           COMMAND ${CMAKE_COMMAND} -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/linkgraph
+                   -DBINARY=${CMAKE_CURRENT_BINARY_DIR}/linkgraph-probe-${case} -DCASE=${case}
+                   "-DEXPECT=${expect}" -DMODULE_DIR=${PROJECT_SOURCE_DIR}/cmake
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_linkgraph_failure.cmake)
+  set_tests_properties(linkgraph.${name} PROPERTIES LABELS unit)
+endfunction()
+triton_linkgraph_probe(rejects_autonomy_linking_sim sim
+                       "autonomy target 'fake_autonomy' must not link simulator target 'fake_sim'")
+triton_linkgraph_probe(rejects_gateway_linking_vehicle domain
+                       "gateway target 'fake_gateway' must not link vehicle target 'fake_vehicle'")

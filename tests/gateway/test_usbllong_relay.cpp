@@ -1,5 +1,5 @@
 // The USBL relay's first hop: the simulator's USBLLONG TCP output (vehicle/sim/apps) read by
-// the gateway's parser (gateway/acoustic): positions back in W, roles by address, the
+// the gateway's parser (shared/acoustic): positions back in W, roles by address, the
 // measurement time kept; a malformed line in the stream is counted and skipped.
 #include <gtest/gtest.h>
 

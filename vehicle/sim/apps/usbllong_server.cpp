@@ -1,30 +1,16 @@
 #include "usbllong_server.hpp"
 
-#include <cmath>
-#include <cstdio>
-
+#include "triton/acoustic/usbl.hpp"
 #include "triton/tcp.hpp"
 
 namespace triton::sim {
 
-std::string usbllong_line(const hw::UsblFix& fix, double current_time_s,
-                          const config::SimVec3& head_w_m, double sound_speed_mps) {
-  const double n = fix.p_w_m().x() - head_w_m.x();
-  const double e = fix.p_w_m().y() - head_w_m.y();
-  const double u = -(fix.p_w_m().z() - head_w_m.z());
-  const double range = std::sqrt(n * n + e * e + u * u);
-  char buf[512];
-  std::snprintf(buf, sizeof buf,
-                "USBLLONG,%.3f,%.3f,%u,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,0.00,0.00,0.00,%.6f,-50,200,"
-                "%.3f",
-                current_time_s, fix.header().stamp_s(), fix.transponder_id(), e, n, u, e, n, u,
-                range / sound_speed_mps, fix.sigma_m());
-  return buf;
-}
-
 UsbllongServer::UsbllongServer(const std::string& endpoint, const config::SimVec3& head_w_m,
                                double sound_speed_mps)
-    : head_(head_w_m), sound_speed_mps_(sound_speed_mps) {
+    : sound_speed_mps_(sound_speed_mps) {
+  head_.set_head_n_m(head_w_m.x());
+  head_.set_head_e_m(head_w_m.y());
+  head_.set_head_d_m(head_w_m.z());
   if (!endpoint.empty())
     listen_fd_ = tcp::listen(endpoint);
 }
@@ -41,7 +27,7 @@ void UsbllongServer::publish(const std::vector<hw::UsblFix>& fixes, double now_s
   for (int fd; (fd = tcp::accept(listen_fd_)) >= 0;)
     clients_.push_back(fd);
   for (const auto& f : fixes) {
-    const std::string line = usbllong_line(f, now_s, head_, sound_speed_mps_) + "\r\n";
+    const std::string line = acoustic::format_usbllong(f, now_s, head_, sound_speed_mps_) + "\r\n";
     ++lines_;
     for (auto it = clients_.begin(); it != clients_.end();) {
       if (tcp::write_all(*it, line, 100)) {

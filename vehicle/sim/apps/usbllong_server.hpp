@@ -1,6 +1,7 @@
 // The simulator's surface USBL head output as an Evologics USBL gives it: one
 // USBLLONG line per fix over TCP (SimNodeConfig.usbllong_listen), for the
-// gateway's USBL relay (docs/acoustic.md). Field layout:
+// gateway's USBL relay (docs/acoustic.md), written by the one USBLLONG formatter
+// (acoustic::format_usbllong, shared/acoustic). Field layout:
 //   USBLLONG,<current time>,<measurement time>,<remote address>,<X>,<Y>,<Z>,<E>,<N>,<U>,
 //            <roll>,<pitch>,<yaw>,<propagation time>,<rssi>,<integrity>,<accuracy>
 // positions relative to the head (E, N, U in m; X/Y/Z = E/N/U: head aligned with the
@@ -10,13 +11,11 @@
 #include <string>
 #include <vector>
 
+#include "triton/config/acoustic.pb.h"
 #include "triton/config/sim.pb.h"
 #include "triton/hw.pb.h"
 
 namespace triton::sim {
-
-std::string usbllong_line(const hw::UsblFix& fix, double current_time_s,
-                          const config::SimVec3& head_w_m, double sound_speed_mps);
 
 class UsbllongServer {
  public:
@@ -35,7 +34,7 @@ class UsbllongServer {
  private:
   int listen_fd_ = -1;
   std::vector<int> clients_;
-  config::SimVec3 head_;
+  config::UsblParserConfig head_;  // the head's position in W (the formatter's input)
   double sound_speed_mps_;
   unsigned long lines_ = 0;
 };
