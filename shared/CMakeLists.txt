@@ -4,6 +4,7 @@ add_library(triton_shared STATIC
   src/command.cpp
   src/command_ledger.cpp
   src/config.cpp
+  src/failsafe_action.cpp
   src/curve.cpp
   src/liveness.cpp
   src/loop.cpp

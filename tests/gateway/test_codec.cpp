@@ -7,6 +7,7 @@
 
 #include "triton/acoustic/auth.hpp"
 #include "triton/acoustic/codec.hpp"
+#include "triton/failsafe_action.hpp"
 #include "triton_test_hex.hpp"
 
 using namespace triton;
@@ -42,7 +43,8 @@ VehicleStatus sample_status() {
   s.panel.set_yaw_rad(-3.0);
   for (int i = 0; i < 36; ++i)
     s.panel.add_covariance(i % 7 == 0 ? 0.01 : 0.0);
-  s.health_bits = 0xA5;
+  s.health_bits = 0xA0;  // application flags; bits 0-2 carry mission.failsafe
+  s.mission.set_failsafe("stop and hold station");
   return s;
 }
 
@@ -84,7 +86,8 @@ cmd::Ack sample_ack() {
 TEST(AcousticCodec, GoldenBytes) {
   Bytes b;
   ASSERT_EQ(encode_status(sample_status(), &b), CodecStatus::kOk);
-  EXPECT_EQ(hex(b), "11000f433a2c2f080a8134a01f47fdf84382510480c81ff60113005c0a94");
+  // Health byte 0xA2 (flags 0xA0, failsafe code 2: "stop and hold station") and 2 pad bits.
+  EXPECT_EQ(hex(b), "11000f433a2c2f080a8134a01f47fdf84382510480c81ff60113005c0a88");
   ASSERT_EQ(encode_usbl_fix(sample_fix(), &b), CodecStatus::kOk);
   EXPECT_EQ(hex(b), "21001e84fd03a0fa07e0c0514028");
   ASSERT_EQ(encode_command(sample_command(), kIssuers, 5, kKey, &b), CodecStatus::kOk);
@@ -144,7 +147,8 @@ TEST(AcousticCodec, StatusRoundTripAtTheEdges) {
     EXPECT_EQ(d.nav.header().seq(), 300u % 256u);
     EXPECT_NEAR(std::sqrt(d.nav.covariance(0)), 0.2, 0.025 + 1e-9);
     EXPECT_NEAR(std::sqrt(d.panel.covariance(0)), 0.1, 0.025 + 1e-9);
-    EXPECT_EQ(d.health_bits, 0xA5);
+    EXPECT_EQ(d.health_bits, 0xA2);  // 0xA0 | kStopAndHold
+    EXPECT_EQ(d.mission.failsafe(), "stop and hold station");
   }
 }
 
@@ -164,6 +168,48 @@ TEST(AcousticCodec, StatusSaturatesBeyondItsRangeAndRejectsNaN) {
   EXPECT_NEAR(std::sqrt(d.nav.covariance(0)), 12.75, 1e-9);
   s.nav.set_yaw_rad(std::nan(""));
   EXPECT_EQ(encode_status(s, &b), CodecStatus::kOutOfRange);
+}
+
+// A console on the acoustic link alone must see the failsafe, not only "paused".
+TEST(AcousticCodec, StatusCarriesEveryFailsafeActionAndRejectsUnknownOnes) {
+  for (int code = 0; code < kFailsafeActionCount; ++code) {
+    VehicleStatus s = sample_status();
+    const auto a = static_cast<FailsafeAction>(code);
+    s.mission.set_failsafe(a == FailsafeAction::kNone ? "" : to_string(a));
+    Bytes b;
+    ASSERT_EQ(encode_status(s, &b), CodecStatus::kOk) << code;
+    VehicleStatus d;
+    ASSERT_EQ(decode_status(b, 1000.0, &d), CodecStatus::kOk) << code;
+    EXPECT_EQ(d.mission.failsafe(), s.mission.failsafe()) << code;
+    EXPECT_EQ(d.health_bits & ~kFailsafeMask, 0xA0) << "application flags kept";
+  }
+  VehicleStatus s = sample_status();
+  Bytes b, untouched{1, 2, 3};
+  b = untouched;
+  s.mission.set_failsafe("swim home");  // no code for it: refused, not silently dropped
+  EXPECT_EQ(encode_status(s, &b), CodecStatus::kBadValue);
+  EXPECT_EQ(b, untouched);
+  s = sample_status();
+  s.health_bits = 0x01;  // flags in the failsafe's bits
+  EXPECT_EQ(encode_status(s, &b), CodecStatus::kBadValue);
+  // A frame with codes 5..7 (none defined) is rejected at decode.
+  ASSERT_EQ(encode_status(sample_status(), &b), CodecStatus::kOk);
+  for (std::uint8_t code = kFailsafeActionCount; code <= kFailsafeMask; ++code) {
+    Bytes bad = b;
+    // The health byte ends 2 bits before the frame's end: its low 3 bits straddle the last
+    // two bytes.
+    const unsigned bits = static_cast<unsigned>(bad.size()) * 8 - 2;  // end of the health byte
+    for (unsigned k = 0; k < 3; ++k) {
+      const unsigned bit = bits - 1 - k;  // k-th least significant bit of the health byte
+      const std::uint8_t mask = static_cast<std::uint8_t>(0x80u >> (bit % 8));
+      if ((code >> k) & 1u)
+        bad[bit / 8] = static_cast<std::uint8_t>(bad[bit / 8] | mask);
+      else
+        bad[bit / 8] = static_cast<std::uint8_t>(bad[bit / 8] & ~mask);
+    }
+    VehicleStatus d;
+    EXPECT_EQ(decode_status(bad, 1000.0, &d), CodecStatus::kBadValue) << int(code);
+  }
 }
 
 TEST(AcousticCodec, UsblFixRoundTripAndRejection) {

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "triton/acoustic/auth.hpp"
+#include "triton/failsafe_action.hpp"
 
 namespace triton::acoustic {
 namespace {
@@ -130,6 +131,9 @@ std::uint8_t frame_type(const Bytes& frame) {
 CodecStatus encode_status(const VehicleStatus& s, Bytes* out) {
   if (!telemetry::Phase_IsValid(s.mission.phase()) || s.mission.phase() > 31)
     return CodecStatus::kOutOfRange;
+  const auto failsafe = failsafe_from_string(s.mission.failsafe());
+  if (!failsafe || (s.health_bits & kFailsafeMask) != 0)
+    return CodecStatus::kBadValue;  // a failsafe without a code, or flags in its bits
   BitWriter w;
   w.write(header_byte(FrameType::kStatus), 8);
   w.write(kStamp.encode(s.nav.header().stamp_s()), kStamp.bits);
@@ -158,7 +162,7 @@ CodecStatus encode_status(const VehicleStatus& s, Bytes* out) {
   ok = ok && put(w, kSigmaSat, position_sigma(s.panel.covariance()));
   if (!ok)
     return CodecStatus::kOutOfRange;  // NaN somewhere
-  w.write(s.health_bits, 8);
+  w.write(s.health_bits | static_cast<std::uint8_t>(*failsafe), 8);
   *out = w.bytes();
   return CodecStatus::kOk;
 }
@@ -203,6 +207,11 @@ CodecStatus decode_status(const Bytes& frame, double reference_s, VehicleStatus*
   v.health_bits = static_cast<std::uint8_t>(r.read(8));
   if (!r.ok())
     return CodecStatus::kTooShort;
+  const int failsafe = v.health_bits & kFailsafeMask;
+  if (failsafe >= kFailsafeActionCount)
+    return CodecStatus::kBadValue;
+  if (failsafe != 0)
+    v.mission.set_failsafe(to_string(static_cast<FailsafeAction>(failsafe)));
   if (!pad_is_zero(r))
     return CodecStatus::kBadValue;
   *s = std::move(v);

@@ -5,22 +5,6 @@
 
 namespace triton::link {
 
-const char* to_string(FailsafeAction a) {
-  switch (a) {
-    case FailsafeAction::kNone:
-      return "none";
-    case FailsafeAction::kStayDockedHold:
-      return "stay docked and hold";
-    case FailsafeAction::kStopAndHold:
-      return "stop and hold station";
-    case FailsafeAction::kFinishSafePark:
-      return "finish the safe part, park the arm, hold";
-    case FailsafeAction::kAbort:
-      return "abort (mission safe abort)";
-  }
-  return "?";
-}
-
 FailsafeAction failsafe_for(telemetry::Phase phase) {
   using telemetry::Phase;
   switch (phase) {

@@ -45,8 +45,13 @@ struct VehicleStatus {
   telemetry::MissionStatus mission;
   telemetry::NavState nav;
   telemetry::PanelEstimate panel;
-  std::uint8_t health_bits = 0;  // application-defined health flags (docs/acoustic.md)
+  // The frame's health byte: bits 3-7 application-defined flags, carried as is; bits 0-2
+  // (kFailsafeMask) are the code of mission.failsafe (triton::FailsafeAction), written by
+  // encode_status from mission.failsafe and must be 0 here. decode_status returns the whole
+  // byte and sets mission.failsafe to the code's name (docs/acoustic.md).
+  std::uint8_t health_bits = 0;
 };
+inline constexpr std::uint8_t kFailsafeMask = 0x07;
 
 // Encoders: kOk and the frame in `out`, or an error (out untouched).
 CodecStatus encode_status(const VehicleStatus& s, Bytes* out);

@@ -6,19 +6,14 @@
 
 #include <string>
 
+#include "triton/failsafe_action.hpp"
 #include "triton/telemetry.pb.h"
 
 namespace triton::link {
 
-enum class FailsafeAction {
-  kNone,            // not triggered, or nothing to do (idle, done, aborted)
-  kStayDockedHold,  // docked: keep the push, hold the seat, wait for the link
-  kStopAndHold,     // moving (approach, centring, docking approach): stop, hold station
-  kFinishSafePark,  // manipulating: finish the current safe step, then park the arm and hold
-  kAbort,           // before docking or when holding is unsafe: the mission's safe abort
-};
-
-const char* to_string(FailsafeAction a);
+// The actions and their names are shared with the surface (triton/failsafe_action.hpp).
+using triton::FailsafeAction;
+using triton::to_string;
 
 // The table: what loss of every link does in each phase.
 FailsafeAction failsafe_for(telemetry::Phase phase);
