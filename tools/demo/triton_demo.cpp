@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -795,8 +796,20 @@ int main(int argc, char** argv) {
     p.rss_kib = peak_rss_kib(p.p->pid());
     p.cpu_s = cpu_s(p.p->pid());
   }
+  // All at once, so that a slow one does not eat the others' grace: the gateway closes its
+  // recording (the MCAP summary) on SIGTERM, which a loaded machine can take seconds over.
   for (auto& p : procs)
-    p.rc = p.p->stop();
+    p.p->signal(SIGTERM);
+  const double stop_deadline_s = monotonic_s() + 15.0;
+  for (auto& p : procs) {
+    if (auto st = p.p->wait(std::max(0.0, stop_deadline_s - monotonic_s()))) {
+      p.rc = *st;
+    } else {
+      std::fprintf(stderr, "[demo] %s did not stop within 15 s of SIGTERM: killed\n",
+                   p.name.c_str());
+      p.rc = p.p->stop(0.0);
+    }
+  }
   const double wall_time_s = monotonic_s() - wall0;
 
   const std::uint32_t collisions = truth->collisions();
