@@ -133,6 +133,74 @@ TEST(ArmController, JPlusConvergesToWaypointsAndRespectsLimits) {
   EXPECT_TRUE(kin.within_limits(q, -1e-3));
 }
 
+// The final settle: the controller alone stops where the tip enters the 2 mm tolerance; with
+// the settle it keeps servoing to within settle_tolerance_m (or settle_max_s), also with
+// the encoders' 0.0017 rad counts quantising the joint readings; a loose waypoint
+// (transition) passes straight through; a reached waypoint stays reached.
+TEST(ArmController, SettleBringsTheTipWellInsideTheTolerance) {
+  auto cfg = arm_cfg();
+  const ta::Kinematics kin(cfg);
+  const ta::Controller ctl(cfg, kin);
+  ASSERT_GT(cfg.settle_max_s(), 0);
+  ASSERT_LT(cfg.settle_tolerance_m(), 0.5 * cfg.position_tolerance_m());
+  const ta::JointVec park = ta::joints_of(cfg.park_pose_rad(), "park");
+  const double count = 0.0017;
+  auto quantised = [&](const ta::JointVec& q) {
+    ta::JointVec r = q;
+    for (int j = 0; j < ta::kJoints; ++j)
+      r(j) = count * std::round(q(j) / count);
+    return r;
+  };
+  const std::vector<Eigen::Vector3d> targets = {
+      {0.30, 0.0, 0.64}, {0.25, -0.20, 0.60}, {0.35, 0.15, 0.55}, {0.40, 0.0, 0.30}};
+  double worst_plain = 0, worst_settled = 0, longest_s = 0;
+  for (const auto& p : targets) {
+    for (const bool settle : {false, true}) {
+      ta::WaypointSettle st(cfg);
+      ta::JointVec q = park;
+      ta::Waypoint w;
+      w.name = "wp";
+      w.p_a = p;
+      w.roll_rad = 0.5;
+      w.tolerance_m = cfg.position_tolerance_m();
+      bool reached = false;
+      double t = 0, inside_s = -1;
+      for (; t < 60 && !reached; t += 0.05) {
+        const auto out = ctl.update(quantised(q), w);
+        if (out.reached && inside_s < 0)
+          inside_s = t;
+        reached = settle ? st.update(w, out, t) : out.reached;
+        if (!reached)
+          q += 0.05 * out.qdot_radps;
+      }
+      ASSERT_TRUE(reached) << p.transpose();
+      const double e = (kin.fk(q).translation() - p).norm();
+      if (settle) {
+        worst_settled = std::max(worst_settled, e);
+        longest_s = std::max(longest_s, t - inside_s);
+        // Stays reached while the controller says so.
+        EXPECT_TRUE(st.update(w, ctl.update(quantised(q), w), t + 0.05));
+      } else {
+        worst_plain = std::max(worst_plain, e);
+      }
+    }
+  }
+  std::printf("true tip error at reached: plain %.2f mm, settled %.2f mm (settle <= %.2f s)\n",
+              worst_plain * 1e3, worst_settled * 1e3, longest_s);
+  EXPECT_GT(worst_plain, 0.8 * cfg.position_tolerance_m());  // stops at the tolerance's edge
+  EXPECT_LT(worst_settled, 1.2e-3);                          // within about a count of the target
+  EXPECT_LE(longest_s, cfg.settle_max_s() + 0.06);
+  // A loose waypoint (4x the tolerance) is reached as the controller says.
+  ta::WaypointSettle st(cfg);
+  ta::Waypoint loose;
+  loose.name = "transition";
+  loose.tolerance_m = 4 * cfg.position_tolerance_m();
+  ta::Controller::Output o;
+  o.reached = true;
+  o.error_m = 0.9 * loose.tolerance_m;
+  EXPECT_TRUE(st.update(loose, o, 0.0));
+}
+
 TEST(GraspPlanner, ValveAndConnectorWaypointsRelativeToTheObject) {
   const auto cfg = arm_cfg();
   const ta::Kinematics kin(cfg);

@@ -10,8 +10,34 @@ using testing::Rig;
 TEST(Intervention, DockTurnValveUnplugRedockPlugParkUndock) {
   Rig r(1);
   r.command().mutable_start();
+  // The handle (socket top) the vehicle plans with, against the truth in the camera it was
+  // seen from: at DETECT and after the redock (fresh detections: the camera sees the panel
+  // from elsewhere, so samples from before the undock would put the socket where it was).
+  double detect_err_m = -1, plug_err_m = -1, camera_moved_m = -1;
+  Eigen::Vector3d cam_p0 = Eigen::Vector3d::Zero();
+  auto handle_check = [&] {
+    const Manipulation* m = r.a.manipulation();
+    if (m == nullptr || !m->T_c_h())
+      return;
+    const Eigen::Isometry3d T_p_c = r.sim.T_w_p().inverse() * r.sim.T_w_stereo_left();
+    const double e =
+        (m->T_c_h()->translation() - T_p_c.inverse() * r.sim.hotstab().socket_top_p()).norm();
+    for (const auto& ev : r.last.events) {
+      if (ev.find("manipulation: valve and connector detected") != std::string::npos) {
+        detect_err_m = e;
+        cam_p0 = T_p_c.translation();
+      }
+      if (ev.find("manipulation: socket from") != std::string::npos) {
+        plug_err_m = e;
+        camera_moved_m = (T_p_c.translation() - cam_p0).norm();
+      }
+    }
+  };
   const bool done = r.run_until(
-      [&] { return r.phase() == telemetry::PHASE_DONE || r.phase() == telemetry::PHASE_ABORT; },
+      [&] {
+        handle_check();
+        return r.phase() == telemetry::PHASE_DONE || r.phase() == telemetry::PHASE_ABORT;
+      },
       900.0);
   std::cout << r.log;
   ASSERT_TRUE(done) << r.log;
@@ -26,6 +52,13 @@ TEST(Intervention, DockTurnValveUnplugRedockPlugParkUndock) {
   ASSERT_NE(m, nullptr);
   const ManipReport rep = m->report();
   EXPECT_TRUE(rep.valve_turned && rep.unplugged && rep.plugged && rep.parked);
+  std::cout << "handle error at DETECT " << detect_err_m * 1e3 << " mm, after the redock "
+            << plug_err_m * 1e3 << " mm (the camera moved " << camera_moved_m * 1e3
+            << " mm relative to the panel)\n";
+  EXPECT_GE(detect_err_m, 0);
+  EXPECT_LT(detect_err_m, 0.003);
+  EXPECT_GE(plug_err_m, 0);
+  EXPECT_LT(plug_err_m, 0.003);
   std::cout << "finished at " << r.sim.time_s() << " s sim\n";
 }
 

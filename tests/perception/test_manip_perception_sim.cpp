@@ -154,6 +154,61 @@ TEST(ValveDetector, PoseOnSimFramesMatchesTruth) {
   }
 }
 
+// The connector marker's pose from both stereo images (triangulated corners refined on the
+// reprojection in both) against the left image's PnP, over seating offsets and tank / sea:
+// the handle 17 cm from the marker inherits the pose's tilt.
+TEST(MarkerDetector, StereoConnectorPoseBeatsTheSingleImagePose) {
+  const tp::StereoModel st = stereo();
+  const tp::MarkerDetector mdet(marker_cfg(), st.left);
+  for (const std::string name : {"tank", "sea"}) {
+    double mono_h = 0, stereo_h = 0, stereo_rot = 0, mono_rot = 0, stereo_t = 0, rms = 0;
+    double mono_h2 = 0, stereo_h2 = 0;
+    int n = 0;
+    auto cfg = scenario(name);
+    ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 5);
+    for (int k = 0; k < 9; ++k) {
+      const double dx = 0.006 * (k % 3 - 1), dy = -0.005 * (k / 3 - 1), dz = 0.002 * (k % 2);
+      const double dyaw = 0.01 * ((k * 7) % 3 - 1);
+      place_docked(sim, dx, dy, dz, dyaw);
+      sim.step(0.01);
+      place_docked(sim, dx, dy, dz, dyaw);
+      const auto [l, r] = sim.render_stereo();
+      const auto cl = mdet.connector(mdet.detect_configured(l));
+      const auto cr = mdet.connector(mdet.detect_configured(r));
+      ASSERT_TRUE(cl && cr) << name << " pose " << k;
+      ++n;
+      double px = 0;
+      tp::MarkerPose cs = *cl;
+      cs.T_c_m = tp::MarkerDetector::stereo_pose(st, *cl, *cr, 0.08, &px);
+      rms = std::max(rms, px);
+      const ts::Pose tm = T_c_p(sim) * T_p_m(sim);
+      const ts::Pose th = T_c_p(sim) * T_p_h(sim);
+      const double eh_m =
+          (mdet.handle(cl, std::nullopt, 0).T_c_h.translation() - th.translation()).norm();
+      const double eh_s =
+          (mdet.handle(cs, std::nullopt, 0).T_c_h.translation() - th.translation()).norm();
+      mono_h = std::max(mono_h, eh_m);
+      stereo_h = std::max(stereo_h, eh_s);
+      mono_h2 += eh_m * eh_m;
+      stereo_h2 += eh_s * eh_s;
+      mono_rot = std::max(mono_rot, angle_between(cl->T_c_m.linear(), tm.linear()));
+      stereo_rot = std::max(stereo_rot, angle_between(cs.T_c_m.linear(), tm.linear()));
+      stereo_t = std::max(stereo_t, (cs.T_c_m.translation() - tm.translation()).norm());
+    }
+    std::printf(
+        "%s: handle from the marker, max (RMS): left PnP %.2f (%.2f) mm, stereo %.2f (%.2f) mm; "
+        "marker tilt max %.2f / %.2f deg; stereo marker centre max %.2f mm; reprojection max "
+        "%.2f px\n",
+        name.c_str(), mono_h * 1e3, std::sqrt(mono_h2 / n) * 1e3, stereo_h * 1e3,
+        std::sqrt(stereo_h2 / n) * 1e3, mono_rot * 180 / M_PI, stereo_rot * 180 / M_PI,
+        stereo_t * 1e3, rms);
+    EXPECT_LT(stereo_h, 0.003) << name;
+    EXPECT_LT(std::sqrt(stereo_h2 / n), 0.5 * std::sqrt(mono_h2 / n)) << name;
+    EXPECT_LT(stereo_t, 0.0015) << name;
+    EXPECT_LT(rms, 0.5) << name;
+  }
+}
+
 TEST(ValveDetector, RejectsAWrongModelAndFramesWithoutTheValve) {
   auto cfg = scenario("tank");
   ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 4);

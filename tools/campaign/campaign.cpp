@@ -139,6 +139,21 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
           w.tip_p = tip - T_p_a * m->kinematics().fk(m->q()).translation();
           w.target_p = T_p_a * target_a - target;
           w.extrinsic_p = T_p_a.linear() * (T_a_c * p_c - T_a_c_true * p_c);
+          if (m->T_c_h()) {
+            const Eigen::Isometry3d T_p_c = sim.T_w_p().inverse() * sim.T_w_stereo_left();
+            w.handle_p = T_p_c.linear() * (m->T_c_h()->translation() -
+                                           T_p_c.inverse() * sim.hotstab().socket_top_p());
+            w.has_handle = true;
+            const Eigen::Vector3d truth_c = T_p_c.inverse() * sim.hotstab().socket_top_p();
+            if (const auto& hm = m->report().handle_marker_c) {
+              w.handle_marker_p = T_p_c.linear() * (hm->translation() - truth_c);
+              w.has_marker = true;
+            }
+            if (const auto& hv = m->report().handle_valve_c) {
+              w.handle_valve_p = T_p_c.linear() * (hv->translation() - truth_c);
+              w.has_valve = true;
+            }
+          }
           for (int j = 0; j < 4; ++j)
             w.joint_rad(j) = m->q()(j) - sim.arm().q()[static_cast<std::size_t>(j)];
           r.waypoint_split.push_back(w);

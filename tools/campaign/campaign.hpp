@@ -83,7 +83,14 @@ struct ManipTrialResult {
   struct WaypointSplit {
     std::string name;
     Eigen::Vector3d tip_p = Eigen::Vector3d::Zero(), target_p = Eigen::Vector3d::Zero(),
-                    extrinsic_p = Eigen::Vector3d::Zero();
+                    extrinsic_p = Eigen::Vector3d::Zero(),
+                    // the connector handle the vehicle uses (T_c_h) - the true one, in P
+        handle_p = Eigen::Vector3d::Zero();
+    bool has_handle = false;
+    // each source's handle - the true one, in P (zero when that source was not seen)
+    Eigen::Vector3d handle_marker_p = Eigen::Vector3d::Zero(),
+                    handle_valve_p = Eigen::Vector3d::Zero();
+    bool has_marker = false, has_valve = false;
     Eigen::Vector4d joint_rad = Eigen::Vector4d::Zero();
   };
   std::vector<WaypointSplit> waypoint_split;

@@ -282,24 +282,56 @@ int run_manipulation(const std::string& root, int trials, std::uint64_t seed, in
       split[w.name].push_back(&w);
   std::printf(
       "\nerror split, mean over trials (x y z in P, mm; joints mrad):\n| waypoint | true - "
-      "believed tip | target - true target | of which T_a_c | joint est - true |\n|---|---|---|"
-      "---|---|\n");
+      "believed tip | target - true target | of which T_a_c | joint est - true | connector "
+      "T_c_h - true |\n|---|---|---|---|---|---|\n");
   for (const auto& name : order) {
     const auto& v = split[name];
     if (v.empty())
       continue;
-    Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = a, c = a;
+    Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = a, c = a, h = a;
     Eigen::Vector4d q = Eigen::Vector4d::Zero();
     for (const auto* w : v) {
+      h += w->handle_p / static_cast<double>(v.size());
       a += w->tip_p / static_cast<double>(v.size());
       b += w->target_p / static_cast<double>(v.size());
       c += w->extrinsic_p / static_cast<double>(v.size());
       q += w->joint_rad / static_cast<double>(v.size());
     }
-    std::printf("| %s | %.1f %.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f %.1f |\n",
-                name.c_str(), a.x() * 1e3, a.y() * 1e3, a.z() * 1e3, b.x() * 1e3, b.y() * 1e3,
-                b.z() * 1e3, c.x() * 1e3, c.y() * 1e3, c.z() * 1e3, q(0) * 1e3, q(1) * 1e3,
-                q(2) * 1e3, q(3) * 1e3);
+    std::printf(
+        "| %s | %.1f %.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f %.1f | %.1f "
+        "%.1f %.1f |\n",
+        name.c_str(), a.x() * 1e3, a.y() * 1e3, a.z() * 1e3, b.x() * 1e3, b.y() * 1e3, b.z() * 1e3,
+        c.x() * 1e3, c.y() * 1e3, c.z() * 1e3, q(0) * 1e3, q(1) * 1e3, q(2) * 1e3, q(3) * 1e3,
+        h.x() * 1e3, h.y() * 1e3, h.z() * 1e3);
+  }
+  // The connector handle by source (the vehicle's estimates scored with the truth), at the
+  // grasp (DETECT's) and at the plug (CONNECTOR_PLUG's fresh detections after the redock).
+  std::printf(
+      "\nconnector handle estimates, RMS (max) of |estimate - true| over trials, mm:\n| at | "
+      "from the marker | from the valve | used by the plan |\n|---|---|---|---|\n");
+  for (const std::string name : {"connector_manipulation", "connector_plug"}) {
+    double sm = 0, sv = 0, su = 0, mm = 0, mv = 0, mx_u = 0;
+    int nm = 0, nv = 0, nu = 0;
+    for (const auto* w : split[name]) {
+      if (!w->has_handle)
+        continue;
+      su += w->handle_p.squaredNorm();
+      mx_u = std::max(mx_u, w->handle_p.norm());
+      ++nu;
+      if (w->has_marker) {
+        sm += w->handle_marker_p.squaredNorm();
+        mm = std::max(mm, w->handle_marker_p.norm());
+        ++nm;
+      }
+      if (w->has_valve) {
+        sv += w->handle_valve_p.squaredNorm();
+        mv = std::max(mv, w->handle_valve_p.norm());
+        ++nv;
+      }
+    }
+    auto rms = [](double s2, int n) { return n > 0 ? std::sqrt(s2 / n) * 1e3 : 0.0; };
+    std::printf("| %s | %.1f (%.1f), %d | %.1f (%.1f), %d | %.1f (%.1f), %d |\n", name.c_str(),
+                rms(sm, nm), mm * 1e3, nm, rms(sv, nv), mv * 1e3, nv, rms(su, nu), mx_u * 1e3, nu);
   }
   if (!report.empty()) {
     std::ofstream f(report);

@@ -89,6 +89,35 @@ Controller::Output Controller::joint_move(const JointVec& q, const JointVec& tar
   return out;
 }
 
+WaypointSettle::WaypointSettle(const triton::config::ArmConfig& cfg)
+    : tolerance_m_(cfg.position_tolerance_m()),
+      settle_tolerance_m_(cfg.settle_tolerance_m()),
+      settle_max_s_(cfg.settle_max_s()) {}
+
+void WaypointSettle::reset() {
+  name_.clear();
+  since_s_ = -1;
+  settled_ = false;
+}
+
+bool WaypointSettle::update(const Waypoint& w, const Controller::Output& o, double t_s) {
+  if (w.name != name_ || name_.empty()) {
+    reset();
+    name_ = w.name.empty() ? "(unnamed)" : w.name;
+  }
+  bool reached = o.reached;
+  if (reached && !settled_ && settle_max_s_ > 0 && w.tolerance_m <= tolerance_m_) {
+    if (since_s_ < 0) {
+      since_s_ = t_s;
+    }
+    reached = o.error_m <= settle_tolerance_m_ || t_s - since_s_ >= settle_max_s_;
+  }
+  if (reached) {
+    settled_ = true;
+  }
+  return reached;
+}
+
 GraspPlanner::GraspPlanner(const triton::config::ArmConfig& cfg, const Kinematics& kin)
     : cfg_(cfg), kin_(&kin) {
   validate(cfg_);

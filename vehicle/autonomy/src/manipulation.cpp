@@ -38,6 +38,10 @@ ManipulationConfig checked(ManipulationConfig c) {
     bad("turn_stall_current_a", c.turn_stall_current_a);
   if (!(c.plug_push_m >= 0) || c.plug_push_m > 0.05)
     bad("plug_push_m", c.plug_push_m);
+  if (!(c.handle_agree_m > 0) || c.handle_agree_m > 0.1)
+    bad("handle_agree_m", c.handle_agree_m);
+  if (!(c.handle_marker_weight >= 0) || c.handle_marker_weight > 1)
+    bad("handle_marker_weight", c.handle_marker_weight);
   if (c.arm.calibration_pose_rad_size() < arm::kJoints)
     throw std::invalid_argument("ManipulationConfig.arm.calibration_pose_rad: no pose");
   arm::joints_of(c.arm.park_pose_rad(), "ManipulationConfig.arm.park_pose_rad");
@@ -198,6 +202,7 @@ Manipulation::Manipulation(ManipulationConfig cfg)
       servo_(cfg_.arm, kin_),
       ctl_(cfg_.arm, kin_),
       planner_(cfg_.arm, kin_),
+      settle_(cfg_.arm),
       valve_det_(cfg_.valve, cfg_.valve_histogram, cfg_.stereo),
       marker_det_(cfg_.marker, cfg_.stereo.left),
       valve_angle_rad_(cfg_.valve_initial_rad) {}
@@ -212,6 +217,15 @@ void Manipulation::enter(ManipStage s, double t_s, const std::string& why, Manip
   stage_start_s_ = sub_start_s_ = t_s;
   wp_ = 0;
   stall_since_s_ = -1;
+  settle_.reset();  // a retry settles again
+  if (s == ManipStage::kDetect || s == ManipStage::kPlug) {
+    // Fresh detections only: after a redock the camera sees the panel from elsewhere, so
+    // samples from before it (DETECT's, in the old camera pose, the valve not yet turned)
+    // would plan the plug where the socket was (the earlier clear at the first 0.05 s of the
+    // stage never ran: the first update came 0.1 s after the redock).
+    valve_samples_.clear();
+    handle_samples_.clear();
+  }
 }
 
 void Manipulation::start(double t_s) {
@@ -320,28 +334,39 @@ void Manipulation::perceive(const ManipInputs& in, double t_s, ManipOutputs* out
   double marker_ms = thread_cpu_ms() - t0;
   const bool pair =
       right != nullptr && std::abs(right->header().stamp_s() - left->header().stamp_s()) < 1e-6;
-  if (const auto g = marker_det_.gripper(markers)) {
-    if (pair) {
-      // Orientation from the left image, centre triangulated in the pair.
-      t0 = thread_cpu_ms();
-      const auto gr = marker_det_.gripper(marker_det_.detect_configured(as_mat(*right)));
-      marker_ms += thread_cpu_ms() - t0;
-      if (gr) {
-        gripper_T_c_m_ = g->T_c_m;
-        gripper_T_c_m_->translation() =
-            perception::MarkerDetector::triangulate_centre(cfg_.stereo, *g, *gr);
-        ++report_.gripper_detections;
-      }
+  // The right image's markers, when the pair is usable and a marker is seen in the left one.
+  std::vector<perception::MarkerPose> right_markers;
+  const auto g = marker_det_.gripper(markers);
+  const auto c = marker_det_.connector(markers);
+  if (pair && (g || c)) {
+    t0 = thread_cpu_ms();
+    right_markers = marker_det_.detect_configured(as_mat(*right));
+    marker_ms += thread_cpu_ms() - t0;
+  }
+  if (g) {
+    // Orientation from the left image, centre triangulated in the pair.
+    if (const auto gr = marker_det_.gripper(right_markers)) {
+      gripper_T_c_m_ = g->T_c_m;
+      gripper_T_c_m_->translation() =
+          perception::MarkerDetector::triangulate_centre(cfg_.stereo, *g, *gr);
+      ++report_.gripper_detections;
     }
     out->detections.push_back(marker_report(
         telemetry::DETECTION_TARGET_GRIPPER_MARKER, *left, cfg_.stereo.left, *g,
         gripper_T_c_m_ ? *gripper_T_c_m_ : g->T_c_m, marker_ms,
         gripper_T_c_m_ ? "ok (centre triangulated in the stereo pair)" : "ok (single-image pose)"));
   }
-  const auto c = marker_det_.connector(markers);
+  // The connector marker's pose from both images when the right one sees it too.
+  std::optional<perception::MarkerPose> cs = c;
+  const auto cr = marker_det_.connector(right_markers);
+  if (c && cr && cfg_.marker.connector_stereo_pose())
+    cs->T_c_m = perception::MarkerDetector::stereo_pose(
+        cfg_.stereo, *c, *cr, cfg_.marker.connector_marker_size_m(), &cs->reprojection_px);
   if (c)
-    out->detections.push_back(marker_report(telemetry::DETECTION_TARGET_CONNECTOR, *left,
-                                            cfg_.stereo.left, *c, c->T_c_m, marker_ms, "ok"));
+    out->detections.push_back(marker_report(
+        telemetry::DETECTION_TARGET_CONNECTOR, *left, cfg_.stereo.left, *c, cs->T_c_m, marker_ms,
+        cs->T_c_m.isApprox(c->T_c_m) ? "ok (single-image pose)"
+                                     : "ok (pose from the stereo pair)"));
   const bool want_objects =
       stage_ == ManipStage::kDetect || (stage_ == ManipStage::kPlug && sub_ == 0);
   if (!want_objects)
@@ -376,15 +401,46 @@ void Manipulation::perceive(const ManipInputs& in, double t_s, ManipOutputs* out
   }
   if (c) {
     ++report_.marker_detections;
-    handle_samples_.push_back(marker_det_.handle(c, std::nullopt, 0).T_c_h);
+    handle_samples_.push_back(marker_det_.handle(cs, std::nullopt, 0).T_c_h);
   }
+}
+
+std::optional<Eigen::Isometry3d> Manipulation::estimate_handle(bool marker_ok, bool valve_ok,
+                                                               ManipOutputs* out) {
+  report_.handle_marker_c.reset();
+  report_.handle_valve_c.reset();
+  if (marker_ok)
+    report_.handle_marker_c = average(handle_samples_);
+  if (valve_ok)
+    report_.handle_valve_c =
+        marker_det_.handle(std::nullopt, average(valve_samples_), valve_angle_rad_).T_c_h;
+  const auto& m = report_.handle_marker_c;
+  const auto& v = report_.handle_valve_c;
+  if (m && v) {
+    const double d = (m->translation() - v->translation()).norm();
+    if (d <= cfg_.handle_agree_m) {
+      Eigen::Isometry3d h = *m;
+      const double w = cfg_.handle_marker_weight;
+      h.translation() = w * m->translation() + (1 - w) * v->translation();
+      report_.handle_source = "marker+valve";
+      return h;
+    }
+    out->events.push_back("manipulation: the handle from the marker and from the valve " +
+                          std::to_string(d * 1e3) +
+                          " mm apart (the marker may be partly hidden): the valve's used");
+    report_.handle_source = "valve";
+    return v;
+  }
+  report_.handle_source = m ? "marker" : v ? "valve" : "";
+  return m ? m : v;
 }
 
 bool Manipulation::move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out) {
   target_ = w;
   const auto o = ctl_.update(q(), w);
   qdot_ = o.qdot_radps;
-  if (o.reached) {
+  const bool reached = settle_.update(w, o, t_s);
+  if (reached) {
     qdot_.setZero();
     ManipReport::Reached r;
     r.name = w.name;
@@ -394,7 +450,7 @@ bool Manipulation::move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out
     report_.waypoints.push_back(r);
     out->events.push_back("manipulation: reached " + w.name);
   }
-  return o.reached;
+  return reached;
 }
 
 Manipulation::Turn Manipulation::turn_valve(double t_s, ManipOutputs* out) {
@@ -730,13 +786,8 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
       if (valve_ok && (marker_ok || in_stage > 0.5 * cfg_.detect_timeout_s)) {
         T_c_v_ = average(valve_samples_);
         report_.valve_detected = true;
-        if (marker_ok) {
-          T_c_h_ = average(handle_samples_);
-          handle_from_marker_ = true;
-        } else {
-          T_c_h_ = marker_det_.handle(std::nullopt, T_c_v_, valve_angle_rad_).T_c_h;
-          handle_from_marker_ = false;
-        }
+        T_c_h_ = estimate_handle(marker_ok, true, &out);
+        handle_from_marker_ = marker_ok;
         report_.connector_detected = true;
         report_.connector_from_marker = handle_from_marker_;
         enter(report_.calibrated ? ManipStage::kValveTurn : ManipStage::kArmInit, t_s,
@@ -912,21 +963,12 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
         break;
       }
       if (sub_ == 0) {  // fresh detections: the arm base moved relative to the panel
-        if (in_sub < 0.05) {
-          valve_samples_.clear();
-          handle_samples_.clear();
-        }
         const int n = cfg_.detect_frames;
         const bool marker_ok = static_cast<int>(handle_samples_.size()) >= n;
         const bool valve_ok = static_cast<int>(valve_samples_.size()) >= n;
-        if (marker_ok || (valve_ok && in_sub > 4.0)) {
-          if (marker_ok) {
-            T_c_h_ = average(handle_samples_);
-          } else {
-            T_c_h_ =
-                marker_det_.handle(std::nullopt, average(valve_samples_), valve_angle_rad_).T_c_h;
-          }
-          report_.connector_from_marker = marker_ok;
+        if ((marker_ok && valve_ok) || ((marker_ok || valve_ok) && in_sub > 4.0)) {
+          T_c_h_ = estimate_handle(marker_ok, valve_ok, &out);
+          report_.connector_from_marker = report_.handle_source != "valve";
           Eigen::Isometry3d seat = T_a_c() * *T_c_h_;
           seat.translation() += cfg_.plug_push_m * seat.linear().col(2);  // into the socket
           plan_ = planner_.connector_plug(seat);
@@ -934,8 +976,7 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
             abort(t_s, "socket out of the arm's reach");
             break;
           }
-          out.events.push_back(std::string("manipulation: socket from ") +
-                               (marker_ok ? "the marker" : "the valve (less accurate)"));
+          out.events.push_back("manipulation: socket from " + report_.handle_source);
           next(1);
         }
         break;

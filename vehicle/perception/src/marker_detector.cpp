@@ -197,6 +197,71 @@ Eigen::Vector3d MarkerDetector::triangulate_centre(const StereoModel& stereo,
   return c;
 }
 
+Eigen::Isometry3d MarkerDetector::stereo_pose(const StereoModel& stereo, const MarkerPose& left,
+                                              const MarkerPose& right, double size_m,
+                                              double* rms_px) {
+  const double h = size_m / 2;
+  // Marker frame: x right, y up, z out of the marker; corners TL TR BR BL (as detect_with).
+  const std::vector<Eigen::Vector3d> model = {{-h, h, 0}, {h, h, 0}, {h, -h, 0}, {-h, -h, 0}};
+  std::vector<Eigen::Vector3d> pts;
+  for (size_t k = 0; k < 4; ++k) {
+    pts.push_back(
+        triangulate(stereo, cv::Point2d(left.corners_px[k]), cv::Point2d(right.corners_px[k])));
+  }
+  const RigidFit fit = fit_rigid(model, pts);
+  Eigen::Isometry3d T = fit.T;
+  const Eigen::Isometry3d T_r_l = T_right_left(stereo);
+  auto residuals = [&](const Eigen::Isometry3d& X) {
+    Eigen::Matrix<double, 16, 1> r;
+    const auto pl = project(stereo.left, X, model);
+    const auto pr = project(stereo.right, T_r_l * X, model);
+    for (size_t k = 0; k < 4; ++k) {
+      const auto i = static_cast<Eigen::Index>(4 * k);
+      r(i) = pl[k].x - left.corners_px[k].x;
+      r(i + 1) = pl[k].y - left.corners_px[k].y;
+      r(i + 2) = pr[k].x - right.corners_px[k].x;
+      r(i + 3) = pr[k].y - right.corners_px[k].y;
+    }
+    return r;
+  };
+  // Perturbation about the marker centre, in the camera's axes: rotation vector, translation.
+  auto perturbed = [](const Eigen::Isometry3d& X, const Eigen::Matrix<double, 6, 1>& d) {
+    Eigen::Isometry3d Y = X;
+    const Eigen::Vector3d w = d.head<3>();
+    if (w.norm() > 0) {
+      Y.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * X.linear();
+    }
+    Y.translation() += d.tail<3>();
+    return Y;
+  };
+  Eigen::Matrix<double, 16, 1> r = residuals(T);
+  for (int it = 0; it < 10; ++it) {
+    Eigen::Matrix<double, 16, 6> J;
+    for (int j = 0; j < 6; ++j) {
+      Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+      const double eps = j < 3 ? 1e-6 : 1e-7;
+      d(j) = eps;
+      J.col(j) = (residuals(perturbed(T, d)) - r) / eps;
+    }
+    const Eigen::Matrix<double, 6, 1> step = -(J.transpose() * J).ldlt().solve(J.transpose() * r);
+    const Eigen::Isometry3d T2 = perturbed(T, step);
+    const Eigen::Matrix<double, 16, 1> r2 = residuals(T2);
+    if (!(r2.squaredNorm() < r.squaredNorm())) {
+      break;
+    }
+    T = T2;
+    const bool small = step.head<3>().norm() < 1e-9 && step.tail<3>().norm() < 1e-9;
+    r = r2;
+    if (small) {
+      break;
+    }
+  }
+  if (rms_px != nullptr) {
+    *rms_px = std::sqrt(r.squaredNorm() / 8.0);
+  }
+  return T;
+}
+
 ConnectorEstimate MarkerDetector::handle(const std::optional<MarkerPose>& connector_marker,
                                          const std::optional<Eigen::Isometry3d>& T_c_v,
                                          double valve_angle_rad) const {

@@ -44,6 +44,12 @@ struct ManipulationConfig {
   double plug_push_m = 0.015;  // plug waypoint below the seated handle, m (covers ~1 cm z error)
   double grasp_min_opening = 0.12;  // closed jaws stopped above this: holding, unitless
   double valve_initial_rad = 0;     // the valve's angle before the turn (closed), rad
+  // The handle from both the connector marker (T_c_m * T_m_h) and the valve (T_c_v * Rz *
+  // T_v_h) when both are seen: positions agreeing within handle_agree_m, m, are averaged
+  // with handle_marker_weight on the marker's (orientation from the marker); further apart,
+  // the valve's is used (the arm holding the stab over the marker can hide part of it).
+  double handle_agree_m = 0.006;
+  double handle_marker_weight = 0.25;  // 0..1 (DETECT, 6 trials: valve 0.7 mm RMS, marker 2.3)
 };
 
 // Stage of the intervention (the owner maps stages to mission phases).
@@ -94,6 +100,10 @@ struct ManipReport {
   std::vector<Reached> waypoints;
   std::string failure;
   int valve_detections = 0, marker_detections = 0, gripper_detections = 0;
+  // The handle in the left camera by each source at the last planning (DETECT, then
+  // CONNECTOR_PLUG's fresh detections), m; none where that source was not seen.
+  std::optional<Eigen::Isometry3d> handle_marker_c, handle_valve_c;
+  std::string handle_source;  // "marker", "valve", "marker+valve" (fused)
 };
 
 class Manipulation {
@@ -133,12 +143,19 @@ class Manipulation {
   // The Cartesian waypoint the arm is servoing to in this update (none while idle, homing,
   // calibrating or in a joint-space move such as the park).
   const std::optional<arm::Waypoint>& target() const { return target_; }
+  // The connector handle (socket top) in the left stereo camera the plans use (DETECT's, then
+  // CONNECTOR_PLUG's fresh detection); none before the first.
+  const std::optional<Eigen::Isometry3d>& T_c_h() const { return T_c_h_; }
 
  private:
   void enter(ManipStage s, double t_s, const std::string& why, ManipOutputs* out);
   void fail_or_retry(double t_s, const std::string& why, ManipOutputs* out);
   void perceive(const ManipInputs& in, double t_s, ManipOutputs* out);
   bool move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out);
+  // The handle from this stage's marker and valve samples (see handle_agree_m); sets
+  // report_.handle_*; nullopt with neither.
+  std::optional<Eigen::Isometry3d> estimate_handle(bool marker_ok, bool valve_ok,
+                                                   ManipOutputs* out);
   void grip(triton::hw::GripperCommand::Action a, ManipOutputs* out);
   bool gripper_settled(double t_s) const;
   // VALVE_TURN's turn step (wrist past the quarter turn until the end-stop current).
@@ -155,6 +172,7 @@ class Manipulation {
   arm::VisualServo servo_;
   arm::Controller ctl_;
   arm::GraspPlanner planner_;
+  arm::WaypointSettle settle_;  // the final settle at precise waypoints
   triton::perception::ValveDetector valve_det_;
   triton::perception::MarkerDetector marker_det_;
 

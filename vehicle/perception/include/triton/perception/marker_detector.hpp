@@ -61,6 +61,15 @@ class MarkerDetector {
   // stereo images) in the left camera, m (more accurate than one image's PnP range).
   static Eigen::Vector3d triangulate_centre(const StereoModel& stereo, const MarkerPose& left,
                                             const MarkerPose& right);
+  // The marker's pose from both rectified stereo images (left camera frame): the rigid fit of
+  // the square (side size_m) to its four triangulated corners, refined by Gauss-Newton on the
+  // corners' reprojection error in both images. One image's PnP gets the tilt of a small,
+  // nearly fronto-parallel marker from the foreshortening alone (tens of mrad: the handle
+  // 17 cm away moves mm); the disparity adds the corners' depths. `rms_px` (optional) gets
+  // the RMS reprojection error over the 8 corners.
+  static Eigen::Isometry3d stereo_pose(const StereoModel& stereo, const MarkerPose& left,
+                                       const MarkerPose& right, double size_m,
+                                       double* rms_px = nullptr);
   // T_c_h from the marker, else from the valve pose (valve turned by valve_angle_rad).
   ConnectorEstimate handle(const std::optional<MarkerPose>& connector_marker,
                            const std::optional<Eigen::Isometry3d>& T_c_v,
