@@ -2,6 +2,7 @@
 
 #include "triton/acoustic/link.hpp"
 #include "triton/config.hpp"
+#include "triton/config/sim.pb.h"
 #include "triton_test_paths.hpp"
 
 using namespace triton;
@@ -110,6 +111,14 @@ TEST(AcousticConfig, ShippedConfigBuildsEveryComponent) {
   EXPECT_NO_THROW(CommandRetry{cfg.link()});
   EXPECT_NO_THROW(DuplicateFilter{cfg.link()});
   EXPECT_NE(cfg.usbl().vehicle_address(), cfg.usbl().panel_address());
+  // One set of addresses: the vehicle's modem is its USBL transponder, and the simulated
+  // deployment (SimUsbl's defaults, which the scenarios keep) uses the same numbers.
+  EXPECT_EQ(cfg.usbl().vehicle_address(), cfg.emulator().vehicle_address());
+  EXPECT_NE(cfg.usbl().panel_address(), cfg.emulator().surface_address());
+  const config::SimUsbl sim_usbl;
+  EXPECT_EQ(sim_usbl.vehicle_id(), cfg.usbl().vehicle_address());
+  EXPECT_EQ(sim_usbl.panel_id(), cfg.usbl().panel_address());
+  EXPECT_EQ(config::SimPanel().transponder_id(), cfg.usbl().panel_address());
   EXPECT_THROW(triton::config::parse<config::AcousticConfig>("emulator { bit_rate_bps: 0 }"),
                triton::config::ConfigError);
 }
