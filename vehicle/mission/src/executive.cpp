@@ -3,6 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "triton/mission_rules.hpp"
 #include "triton/msg/command.hpp"
 
 namespace triton::mission {
@@ -47,8 +48,7 @@ cmd::Ack Executive::handle(const cmd::Command& command, double t_s) {
 }
 
 bool Executive::active() const {
-  return phase_ != telemetry::PHASE_IDLE && phase_ != telemetry::PHASE_DONE &&
-         phase_ != telemetry::PHASE_ABORT;
+  return phase_active(phase_);
 }
 
 bool Executive::hold(double t_s, const std::string& why) {
@@ -83,15 +83,23 @@ cmd::Ack Executive::execute(const cmd::Command& c, double t_s) {
     ++executed_;
     return ack;
   };
-  const std::string in_phase = "in phase " + phase_name(phase_);
-  const bool active = this->active();
+  // The phase rules are the consoles' table (triton/mission_rules.hpp), so that a console
+  // never offers a command this rejects for its state.
+  if (c.action_case() != cmd::Command::ACTION_NOT_SET) {
+    telemetry::MissionStatus state;
+    state.set_phase(phase_);
+    state.set_paused(paused_);
+    state.set_step_mode(step_mode_);
+    state.set_waiting_for_step(waiting_for_step_);
+    const Legality rule = command_legality(c.action_case(), state);
+    if (!rule.legal) {
+      return reject(cmd::RESULT_TEMPORARILY_REJECTED,
+                    "not allowed in phase " + phase_name(phase_) + ": " + rule.why);
+    }
+  }
 
   switch (c.action_case()) {
     case cmd::Command::kStart:
-      if (active) {
-        return reject(cmd::RESULT_TEMPORARILY_REJECTED,
-                      "not allowed " + in_phase + ": start is legal in IDLE, DONE or ABORT");
-      }
       started_ = true;
       mission_start_s_ = t_s;
       paused_ = false;
@@ -100,32 +108,16 @@ cmd::Ack Executive::execute(const cmd::Command& c, double t_s) {
             "start by " + c.issuer());
       return accept(cmd::RESULT_ACCEPTED, "mission started");
     case cmd::Command::kAbort:
-      if (!active) {
-        return reject(cmd::RESULT_TEMPORARILY_REJECTED,
-                      "not allowed " + in_phase + ": nothing is running to abort");
-      }
       abort(t_s, "abort by " + c.issuer());
       return accept(cmd::RESULT_ACCEPTED, "aborting: release, reverse thrust, back off, hold");
     case cmd::Command::kPause:
-      if (!active) {
-        return reject(cmd::RESULT_TEMPORARILY_REJECTED, "not allowed " + in_phase);
-      }
-      if (!hold(t_s, "paused by " + c.issuer()))
-        return reject(cmd::RESULT_TEMPORARILY_REJECTED, "ignored: already paused");
+      hold(t_s, "paused by " + c.issuer());  // legal: active and not paused
       return accept(cmd::RESULT_DONE, "paused");
     case cmd::Command::kResume:
-      if (!paused_) {
-        return reject(cmd::RESULT_TEMPORARILY_REJECTED, "not allowed: mission is not paused");
-      }
       paused_ = false;
       last_event_ = "resumed by " + c.issuer();
       return accept(cmd::RESULT_DONE, "resumed");
     case cmd::Command::kStep:
-      if (!waiting_for_step_) {
-        return reject(cmd::RESULT_TEMPORARILY_REJECTED,
-                      step_mode_ ? "not allowed " + in_phase + ": no phase is waiting for a step"
-                                 : "not allowed: step mode is off");
-      }
       waiting_for_step_ = false;
       last_event_ = "step: " + phase_name(phase_) + " begins";
       return accept(cmd::RESULT_DONE, phase_name(phase_) + " begins");
