@@ -154,6 +154,11 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
               w.has_valve = true;
             }
           }
+          {
+            const auto& gn = sim.arm().nominal_geometry();
+            const Eigen::Vector3d x_e = (T_p_a * g.fk(sim.arm().q())).linear().col(0);
+            w.tool_p = 0.7 * (g.lt - gn.lt) * x_e;
+          }
           for (int j = 0; j < 4; ++j)
             w.joint_rad(j) = m->q()(j) - sim.arm().q()[static_cast<std::size_t>(j)];
           r.waypoint_split.push_back(w);

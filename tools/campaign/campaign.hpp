@@ -91,6 +91,9 @@ struct ManipTrialResult {
     Eigen::Vector3d handle_marker_p = Eigen::Vector3d::Zero(),
                     handle_valve_p = Eigen::Vector3d::Zero();
     bool has_marker = false, has_valve = false;
+    // the simulator's tool length error beyond the gripper marker (0.7 of the tool's, along
+    // x_E), in P: the part of true - believed tip no marker observation can see
+    Eigen::Vector3d tool_p = Eigen::Vector3d::Zero();
     Eigen::Vector4d joint_rad = Eigen::Vector4d::Zero();
   };
   std::vector<WaypointSplit> waypoint_split;

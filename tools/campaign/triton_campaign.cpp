@@ -283,15 +283,16 @@ int run_manipulation(const std::string& root, int trials, std::uint64_t seed, in
   std::printf(
       "\nerror split, mean over trials (x y z in P, mm; joints mrad):\n| waypoint | true - "
       "believed tip | target - true target | of which T_a_c | joint est - true | connector "
-      "T_c_h - true |\n|---|---|---|---|---|---|\n");
+      "T_c_h - true | tool beyond the marker |\n|---|---|---|---|---|---|---|\n");
   for (const auto& name : order) {
     const auto& v = split[name];
     if (v.empty())
       continue;
-    Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = a, c = a, h = a;
+    Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = a, c = a, h = a, tl = a;
     Eigen::Vector4d q = Eigen::Vector4d::Zero();
     for (const auto* w : v) {
       h += w->handle_p / static_cast<double>(v.size());
+      tl += w->tool_p / static_cast<double>(v.size());
       a += w->tip_p / static_cast<double>(v.size());
       b += w->target_p / static_cast<double>(v.size());
       c += w->extrinsic_p / static_cast<double>(v.size());
@@ -299,10 +300,10 @@ int run_manipulation(const std::string& root, int trials, std::uint64_t seed, in
     }
     std::printf(
         "| %s | %.1f %.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f %.1f | %.1f "
-        "%.1f %.1f |\n",
+        "%.1f %.1f | %.1f %.1f %.1f |\n",
         name.c_str(), a.x() * 1e3, a.y() * 1e3, a.z() * 1e3, b.x() * 1e3, b.y() * 1e3, b.z() * 1e3,
         c.x() * 1e3, c.y() * 1e3, c.z() * 1e3, q(0) * 1e3, q(1) * 1e3, q(2) * 1e3, q(3) * 1e3,
-        h.x() * 1e3, h.y() * 1e3, h.z() * 1e3);
+        h.x() * 1e3, h.y() * 1e3, h.z() * 1e3, tl.x() * 1e3, tl.y() * 1e3, tl.z() * 1e3);
   }
   // The connector handle by source (the vehicle's estimates scored with the truth), at the
   // grasp (DETECT's) and at the plug (CONNECTOR_PLUG's fresh detections after the redock).
