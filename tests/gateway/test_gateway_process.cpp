@@ -722,6 +722,102 @@ config::VehicleLinkConfig vehicle_link(const std::string& modem_ep,
 
 }  // namespace
 
+// The tether is up only when the vehicle is heard AND its command port is connected: after a
+// restart the telemetry can be back before the command connection is (contract.python once got
+// "vehicle not reachable on the tether" after tlm.link had said up).
+TEST(GatewayTether, VehicleHeardButItsCommandPortUnconnectedIsNotUp) {
+  const std::string dir = make_dir();
+  ASSERT_FALSE(dir.empty());
+  zmq::context_t vctx(1);
+  const std::string vtlm = tcp_port(), vcmd = tcp_port(), tlm = tcp_port(), cmd = tcp_port();
+  msg::Publisher vehicle_pub(vctx, vtlm);  // the vehicle's telemetry, but no command port yet
+  Subprocess gw({bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + vtlm, "--set",
+                 "vehicle_command_connect=" + vcmd, "--set", "client_telemetry_bind=" + tlm,
+                 "--set", "client_command_bind=" + cmd, "--set", "heartbeat.period_s=0.1"},
+                dir + "/gateway.log");
+  zmq::context_t ctx(1);
+  msg::Subscriber sub(ctx);
+  std::optional<telemetry::LinkStatus> links;
+  std::string gateway_detail;
+  int vehicle_heartbeats = 0;
+  sub.on(msg::topics::kLinkStatus, [&](const telemetry::LinkStatus& l) { links = l; });
+  sub.on(msg::topics::kHeartbeat, [&](const telemetry::Heartbeat& hb) {
+    if (hb.process() == "triton-gateway")
+      gateway_detail = hb.detail();
+    else
+      ++vehicle_heartbeats;
+  });
+  sub.connect(tlm);
+  auto tether_up = [&] {
+    if (!links)
+      return false;
+    for (const auto& l : links->links()) {
+      if (l.name() == "tether")
+        return l.up();
+    }
+    return false;
+  };
+  std::uint32_t seq = 0;
+  // Keep the vehicle's heartbeats coming while waiting for cond.
+  auto beat_until = [&](const std::function<bool()>& cond, double timeout_s) {
+    const double deadline = monotonic_s() + timeout_s;
+    while (!cond() && monotonic_s() < deadline) {
+      telemetry::Heartbeat hb;
+      hb.mutable_header()->set_seq(++seq);
+      hb.set_process("triton-vehicle");
+      hb.set_period_s(0.1);
+      hb.set_state(telemetry::Heartbeat::STATE_OK);
+      vehicle_pub.publish(msg::topics::kHeartbeat, hb);
+      sub.poll(std::chrono::milliseconds(50));
+    }
+    return cond();
+  };
+  const std::string half_up = "vehicle heard, but its command port is not connected";
+  ASSERT_TRUE(beat_until([&] { return vehicle_heartbeats >= 3 && gateway_detail == half_up; }, 15))
+      << "gateway heartbeat detail '" << gateway_detail << "'\n"
+      << slurp(dir + "/gateway.log");
+  links.reset();
+  ASSERT_TRUE(beat_until([&] { return links.has_value(); }, 5));
+  EXPECT_FALSE(tether_up()) << "heard is not enough: commands could not reach the vehicle";
+
+  msg::CommandClient client(ctx, cmd, "alice");
+  msg::CommandClient::Options opt;
+  opt.ack_timeout_s = 2;
+  opt.retries = 2;
+  auto c = client.make(WallClock().now_s());
+  c.mutable_ping();
+  auto ack = client.request(c, opt);
+  ASSERT_TRUE(ack.has_value());
+  EXPECT_EQ(ack->result(), cmd::RESULT_TEMPORARILY_REJECTED);
+  EXPECT_NE(ack->reason().find("not reachable on the tether"), std::string::npos) << ack->reason();
+
+  // The command port comes up: the tether is up, and a command gets through at once.
+  msg::CommandServer vehicle_cmd(vctx, vcmd);
+  ASSERT_TRUE(beat_until([&] { return tether_up() && gateway_detail.empty(); }, 15));
+  auto c2 = client.make(WallClock().now_s());
+  c2.mutable_ping();
+  client.send(c2);
+  std::optional<msg::CommandServer::Request> got;
+  beat_until(
+      [&] {
+        while (auto r = vehicle_cmd.receive()) {
+          if (r->command.command_id() == c2.command_id())
+            got = r;
+          else if (r->command.issuer() == msg::kLinkPingIssuer)
+            vehicle_cmd.reply(r->identity, msg::ack_for(r->command, cmd::RESULT_DONE, "", 0, "v"));
+        }
+        return got.has_value();
+      },
+      10);
+  ASSERT_TRUE(got.has_value()) << "the command was not forwarded once the tether was up";
+  vehicle_cmd.reply(got->identity, msg::ack_for(got->command, cmd::RESULT_DONE, "", 0, "v"));
+  std::optional<cmd::Ack> done;
+  for (int i = 0; i < 100 && !(done && done->command_id() == c2.command_id()); ++i)
+    done = client.receive(std::chrono::milliseconds(50));
+  ASSERT_TRUE(done.has_value());
+  EXPECT_EQ(done->result(), cmd::RESULT_DONE);
+}
+
 // Tether up -> tether cut (the acoustic link carries commands and status, at
 // 30 % frame loss; the gateway is SIGKILLed and restarted in the middle) ->
 // tether back. Every command is acknowledged DONE once and executed once.
