@@ -238,8 +238,17 @@ Repeatability run_static_repeatability(const std::string& root, const std::strin
     const auto d = vdet.detect(mat(*l), mat(*rt));
     if (d.found)
       valve.push_back(d.T_c_v.translation());
-    if (const auto c = mdet.connector(mdet.detect_configured(mat(*l))))
-      marker.push_back(c->T_c_m.translation());
+    // As the vehicle sees it: the pose from both images when the right one sees it too.
+    if (const auto c = mdet.connector(mdet.detect_configured(mat(*l)))) {
+      const auto cr = mdet.connector(mdet.detect_configured(mat(*rt)));
+      const Eigen::Vector3d p =
+          cr && mc.marker.connector_stereo_pose()
+              ? Eigen::Vector3d(perception::MarkerDetector::stereo_pose(
+                                    mc.stereo, *c, *cr, mc.marker.connector_marker_size_m())
+                                    .translation())
+              : Eigen::Vector3d(c->T_c_m.translation());
+      marker.push_back(p);
+    }
   }
   auto spread = [](const std::vector<Eigen::Vector3d>& v, const Eigen::Vector3d& truth,
                    double* mean, double* sd, double* bias) {
