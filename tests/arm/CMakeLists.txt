@@ -11,7 +11,7 @@ endif()
 # Design aid for the calibration poses (not a test): gripper-marker visibility per pose.
 if(TARGET triton_sim)
   add_executable(arm-pose-survey arm_pose_survey.cpp)
-  target_link_libraries(arm-pose-survey PRIVATE triton_perception triton_sim triton_shared)
+  target_link_libraries(arm-pose-survey PRIVATE triton_perception triton_sim triton_shared opencv_imgcodecs)
   target_compile_definitions(arm-pose-survey PRIVATE TRITON_SOURCE_DIR_FALLBACK="${PROJECT_SOURCE_DIR}")
   triton_strict(arm-pose-survey)
 endif()

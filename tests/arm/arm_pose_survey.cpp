@@ -4,6 +4,10 @@
 // drives the arm here; the vehicle never runs this).
 //   arm-pose-survey q0 q1 q2 q3 [q0 q1 q2 q3 ...]   (rad)
 //   arm-pose-survey --grid                          (a coarse grid)
+//   arm-pose-survey --calibration                   (config/arm/arm.pbtxt's calibration poses)
+// "jaws L+R e..." (when the marker is seen in both images): the jaws' ends found in each image
+// by tests/arm/jaw_probe.hpp and each one's tool-tip error along x_E against the truth, mm;
+// ARM_SURVEY_DUMP=FILE.png writes the last pose's left image with the jaw ends found.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -11,9 +15,12 @@
 #include <vector>
 
 #include <opencv2/aruco.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include "../perception/manip_sim_util.hpp"
+#include "jaw_probe.hpp"
 #include "triton/config.hpp"
+#include "triton/config/arm.pb.h"
 #include "triton/perception/marker_detector.hpp"
 #include "triton/perception/valve_detector.hpp"
 
@@ -29,6 +36,12 @@ int main(int argc, char** argv) {
         for (double el = -2.4; el <= 0.01; el += 0.3)
           for (double r : {-1.5708, 0.0, 1.5708})
             poses.push_back({s, sh, el, r});
+  } else if (argc > 1 && std::string(argv[1]) == "--calibration") {
+    const auto acfg =
+        triton::config::load<triton::config::ArmConfig>(src_dir() + "/config/arm/arm.pbtxt");
+    const auto& p = acfg.calibration_pose_rad();
+    for (int i = 0; i + 3 < p.size(); i += 4)
+      poses.push_back({p.Get(i), p.Get(i + 1), p.Get(i + 2), p.Get(i + 3)});
   } else {
     for (int i = 1; i + 3 < argc; i += 4)
       poses.push_back({std::atof(argv[i]), std::atof(argv[i + 1]), std::atof(argv[i + 2]),
@@ -46,7 +59,10 @@ int main(int argc, char** argv) {
       tp::load_stereo_yaml(src_dir() + "/config/sim/stereo_camera.yaml").left);
   const auto stereo = tp::load_stereo_yaml(src_dir() + "/config/sim/stereo_camera.yaml");
   std::printf(
-      "q0 q1 q2 q3 | seen L R | marker dist m | tip z_P above shelf m | tip P | err mm | coll\n");
+      "q0 q1 q2 q3 | seen L R | marker dist m | tip z_P above shelf m | tip P | err mm | coll | "
+      "jaws\n");
+  int both = 0, with_jaw = 0, jaw_n = 0;
+  double jaw_sum = 0;
   for (const auto& q : poses) {
     for (int i = 0; i < 400; ++i) {
       triton::hw::ArmJointVelocityCommand c;
@@ -113,11 +129,47 @@ int main(int argc, char** argv) {
       }
       std::printf("\n");
     }
-    std::printf("%.2f %.2f %.2f %.2f | %d %d | %.2f | %.3f | %.3f %.3f %.3f | %.1f | %u\n", q[0],
-                q[1], q[2], q[3], ml ? 1 : 0, mr ? 1 : 0, m_c.norm(),
-                cfg.panel().shelf_z_m() - tip_p.z(), tip_p.x(), tip_p.y(), tip_p.z(), err,
-                sim.collisions());
+    // The jaws' ends (tool tip) found in each image, and their error against the truth, mm.
+    std::string jaws = "-";
+    if (ml && mr) {
+      jaw_probe::JawGeometry jg;
+      jg.T_m_e = tp::to_isometry(triton::config::load<triton::config::ArmConfig>(
+                                     src_dir() + "/config/arm/arm.pbtxt")
+                                     .t_e_m())
+                     .inverse();
+      jg.half_gap_m = 0.005 + 0.03 * sim.arm().gripper_opening();
+      Eigen::Isometry3d T = ml->T_c_m;
+      T.translation() = tp::MarkerDetector::triangulate_centre(stereo, *ml, *mr);
+      const double truth = 0.7 * (g.lt - 0.12);
+      const auto tl = jaw_probe::find_jaw_tips(l, stereo.left, T, jg);
+      const auto tr = jaw_probe::find_jaw_tips(r, stereo.right, tp::T_right_left(stereo) * T, jg);
+      if (std::getenv("ARM_SURVEY_DUMP")) {
+        cv::Mat d = l.clone();
+        for (const auto& t : tl)
+          cv::circle(d, t.edge_px, 2, cv::Scalar(0, 0, 255), -1);
+        cv::imwrite(std::getenv("ARM_SURVEY_DUMP"), d);
+      }
+      ++both;
+      with_jaw += tl.size() + tr.size() > 0 ? 1 : 0;
+      jaws = std::to_string(tl.size()) + "+" + std::to_string(tr.size());
+      for (const auto* v : {&tl, &tr})
+        for (const auto& t : *v) {
+          char b[32];
+          std::snprintf(b, sizeof b, " %.1f", (t.offset_m - truth) * 1e3);
+          jaw_sum += (t.offset_m - truth) * 1e3;
+          ++jaw_n;
+          jaws += b;
+        }
+    }
+    std::printf(
+        "%.2f %.2f %.2f %.2f | %d %d | %.2f | %.3f | %.3f %.3f %.3f | %.1f | %u | jaws %s\n", q[0],
+        q[1], q[2], q[3], ml ? 1 : 0, mr ? 1 : 0, m_c.norm(), cfg.panel().shelf_z_m() - tip_p.z(),
+        tip_p.x(), tip_p.y(), tip_p.z(), err, sim.collisions(), jaws.c_str());
     std::fflush(stdout);
   }
+  std::printf(
+      "%zu poses: marker in both images at %d, a jaw end found at %d (%d jaw ends, "
+      "mean tool-tip error %.1f mm)\n",
+      poses.size(), both, with_jaw, jaw_n, jaw_n > 0 ? jaw_sum / jaw_n : 0.0);
   return 0;
 }
