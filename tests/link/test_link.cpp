@@ -317,6 +317,7 @@ TEST(AcousticLinkEnds, ShippedConfigsLoad) {
   EXPECT_EQ(v.modem_connect(), emu.vehicle_listen());
   const auto vc = triton::config::load<config::VehicleConfig>(root + "/config/vehicle.pbtxt");
   EXPECT_DOUBLE_EQ(vc.link_loss_s(), 60);
+  EXPECT_TRUE(vc.manipulation()) << "the shipped vehicle runs the whole intervention";
   link::LinkLossFailsafe fs({vc.link_loss_s()});  // valid for the component
   (void)fs;
 }
