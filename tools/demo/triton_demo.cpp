@@ -341,8 +341,9 @@ int main(int argc, char** argv) {
                                  "clock.sim_connect=" + s_hw,
                                  "--set",
                                  "config_root=" + opt.root};
-  if (opt.intervention)
-    vargs.insert(vargs.end(), {"--set", "manipulation=true"});
+  // The shipped config runs the whole intervention; --docking-only turns it off.
+  vargs.insert(vargs.end(),
+               {"--set", std::string("manipulation=") + (opt.intervention ? "true" : "false")});
   if (!opt.link_loss_in.empty())
     vargs.insert(vargs.end(), {"--set", "link_loss_s=" + std::to_string(opt.link_loss_s)});
   if (opt.acoustic)
