@@ -101,9 +101,9 @@ void WaypointSettle::reset() {
 }
 
 bool WaypointSettle::update(const Waypoint& w, const Controller::Output& o, double t_s) {
-  if (w.name != name_ || name_.empty()) {
+  if (w.name != name_) {
     reset();
-    name_ = w.name.empty() ? "(unnamed)" : w.name;
+    name_ = w.name;
   }
   bool reached = o.reached;
   if (reached && !settled_ && settle_max_s_ > 0 && w.tolerance_m <= tolerance_m_) {

@@ -359,14 +359,14 @@ void Manipulation::perceive(const ManipInputs& in, double t_s, ManipOutputs* out
   // The connector marker's pose from both images when the right one sees it too.
   std::optional<perception::MarkerPose> cs = c;
   const auto cr = marker_det_.connector(right_markers);
-  if (c && cr && cfg_.marker.connector_stereo_pose())
+  const bool connector_stereo = c && cr && cfg_.marker.connector_stereo_pose();
+  if (connector_stereo)
     cs->T_c_m = perception::MarkerDetector::stereo_pose(
         cfg_.stereo, *c, *cr, cfg_.marker.connector_marker_size_m(), &cs->reprojection_px);
   if (c)
     out->detections.push_back(marker_report(
         telemetry::DETECTION_TARGET_CONNECTOR, *left, cfg_.stereo.left, *c, cs->T_c_m, marker_ms,
-        cs->T_c_m.isApprox(c->T_c_m) ? "ok (single-image pose)"
-                                     : "ok (pose from the stereo pair)"));
+        connector_stereo ? "ok (pose from the stereo pair)" : "ok (single-image pose)"));
   const bool want_objects =
       stage_ == ManipStage::kDetect || (stage_ == ManipStage::kPlug && sub_ == 0);
   if (!want_objects)
@@ -416,23 +416,25 @@ std::optional<Eigen::Isometry3d> Manipulation::estimate_handle(bool marker_ok, b
         marker_det_.handle(std::nullopt, average(valve_samples_), valve_angle_rad_).T_c_h;
   const auto& m = report_.handle_marker_c;
   const auto& v = report_.handle_valve_c;
+  auto from = [&](const char* source, std::optional<Eigen::Isometry3d> h) {
+    report_.handle_source = source;
+    report_.connector_from_marker = m.has_value() && report_.handle_source != "valve";
+    return h;
+  };
   if (m && v) {
     const double d = (m->translation() - v->translation()).norm();
     if (d <= cfg_.handle_agree_m) {
       Eigen::Isometry3d h = *m;
       const double w = cfg_.handle_marker_weight;
       h.translation() = w * m->translation() + (1 - w) * v->translation();
-      report_.handle_source = "marker+valve";
-      return h;
+      return from("marker+valve", h);
     }
     out->events.push_back("manipulation: the handle from the marker and from the valve " +
                           std::to_string(d * 1e3) +
                           " mm apart (the marker may be partly hidden): the valve's used");
-    report_.handle_source = "valve";
-    return v;
+    return from("valve", v);
   }
-  report_.handle_source = m ? "marker" : v ? "valve" : "";
-  return m ? m : v;
+  return m ? from("marker", m) : from(v ? "valve" : "", v);
 }
 
 bool Manipulation::move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out) {
@@ -787,12 +789,10 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
         T_c_v_ = average(valve_samples_);
         report_.valve_detected = true;
         T_c_h_ = estimate_handle(marker_ok, true, &out);
-        handle_from_marker_ = marker_ok;
         report_.connector_detected = true;
-        report_.connector_from_marker = handle_from_marker_;
         enter(report_.calibrated ? ManipStage::kValveTurn : ManipStage::kArmInit, t_s,
               std::string("valve and connector detected (connector from ") +
-                  (handle_from_marker_ ? "the marker)" : "the valve, less accurate)"),
+                  (report_.connector_from_marker ? "the marker)" : "the valve, less accurate)"),
               &out);
       } else if (in_stage > cfg_.detect_timeout_s) {
         const std::string why = "detect timeout: valve frames " +
@@ -968,7 +968,6 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
         const bool valve_ok = static_cast<int>(valve_samples_.size()) >= n;
         if ((marker_ok && valve_ok) || ((marker_ok || valve_ok) && in_sub > 4.0)) {
           T_c_h_ = estimate_handle(marker_ok, valve_ok, &out);
-          report_.connector_from_marker = report_.handle_source != "valve";
           Eigen::Isometry3d seat = T_a_c() * *T_c_h_;
           seat.translation() += cfg_.plug_push_m * seat.linear().col(2);  // into the socket
           plan_ = planner_.connector_plug(seat);

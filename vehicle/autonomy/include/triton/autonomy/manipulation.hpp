@@ -153,7 +153,7 @@ class Manipulation {
   void perceive(const ManipInputs& in, double t_s, ManipOutputs* out);
   bool move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out);
   // The handle from this stage's marker and valve samples (see handle_agree_m); sets
-  // report_.handle_*; nullopt with neither.
+  // report_.handle_* and report_.connector_from_marker; nullopt with neither.
   std::optional<Eigen::Isometry3d> estimate_handle(bool marker_ok, bool valve_ok,
                                                    ManipOutputs* out);
   void grip(triton::hw::GripperCommand::Action a, ManipOutputs* out);
@@ -190,7 +190,6 @@ class Manipulation {
   // Latest detections (camera frame) and their times.
   std::vector<Eigen::Isometry3d> valve_samples_, handle_samples_;
   std::optional<Eigen::Isometry3d> T_c_v_, T_c_h_;
-  bool handle_from_marker_ = false;
   std::optional<Eigen::Isometry3d> gripper_T_c_m_;
   double valve_angle_rad_ = 0;
   bool holding_free_stab_ = false;  // grasped and out of the socket: never open
