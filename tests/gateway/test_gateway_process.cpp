@@ -317,6 +317,16 @@ std::string unhex(const std::string& h) {
 
 // The test plays the vehicle on the tether: its telemetry PUB and command
 // ROUTER, so it knows every message the gateway had to bridge.
+// The vehicle's heartbeat as triton-vehicle sends it (period 0.1 s).
+telemetry::Heartbeat vehicle_heartbeat(std::uint32_t seq) {
+  telemetry::Heartbeat hb;
+  hb.mutable_header()->set_seq(seq);
+  hb.set_process("triton-vehicle");
+  hb.set_period_s(0.1);
+  hb.set_state(telemetry::Heartbeat::STATE_OK);
+  return hb;
+}
+
 struct TetherVehicle {
   zmq::context_t ctx{1};
   std::string tlm_ep = tcp_port();
@@ -324,14 +334,7 @@ struct TetherVehicle {
   msg::Publisher pub{ctx, tlm_ep};
   msg::CommandServer cmd{ctx, cmd_ep};
   std::uint32_t hb_seq = 0;
-  void heartbeat() {
-    telemetry::Heartbeat hb;
-    hb.mutable_header()->set_seq(++hb_seq);
-    hb.set_process("triton-vehicle");
-    hb.set_period_s(0.1);
-    hb.set_state(telemetry::Heartbeat::STATE_OK);
-    pub.publish(msg::topics::kHeartbeat, hb);
-  }
+  void heartbeat() { pub.publish(msg::topics::kHeartbeat, vehicle_heartbeat(++hb_seq)); }
   std::uint64_t link_pings = 0;  // the gateway's own link checks (not counted by answer())
   // Answer every command waiting with DONE; returns how many were the clients'.
   int answer() {
@@ -762,12 +765,7 @@ TEST(GatewayTether, VehicleHeardButItsCommandPortUnconnectedIsNotUp) {
   auto beat_until = [&](const std::function<bool()>& cond, double timeout_s) {
     const double deadline = monotonic_s() + timeout_s;
     while (!cond() && monotonic_s() < deadline) {
-      telemetry::Heartbeat hb;
-      hb.mutable_header()->set_seq(++seq);
-      hb.set_process("triton-vehicle");
-      hb.set_period_s(0.1);
-      hb.set_state(telemetry::Heartbeat::STATE_OK);
-      vehicle_pub.publish(msg::topics::kHeartbeat, hb);
+      vehicle_pub.publish(msg::topics::kHeartbeat, vehicle_heartbeat(++seq));
       sub.poll(std::chrono::milliseconds(50));
     }
     return cond();
