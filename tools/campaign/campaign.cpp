@@ -141,10 +141,9 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
           w.extrinsic_p = T_p_a.linear() * (T_a_c * p_c - T_a_c_true * p_c);
           if (m->T_c_h()) {
             const Eigen::Isometry3d T_p_c = sim.T_w_p().inverse() * sim.T_w_stereo_left();
-            w.handle_p = T_p_c.linear() * (m->T_c_h()->translation() -
-                                           T_p_c.inverse() * sim.hotstab().socket_top_p());
-            w.has_handle = true;
             const Eigen::Vector3d truth_c = T_p_c.inverse() * sim.hotstab().socket_top_p();
+            w.handle_p = T_p_c.linear() * (m->T_c_h()->translation() - truth_c);
+            w.has_handle = true;
             if (const auto& hm = m->report().handle_marker_c) {
               w.handle_marker_p = T_p_c.linear() * (hm->translation() - truth_c);
               w.has_marker = true;
@@ -241,13 +240,7 @@ Repeatability run_static_repeatability(const std::string& root, const std::strin
     // As the vehicle sees it: the pose from both images when the right one sees it too.
     if (const auto c = mdet.connector(mdet.detect_configured(mat(*l)))) {
       const auto cr = mdet.connector(mdet.detect_configured(mat(*rt)));
-      const Eigen::Vector3d p =
-          cr && mc.marker.connector_stereo_pose()
-              ? Eigen::Vector3d(perception::MarkerDetector::stereo_pose(
-                                    mc.stereo, *c, *cr, mc.marker.connector_marker_size_m())
-                                    .translation())
-              : Eigen::Vector3d(c->T_c_m.translation());
-      marker.push_back(p);
+      marker.push_back(mdet.connector_pose(mc.stereo, *c, cr).T_c_m.translation());
     }
   }
   auto spread = [](const std::vector<Eigen::Vector3d>& v, const Eigen::Vector3d& truth,

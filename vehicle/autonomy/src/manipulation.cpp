@@ -357,16 +357,14 @@ void Manipulation::perceive(const ManipInputs& in, double t_s, ManipOutputs* out
         gripper_T_c_m_ ? "ok (centre triangulated in the stereo pair)" : "ok (single-image pose)"));
   }
   // The connector marker's pose from both images when the right one sees it too.
-  std::optional<perception::MarkerPose> cs = c;
-  const auto cr = marker_det_.connector(right_markers);
-  const bool connector_stereo = c && cr && cfg_.marker.connector_stereo_pose();
-  if (connector_stereo)
-    cs->T_c_m = perception::MarkerDetector::stereo_pose(
-        cfg_.stereo, *c, *cr, cfg_.marker.connector_marker_size_m(), &cs->reprojection_px);
-  if (c)
+  std::optional<perception::MarkerPose> cs;
+  if (c) {
+    bool stereo = false;
+    cs = marker_det_.connector_pose(cfg_.stereo, *c, marker_det_.connector(right_markers), &stereo);
     out->detections.push_back(marker_report(
         telemetry::DETECTION_TARGET_CONNECTOR, *left, cfg_.stereo.left, *c, cs->T_c_m, marker_ms,
-        connector_stereo ? "ok (pose from the stereo pair)" : "ok (single-image pose)"));
+        stereo ? "ok (pose from the stereo pair)" : "ok (single-image pose)"));
+  }
   const bool want_objects =
       stage_ == ManipStage::kDetect || (stage_ == ManipStage::kPlug && sub_ == 0);
   if (!want_objects)

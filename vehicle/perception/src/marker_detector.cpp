@@ -262,6 +262,18 @@ Eigen::Isometry3d MarkerDetector::stereo_pose(const StereoModel& stereo, const M
   return T;
 }
 
+MarkerPose MarkerDetector::connector_pose(const StereoModel& stereo, const MarkerPose& left,
+                                          const std::optional<MarkerPose>& right,
+                                          bool* stereo_used) const {
+  MarkerPose p = left;
+  const bool both = right.has_value() && cfg_.connector_stereo_pose();
+  if (both)
+    p.T_c_m = stereo_pose(stereo, left, *right, cfg_.connector_marker_size_m(), &p.reprojection_px);
+  if (stereo_used != nullptr)
+    *stereo_used = both;
+  return p;
+}
+
 ConnectorEstimate MarkerDetector::handle(const std::optional<MarkerPose>& connector_marker,
                                          const std::optional<Eigen::Isometry3d>& T_c_v,
                                          double valve_angle_rad) const {

@@ -70,6 +70,12 @@ class MarkerDetector {
   static Eigen::Isometry3d stereo_pose(const StereoModel& stereo, const MarkerPose& left,
                                        const MarkerPose& right, double size_m,
                                        double* rms_px = nullptr);
+  // The connector marker as the vehicle uses it: with connector_stereo_pose and the right
+  // image's detection, the pose from both images (stereo_pose; reprojection_px its RMS over
+  // both), else the left image's. `stereo_used` (optional) says which.
+  MarkerPose connector_pose(const StereoModel& stereo, const MarkerPose& left,
+                            const std::optional<MarkerPose>& right,
+                            bool* stereo_used = nullptr) const;
   // T_c_h from the marker, else from the valve pose (valve turned by valve_angle_rad).
   ConnectorEstimate handle(const std::optional<MarkerPose>& connector_marker,
                            const std::optional<Eigen::Isometry3d>& T_c_v,
