@@ -217,6 +217,49 @@ void Simulator::physics(double h) {
   const double wrist_cmd = arm_.commanded(3);
   std::array<bool, kArmJoints> blocked{false, false, false, false};
   blocked[3] = engaged && std::abs(wrist_cmd) > 0 && valve_.blocks(wrist_cmd > 0 ? 1.0 : -1.0);
+  // The jaws on the touch pad or the shelf top (the touch-off): they stop any motion that would
+  // take a jaw end deeper into them (the commanded joints stall, their currents rise as at a
+  // limit). The pad is a post from its top down to the shelf.
+  const Pose T_p_a = T_p_w * body_.state().pose() * arm_.true_geometry().T_b_a;
+  auto jaw_depth = [&](const JointVec& q) {  // deepest jaw end below a top, m
+    double depth = -1e9;
+    for (const Vec3& p_a : arm_.jaw_ends_a(q)) {
+      const Vec3 p = T_p_a * p_a;
+      double d = 0;
+      Vec3 n;
+      std::string what;
+      if (panel_.penetration(p, &d, &n, &what) && what == "shelf") {
+        depth = std::max(depth, p.z() - cfg_.panel().shelf_z_m());
+      }
+      if (cfg_.has_touch_pad()) {
+        const Vec3 top = to_vec(cfg_.touch_pad().top_p_m());
+        if (std::hypot(p.x() - top.x(), p.y() - top.y()) <= cfg_.touch_pad().radius_m() &&
+            p.z() < cfg_.panel().shelf_z_m()) {
+          depth = std::max(depth, p.z() - top.z());
+        }
+      }
+    }
+    return depth;
+  };
+  const double depth_now = jaw_depth(arm_.q());
+  const double depth_next = jaw_depth(arm_.predict(h, blocked));
+  const bool touching = depth_next > 0 && depth_next > depth_now;
+  if (touching) {
+    for (int j = 0; j < kArmJoints; ++j) {
+      blocked[static_cast<std::size_t>(j)] =
+          blocked[static_cast<std::size_t>(j)] || std::abs(arm_.commanded(j)) > 0;
+    }
+  }
+  const bool in_contact = touching || depth_now > -1e-4;
+  if (in_contact && !tool_in_contact_) {
+    triton::sim::Contact c;
+    c.set_stamp_s(t_s_);
+    c.set_what("tool");
+    fill(Vec3(T_w_p_ * (T_p_a * arm_.true_geometry().fk(arm_.q()).translation())),
+         c.mutable_p_w_m());
+    contacts_.push_back(c);
+  }
+  tool_in_contact_ = in_contact;
   const double q4 = arm_.q()[3];
   arm_.step(h, blocked, grip_stop_);
   if (engaged) {
@@ -428,6 +471,14 @@ void Simulator::build_scene(bool stereo) {
     scene_.push_back(
         disc(T * (e - Vec3(0, 0, 0.011)), ex, ey, cfg_.valve().marker_radius_m(), red, 8));
   }
+  // Touch pad: a grey post.
+  if (cfg_.has_touch_pad()) {
+    const Vec3 pad = to_vec(cfg_.touch_pad().top_p_m());
+    scene_.push_back(cyl(T * pad, T * Vec3(pad.x(), pad.y(), pc.shelf_z_m()),
+                         cfg_.touch_pad().radius_m(), cv::Scalar(95, 95, 95), 7));
+    scene_.push_back(
+        disc(T * pad, ex, ey, cfg_.touch_pad().radius_m(), cv::Scalar(110, 110, 110), 8));
+  }
   // Hot stab: body and T handle.
   const Vec3 hp = stab_.handle_p();
   const cv::Scalar orange(20, 120, 230);
@@ -450,7 +501,7 @@ void Simulator::build_scene(bool stereo) {
   const Mat3 Re = T_w_e.linear();
   const Vec3 xe = Re.col(0), ye = Re.col(1), ze = Re.col(2);
   scene_.push_back(cyl(wrist, wrist + xe * 0.6 * g.lt, 0.045, cv::Scalar(80, 80, 80), 10));
-  const double open = 0.005 + 0.03 * arm_.gripper_opening();
+  const double open = arm_.jaw_offset_m();
   for (double sgn : {-1.0, 1.0}) {
     scene_.push_back(cyl(wrist + xe * 0.5 * g.lt + ye * sgn * open,
                          T_w_e.translation() + ye * sgn * open, 0.008, cv::Scalar(150, 150, 150),
@@ -536,6 +587,7 @@ triton::sim::GroundTruth Simulator::truth() {
   contacts_.clear();
   g.set_step(steps_);
   g.set_docking_count(docking_count_);
+  g.set_tool_in_contact(tool_in_contact_);
   return g;
 }
 

@@ -128,6 +128,22 @@ void Arm::step(double dt_s, const std::array<bool, kArmJoints>& blocked, double 
   grip_current_ += (gi - grip_current_) * (1.0 - std::exp(-dt_s / 0.2));
 }
 
+JointVec Arm::predict(double dt_s, const std::array<bool, kArmJoints>& blocked) const {
+  JointVec q = q_;
+  for (std::size_t k = 0; k < kArmJoints; ++k) {
+    if (!blocked[k]) {
+      q[k] = std::clamp(q_[k] + cmd_[k] * dt_s, lo_[k], hi_[k]);
+    }
+  }
+  return q;
+}
+
+std::array<Vec3, 2> Arm::jaw_ends_a(const JointVec& q) const {
+  const Pose T_a_e = truth_.fk(q);
+  const Vec3 off = T_a_e.linear().col(1) * jaw_offset_m();
+  return {T_a_e.translation() + off, T_a_e.translation() - off};
+}
+
 JointVec Arm::encoder_offset() const {
   return q0_;
 }

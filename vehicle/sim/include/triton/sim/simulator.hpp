@@ -112,7 +112,7 @@ class Simulator {
   Pose T_b_front_, T_b_left_;
   bool cameras_on_ = true;
   bool docked_ = false, in_contact_ = false, valve_engaged_ = false, on_seabed_ = false,
-       at_wall_ = false;
+       at_wall_ = false, tool_in_contact_ = false;
   double grip_stop_ = -1;
   uint32_t collisions_ = 0, docking_count_ = 0;
   Pose seat_ = Pose::Identity();

@@ -37,6 +37,12 @@ class Arm {
   // blocked[j]: an external object stops joint j (e.g. the valve at its stop).
   // grip_stop: the gripper closes on an object and stops at this opening.
   void step(double dt_s, const std::array<bool, kArmJoints>& blocked, double grip_stop);
+  // The joint angles the next step(dt_s, blocked, ...) would reach.
+  JointVec predict(double dt_s, const std::array<bool, kArmJoints>& blocked) const;
+  // Each jaw's offset from the x_E axis along y_E at the present opening, m.
+  double jaw_offset_m() const { return 0.005 + 0.03 * grip_; }
+  // The two jaw ends in A (the tip +- the jaws' offset along y_E at the present opening).
+  std::array<Vec3, 2> jaw_ends_a(const JointVec& q) const;
   triton::hw::ArmJointState joint_state(double t_s);
   triton::hw::ArmMotorCurrents currents(double t_s);
 
