@@ -319,3 +319,35 @@ TEST(VisualServo, CalibrationRecoversTacAndLinkLengthsFromNoisyDetections) {
   EXPECT_NEAR(servo.length_corrections_m()(2), 0.003, 0.002);
   EXPECT_LT(servo.calibration_rms_m(), 0.0012);
 }
+
+// The touch-off's tool correction: the tip moves along x_E, the marker stays on the wrist.
+TEST(VisualServo, ToolCorrectionMovesTheTipAlongTheToolNotTheMarker) {
+  const auto cfg = arm_cfg();
+  const ta::Kinematics nominal(cfg);
+  ta::VisualServo servo(cfg, nominal);
+  const ta::JointVec q(0.1, -0.8, -0.8, 0.4);
+  // Uncalibrated, no correction: corrected() is the reading.
+  EXPECT_LT((servo.corrected(q) - q).norm(), 1e-12);
+  servo.set_tool_correction(0.003);
+  EXPECT_DOUBLE_EQ(servo.tool_correction_m(), 0.003);
+  const Eigen::Isometry3d T0 = nominal.fk(q);
+  const Eigen::Vector3d tip = nominal.fk(servo.corrected(q)).translation();
+  EXPECT_LT((tip - (T0.translation() + 0.003 * T0.linear().col(0))).norm(), 1e-6);
+  EXPECT_NEAR(servo.calibrated_kinematics().fk(q).translation().x() - T0.translation().x(),
+              0.003 * T0.linear()(0, 0), 1e-9);
+  servo.reset();
+  EXPECT_DOUBLE_EQ(servo.tool_correction_m(), 0.0);
+  EXPECT_LT((servo.corrected(q) - q).norm(), 1e-12);
+}
+
+TEST(TouchOff, ConfigErrorsNameTheField) {
+  auto cfg = arm_cfg();
+  const ta::Kinematics kin(cfg);
+  cfg.set_touch_speed_mps(0);
+  try {
+    ta::TouchOff t(cfg, kin);
+    FAIL() << "accepted touch_speed_mps 0";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("touch_speed_mps"), std::string::npos) << e.what();
+  }
+}

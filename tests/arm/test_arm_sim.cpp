@@ -259,3 +259,108 @@ TEST(ArmSim, VisualServoingRemovesAnInjectedOffsetAndHoldsItWhenUnseen) {
   EXPECT_FALSE(marker().has_value());
   EXPECT_EQ((servo.offset() - held).norm(), 0.0);
 }
+
+// The touch-off on the simulator's touch pad: the closed jaws come down on it, the shelf pad
+// stalls the arm, the currents rise, and the believed tip height there is the tool's error.
+// The joint estimate is the truth and the kinematics the true links with the nominal tool, so
+// the correction must be the simulator's whole tool-length error.
+namespace {
+struct TouchRun {
+  ta::TouchOff::Output out;
+  double true_tip_above_pad_m = 0;
+  bool in_contact = false;
+  double tool_error_m = 0;
+  double lifted_m = 0;
+};
+
+TouchRun touch_pad(const triton::config::SimConfig& cfg, double pad_offset_m, uint64_t seed) {
+  TouchRun run;
+  auto acfg = arm_cfg();
+  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), seed);
+  place_docked(sim);
+  const auto& tg = sim.arm().true_geometry();
+  acfg.set_shoulder_offset_m(tg.a1);
+  acfg.set_upper_arm_m(tg.l2);
+  acfg.set_forearm_m(tg.l3);
+  const ta::Kinematics kin(acfg);
+  const ta::Controller ctl(acfg, kin);
+  ta::TouchOff touch(acfg, kin);
+  run.tool_error_m = tg.lt - sim.arm().nominal_geometry().lt;
+  // The pad's top in A (the truth), told pad_offset_m higher than it is.
+  const ts::Pose T_a_p = (sim.T_w_p().inverse() * sim.body().pose() * tg.T_b_a).inverse();
+  const Eigen::Vector3d top_p(0.25, -0.15, 1.03);
+  const Eigen::Vector3d n_a = T_a_p.linear() * Eigen::Vector3d(0, 0, -1);
+  const Eigen::Vector3d p_a = T_a_p * top_p + pad_offset_m * n_a;
+  triton::hw::GripperCommand close;
+  close.set_action(triton::hw::GripperCommand::ACTION_CLOSE);
+  sim.set_gripper(close);
+  ArmIo io;
+  ta::Waypoint hover;
+  hover.name = "touch_pre";
+  hover.p_a = p_a + acfg.touch_hover_m() * n_a;
+  hover.roll_rad = 0;
+  for (int i = 0; i < 800; ++i) {
+    const auto o = ctl.update(true_q(sim), hover);
+    if (o.reached && i > 60)
+      break;
+    command(sim, o.qdot_radps);
+    io.take(sim.step(0.05));
+  }
+  touch.start(p_a, n_a, hover.roll_rad);
+  for (int i = 0; i < 800 && touch.state() == ta::TouchOff::State::kDescending; ++i) {
+    run.out = touch.update(true_q(sim), io.current, sim.time_s());
+    command(sim, run.out.qdot_radps);
+    io.take(sim.step(0.05));
+    run.in_contact = run.in_contact || sim.truth().tool_in_contact();
+  }
+  const Eigen::Vector3d tip_p = (sim.T_w_p().inverse() * sim.T_w_e()).translation();
+  run.true_tip_above_pad_m = top_p.z() - tip_p.z();
+  // Lift off: the pad only stops motion into it.
+  const double z0 = tip_p.z();
+  for (int i = 0; i < 100; ++i) {
+    command(sim, ctl.update(true_q(sim), hover).qdot_radps);
+    io.take(sim.step(0.05));
+  }
+  run.lifted_m = z0 - (sim.T_w_p().inverse() * sim.T_w_e()).translation().z();
+  EXPECT_EQ(sim.collisions(), 0u);
+  return run;
+}
+}  // namespace
+
+TEST(ArmSim, TouchOffOnThePadMeasuresTheTool) {
+  auto cfg = arm_scenario(false);
+  ASSERT_TRUE(cfg.has_touch_pad());
+  ASSERT_NEAR(cfg.touch_pad().top_p_m().z(), 1.03, 1e-9) << "the test's pad top";
+  for (uint64_t seed : {3u, 5u}) {
+    const TouchRun r = touch_pad(cfg, 0.0, seed);
+    std::printf(
+        "seed %llu: %s; true tool error %.2f mm, tip %.2f mm above the pad, lifted %.1f mm\n",
+        static_cast<unsigned long long>(seed), r.out.detail.c_str(), r.tool_error_m * 1e3,
+        r.true_tip_above_pad_m * 1e3, r.lifted_m * 1e3);
+    ASSERT_EQ(r.out.state, ta::TouchOff::State::kDone) << r.out.detail;
+    EXPECT_TRUE(r.in_contact);
+    EXPECT_NEAR(r.true_tip_above_pad_m, 0.0, 2e-4);  // the pad stopped the jaws on its top
+    EXPECT_NEAR(r.out.correction_m, r.tool_error_m, 3e-4);
+    EXPECT_GT(r.lifted_m, 0.02);
+  }
+}
+
+TEST(ArmSim, TouchOffFailsWhenThePadIsNotWhereItIsBelieved) {
+  auto cfg = arm_scenario(false);
+  // Believed 2 cm higher than it is: the jaws meet it 2 cm below the believed top, past the
+  // overtravel: no contact.
+  const TouchRun low = touch_pad(cfg, 0.02, 3);
+  EXPECT_EQ(low.out.state, ta::TouchOff::State::kFailed);
+  EXPECT_NE(low.out.detail.find("no contact within 15"), std::string::npos) << low.out.detail;
+  // Believed 1.4 cm lower: a contact 14 mm above the surface believed, more than
+  // touch_max_correction_m (12 mm).
+  const TouchRun high = touch_pad(cfg, -0.014, 3);
+  EXPECT_EQ(high.out.state, ta::TouchOff::State::kFailed);
+  EXPECT_NE(high.out.detail.find("touch_max_correction_m"), std::string::npos) << high.out.detail;
+  // No pad at all: no contact (the descent ends below the pad's place, or at a joint limit).
+  cfg.clear_touch_pad();
+  const TouchRun none = touch_pad(cfg, 0.0, 3);
+  EXPECT_EQ(none.out.state, ta::TouchOff::State::kFailed) << none.out.detail;
+  EXPECT_NE(none.out.detail.find("without a contact"), std::string::npos) << none.out.detail;
+  EXPECT_FALSE(none.in_contact);
+}

@@ -7,11 +7,14 @@ namespace triton::arm {
 
 namespace {
 
-// The arm with its link lengths corrected by dl (shoulder offset, upper arm, forearm + tool).
-Kinematics with_lengths(triton::config::ArmConfig cfg, const Eigen::Vector3d& dl) {
+// The arm with its link lengths corrected by dl (shoulder offset, upper arm, forearm + tool)
+// and its tool beyond the gripper marker by dtool.
+Kinematics with_lengths(triton::config::ArmConfig cfg, const Eigen::Vector3d& dl,
+                        double dtool = 0) {
   cfg.set_shoulder_offset_m(cfg.shoulder_offset_m() + dl(0));
   cfg.set_upper_arm_m(cfg.upper_arm_m() + dl(1));
   cfg.set_forearm_m(cfg.forearm_m() + dl(2));
+  cfg.set_tool_m(cfg.tool_m() + dtool);
   return Kinematics(cfg);
 }
 
@@ -29,7 +32,7 @@ VisualServo::VisualServo(const triton::config::ArmConfig& cfg, const Kinematics&
 
 JointVec VisualServo::corrected(const JointVec& q_internal) const {
   const JointVec qc = q_internal + offset_;
-  if (dl_m_.isZero()) {
+  if (dl_m_.isZero() && dtool_m_ == 0) {
     return qc;
   }
   // The nominal arm's joints near qc that put its tip where the calibrated arm's tip is:
@@ -57,8 +60,14 @@ void VisualServo::reset() {
   calibrated_ = false;
   offset_.setZero();
   dl_m_.setZero();
+  dtool_m_ = 0;
   cal_kin_ = Kinematics(cfg_);
   accepted_ = rejected_ = 0;
+}
+
+void VisualServo::set_tool_correction(double dtool_m) {
+  dtool_m_ = dtool_m;
+  cal_kin_ = with_lengths(cfg_, dl_m_, dtool_m_);
 }
 
 void VisualServo::add_calibration(const JointVec& q_internal, const Eigen::Isometry3d& T_c_m) {
@@ -74,6 +83,7 @@ bool VisualServo::finish_calibration() {
   if (samples_.size() < cfg_.calibration_samples()) {
     return false;
   }
+  set_tool_correction(0);  // the fit below is of the nominal tool
   // Enough spread of the marker centres for a rigid fit (3 poses 5 cm apart)?
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& p : cal_a_) {
@@ -187,7 +197,8 @@ bool VisualServo::update(const JointVec& q_internal,
   }
   // The marker centre: damped Gauss-Newton over slew, shoulder and elbow.
   const Eigen::Vector3d target = T_a_c_ * T_c_m->translation();
-  const Eigen::Vector3d p_e_m = T_e_m_.translation();
+  // The marker stays on the wrist: with a longer tool it is further behind the tip.
+  const Eigen::Vector3d p_e_m = T_e_m_.translation() - Eigen::Vector3d(dtool_m_, 0, 0);
   auto res = [&](const JointVec& qq) { return Eigen::Vector3d(cal_kin_.fk(qq) * p_e_m - target); };
   JointVec q = q_internal + offset_;
   for (int it = 0; it < 8; ++it) {

@@ -115,6 +115,11 @@ class VisualServo {
   // shoulder offset, upper arm, forearm + tool, m.
   const Kinematics& calibrated_kinematics() const { return cal_kin_; }
   const Eigen::Vector3d& length_corrections_m() const { return dl_m_; }
+  // The tool beyond the gripper marker, which the marker cannot see: a correction of the
+  // tool length along x_E (the touch-off's), m. The marker stays where it is on the wrist;
+  // only the tip moves. Cleared by reset() and by a new calibration.
+  void set_tool_correction(double dtool_m);
+  double tool_correction_m() const { return dtool_m_; }
   int accepted() const { return accepted_; }
   int rejected() const { return rejected_; }
   void reset();
@@ -124,6 +129,7 @@ class VisualServo {
   const Kinematics* kin_;
   Kinematics cal_kin_;
   Eigen::Vector3d dl_m_ = Eigen::Vector3d::Zero();
+  double dtool_m_ = 0;
   Eigen::Isometry3d T_e_m_, T_a_c_ = Eigen::Isometry3d::Identity();
   std::vector<Eigen::Isometry3d> samples_;      // T_a_c per sample
   std::vector<Eigen::Vector3d> cal_a_, cal_c_;  // marker centre in A (FK), in C
@@ -160,6 +166,46 @@ class Controller {
   JointVec limit_speeds(JointVec qdot) const;
   triton::config::ArmConfig cfg_;
   const Kinematics* kin_;
+};
+
+// Touch-off (ArmConfig touch_*): from above a surface point p_a (normal n_a, out of the
+// surface, in A) the tip goes down along -n_a at touch_speed_mps (J+, as the Controller) until
+// one of the slew, shoulder and elbow currents stays above touch_current_a for
+// touch_debounce_s: the surface stopped the arm. There the tip's believed height above the
+// surface, h = n_a . (fk(q) - p_a), is what the tip is believed off relative to the detected
+// surface along n_a; as a tool length along x_E: correction = h / (x_E . -n_a) (the tip is
+// further along x_E than believed). kFailed: no contact within touch_overtravel_m below the
+// surface, a contact further than touch_max_correction_m from it, a descent that stops 3 s
+// without one (a joint at its limit), or x_E not pointing into the surface.
+class TouchOff {
+ public:
+  enum class State { kIdle, kDescending, kDone, kFailed };
+  struct Output {
+    JointVec qdot_radps = JointVec::Zero();
+    State state = State::kIdle;
+    double height_m = 0;      // believed tip height above the surface, m
+    double correction_m = 0;  // kDone: tool length correction along x_E, m
+    std::string detail;
+  };
+  TouchOff(const triton::config::ArmConfig& cfg, const Kinematics& kin);
+  // Begin at the hover point (tip above p_a); roll_rad: the wrist roll to keep.
+  void start(const Eigen::Vector3d& p_a, const Eigen::Vector3d& n_a, double roll_rad);
+  // q: the joint estimate (nominal arm joints of the calibrated tip), current_a: motor currents.
+  Output update(const JointVec& q, const JointVec& current_a, double t_s);
+  State state() const { return state_; }
+  // The point above p_a where the descent starts, in A.
+  Eigen::Vector3d hover_a() const { return p_a_ + cfg_.touch_hover_m() * n_a_; }
+
+ private:
+  triton::config::ArmConfig cfg_;
+  const Kinematics* kin_;
+  Controller slow_;  // the J+ controller at touch_speed_mps
+  State state_ = State::kIdle;
+  Eigen::Vector3d p_a_ = Eigen::Vector3d::Zero(), n_a_ = Eigen::Vector3d::UnitZ();
+  double roll_rad_ = 0;
+  std::array<double, 3> above_since_{-1, -1, -1};
+  static constexpr double kStallS = 3.0;  // no 0.5 mm of progress for this long: failed, s
+  double lowest_m_ = 1e9, progress_s_ = -1e9;
 };
 
 // The final settle at a precise waypoint (tolerance <= ArmConfig.position_tolerance_m): the
