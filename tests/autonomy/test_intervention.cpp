@@ -59,6 +59,16 @@ TEST(Intervention, DockTurnValveUnplugRedockPlugParkUndock) {
   EXPECT_LT(detect_err_m, 0.003);
   EXPECT_GE(plug_err_m, 0);
   EXPECT_LT(plug_err_m, 0.003);
+  // The touch-off's tool correction against the simulator's tool beyond the gripper marker
+  // (0.7 of its tool-length error, along x_E): the rest is the other vertical errors it lumps
+  // in (T_a_c, joints, the valve's pose), ~0.5 mm.
+  const auto& tg = r.sim.arm().true_geometry();
+  const double beyond_m = 0.7 * (tg.lt - r.sim.arm().nominal_geometry().lt);
+  std::cout << "touch-off: tool " << rep.tool_correction_m * 1e3 << " mm, the simulator's "
+            << beyond_m * 1e3 << " mm beyond the marker\n";
+  EXPECT_TRUE(rep.touched);
+  EXPECT_NEAR(rep.tool_correction_m, beyond_m, 0.0012);
+  EXPECT_NEAR(m->servo().tool_correction_m(), rep.tool_correction_m, 1e-12);
   std::cout << "finished at " << r.sim.time_s() << " s sim\n";
 }
 

@@ -136,6 +136,7 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
           const Eigen::Vector3d p_c = T_a_c.inverse() * target_a;
           ManipTrialResult::WaypointSplit w;
           w.name = e.substr(k + key.size());
+          w.error_p = tip - target;
           w.tip_p = tip - T_p_a * m->kinematics().fk(m->q()).translation();
           w.target_p = T_p_a * target_a - target;
           w.extrinsic_p = T_p_a.linear() * (T_a_c * p_c - T_a_c_true * p_c);
@@ -156,10 +157,11 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
           {
             const auto& gn = sim.arm().nominal_geometry();
             const Eigen::Vector3d x_e = (T_p_a * g.fk(sim.arm().q())).linear().col(0);
-            w.tool_p = 0.7 * (g.lt - gn.lt) * x_e;
+            // What is left of it after the touch-off's tool correction.
+            w.tool_p = (0.7 * (g.lt - gn.lt) - m->servo().tool_correction_m()) * x_e;
           }
           for (int j = 0; j < 4; ++j)
-            w.joint_rad(j) = m->q()(j) - sim.arm().q()[static_cast<std::size_t>(j)];
+            w.joint_rad(j) = m->q_calibrated()(j) - sim.arm().q()[static_cast<std::size_t>(j)];
           r.waypoint_split.push_back(w);
         }
       }

@@ -92,8 +92,11 @@ struct ManipTrialResult {
                     handle_valve_p = Eigen::Vector3d::Zero();
     bool has_marker = false, has_valve = false;
     // the simulator's tool length error beyond the gripper marker (0.7 of the tool's, along
-    // x_E), in P: the part of true - believed tip no marker observation can see
+    // x_E), in P: the part of true - believed tip no marker observation can see; less the
+    // touch-off's tool correction (what of it is left)
     Eigen::Vector3d tool_p = Eigen::Vector3d::Zero();
+    // the true waypoint error, true tip - true target, in P
+    Eigen::Vector3d error_p = Eigen::Vector3d::Zero();
     Eigen::Vector4d joint_rad = Eigen::Vector4d::Zero();
   };
   std::vector<WaypointSplit> waypoint_split;

@@ -268,9 +268,10 @@ int run_manipulation(const std::string& root, int trials, std::uint64_t seed, in
               rep.valve_bias_m * 1e3, rep.marker_bias_m * 1e3);
   for (const auto& [f, n] : failures)
     std::printf("| failure: %s | %d | |\n", f.c_str(), n);
-  if (std::getenv("TRITON_CAMPAIGN_FAILURE_LOGS") != nullptr)  // the event log of each failure
+  // The event log of each failure (=all: of every trial).
+  if (const char* logs = std::getenv("TRITON_CAMPAIGN_FAILURE_LOGS"))
     for (const auto& r : results)
-      if (!r.success)
+      if (!r.success || std::string(logs) == "all")
         std::fprintf(stderr, "--- seed %llu: %s\n%s", static_cast<unsigned long long>(r.seed),
                      r.failure.c_str(), r.log.c_str());
   // Where the waypoint error comes from (scored with the truth; vectors in P, mean over the
@@ -283,14 +284,17 @@ int run_manipulation(const std::string& root, int trials, std::uint64_t seed, in
   std::printf(
       "\nerror split, mean over trials (x y z in P, mm; joints mrad):\n| waypoint | true - "
       "believed tip | target - true target | of which T_a_c | joint est - true | connector "
-      "T_c_h - true | tool beyond the marker |\n|---|---|---|---|---|---|---|\n");
+      "T_c_h - true | tool beyond the marker, after the touch-off | true error, RMS per axis "
+      "|\n|---|---|---|---|---|---|---|---|\n");
   for (const auto& name : order) {
     const auto& v = split[name];
     if (v.empty())
       continue;
     Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = a, c = a, h = a, tl = a;
     Eigen::Vector4d q = Eigen::Vector4d::Zero();
+    Eigen::Vector3d e2 = Eigen::Vector3d::Zero();
     for (const auto* w : v) {
+      e2 += w->error_p.cwiseAbs2() / static_cast<double>(v.size());
       h += w->handle_p / static_cast<double>(v.size());
       tl += w->tool_p / static_cast<double>(v.size());
       a += w->tip_p / static_cast<double>(v.size());
@@ -300,10 +304,11 @@ int run_manipulation(const std::string& root, int trials, std::uint64_t seed, in
     }
     std::printf(
         "| %s | %.1f %.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f %.1f | %.1f "
-        "%.1f %.1f | %.1f %.1f %.1f |\n",
+        "%.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f |\n",
         name.c_str(), a.x() * 1e3, a.y() * 1e3, a.z() * 1e3, b.x() * 1e3, b.y() * 1e3, b.z() * 1e3,
         c.x() * 1e3, c.y() * 1e3, c.z() * 1e3, q(0) * 1e3, q(1) * 1e3, q(2) * 1e3, q(3) * 1e3,
-        h.x() * 1e3, h.y() * 1e3, h.z() * 1e3, tl.x() * 1e3, tl.y() * 1e3, tl.z() * 1e3);
+        h.x() * 1e3, h.y() * 1e3, h.z() * 1e3, tl.x() * 1e3, tl.y() * 1e3, tl.z() * 1e3,
+        std::sqrt(e2.x()) * 1e3, std::sqrt(e2.y()) * 1e3, std::sqrt(e2.z()) * 1e3);
   }
   // The connector handle by source (the vehicle's estimates scored with the truth), at the
   // grasp (DETECT's) and at the plug (CONNECTOR_PLUG's fresh detections after the redock).

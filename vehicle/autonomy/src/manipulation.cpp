@@ -45,6 +45,9 @@ ManipulationConfig checked(ManipulationConfig c) {
   if (c.arm.calibration_pose_rad_size() < arm::kJoints)
     throw std::invalid_argument("ManipulationConfig.arm.calibration_pose_rad: no pose");
   arm::joints_of(c.arm.park_pose_rad(), "ManipulationConfig.arm.park_pose_rad");
+  if (c.arm.touch_off() && !c.arm.has_touch_point_v())
+    throw std::invalid_argument(
+        "ManipulationConfig.arm.touch_point_v: required with touch_off (the shelf spot in V)");
   return c;
 }
 
@@ -203,6 +206,7 @@ Manipulation::Manipulation(ManipulationConfig cfg)
       ctl_(cfg_.arm, kin_),
       planner_(cfg_.arm, kin_),
       settle_(cfg_.arm),
+      touch_(cfg_.arm, kin_),
       valve_det_(cfg_.valve, cfg_.valve_histogram, cfg_.stereo),
       marker_det_(cfg_.marker, cfg_.stereo.left),
       valve_angle_rad_(cfg_.valve_initial_rad) {}
@@ -422,7 +426,9 @@ std::optional<Eigen::Isometry3d> Manipulation::estimate_handle(bool marker_ok, b
   if (m && v) {
     const double d = (m->translation() - v->translation()).norm();
     if (d <= cfg_.handle_agree_m) {
-      Eigen::Isometry3d h = *m;
+      // The orientation from the valve: the marker's tilts by up to ~1 deg (2 mm at the
+      // waypoints 8-12 cm up the stab's axis), the valve's four triangulated points span 16 cm.
+      Eigen::Isometry3d h = *v;
       const double w = cfg_.handle_marker_weight;
       h.translation() = w * m->translation() + (1 - w) * v->translation();
       return from("marker+valve", h);
@@ -433,6 +439,34 @@ std::optional<Eigen::Isometry3d> Manipulation::estimate_handle(bool marker_ok, b
     return from("valve", v);
   }
   return m ? from("marker", m) : from(v ? "valve" : "", v);
+}
+
+bool Manipulation::start_touch_off(double t_s, ManipOutputs* out) {
+  if (!T_c_v_) {
+    abort(t_s, "touch-off: valve pose unknown");
+    return false;
+  }
+  // The shelf spot in V (valve closed; V turns with the handle), its normal out of the shelf
+  // (-z_V: V has the axes of P, z_P down).
+  const Eigen::Isometry3d T_a_v =
+      servo_.T_a_c() * *T_c_v_ * Eigen::AngleAxisd(-valve_angle_rad_, Eigen::Vector3d::UnitZ());
+  const auto& tp = cfg_.arm.touch_point_v();
+  touch_p_a_ = T_a_v * Eigen::Vector3d(tp.x_m(), tp.y_m(), tp.z_m());
+  touch_n_a_ = -T_a_v.linear().col(2);
+  arm::Waypoint hover;
+  hover.name = "touch_pre";
+  hover.p_a = touch_p_a_ + cfg_.arm.touch_hover_m() * touch_n_a_;
+  hover.tolerance_m = 2 * cfg_.arm.position_tolerance_m();  // passes through, no settle
+  const auto q_hover = kin_.ik(hover.p_a, q()(3));
+  if (!q_hover || !kin_.ik(touch_p_a_ - cfg_.arm.touch_overtravel_m() * touch_n_a_, q()(3))) {
+    abort(t_s, "touch-off point out of the arm's reach");
+    return false;
+  }
+  hover.roll_rad = q()(3);
+  plan_ = {hover};
+  grip(GripperCommand::ACTION_CLOSE, out);  // the jaws' ends together on the axis
+  gripper_changed_s_ = t_s;
+  return true;
 }
 
 bool Manipulation::move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out) {
@@ -805,7 +839,15 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
 
     case ManipStage::kArmInit: {
       if (in_stage > cfg_.arm_init_timeout_s) {
-        fail_or_retry(t_s, sub_ <= 1 ? "homing timeout" : "calibration timeout", &out);
+        std::string why = sub_ <= 1 ? "homing timeout" : sub_ <= 3 ? "calibration timeout" : "";
+        if (sub_ >= 4) {  // where the touch-off stuck
+          const auto o = ctl_.update(q(), plan_[0]);
+          why = "touch-off timeout (step " + std::to_string(sub_) + ", " +
+                std::to_string(o.error_m * 1e3) + " mm from touch_pre; q " +
+                std::to_string(q()(0)) + " " + std::to_string(q()(1)) + " " +
+                std::to_string(q()(2)) + ")";
+        }
+        fail_or_retry(t_s, why, &out);
         break;
       }
       if (sub_ == 0) {
@@ -853,7 +895,11 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
             next(2);
           } else if (servo_.finish_calibration()) {
             report_.calibrated = true;
-            enter(ManipStage::kValveTurn, t_s, "arm initialised (homed, T_a_c calibrated)", &out);
+            if (!cfg_.arm.touch_off()) {
+              enter(ManipStage::kValveTurn, t_s, "arm initialised (homed, T_a_c calibrated)", &out);
+            } else if (start_touch_off(t_s, &out)) {
+              next(4);
+            }
           } else {
             fail_or_retry(t_s,
                           "calibration: " + std::to_string(servo_.calibration_size()) +
@@ -861,6 +907,36 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
                           &out);
           }
         }
+        break;
+      }
+      if (sub_ == 4) {  // touch-off: closed jaws above the shelf spot
+        if (move_to(plan_[0], t_s, &out))
+          next(7);
+      } else if (sub_ == 7) {  // the jaws closed: down
+        if (gripper_settled(t_s)) {
+          touch_.start(touch_p_a_, touch_n_a_, plan_[0].roll_rad);
+          next(5);
+        }
+      } else if (sub_ == 5) {  // down onto the shelf until the currents say it stopped the arm
+        const auto o = touch_.update(q(), current_, t_s);
+        qdot_ = o.qdot_radps;
+        if (o.state == arm::TouchOff::State::kDone) {
+          servo_.set_tool_correction(servo_.tool_correction_m() + o.correction_m);
+          report_.touched = true;
+          report_.tool_correction_m = servo_.tool_correction_m();
+          out.events.push_back("manipulation: " + o.detail);
+          grip(GripperCommand::ACTION_OPEN, &out);
+          gripper_changed_s_ = t_s;
+          next(6);
+        } else if (o.state == arm::TouchOff::State::kFailed) {
+          fail_or_retry(t_s, o.detail, &out);
+        }
+      } else if (sub_ == 6) {  // back up to the hover point, the jaws opening
+        if (move_to(plan_[0], t_s, &out))
+          next(8);
+      } else if (sub_ == 8 && gripper_settled(t_s)) {
+        enter(ManipStage::kValveTurn, t_s,
+              "arm initialised (homed, T_a_c calibrated, tool touched off)", &out);
       }
       break;
     }

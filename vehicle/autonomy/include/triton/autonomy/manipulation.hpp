@@ -32,7 +32,7 @@ struct ManipulationConfig {
   triton::perception::StereoModel stereo;
   int detect_frames = 3;              // stereo pairs averaged per object estimate, count
   double detect_timeout_s = 30;       // DETECT, s
-  double arm_init_timeout_s = 120;    // ARM_INIT (homing + calibration), s
+  double arm_init_timeout_s = 180;    // ARM_INIT (homing, calibration, touch-off: ~100 s), s
   double valve_timeout_s = 90;        // VALVE_TURN per attempt, s
   double unplug_timeout_s = 90;       // CONNECTOR_UNPLUG per attempt, s
   double plug_timeout_s = 90;         // CONNECTOR_PLUG per attempt, s
@@ -46,7 +46,7 @@ struct ManipulationConfig {
   double valve_initial_rad = 0;     // the valve's angle before the turn (closed), rad
   // The handle from both the connector marker (T_c_m * T_m_h) and the valve (T_c_v * Rz *
   // T_v_h) when both are seen: positions agreeing within handle_agree_m, m, are averaged
-  // with handle_marker_weight on the marker's (orientation from the marker); further apart,
+  // with handle_marker_weight on the marker's (orientation from the valve); further apart,
   // the valve's is used (the arm holding the stab over the marker can hide part of it).
   double handle_agree_m = 0.006;
   double handle_marker_weight = 0.25;  // 0..1 (DETECT, 6 trials: valve 0.7 mm RMS, marker 2.3)
@@ -90,6 +90,8 @@ struct ManipOutputs {
 struct ManipReport {
   bool valve_detected = false, connector_detected = false, connector_from_marker = false;
   bool homed = false, calibrated = false;
+  bool touched = false;          // ARM_INIT's touch-off found the shelf
+  double tool_correction_m = 0;  // the tool length correction it gave (along x_E), m
   bool valve_turned = false, unplugged = false, plugged = false, parked = false;
   struct Reached {
     std::string name;
@@ -138,6 +140,8 @@ class Manipulation {
   unsigned attempt() const { return static_cast<unsigned>(retries_ + 1); }
   // Joint estimate (homed and servo-corrected), rad.
   arm::JointVec q() const { return servo_.corrected(reading_ + zero_); }
+  // The same estimate in the calibrated arm's own joints (servo().calibrated_kinematics()), rad.
+  arm::JointVec q_calibrated() const { return reading_ + zero_ + servo_.offset(); }
   const arm::Kinematics& kinematics() const { return kin_; }
   const arm::VisualServo& servo() const { return servo_; }
   // The Cartesian waypoint the arm is servoing to in this update (none while idle, homing,
@@ -152,6 +156,9 @@ class Manipulation {
   void fail_or_retry(double t_s, const std::string& why, ManipOutputs* out);
   void perceive(const ManipInputs& in, double t_s, ManipOutputs* out);
   bool move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out);
+  // ARM_INIT after the calibration: plan the touch-off (plan_ = its hover waypoint), close the
+  // jaws; false (and aborted) when the valve is unknown or the spot out of reach.
+  bool start_touch_off(double t_s, ManipOutputs* out);
   // The handle from this stage's marker and valve samples (see handle_agree_m); sets
   // report_.handle_* and report_.connector_from_marker; nullopt with neither.
   std::optional<Eigen::Isometry3d> estimate_handle(bool marker_ok, bool valve_ok,
@@ -173,6 +180,7 @@ class Manipulation {
   arm::Controller ctl_;
   arm::GraspPlanner planner_;
   arm::WaypointSettle settle_;  // the final settle at precise waypoints
+  arm::TouchOff touch_;         // ARM_INIT's touch-off on the shelf
   triton::perception::ValveDetector valve_det_;
   triton::perception::MarkerDetector marker_det_;
 
@@ -191,6 +199,7 @@ class Manipulation {
   std::vector<Eigen::Isometry3d> valve_samples_, handle_samples_;
   std::optional<Eigen::Isometry3d> T_c_v_, T_c_h_;
   std::optional<Eigen::Isometry3d> gripper_T_c_m_;
+  Eigen::Vector3d touch_p_a_ = Eigen::Vector3d::Zero(), touch_n_a_ = Eigen::Vector3d::UnitZ();
   double valve_angle_rad_ = 0;
   bool holding_free_stab_ = false;  // grasped and out of the socket: never open
   std::vector<arm::Waypoint> plan_;
