@@ -273,7 +273,14 @@ struct TouchRun {
   double lifted_m = 0;
 };
 
-TouchRun touch_pad(const triton::config::SimConfig& cfg, double pad_offset_m, uint64_t seed) {
+Eigen::Vector3d pad_top(const triton::config::SimConfig& cfg) {
+  const auto& pad = cfg.touch_pad().top_p_m();
+  return Eigen::Vector3d(pad.x(), pad.y(), pad.z());
+}
+
+// top_p: where the pad's top is believed (P).
+TouchRun touch_pad(const triton::config::SimConfig& cfg, const Eigen::Vector3d& top_p,
+                   double pad_offset_m, uint64_t seed) {
   TouchRun run;
   auto acfg = arm_cfg();
   ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), seed);
@@ -288,7 +295,6 @@ TouchRun touch_pad(const triton::config::SimConfig& cfg, double pad_offset_m, ui
   run.tool_error_m = tg.lt - sim.arm().nominal_geometry().lt;
   // The pad's top in A (the truth), told pad_offset_m higher than it is.
   const ts::Pose T_a_p = (sim.T_w_p().inverse() * sim.body().pose() * tg.T_b_a).inverse();
-  const Eigen::Vector3d top_p(0.25, -0.15, 1.03);
   const Eigen::Vector3d n_a = T_a_p.linear() * Eigen::Vector3d(0, 0, -1);
   const Eigen::Vector3d p_a = T_a_p * top_p + pad_offset_m * n_a;
   triton::hw::GripperCommand close;
@@ -330,9 +336,8 @@ TouchRun touch_pad(const triton::config::SimConfig& cfg, double pad_offset_m, ui
 TEST(ArmSim, TouchOffOnThePadMeasuresTheTool) {
   auto cfg = arm_scenario(false);
   ASSERT_TRUE(cfg.has_touch_pad());
-  ASSERT_NEAR(cfg.touch_pad().top_p_m().z(), 1.03, 1e-9) << "the test's pad top";
   for (uint64_t seed : {3u, 5u}) {
-    const TouchRun r = touch_pad(cfg, 0.0, seed);
+    const TouchRun r = touch_pad(cfg, pad_top(cfg), 0.0, seed);
     std::printf(
         "seed %llu: %s; true tool error %.2f mm, tip %.2f mm above the pad, lifted %.1f mm\n",
         static_cast<unsigned long long>(seed), r.out.detail.c_str(), r.tool_error_m * 1e3,
@@ -349,17 +354,18 @@ TEST(ArmSim, TouchOffFailsWhenThePadIsNotWhereItIsBelieved) {
   auto cfg = arm_scenario(false);
   // Believed 2 cm higher than it is: the jaws meet it 2 cm below the believed top, past the
   // overtravel: no contact.
-  const TouchRun low = touch_pad(cfg, 0.02, 3);
+  const TouchRun low = touch_pad(cfg, pad_top(cfg), 0.02, 3);
   EXPECT_EQ(low.out.state, ta::TouchOff::State::kFailed);
   EXPECT_NE(low.out.detail.find("no contact within 15"), std::string::npos) << low.out.detail;
   // Believed 1.4 cm lower: a contact 14 mm above the surface believed, more than
   // touch_max_correction_m (12 mm).
-  const TouchRun high = touch_pad(cfg, -0.014, 3);
+  const TouchRun high = touch_pad(cfg, pad_top(cfg), -0.014, 3);
   EXPECT_EQ(high.out.state, ta::TouchOff::State::kFailed);
   EXPECT_NE(high.out.detail.find("touch_max_correction_m"), std::string::npos) << high.out.detail;
   // No pad at all: no contact (the descent ends below the pad's place, or at a joint limit).
+  const Eigen::Vector3d believed = pad_top(cfg);
   cfg.clear_touch_pad();
-  const TouchRun none = touch_pad(cfg, 0.0, 3);
+  const TouchRun none = touch_pad(cfg, believed, 0.0, 3);
   EXPECT_EQ(none.out.state, ta::TouchOff::State::kFailed) << none.out.detail;
   EXPECT_NE(none.out.detail.find("without a contact"), std::string::npos) << none.out.detail;
   EXPECT_FALSE(none.in_contact);
