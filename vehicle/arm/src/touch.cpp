@@ -85,7 +85,6 @@ TouchOff::Output TouchOff::update(const JointVec& q, const JointVec& current_a, 
   w.p_a = p_a_ - cfg_.touch_overtravel_m() * n_a_;
   w.roll_rad = roll_rad_;
   w.tolerance_m = 0.0005;
-  const auto o = slow_.update(q, w);
   if (out.height_m < -cfg_.touch_overtravel_m() + w.tolerance_m) {
     return fail("touch-off: no contact within " + std::to_string(cfg_.touch_overtravel_m() * 1e3) +
                 " mm below the surface believed");
@@ -98,7 +97,7 @@ TouchOff::Output TouchOff::update(const JointVec& q, const JointVec& current_a, 
     return fail("touch-off: the descent stopped " + std::to_string(out.height_m * 1e3) +
                 " mm above the surface believed without a contact (a joint at its limit?)");
   }
-  out.qdot_radps = o.qdot_radps;
+  out.qdot_radps = slow_.update(q, w).qdot_radps;
   out.detail = "touch-off: descending";
   return out;
 }

@@ -47,7 +47,7 @@ ManipulationConfig checked(ManipulationConfig c) {
   arm::joints_of(c.arm.park_pose_rad(), "ManipulationConfig.arm.park_pose_rad");
   if (c.arm.touch_off() && !c.arm.has_touch_point_v())
     throw std::invalid_argument(
-        "ManipulationConfig.arm.touch_point_v: required with touch_off (the shelf spot in V)");
+        "ManipulationConfig.arm.touch_point_v: required with touch_off (the touch pad's top in V)");
   return c;
 }
 
@@ -446,7 +446,7 @@ bool Manipulation::start_touch_off(double t_s, ManipOutputs* out) {
     abort(t_s, "touch-off: valve pose unknown");
     return false;
   }
-  // The shelf spot in V (valve closed; V turns with the handle), its normal out of the shelf
+  // The touch pad's top in V (valve closed; V turns with the handle), its normal out of the pad
   // (-z_V: V has the axes of P, z_P down).
   const Eigen::Isometry3d T_a_v =
       servo_.T_a_c() * *T_c_v_ * Eigen::AngleAxisd(-valve_angle_rad_, Eigen::Vector3d::UnitZ());
@@ -909,15 +909,15 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
         }
         break;
       }
-      if (sub_ == 4) {  // touch-off: closed jaws above the shelf spot
+      if (sub_ == 4) {  // touch-off: the closing jaws to above the pad
         if (move_to(plan_[0], t_s, &out))
-          next(7);
-      } else if (sub_ == 7) {  // the jaws closed: down
+          next(5);
+      } else if (sub_ == 5) {  // the jaws closed: down
         if (gripper_settled(t_s)) {
           touch_.start(touch_p_a_, touch_n_a_, plan_[0].roll_rad);
-          next(5);
+          next(6);
         }
-      } else if (sub_ == 5) {  // down onto the shelf until the currents say it stopped the arm
+      } else if (sub_ == 6) {  // down onto the pad until the currents say it stopped the arm
         const auto o = touch_.update(q(), current_, t_s);
         qdot_ = o.qdot_radps;
         if (o.state == arm::TouchOff::State::kDone) {
@@ -927,11 +927,11 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
           out.events.push_back("manipulation: " + o.detail);
           grip(GripperCommand::ACTION_OPEN, &out);
           gripper_changed_s_ = t_s;
-          next(6);
+          next(7);
         } else if (o.state == arm::TouchOff::State::kFailed) {
           fail_or_retry(t_s, o.detail, &out);
         }
-      } else if (sub_ == 6) {  // back up to the hover point, the jaws opening
+      } else if (sub_ == 7) {  // back up to the hover point, the jaws opening
         if (move_to(plan_[0], t_s, &out))
           next(8);
       } else if (sub_ == 8 && gripper_settled(t_s)) {

@@ -90,7 +90,7 @@ struct ManipOutputs {
 struct ManipReport {
   bool valve_detected = false, connector_detected = false, connector_from_marker = false;
   bool homed = false, calibrated = false;
-  bool touched = false;          // ARM_INIT's touch-off found the shelf
+  bool touched = false;          // ARM_INIT's touch-off found the pad
   double tool_correction_m = 0;  // the tool length correction it gave (along x_E), m
   bool valve_turned = false, unplugged = false, plugged = false, parked = false;
   struct Reached {
@@ -180,7 +180,7 @@ class Manipulation {
   arm::Controller ctl_;
   arm::GraspPlanner planner_;
   arm::WaypointSettle settle_;  // the final settle at precise waypoints
-  arm::TouchOff touch_;         // ARM_INIT's touch-off on the shelf
+  arm::TouchOff touch_;         // ARM_INIT's touch-off on the touch pad
   triton::perception::ValveDetector valve_det_;
   triton::perception::MarkerDetector marker_det_;
 
