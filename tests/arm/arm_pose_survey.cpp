@@ -1,10 +1,11 @@
 // arm-pose-survey: for candidate arm poses (joint angles), is the gripper marker seen in
 // both stereo images of the docked vehicle, how far, and where is the tip over the shelf?
-// A design aid for config/arm/arm.pbtxt's calibration_pose_rad (the simulator's truth
+// A design aid for config/vehicle/arm/arm.pbtxt's calibration_pose_rad (the simulator's truth
 // drives the arm here; the vehicle never runs this).
 //   arm-pose-survey q0 q1 q2 q3 [q0 q1 q2 q3 ...]   (rad)
 //   arm-pose-survey --grid                          (a coarse grid)
-//   arm-pose-survey --calibration                   (config/arm/arm.pbtxt's calibration poses)
+//   arm-pose-survey --calibration                   (config/vehicle/arm/arm.pbtxt's calibration
+//   poses)
 // "jaws L+R e..." (when the marker is seen in both images): the jaws' ends found in each image
 // by tests/arm/jaw_probe.hpp and each one's tool-tip error along x_E against the truth, mm;
 // ARM_SURVEY_DUMP=FILE.png writes the last pose's left image with the jaw ends found.
@@ -37,8 +38,8 @@ int main(int argc, char** argv) {
           for (double r : {-1.5708, 0.0, 1.5708})
             poses.push_back({s, sh, el, r});
   } else if (argc > 1 && std::string(argv[1]) == "--calibration") {
-    const auto acfg =
-        triton::config::load<triton::config::ArmConfig>(src_dir() + "/config/arm/arm.pbtxt");
+    const auto acfg = triton::config::load<triton::config::ArmConfig>(
+        src_dir() + "/config/vehicle/arm/arm.pbtxt");
     const auto& p = acfg.calibration_pose_rad();
     for (int i = 0; i + 3 < p.size(); i += 4)
       poses.push_back({p.Get(i), p.Get(i + 1), p.Get(i + 2), p.Get(i + 3)});
@@ -55,9 +56,9 @@ int main(int argc, char** argv) {
   place_docked(sim);
   const tp::MarkerDetector mdet(
       triton::config::load<triton::config::MarkerDetectorConfig>(
-          src_dir() + "/config/perception/marker_detector.pbtxt"),
-      tp::load_stereo_yaml(src_dir() + "/config/sim/stereo_camera.yaml").left);
-  const auto stereo = tp::load_stereo_yaml(src_dir() + "/config/sim/stereo_camera.yaml");
+          src_dir() + "/config/vehicle/perception/marker_detector.pbtxt"),
+      tp::load_stereo_yaml(src_dir() + "/config/vehicle/stereo_camera.yaml").left);
+  const auto stereo = tp::load_stereo_yaml(src_dir() + "/config/vehicle/stereo_camera.yaml");
   std::printf(
       "q0 q1 q2 q3 | seen L R | marker dist m | tip z_P above shelf m | tip P | err mm | coll | "
       "jaws\n");
@@ -134,7 +135,7 @@ int main(int argc, char** argv) {
     if (ml && mr) {
       jaw_probe::JawGeometry jg;
       jg.T_m_e = tp::to_isometry(triton::config::load<triton::config::ArmConfig>(
-                                     src_dir() + "/config/arm/arm.pbtxt")
+                                     src_dir() + "/config/vehicle/arm/arm.pbtxt")
                                      .t_e_m())
                      .inverse();
       jg.half_gap_m = 0.005 + 0.03 * sim.arm().gripper_opening();

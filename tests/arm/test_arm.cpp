@@ -15,7 +15,8 @@ std::string src_dir() {
   return d ? d : TRITON_SOURCE_DIR_FALLBACK;
 }
 triton::config::ArmConfig arm_cfg() {
-  return triton::config::load<triton::config::ArmConfig>(src_dir() + "/config/arm/arm.pbtxt");
+  return triton::config::load<triton::config::ArmConfig>(src_dir() +
+                                                         "/config/vehicle/arm/arm.pbtxt");
 }
 }  // namespace
 

@@ -20,7 +20,8 @@ using namespace triton::perception::testing;
 namespace {
 
 triton::config::ArmConfig arm_cfg() {
-  return triton::config::load<triton::config::ArmConfig>(src_dir() + "/config/arm/arm.pbtxt");
+  return triton::config::load<triton::config::ArmConfig>(src_dir() +
+                                                         "/config/vehicle/arm/arm.pbtxt");
 }
 
 // The vehicle's view of the arm: last joint reading and currents.
@@ -165,12 +166,12 @@ TEST(ArmSim, VisualServoingRemovesAnInjectedOffsetAndHoldsItWhenUnseen) {
   ta::VisualServo servo(acfg, kin);
   const tp::MarkerDetector mdet(
       triton::config::load<triton::config::MarkerDetectorConfig>(
-          src_dir() + "/config/perception/marker_detector.pbtxt"),
-      tp::load_stereo_yaml(src_dir() + "/config/sim/stereo_camera.yaml").left);
+          src_dir() + "/config/vehicle/perception/marker_detector.pbtxt"),
+      tp::load_stereo_yaml(src_dir() + "/config/vehicle/stereo_camera.yaml").left);
   ArmIo io;
   double took = 0;
   ta::JointVec zero = home(sim, io, acfg, &took);
-  const auto stereo = tp::load_stereo_yaml(src_dir() + "/config/sim/stereo_camera.yaml");
+  const auto stereo = tp::load_stereo_yaml(src_dir() + "/config/vehicle/stereo_camera.yaml");
   // The gripper marker: orientation from the left image, centre triangulated in the pair.
   auto marker = [&]() -> std::optional<Eigen::Isometry3d> {
     if (!io.left || !io.right) {

@@ -200,13 +200,14 @@ NavRun dock_with_nav(std::uint64_t seed, const std::string& scenario) {
       triton::sim::load_scenario(source_dir() + "/config/scenarios/" + scenario + ".pbtxt");
   triton::sim::Simulator sim(scfg, triton::sim::load_assets(scfg, source_dir()), seed);
   sim.set_cameras_enabled(false);
-  auto ncfg =
-      triton::config::load<triton::config::NavConfig>(source_dir() + "/config/nav/ekf.pbtxt");
+  auto ncfg = triton::config::load<triton::config::NavConfig>(source_dir() +
+                                                              "/config/vehicle/nav/ekf.pbtxt");
   ncfg.set_init_mode(triton::config::NavConfig::INIT_TANK);
   ncfg.set_init_x_m(scfg.initial_pose_w().x());
   ncfg.set_init_y_m(scfg.initial_pose_w().y());
   ncfg.set_init_z_m(scfg.initial_pose_w().z());
-  // The camera mount from the scenario itself (config/nav/ekf.pbtxt carries the same values).
+  // The camera mount from the scenario itself (config/vehicle/nav/ekf.pbtxt carries the same
+  // values).
   ncfg.mutable_camera()->set_x_m(scfg.front_camera().pose_b().x());
   ncfg.mutable_camera()->set_y_m(scfg.front_camera().pose_b().y());
   ncfg.mutable_camera()->set_z_m(scfg.front_camera().pose_b().z());

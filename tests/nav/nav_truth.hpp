@@ -1,7 +1,7 @@
 // A small seeded truth + sensor-noise generator for the EKF tests (until the
 // simulator's sensor models are used). Truth follows the filter's own model:
 // white acceleration in B, attitude from a smooth heading profile, static panel.
-// Noise levels: data-sheet values also used by config/nav/ekf.pbtxt.
+// Noise levels: data-sheet values also used by config/vehicle/nav/ekf.pbtxt.
 #pragma once
 
 #include <cmath>
@@ -69,7 +69,7 @@ class TruthGen {
     Mat3 nominal;
     nominal << 0, 0, 1, 1, 0, 0, 0, 1, 0;
     r_b_c_ = nominal;
-    t_b_c_ = Vec3(0.7, 0.0, -0.1);  // config/nav/ekf.pbtxt, as the simulator's front camera
+    t_b_c_ = Vec3(0.7, 0.0, -0.1);  // config/vehicle/nav/ekf.pbtxt, as the simulator's front camera
   }
   Mat3 r_w_b() const { return rot_from_rpy(0, 0, yaw(t_)); }
   double yaw(double t) const {

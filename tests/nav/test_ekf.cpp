@@ -25,7 +25,7 @@ std::string src_dir() {
 }
 
 NavConfig base_config() {
-  NavConfig c = triton::config::load<NavConfig>(src_dir() + "/config/nav/ekf.pbtxt");
+  NavConfig c = triton::config::load<NavConfig>(src_dir() + "/config/vehicle/nav/ekf.pbtxt");
   return c;
 }
 

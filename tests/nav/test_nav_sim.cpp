@@ -28,7 +28,7 @@ TEST(NavEkfSim, ConsistentOnSimulatorSensors) {
   auto cfg = ts::load_scenario(src_dir() + "/config/scenarios/sea.pbtxt");
   const ts::SimAssets assets = ts::load_assets(cfg, src_dir());
   auto nav_cfg =
-      triton::config::load<triton::config::NavConfig>(src_dir() + "/config/nav/ekf.pbtxt");
+      triton::config::load<triton::config::NavConfig>(src_dir() + "/config/vehicle/nav/ekf.pbtxt");
   nav_cfg.set_panel_yaw_prior_rad(cfg.panel().pose_w().yaw());  // scenario prior
   // Constant thrust: the only accelerations are the thruster transients and
   // the currents' gusts, so a lower process noise than the shipped one (0.05,

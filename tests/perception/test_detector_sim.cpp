@@ -47,8 +47,8 @@ Row run_condition(const std::string& scenario, double range_m, const std::vector
   const ts::SimAssets assets = ts::load_assets(cfg, src_dir());
   ts::Simulator sim(cfg, assets, 5);
   auto dcfg = triton::config::load<triton::config::PanelDetectorConfig>(
-      src_dir() + "/config/nav/panel_detector.pbtxt");
-  const tp::CameraModel cam = tp::load_camera_yaml(src_dir() + "/config/sim/front_camera.yaml");
+      src_dir() + "/config/vehicle/perception/panel_detector.pbtxt");
+  const tp::CameraModel cam = tp::load_camera_yaml(src_dir() + "/config/vehicle/front_camera.yaml");
   const tp::PanelDetector det(dcfg, assets.panel_template, cam);
   Row row;
   int k = 0;

@@ -26,17 +26,17 @@ double angle_between(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
 
 triton::config::ValveDetectorConfig valve_cfg() {
   return triton::config::load<triton::config::ValveDetectorConfig>(
-      src_dir() + "/config/perception/valve_detector.pbtxt");
+      src_dir() + "/config/vehicle/perception/valve_detector.pbtxt");
 }
 triton::config::MarkerDetectorConfig marker_cfg() {
   return triton::config::load<triton::config::MarkerDetectorConfig>(
-      src_dir() + "/config/perception/marker_detector.pbtxt");
+      src_dir() + "/config/vehicle/perception/marker_detector.pbtxt");
 }
 tp::StereoModel stereo() {
-  return tp::load_stereo_yaml(src_dir() + "/config/sim/stereo_camera.yaml");
+  return tp::load_stereo_yaml(src_dir() + "/config/vehicle/stereo_camera.yaml");
 }
 tp::HueSatHistogram shipped_histogram() {
-  return tp::load_histogram(src_dir() + "/config/perception/valve_histogram.yml");
+  return tp::load_histogram(src_dir() + "/config/vehicle/perception/valve_histogram.yml");
 }
 
 }  // namespace
@@ -294,8 +294,8 @@ TEST(TritonDetect, ValveAndMarkerSubcommands) {
   const char* b = std::getenv("TRITON_BIN_DIR");
   const std::string tool = std::string(b ? b : TRITON_BIN_DIR_DEFAULT) + "/triton-detect";
   const std::string valve = tool + " valve --stereo " + src_dir() +
-                            "/config/sim/stereo_camera.yaml --config " + src_dir() +
-                            "/config/perception/valve_detector.pbtxt";
+                            "/config/vehicle/stereo_camera.yaml --config " + src_dir() +
+                            "/config/vehicle/perception/valve_detector.pbtxt";
   std::string out;
   EXPECT_EQ(run(valve + " --left " + dir + "/l.png --right " + dir + "/r.png --json", &out), 0);
   EXPECT_NE(out.find("\"found\": true"), std::string::npos) << out;
@@ -305,7 +305,7 @@ TEST(TritonDetect, ValveAndMarkerSubcommands) {
   EXPECT_NE(out.find("\"found\": false"), std::string::npos) << out;
   EXPECT_EQ(run(valve + " --left " + dir + "/missing.png --right " + dir + "/r.png", &out), 2);
   const std::string marker = tool + " marker --camera " + src_dir() +
-                             "/config/sim/stereo_camera.yaml --dictionary DICT_4X4_50 "
+                             "/config/vehicle/stereo_camera.yaml --dictionary DICT_4X4_50 "
                              "--marker-size 0.08 --json --image ";
   EXPECT_EQ(run(marker + dir + "/l.png", &out), 0);
   EXPECT_NE(out.find("\"id\": 7"), std::string::npos) << out;

@@ -32,7 +32,7 @@ const std::string kData = "/usr/share/doc/opencv-doc/examples/data/";
 
 triton::config::PanelDetectorConfig shipped_config() {
   return triton::config::load<triton::config::PanelDetectorConfig>(
-      src_dir() + "/config/nav/panel_detector.pbtxt");
+      src_dir() + "/config/vehicle/perception/panel_detector.pbtxt");
 }
 
 double angle_between(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
@@ -273,9 +273,10 @@ TEST(TritonDetect, RealPhotographLargeViewpointChangeCornerError) {
 
 TEST(TritonDetect, BoxInSceneFoundAndExitCodes) {
   const std::string exe = bin_dir() + "/triton-detect";
-  const ProcResult r = run(exe + " panel --template " + kData + "box.png --image " + kData +
-                           "box_in_scene.png --camera " + src_dir() +
-                           "/config/nav/front_camera.yml" + " --panel-size 0.3 0.2 --json");
+  const ProcResult r =
+      run(exe + " panel --template " + kData + "box.png --image " + kData +
+          "box_in_scene.png --camera " + src_dir() + "/tests/perception/data/photo_camera.yml" +
+          " --panel-size 0.3 0.2 --json");
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("\"pose\": {\"t_m\""), std::string::npos) << r.out;
   const auto corners = json_numbers(r.out, "corners_px");

@@ -29,4 +29,10 @@ if(TRITON_DEBIAN_PYTHON)
                        demo.link_loss_dock_push PROPERTIES LABELS integration TIMEOUT 300)
   set_tests_properties(demo.intervention PROPERTIES LABELS integration TIMEOUT 600)
   set_tests_properties(demo.sea PROPERTIES LABELS slow TIMEOUT 600)
+  # Two trees of numbers: the simulator's truth and the vehicle's beliefs share no file
+  # (docs/simulator.md "Two trees of numbers").
+  add_test(NAME file_trees.no_file_read_by_both
+           COMMAND ${TRITON_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_file_trees.py
+                   --bin-dir ${CMAKE_BINARY_DIR}/bin --root ${PROJECT_SOURCE_DIR})
+  set_tests_properties(file_trees.no_file_read_by_both PROPERTIES LABELS integration TIMEOUT 300)
 endif()

@@ -99,5 +99,5 @@ TEST(SimClock, VehicleRejectsBadClockAndConfigRoot) {
   EXPECT_NE(log.find(b), std::string::npos) << log;
   EXPECT_EQ(run_vehicle({"config_root=/nonexistent/tree"}, &log), 2);
   EXPECT_NE(log.find("field 'config_root' ('/nonexistent/tree')"), std::string::npos) << log;
-  EXPECT_NE(log.find("/nonexistent/tree/config/nav/ekf.pbtxt"), std::string::npos) << log;
+  EXPECT_NE(log.find("/nonexistent/tree/config/vehicle/nav/ekf.pbtxt"), std::string::npos) << log;
 }

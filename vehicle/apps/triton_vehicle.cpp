@@ -38,6 +38,9 @@ The onboard autonomy node. Config schema: proto/triton/config/vehicle.proto
   --set nav.init_mode=INIT_TANK --set nav.init_x_m=-4
 --acoustic FILE: also command/status over the acoustic modem (triton.config.VehicleLinkConfig,
   proto/triton/config/acoustic.proto, e.g. config/acoustic/vehicle_link.pbtxt).
+--check: load and validate every config, calibration and model file the node would use
+  (config_root's config/vehicle/ tree), build the pipeline, print what was loaded and exit
+  0 (2 on a config error) without opening a socket.
 )";
 
 // The pipeline's configuration: the files under config_root, then the node's overrides.
@@ -86,6 +89,15 @@ int run(const triton::NodeArgs& args) {
   // --acoustic FILE: the acoustic link (docs/acoustic.md "Vehicle node").
   NodeArgs rest = args;
   const std::string acoustic_file = take_flag(&rest, "--acoustic").value_or("");
+  bool check_only = false;
+  for (auto it = rest.flags.begin(); it != rest.flags.end();) {
+    if (*it == "--check") {
+      check_only = true;
+      it = rest.flags.erase(it);
+    } else {
+      ++it;
+    }
+  }
   reject_unexpected_args(rest);
   config::VehicleLinkConfig link_cfg;
   if (!acoustic_file.empty())
@@ -99,6 +111,14 @@ int run(const triton::NodeArgs& args) {
         "same step");
   }
   autonomy::Autonomy pipeline(autonomy_config(cfg));
+  if (check_only) {
+    std::cout << "triton-vehicle: config OK (config_root "
+              << (cfg.config_root().empty() ? std::string(TRITON_SOURCE_DIR) : cfg.config_root())
+              << ", manipulation " << (cfg.manipulation() ? "on" : "off")
+              << (acoustic_file.empty() ? "" : ", acoustic link " + acoustic_file) << ")"
+              << std::endl;
+    return 0;
+  }
 
   install_shutdown_handlers();
   zmq::context_t ctx(1);

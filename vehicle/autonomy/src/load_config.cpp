@@ -8,13 +8,13 @@ namespace triton::autonomy {
 
 AutonomyConfig load_config(const std::string& root) {
   AutonomyConfig c;
-  c.nav = triton::config::load<triton::config::NavConfig>(root + "/config/nav/ekf.pbtxt");
+  c.nav = triton::config::load<triton::config::NavConfig>(root + "/config/vehicle/nav/ekf.pbtxt");
   c.detector = triton::config::load<triton::config::PanelDetectorConfig>(
-      root + "/config/nav/panel_detector.pbtxt");
-  c.front_camera = triton::perception::load_camera_yaml(root + "/config/sim/front_camera.yaml");
-  c.panel_template = cv::imread(root + "/config/sim/panel_template.png", cv::IMREAD_COLOR);
+      root + "/config/vehicle/perception/panel_detector.pbtxt");
+  c.front_camera = triton::perception::load_camera_yaml(root + "/config/vehicle/front_camera.yaml");
+  c.panel_template = cv::imread(root + "/config/vehicle/panel_template.png", cv::IMREAD_COLOR);
   if (c.panel_template.empty())
-    throw std::runtime_error("cannot read " + root + "/config/sim/panel_template.png");
+    throw std::runtime_error("cannot read " + root + "/config/vehicle/panel_template.png");
   c.control =
       triton::config::load<triton::config::ControlConfig>(root + "/config/vehicle/control.pbtxt");
   c.docking =
@@ -24,15 +24,15 @@ AutonomyConfig load_config(const std::string& root) {
 
 ManipulationConfig load_manipulation_config(const std::string& root) {
   ManipulationConfig m;
-  m.arm = triton::config::load<triton::config::ArmConfig>(root + "/config/arm/arm.pbtxt");
+  m.arm = triton::config::load<triton::config::ArmConfig>(root + "/config/vehicle/arm/arm.pbtxt");
   m.valve = triton::config::load<triton::config::ValveDetectorConfig>(
-      root + "/config/perception/valve_detector.pbtxt");
+      root + "/config/vehicle/perception/valve_detector.pbtxt");
   const std::string h = m.valve.histogram_file();
   m.valve_histogram = triton::perception::load_histogram(
-      h.rfind('/', 0) == 0 ? h : root + "/config/perception/" + h);
+      h.rfind('/', 0) == 0 ? h : root + "/config/vehicle/perception/" + h);
   m.marker = triton::config::load<triton::config::MarkerDetectorConfig>(
-      root + "/config/perception/marker_detector.pbtxt");
-  m.stereo = triton::perception::load_stereo_yaml(root + "/config/sim/stereo_camera.yaml");
+      root + "/config/vehicle/perception/marker_detector.pbtxt");
+  m.stereo = triton::perception::load_stereo_yaml(root + "/config/vehicle/stereo_camera.yaml");
   return m;
 }
 

@@ -166,14 +166,14 @@ class Autonomy {
   triton::link::FailsafeAction failsafe_action_ = triton::link::FailsafeAction::kNone;
 };
 
-// Node/tool-side helper (file I/O, not used by the component): the shipped vehicle config
-// under root: config/nav/ekf.pbtxt, config/nav/panel_detector.pbtxt,
-// config/sim/front_camera.yaml (the calibration the simulator renders with),
-// config/sim/panel_template.png, config/vehicle/control.pbtxt, config/vehicle/docking.pbtxt.
+// Node/tool-side helper (file I/O, not used by the component): the vehicle's own beliefs
+// under root/config/vehicle (never a file the simulator reads): nav/ekf.pbtxt,
+// perception/panel_detector.pbtxt, front_camera.yaml (its calibration of the front camera),
+// panel_template.png (its photograph of the docking face), control.pbtxt, docking.pbtxt.
 AutonomyConfig load_config(const std::string& root);
 // The shipped manipulation config under root (enabled = false; the caller enables it):
-// config/arm/arm.pbtxt, config/perception/{valve_detector,marker_detector}.pbtxt, the
-// valve histogram next to them, config/sim/stereo_camera.yaml.
+// config/vehicle/arm/arm.pbtxt, config/vehicle/perception/{valve_detector,marker_detector}.pbtxt,
+// the valve histogram next to them, config/vehicle/stereo_camera.yaml.
 ManipulationConfig load_manipulation_config(const std::string& root);
 
 }  // namespace triton::autonomy
