@@ -4,7 +4,9 @@ triton_add_gtest(test_sim_sensors LABELS unit SOURCES test_sensors.cpp LIBS trit
 triton_add_gtest(test_sim_camera LABELS unit SOURCES test_camera.cpp LIBS triton_sim)
 triton_add_gtest(test_sim_world LABELS unit SOURCES test_world.cpp LIBS triton_sim)
 triton_add_gtest(test_sim_scenarios LABELS unit SOURCES test_scenarios.cpp LIBS triton_sim)
-foreach(t test_sim_dynamics test_sim_sensors test_sim_camera test_sim_world test_sim_scenarios)
+triton_add_gtest(test_sim_as_built LABELS unit SOURCES test_as_built.cpp LIBS triton_sim)
+foreach(t test_sim_dynamics test_sim_sensors test_sim_camera test_sim_world test_sim_scenarios
+          test_sim_as_built)
   target_compile_definitions(${t} PRIVATE TRITON_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
 

@@ -8,6 +8,7 @@ add_library(triton_sim STATIC
   src/camera.cpp
   src/simulator.cpp
   src/assets.cpp
+  src/as_built.cpp
 )
 target_include_directories(triton_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(triton_sim PUBLIC triton_proto triton_shared Eigen3::Eigen

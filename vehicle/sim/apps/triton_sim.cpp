@@ -21,11 +21,13 @@ namespace {
 
 constexpr const char* kUsage =
     R"(usage: triton-sim [--config FILE] [--set FIELD=VALUE]... [--scenario FILE] [--seed N]
-                  [--rate N] [--duration S] [--root DIR]
+                  [--rate N] [--duration S] [--root DIR] [--world nominal|as-built]
 
 The simulator process. Config schema: proto/triton/config/sim.proto
 (triton.config.SimNodeConfig), e.g. config/sim/node.pbtxt. --rate N runs at
-N x real time (0 = as fast as possible); --seed N overrides the scenario seed.
+N x real time (0 = as fast as possible); --seed N overrides the scenario seed;
+--world as-built draws the vehicle, cameras and panel around their drawings from the
+seed (docs/simulator.md "The as-built world"; default nominal: exactly as drawn).
 Sockets: hw_bind (sensors + hw.clock), actuator_bind (hw.thrusters, hw.arm_qdot,
 hw.gripper), truth_bind (sim.truth), surface_bind (surface.usbl).
 )";
@@ -45,11 +47,16 @@ int run(const triton::NodeArgs& args) {
     cfg.set_duration_s(std::stod(v));
   if (has_flag(args, "--root", &v))
     cfg.set_root_dir(v);
+  if (has_flag(args, "--world", &v)) {
+    if (v != "nominal" && v != "as-built")
+      throw config::ConfigError("--world: '" + v + "' is neither 'nominal' nor 'as-built'");
+    cfg.set_world(v == "as-built" ? config::WORLD_AS_BUILT : config::WORLD_NOMINAL);
+  }
   config::validate(cfg, "triton-sim flags");
   for (const auto& f : args.flags) {
     const std::string name = f.substr(0, f.find('='));
     if (name != "--scenario" && name != "--seed" && name != "--rate" && name != "--duration" &&
-        name != "--root") {
+        name != "--root" && name != "--world") {
       throw config::ConfigError("unexpected argument '" + f + "' (see --help)");
     }
   }
@@ -58,7 +65,8 @@ int run(const triton::NodeArgs& args) {
   }
   const std::string scen =
       cfg.scenario()[0] == '/' ? cfg.scenario() : cfg.root_dir() + "/" + cfg.scenario();
-  const auto scenario = sim::load_scenario(scen);
+  auto scenario = sim::load_scenario(scen);
+  scenario.set_world(cfg.world());
   const uint64_t seed = cfg.seed() != 0 ? cfg.seed() : scenario.seed();
   sim::Simulator world(scenario, sim::load_assets(scenario, cfg.root_dir()), seed);
 
@@ -83,9 +91,10 @@ int run(const triton::NodeArgs& args) {
   act.on(msg::topics::kArmVelocity,
          [&](const hw::ArmJointVelocityCommand& m) { world.set_arm_velocity(m); });
   act.on(msg::topics::kGripper, [&](const hw::GripperCommand& m) { world.set_gripper(m); });
-  std::cerr << "triton-sim: scenario " << scenario.name() << " seed " << seed << " rate "
-            << cfg.rate() << "x; hw " << hw.endpoint() << ", actuators " << cfg.actuator_bind()
-            << ", truth " << truth.endpoint() << ", surface " << surface.endpoint() << std::endl;
+  std::cerr << "triton-sim: scenario " << scenario.name() << " seed " << seed << " world "
+            << (world.as_built().as_built() ? "as built" : "nominal") << " rate " << cfg.rate()
+            << "x; hw " << hw.endpoint() << ", actuators " << cfg.actuator_bind() << ", truth "
+            << truth.endpoint() << ", surface " << surface.endpoint() << std::endl;
 
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
@@ -154,7 +163,7 @@ int run(const triton::NodeArgs& args) {
 int main(int argc, char** argv) {
   try {
     const auto args = triton::parse_node_args(
-        argc, argv, {"--scenario", "--seed", "--rate", "--duration", "--root"});
+        argc, argv, {"--scenario", "--seed", "--rate", "--duration", "--root", "--world"});
     if (args.help) {
       std::cout << kUsage;
       return 0;

@@ -19,7 +19,7 @@ Thrusters::Thrusters(const google::protobuf::RepeatedPtrField<triton::config::Si
                                   "].direction_b: zero vector is not a direction");
     }
     cfg_.push_back({to_vec(t.position_b_m()), d.normalized(), t.max_thrust_n(), t.time_constant_s(),
-                    t.reverse_ratio()});
+                    t.reverse_ratio(), t.dead_band()});
   }
   setpoint_.assign(cfg_.size(), 0.0);
   force_n_.assign(cfg_.size(), 0.0);
@@ -38,6 +38,9 @@ bool Thrusters::set(const std::vector<double>& setpoints) {
 
 double Thrusters::steady_force_n(std::size_t i, double setpoint) const {
   const double s = std::clamp(setpoint, -1.0, 1.0);
+  if (std::abs(s) < cfg_[i].dead_band) {
+    return 0.0;
+  }
   const double f = cfg_[i].max_n * s * std::abs(s);
   return s < 0 ? f * cfg_[i].reverse : f;
 }

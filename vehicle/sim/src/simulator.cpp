@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "triton/config.hpp"
+#include "triton/sim/as_built.hpp"
 
 namespace triton::sim {
 
@@ -98,7 +99,15 @@ void box_faces(const Pose& T, const Vec3& lo, const Vec3& hi, const cv::Scalar& 
 }  // namespace
 
 Simulator::Simulator(const triton::config::SimConfig& cfg, const SimAssets& assets, uint64_t seed)
+    : Simulator(draw_world(checked(cfg), assets, sub_seed(seed, 100)), seed) {}
+
+Simulator::Simulator(const DrawnWorld& world, uint64_t seed)
+    : Simulator(world.cfg, world.assets, seed, world.record) {}
+
+Simulator::Simulator(const triton::config::SimConfig& cfg, const SimAssets& assets, uint64_t seed,
+                     const AsBuiltWorld& as_built)
     : cfg_(checked(cfg)),
+      as_built_(as_built),
       rng_(sub_seed(seed, 0)),
       h_s_(1.0 / cfg.physics_rate_hz()),
       T_w_p_(to_pose(cfg.panel().pose_w())),
@@ -130,6 +139,7 @@ Simulator::Simulator(const triton::config::SimConfig& cfg, const SimAssets& asse
   }
   body_.state().p_w = start.translation();
   body_.state().q_w_b = Eigen::Quaterniond(start.linear());
+  T_w_b_start_ = start;
   const auto& v = cfg.vehicle();
   const double L = 0.5 * v.hull_length_m(), W = 0.5 * v.hull_width_m(), H = 0.5 * v.hull_height_m();
   for (int i = 0; i < 8; ++i) {
@@ -557,6 +567,7 @@ triton::sim::GroundTruth Simulator::truth() {
   g.mutable_header()->set_seq(seq_truth_++);
   g.mutable_header()->set_source("triton-sim");
   g.mutable_header()->set_frame_id("W");
+  *g.mutable_as_built() = as_built_;
   const BodyState& s = body_.state();
   fill(s.pose(), g.mutable_t_w_b());
   fill(s.v_b, g.mutable_v_b_mps());

@@ -31,7 +31,7 @@ class Thrusters {
  private:
   struct One {
     Vec3 p_b, d_b;
-    double max_n, tau_s, reverse;
+    double max_n, tau_s, reverse, dead_band;
   };
   std::vector<One> cfg_;
   std::vector<double> setpoint_, force_n_;

@@ -39,8 +39,12 @@ struct SensorOutputs {
   std::vector<triton::hw::UsblFix> usbl_delivered;
 };
 
+struct DrawnWorld;
+
 class Simulator {
  public:
+  // cfg.world() WORLD_AS_BUILT: the world is drawn from seed around cfg and assets
+  // (as_built.hpp); the simulator runs that world and reports it in truth().as_built.
   Simulator(const triton::config::SimConfig& cfg, const SimAssets& assets, uint64_t seed);
 
   // Advance simulated time by dt_s (sub-stepped at the physics rate).
@@ -52,6 +56,9 @@ class Simulator {
   void set_cameras_enabled(bool on) { cameras_on_ = on; }
 
   double time_s() const { return t_s_; }
+  // The world it runs (as built: the drawn one) and what was drawn.
+  const triton::config::SimConfig& config() const { return cfg_; }
+  const triton::sim::AsBuiltWorld& as_built() const { return as_built_; }
   uint64_t steps() const { return steps_; }
   triton::hw::SimClock clock(double rate) const;
   // Ground truth (simulator only: tests, scoring, the truth overlay).
@@ -61,6 +68,8 @@ class Simulator {
   BodyState& body() { return body_.state(); }
   const Pose& T_w_p() const { return T_w_p_; }
   Pose T_p_b() const { return T_w_p_.inverse() * body_.state().pose(); }
+  // The vehicle's true pose at t = 0 (with the scenario's random start offset).
+  const Pose& T_w_b_start() const { return T_w_b_start_; }
   Pose T_w_e() const;
   bool docked() const { return docked_; }
   uint32_t collisions() const { return collisions_; }
@@ -84,16 +93,20 @@ class Simulator {
   const std::vector<Vec3>& hull_points_b() const { return hull_b_; }
 
  private:
+  Simulator(const DrawnWorld& world, uint64_t seed);
+  Simulator(const triton::config::SimConfig& cfg, const SimAssets& assets, uint64_t seed,
+            const triton::sim::AsBuiltWorld& as_built);
   void physics(double h);
   void contacts();
   void build_scene(bool stereo);
   triton::hw::CameraImage to_msg(const cv::Mat& img, triton::common::CameraId id, uint64_t* seq);
 
   triton::config::SimConfig cfg_;
+  triton::sim::AsBuiltWorld as_built_;
   std::mt19937_64 rng_;
   double t_s_ = 0, h_s_;
   uint64_t steps_ = 0;
-  Pose T_w_p_;
+  Pose T_w_p_, T_w_b_start_;
   Thrusters thr_;
   WaterCurrents water_;
   VehicleBody body_;
