@@ -26,19 +26,23 @@ if(TARGET triton_campaign)
   triton_add_gtest(test_intervention_abort LABELS slow TIMEOUT 900
     SOURCES test_intervention_abort.cpp
     LIBS triton_campaign)
-  add_test(NAME campaign_paper_manipulation
-    COMMAND triton-campaign --protocol paper-manipulation --trials 20 --seed 1 --jobs 2
+  # The exact world on the development seeds (regression of the figures the exact world
+  # gave; docs/campaigns.md "Seeds").
+  add_test(NAME campaign_paper_manipulation_nominal
+    COMMAND triton-campaign --protocol paper-manipulation --scenarios tank --world nominal
+            --trials 20 --seed 1 --jobs 2
             --report ${CMAKE_BINARY_DIR}/campaign_paper_manipulation.json --min-successes 19)
-  set_tests_properties(campaign_paper_manipulation PROPERTIES LABELS slow TIMEOUT 3600)
+  set_tests_properties(campaign_paper_manipulation_nominal PROPERTIES LABELS slow TIMEOUT 3600)
   triton_add_gtest(test_campaign LABELS integration TIMEOUT 300
     SOURCES test_campaign.cpp
     LIBS triton_campaign)
   # The paper's protocols, full length: outside the default suite.
-  add_test(NAME campaign_paper_tank
-    COMMAND triton-campaign --protocol paper-tank --seed 1 --jobs 2
+  add_test(NAME campaign_paper_tank_nominal
+    COMMAND triton-campaign --protocol paper-tank --world nominal --seed 1 --jobs 2
             --report ${CMAKE_BINARY_DIR}/campaign_paper_tank.json --min-successes 11)
-  add_test(NAME campaign_paper_sea
-    COMMAND triton-campaign --protocol paper-sea --seed 1 --jobs 2
+  add_test(NAME campaign_paper_sea_nominal
+    COMMAND triton-campaign --protocol paper-sea --world nominal --seed 1 --jobs 2
             --report ${CMAKE_BINARY_DIR}/campaign_paper_sea.json --min-successes 5)
-  set_tests_properties(campaign_paper_tank campaign_paper_sea PROPERTIES LABELS slow TIMEOUT 3600)
+  set_tests_properties(campaign_paper_tank_nominal campaign_paper_sea_nominal
+                       PROPERTIES LABELS slow TIMEOUT 3600)
 endif()

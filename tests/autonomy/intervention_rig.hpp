@@ -38,11 +38,11 @@ struct Rig {
   Rig(std::uint64_t seed, const std::function<void(AutonomyConfig&)>& tweak = {})
       : scfg(triton::sim::load_scenario(root() + "/config/scenarios/tank.pbtxt")),
         sim(scfg, triton::sim::load_assets(scfg, root()), seed),
-        a(make(scfg, tweak)) {}
+        a(make(sim, seed, tweak)) {}
 
-  static AutonomyConfig make(const triton::config::SimConfig& s,
+  static AutonomyConfig make(const triton::sim::Simulator& s, std::uint64_t seed,
                              const std::function<void(AutonomyConfig&)>& tweak) {
-    AutonomyConfig c = campaign::vehicle_config(root(), "tank", s);
+    AutonomyConfig c = campaign::vehicle_config(root(), s, seed);
     c.manipulation = load_manipulation_config(root());
     c.manipulation.enabled = true;
     if (tweak)

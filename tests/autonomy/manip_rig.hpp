@@ -49,7 +49,7 @@ struct ManipRig {
   // Dock with the docking-only mission (it keeps pushing on the seat); the last thruster
   // setpoints (the push) stay applied afterwards.
   bool dock(double max_s = 300) {
-    AutonomyConfig ac = campaign::vehicle_config(manip_root(), "tank", scfg);
+    AutonomyConfig ac = campaign::vehicle_config(manip_root(), sim, 0);
     ac.manipulation.enabled = false;
     ac.docked_hold_s = 36000;
     Autonomy a(ac);

@@ -45,11 +45,11 @@ struct Rig {
       const std::function<void(AutonomyConfig&)>& tweak = {})
       : scfg(scenario(name)),
         sim(scfg, triton::sim::load_assets(scfg, root()), seed),
-        a(make(name, scfg, tweak)) {}
+        a(make(sim, seed, tweak)) {}
 
-  static AutonomyConfig make(const std::string& name, const triton::config::SimConfig& s,
+  static AutonomyConfig make(const triton::sim::Simulator& s, std::uint64_t seed,
                              const std::function<void(AutonomyConfig&)>& tweak) {
-    AutonomyConfig c = campaign::vehicle_config(root(), name, s);
+    AutonomyConfig c = campaign::vehicle_config(root(), s, seed);
     if (tweak)
       tweak(c);
     return c;

@@ -7,6 +7,8 @@
 #include <iostream>
 
 #include "campaign.hpp"
+#include "triton/sim/assets.hpp"
+#include "triton/sim/simulator.hpp"
 
 namespace triton::campaign {
 namespace {
@@ -52,6 +54,49 @@ TEST(Campaign, ThreeTankTrialsDeterministicPerSeed) {
   const TrialResult again = run_trial(root(), s);
   EXPECT_EQ(again.docking_time_s, rs[0].docking_time_s);
   EXPECT_EQ(again.predock_true, rs[0].predock_true);
+}
+
+TEST(Campaign, OperatorsKnowledgeComesFromTheScenarioNotItsName) {
+  // The tank declares a known start: the filter starts where the vehicle truly is (exactly in
+  // the nominal world, within a few start_sigma_m as built).
+  auto tank = load_trial_scenario(root(), "tank", triton::config::WORLD_NOMINAL);
+  const triton::sim::Simulator s1(tank, triton::sim::load_assets(tank, root()), 3);
+  const auto c1 = vehicle_config(root(), s1, 3);
+  EXPECT_EQ(c1.nav.init_mode(), triton::config::NavConfig::INIT_TANK);
+  EXPECT_EQ(c1.nav.init_x_m(), s1.T_w_b_start().translation().x());
+  tank.set_world(triton::config::WORLD_AS_BUILT);
+  const triton::sim::Simulator s2(tank, triton::sim::load_assets(tank, root()), 3);
+  const auto c2 = vehicle_config(root(), s2, 3);
+  const double ex = c2.nav.init_x_m() - s2.T_w_b_start().translation().x();
+  EXPECT_NE(ex, 0.0);
+  EXPECT_LT(std::abs(ex), 5 * tank.operators().start_sigma_m());
+  // The same tank declared as an open-water start: USBL, whatever its name.
+  tank.mutable_operators()->set_start(triton::config::SimOperators::USBL_START);
+  const triton::sim::Simulator s3(tank, triton::sim::load_assets(tank, root()), 3);
+  EXPECT_EQ(vehicle_config(root(), s3, 3).nav.init_mode(), triton::config::NavConfig::INIT_USBL);
+  // The sea declares a heading prior; the tank none.
+  std::uint32_t seq = 0;
+  EXPECT_TRUE(operator_commands(s1, 3, &seq).empty());
+  const auto sea = load_trial_scenario(root(), "sea", triton::config::WORLD_NOMINAL);
+  const triton::sim::Simulator s4(sea, triton::sim::load_assets(sea, root()), 3);
+  const auto cmds = operator_commands(s4, 3, &seq);
+  ASSERT_EQ(cmds.size(), 1u);
+  EXPECT_TRUE(cmds[0].has_set_panel_heading_prior());
+  EXPECT_EQ(seq, 1u);
+}
+
+TEST(Campaign, AsBuiltTankTrialDocksUndocksAndReportsItsWorld) {
+  TrialSpec s;
+  s.scenario = "tank";
+  s.seed = 21;
+  s.world = triton::config::WORLD_AS_BUILT;
+  s.max_time_s = 400;
+  const TrialResult r = run_trial(root(), s);
+  EXPECT_TRUE(r.as_built.as_built());
+  EXPECT_NE(r.as_built.front().fx_rel(), 0.0);
+  EXPECT_TRUE(r.success) << r.failure << "\n" << r.log;
+  EXPECT_EQ(r.final_phase, triton::telemetry::PHASE_DONE);
+  EXPECT_EQ(r.collisions, 0u);
 }
 
 }  // namespace

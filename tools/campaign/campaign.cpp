@@ -34,20 +34,52 @@ cmd::Command make_command(const std::string& id, std::uint32_t seq, double t_s) 
   return c;
 }
 
-autonomy::AutonomyConfig vehicle_config(const std::string& root, const std::string& scenario,
-                                        const triton::config::SimConfig& scfg) {
+triton::config::SimConfig load_trial_scenario(const std::string& root, const std::string& scenario,
+                                              triton::config::SimWorld world) {
+  auto scfg = triton::sim::load_scenario(root + "/config/scenarios/" + scenario + ".pbtxt");
+  scfg.set_world(world);
+  return scfg;
+}
+
+autonomy::AutonomyConfig vehicle_config(const std::string& root, const triton::sim::Simulator& sim,
+                                        std::uint64_t seed) {
   autonomy::AutonomyConfig acfg = autonomy::load_config(root);
-  if (scenario.rfind("tank", 0) == 0) {
-    // The tank: the operators put the vehicle at a known start (paper); the panel comes
-    // from the first detection.
-    acfg.nav.set_init_mode(triton::config::NavConfig::INIT_TANK);
-    acfg.nav.set_init_x_m(scfg.initial_pose_w().x());
-    acfg.nav.set_init_y_m(scfg.initial_pose_w().y());
-    acfg.nav.set_init_z_m(scfg.initial_pose_w().z());
-  } else {
+  const auto& ops = sim.config().operators();
+  if (ops.start() == triton::config::SimOperators::USBL_START) {
     acfg.nav.set_init_mode(triton::config::NavConfig::INIT_USBL);
+    return acfg;
   }
+  // The operators put the vehicle at a start they measured (paper: the tank); the panel
+  // comes from the first detection. In the exact world they measured it exactly.
+  Eigen::Vector3d p = sim.T_w_b_start().translation();
+  if (sim.as_built().as_built()) {
+    std::mt19937_64 rng(seed * 7919u + 3u);
+    std::normal_distribution<double> n(0.0, ops.start_sigma_m());
+    p += Eigen::Vector3d(n(rng), n(rng), n(rng));
+  }
+  acfg.nav.set_init_mode(triton::config::NavConfig::INIT_TANK);
+  acfg.nav.set_init_x_m(p.x());
+  acfg.nav.set_init_y_m(p.y());
+  acfg.nav.set_init_z_m(p.z());
   return acfg;
+}
+
+std::vector<cmd::Command> operator_commands(const triton::sim::Simulator& sim, std::uint64_t seed,
+                                            std::uint32_t* seq) {
+  std::vector<cmd::Command> out;
+  const auto& ops = sim.config().operators();
+  if (ops.panel_heading_prior()) {
+    // The operator's heading prior for the panel, from the deployment.
+    const double yaw_w_p = triton::sim::euler_zyx(sim.T_w_p().linear())(2);
+    std::mt19937_64 rng(seed * 104729u + 7u);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    cmd::Command c = make_command("prior", ++*seq, 0.0);
+    c.mutable_set_panel_heading_prior()->set_yaw_w_p_rad(
+        wrap(yaw_w_p + ops.panel_heading_error_sigma_rad() * n01(rng)));
+    c.mutable_set_panel_heading_prior()->set_sigma_rad(ops.panel_heading_declared_sigma_rad());
+    out.push_back(c);
+  }
+  return out;
 }
 
 autonomy::Inputs step_sim(triton::sim::Simulator& sim, const autonomy::Outputs& out, double dt_s) {
@@ -97,19 +129,31 @@ bool true_target(const std::string& name, const triton::sim::Simulator& sim,
 }
 
 ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t seed,
-                                        double max_time_s) {
+                                        double max_time_s, const std::string& scenario,
+                                        triton::config::SimWorld world) {
   const auto wall0 = std::chrono::steady_clock::now();
   ManipTrialResult r;
+  r.scenario = scenario;
   r.seed = seed;
-  auto scfg = triton::sim::load_scenario(root + "/config/scenarios/tank.pbtxt");
+  const auto scfg = load_trial_scenario(root, scenario, world);
   triton::sim::Simulator sim(scfg, triton::sim::load_assets(scfg, root), seed);
-  autonomy::AutonomyConfig acfg = vehicle_config(root, "tank", scfg);
+  if (max_time_s <= 0)  // an open-water start (tens of metres away) takes longer
+    max_time_s = scfg.operators().start() == triton::config::SimOperators::USBL_START ? 1500 : 900;
+  r.as_built = sim.as_built();
+  r.infeasible = sim.as_built().infeasible();
+  if (!r.infeasible.empty()) {
+    r.failure = "infeasible world: " + r.infeasible;
+    return r;
+  }
+  autonomy::AutonomyConfig acfg = vehicle_config(root, sim, seed);
   acfg.manipulation = autonomy::load_manipulation_config(root);
   acfg.manipulation.enabled = true;
   autonomy::Autonomy a(acfg);
   autonomy::Inputs in;
+  std::uint32_t seq = 0;
+  in.commands = operator_commands(sim, seed, &seq);
   {
-    cmd::Command c = make_command("start", 1, 0.0);
+    cmd::Command c = make_command("start", ++seq, 0.0);
     c.mutable_start();
     in.commands.push_back(c);
   }
@@ -167,16 +211,17 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
       }
     }
     in = step_sim(sim, out, 0.1);
+    // The unplug from the truth: the stab out of its socket, in the gripper.
+    if (sim.hotstab().state() == triton::sim::HOTSTAB_FREE && sim.hotstab().grasped())
+      r.unplugged = true;
     if (a.phase() == telemetry::PHASE_DONE || a.phase() == telemetry::PHASE_ABORT)
       break;
   }
   const auto g = sim.truth();
   r.final_phase = a.phase();
   r.valve_angle_true_rad = g.valve_angle_rad();
-  r.valve_turned = std::abs(g.valve_angle_rad() - scfg.valve().range_rad()) < 1e-3;
+  r.valve_turned = std::abs(g.valve_angle_rad() - sim.config().valve().range_rad()) < 1e-3;
   r.plugged = g.hotstab_state() == triton::sim::HOTSTAB_PLUGGED;
-  if (const auto* m = a.manipulation())
-    r.unplugged = m->report().unplugged;
   r.collisions = sim.collisions();
   r.sim_time_s = sim.time_s();
   if (r.final_phase != telemetry::PHASE_DONE)
@@ -186,6 +231,8 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
                      : "");
   else if (!r.valve_turned)
     r.failure = "valve not at its end stop";
+  else if (!r.unplugged)
+    r.failure = "hot stab never unplugged";
   else if (!r.plugged)
     r.failure = "hot stab not plugged";
   else if (sim.hotstab().jams() > 0)
@@ -198,8 +245,9 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
 }
 
 Repeatability run_static_repeatability(const std::string& root, const std::string& scenario,
-                                       std::uint64_t seed, double duration_s) {
-  auto scfg = triton::sim::load_scenario(root + "/config/scenarios/" + scenario + ".pbtxt");
+                                       std::uint64_t seed, double duration_s,
+                                       triton::config::SimWorld world) {
+  auto scfg = load_trial_scenario(root, scenario, world);
   scfg.mutable_front_camera()->set_enabled(false);
   scfg.mutable_vehicle()->set_w_minus_b_n(0);
   triton::sim::Simulator sim(scfg, triton::sim::load_assets(scfg, root), seed);
@@ -233,9 +281,9 @@ Repeatability run_static_repeatability(const std::string& root, const std::strin
     ++out.frames;
     const triton::sim::Pose T_c_p = sim.T_w_stereo_left().inverse() * sim.T_w_p();
     valve_truth = T_c_p * sim.valve().cross_p();
-    const auto& hs = scfg.hotstab();
+    const auto& hs = sim.config().hotstab();
     marker_truth = T_c_p * Eigen::Vector3d(hs.marker_p_m().x(), hs.marker_p_m().y(),
-                                           scfg.panel().shelf_z_m() - 0.001);
+                                           sim.config().panel().shelf_z_m() - 0.001);
     const auto d = vdet.detect(mat(*l), mat(*rt));
     if (d.found)
       valve.push_back(d.T_c_v.translation());
@@ -286,29 +334,24 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
   const auto wall0 = std::chrono::steady_clock::now();
   TrialResult r;
   r.spec = spec;
-  auto scfg = triton::sim::load_scenario(root + "/config/scenarios/" + spec.scenario + ".pbtxt");
+  auto scfg = load_trial_scenario(root, spec.scenario, spec.world);
   scfg.mutable_stereo_camera()->set_enabled(false);  // docking uses the front camera only
   triton::sim::Simulator sim(scfg, triton::sim::load_assets(scfg, root), spec.seed);
+  r.as_built = sim.as_built();
+  r.infeasible = sim.as_built().infeasible();
+  if (!r.infeasible.empty()) {
+    r.failure = "infeasible world: " + r.infeasible;
+    return r;
+  }
 
-  const bool tank = spec.scenario.rfind("tank", 0) == 0;
-  autonomy::Autonomy a(vehicle_config(root, spec.scenario, scfg));
-  const triton::sim::Pose T_w_p = sim.T_w_p();
-  const double yaw_w_p = triton::sim::euler_zyx(T_w_p.linear())(2);
+  autonomy::Autonomy a(vehicle_config(root, sim, spec.seed));
   const auto& dcfg = a.config().docking;
   const Eigen::Vector4d wp_near_p(a.manoeuvre().origin_x_p(dcfg.dock_near_m()), 0.0,
                                   dcfg.dock_z_offset_m(), 0.0);
 
   autonomy::Inputs in;
   std::uint32_t seq = 0;
-  if (!tank) {
-    // The operator's heading prior for the panel (from the deployment: 3 deg error).
-    std::mt19937_64 rng(spec.seed * 104729u + 7u);
-    std::normal_distribution<double> n01(0.0, 1.0);
-    cmd::Command c = make_command("prior", ++seq, 0.0);
-    c.mutable_set_panel_heading_prior()->set_yaw_w_p_rad(wrap(yaw_w_p + 0.05 * n01(rng)));
-    c.mutable_set_panel_heading_prior()->set_sigma_rad(0.1);
-    in.commands.push_back(c);
-  }
+  in.commands = operator_commands(sim, spec.seed, &seq);
   {
     cmd::Command c = make_command("start", ++seq, 0.0);
     c.mutable_start();
@@ -316,6 +359,7 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
   }
   bool declared = false;
   bool seated = false;
+  std::uint32_t collisions_at_dock = 0;
   double next_sample_s = 0;
   telemetry::Phase last_phase = telemetry::PHASE_UNSPECIFIED;
   const double dt = 0.1;
@@ -348,7 +392,7 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
     if (o.docking.docked && !declared) {
       declared = true;
       r.docking_time_s = t;
-      r.collisions = sim.collisions();
+      collisions_at_dock = sim.collisions();
     }
     if (declared && !seated && sim.docked())
       seated = true;
@@ -375,8 +419,7 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
   }
   r.final_phase = a.phase();
   r.sim_time_s = sim.time_s();
-  if (!declared)
-    r.collisions = sim.collisions();
+  r.collisions = sim.collisions();
   if (!declared) {
     if (a.phase() == telemetry::PHASE_ABORT)
       r.failure = "aborted: " + a.executive().last_event();
@@ -384,8 +427,14 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
       r.failure = "timeout in " + phase_name(a.phase());
   } else if (!seated) {
     r.failure = "false dock (the vehicle decided docked, the probes never seated)";
-  } else if (r.collisions > 0) {
+  } else if (collisions_at_dock > 0) {
     r.failure = "collision before docking";
+  } else if (r.final_phase != telemetry::PHASE_DONE) {
+    r.failure = "docked, then " + (a.phase() == telemetry::PHASE_ABORT
+                                       ? "aborted: " + a.executive().last_event()
+                                       : "timeout in " + phase_name(a.phase()));
+  } else if (r.collisions > 0) {
+    r.failure = "collision after docking";
   } else {
     r.success = true;
   }

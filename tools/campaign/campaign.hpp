@@ -11,6 +11,7 @@
 
 #include "triton/autonomy/autonomy.hpp"
 #include "triton/config/sim.pb.h"
+#include "triton/sim.pb.h"
 #include "triton/telemetry.pb.h"
 
 namespace triton::sim {
@@ -19,9 +20,19 @@ class Simulator;
 
 namespace triton::campaign {
 
+// Seeds: every protocol reports on seeds from kReportingSeedBase up, a range no tuning used;
+// tuning and development use seeds below it (docs/campaigns.md "Seeds").
+constexpr std::uint64_t kReportingSeedBase = 500000;
+inline bool reporting_seed(std::uint64_t seed) {
+  return seed >= kReportingSeedBase;
+}
+
 struct TrialSpec {
   std::string scenario = "tank";  // config/scenarios/<name>.pbtxt
   std::uint64_t seed = 1;
+  // The world of the trial (the library's default is the exact one; triton-campaign's is
+  // the as-built world).
+  triton::config::SimWorld world = triton::config::WORLD_NOMINAL;
   double max_time_s = 900;  // simulated, s
   bool record = false;      // keep the time series (for plots)
 };
@@ -37,28 +48,42 @@ struct Sample {
 
 struct TrialResult {
   TrialSpec spec;
+  // Success: the vehicle decided it was docked, the probes were seated, the mission reached
+  // DONE (undocked) and nothing collided during the whole mission.
   bool success = false;
   std::string failure;         // empty on success
+  std::string infeasible;      // the drawn world cannot be done: not scored as a failure
   double docking_time_s = -1;  // start -> the vehicle decided it is docked, s
   bool predock_valid = false;  // the 0.7 m waypoint was reached
   Eigen::Vector4d predock_true =
       Eigen::Vector4d::Zero();                            // vehicle - waypoint in P (truth): m, rad
   Eigen::Vector4d predock_est = Eigen::Vector4d::Zero();  // the same as the vehicle estimated it
   double sim_time_s = 0, wall_time_s = 0;
-  std::uint32_t collisions = 0;
+  std::uint32_t collisions = 0;  // during the whole mission
   std::uint32_t attempts = 1;
   std::uint64_t detections = 0, detections_found = 0;
   triton::telemetry::Phase final_phase = triton::telemetry::PHASE_IDLE;
   std::vector<std::pair<double, std::string>> phases;  // start time, name
   std::vector<Sample> samples;
+  triton::sim::AsBuiltWorld as_built;  // the world drawn for the trial
   std::string log;
 };
 
-// The vehicle's shipped config for a trial in `scenario`: in the tank the navigation is
-// initialised at the operators' known start (the scenario's initial pose), at sea from USBL.
+// A scenario for a trial: config/scenarios/<name>.pbtxt in the given world.
+triton::config::SimConfig load_trial_scenario(const std::string& root, const std::string& scenario,
+                                              triton::config::SimWorld world);
+
+// The vehicle's shipped config for a trial, with what the operators know as the scenario
+// declares it (SimConfig.operators): a known start (the simulator's true start as measured:
+// exact in the nominal world, with the declared start_sigma_m in the as-built world; the
+// panel from the first detection) or the USBL fixes.
 triton::autonomy::AutonomyConfig vehicle_config(const std::string& root,
-                                                const std::string& scenario,
-                                                const triton::config::SimConfig& scfg);
+                                                const triton::sim::Simulator& sim,
+                                                std::uint64_t seed);
+// The operators' commands at t = 0 before `start`: the panel heading prior when the scenario
+// declares one (the true heading with the declared error). seq is advanced per command.
+std::vector<triton::cmd::Command> operator_commands(const triton::sim::Simulator& sim,
+                                                    std::uint64_t seed, std::uint32_t* seq);
 // A command from the "campaign" issuer (action to be set by the caller).
 triton::cmd::Command make_command(const std::string& id, std::uint32_t seq, double t_s);
 
@@ -68,9 +93,13 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec);
 // The full intervention (issue 8) in lock-step: dock, detect, arm init, valve turn, unplug,
 // undock, redock, plug, park, undock. Scored with the simulator's truth.
 struct ManipTrialResult {
+  std::string scenario = "tank";
   std::uint64_t seed = 1;
-  bool success = false;  // DONE, valve at its end stop, hot stab plugged, no jam, no collision
+  // DONE, valve at its end stop, hot stab out of its socket in the gripper at some time and
+  // plugged at the end, no jam, no collision: every one of them from the truth.
+  bool success = false;
   std::string failure;
+  std::string infeasible;  // the drawn world cannot be done: not scored as a failure
   bool valve_turned = false, unplugged = false, plugged = false;
   double valve_angle_true_rad = 0;
   // Each waypoint reached: its name and the true tip error to the true target point, m.
@@ -103,10 +132,14 @@ struct ManipTrialResult {
   double sim_time_s = 0, wall_time_s = 0;
   std::uint32_t collisions = 0;
   triton::telemetry::Phase final_phase = triton::telemetry::PHASE_IDLE;
+  triton::sim::AsBuiltWorld as_built;
   std::string log;
 };
-ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t seed,
-                                        double max_time_s = 900);
+// max_time_s 0: 900 s, or 1500 s from an open-water (USBL) start.
+ManipTrialResult run_manipulation_trial(
+    const std::string& root, std::uint64_t seed, double max_time_s = 900,
+    const std::string& scenario = "tank",
+    triton::config::SimWorld world = triton::config::WORLD_NOMINAL);
 
 // One lock-step exchange between the vehicle's pipeline and the simulator: the pipeline's
 // actuator outputs (thrusters, arm joint velocities when filled, the gripper when it
@@ -128,8 +161,9 @@ struct Repeatability {
   double valve_mean_m = 0, valve_sd_m = 0, marker_mean_m = 0, marker_sd_m = 0;
   double valve_bias_m = 0, marker_bias_m = 0;  // mean detection vs truth, m
 };
-Repeatability run_static_repeatability(const std::string& root, const std::string& scenario,
-                                       std::uint64_t seed, double duration_s = 30);
+Repeatability run_static_repeatability(
+    const std::string& root, const std::string& scenario, std::uint64_t seed,
+    double duration_s = 30, triton::config::SimWorld world = triton::config::WORLD_NOMINAL);
 
 // Wilson score interval (95 %) of k successes in n.
 std::pair<double, double> wilson95(int k, int n);

@@ -3,7 +3,10 @@
 //   triton-campaign --scenario NAME --trials N --seed K --jobs J --report out.json [--plots DIR]
 //   triton-campaign --protocol paper-tank|paper-sea [--seed K] [--jobs J] [--report ..] [--plots
 //   ..]
-//   triton-campaign --protocol paper-manipulation [--trials N] [--seed K] [--jobs J] [--report ..]
+//   triton-campaign --protocol paper-manipulation [--trials N] [--scenarios a,b] [--seed K] ...
+//   --world as-built (default) | nominal
+#include <google/protobuf/util/json_util.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -59,6 +62,28 @@ std::string jstr(const std::string& s) {
   return o + "\"";
 }
 
+// A protobuf message as one line of JSON (field names as in the .proto).
+std::string pjson(const google::protobuf::Message& m) {
+  std::string out;
+  google::protobuf::util::JsonPrintOptions o;
+  o.preserve_proto_field_names = true;
+  (void)google::protobuf::util::MessageToJsonString(m, &out, o);
+  return out;
+}
+
+const char* world_name(triton::config::SimWorld w) {
+  return w == triton::config::WORLD_AS_BUILT ? "as-built" : "nominal";
+}
+
+// Which seed range a run used (docs/campaigns.md "Seeds").
+std::string seed_range(std::uint64_t first, std::uint64_t n) {
+  const std::uint64_t last = first + (n > 0 ? n - 1 : 0);
+  const bool reporting = tc::reporting_seed(first);
+  return "seeds " + std::to_string(first) + "-" + std::to_string(last) +
+         (reporting ? " (reporting range: no tuning used them)"
+                    : " (development range: tuning may have used them)");
+}
+
 struct Summary {
   int n = 0, ok = 0;
   double lo = 0, hi = 0;
@@ -66,6 +91,7 @@ struct Summary {
   double time_max = 0;
   Stats t[4], e[4];  // predock error true / estimated: x y z (m), yaw (rad)
   std::map<std::string, int> failures;
+  int infeasible = 0;  // drawn worlds that cannot be done: not counted in n
 };
 
 Summary summarise(const std::vector<tc::TrialResult>& rs) {
@@ -73,6 +99,11 @@ Summary summarise(const std::vector<tc::TrialResult>& rs) {
   s.n = static_cast<int>(rs.size());
   std::vector<double> times, tv[4], ev[4];
   for (const auto& r : rs) {
+    if (!r.infeasible.empty()) {
+      ++s.infeasible;
+      --s.n;
+      continue;
+    }
     if (r.success) {
       ++s.ok;
       times.push_back(r.docking_time_s);
@@ -120,7 +151,7 @@ std::string summary_json(const Summary& s) {
     o << (first ? "" : ", ") << jstr(k) << ": " << v;
     first = false;
   }
-  o << "}}";
+  o << "}, \"infeasible_worlds\": " << s.infeasible << "}";
   return o.str();
 }
 
@@ -135,6 +166,7 @@ std::string trial_json(const tc::TrialResult& r) {
     return q.str();
   };
   o << "{\"scenario\": " << jstr(r.spec.scenario) << ", \"seed\": " << r.spec.seed
+    << ", \"world\": " << jstr(world_name(r.spec.world))
     << ", \"result\": " << jstr(r.success ? "success" : r.failure)
     << ", \"docking_time_s\": " << r.docking_time_s << ", \"attempts\": " << r.attempts
     << ", \"collisions\": " << r.collisions
@@ -148,7 +180,7 @@ std::string trial_json(const tc::TrialResult& r) {
   for (std::size_t i = 0; i < r.phases.size(); ++i)
     o << (i ? ", " : "") << "{\"name\": " << jstr(r.phases[i].second)
       << ", \"start_s\": " << r.phases[i].first << "}";
-  o << "]}";
+  o << "], \"as_built\": " << pjson(r.as_built) << "}";
   return o.str();
 }
 
@@ -172,73 +204,52 @@ void print_table(const std::string& title, const Summary& s, const char* paper_s
   }
   for (const auto& [k, v] : s.failures)
     std::printf("| failure: %s | %d | |\n", k.c_str(), v);
+  if (s.infeasible > 0)
+    std::printf("| infeasible worlds (not scored) | %d | |\n", s.infeasible);
 }
 
-// The full intervention (issue 8): N trials in the tank and the 30 s static repeatability.
-int run_manipulation(const std::string& root, int trials, std::uint64_t seed, int jobs,
-                     const std::string& report, int min_successes) {
-  if (trials <= 0)
-    trials = 20;
-  std::vector<tc::ManipTrialResult> results(static_cast<std::size_t>(trials));
-  std::atomic<int> next{0}, done{0}, ok{0};
-  std::mutex mu;
-  std::string error_text;
-  auto worker = [&]() {
-    for (;;) {
-      const int i = next++;
-      if (i >= trials)
-        return;
-      try {
-        results[static_cast<std::size_t>(i)] =
-            tc::run_manipulation_trial(root, seed + static_cast<std::uint64_t>(i));
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> l(mu);
-        error_text = e.what();
-        continue;
-      }
-      const auto& r = results[static_cast<std::size_t>(i)];
-      if (r.success)
-        ++ok;
-      const int d = ++done;
-      std::lock_guard<std::mutex> l(mu);
-      std::fprintf(stderr,
-                   "\r[%d/%d] %d succeeded; last: seed %llu %s (%.0f s sim, %.1f s wall)   ", d,
-                   trials, ok.load(), static_cast<unsigned long long>(r.seed),
-                   r.success ? "success" : r.failure.c_str(), r.sim_time_s, r.wall_time_s);
-      std::fflush(stderr);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int j = 0; j < std::clamp(jobs, 1, 64); ++j)
-    pool.emplace_back(worker);
-  for (auto& t : pool)
-    t.join();
-  std::fprintf(stderr, "\n");
-  if (!error_text.empty()) {
-    std::fprintf(stderr, "triton-campaign: %s\n", error_text.c_str());
-    return 1;
-  }
-  const tc::Repeatability rep = tc::run_static_repeatability(root, "tank", seed, 30.0);
-  int k = 0;
+struct ManipRun {
+  std::vector<std::string> scenarios{"tank", "tank_currents", "sea"};
+  int trials = 20;  // per scenario
+  std::uint64_t seed = 1;
+  int jobs = 1;
+  triton::config::SimWorld world = triton::config::WORLD_AS_BUILT;
+  std::string report;
+  int min_successes = -1;  // over all scenarios
+};
+
+// The tables of one scenario's manipulation trials; returns its summary as JSON.
+std::string print_manipulation(const std::string& scenario,
+                               const std::vector<const tc::ManipTrialResult*>& results,
+                               const tc::Repeatability& rep, int* successes, int* scored) {
+  int k = 0, n = 0, infeasible = 0;
   std::map<std::string, std::vector<double>> wp;
   std::vector<std::string> order;
   std::map<std::string, int> failures;
-  for (const auto& r : results) {
-    k += r.success ? 1 : 0;
-    if (!r.success)
-      ++failures[r.failure.substr(0, r.failure.find(" ("))];
-    for (const auto& [name, e] : r.waypoint_errors_true_m) {
+  for (const auto* r : results) {
+    if (!r->infeasible.empty()) {
+      ++infeasible;
+      continue;
+    }
+    ++n;
+    k += r->success ? 1 : 0;
+    if (!r->success)
+      ++failures[r->failure.substr(0, r->failure.find(" ("))];
+    for (const auto& [name, e] : r->waypoint_errors_true_m) {
       if (!wp.count(name))
         order.push_back(name);
       wp[name].push_back(e);
     }
   }
-  const auto [lo, hi] = tc::wilson95(k, trials);
-  std::printf("\npaper-manipulation: %d trials in the tank\n", trials);
+  *successes += k;
+  *scored += n;
+  const auto [lo, hi] = tc::wilson95(k, n);
+  std::printf("\npaper-manipulation: %d trials in %s\n", n, scenario.c_str());
   std::printf("| figure | this run | paper / goal |\n|---|---|---|\n");
   std::printf(
-      "| manipulation success | %d/%d (Wilson 95 %% %.2f-%.2f) | ~80 %% tank / >= 95 %% |\n", k,
-      trials, lo, hi);
+      "| manipulation success | %d/%d (Wilson 95 %% %.2f-%.2f) | ~80 %% tank, ~60 %% sea / >= 90 "
+      "%% |\n",
+      k, n, lo, hi);
   std::ostringstream wj;
   wj.precision(6);
   bool first = true;
@@ -250,7 +261,7 @@ int run_manipulation(const std::string& root, int trials, std::uint64_t seed, in
       mx = std::max(mx, e);
     }
     const double rms = std::sqrt(se / static_cast<double>(v.size()));
-    std::printf("| waypoint %s: RMS (max) true error, n | %.1f mm (%.1f), %zu | 2 mm |\n",
+    std::printf("| waypoint %s: RMS (max) true error, n | %.1f mm (%.1f), %zu | 2 mm / 3 mm |\n",
                 name.c_str(), rms * 1e3, mx * 1e3, v.size());
     wj << (first ? "" : ", ") << jstr(name) << ": {\"rms_m\": " << rms << ", \"max_m\": " << mx
        << ", \"n\": " << v.size() << "}";
@@ -266,20 +277,16 @@ int run_manipulation(const std::string& root, int trials, std::uint64_t seed, in
       rep.marker_mean_m * 1e3, rep.marker_sd_m * 1e3, rep.marker_found, rep.frames);
   std::printf("| valve / marker bias (mean detection - truth) | %.2f / %.2f mm | |\n",
               rep.valve_bias_m * 1e3, rep.marker_bias_m * 1e3);
-  for (const auto& [f, n] : failures)
-    std::printf("| failure: %s | %d | |\n", f.c_str(), n);
-  // The event log of each failure (=all: of every trial).
-  if (const char* logs = std::getenv("TRITON_CAMPAIGN_FAILURE_LOGS"))
-    for (const auto& r : results)
-      if (!r.success || std::string(logs) == "all")
-        std::fprintf(stderr, "--- seed %llu: %s\n%s", static_cast<unsigned long long>(r.seed),
-                     r.failure.c_str(), r.log.c_str());
+  for (const auto& [f, c] : failures)
+    std::printf("| failure: %s | %d | |\n", f.c_str(), c);
+  if (infeasible > 0)
+    std::printf("| infeasible worlds (not scored) | %d | |\n", infeasible);
   // Where the waypoint error comes from (scored with the truth; vectors in P, mean over the
   // trials, mm): true tip - believed tip (kinematics, joint estimate), the vehicle's target -
   // the true target (perception and T_a_c), and of that the part of the T_a_c estimate.
   std::map<std::string, std::vector<const tc::ManipTrialResult::WaypointSplit*>> split;
-  for (const auto& r : results)
-    for (const auto& w : r.waypoint_split)
+  for (const auto* r : results)
+    for (const auto& w : r->waypoint_split)
       split[w.name].push_back(&w);
   std::printf(
       "\nerror split, mean over trials (x y z in P, mm; joints mrad):\n| waypoint | true - "
@@ -335,25 +342,111 @@ int run_manipulation(const std::string& root, int trials, std::uint64_t seed, in
         ++nv;
       }
     }
-    auto rms = [](double s2, int n) { return n > 0 ? std::sqrt(s2 / n) * 1e3 : 0.0; };
+    auto rms = [](double s2, int c) { return c > 0 ? std::sqrt(s2 / c) * 1e3 : 0.0; };
     std::printf("| %s | %.1f (%.1f), %d | %.1f (%.1f), %d | %.1f (%.1f), %d |\n", name.c_str(),
                 rms(sm, nm), mm * 1e3, nm, rms(sv, nv), mv * 1e3, nv, rms(su, nu), mx_u * 1e3, nu);
   }
-  if (!report.empty()) {
-    std::ofstream f(report);
+  std::ostringstream o;
+  o.precision(6);
+  o << "{\"trials\": " << n << ", \"successes\": " << k << ", \"wilson95\": [" << lo << ", " << hi
+    << "], \"infeasible_worlds\": " << infeasible << ", \"failures\": {";
+  first = true;
+  for (const auto& [f, c] : failures) {
+    o << (first ? "" : ", ") << jstr(f) << ": " << c;
+    first = false;
+  }
+  o << "}, \"waypoint_errors_true_m\": {" << wj.str()
+    << "}, \"repeatability\": {\"frames\": " << rep.frames
+    << ", \"valve\": {\"mean_m\": " << rep.valve_mean_m << ", \"sd_m\": " << rep.valve_sd_m
+    << ", \"found\": " << rep.valve_found << ", \"bias_m\": " << rep.valve_bias_m
+    << "}, \"marker\": {\"mean_m\": " << rep.marker_mean_m << ", \"sd_m\": " << rep.marker_sd_m
+    << ", \"found\": " << rep.marker_found << ", \"bias_m\": " << rep.marker_bias_m << "}}}";
+  return o.str();
+}
+
+// The full intervention: N trials per scenario and the 30 s static repeatability of each.
+int run_manipulation(const std::string& root, const ManipRun& run) {
+  const int trials = run.trials > 0 ? run.trials : 20;
+  const std::size_t S = run.scenarios.size();
+  const std::size_t total = S * static_cast<std::size_t>(trials);
+  std::vector<tc::ManipTrialResult> results(total);
+  std::atomic<std::size_t> next{0};
+  std::atomic<int> done{0}, ok{0};
+  std::mutex mu;
+  std::string error_text;
+  std::fprintf(stderr, "paper-manipulation, %s world, %s in each of %zu scenarios\n",
+               world_name(run.world),
+               seed_range(run.seed, static_cast<std::uint64_t>(trials)).c_str(), S);
+  auto worker = [&]() {
+    for (;;) {
+      const std::size_t i = next++;
+      if (i >= total)
+        return;
+      const std::string& scenario = run.scenarios[i / static_cast<std::size_t>(trials)];
+      const std::uint64_t seed = run.seed + i % static_cast<std::size_t>(trials);
+      try {
+        results[i] = tc::run_manipulation_trial(root, seed, 0, scenario, run.world);
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> l(mu);
+        error_text = scenario + " seed " + std::to_string(seed) + ": " + e.what();
+        continue;
+      }
+      const auto& r = results[i];
+      if (r.success)
+        ++ok;
+      const int d = ++done;
+      std::lock_guard<std::mutex> l(mu);
+      std::fprintf(stderr,
+                   "\r[%d/%zu] %d succeeded; last: %s seed %llu %s (%.0f s sim, %.1f s wall)   ", d,
+                   total, ok.load(), scenario.c_str(), static_cast<unsigned long long>(r.seed),
+                   r.success ? "success" : r.failure.c_str(), r.sim_time_s, r.wall_time_s);
+      std::fflush(stderr);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int j = 0; j < std::clamp(run.jobs, 1, 64); ++j)
+    pool.emplace_back(worker);
+  for (auto& t : pool)
+    t.join();
+  std::fprintf(stderr, "\n");
+  if (!error_text.empty()) {
+    std::fprintf(stderr, "triton-campaign: %s\n", error_text.c_str());
+    return 1;
+  }
+  std::printf("paper-manipulation, %s world, %s\n", world_name(run.world),
+              seed_range(run.seed, static_cast<std::uint64_t>(trials)).c_str());
+  int k = 0, n = 0;
+  std::ostringstream sj;
+  for (std::size_t si = 0; si < S; ++si) {
+    std::vector<const tc::ManipTrialResult*> mine;
+    for (int i = 0; i < trials; ++i)
+      mine.push_back(&results[si * static_cast<std::size_t>(trials) + static_cast<std::size_t>(i)]);
+    const tc::Repeatability rep =
+        tc::run_static_repeatability(root, run.scenarios[si], run.seed, 30.0, run.world);
+    sj << (si ? ", " : "") << jstr(run.scenarios[si]) << ": "
+       << print_manipulation(run.scenarios[si], mine, rep, &k, &n);
+  }
+  const auto [lo, hi] = tc::wilson95(k, n);
+  if (S > 1)
+    std::printf("\npaper-manipulation, all scenarios: %d/%d (Wilson 95 %% %.2f-%.2f)\n", k, n, lo,
+                hi);
+  // The event log of each failure (=all: of every trial).
+  if (const char* logs = std::getenv("TRITON_CAMPAIGN_FAILURE_LOGS"))
+    for (const auto& r : results)
+      if (!r.success || std::string(logs) == "all")
+        std::fprintf(stderr, "--- %s seed %llu: %s\n%s", r.scenario.c_str(),
+                     static_cast<unsigned long long>(r.seed), r.failure.c_str(), r.log.c_str());
+  if (!run.report.empty()) {
+    std::ofstream f(run.report);
     f.precision(6);
-    f << "{\"protocol\": \"paper-manipulation\", \"seed\": " << seed
-      << ", \"summary\": {\"trials\": " << trials << ", \"successes\": " << k << ", \"wilson95\": ["
-      << lo << ", " << hi << "], \"waypoint_errors_true_m\": {" << wj.str()
-      << "}, \"repeatability\": {\"frames\": " << rep.frames
-      << ", \"valve\": {\"mean_m\": " << rep.valve_mean_m << ", \"sd_m\": " << rep.valve_sd_m
-      << ", \"found\": " << rep.valve_found << ", \"bias_m\": " << rep.valve_bias_m
-      << "}, \"marker\": {\"mean_m\": " << rep.marker_mean_m << ", \"sd_m\": " << rep.marker_sd_m
-      << ", \"found\": " << rep.marker_found << ", \"bias_m\": " << rep.marker_bias_m
-      << "}}}, \"trials\": [\n";
+    f << "{\"protocol\": \"paper-manipulation\", \"world\": " << jstr(world_name(run.world))
+      << ", \"seed\": " << run.seed
+      << ", \"seeds\": " << jstr(seed_range(run.seed, static_cast<std::uint64_t>(trials)))
+      << ", \"summary\": {\"trials\": " << n << ", \"successes\": " << k << ", \"wilson95\": ["
+      << lo << ", " << hi << "], \"scenarios\": {" << sj.str() << "}}, \"trials\": [\n";
     for (std::size_t i = 0; i < results.size(); ++i) {
       const auto& r = results[i];
-      f << (i ? ",\n" : "") << "{\"seed\": " << r.seed
+      f << (i ? ",\n" : "") << "{\"scenario\": " << jstr(r.scenario) << ", \"seed\": " << r.seed
         << ", \"result\": " << jstr(r.success ? "success" : r.failure)
         << ", \"valve\": {\"turned\": " << (r.valve_turned ? "true" : "false")
         << ", \"angle_true_rad\": " << r.valve_angle_true_rad
@@ -363,18 +456,20 @@ int run_manipulation(const std::string& root, int trials, std::uint64_t seed, in
       for (std::size_t j = 0; j < r.waypoint_errors_true_m.size(); ++j)
         f << (j ? ", " : "") << "{\"name\": " << jstr(r.waypoint_errors_true_m[j].first)
           << ", \"error_m\": " << r.waypoint_errors_true_m[j].second << "}";
-      f << "]}, \"sim_time_s\": " << r.sim_time_s << ", \"wall_time_s\": " << r.wall_time_s
-        << ", \"final_phase\": " << jstr(triton::telemetry::Phase_Name(r.final_phase)) << "}";
+      f << "]}, \"collisions\": " << r.collisions << ", \"sim_time_s\": " << r.sim_time_s
+        << ", \"wall_time_s\": " << r.wall_time_s
+        << ", \"final_phase\": " << jstr(triton::telemetry::Phase_Name(r.final_phase))
+        << ", \"as_built\": " << pjson(r.as_built) << "}";
     }
     f << "]}\n";
     if (!f) {
-      std::fprintf(stderr, "cannot write %s\n", report.c_str());
+      std::fprintf(stderr, "cannot write %s\n", run.report.c_str());
       return 1;
     }
   }
-  if (min_successes >= 0 && k < min_successes) {
+  if (run.min_successes >= 0 && k < run.min_successes) {
     std::fprintf(stderr, "triton-campaign: %d successes, fewer than --min-successes %d\n", k,
-                 min_successes);
+                 run.min_successes);
     return 3;
   }
   return 0;
@@ -383,9 +478,12 @@ int run_manipulation(const std::string& root, int trials, std::uint64_t seed, in
 int usage() {
   std::fprintf(stderr,
                "usage: triton-campaign (--scenario NAME --trials N | --protocol "
-               "paper-tank|paper-sea|paper-manipulation) [--seed K] [--jobs J] [--report out.json] "
-               "[--plots DIR] "
-               "[--min-successes M] [--root SRC]\n");
+               "paper-tank|paper-sea|paper-manipulation) [--trials N] [--scenarios A,B,..] "
+               "[--world as-built|nominal] [--seed K] [--jobs J] [--report out.json] "
+               "[--plots DIR] [--min-successes M] [--root SRC]\n"
+               "  --world: as-built (default) draws each trial's world around the drawings; "
+               "nominal is the world exactly as the vehicle's files describe it\n"
+               "  --seed: default the protocol's reporting seeds (500001 on; docs/campaigns.md)\n");
   return 2;
 }
 
@@ -396,7 +494,9 @@ int main(int argc, char** argv) {
   const char* env_root = std::getenv("TRITON_SOURCE_DIR");
   std::string root = env_root ? env_root : TRITON_SOURCE_DIR_DEFAULT;
   int trials = 0, jobs = 1, min_successes = -1;
-  std::uint64_t seed = 1;
+  std::uint64_t seed = 0;  // 0: the protocol's reporting seeds
+  triton::config::SimWorld world = triton::config::WORLD_AS_BUILT;
+  std::vector<std::string> scenarios;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -425,15 +525,43 @@ int main(int argc, char** argv) {
         min_successes = std::stoi(next());
       else if (a == "--root")
         root = next();
-      else
+      else if (a == "--world") {
+        const std::string w = next();
+        if (w != "as-built" && w != "nominal") {
+          std::fprintf(stderr, "--world: '%s' is neither as-built nor nominal\n", w.c_str());
+          return 2;
+        }
+        world = w == "nominal" ? triton::config::WORLD_NOMINAL : triton::config::WORLD_AS_BUILT;
+      } else if (a == "--scenarios") {
+        std::stringstream ss(next());
+        for (std::string item; std::getline(ss, item, ',');)
+          if (!item.empty())
+            scenarios.push_back(item);
+      } else
         return usage();
     } catch (const std::exception&) {
       std::fprintf(stderr, "bad value for %s\n", a.c_str());
       return 2;
     }
   }
-  if (protocol == "paper-manipulation")
-    return run_manipulation(root, trials, seed, jobs, report, min_successes);
+  // Each protocol's reporting seeds: a range of its own above kReportingSeedBase.
+  const std::uint64_t base = tc::kReportingSeedBase;
+  if (protocol == "paper-manipulation") {
+    ManipRun run;
+    if (!scenarios.empty())
+      run.scenarios = scenarios;
+    run.trials = trials;
+    run.seed = seed != 0 ? seed : base + 20001;
+    run.jobs = jobs;
+    run.world = world;
+    run.report = report;
+    run.min_successes = min_successes;
+    return run_manipulation(root, run);
+  }
+  if (seed == 0)
+    seed = protocol == "paper-tank"  ? base + 1
+           : protocol == "paper-sea" ? base + 10001
+                                     : base + 30001;
   std::vector<tc::TrialSpec> specs;
   std::vector<std::string> groups;  // per spec
   if (protocol == "paper-tank") {
@@ -446,7 +574,7 @@ int main(int argc, char** argv) {
       groups.push_back(i < 6 ? "still water" : "jet 30-70 %");
     }
   } else if (protocol == "paper-sea") {
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < (trials > 0 ? trials : 6); ++i) {
       tc::TrialSpec s;
       s.scenario = "sea";
       s.seed = seed + static_cast<std::uint64_t>(i);
@@ -465,8 +593,13 @@ int main(int argc, char** argv) {
       groups.push_back(scenario);
     }
   }
-  for (auto& s : specs)
+  for (auto& s : specs) {
     s.record = !plots.empty();
+    s.world = world;
+  }
+  const std::string title = protocol.empty() ? "campaign " + scenario : protocol;
+  std::printf("%s, %s world, %s\n", title.c_str(), world_name(world),
+              seed_range(seed, specs.size()).c_str());
   jobs = std::clamp(jobs, 1, 64);
 
   std::vector<tc::TrialResult> results(specs.size());
@@ -520,7 +653,7 @@ int main(int argc, char** argv) {
     print_table("paper-tank: still water (6)", summarise(still), "-", false);
     print_table("paper-tank: jet 30-70 % (6)", summarise(jet), "-", false);
   } else if (protocol == "paper-sea") {
-    print_table("paper-sea: 6 trials", all, "5/6", false);
+    print_table("paper-sea: " + std::to_string(results.size()) + " trials", all, "5/6", false);
   } else {
     print_table("campaign " + scenario, all, "-", false);
   }
@@ -537,7 +670,9 @@ int main(int argc, char** argv) {
   if (!report.empty()) {
     std::ofstream f(report);
     f << "{\"protocol\": " << jstr(protocol) << ", \"scenario\": " << jstr(scenario)
-      << ", \"seed\": " << seed << ", \"summary\": " << summary_json(all) << ", \"trials\": [\n";
+      << ", \"world\": " << jstr(world_name(world)) << ", \"seed\": " << seed
+      << ", \"seeds\": " << jstr(seed_range(seed, specs.size()))
+      << ", \"summary\": " << summary_json(all) << ", \"trials\": [\n";
     for (std::size_t i = 0; i < results.size(); ++i)
       f << (i ? ",\n" : "") << trial_json(results[i]);
     f << "]}\n";

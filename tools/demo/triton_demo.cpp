@@ -60,6 +60,8 @@ is printed as it begins and ends with the estimated and true distance to the pan
                       parent of --bin-dir's build tree, else the working directory
   --scenario NAME     tank (default), tank_currents or sea
   --seed N            simulator seed (default: the scenario's)
+  --world W           nominal (default: the world exactly as the vehicle's files describe
+                      it) or as-built (drawn around the drawings from the seed)
   --rate N            simulated seconds per wall second (default 5; 0 = as fast
                       as the processes go)
   --max-sim-time S    give up after S simulated seconds (default 600, sea 900)
@@ -93,8 +95,9 @@ collision) or, with --abort-in, when the abort finished without a collision;
 
 struct Options {
   std::string bin_dir, root, scenario = "tank", report, abort_in, record, link_loss_in;
-  double link_loss_s = 10;    // the vehicle's link_loss_s with --link-loss-in, s
-  double outage_hold_s = 20;  // the surface stays away this long after the failsafe, s
+  std::string world = "nominal";  // or "as-built" (triton-sim --world)
+  double link_loss_s = 10;        // the vehicle's link_loss_s with --link-loss-in, s
+  double outage_hold_s = 20;      // the surface stays away this long after the failsafe, s
   bool no_record = false;
   bool intervention = true;
   bool acoustic = true;
@@ -193,7 +196,11 @@ int parse(int argc, char** argv, Options* o) {
       o->scenario = value();
     else if (a == "--seed")
       o->seed = std::stoull(value());
-    else if (a == "--rate")
+    else if (a == "--world") {
+      o->world = value();
+      if (o->world != "nominal" && o->world != "as-built")
+        throw std::invalid_argument("--world: '" + o->world + "' is neither nominal nor as-built");
+    } else if (a == "--rate")
       o->rate = std::stod(value());
     else if (a == "--max-sim-time")
       o->max_sim_s = std::stod(value());
@@ -270,7 +277,8 @@ int main(int argc, char** argv) {
     std::cerr << "triton-demo: scenario '" << opt.scenario << "': " << e.what() << std::endl;
     return 2;
   }
-  const bool tank = opt.scenario.rfind("tank", 0) == 0;
+  // What the operators know, as the scenario declares it: a measured start or USBL fixes.
+  const bool tank = scfg.operators().start() != config::SimOperators::USBL_START;
   const std::uint64_t seed = opt.seed != 0 ? opt.seed : scfg.seed();
 
   install_shutdown_handlers();
@@ -349,7 +357,7 @@ int main(int argc, char** argv) {
   if (opt.acoustic)
     vargs.push_back("--acoustic=" + link_file);
   if (tank) {
-    // In the tank the operators put the vehicle at a known start (as in the paper).
+    // The operators put the vehicle at a known start (as in the paper's tank).
     const auto& p = scfg.initial_pose_w();
     for (const auto& [k, v] :
          std::vector<std::pair<std::string, double>>{{"x", p.x()}, {"y", p.y()}, {"z", p.z()}}) {
@@ -472,6 +480,8 @@ int main(int argc, char** argv) {
                                  std::to_string(opt.rate),
                                  "--seed",
                                  std::to_string(seed),
+                                 "--world",
+                                 opt.world,
                                  "--set",
                                  "step_s=0.1",
                                  "--set",
