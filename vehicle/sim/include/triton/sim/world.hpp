@@ -84,6 +84,8 @@ class Panel {
   // Penetration of a point (in P) into the structure or shelf: depth and
   // outward normal in P; returns false when outside.
   bool penetration(const Vec3& p_p, double* depth_m, Vec3* normal_p, std::string* what) const;
+  // Distance of a point (in P) to the structure and shelf boxes, m; 0 inside.
+  double distance_m(const Vec3& p_p) const;
   const std::vector<Vec3>& funnels_p() const { return funnels_; }
   const Pose& T_p_b_dock() const { return dock_; }
   const triton::config::SimPanel& config() const { return cfg_; }
