@@ -1,6 +1,7 @@
 // Each sensor's rate, noise, bias and dropout match its config within
 // statistical bounds; USBL fixes carry their measurement time and arrive
-// 2-10 s later, in order.
+// 2-10 s later, in order. The sea-trial error models (SensorErrors.*) do what
+// their config says, also within statistical bounds, and are off by default.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -173,4 +174,94 @@ TEST(Sensors, UsblDelayIsUniformBetweenBounds) {
   EXPECT_NEAR(s.mean(), 6, 0.2);
   EXPECT_NEAR(s.sd(), 8 / std::sqrt(12.0), 0.1);
   EXPECT_THROW(ts::UsblDelay(5, 2, 1), std::invalid_argument);
+}
+
+// ---- Sea-trial error models ----
+
+namespace {
+constexpr double kDeg = M_PI / 180;
+
+// Binomial count bound: |k - n p| <= 4 sd (+1 for small n p).
+void expect_binomial(std::size_t k, std::size_t n, double p) {
+  const double nd = static_cast<double>(n);
+  EXPECT_NEAR(static_cast<double>(k), nd * p, 4 * std::sqrt(nd * p * (1 - p)) + 1)
+      << k << " of " << n << " at p = " << p;
+}
+
+// The tank's panel, and a point behind its structure at distance d (the shelf is in front).
+struct PanelFixture {
+  triton::config::SimConfig cfg = scenario("tank");
+  ts::Panel panel{cfg.panel(), cfg.docking()};
+  ts::Pose T_w_p = ts::to_pose(cfg.panel().pose_w());
+  ts::Vec3 behind_w(double d) const {
+    return T_w_p * ts::Vec3(-cfg.panel().structure_depth_m() - d, 0, 0);
+  }
+};
+
+}  // namespace
+
+TEST(SensorErrors, DvlScaleFactorMisalignmentAndSpikeRate) {
+  PanelFixture f;
+  triton::config::SimDvl c;
+  c.set_sigma_mps(0);
+  c.set_bias_sigma_mps(0);
+  c.set_dropout_probability(0);
+  c.set_scale_factor_sigma(0.004);
+  c.set_misalignment_yaw_sigma_rad(0.5 * kDeg);
+  c.set_spike_probability(0.02);
+  c.set_spike_mps(0.3);
+  ts::DvlSensor dvl(c, 41);
+  const double k = dvl.scale_factor_error(), yaw = dvl.misalignment_yaw_rad();
+  EXPECT_GT(std::abs(k), 0.0);
+  EXPECT_LT(std::abs(k), 5 * 0.004);
+  EXPECT_GT(std::abs(yaw), 0.0);
+  ts::BodyState s;
+  s.p_w = f.behind_w(100);
+  s.v_b = ts::Vec3(0.5, 0.1, 0.05);
+  const ts::Vec3 want = (1 + k) * (Eigen::AngleAxisd(yaw, ts::Vec3::UnitZ()) * s.v_b);
+  std::size_t n = 0, spikes = 0;
+  double smallest = 1e9, largest = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const auto m = dvl.sample(i / c.rate_hz(), s, s.p_w.z() + 10, f.T_w_p, f.panel);
+    ASSERT_TRUE(m.has_value());
+    ASSERT_TRUE(m->bottom_lock());
+    ++n;
+    const double e = (ts::Vec3(m->v_b_mps().x(), m->v_b_mps().y(), m->v_b_mps().z()) - want).norm();
+    if (e > 1e-9) {
+      ++spikes;
+      smallest = std::min(smallest, e);
+      largest = std::max(largest, e);
+    }
+  }
+  EXPECT_EQ(n, 20000u);
+  expect_binomial(spikes, n, 0.02);
+  EXPECT_GE(smallest, 0.15 - 1e-9);
+  EXPECT_LE(largest, 0.45 + 1e-9);
+  // The speed scale and heading of the velocity: (1 + k) and yaw exactly between spikes.
+  EXPECT_NEAR(want.head<2>().norm() / s.v_b.head<2>().norm(), 1 + k, 1e-12);
+}
+
+TEST(SensorErrors, DvlLosesLockNearTheStructure) {
+  PanelFixture f;
+  triton::config::SimDvl c;
+  c.set_dropout_probability(0);
+  c.set_structure_dropout_distance_m(1.5);
+  c.set_structure_dropout_probability(0.5);
+  ts::DvlSensor dvl(c, 42);
+  ts::BodyState s;
+  double t = 0;
+  auto run = [&](double d, int pings) {
+    s.p_w = f.behind_w(d);
+    std::size_t lost = 0;
+    for (int i = 0; i < pings; ++i, t += 1 / c.rate_hz()) {
+      const auto m = dvl.sample(t, s, s.p_w.z() + 3, f.T_w_p, f.panel);
+      EXPECT_TRUE(m.has_value());
+      lost += m && !m->bottom_lock() ? 1 : 0;
+    }
+    return lost;
+  };
+  EXPECT_EQ(run(3.0, 2000), 0u);  // clear of the structure: the base rate (0)
+  expect_binomial(run(1.0, 2000), 2000, 0.5);
+  expect_binomial(run(1.4, 2000), 2000, 0.5);
+  EXPECT_EQ(run(1.6, 2000), 0u);
 }

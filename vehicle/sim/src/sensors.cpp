@@ -1,5 +1,6 @@
 #include "triton/sim/sensors.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -20,6 +21,66 @@ bool lost(std::mt19937_64& rng, double p) {
   }
   std::uniform_real_distribution<double> u(0.0, 1.0);
   return u(rng) < p;
+}
+bool happens(std::mt19937_64& rng, double p) {
+  return lost(rng, p);
+}
+
+// The error models' own generators, one per model: the sensor's seed mixed with the
+// model's constant by SplitMix64. A model that is off draws nothing, and no model draws
+// from the sensor's original stream, so outputs with every model off are unchanged and
+// switching one model on leaves the others' draws as they were.
+enum Stream : uint64_t {
+  kDvlSpike = 1,
+  kDvlNear,
+  kDvlScale,
+  kDvlMisalign,
+  kAhrsGaussMarkov,
+  kAhrsMagnetic,
+  kAhrsMount,
+  kDepthSpike,
+  kUsblOutlier,
+  kUsblHeadYaw,
+  kUsblHeadPosition,
+  kUsblSoundSpeed,
+};
+std::mt19937_64 stream(uint64_t seed, Stream model) {
+  uint64_t z = (seed ^ (0xd1b54a32d192ed03ULL * model)) + 0x9e3779b97f4a7c15ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return std::mt19937_64(z ^ (z >> 31));
+}
+
+// N(0, sigma); 0 without a draw for sigma 0 (e.g. no time since the last sample).
+double gauss(std::mt19937_64& g, double sigma) {
+  if (!(sigma > 0)) {
+    return 0;
+  }
+  std::normal_distribution<double> n(0.0, sigma);
+  return n(g);
+}
+
+// Spike size: size * U(0.5, 1.5), so a spike is never a small error.
+double spike_size(std::mt19937_64& g, double size) {
+  std::uniform_real_distribution<double> u(0.5, 1.5);
+  return size * u(g);
+}
+
+// A spike in a random direction (uniform on the sphere), with probability p; else zero.
+Vec3 spike3(std::mt19937_64& g, double p, double size) {
+  if (!happens(g, p)) {
+    return Vec3::Zero();
+  }
+  std::normal_distribution<double> n(0.0, 1.0);
+  Vec3 d(n(g), n(g), n(g));
+  while (d.norm() < 1e-9) {
+    d = Vec3(n(g), n(g), n(g));
+  }
+  return d.normalized() * spike_size(g, size);
+}
+
+Mat3 Rz(double yaw_rad) {
+  return Eigen::AngleAxisd(yaw_rad, Vec3::UnitZ()).toRotationMatrix();
 }
 }  // namespace
 
@@ -43,24 +104,54 @@ bool RateSchedule::due(double t_s) {
 }
 
 DvlSensor::DvlSensor(const triton::config::SimDvl& cfg, uint64_t seed)
-    : cfg_(cfg), rng_(seed), sched_(cfg.rate_hz()) {
+    : cfg_(cfg),
+      rng_(seed),
+      sched_(cfg.rate_hz()),
+      spike_rng_(stream(seed, kDvlSpike)),
+      near_rng_(stream(seed, kDvlNear)) {
   std::normal_distribution<double> n(0.0, cfg.bias_sigma_mps());
   bias_ = Vec3(n(rng_), n(rng_), n(rng_));
+  if (cfg.scale_factor_sigma() > 0) {
+    auto g = stream(seed, kDvlScale);
+    scale_error_ = gauss(g, cfg.scale_factor_sigma());
+  }
+  if (cfg.misalignment_yaw_sigma_rad() > 0) {
+    auto g = stream(seed, kDvlMisalign);
+    misalign_yaw_ = gauss(g, cfg.misalignment_yaw_sigma_rad());
+    R_mis_ = Rz(misalign_yaw_);
+  }
 }
 
 std::optional<triton::hw::DvlVelocity> DvlSensor::sample(double t_s, const BodyState& s,
-                                                         double seabed_depth_m) {
+                                                         double seabed_depth_m, const Pose& T_w_p,
+                                                         const Panel& panel) {
   if (!sched_.due(t_s) || !cfg_.enabled()) {
     return std::nullopt;
   }
   triton::hw::DvlVelocity m;
   header(m.mutable_header(), t_s, &seq_, "dvl", "B");
   const Vec3 r = to_vec(cfg_.position_b_m());
-  const double altitude = seabed_depth_m - (s.p_w + s.q_w_b * r).z();
-  const bool lock = altitude >= cfg_.min_altitude_m() && altitude <= cfg_.max_altitude_m() &&
-                    !lost(rng_, cfg_.dropout_probability());
+  const Vec3 head_w = s.p_w + s.q_w_b * r;
+  const double altitude = seabed_depth_m - head_w.z();
+  bool lock = altitude >= cfg_.min_altitude_m() && altitude <= cfg_.max_altitude_m() &&
+              !lost(rng_, cfg_.dropout_probability());
+  // Beams on the structure: bad returns, lock lost (drawn only when near).
+  if (cfg_.structure_dropout_distance_m() > 0 && cfg_.structure_dropout_probability() > 0 &&
+      panel.distance_m(T_w_p.inverse() * head_w) <= cfg_.structure_dropout_distance_m() &&
+      lost(near_rng_, cfg_.structure_dropout_probability())) {
+    lock = false;
+  }
   std::normal_distribution<double> n(0.0, cfg_.sigma_mps());
-  const Vec3 v = s.v_b + s.w_b.cross(r) + bias_ + Vec3(n(rng_), n(rng_), n(rng_));
+  Vec3 v;
+  if (scale_error_ != 0 || misalign_yaw_ != 0) {
+    const Vec3 v_true = s.v_b + s.w_b.cross(r);
+    v = (1 + scale_error_) * (R_mis_ * v_true) + bias_ + Vec3(n(rng_), n(rng_), n(rng_));
+  } else {
+    v = s.v_b + s.w_b.cross(r) + bias_ + Vec3(n(rng_), n(rng_), n(rng_));
+  }
+  if (cfg_.spike_probability() > 0) {
+    v += spike3(spike_rng_, cfg_.spike_probability(), cfg_.spike_mps());
+  }
   m.set_bottom_lock(lock);
   if (lock) {
     fill(v, m.mutable_v_b_mps());

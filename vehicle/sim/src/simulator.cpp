@@ -396,7 +396,7 @@ SensorOutputs Simulator::step(double dt_s) {
     const double h = std::min(h_s_, end - t_s_);
     physics(h);
     const BodyState& s = body_.state();
-    if (auto m = dvl_.sample(t_s_, s, cfg_.seabed_depth_m())) {
+    if (auto m = dvl_.sample(t_s_, s, cfg_.seabed_depth_m(), T_w_p_, panel_)) {
       out.dvl.push_back(std::move(*m));
     }
     if (auto m = ahrs_.sample(t_s_, s)) {

@@ -11,6 +11,7 @@
 #include "triton/config/sim.pb.h"
 #include "triton/hw.pb.h"
 #include "triton/sim/dynamics.hpp"
+#include "triton/sim/world.hpp"
 
 namespace triton::sim {
 
@@ -27,9 +28,14 @@ class RateSchedule {
 class DvlSensor {
  public:
   DvlSensor(const triton::config::SimDvl& cfg, uint64_t seed);
+  // T_w_p and panel: where the structure is that the beams can hit.
   std::optional<triton::hw::DvlVelocity> sample(double t_s, const BodyState& s,
-                                                double seabed_depth_m);
+                                                double seabed_depth_m, const Pose& T_w_p,
+                                                const Panel& panel);
   const Vec3& bias() const { return bias_; }
+  // Drawn per run: v = (1 + scale_factor_error) Rz(misalignment_yaw) v_true + bias + noise.
+  double scale_factor_error() const { return scale_error_; }
+  double misalignment_yaw_rad() const { return misalign_yaw_; }
   void set_enabled(bool on) { cfg_.set_enabled(on); }
 
  private:
@@ -38,6 +44,9 @@ class DvlSensor {
   RateSchedule sched_;
   Vec3 bias_;
   uint64_t seq_ = 0;
+  std::mt19937_64 spike_rng_, near_rng_;
+  double scale_error_ = 0, misalign_yaw_ = 0;
+  Mat3 R_mis_ = Mat3::Identity();
 };
 
 class AhrsSensor {
