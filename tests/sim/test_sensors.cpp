@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 
 #include "sim_test_util.hpp"
 
@@ -198,7 +199,111 @@ struct PanelFixture {
   }
 };
 
+triton::config::SimAhrs quiet_ahrs() {
+  triton::config::SimAhrs c;
+  c.set_sigma_rp_rad(0);
+  c.set_sigma_yaw_rad(0);
+  c.set_bias_yaw_sigma_rad(0);
+  c.set_sigma_rate_radps(0);
+  return c;
+}
 }  // namespace
+
+TEST(SensorErrors, AhrsHeadingGaussMarkovHasSigmaAndCorrelationTime) {
+  PanelFixture f;
+  auto c = quiet_ahrs();
+  c.set_rate_hz(1);
+  c.set_heading_gm_sigma_rad(0.02);
+  c.set_heading_gm_tau_s(120);
+  ts::AhrsSensor ahrs(c, 21);
+  ts::BodyState s;
+  s.p_w = f.behind_w(1000);
+  // 2e5 s = 830 correlation times: sd within ~2.5 % (1 sigma), rho(tau) within ~0.035.
+  std::vector<double> e;
+  for (int k = 0; k < 200000; ++k) {
+    const auto m = ahrs.sample(k, s, f.T_w_p, f.panel);
+    ASSERT_TRUE(m.has_value());
+    e.push_back(m->yaw_rad());
+  }
+  Stats st;
+  for (double x : e) {
+    st.add(x);
+  }
+  EXPECT_NEAR(st.sd(), 0.02, 0.1 * 0.02);
+  EXPECT_NEAR(st.mean(), 0, 0.004);  // ~4 sigma of the mean over 830 correlation times
+  // Sample autocorrelation at lag L samples (1 Hz: L s).
+  auto rho = [&](std::size_t lag) {
+    double num = 0;
+    for (std::size_t k = 0; k + lag < e.size(); ++k) {
+      num += (e[k] - st.mean()) * (e[k + lag] - st.mean());
+    }
+    return num / static_cast<double>(e.size() - lag) / (st.sd() * st.sd());
+  };
+  EXPECT_NEAR(rho(120), std::exp(-1.0), 0.1);  // at tau: e^-1
+  EXPECT_NEAR(rho(12), std::exp(-0.1), 0.05);  // at tau / 10
+  EXPECT_LT(std::abs(rho(600)), 0.1);          // at 5 tau: e^-5 ~ 0
+  RecordProperty("rho_at_tau", std::to_string(rho(120)));
+  RecordProperty("sd_rad", std::to_string(st.sd()));
+}
+
+TEST(SensorErrors, MagneticDisturbanceIsDegreesNearThePanelAndGoneAt10m) {
+  PanelFixture f;
+  auto c = quiet_ahrs();
+  c.set_magnetic_amplitude_rad(3 * kDeg);
+  c.set_magnetic_r0_m(1.0);
+  EXPECT_NEAR(f.panel.distance_m(f.T_w_p.inverse() * f.behind_w(1.0)), 1.0, 1e-9);
+  EXPECT_NEAR(f.panel.distance_m(f.T_w_p.inverse() * f.behind_w(10.0)), 10.0, 1e-9);
+  EXPECT_EQ(f.panel.distance_m(ts::Vec3(-0.1, 0, 0)), 0.0);  // inside the structure
+  int positive = 0;
+  for (uint64_t seed = 1; seed <= 20; ++seed) {
+    ts::AhrsSensor ahrs(c, seed);
+    const double amp = ahrs.magnetic_amplitude_rad();
+    EXPECT_NEAR(std::abs(amp), 3 * kDeg, 1e-12);
+    positive += amp > 0 ? 1 : 0;
+    ts::BodyState s;
+    s.q_w_b = Eigen::AngleAxisd(0.7, ts::Vec3::UnitZ());  // heading plays no part
+    double t = 0;
+    for (double d : {0.5, 1.0, 2.0, 10.0}) {
+      s.p_w = f.behind_w(d);
+      const auto m = ahrs.sample(t, s, f.T_w_p, f.panel);
+      t += 1;
+      ASSERT_TRUE(m.has_value());
+      const double err = ts::wrap_pi(m->yaw_rad() - 0.7);
+      EXPECT_NEAR(err, amp * std::pow(1.0 / std::max(d, 1.0), 3), 1e-9) << d;
+      if (d <= 1.0) {
+        EXPECT_NEAR(std::abs(err), 3 * kDeg, 1e-9);  // degrees within r0
+      }
+      if (d >= 10.0) {
+        EXPECT_LT(std::abs(err), 0.01 * kDeg);  // ~0 at 10 m
+      }
+    }
+  }
+  EXPECT_GT(positive, 2);  // the sign is drawn per run: both appear in 20 runs
+  EXPECT_LT(positive, 18);
+}
+
+TEST(SensorErrors, AhrsMountingMisalignmentOffsetsAttitudeAndRates) {
+  PanelFixture f;
+  auto c = quiet_ahrs();
+  c.set_mount_sigma_rad(0.5 * kDeg);
+  ts::AhrsSensor ahrs(c, 5);
+  const ts::Vec3 rpy = ahrs.mount_rpy_rad();
+  EXPECT_GT(rpy.cwiseAbs().minCoeff(), 0.0);
+  EXPECT_LT(rpy.cwiseAbs().maxCoeff(), 5 * 0.5 * kDeg);
+  ts::BodyState s;
+  s.p_w = f.behind_w(1000);
+  s.w_b = ts::Vec3(0, 0, 0.2);
+  const auto m = ahrs.sample(0, s, f.T_w_p, f.panel);
+  ASSERT_TRUE(m.has_value());
+  // Level vehicle heading north: the AHRS reports its own mounting angles.
+  EXPECT_NEAR(m->roll_rad(), rpy.x(), 1e-12);
+  EXPECT_NEAR(m->pitch_rad(), rpy.y(), 1e-12);
+  EXPECT_NEAR(m->yaw_rad(), rpy.z(), 1e-12);
+  const ts::Vec3 w_s = ts::rot_zyx(rpy.x(), rpy.y(), rpy.z()).transpose() * s.w_b;
+  EXPECT_NEAR(m->omega_b_radps().x(), w_s.x(), 1e-12);
+  EXPECT_NEAR(m->omega_b_radps().y(), w_s.y(), 1e-12);
+  EXPECT_GT(std::abs(m->omega_b_radps().x()) + std::abs(m->omega_b_radps().y()), 0.0);
+}
 
 TEST(SensorErrors, DvlScaleFactorMisalignmentAndSpikeRate) {
   PanelFixture f;

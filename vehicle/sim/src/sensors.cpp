@@ -162,25 +162,64 @@ std::optional<triton::hw::DvlVelocity> DvlSensor::sample(double t_s, const BodyS
 }
 
 AhrsSensor::AhrsSensor(const triton::config::SimAhrs& cfg, uint64_t seed)
-    : cfg_(cfg), rng_(seed), sched_(cfg.rate_hz()) {
+    : cfg_(cfg), rng_(seed), sched_(cfg.rate_hz()), gm_stream_(stream(seed, kAhrsGaussMarkov)) {
   std::normal_distribution<double> n(0.0, cfg.bias_yaw_sigma_rad());
   yaw_bias_ = n(rng_);
+  if (cfg.heading_gm_sigma_rad() > 0) {
+    gm_rad_ = gauss(gm_stream_, cfg.heading_gm_sigma_rad());  // starts stationary
+  }
+  if (cfg.magnetic_amplitude_rad() > 0) {
+    auto g = stream(seed, kAhrsMagnetic);
+    std::bernoulli_distribution sign(0.5);
+    mag_amp_rad_ = sign(g) ? cfg.magnetic_amplitude_rad() : -cfg.magnetic_amplitude_rad();
+  }
+  if (cfg.mount_sigma_rad() > 0) {
+    auto g = stream(seed, kAhrsMount);
+    for (int k = 0; k < 3; ++k) {
+      mount_rpy_[k] = gauss(g, cfg.mount_sigma_rad());
+    }
+    R_b_s_ = rot_zyx(mount_rpy_.x(), mount_rpy_.y(), mount_rpy_.z());
+    mounted_off_ = true;
+  }
 }
 
-std::optional<triton::hw::AhrsAttitude> AhrsSensor::sample(double t_s, const BodyState& s) {
-  if (!sched_.due(t_s) || !cfg_.enabled() || lost(rng_, cfg_.dropout_probability())) {
+double AhrsSensor::magnetic_offset_rad(double distance_m) const {
+  const double r0 = cfg_.magnetic_r0_m();
+  return mag_amp_rad_ * std::pow(r0 / std::max(distance_m, r0), 3);
+}
+
+std::optional<triton::hw::AhrsAttitude> AhrsSensor::sample(double t_s, const BodyState& s,
+                                                           const Pose& T_w_p, const Panel& panel) {
+  const bool due = sched_.due(t_s);
+  if (due && cfg_.heading_gm_sigma_rad() > 0) {
+    // Exact discretisation over the time since the last sample: stationary for any rate.
+    const double a = std::exp(-(t_s - gm_last_s_) / cfg_.heading_gm_tau_s());
+    gm_rad_ = a * gm_rad_ + gauss(gm_stream_, cfg_.heading_gm_sigma_rad() * std::sqrt(1 - a * a));
+    gm_last_s_ = t_s;
+  }
+  if (!due || !cfg_.enabled() || lost(rng_, cfg_.dropout_probability())) {
     return std::nullopt;
   }
   triton::hw::AhrsAttitude m;
   header(m.mutable_header(), t_s, &seq_, "ahrs", "W");
-  const Vec3 e = euler_zyx(s.q_w_b.toRotationMatrix());
+  // A misaligned AHRS reports the attitude and rates of its own frame S as B's.
+  const Vec3 e = mounted_off_ ? euler_zyx(s.q_w_b.toRotationMatrix() * R_b_s_)
+                              : euler_zyx(s.q_w_b.toRotationMatrix());
+  const Vec3 w_b = mounted_off_ ? Vec3(R_b_s_.transpose() * s.w_b) : s.w_b;
+  if (mag_amp_rad_ != 0) {
+    mag_offset_rad_ = magnetic_offset_rad(panel.distance_m(T_w_p.inverse() * s.p_w));
+  }
   std::normal_distribution<double> rp(0.0, cfg_.sigma_rp_rad());
   std::normal_distribution<double> yw(0.0, cfg_.sigma_yaw_rad());
   std::normal_distribution<double> gr(0.0, cfg_.sigma_rate_radps());
   m.set_roll_rad(wrap_pi(e.x() + rp(rng_)));
   m.set_pitch_rad(e.y() + rp(rng_));
-  m.set_yaw_rad(wrap_pi(e.z() + yaw_bias_ + yw(rng_)));
-  fill(Vec3(s.w_b + Vec3(gr(rng_), gr(rng_), gr(rng_))), m.mutable_omega_b_radps());
+  double yaw = e.z() + yaw_bias_ + yw(rng_);
+  if (cfg_.heading_gm_sigma_rad() > 0 || mag_amp_rad_ != 0) {
+    yaw += gm_rad_ + mag_offset_rad_;
+  }
+  m.set_yaw_rad(wrap_pi(yaw));
+  fill(Vec3(w_b + Vec3(gr(rng_), gr(rng_), gr(rng_))), m.mutable_omega_b_radps());
   m.set_sigma_yaw_rad(cfg_.sigma_yaw_rad());
   return m;
 }

@@ -399,7 +399,7 @@ SensorOutputs Simulator::step(double dt_s) {
     if (auto m = dvl_.sample(t_s_, s, cfg_.seabed_depth_m(), T_w_p_, panel_)) {
       out.dvl.push_back(std::move(*m));
     }
-    if (auto m = ahrs_.sample(t_s_, s)) {
+    if (auto m = ahrs_.sample(t_s_, s, T_w_p_, panel_)) {
       out.ahrs.push_back(std::move(*m));
     }
     if (auto m = depth_.sample(t_s_, s)) {

@@ -52,8 +52,19 @@ class DvlSensor {
 class AhrsSensor {
  public:
   AhrsSensor(const triton::config::SimAhrs& cfg, uint64_t seed);
-  std::optional<triton::hw::AhrsAttitude> sample(double t_s, const BodyState& s);
+  // T_w_p and panel: where the steel structure is that deflects the compass.
+  std::optional<triton::hw::AhrsAttitude> sample(double t_s, const BodyState& s, const Pose& T_w_p,
+                                                 const Panel& panel);
   double yaw_bias_rad() const { return yaw_bias_; }
+  // The Gauss-Markov heading error at the last sample, rad (0 when off).
+  double heading_gm_rad() const { return gm_rad_; }
+  // The magnetic heading offset at the last sample, rad (0 when off).
+  double magnetic_offset_rad() const { return mag_offset_rad_; }
+  // Signed offset within r0 of the structure, drawn per run, rad; offset at a distance.
+  double magnetic_amplitude_rad() const { return mag_amp_rad_; }
+  double magnetic_offset_rad(double distance_m) const;
+  // Mounting misalignment (roll, pitch, yaw of the sensor frame in B), drawn per run, rad.
+  const Vec3& mount_rpy_rad() const { return mount_rpy_; }
   void set_enabled(bool on) { cfg_.set_enabled(on); }
 
  private:
@@ -62,6 +73,11 @@ class AhrsSensor {
   RateSchedule sched_;
   double yaw_bias_;
   uint64_t seq_ = 0;
+  std::mt19937_64 gm_stream_;
+  double gm_rad_ = 0, gm_last_s_ = 0, mag_amp_rad_ = 0, mag_offset_rad_ = 0;
+  Vec3 mount_rpy_ = Vec3::Zero();
+  Mat3 R_b_s_ = Mat3::Identity();
+  bool mounted_off_ = false;
 };
 
 class DepthSensor {
