@@ -370,3 +370,32 @@ TEST(SensorErrors, DvlLosesLockNearTheStructure) {
   expect_binomial(run(1.4, 2000), 2000, 0.5);
   EXPECT_EQ(run(1.6, 2000), 0u);
 }
+
+TEST(SensorErrors, DepthSpikeRateAndSize) {
+  triton::config::SimDepth c;
+  c.set_sigma_m(0.01);
+  c.set_bias_sigma_m(0);
+  c.set_spike_probability(0.03);
+  c.set_spike_m(0.5);
+  ts::DepthSensor depth(c, 51);
+  ts::BodyState s;
+  s.p_w.z() = 4;
+  std::size_t n = 0, spikes = 0, up = 0;
+  double smallest = 1e9, largest = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const auto m = depth.sample(i / c.rate_hz(), s);
+    ASSERT_TRUE(m.has_value());
+    ++n;
+    const double e = m->depth_m() - 4;
+    if (std::abs(e) > 0.15) {  // 15 sigma of the noise; spikes are >= 0.25 m
+      ++spikes;
+      up += e < 0 ? 1 : 0;
+      smallest = std::min(smallest, std::abs(e));
+      largest = std::max(largest, std::abs(e));
+    }
+  }
+  expect_binomial(spikes, n, 0.03);
+  expect_binomial(up, spikes, 0.5);
+  EXPECT_GT(smallest, 0.25 - 0.05);
+  EXPECT_LT(largest, 0.75 + 0.05);
+}

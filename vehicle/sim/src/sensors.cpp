@@ -225,7 +225,7 @@ std::optional<triton::hw::AhrsAttitude> AhrsSensor::sample(double t_s, const Bod
 }
 
 DepthSensor::DepthSensor(const triton::config::SimDepth& cfg, uint64_t seed)
-    : cfg_(cfg), rng_(seed), sched_(cfg.rate_hz()) {
+    : cfg_(cfg), rng_(seed), sched_(cfg.rate_hz()), spike_rng_(stream(seed, kDepthSpike)) {
   std::normal_distribution<double> n(0.0, cfg.bias_sigma_m());
   bias_ = n(rng_);
 }
@@ -237,7 +237,13 @@ std::optional<triton::hw::Depth> DepthSensor::sample(double t_s, const BodyState
   triton::hw::Depth m;
   header(m.mutable_header(), t_s, &seq_, "depth", "W");
   std::normal_distribution<double> n(0.0, cfg_.sigma_m());
-  m.set_depth_m(s.p_w.z() + bias_ + n(rng_));
+  double depth = s.p_w.z() + bias_ + n(rng_);
+  if (happens(spike_rng_, cfg_.spike_probability())) {
+    std::bernoulli_distribution up(0.5);
+    const double size = spike_size(spike_rng_, cfg_.spike_m());
+    depth += up(spike_rng_) ? -size : size;
+  }
+  m.set_depth_m(depth);
   m.set_sigma_m(cfg_.sigma_m());
   return m;
 }

@@ -93,6 +93,7 @@ class DepthSensor {
   RateSchedule sched_;
   double bias_;
   uint64_t seq_ = 0;
+  std::mt19937_64 spike_rng_;
 };
 
 // The surface USBL head: fixes of the vehicle and panel transponders in W,
