@@ -305,6 +305,120 @@ TEST(SensorErrors, AhrsMountingMisalignmentOffsetsAttitudeAndRates) {
   EXPECT_GT(std::abs(m->omega_b_radps().x()) + std::abs(m->omega_b_radps().y()), 0.0);
 }
 
+TEST(SensorErrors, UsblOutlierFractionWithinBinomialBounds) {
+  auto c = scenario("sea").usbl();
+  c.set_enabled(true);
+  c.set_dropout_probability(0);
+  c.set_sigma_m(0.1);
+  c.set_sigma_per_range(0);
+  c.set_outlier_probability(0.04);
+  c.set_outlier_m(5);
+  ts::UsblHead head(c, 31);
+  const ts::Vec3 veh(20, 10, 4), pan(0, 0, 5);
+  std::size_t n = 0, out = 0;
+  double smallest = 1e9, largest = 0;
+  for (int k = 1; k <= 20000; ++k) {
+    for (const auto& f : head.sample(k * c.vehicle_period_s(), veh, pan)) {
+      if (f.role() != triton::hw::TRANSPONDER_VEHICLE) {
+        continue;
+      }
+      ++n;
+      const double e = (ts::Vec3(f.p_w_m().x(), f.p_w_m().y(), f.p_w_m().z()) - veh).norm();
+      if (e > 1.5) {  // 0.1 m noise: 15 sigma; outliers are >= 2.5 m
+        ++out;
+        smallest = std::min(smallest, e);
+        largest = std::max(largest, e);
+      }
+    }
+  }
+  EXPECT_EQ(n, 20000u);
+  expect_binomial(out, n, 0.04);
+  EXPECT_GT(smallest, 2.5 - 0.6);
+  EXPECT_LT(largest, 7.5 + 0.6);
+}
+
+TEST(SensorErrors, UsblSigmaGrowsWithRange) {
+  auto c = scenario("sea").usbl();
+  c.set_enabled(true);
+  c.set_dropout_probability(0);
+  c.set_sigma_m(0.1);
+  c.set_sigma_per_range(0.01);
+  ts::UsblHead head(c, 32);
+  const ts::Vec3 h = ts::to_vec(c.head_w_m());
+  const ts::Vec3 veh = h + ts::Vec3(120, -160, 0);  // 200 m slant range
+  Stats e[3];
+  for (int k = 1; k <= 3000; ++k) {
+    for (const auto& f : head.sample(k * c.vehicle_period_s(), veh, h + ts::Vec3(1, 0, 0))) {
+      if (f.role() == triton::hw::TRANSPONDER_VEHICLE) {
+        EXPECT_NEAR(f.sigma_m(), 2.1, 1e-9);
+        e[0].add(f.p_w_m().x() - veh.x());
+        e[1].add(f.p_w_m().y() - veh.y());
+        e[2].add(f.p_w_m().z() - veh.z());
+      }
+    }
+  }
+  for (auto& s : e) {
+    EXPECT_NEAR(s.sd(), 2.1, 0.1 * 2.1);
+  }
+}
+
+TEST(SensorErrors, UsblHeadCalibrationAndSoundSpeedMoveFixesAsDrawn) {
+  auto c = scenario("sea").usbl();
+  c.set_enabled(true);
+  c.set_dropout_probability(0);
+  c.set_sigma_m(0);
+  c.set_sigma_per_range(0);
+  c.set_sound_speed_mps(1500);
+  c.set_true_sound_speed_min_mps(1480);
+  c.set_true_sound_speed_max_mps(1530);
+  double lo = 1e9, hi = 0;
+  for (uint64_t seed = 1; seed <= 30; ++seed) {
+    ts::UsblHead head(c, seed);
+    const double ct = head.true_sound_speed_mps();
+    EXPECT_GE(ct, 1480);
+    EXPECT_LE(ct, 1530);
+    EXPECT_NEAR(head.range_scale(), 1500 / ct, 1e-15);
+    lo = std::min(lo, ct);
+    hi = std::max(hi, ct);
+    const ts::Vec3 h = ts::to_vec(c.head_w_m());
+    const ts::Vec3 veh = h + ts::Vec3(30, 40, 5);
+    const auto fixes = head.sample(c.vehicle_period_s(), veh, h);
+    ASSERT_FALSE(fixes.empty());
+    const ts::Vec3 q(fixes[0].p_w_m().x(), fixes[0].p_w_m().y(), fixes[0].p_w_m().z());
+    // Slant range scaled by assumed / true, direction kept.
+    EXPECT_NEAR((q - h).norm() / (veh - h).norm(), 1500 / ct, 1e-12);
+    EXPECT_NEAR((q - h).normalized().dot((veh - h).normalized()), 1, 1e-12);
+  }
+  EXPECT_GT(hi - lo, 25);  // spread over the range, not a constant
+
+  c.set_true_sound_speed_min_mps(0);
+  c.set_true_sound_speed_max_mps(0);
+  c.set_head_yaw_sigma_rad(0.5 * kDeg);
+  c.set_head_position_sigma_m(0.2);
+  ts::UsblHead head(c, 7);
+  EXPECT_EQ(head.range_scale(), 1.0);
+  EXPECT_EQ(head.true_sound_speed_mps(), 1500);
+  const double b = head.head_yaw_bias_rad();
+  const ts::Vec3 off = head.head_offset_w_m();
+  EXPECT_GT(std::abs(b), 0.0);
+  EXPECT_LT(std::abs(b), 5 * 0.5 * kDeg);
+  EXPECT_GT(off.norm(), 0.0);
+  EXPECT_LT(off.cwiseAbs().maxCoeff(), 5 * 0.2);
+  const ts::Vec3 h = ts::to_vec(c.head_w_m());
+  const ts::Vec3 veh = h + ts::Vec3(30, 40, 5);
+  const auto fixes = head.sample(c.vehicle_period_s(), veh, h);
+  ASSERT_FALSE(fixes.empty());
+  const ts::Vec3 q(fixes[0].p_w_m().x(), fixes[0].p_w_m().y(), fixes[0].p_w_m().z());
+  // Measured from the true head, rotated by the bias about z_W, referred to head_w_m.
+  const ts::Vec3 rel = veh - (h + off);
+  const ts::Vec3 want = h + Eigen::AngleAxisd(b, ts::Vec3::UnitZ()) * rel;
+  EXPECT_NEAR((q - want).norm(), 0, 1e-9);
+  const double bearing_err =
+      ts::wrap_pi(std::atan2(q.y() - h.y(), q.x() - h.x()) - std::atan2(rel.y(), rel.x()));
+  EXPECT_NEAR(bearing_err, b, 1e-12);
+  EXPECT_NEAR(q.z() - h.z(), rel.z(), 1e-12);  // a rotation about the vertical
+}
+
 TEST(SensorErrors, DvlScaleFactorMisalignmentAndSpikeRate) {
   PanelFixture f;
   triton::config::SimDvl c;
@@ -398,4 +512,31 @@ TEST(SensorErrors, DepthSpikeRateAndSize) {
   expect_binomial(up, spikes, 0.5);
   EXPECT_GT(smallest, 0.25 - 0.05);
   EXPECT_LT(largest, 0.75 + 0.05);
+}
+
+TEST(SensorErrors, BadErrorModelValuesAreRejectedNamingTheField) {
+  auto expect_rejected = [](triton::config::SimConfig cfg, const std::string& field) {
+    try {
+      ts::Simulator sim(cfg, ts::testing::assets(cfg), 1);
+      ADD_FAILURE() << field << ": bad value accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  };
+  auto cfg = still_tank();
+  cfg.mutable_ahrs()->set_heading_gm_tau_s(-60);
+  expect_rejected(cfg, "heading_gm_tau_s");
+  cfg = still_tank();
+  cfg.mutable_usbl()->set_outlier_probability(1.5);
+  expect_rejected(cfg, "outlier_probability");
+  cfg = still_tank();
+  cfg.mutable_dvl()->set_structure_dropout_probability(-0.1);
+  expect_rejected(cfg, "structure_dropout_probability");
+  cfg = still_tank();
+  cfg.mutable_depth()->set_spike_m(-1);
+  expect_rejected(cfg, "spike_m");
+  cfg = still_tank();
+  cfg.mutable_usbl()->set_true_sound_speed_min_mps(1530);
+  cfg.mutable_usbl()->set_true_sound_speed_max_mps(1480);
+  expect_rejected(cfg, "true_sound_speed_min_mps");
 }

@@ -252,10 +252,37 @@ UsblHead::UsblHead(const triton::config::SimUsbl& cfg, uint64_t seed)
     : cfg_(cfg),
       rng_(seed),
       veh_(1.0 / cfg.vehicle_period_s(), cfg.vehicle_period_s()),
-      pan_(1.0 / cfg.panel_period_s(), 0.5 * cfg.vehicle_period_s()) {
+      pan_(1.0 / cfg.panel_period_s(), 0.5 * cfg.vehicle_period_s()),
+      outlier_rng_(stream(seed, kUsblOutlier)),
+      true_c_(cfg.sound_speed_mps()) {
   if (cfg.min_delay_s() > cfg.max_delay_s()) {
     throw std::invalid_argument("usbl.min_delay_s: " + std::to_string(cfg.min_delay_s()) +
                                 " is above usbl.max_delay_s");
+  }
+  if (cfg.head_yaw_sigma_rad() > 0) {
+    auto g = stream(seed, kUsblHeadYaw);
+    yaw_bias_ = gauss(g, cfg.head_yaw_sigma_rad());
+    geometry_off_ = true;
+  }
+  if (cfg.head_position_sigma_m() > 0) {
+    auto g = stream(seed, kUsblHeadPosition);
+    for (int k = 0; k < 3; ++k) {
+      head_offset_[k] = gauss(g, cfg.head_position_sigma_m());
+    }
+    geometry_off_ = true;
+  }
+  const double c_lo = cfg.true_sound_speed_min_mps(), c_hi = cfg.true_sound_speed_max_mps();
+  if (c_lo > 0 || c_hi > 0) {
+    if (c_lo < 1300 || c_lo > c_hi) {
+      throw std::invalid_argument(
+          "usbl.true_sound_speed_min_mps: " + std::to_string(c_lo) +
+          " must be in [1300, usbl.true_sound_speed_max_mps = " + std::to_string(c_hi) + "]");
+    }
+    auto g = stream(seed, kUsblSoundSpeed);
+    std::uniform_real_distribution<double> u(c_lo, c_hi);
+    true_c_ = u(g);
+    range_scale_ = cfg.sound_speed_mps() / true_c_;
+    geometry_off_ = true;
   }
 }
 
@@ -264,7 +291,18 @@ std::optional<triton::hw::UsblFix> UsblHead::fix(double t_s, const Vec3& p_w, ui
   if (lost(rng_, cfg_.dropout_probability())) {
     return std::nullopt;
   }
-  const double range = (p_w - to_vec(cfg_.head_w_m())).norm();
+  const Vec3 head_w = to_vec(cfg_.head_w_m());
+  Vec3 p_seen_w = p_w;  // where the head places the transponder, before noise
+  double range;
+  if (geometry_off_) {
+    // The head measures from where it really is, with its own heading error and the
+    // assumed sound speed, and refers the fix to where it is believed to be.
+    const Vec3 rel_w = p_w - (head_w + head_offset_);
+    range = rel_w.norm();
+    p_seen_w = head_w + range_scale_ * (Rz(yaw_bias_) * rel_w);
+  } else {
+    range = (p_w - head_w).norm();
+  }
   const double sigma = cfg_.sigma_m() + cfg_.sigma_per_range() * range;
   std::normal_distribution<double> n(0.0, sigma);
   triton::hw::UsblFix f;
@@ -274,7 +312,11 @@ std::optional<triton::hw::UsblFix> UsblHead::fix(double t_s, const Vec3& p_w, ui
   f.mutable_header()->set_frame_id("W");
   f.set_transponder_id(id);
   f.set_role(role);
-  fill(Vec3(p_w + Vec3(n(rng_), n(rng_), n(rng_))), f.mutable_p_w_m());
+  Vec3 q_w = p_seen_w + Vec3(n(rng_), n(rng_), n(rng_));
+  if (cfg_.outlier_probability() > 0) {
+    q_w += spike3(outlier_rng_, cfg_.outlier_probability(), cfg_.outlier_m());  // multipath
+  }
+  fill(q_w, f.mutable_p_w_m());
   f.set_sigma_m(sigma);
   return f;
 }

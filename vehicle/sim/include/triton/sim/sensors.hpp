@@ -1,6 +1,11 @@
 // Navigation sensors (DVL, AHRS, depth), the surface USBL head and the
 // acoustic delivery delay of its fixes. Each sensor has a rate, noise, bias
 // and a dropout switch; each sample is stamped with its measurement time.
+// The sea-trial error models (Gauss-Markov heading, the panel's magnetic
+// disturbance, mounting misalignments, scale factor, spikes and outliers,
+// near-structure DVL dropouts, USBL head calibration and sound speed) draw
+// from their own generators, so with them off the original streams and
+// outputs are unchanged.
 #pragma once
 
 #include <deque>
@@ -103,6 +108,13 @@ class UsblHead {
   UsblHead(const triton::config::SimUsbl& cfg, uint64_t seed);
   std::vector<triton::hw::UsblFix> sample(double t_s, const Vec3& vehicle_w, const Vec3& panel_w);
   void set_enabled(bool on) { cfg_.set_enabled(on); }
+  // Drawn per run: the head is at head_w_m + head_offset_w (fixes are referred to
+  // head_w_m), sees bearings rotated by head_yaw_bias about z_W and measures slant range
+  // times range_scale = assumed / true sound speed.
+  double head_yaw_bias_rad() const { return yaw_bias_; }
+  const Vec3& head_offset_w_m() const { return head_offset_; }
+  double true_sound_speed_mps() const { return true_c_; }
+  double range_scale() const { return range_scale_; }
 
  private:
   std::optional<triton::hw::UsblFix> fix(double t_s, const Vec3& p_w, uint32_t id,
@@ -111,6 +123,10 @@ class UsblHead {
   std::mt19937_64 rng_;
   RateSchedule veh_, pan_;
   uint64_t seq_ = 0;
+  std::mt19937_64 outlier_rng_;
+  double yaw_bias_ = 0, true_c_, range_scale_ = 1;
+  Vec3 head_offset_ = Vec3::Zero();
+  bool geometry_off_ = false;
 };
 
 // Stand-in for the acoustic link until the gateway carries fixes: delivers
