@@ -514,6 +514,58 @@ TEST(SensorErrors, DepthSpikeRateAndSize) {
   EXPECT_LT(largest, 0.75 + 0.05);
 }
 
+TEST(SensorErrors, SimulatorExposesTheDrawnConstants) {
+  auto cfg = still_tank();
+  cfg.mutable_usbl()->set_enabled(true);
+  {
+    // Defaults: every model off, nothing drawn.
+    ts::Simulator sim(cfg, ts::testing::assets(cfg), 61);
+    const auto d = sim.sensor_deviations();
+    EXPECT_EQ(d.ahrs_mount_roll_rad(), 0);
+    EXPECT_EQ(d.ahrs_mount_yaw_rad(), 0);
+    EXPECT_EQ(d.ahrs_magnetic_amplitude_rad(), 0);
+    EXPECT_EQ(d.ahrs_magnetic_r0_m(), 0);
+    EXPECT_EQ(d.dvl_scale_factor_error(), 0);
+    EXPECT_EQ(d.dvl_misalignment_yaw_rad(), 0);
+    EXPECT_EQ(d.usbl_head_yaw_bias_rad(), 0);
+    EXPECT_EQ(d.usbl_head_offset_w_m().x(), 0);
+    EXPECT_EQ(d.usbl_true_sound_speed_mps(), cfg.usbl().sound_speed_mps());
+    EXPECT_EQ(d.usbl_range_scale(), 1);
+    EXPECT_EQ(d.ahrs_yaw_bias_rad(), sim.ahrs().yaw_bias_rad());  // the existing biases
+    EXPECT_EQ(d.dvl_bias_b_mps().y(), sim.dvl().bias().y());
+    EXPECT_EQ(d.depth_bias_m(), sim.depth_sensor().bias_m());
+  }
+  cfg.mutable_ahrs()->set_mount_sigma_rad(0.5 * kDeg);
+  cfg.mutable_ahrs()->set_magnetic_amplitude_rad(3 * kDeg);
+  cfg.mutable_ahrs()->set_magnetic_r0_m(1.5);
+  cfg.mutable_dvl()->set_scale_factor_sigma(0.003);
+  cfg.mutable_dvl()->set_misalignment_yaw_sigma_rad(0.5 * kDeg);
+  cfg.mutable_usbl()->set_head_yaw_sigma_rad(0.5 * kDeg);
+  cfg.mutable_usbl()->set_head_position_sigma_m(0.2);
+  cfg.mutable_usbl()->set_true_sound_speed_min_mps(1480);
+  cfg.mutable_usbl()->set_true_sound_speed_max_mps(1530);
+  ts::Simulator sim(cfg, ts::testing::assets(cfg), 61);
+  const auto d = sim.sensor_deviations();
+  EXPECT_EQ(d.ahrs_mount_pitch_rad(), sim.ahrs().mount_rpy_rad().y());
+  EXPECT_NE(d.ahrs_mount_pitch_rad(), 0);
+  EXPECT_EQ(d.ahrs_magnetic_amplitude_rad(), sim.ahrs().magnetic_amplitude_rad());
+  EXPECT_NEAR(std::abs(d.ahrs_magnetic_amplitude_rad()), 3 * kDeg, 1e-12);
+  EXPECT_EQ(d.ahrs_magnetic_r0_m(), 1.5);
+  EXPECT_EQ(d.dvl_scale_factor_error(), sim.dvl().scale_factor_error());
+  EXPECT_NE(d.dvl_scale_factor_error(), 0);
+  EXPECT_EQ(d.dvl_misalignment_yaw_rad(), sim.dvl().misalignment_yaw_rad());
+  EXPECT_EQ(d.usbl_head_yaw_bias_rad(), sim.usbl().head_yaw_bias_rad());
+  EXPECT_EQ(d.usbl_head_offset_w_m().z(), sim.usbl().head_offset_w_m().z());
+  EXPECT_GE(d.usbl_true_sound_speed_mps(), 1480);
+  EXPECT_LE(d.usbl_true_sound_speed_mps(), 1530);
+  EXPECT_EQ(d.usbl_assumed_sound_speed_mps(), cfg.usbl().sound_speed_mps());
+  EXPECT_NEAR(d.usbl_range_scale(), 1500 / d.usbl_true_sound_speed_mps(), 1e-15);
+  // Switching the models on leaves the original streams alone: same biases.
+  ts::Simulator plain(still_tank(), ts::testing::assets(cfg), 61);
+  EXPECT_EQ(d.ahrs_yaw_bias_rad(), plain.ahrs().yaw_bias_rad());
+  EXPECT_EQ(d.dvl_bias_b_mps().x(), plain.dvl().bias().x());
+}
+
 TEST(SensorErrors, BadErrorModelValuesAreRejectedNamingTheField) {
   auto expect_rejected = [](triton::config::SimConfig cfg, const std::string& field) {
     try {

@@ -551,6 +551,26 @@ triton::hw::SimClock Simulator::clock(double rate) const {
   return c;
 }
 
+triton::sim::SensorDeviations Simulator::sensor_deviations() const {
+  triton::sim::SensorDeviations d;
+  d.set_ahrs_mount_roll_rad(ahrs_.mount_rpy_rad().x());
+  d.set_ahrs_mount_pitch_rad(ahrs_.mount_rpy_rad().y());
+  d.set_ahrs_mount_yaw_rad(ahrs_.mount_rpy_rad().z());
+  d.set_ahrs_yaw_bias_rad(ahrs_.yaw_bias_rad());
+  d.set_ahrs_magnetic_amplitude_rad(ahrs_.magnetic_amplitude_rad());
+  d.set_ahrs_magnetic_r0_m(ahrs_.magnetic_amplitude_rad() != 0 ? cfg_.ahrs().magnetic_r0_m() : 0);
+  d.set_dvl_scale_factor_error(dvl_.scale_factor_error());
+  d.set_dvl_misalignment_yaw_rad(dvl_.misalignment_yaw_rad());
+  fill(dvl_.bias(), d.mutable_dvl_bias_b_mps());
+  d.set_depth_bias_m(depth_.bias_m());
+  d.set_usbl_head_yaw_bias_rad(usbl_.head_yaw_bias_rad());
+  fill(usbl_.head_offset_w_m(), d.mutable_usbl_head_offset_w_m());
+  d.set_usbl_true_sound_speed_mps(usbl_.true_sound_speed_mps());
+  d.set_usbl_assumed_sound_speed_mps(cfg_.usbl().sound_speed_mps());
+  d.set_usbl_range_scale(usbl_.range_scale());
+  return d;
+}
+
 triton::sim::GroundTruth Simulator::truth() {
   triton::sim::GroundTruth g;
   g.mutable_header()->set_stamp_s(t_s_);

@@ -56,6 +56,8 @@ class Simulator {
   triton::hw::SimClock clock(double rate) const;
   // Ground truth (simulator only: tests, scoring, the truth overlay).
   triton::sim::GroundTruth truth();
+  // The sensor error constants drawn for this run (simulator only: tests, scoring).
+  triton::sim::SensorDeviations sensor_deviations() const;
 
   // Direct access for tests.
   BodyState& body() { return body_.state(); }
@@ -74,6 +76,10 @@ class Simulator {
   AhrsSensor& ahrs() { return ahrs_; }
   DepthSensor& depth_sensor() { return depth_; }
   UsblHead& usbl() { return usbl_; }
+  const DvlSensor& dvl() const { return dvl_; }
+  const AhrsSensor& ahrs() const { return ahrs_; }
+  const DepthSensor& depth_sensor() const { return depth_; }
+  const UsblHead& usbl() const { return usbl_; }
   Renderer& front_renderer() { return *front_; }
   // Render now (tests, benchmarks): front, stereo left, stereo right.
   cv::Mat render_front();
