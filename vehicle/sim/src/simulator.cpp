@@ -406,10 +406,10 @@ SensorOutputs Simulator::step(double dt_s) {
     const double h = std::min(h_s_, end - t_s_);
     physics(h);
     const BodyState& s = body_.state();
-    if (auto m = dvl_.sample(t_s_, s, cfg_.seabed_depth_m())) {
+    if (auto m = dvl_.sample(t_s_, s, cfg_.seabed_depth_m(), T_w_p_, panel_)) {
       out.dvl.push_back(std::move(*m));
     }
-    if (auto m = ahrs_.sample(t_s_, s)) {
+    if (auto m = ahrs_.sample(t_s_, s, T_w_p_, panel_)) {
       out.ahrs.push_back(std::move(*m));
     }
     if (auto m = depth_.sample(t_s_, s)) {
@@ -559,6 +559,26 @@ triton::hw::SimClock Simulator::clock(double rate) const {
   c.set_rate(rate);
   c.set_step(steps_);
   return c;
+}
+
+triton::sim::SensorDeviations Simulator::sensor_deviations() const {
+  triton::sim::SensorDeviations d;
+  d.set_ahrs_mount_roll_rad(ahrs_.mount_rpy_rad().x());
+  d.set_ahrs_mount_pitch_rad(ahrs_.mount_rpy_rad().y());
+  d.set_ahrs_mount_yaw_rad(ahrs_.mount_rpy_rad().z());
+  d.set_ahrs_yaw_bias_rad(ahrs_.yaw_bias_rad());
+  d.set_ahrs_magnetic_amplitude_rad(ahrs_.magnetic_amplitude_rad());
+  d.set_ahrs_magnetic_r0_m(ahrs_.magnetic_amplitude_rad() != 0 ? cfg_.ahrs().magnetic_r0_m() : 0);
+  d.set_dvl_scale_factor_error(dvl_.scale_factor_error());
+  d.set_dvl_misalignment_yaw_rad(dvl_.misalignment_yaw_rad());
+  fill(dvl_.bias(), d.mutable_dvl_bias_b_mps());
+  d.set_depth_bias_m(depth_.bias_m());
+  d.set_usbl_head_yaw_bias_rad(usbl_.head_yaw_bias_rad());
+  fill(usbl_.head_offset_w_m(), d.mutable_usbl_head_offset_w_m());
+  d.set_usbl_true_sound_speed_mps(usbl_.true_sound_speed_mps());
+  d.set_usbl_assumed_sound_speed_mps(cfg_.usbl().sound_speed_mps());
+  d.set_usbl_range_scale(usbl_.range_scale());
+  return d;
 }
 
 triton::sim::GroundTruth Simulator::truth() {

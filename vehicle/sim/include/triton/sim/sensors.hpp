@@ -1,6 +1,11 @@
 // Navigation sensors (DVL, AHRS, depth), the surface USBL head and the
 // acoustic delivery delay of its fixes. Each sensor has a rate, noise, bias
 // and a dropout switch; each sample is stamped with its measurement time.
+// The sea-trial error models (Gauss-Markov heading, the panel's magnetic
+// disturbance, mounting misalignments, scale factor, spikes and outliers,
+// near-structure DVL dropouts, USBL head calibration and sound speed) draw
+// from their own generators, so with them off the original streams and
+// outputs are unchanged.
 #pragma once
 
 #include <deque>
@@ -11,6 +16,7 @@
 #include "triton/config/sim.pb.h"
 #include "triton/hw.pb.h"
 #include "triton/sim/dynamics.hpp"
+#include "triton/sim/world.hpp"
 
 namespace triton::sim {
 
@@ -27,9 +33,14 @@ class RateSchedule {
 class DvlSensor {
  public:
   DvlSensor(const triton::config::SimDvl& cfg, uint64_t seed);
+  // T_w_p and panel: where the structure is that the beams can hit.
   std::optional<triton::hw::DvlVelocity> sample(double t_s, const BodyState& s,
-                                                double seabed_depth_m);
+                                                double seabed_depth_m, const Pose& T_w_p,
+                                                const Panel& panel);
   const Vec3& bias() const { return bias_; }
+  // Drawn per run: v = (1 + scale_factor_error) Rz(misalignment_yaw) v_true + bias + noise.
+  double scale_factor_error() const { return scale_error_; }
+  double misalignment_yaw_rad() const { return misalign_yaw_; }
   void set_enabled(bool on) { cfg_.set_enabled(on); }
 
  private:
@@ -38,13 +49,27 @@ class DvlSensor {
   RateSchedule sched_;
   Vec3 bias_;
   uint64_t seq_ = 0;
+  std::mt19937_64 spike_rng_, near_rng_;
+  double scale_error_ = 0, misalign_yaw_ = 0;
+  Mat3 R_mis_ = Mat3::Identity();
 };
 
 class AhrsSensor {
  public:
   AhrsSensor(const triton::config::SimAhrs& cfg, uint64_t seed);
-  std::optional<triton::hw::AhrsAttitude> sample(double t_s, const BodyState& s);
+  // T_w_p and panel: where the steel structure is that deflects the compass.
+  std::optional<triton::hw::AhrsAttitude> sample(double t_s, const BodyState& s, const Pose& T_w_p,
+                                                 const Panel& panel);
   double yaw_bias_rad() const { return yaw_bias_; }
+  // The Gauss-Markov heading error at the last sample, rad (0 when off).
+  double heading_gm_rad() const { return gm_rad_; }
+  // The magnetic heading offset at the last sample, rad (0 when off).
+  double magnetic_offset_rad() const { return mag_offset_rad_; }
+  // Signed offset within r0 of the structure, drawn per run, rad; offset at a distance.
+  double magnetic_amplitude_rad() const { return mag_amp_rad_; }
+  double magnetic_offset_rad(double distance_m) const;
+  // Mounting misalignment (roll, pitch, yaw of the sensor frame in B), drawn per run, rad.
+  const Vec3& mount_rpy_rad() const { return mount_rpy_; }
   void set_enabled(bool on) { cfg_.set_enabled(on); }
 
  private:
@@ -53,6 +78,11 @@ class AhrsSensor {
   RateSchedule sched_;
   double yaw_bias_;
   uint64_t seq_ = 0;
+  std::mt19937_64 gm_stream_;
+  double gm_rad_ = 0, gm_last_s_ = 0, mag_amp_rad_ = 0, mag_offset_rad_ = 0;
+  Vec3 mount_rpy_ = Vec3::Zero();
+  Mat3 R_b_s_ = Mat3::Identity();
+  bool mounted_off_ = false;
 };
 
 class DepthSensor {
@@ -68,6 +98,7 @@ class DepthSensor {
   RateSchedule sched_;
   double bias_;
   uint64_t seq_ = 0;
+  std::mt19937_64 spike_rng_;
 };
 
 // The surface USBL head: fixes of the vehicle and panel transponders in W,
@@ -77,6 +108,13 @@ class UsblHead {
   UsblHead(const triton::config::SimUsbl& cfg, uint64_t seed);
   std::vector<triton::hw::UsblFix> sample(double t_s, const Vec3& vehicle_w, const Vec3& panel_w);
   void set_enabled(bool on) { cfg_.set_enabled(on); }
+  // Drawn per run: the head is at head_w_m + head_offset_w (fixes are referred to
+  // head_w_m), sees bearings rotated by head_yaw_bias about z_W and measures slant range
+  // times range_scale = assumed / true sound speed.
+  double head_yaw_bias_rad() const { return yaw_bias_; }
+  const Vec3& head_offset_w_m() const { return head_offset_; }
+  double true_sound_speed_mps() const { return true_c_; }
+  double range_scale() const { return range_scale_; }
 
  private:
   std::optional<triton::hw::UsblFix> fix(double t_s, const Vec3& p_w, uint32_t id,
@@ -85,6 +123,10 @@ class UsblHead {
   std::mt19937_64 rng_;
   RateSchedule veh_, pan_;
   uint64_t seq_ = 0;
+  std::mt19937_64 outlier_rng_;
+  double yaw_bias_ = 0, true_c_, range_scale_ = 1;
+  Vec3 head_offset_ = Vec3::Zero();
+  bool geometry_off_ = false;
 };
 
 // Stand-in for the acoustic link until the gateway carries fixes: delivers
