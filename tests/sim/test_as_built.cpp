@@ -149,6 +149,20 @@ TEST(AsBuiltWorld, SensorOverlayHoldsOnlyInTheAsBuiltWorld) {
   EXPECT_EQ(w.cfg.dvl().rate_hz(), cfg.dvl().rate_hz());
 }
 
+TEST(AsBuiltWorld, AVehicleItsThrustersCannotHoldIsReportedInfeasible) {
+  auto cfg = as_built("tank");
+  // Two heave thrusters of 28.44 N: 57 N down; 80 % of it may hold the buoyancy.
+  cfg.mutable_vehicle()->set_w_minus_b_n(-45);
+  EXPECT_EQ(ts::infeasible_reason(cfg), "");
+  cfg.mutable_vehicle()->set_w_minus_b_n(-47);
+  EXPECT_NE(ts::infeasible_reason(cfg).find("cannot hold depth"), std::string::npos);
+  // Heavy: the reverse thrust counts.
+  cfg.mutable_vehicle()->set_w_minus_b_n(40);
+  for (auto& t : *cfg.mutable_thruster())
+    t.set_reverse_ratio(0.8);
+  EXPECT_NE(ts::infeasible_reason(cfg).find("cannot hold depth"), std::string::npos);
+}
+
 TEST(AsBuiltWorld, AnObjectOutOfReachIsReportedInfeasible) {
   auto cfg = as_built("tank");
   EXPECT_EQ(ts::infeasible_reason(cfg), "");

@@ -661,6 +661,13 @@ int main(int argc, char** argv) {
     if (!r.success)
       std::printf("seed %llu %s: %s\n", static_cast<unsigned long long>(r.spec.seed),
                   r.spec.scenario.c_str(), r.failure.c_str());
+  // The event log of each failure (=all: of every trial).
+  if (const char* logs = std::getenv("TRITON_CAMPAIGN_FAILURE_LOGS"))
+    for (const auto& r : results)
+      if (!r.success || std::string(logs) == "all")
+        std::fprintf(stderr, "--- %s seed %llu: %s\n%s", r.spec.scenario.c_str(),
+                     static_cast<unsigned long long>(r.spec.seed), r.failure.c_str(),
+                     r.log.c_str());
 
   if (!plots.empty()) {
     for (const auto& r : results)

@@ -85,6 +85,9 @@ void perturb_mount(triton::config::SimPose* pose, const Vec3& dp, const Vec3& dr
   set(rec->mutable_mount_rpy_rad(), drpy);
 }
 
+// The share of the vertical thrust that holding W - B may take: the rest is for manoeuvres.
+constexpr double kHoldDepthMargin = 0.8;
+
 }  // namespace
 
 DrawnWorld draw_world(const triton::config::SimConfig& cfg, const SimAssets& assets,
@@ -233,6 +236,25 @@ std::string infeasible_reason(const triton::config::SimConfig& cfg) {
       << " m";
     return s.str();
   };
+  // The heave thrusters must hold the vehicle's weight minus buoyancy with a margin left to
+  // manoeuvre (a team re-ballasts a vehicle that cannot).
+  {
+    const double wb = cfg.vehicle().w_minus_b_n();
+    double capacity = 0;
+    for (const auto& t : cfg.thruster()) {
+      const Vec3 d = to_vec(t.direction_b()).normalized();
+      // Force along +z (down) against buoyancy, -z against weight.
+      const bool forward = (wb < 0) == (d.z() > 0);
+      capacity += std::abs(d.z()) * t.max_thrust_n() * (forward ? 1.0 : t.reverse_ratio());
+    }
+    if (std::abs(wb) > kHoldDepthMargin * capacity) {
+      std::ostringstream s;
+      s.precision(3);
+      s << "the thrusters cannot hold depth: W - B " << wb << " N, vertical thrust " << capacity
+        << " N";
+      return s.str();
+    }
+  }
   const double shelf = cfg.panel().shelf_z_m();
   for (const auto& [what, p] :
        {std::pair<const char*, Vec3>{"valve", to_vec(cfg.valve().position_p_m())},

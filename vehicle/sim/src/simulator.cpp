@@ -140,6 +140,8 @@ Simulator::Simulator(const triton::config::SimConfig& cfg, const SimAssets& asse
   body_.state().p_w = start.translation();
   body_.state().q_w_b = Eigen::Quaterniond(start.linear());
   T_w_b_start_ = start;
+  as_built_.set_seed(seed);
+  *as_built_.mutable_sensors() = sensor_deviations();
   const auto& v = cfg.vehicle();
   const double L = 0.5 * v.hull_length_m(), W = 0.5 * v.hull_width_m(), H = 0.5 * v.hull_height_m();
   for (int i = 0; i < 8; ++i) {

@@ -23,8 +23,9 @@ struct DrawnWorld {
 // so the other components' noise is unchanged), the sensor overlay merged.
 DrawnWorld draw_world(const triton::config::SimConfig& cfg, const SimAssets& assets, uint64_t seed);
 
-// Why the world cannot be done from the docked pose ("" when it can): an object on the shelf
-// out of the nominal arm's reach from the docked arm base.
+// Why the world cannot be done ("" when it can): the heave thrusters cannot hold W - B with
+// 20 % of their thrust to spare, or an object on the shelf is out of the arm's reach from the
+// docked arm base.
 std::string infeasible_reason(const triton::config::SimConfig& cfg);
 
 }  // namespace triton::sim
