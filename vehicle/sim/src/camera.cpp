@@ -13,7 +13,21 @@ namespace {
 constexpr double kNear = 0.02;  // near clipping plane, m
 constexpr int kLow = 4;         // background is rendered at 1/kLow resolution
 constexpr int kNoiseMargin = 64;
-constexpr int kShift = 4;  // sub-pixel bits for polygon filling
+constexpr int kShift = 4;           // sub-pixel bits for polygon filling
+constexpr double kLightScale = 64;  // light factor 1 = 64 in the 8-bit light maps (max ~4)
+constexpr int kBeamLut = 1024;      // beam profile table, uniform in sqrt((1 - cos) / 2)
+constexpr double kRangeLutStep = 0.005, kRangeLutMax = 40;  // lamp range table, m
+constexpr double kMinBlurPx = 0.5;                          // motion blur below this is not drawn
+
+// SplitMix64 of the camera's seed mixed with a constant per effect: each effect has its own
+// generator, so turning one on does not change the random numbers of any other.
+uint64_t effect_seed(uint64_t seed, uint64_t k) {
+  uint64_t z = seed ^ (0xd1b54a32d192ed03ULL * (k + 1));
+  z += 0x9e3779b97f4a7c15ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
 
 std::vector<Vec3> clip_near(const std::vector<Vec3>& in) {
   std::vector<Vec3> out;
@@ -162,7 +176,12 @@ std::shared_ptr<Texture> Texture::make(const cv::Mat& bgr) {
 }
 
 Renderer::Renderer(const CameraModel& cam, const RenderStyle& style, uint64_t seed)
-    : cam_(cam), style_(style), rng_(seed) {
+    : cam_(cam),
+      style_(style),
+      rng_(seed),
+      drop_rng_(effect_seed(seed, 1)),
+      gain_rng_(effect_seed(seed, 2)),
+      snow_rng_(effect_seed(seed, 3)) {
   const cv::Size sz = cam.size;
   // Distortion: for every output (distorted) pixel, the ideal pinhole pixel.
   std::vector<cv::Point2f> px;
@@ -292,6 +311,8 @@ void Renderer::background(const Environment& env, const Pose& T_w_c,
       env.seabed ? &env.seabed->levels[std::min<std::size_t>(2, env.seabed->levels.size() - 1)]
                  : nullptr;
   const double tex_scale = sea ? sea->cols / env.seabed_tile_m : 0;
+  const bool lamps = lit();
+  const std::vector<float>* beam = &rays == &low_rays_ ? &beam_ideal_ : &beam_distorted_;
   for (int v = 0; v < lo.rows; ++v) {
     auto* row = lo.ptr<cv::Vec3b>(v);
     for (int u = 0; u < lo.cols; ++u) {
@@ -323,6 +344,9 @@ void Renderer::background(const Environment& env, const Pose& T_w_c,
       }
       cv::Vec3d col(style_.backscatter_bgr[0], style_.backscatter_bgr[1],
                     style_.backscatter_bgr[2]);
+      if (lamps) {
+        col *= style_.lamp_ambient;  // the veiling light is ambient light scattered
+      }
       if (t > 0 && t < 1e8) {
         const Vec3 p = o + t * d;
         cv::Vec3d src;
@@ -340,6 +364,14 @@ void Renderer::background(const Environment& env, const Pose& T_w_c,
           src = cv::Vec3d(env.wall_bgr[0] * g, env.wall_bgr[1] * g, env.wall_bgr[2] * g);
         } else {
           src = col * 1.8;  // the lit surface seen from below
+        }
+        if (lamps && what != 3) {
+          // The seabed and walls, metres away: the lamps as if at the camera (precomputed
+          // beam map per cell, range from the camera).
+          const auto k =
+              std::min(range_lut_.size() - 1, static_cast<std::size_t>(t * len / kRangeLutStep));
+          src *= style_.lamp_ambient + (*beam)[static_cast<std::size_t>(v * lo.cols + u)] *
+                                           static_cast<double>(range_lut_[k]);
         }
         const double tr = std::exp(-c * t * len);
         col = src * tr + col * (1 - tr);
@@ -388,6 +420,12 @@ cv::Rect Renderer::draw(const Primitive& pr, const Pose& T_c_w, cv::Mat* img) {
     const std::vector<cv::Point> quad = {P(ua + n * ha), P(ub + n * hb), P(ub - n * hb),
                                          P(ua - n * ha)};
     cv::fillConvexPoly(*img, quad, col, cv::LINE_AA, kShift);
+    if (mark_) {
+      Plane pl;
+      pl.planar = false;
+      pl.d = 0.5 * (a.z() + b.z());
+      mark({ua + n * ha, ub + n * hb, ub - n * hb, ua - n * ha}, pl);
+    }
     for (const auto& [c, h] : {std::pair{ua, ha}, std::pair{ub, hb}}) {
       if (h < 60) {
         cv::circle(*img, P(c), static_cast<int>(std::lround(h * s)), col, cv::FILLED, cv::LINE_AA,
@@ -448,6 +486,25 @@ cv::Rect Renderer::draw(const Primitive& pr, const Pose& T_c_w, cv::Mat* img) {
                       static_cast<int>(std::lround((uv[i].y - roi.y) * s)));
   }
   const double range = centroid.norm();
+  if (mark_) {
+    // The polygon's plane in C (Newell's normal of the clipped polygon).
+    Vec3 nrm = Vec3::Zero();
+    for (std::size_t i = 0; i < clipped.size(); ++i) {
+      const Vec3& p = clipped[i];
+      const Vec3& q = clipped[(i + 1) % clipped.size()];
+      nrm += Vec3((p.y() - q.y()) * (p.z() + q.z()), (p.z() - q.z()) * (p.x() + q.x()),
+                  (p.x() - q.x()) * (p.y() + q.y()));
+    }
+    Plane pl;
+    if (nrm.norm() > 1e-12) {
+      pl.n_c = nrm.normalized();
+      pl.d = pl.n_c.dot(centroid);
+    } else {
+      pl.planar = false;
+      pl.d = centroid.z();
+    }
+    mark(uv, pl);
+  }
   cv::Mat dst = (*img)(roi);
   if (pr.kind == Primitive::kPolygon || !pr.tex) {
     cv::fillConvexPoly(dst, ip, attenuate(pr.bgr, range), cv::LINE_AA, kShift);
@@ -538,15 +595,35 @@ uint64_t signature(const std::vector<Primitive>& scene, const Environment& env, 
 }  // namespace
 
 cv::Mat Renderer::render(const std::vector<Primitive>& scene, const Environment& env,
-                         const Pose& T_w_c, double t_s) {
+                         const Pose& T_w_c, double t_s, const CameraMotion& motion) {
   // An unchanged scene from an unchanged pose (e.g. docked, arm still) gives
   // the same optical image: reuse it; glare and sensor noise stay per frame.
+  // Motion blur, marine snow, gain and flicker are per frame too, on top of it.
+  prepare_effects();
   const uint64_t sig = signature(scene, env, T_w_c);
   if (sig != cached_sig_ || cached_.empty()) {
     cached_ = optical(scene, env, T_w_c);
     cached_sig_ = sig;
+    cached_inv_depth_ = scene_inv_depth_;
+    if (style_.auto_exposure) {
+      // Metered as the sensor sees it, vignetting included.
+      const double n = static_cast<double>(cached_.total() * cached_.channels());
+      if (style_.vignetting > 0) {
+        cached_mean_dn_ = cached_.dot(vignette_) / (255.0 * n);
+      } else {
+        const cv::Scalar m = cv::mean(cached_);
+        cached_mean_dn_ = (m[0] + m[1] + m[2]) / 3.0;
+      }
+    }
   }
   cv::Mat out = cached_.clone();
+  last_blur_px_ = 0;
+  if (style_.exposure_time_s > 0) {
+    motion_blur(&out, motion);
+  }
+  if (style_.snow_density_per_m3 > 0) {
+    marine_snow(&out, T_w_c, t_s, motion);
+  }
   sensor_effects(&out, T_w_c, t_s);
   return out;
 }
@@ -576,6 +653,12 @@ cv::Mat Renderer::optical(const std::vector<Primitive>& scene, const Environment
       break;
     }
   }
+  mark_ = lit() || style_.exposure_time_s > 0;
+  if (mark_) {
+    ids_low_.create(low_ideal_.size(), CV_16U);
+    ids_low_.setTo(0);
+    planes_.clear();
+  }
   if (first == 0 && !(order.size() > 0 && covers_frame(*order[0].second, T_c_w))) {
     background(env, T_w_c, low_rays_, &low_ideal_, ideal_cam_.size, &ideal_);
   } else {
@@ -586,6 +669,10 @@ cv::Mat Renderer::optical(const std::vector<Primitive>& scene, const Environment
     const auto& o = order[i];
     const cv::Rect r = draw(*o.second, T_c_w, &ideal_);
     box = box.empty() ? r : (r.empty() ? box : (box | r));
+  }
+  if (mark_) {
+    light_objects(box, env, T_w_c);
+    mark_ = false;
   }
   // Optics blur where there is detail (the background is already smooth).
   const cv::Rect full(0, 0, ideal_.cols, ideal_.rows);
@@ -634,12 +721,442 @@ void Renderer::sensor_effects(cv::Mat* img, const Pose& T_w_c, double t_s) {
     cv::resize(g3, g3, cam_.size, 0, 0, cv::INTER_LINEAR);
     cv::add(out, g3, out);
   }
+  apply_gain(&out, t_s);
   if (style_.noise_sigma_dn > 0) {
     std::uniform_int_distribution<int> off(0, kNoiseMargin - 1);
     const cv::Rect r(off(rng_), off(rng_), out.cols, out.rows);
     cv::add(out, noise_pos_(r), out);
     cv::subtract(out, noise_neg_(r), out);
   }
+}
+
+namespace {
+// Ray parameter t of the first hit of o + t d with the seabed, the tank walls or the surface
+// (1e9: none), as background() casts it.
+double background_hit(const Environment& env, const Vec3& o, const Vec3& d) {
+  double t = 1e9;
+  if (d.z() > 1e-9) {
+    t = (env.seabed_depth_m - o.z()) / d.z();
+  } else if (d.z() < -1e-9) {
+    t = (env.surface_z_m - o.z()) / d.z();
+  }
+  if (env.tank_length_m > 0) {
+    for (int k = 0; k < 2; ++k) {
+      const double half = 0.5 * (k == 0 ? env.tank_length_m : env.tank_width_m);
+      if (std::abs(d[k]) > 1e-9) {
+        const double tw = ((d[k] > 0 ? half : -half) - o[k]) / d[k];
+        if (tw > 0 && tw < t) {
+          t = tw;
+        }
+      }
+    }
+  }
+  return t > 0 ? t : 1e9;
+}
+
+bool same_lamps(const std::vector<Lamp>& a, const std::vector<Lamp>& b) {
+  if (a.size() != b.size()) {
+    return false;
+  }
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (a[i].p_c_m != b[i].p_c_m || a[i].dir_c != b[i].dir_c ||
+        a[i].half_angle_rad != b[i].half_angle_rad || a[i].intensity_1m != b[i].intensity_1m) {
+      return false;
+    }
+  }
+  return true;
+}
+}  // namespace
+
+void Renderer::prepare_effects() {
+  if (lit() && (lut_c_ != style_.attenuation_per_m || !same_lamps(lut_lamps_, style_.lamps))) {
+    // Beam profile exp(-ln 2 (angle / half-angle)^2) (half power at the half-angle), indexed by
+    // sqrt((1 - cos angle) / 2) = sin(angle / 2), so that narrow beams are resolved.
+    beam_lut_.assign(style_.lamps.size(), std::vector<float>(kBeamLut + 1));
+    for (std::size_t i = 0; i < style_.lamps.size(); ++i) {
+      const double h = style_.lamps[i].half_angle_rad;
+      for (int k = 0; k <= kBeamLut; ++k) {
+        const double ang = 2 * std::asin(static_cast<double>(k) / kBeamLut);
+        beam_lut_[i][static_cast<std::size_t>(k)] =
+            static_cast<float>(std::exp(-std::log(2.0) * (ang / h) * (ang / h)));
+      }
+    }
+    // Range: inverse square times the water along the lamp path, 1 at 1 m [MG].
+    const int n = static_cast<int>(kRangeLutMax / kRangeLutStep) + 1;
+    range_lut_.resize(static_cast<std::size_t>(n));
+    for (int k = 0; k < n; ++k) {
+      const double r = std::max(0.1, (k + 0.5) * kRangeLutStep);
+      range_lut_[static_cast<std::size_t>(k)] =
+          static_cast<float>(std::exp(-style_.attenuation_per_m * (r - 1)) / (r * r));
+    }
+    lut_lamps_ = style_.lamps;
+    lut_c_ = style_.attenuation_per_m;
+    lamps_f_.clear();
+    for (const Lamp& l : style_.lamps) {
+      LampF lf;
+      for (int k = 0; k < 3; ++k) {
+        lf.p[k] = static_cast<float>(l.p_c_m[k]);
+        lf.a[k] = static_cast<float>(l.dir_c[k]);
+      }
+      lf.intensity = static_cast<float>(l.intensity_1m);
+      lamps_f_.push_back(lf);
+    }
+    // The background's beam maps: sum of intensity x beam at the angle of each cell's ray
+    // off each lamp's axis.
+    for (auto [rays, map] :
+         {std::pair{&low_rays_, &beam_ideal_}, std::pair{&low_rays_distorted_, &beam_distorted_}}) {
+      map->assign(rays->size(), 0.0f);
+      for (std::size_t c = 0; c < rays->size(); ++c) {
+        const cv::Vec3d& r = (*rays)[c];
+        const Vec3 u = Vec3(r[0], r[1], r[2]).normalized();
+        for (std::size_t i = 0; i < style_.lamps.size(); ++i) {
+          const double sh = std::sqrt(std::max(0.0, 0.5 * (1 - u.dot(style_.lamps[i].dir_c))));
+          const int kb = std::min(kBeamLut, static_cast<int>(sh * kBeamLut + 0.5));
+          (*map)[c] += static_cast<float>(style_.lamps[i].intensity_1m) *
+                       beam_lut_[i][static_cast<std::size_t>(kb)];
+        }
+      }
+    }
+  }
+  if (style_.vignetting > 0 && vignette_v_ != style_.vignetting) {
+    // Natural vignetting, 1 - v (1 - cos^4 angle) at the ray of each output pixel.
+    const cv::Size sz = cam_.size;
+    std::vector<cv::Point2f> px, xy;
+    px.reserve(static_cast<std::size_t>(sz.area()));
+    for (int v = 0; v < sz.height; ++v) {
+      for (int u = 0; u < sz.width; ++u) {
+        px.emplace_back(static_cast<float>(u), static_cast<float>(v));
+      }
+    }
+    if (style_.distort && cv::norm(cam_.D) > 0) {
+      cv::undistortPoints(
+          px, xy, cv::Mat(cam_.K), cv::Mat(cam_.D), cv::noArray(), cv::noArray(),
+          cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 1e-6));
+    } else {
+      xy.resize(px.size());
+      for (std::size_t i = 0; i < px.size(); ++i) {
+        xy[i] = cv::Point2f(static_cast<float>((px[i].x - cam_.K(0, 2)) / cam_.K(0, 0)),
+                            static_cast<float>((px[i].y - cam_.K(1, 2)) / cam_.K(1, 1)));
+      }
+    }
+    cv::Mat g(sz, CV_8U);
+    for (int v = 0; v < sz.height; ++v) {
+      for (int u = 0; u < sz.width; ++u) {
+        const auto& p = xy[static_cast<std::size_t>(v * sz.width + u)];
+        const double c2 = 1.0 / (1.0 + p.x * p.x + p.y * p.y);  // cos^2
+        g.at<uchar>(v, u) =
+            cv::saturate_cast<uchar>(255.0 * (1 - style_.vignetting * (1 - c2 * c2)));
+      }
+    }
+    cv::cvtColor(g, vignette_, cv::COLOR_GRAY2BGR);
+    vignette_v_ = style_.vignetting;
+  }
+}
+
+double Renderer::lamp_light(const Vec3& p_c) const {
+  // Single precision and tables: called per low-resolution cell and per snow particle.
+  float f = static_cast<float>(style_.lamp_ambient);
+  const float x = static_cast<float>(p_c.x()), y = static_cast<float>(p_c.y()),
+              z = static_cast<float>(p_c.z());
+  const int nr = static_cast<int>(range_lut_.size());
+  const float inv_step = static_cast<float>(1 / kRangeLutStep);
+  for (std::size_t i = 0; i < lamps_f_.size(); ++i) {
+    const LampF& l = lamps_f_[i];
+    const float dx = x - l.p[0], dy = y - l.p[1], dz = z - l.p[2];
+    const float r2 = dx * dx + dy * dy + dz * dz;
+    if (r2 < 1e-12f) {
+      continue;
+    }
+    const float r = std::sqrt(r2);
+    const float cs = (dx * l.a[0] + dy * l.a[1] + dz * l.a[2]) / r;
+    const float s = std::sqrt(std::max(0.0f, 0.5f * (1 - cs)));
+    const int kb = std::min(kBeamLut, static_cast<int>(s * kBeamLut + 0.5f));
+    const int kr = std::min(nr - 1, static_cast<int>(r * inv_step));
+    f += l.intensity * beam_lut_[i][static_cast<std::size_t>(kb)] *
+         range_lut_[static_cast<std::size_t>(kr)];
+  }
+  return f;
+}
+
+void Renderer::mark(const std::vector<cv::Point2d>& uv, const Plane& plane) {
+  if (planes_.size() >= 65535) {
+    return;
+  }
+  planes_.push_back(plane);
+  const double s = (1 << kShift) / static_cast<double>(kLow), o = 0.5 * (kLow - 1);
+  std::vector<cv::Point> lp(uv.size());
+  for (std::size_t i = 0; i < uv.size(); ++i) {
+    lp[i] = cv::Point(static_cast<int>(std::lround((std::clamp(uv[i].x, -1e5, 1e5) - o) * s)),
+                      static_cast<int>(std::lround((std::clamp(uv[i].y, -1e5, 1e5) - o) * s)));
+  }
+  cv::fillConvexPoly(ids_low_, lp, cv::Scalar(static_cast<double>(planes_.size())), cv::LINE_8,
+                     kShift);
+}
+
+void Renderer::light_objects(const cv::Rect& box, const Environment& env, const Pose& T_w_c) {
+  const bool lamps = lit(), depth = style_.exposure_time_s > 0;
+  const int cw = ids_low_.cols, ch = ids_low_.rows;
+  // Scene depth for motion blur: mean inverse depth over the central quarter of the view.
+  const int u0 = cw / 4, u1 = cw - cw / 4, v0 = ch / 4, v1 = ch - ch / 4;
+  const Mat3 R = T_w_c.linear();
+  const Vec3 o = T_w_c.translation();
+  double inv_sum = 0;
+  int inv_n = 0;
+  if (lamps) {
+    light_low_.create(ch, cw, CV_8U);
+  }
+  for (int v = 0; v < ch; ++v) {
+    const auto* id = ids_low_.ptr<uint16_t>(v);
+    auto* li = lamps ? light_low_.ptr<uchar>(v) : nullptr;
+    const bool central_row = v >= v0 && v < v1;
+    for (int u = 0; u < cw; ++u) {
+      const bool central = depth && central_row && u >= u0 && u < u1;
+      if (id[u] == 0 && !central) {
+        if (li) {
+          li[u] = static_cast<uchar>(kLightScale);  // background: lit in background()
+        }
+        continue;
+      }
+      const cv::Vec3d& rc = low_rays_[static_cast<std::size_t>(v * cw + u)];
+      const Vec3 ray(rc[0], rc[1], rc[2]);  // z = 1: ray parameter = depth
+      double z = -1;
+      if (id[u] > 0) {
+        const Plane& pl = planes_[id[u] - 1];
+        if (!pl.planar) {
+          z = pl.d;
+        } else {
+          const double den = pl.n_c.dot(ray);
+          z = std::abs(den) > 1e-9 ? pl.d / den : -1;
+        }
+        if (li) {
+          li[u] = z > 0 ? cv::saturate_cast<uchar>(kLightScale * lamp_light(z * ray))
+                        : static_cast<uchar>(kLightScale);
+        }
+      } else if (li) {
+        li[u] = static_cast<uchar>(kLightScale);
+      }
+      if (central) {
+        if (id[u] == 0) {
+          z = background_hit(env, o, R * ray);
+        }
+        inv_sum += z > 0 && z < 1e8 ? 1.0 / z : 0.0;
+        ++inv_n;
+      }
+    }
+  }
+  scene_inv_depth_ = inv_n > 0 ? inv_sum / inv_n : 0;
+  if (lamps && !box.empty()) {
+    // One light factor per low-resolution cell, upscaled (cell centres where the background's
+    // are) over the objects' box.
+    cv::Mat l3;
+    cv::cvtColor(light_low_, l3, cv::COLOR_GRAY2BGR);
+    cv::resize(l3, light_full_, cv::Size(cw * kLow, ch * kLow), 0, 0, cv::INTER_LINEAR);
+    cv::Mat dst = ideal_(box);
+    cv::multiply(dst, light_full_(box), dst, 1.0 / kLightScale);
+  }
+}
+
+void Renderer::motion_blur(cv::Mat* img, const CameraMotion& m) {
+  // Image motion at the centre during the exposure: a static point at depth Z moves in C as
+  // -v - w x p, i.e. du = -f (v_x / Z + w_y) t, dv = f (w_x - v_y / Z) t.
+  const double t = style_.exposure_time_s, iz = cached_inv_depth_;
+  double bu = -t * cam_.K(0, 0) * (m.v_c_mps.x() * iz + m.w_c_radps.y());
+  double bv = t * cam_.K(1, 1) * (m.w_c_radps.x() - m.v_c_mps.y() * iz);
+  const double len = std::hypot(bu, bv);
+  if (len <= kMinBlurPx) {
+    return;
+  }
+  last_blur_px_ = len;
+  bu = std::abs(bu) < 0.25 ? 0 : bu;  // a component under a quarter pixel: a 1-D kernel
+  bv = std::abs(bv) < 0.25 ? 0 : bv;
+  const int kx = 2 * static_cast<int>(std::ceil(std::abs(bu) / 2)) + 1;
+  const int ky = 2 * static_cast<int>(std::ceil(std::abs(bv) / 2)) + 1;
+  // The segment of length |b| through the kernel's centre, splatted bilinearly.
+  cv::Mat k = cv::Mat::zeros(ky, kx, CV_32F);
+  const int n = std::max(2, static_cast<int>(std::ceil(8 * len)));
+  for (int i = 0; i < n; ++i) {
+    const double s = (i + 0.5) / n - 0.5;
+    const double x = 0.5 * (kx - 1) + s * bu, y = 0.5 * (ky - 1) + s * bv;
+    const int x0 = std::clamp(static_cast<int>(std::floor(x)), 0, kx - 1);
+    const int y0 = std::clamp(static_cast<int>(std::floor(y)), 0, ky - 1);
+    const int x1 = std::min(x0 + 1, kx - 1), y1 = std::min(y0 + 1, ky - 1);
+    const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+    k.at<float>(y0, x0) += (1 - fx) * (1 - fy);
+    k.at<float>(y0, x1) += fx * (1 - fy);
+    k.at<float>(y1, x0) += (1 - fx) * fy;
+    k.at<float>(y1, x1) += fx * fy;
+  }
+  k /= cv::sum(k)[0];
+  const cv::Mat one(1, 1, CV_32F, cv::Scalar(1));
+  if (ky == 1) {
+    cv::sepFilter2D(*img, *img, -1, k, one, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+  } else if (kx == 1) {
+    cv::sepFilter2D(*img, *img, -1, one, k, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+  } else {
+    cv::filter2D(*img, *img, -1, k, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+  }
+}
+
+void Renderer::marine_snow(cv::Mat* img, const Pose& T_w_c, double t_s, const CameraMotion& m) {
+  // Particles fill a box in C around the view's frustum out to snow_max_range_m; they drift
+  // with the water in W, and one that leaves the box re-enters on the other side (the box
+  // wraps), which keeps the density uniform whatever the vehicle does.
+  constexpr double kZ0 = 0.1;  // nearest particle, m
+  constexpr std::size_t kMaxParticles = 20000;
+  const double fx = cam_.K(0, 0), fy = cam_.K(1, 1);
+  const double hx = 1.15 * std::max(cam_.K(0, 2), cam_.size.width - 1 - cam_.K(0, 2)) / fx;
+  const double hy = 1.15 * std::max(cam_.K(1, 2), cam_.size.height - 1 - cam_.K(1, 2)) / fy;
+  const double zm = style_.snow_max_range_m, X = hx * zm, Y = hy * zm;
+  const double volume_m3 = 4 * X * Y * (zm - kZ0);
+  const auto n = std::min(
+      kMaxParticles, static_cast<std::size_t>(std::lround(style_.snow_density_per_m3 * volume_m3)));
+  if (snow_w_.size() != n) {
+    std::uniform_real_distribution<double> ux(-X, X), uy(-Y, Y), uz(kZ0, zm);
+    std::lognormal_distribution<double> size(0.0, 0.4);
+    snow_w_.clear();
+    snow_size_.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double x = ux(snow_rng_), y = uy(snow_rng_), z = uz(snow_rng_);
+      snow_w_.push_back(T_w_c * Vec3(x, y, z));
+      snow_size_.push_back(static_cast<float>(size(snow_rng_)));
+    }
+    snow_t_s_ = t_s;
+  }
+  if (sprites_.empty()) {
+    for (double sg = 0.5; sg < 6.01; sg *= 1.2) {
+      const int r = static_cast<int>(std::ceil(2.5 * sg));
+      cv::Mat sp(2 * r + 1, 2 * r + 1, CV_32F);
+      for (int y = -r; y <= r; ++y) {
+        for (int x = -r; x <= r; ++x) {
+          sp.at<float>(y + r, x + r) =
+              static_cast<float>(std::exp(-(x * x + y * y) / (2 * sg * sg)));
+        }
+      }
+      sprites_.push_back(sp);
+    }
+  }
+  const double dt = std::max(0.0, t_s - snow_t_s_);
+  snow_t_s_ = t_s;
+  const Pose T_c_w = T_w_c.inverse();
+  const bool lens = style_.distort && cv::norm(cam_.D) > 0;
+  const double c = style_.attenuation_per_m;
+  auto wrap = [](double v, double lo, double hi, bool* moved) {
+    if (v >= lo && v < hi) {
+      return v;
+    }
+    *moved = true;
+    const double w = hi - lo;
+    double r = std::fmod(v - lo, w);
+    return lo + (r < 0 ? r + w : r);
+  };
+  cv::Mat& out = *img;
+  for (std::size_t i = 0; i < n; ++i) {
+    Vec3& pw = snow_w_[i];
+    pw += m.water_w_mps * dt;
+    Vec3 pc = T_c_w * pw;
+    bool moved = false;
+    pc.x() = wrap(pc.x(), -X, X, &moved);
+    pc.y() = wrap(pc.y(), -Y, Y, &moved);
+    pc.z() = wrap(pc.z(), kZ0, zm, &moved);
+    if (moved) {
+      pw = T_w_c * pc;
+    }
+    if (std::abs(pc.x()) > hx * pc.z() || std::abs(pc.y()) > hy * pc.z()) {
+      continue;
+    }
+    // Size from the depth (radius f d / 2 z, at least the optics' ~0.5 px); a particle smaller
+    // than its dot spreads its light over it.
+    const double rg = 0.5 * fx * style_.snow_diameter_m * snow_size_[i] / pc.z();
+    const double sd = std::clamp(std::hypot(rg, 0.5), 0.5, 6.0);
+    const double light = lit() ? lamp_light(pc) : 1.0;
+    const double amp = style_.snow_brightness_dn * light * std::exp(-c * pc.z()) *
+                       std::min(1.0, (rg / sd) * (rg / sd));
+    if (amp < 2) {
+      continue;  // below the noise: not drawn
+    }
+    cv::Point2d uv;
+    if (!cam_.project(pc, &uv, lens)) {
+      continue;
+    }
+    const auto k = std::min(
+        sprites_.size() - 1,
+        static_cast<std::size_t>(std::max(0L, std::lround(std::log(sd / 0.5) / std::log(1.2)))));
+    const cv::Mat& sp = sprites_[k];
+    const int r = sp.rows / 2;
+    const int cx = static_cast<int>(std::lround(uv.x)), cy = static_cast<int>(std::lround(uv.y));
+    for (int y = std::max(0, cy - r); y <= std::min(out.rows - 1, cy + r); ++y) {
+      auto* row = out.ptr<uchar>(y);
+      const float* s = sp.ptr<float>(y - cy + r);
+      for (int x = std::max(0, cx - r); x <= std::min(out.cols - 1, cx + r); ++x) {
+        const int a = static_cast<int>(amp * s[x - cx + r] + 0.5);
+        if (a <= 0) {
+          continue;
+        }
+        for (int ch = 0; ch < 3; ++ch) {
+          row[3 * x + ch] = cv::saturate_cast<uchar>(row[3 * x + ch] + a);
+        }
+      }
+    }
+  }
+}
+
+// Gain (auto-exposure, steps, flicker) and lens vignetting, on the sensor: after the glare,
+// before the noise.
+void Renderer::apply_gain(cv::Mat* img, double t_s) {
+  const bool ae = style_.auto_exposure, steps = style_.gain_step_rate_hz > 0,
+             flicker = style_.gain_flicker_sigma > 0, vignetting = style_.vignetting > 0;
+  if (!ae && !steps && !flicker) {
+    if (vignetting) {
+      cv::multiply(*img, vignette_, *img, 1.0 / 255.0);
+    }
+    return;
+  }
+  const double dt = gain_t_s_ < 0 ? 0 : std::max(0.0, t_s - gain_t_s_);
+  gain_t_s_ = t_s;
+  if (steps && dt > 0) {
+    // Steps at random times (Poisson), each to a new level exp(N(0, sigma)).
+    std::uniform_real_distribution<double> u(0, 1);
+    if (u(gain_rng_) < 1 - std::exp(-style_.gain_step_rate_hz * dt)) {
+      std::normal_distribution<double> n(0.0, style_.gain_step_sigma);
+      step_gain_ = std::exp(n(gain_rng_));
+    }
+  }
+  double g = step_gain_;
+  if (ae) {
+    // The gain that brings the metered image (with the step disturbance) to the target,
+    // followed with a first-order lag; settled at the first frame.
+    const double want =
+        std::clamp(style_.ae_target_dn / std::max(1.0, cached_mean_dn_ * step_gain_),
+                   style_.ae_min_gain, style_.ae_max_gain);
+    ae_gain_ =
+        ae_gain_ < 0 ? want : want + (ae_gain_ - want) * std::exp(-dt / style_.ae_time_constant_s);
+    g *= ae_gain_;
+  }
+  if (flicker) {
+    std::normal_distribution<double> n(0.0, style_.gain_flicker_sigma);
+    g *= std::exp(n(gain_rng_));
+  }
+  last_gain_ = g;
+  // Vignetting and the gain in one pass.
+  if (vignetting) {
+    cv::multiply(*img, vignette_, *img, g / 255.0);
+  } else if (g != 1) {
+    img->convertTo(*img, -1, g);
+  }
+}
+
+bool Renderer::drop_frame() {
+  if (style_.drop_probability <= 0) {
+    return false;
+  }
+  // A burst goes on with probability 1 - 1 / mean length; otherwise a frame is lost with
+  // drop_probability (that starts a new burst).
+  std::uniform_real_distribution<double> u(0, 1);
+  if (in_drop_burst_ && u(drop_rng_) < 1 - 1 / style_.drop_burst_mean_frames) {
+    return true;
+  }
+  in_drop_burst_ = u(drop_rng_) < style_.drop_probability;
+  return in_drop_burst_;
 }
 
 cv::Mat make_panel_template(int w, int h, uint64_t seed) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "triton/config.hpp"
 
@@ -26,7 +27,9 @@ const triton::config::SimConfig& checked(const triton::config::SimConfig& cfg) {
   return cfg;
 }
 
-RenderStyle style_of(const triton::config::SimConfig& c, const triton::config::SimCamera& cam) {
+// The render style of a camera mounted at T_b_c (its lamps are given in B).
+RenderStyle style_of(const triton::config::SimConfig& c, const triton::config::SimCamera& cam,
+                     const Pose& T_b_c, const std::string& name) {
   RenderStyle s;
   s.attenuation_per_m = c.water().attenuation_per_m();
   const auto& b = c.water().backscatter_bgr();
@@ -36,6 +39,38 @@ RenderStyle style_of(const triton::config::SimConfig& c, const triton::config::S
   s.glare_depth_scale_m = c.water().glare_depth_scale_m();
   s.noise_sigma_dn = cam.noise_sigma_dn();
   s.blur_sigma_px = cam.blur_sigma_px();
+  s.drop_probability = cam.drop_probability();
+  s.drop_burst_mean_frames = cam.drop_burst_mean_frames();
+  s.auto_exposure = cam.auto_exposure();
+  s.ae_target_dn = cam.ae_target_dn();
+  s.ae_time_constant_s = cam.ae_time_constant_s();
+  s.ae_min_gain = cam.ae_min_gain();
+  s.ae_max_gain = cam.ae_max_gain();
+  s.gain_step_rate_hz = cam.gain_step_rate_hz();
+  s.gain_step_sigma = cam.gain_step_sigma();
+  s.gain_flicker_sigma = cam.gain_flicker_sigma();
+  const Pose T_c_b = T_b_c.inverse();
+  for (int i = 0; i < cam.lamp_size(); ++i) {
+    const auto& l = cam.lamp(i);
+    const Vec3 dir_b = to_vec(l.direction_b());
+    if (!(dir_b.norm() > 1e-9)) {
+      throw std::invalid_argument(name + ".lamp[" + std::to_string(i) +
+                                  "].direction_b: must not be zero");
+    }
+    Lamp lamp;
+    lamp.p_c_m = T_c_b * to_vec(l.position_b_m());
+    lamp.dir_c = T_c_b.linear() * dir_b.normalized();
+    lamp.half_angle_rad = l.half_angle_rad();
+    lamp.intensity_1m = l.intensity_1m();
+    s.lamps.push_back(lamp);
+  }
+  s.lamp_ambient = cam.lamp_ambient();
+  s.vignetting = cam.vignetting();
+  s.snow_density_per_m3 = c.water().snow_density_per_m3();
+  s.snow_diameter_m = c.water().snow_diameter_m();
+  s.snow_brightness_dn = c.water().snow_brightness_dn();
+  s.snow_max_range_m = c.water().snow_max_range_m();
+  s.exposure_time_s = cam.exposure_time_s();
   return s;
 }
 
@@ -146,12 +181,16 @@ Simulator::Simulator(const triton::config::SimConfig& cfg, const SimAssets& asse
   for (const auto& p : cfg.docking().probe_b_m()) {
     hull_b_.push_back(to_vec(p));
   }
-  front_ = std::make_unique<Renderer>(assets.front, style_of(cfg, cfg.front_camera()),
+  front_ = std::make_unique<Renderer>(assets.front,
+                                      style_of(cfg, cfg.front_camera(), T_b_front_, "front_camera"),
                                       sub_seed(seed, 8));
-  left_ = std::make_unique<Renderer>(assets.stereo.left, style_of(cfg, cfg.stereo_camera()),
+  left_ = std::make_unique<Renderer>(assets.stereo.left,
+                                     style_of(cfg, cfg.stereo_camera(), T_b_left_, "stereo_camera"),
                                      sub_seed(seed, 9));
-  right_ = std::make_unique<Renderer>(assets.stereo.right, style_of(cfg, cfg.stereo_camera()),
-                                      sub_seed(seed, 10));
+  right_ = std::make_unique<Renderer>(
+      assets.stereo.right,
+      style_of(cfg, cfg.stereo_camera(), T_b_left_ * assets.stereo.T_l_r, "stereo_camera"),
+      sub_seed(seed, 10));
   face_tex_ = Texture::make(assets.panel_template);
   marker_tex_ = Texture::make(make_marker(static_cast<int>(cfg.hotstab().marker_id()), 256));
   grip_marker_tex_ =
@@ -418,13 +457,24 @@ SensorOutputs Simulator::step(double dt_s) {
     }
     const bool front_due = front_sched_.due(t_s_);
     const bool stereo_due = stereo_sched_.due(t_s_);
+    // A dropped frame is not rendered; header.seq counts exposed frames, so it leaves a gap.
     if (cameras_on_ && front_due && cfg_.front_camera().enabled()) {
-      out.images.push_back(to_msg(render_front(), triton::common::CAMERA_FRONT, &seq_front_));
+      if (front_->drop_frame()) {
+        ++seq_front_;
+      } else {
+        out.images.push_back(to_msg(render_front(), triton::common::CAMERA_FRONT, &seq_front_));
+      }
     }
     if (cameras_on_ && stereo_due && cfg_.stereo_camera().enabled()) {
-      auto lr = render_stereo();
-      out.images.push_back(to_msg(lr.first, triton::common::CAMERA_STEREO_LEFT, &seq_left_));
-      out.images.push_back(to_msg(lr.second, triton::common::CAMERA_STEREO_RIGHT, &seq_right_));
+      // The pair comes in one transfer (Bumblebee2): both images are lost together.
+      if (left_->drop_frame()) {
+        ++seq_left_;
+        ++seq_right_;
+      } else {
+        auto lr = render_stereo();
+        out.images.push_back(to_msg(lr.first, triton::common::CAMERA_STEREO_LEFT, &seq_left_));
+        out.images.push_back(to_msg(lr.second, triton::common::CAMERA_STEREO_RIGHT, &seq_right_));
+      }
     }
   }
   return out;
@@ -512,16 +562,28 @@ void Simulator::build_scene(bool stereo) {
       quad(wrist + xe * 0.3 * g.lt - ze * 0.046, -xe, -ye, ms, ms, grip_marker_tex_, 11));
 }
 
+CameraMotion Simulator::motion_of(const Pose& T_b_c) const {
+  // Velocity over ground of the camera's centre and the angular rate, in C; the water at it.
+  const BodyState& s = body_.state();
+  const Mat3 R_c_b = T_b_c.linear().transpose();
+  CameraMotion m;
+  m.v_c_mps = R_c_b * (s.v_b + s.w_b.cross(T_b_c.translation()));
+  m.w_c_radps = R_c_b * s.w_b;
+  m.water_w_mps = water_.at(s.pose() * T_b_c.translation());
+  return m;
+}
+
 cv::Mat Simulator::render_front() {
   build_scene(false);
-  return front_->render(scene_, env_, T_w_front(), t_s_);
+  return front_->render(scene_, env_, T_w_front(), t_s_, motion_of(T_b_front_));
 }
 
 std::pair<cv::Mat, cv::Mat> Simulator::render_stereo() {
   build_scene(true);
   const Pose L = T_w_stereo_left();
-  cv::Mat l = left_->render(scene_, env_, L, t_s_);
-  cv::Mat r = right_->render(scene_, env_, L * stereo_.T_l_r, t_s_);
+  cv::Mat l = left_->render(scene_, env_, L, t_s_, motion_of(T_b_left_));
+  cv::Mat r =
+      right_->render(scene_, env_, L * stereo_.T_l_r, t_s_, motion_of(T_b_left_ * stereo_.T_l_r));
   return {l, r};
 }
 

@@ -1,7 +1,8 @@
 // Camera models (OpenCV pinhole + radial/tangential distortion) and the
 // renderer: a cheap rasteriser of planar textured quads, flat polygons and
-// cylinders, with underwater effects (attenuation, backscatter, glare, blur,
-// sensor noise) applied on top.
+// cylinders, with underwater effects (attenuation, backscatter, lamps and
+// vignetting, glare, blur, marine snow, motion blur, gain, sensor noise) and
+// frame drops.
 #pragma once
 
 #include <memory>
@@ -60,12 +61,42 @@ struct Environment {
   cv::Scalar wall_bgr{150, 140, 120};
 };
 
+// A lamp lighting the view, in the camera frame C.
+struct Lamp {
+  Vec3 p_c_m = Vec3::Zero();
+  Vec3 dir_c = Vec3::UnitZ();   // unit beam axis
+  double half_angle_rad = 0.5;  // half-power half-angle
+  double intensity_1m = 1;      // on-axis at 1 m, relative to the ambient light
+};
+
 struct RenderStyle {
   double attenuation_per_m = 0.1;
   cv::Scalar backscatter_bgr{90, 70, 20};
   double glare_amplitude = 0, glare_frequency_hz = 0.7, glare_depth_scale_m = 4;
   double noise_sigma_dn = 0, blur_sigma_px = 0;
   bool distort = true;
+  // Frame drops: probability per frame, mean burst length (frames).
+  double drop_probability = 0, drop_burst_mean_frames = 1;
+  // Auto-exposure and random gain.
+  bool auto_exposure = false;
+  double ae_target_dn = 110, ae_time_constant_s = 1, ae_min_gain = 0.5, ae_max_gain = 4;
+  double gain_step_rate_hz = 0, gain_step_sigma = 0.1, gain_flicker_sigma = 0;
+  // Light cone (no lamps: none) and vignetting (0: none).
+  std::vector<Lamp> lamps;
+  double lamp_ambient = 1, vignetting = 0;
+  // Marine snow (density 0: none).
+  double snow_density_per_m3 = 0, snow_diameter_m = 0.002, snow_brightness_dn = 120,
+         snow_max_range_m = 3;
+  // Motion blur (0: none).
+  double exposure_time_s = 0;
+};
+
+// The camera's own motion during a frame: velocity over ground and angular rate in C, and the
+// water's velocity in W (marine snow drifts with it).
+struct CameraMotion {
+  Vec3 v_c_mps = Vec3::Zero();
+  Vec3 w_c_radps = Vec3::Zero();
+  Vec3 water_w_mps = Vec3::Zero();
 };
 
 class Renderer {
@@ -73,11 +104,23 @@ class Renderer {
   Renderer(const CameraModel& cam, const RenderStyle& style, uint64_t seed);
   // Render the scene seen from camera pose T_w_c at time t_s. BGR8.
   cv::Mat render(const std::vector<Primitive>& scene, const Environment& env, const Pose& T_w_c,
-                 double t_s);
+                 double t_s, const CameraMotion& motion = {});
+  // Is the frame due now lost (frame drops)? Draws from its own generator, nothing when off.
+  bool drop_frame();
   const CameraModel& camera() const { return cam_; }
   RenderStyle& style() { return style_; }
+  // The gain applied to the last frame (auto-exposure x steps x flicker; 1 when off).
+  double gain() const { return last_gain_; }
+  // Length of the last frame's motion blur, px (0: none drawn).
+  double motion_blur_px() const { return last_blur_px_; }
 
  private:
+  // A drawn primitive's surface for the light cone: a plane in C, or a constant depth.
+  struct Plane {
+    Vec3 n_c = Vec3::UnitZ();  // normal in C
+    double d = 1;              // n . p = d; planar == false: constant depth d, m
+    bool planar = true;
+  };
   // The image that reaches the sensor (geometry, water, blur, lens), before
   // time-varying glare and sensor noise.
   cv::Mat optical(const std::vector<Primitive>& scene, const Environment& env, const Pose& T_w_c);
@@ -91,6 +134,19 @@ class Renderer {
   // Bounding box in the distorted image of a box of the ideal image.
   cv::Rect distorted_box(const cv::Rect& ideal) const;
   cv::Scalar attenuate(const cv::Scalar& c, double range_m) const;
+  // Lamp light at a point in C relative to the ambient (lamp_ambient + sum of the lamps).
+  double lamp_light(const Vec3& p_c) const;
+  // Light cone on the drawn objects (low-resolution id buffer, one light factor per cell) and
+  // the scene depth for motion blur.
+  void light_objects(const cv::Rect& box, const Environment& env, const Pose& T_w_c);
+  void marine_snow(cv::Mat* img, const Pose& T_w_c, double t_s, const CameraMotion& m);
+  void motion_blur(cv::Mat* img, const CameraMotion& m);
+  void apply_gain(cv::Mat* img, double t_s);
+  bool lit() const { return !style_.lamps.empty(); }
+  // (Re)build the tables and maps of the effects when their parameters changed.
+  void prepare_effects();
+  // Rasterise a drawn primitive into the low-resolution id buffer (light cone, blur depth).
+  void mark(const std::vector<cv::Point2d>& uv_ideal, const Plane& plane);
   CameraModel cam_;
   // The ideal (pinhole) canvas objects are drawn on: the camera's K shifted by
   // a margin so that it covers every pixel of the distorted image.
@@ -105,6 +161,31 @@ class Renderer {
   cv::Mat cached_;
   uint64_t cached_sig_ = 0;
   std::vector<cv::Vec3d> low_rays_, low_rays_distorted_;
+  // Effects, each with its own generator (seeded from the camera's seed).
+  std::mt19937_64 drop_rng_, gain_rng_, snow_rng_;
+  bool in_drop_burst_ = false;
+  double ae_gain_ = -1, step_gain_ = 1, last_gain_ = 1, gain_t_s_ = -1;
+  double last_blur_px_ = 0;
+  // Light cone: per-primitive planes for the id buffer, the factor map, vignetting map.
+  std::vector<Plane> planes_;
+  bool mark_ = false;                         // fill the id buffer while drawing
+  std::vector<std::vector<float>> beam_lut_;  // per lamp, by sqrt((1 - cos angle) / 2)
+  std::vector<float> range_lut_;              // exp(-c (r - 1)) / r^2 by r
+  std::vector<Lamp> lut_lamps_;
+  struct LampF {
+    float p[3], a[3], intensity;
+  };
+  std::vector<LampF> lamps_f_;
+  std::vector<float> beam_ideal_, beam_distorted_;  // background beam maps per cell
+  double lut_c_ = -1, vignette_v_ = -1;
+  cv::Mat ids_low_, light_low_, light_full_, vignette_;
+  double scene_inv_depth_ = 0, cached_inv_depth_ = 0;  // 1 / depth of the scene, 1/m
+  double cached_mean_dn_ = 0;
+  // Marine snow: particle positions in W, the sprite bank.
+  std::vector<Vec3> snow_w_;
+  std::vector<float> snow_size_;  // diameter / mean diameter, per particle
+  double snow_t_s_ = -1;
+  std::vector<cv::Mat> sprites_;  // Gaussian dots, CV_32F, peak 1, by radius
 };
 
 // Generate the panel template image (deterministic for a seed): a

@@ -75,6 +75,7 @@ class Simulator {
   DepthSensor& depth_sensor() { return depth_; }
   UsblHead& usbl() { return usbl_; }
   Renderer& front_renderer() { return *front_; }
+  Renderer& stereo_left_renderer() { return *left_; }
   // Render now (tests, benchmarks): front, stereo left, stereo right.
   cv::Mat render_front();
   std::pair<cv::Mat, cv::Mat> render_stereo();
@@ -87,6 +88,7 @@ class Simulator {
   void physics(double h);
   void contacts();
   void build_scene(bool stereo);
+  CameraMotion motion_of(const Pose& T_b_c) const;
   triton::hw::CameraImage to_msg(const cv::Mat& img, triton::common::CameraId id, uint64_t* seq);
 
   triton::config::SimConfig cfg_;
