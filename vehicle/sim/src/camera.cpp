@@ -13,9 +13,9 @@ namespace {
 constexpr double kNear = 0.02;  // near clipping plane, m
 constexpr int kLow = 4;         // background is rendered at 1/kLow resolution
 constexpr int kNoiseMargin = 64;
-constexpr int kShift = 4;           // sub-pixel bits for polygon filling
-constexpr double kLightScale = 64;  // light factor 1 = 64 in the 8-bit light maps (max ~4)
-constexpr int kBeamLut = 1024;      // beam profile table, uniform in sqrt((1 - cos) / 2)
+constexpr int kShift = 4;             // sub-pixel bits for polygon filling
+constexpr double kLightScale = 4096;  // light factor 1 = 4096 in the 16-bit light map (max 16)
+constexpr int kBeamLut = 1024;        // beam profile table, uniform in sqrt((1 - cos) / 2)
 constexpr double kRangeLutStep = 0.005, kRangeLutMax = 40;  // lamp range table, m
 constexpr double kMinBlurPx = 0.5;                          // motion blur below this is not drawn
 
@@ -903,17 +903,17 @@ void Renderer::light_objects(const cv::Rect& box, const Environment& env, const 
   double inv_sum = 0;
   int inv_n = 0;
   if (lamps) {
-    light_low_.create(ch, cw, CV_8U);
+    light_low_.create(ch, cw, CV_16U);
   }
   for (int v = 0; v < ch; ++v) {
     const auto* id = ids_low_.ptr<uint16_t>(v);
-    auto* li = lamps ? light_low_.ptr<uchar>(v) : nullptr;
+    auto* li = lamps ? light_low_.ptr<uint16_t>(v) : nullptr;
     const bool central_row = v >= v0 && v < v1;
     for (int u = 0; u < cw; ++u) {
       const bool central = depth && central_row && u >= u0 && u < u1;
       if (id[u] == 0 && !central) {
         if (li) {
-          li[u] = static_cast<uchar>(kLightScale);  // background: lit in background()
+          li[u] = static_cast<uint16_t>(kLightScale);  // background: lit in background()
         }
         continue;
       }
@@ -929,11 +929,11 @@ void Renderer::light_objects(const cv::Rect& box, const Environment& env, const 
           z = std::abs(den) > 1e-9 ? pl.d / den : -1;
         }
         if (li) {
-          li[u] = z > 0 ? cv::saturate_cast<uchar>(kLightScale * lamp_light(z * ray))
-                        : static_cast<uchar>(kLightScale);
+          li[u] = z > 0 ? cv::saturate_cast<uint16_t>(kLightScale * lamp_light(z * ray))
+                        : static_cast<uint16_t>(kLightScale);
         }
       } else if (li) {
-        li[u] = static_cast<uchar>(kLightScale);
+        li[u] = static_cast<uint16_t>(kLightScale);
       }
       if (central) {
         if (id[u] == 0) {
@@ -947,12 +947,19 @@ void Renderer::light_objects(const cv::Rect& box, const Environment& env, const 
   scene_inv_depth_ = inv_n > 0 ? inv_sum / inv_n : 0;
   if (lamps && !box.empty()) {
     // One light factor per low-resolution cell, upscaled (cell centres where the background's
-    // are) over the objects' box.
-    cv::Mat l3;
-    cv::cvtColor(light_low_, l3, cv::COLOR_GRAY2BGR);
-    cv::resize(l3, light_full_, cv::Size(cw * kLow, ch * kLow), 0, 0, cv::INTER_LINEAR);
-    cv::Mat dst = ideal_(box);
-    cv::multiply(dst, light_full_(box), dst, 1.0 / kLightScale);
+    // are) and applied over the objects' box, in 1/4096 steps (8-bit steps would band).
+    cv::resize(light_low_, light_full_, cv::Size(cw * kLow, ch * kLow), 0, 0, cv::INTER_LINEAR);
+    for (int y = box.y; y < box.y + box.height; ++y) {
+      uchar* p = ideal_.ptr<uchar>(y) + 3 * box.x;
+      const uint16_t* l = light_full_.ptr<uint16_t>(y) + box.x;
+      for (int x = 0; x < box.width; ++x) {
+        const uint32_t m = l[x];
+        for (int c = 0; c < 3; ++c) {
+          const uint32_t q = (p[3 * x + c] * m + 2048u) >> 12;
+          p[3 * x + c] = static_cast<uchar>(q > 255u ? 255u : q);
+        }
+      }
+    }
   }
 }
 
