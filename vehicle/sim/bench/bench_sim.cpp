@@ -42,6 +42,42 @@ double best_of(int reps, int n, F fn) {
   }
   return best;
 }
+// The camera effects of a sea trial, all on, with the values docs/simulator.md proposes for the
+// sea scenario: frame drops, auto-exposure and gain steps, two lamps per camera and vignetting,
+// marine snow, motion blur.
+void effects_on(triton::config::SimConfig* cfg) {
+  for (auto* c : {cfg->mutable_front_camera(), cfg->mutable_stereo_camera()}) {
+    c->set_drop_probability(0.01);
+    c->set_drop_burst_mean_frames(3);
+    c->set_auto_exposure(true);
+    c->set_ae_target_dn(110);
+    c->set_ae_time_constant_s(0.5);
+    c->set_gain_step_rate_hz(0.05);
+    c->set_gain_step_sigma(0.15);
+    c->set_gain_flicker_sigma(0.03);
+    c->set_vignetting(0.7);
+    c->set_exposure_time_s(0.01);
+    c->set_lamp_ambient(0.5);
+  }
+  for (double y : {-0.25, 0.25}) {
+    auto* f = cfg->mutable_front_camera()->add_lamp();
+    f->mutable_position_b_m()->set_x(0.75);
+    f->mutable_position_b_m()->set_y(y);
+    f->mutable_position_b_m()->set_z(-0.05);
+    f->mutable_direction_b()->set_x(1);
+    f->set_half_angle_rad(0.5);
+    f->set_intensity_1m(1.5);
+    auto* d = cfg->mutable_stereo_camera()->add_lamp();
+    d->mutable_position_b_m()->set_x(0.6);
+    d->mutable_position_b_m()->set_y(y);
+    d->mutable_position_b_m()->set_z(0.45);
+    d->mutable_direction_b()->set_x(0.3);
+    d->mutable_direction_b()->set_z(1);
+    d->set_half_angle_rad(0.6);
+    d->set_intensity_1m(1.0);
+  }
+  cfg->mutable_water()->set_snow_density_per_m3(50);
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -83,8 +119,8 @@ int main(int argc, char** argv) {
       std::printf("physics real-time factor: %8.0f x    (goal >= 1000 x)\n", h / cost_s);
     }
 
-    // 2. Render cost per frame, baseline: one plain 640x480 warpPerspective.
-    triton::sim::Simulator sim(cfg, assets, 2);
+    // 2. Render cost per frame, baseline: one plain 640x480 warpPerspective; then the same
+    // frames with the camera effects on.
     double warp_ms = 0;
     {
       cv::Mat src(480, 640, CV_8UC3, cv::Scalar(90, 120, 150)), dst;
@@ -93,7 +129,12 @@ int main(int argc, char** argv) {
       warp_ms =
           1e3 * best_of(3, 100, [&] { cv::warpPerspective(src, dst, cv::Mat(H), src.size()); });
     }
-    {
+    std::printf("baseline warpPerspective: %8.2f ms   (640x480 BGR, one call)\n", warp_ms);
+    auto cfg_fx = cfg;
+    effects_on(&cfg_fx);
+    for (const bool fx : {false, true}) {
+      triton::sim::Simulator sim(fx ? cfg_fx : cfg, assets, 2);
+      const char* tag = fx ? ", effects on" : "";
       // Move 1 mm per frame so every frame is rendered (no reuse of an unchanged view).
       auto nudge = [&] { sim.body().p_w.x() += 0.001; };
       const double front_ms = 1e3 * best_of(3, 60, [&] {
@@ -115,22 +156,23 @@ int main(int argc, char** argv) {
                                (void)sim.render_front();
                              });
       const double cached_ms = 1e3 * best_of(3, 60, [&] { (void)sim.render_front(); });
-      std::printf("baseline warpPerspective: %8.2f ms   (640x480 BGR, one call)\n", warp_ms);
-      std::printf("render front frame:       %8.2f ms   (%.2f x baseline)\n", front_ms,
-                  front_ms / warp_ms);
-      std::printf("render stereo frame:      %8.2f ms   (left + right, %.2f x baseline)\n",
-                  stereo_ms, stereo_ms / warp_ms);
-      std::printf("render front at 0.7 m:    %8.2f ms   (face fills the view, %.2f x baseline)\n",
-                  near_ms, near_ms / warp_ms);
+      std::printf("render front frame:       %8.2f ms   (%.2f x baseline%s)\n", front_ms,
+                  front_ms / warp_ms, tag);
+      std::printf("render stereo frame:      %8.2f ms   (left + right, %.2f x baseline%s)\n",
+                  stereo_ms, stereo_ms / warp_ms, tag);
+      std::printf("render front at 0.7 m:    %8.2f ms   (face fills the view, %.2f x baseline%s)\n",
+                  near_ms, near_ms / warp_ms, tag);
       std::printf(
-          "front, unchanged view:    %8.2f ms   (optical image reused, fresh noise; %.2f x)\n",
-          cached_ms, cached_ms / warp_ms);
+          "front, unchanged view:    %8.2f ms   (optical image reused, fresh noise; %.2f x%s)\n",
+          cached_ms, cached_ms / warp_ms, tag);
     }
 
     // 3. Whole simulator, cameras at their nominal rates (images as messages):
-    // on the approach (start pose) and docked (panel filling the front view).
-    for (const bool docked : {false, true}) {
-      triton::sim::Simulator full(cfg, assets, 3);
+    // on the approach (start pose) and docked (panel filling the front view); then the
+    // approach again with the camera effects on.
+    for (const int run : {0, 1, 2}) {
+      const bool docked = run == 1, fx = run == 2;
+      triton::sim::Simulator full(fx ? cfg_fx : cfg, assets, 3);
       if (!docked) {
         // Approach: from 4 m to about 0.5 m of the face at ~0.12 m/s, heave holding the depth.
         triton::hw::ThrusterSetpoints go;
@@ -174,7 +216,8 @@ int main(int argc, char** argv) {
       std::printf(
           "full simulator RTF %s %8.1f x    (%.0f s simulated in %.2f s CPU on one core, %zu "
           "images; goal >= 20 x; %.1f x wall)\n",
-          docked ? "docked:  " : "approach:", T / cpu, T, cpu, images, T / wall);
+          docked ? "docked:  " : (fx ? "approach, effects on:" : "approach:"), T / cpu, T, cpu,
+          images, T / wall);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench-sim: %s\n", e.what());
