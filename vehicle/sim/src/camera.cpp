@@ -948,10 +948,16 @@ void Renderer::light_objects(const cv::Rect& box, const Environment& env, const 
   if (lamps && !box.empty()) {
     // One light factor per low-resolution cell, upscaled (cell centres where the background's
     // are) and applied over the objects' box, in 1/4096 steps (8-bit steps would band).
-    cv::resize(light_low_, light_full_, cv::Size(cw * kLow, ch * kLow), 0, 0, cv::INTER_LINEAR);
+    // Only the cells over the box (and one more each side, so that the box's pixels are
+    // interpolated as in the whole map).
+    const int c0 = std::max(0, box.x / kLow - 1), r0 = std::max(0, box.y / kLow - 1);
+    const int c1 = std::min(cw, (box.x + box.width) / kLow + 2),
+              r1 = std::min(ch, (box.y + box.height) / kLow + 2);
+    cv::resize(light_low_(cv::Rect(c0, r0, c1 - c0, r1 - r0)), light_full_,
+               cv::Size((c1 - c0) * kLow, (r1 - r0) * kLow), 0, 0, cv::INTER_LINEAR);
     for (int y = box.y; y < box.y + box.height; ++y) {
       uchar* p = ideal_.ptr<uchar>(y) + 3 * box.x;
-      const uint16_t* l = light_full_.ptr<uint16_t>(y) + box.x;
+      const uint16_t* l = light_full_.ptr<uint16_t>(y - r0 * kLow) + (box.x - c0 * kLow);
       for (int x = 0; x < box.width; ++x) {
         const uint32_t m = l[x];
         for (int c = 0; c < 3; ++c) {
