@@ -598,6 +598,48 @@ TEST(CameraEffects, MarineSnowAddsBrightDotsThatGrowWithDensityAndDrift) {
   cv::imwrite(::testing::TempDir() + "sim_marine_snow.png", a);
 }
 
+TEST(CameraEffects, StereoPairSeesTheSameSnowWithDisparity) {
+  auto cfg = scenario("tank");
+  cfg.mutable_vehicle()->set_w_minus_b_n(0);
+  cfg.mutable_stereo_camera()->set_noise_sigma_dn(0);
+  cfg.mutable_water()->set_snow_density_per_m3(8);
+  auto plain = cfg;
+  plain.mutable_water()->set_snow_density_per_m3(0);
+  const auto assets = ts::testing::assets(cfg);
+  ts::Simulator sim(cfg, assets, 6), ref(plain, assets, 6);
+  for (ts::Simulator* s : {&sim, &ref}) {
+    const ts::Pose T_w_b = s->T_w_p() * s->panel().T_p_b_dock();
+    s->body().p_w = T_w_b.translation();
+    s->body().q_w_b = Eigen::Quaterniond(T_w_b.linear());
+  }
+  const auto with = sim.render_stereo(), without = ref.render_stereo();
+  auto dots = [](const cv::Mat& a, const cv::Mat& b) {
+    cv::Mat d, mask, labels, stats, centroids;
+    cv::subtract(a, b, d);
+    cv::cvtColor(d, d, cv::COLOR_BGR2GRAY);
+    cv::threshold(d, mask, 15, 255, cv::THRESH_BINARY);
+    const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids);
+    std::vector<cv::Point2d> c;
+    for (int i = 1; i < n; ++i) {
+      c.emplace_back(centroids.at<double>(i, 0), centroids.at<double>(i, 1));
+    }
+    return c;
+  };
+  const auto l = dots(with.first, without.first), r = dots(with.second, without.second);
+  ASSERT_GT(l.size(), 10u);
+  // Rectified pair: a particle is on the same row in both, shifted left in the right image.
+  int matched = 0;
+  for (const auto& p : l) {
+    for (const auto& q : r) {
+      if (std::abs(p.y - q.y) <= 1.5 && p.x - q.x >= -1.0) {
+        ++matched;
+        break;
+      }
+    }
+  }
+  EXPECT_GT(matched, 0.8 * static_cast<double>(l.size()));
+}
+
 TEST(CameraEffects, MotionBlurWidensAnEdgeInProportionToTheYawRate) {
   auto cfg = clean(scenario("tank"));
   const double t_exp = 0.02;

@@ -1013,7 +1013,8 @@ void Renderer::motion_blur(cv::Mat* img, const CameraMotion& m) {
 void Renderer::marine_snow(cv::Mat* img, const Pose& T_w_c, double t_s, const CameraMotion& m) {
   // Particles fill a box in C around the view's frustum out to snow_max_range_m; they drift
   // with the water in W, and one that leaves the box re-enters on the other side (the box
-  // wraps), which keeps the density uniform whatever the vehicle does.
+  // wraps), which keeps the density uniform whatever the vehicle does. A follower (the right
+  // camera of the pair) draws its leader's particles, already moved for this frame.
   constexpr double kZ0 = 0.1;  // nearest particle, m
   constexpr std::size_t kMaxParticles = 20000;
   const double fx = cam_.K(0, 0), fy = cam_.K(1, 1);
@@ -1023,7 +1024,7 @@ void Renderer::marine_snow(cv::Mat* img, const Pose& T_w_c, double t_s, const Ca
   const double volume_m3 = 4 * X * Y * (zm - kZ0);
   const auto n = std::min(
       kMaxParticles, static_cast<std::size_t>(std::lround(style_.snow_density_per_m3 * volume_m3)));
-  if (snow_w_.size() != n) {
+  if (snow_leader_ == nullptr && snow_w_.size() != n) {
     std::uniform_real_distribution<double> ux(-X, X), uy(-Y, Y), uz(kZ0, zm);
     std::lognormal_distribution<double> size(0.0, 0.4);
     snow_w_.clear();
@@ -1063,23 +1064,31 @@ void Renderer::marine_snow(cv::Mat* img, const Pose& T_w_c, double t_s, const Ca
     return lo + (r < 0 ? r + w : r);
   };
   cv::Mat& out = *img;
-  for (std::size_t i = 0; i < n; ++i) {
-    Vec3& pw = snow_w_[i];
-    pw += m.water_w_mps * dt;
-    Vec3 pc = T_c_w * pw;
-    bool moved = false;
-    pc.x() = wrap(pc.x(), -X, X, &moved);
-    pc.y() = wrap(pc.y(), -Y, Y, &moved);
-    pc.z() = wrap(pc.z(), kZ0, zm, &moved);
-    if (moved) {
-      pw = T_w_c * pc;
+  if (snow_leader_ == nullptr) {
+    for (std::size_t i = 0; i < n; ++i) {
+      Vec3& pw = snow_w_[i];
+      pw += m.water_w_mps * dt;
+      Vec3 pc = T_c_w * pw;
+      bool moved = false;
+      pc.x() = wrap(pc.x(), -X, X, &moved);
+      pc.y() = wrap(pc.y(), -Y, Y, &moved);
+      pc.z() = wrap(pc.z(), kZ0, zm, &moved);
+      if (moved) {
+        pw = T_w_c * pc;
+      }
     }
-    if (std::abs(pc.x()) > hx * pc.z() || std::abs(pc.y()) > hy * pc.z()) {
+  }
+  const std::vector<Vec3>& pts = snow_leader_ != nullptr ? snow_leader_->snow_w_ : snow_w_;
+  const std::vector<float>& sizes = snow_leader_ != nullptr ? snow_leader_->snow_size_ : snow_size_;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const Vec3 pc = T_c_w * pts[i];
+    if (pc.z() < kZ0 || pc.z() > zm || std::abs(pc.x()) > hx * pc.z() ||
+        std::abs(pc.y()) > hy * pc.z()) {
       continue;
     }
     // Size from the depth (radius f d / 2 z, at least the optics' ~0.5 px); a particle smaller
     // than its dot spreads its light over it.
-    const double rg = 0.5 * fx * style_.snow_diameter_m * snow_size_[i] / pc.z();
+    const double rg = 0.5 * fx * style_.snow_diameter_m * sizes[i] / pc.z();
     const double sd = std::clamp(std::hypot(rg, 0.5), 0.5, 6.0);
     const double light = lit() ? lamp_light(pc) : 1.0;
     const double amp = style_.snow_brightness_dn * light * std::exp(-c * pc.z()) *

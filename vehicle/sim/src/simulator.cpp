@@ -191,6 +191,7 @@ Simulator::Simulator(const triton::config::SimConfig& cfg, const SimAssets& asse
       assets.stereo.right,
       style_of(cfg, cfg.stereo_camera(), T_b_left_ * assets.stereo.T_l_r, "stereo_camera"),
       sub_seed(seed, 10));
+  right_->share_snow_of(left_.get());  // one water volume seen by both cameras of the pair
   face_tex_ = Texture::make(assets.panel_template);
   marker_tex_ = Texture::make(make_marker(static_cast<int>(cfg.hotstab().marker_id()), 256));
   grip_marker_tex_ =

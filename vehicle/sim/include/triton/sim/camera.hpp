@@ -107,6 +107,9 @@ class Renderer {
                  double t_s, const CameraMotion& motion = {});
   // Is the frame due now lost (frame drops)? Draws from its own generator, nothing when off.
   bool drop_frame();
+  // Draw the marine snow of `leader` (rendered before this one at the same time, e.g. the left
+  // camera of a stereo pair) instead of particles of its own: both see the same particles.
+  void share_snow_of(const Renderer* leader) { snow_leader_ = leader; }
   const CameraModel& camera() const { return cam_; }
   RenderStyle& style() { return style_; }
   // The gain applied to the last frame (auto-exposure x steps x flicker; 1 when off).
@@ -186,6 +189,7 @@ class Renderer {
   std::vector<float> snow_size_;  // diameter / mean diameter, per particle
   double snow_t_s_ = -1;
   std::vector<cv::Mat> sprites_;  // Gaussian dots, CV_32F, peak 1, by radius
+  const Renderer* snow_leader_ = nullptr;
 };
 
 // Generate the panel template image (deterministic for a seed): a
