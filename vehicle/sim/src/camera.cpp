@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <opencv2/aruco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -955,15 +956,32 @@ void Renderer::light_objects(const cv::Rect& box, const Environment& env, const 
               r1 = std::min(ch, (box.y + box.height) / kLow + 2);
     cv::resize(light_low_(cv::Rect(c0, r0, c1 - c0, r1 - r0)), light_full_,
                cv::Size((c1 - c0) * kLow, (r1 - r0) * kLow), 0, 0, cv::INTER_LINEAR);
+    // Per row: the factor repeated for the three channels, then blocks of 16 bytes of fixed
+    // length (which the compiler vectorises) and the rest.
+    const int n = 3 * box.width;
+    light_row_.resize(static_cast<std::size_t>(n));
+    uint16_t* l3 = light_row_.data();
     for (int y = box.y; y < box.y + box.height; ++y) {
       uchar* p = ideal_.ptr<uchar>(y) + 3 * box.x;
       const uint16_t* l = light_full_.ptr<uint16_t>(y - r0 * kLow) + (box.x - c0 * kLow);
       for (int x = 0; x < box.width; ++x) {
-        const uint32_t m = l[x];
-        for (int c = 0; c < 3; ++c) {
-          const uint32_t q = (p[3 * x + c] * m + 2048u) >> 12;
-          p[3 * x + c] = static_cast<uchar>(q > 255u ? 255u : q);
+        l3[3 * x] = l3[3 * x + 1] = l3[3 * x + 2] = l[x];
+      }
+      int i = 0;
+      for (; i + 16 <= n; i += 16) {
+        uchar in[16], out[16];
+        uint16_t lm[16];
+        std::memcpy(in, p + i, sizeof(in));
+        std::memcpy(lm, l3 + i, sizeof(lm));
+        for (int k = 0; k < 16; ++k) {
+          const uint32_t q = (static_cast<uint32_t>(in[k]) * lm[k] + 2048u) >> 12;
+          out[k] = static_cast<uchar>(q > 255u ? 255u : q);
         }
+        std::memcpy(p + i, out, sizeof(out));
+      }
+      for (; i < n; ++i) {
+        const uint32_t q = (static_cast<uint32_t>(p[i]) * l3[i] + 2048u) >> 12;
+        p[i] = static_cast<uchar>(q > 255u ? 255u : q);
       }
     }
   }

@@ -182,6 +182,7 @@ class Renderer {
   std::vector<float> beam_ideal_, beam_distorted_;  // background beam maps per cell
   double lut_c_ = -1, vignette_v_ = -1;
   cv::Mat ids_low_, light_low_, light_full_, vignette_;
+  std::vector<uint16_t> light_row_;                    // one row of the light factor, per channel
   double scene_inv_depth_ = 0, cached_inv_depth_ = 0;  // 1 / depth of the scene, 1/m
   double cached_mean_dn_ = 0;
   // Marine snow: particle positions in W, the sprite bank.
