@@ -214,6 +214,7 @@ DrawnWorld draw_world(const triton::config::SimConfig& cfg, const SimAssets& ass
   c.mutable_usbl()->MergeFrom(o.usbl());
   c.mutable_front_camera()->MergeFrom(o.front_camera());
   c.mutable_stereo_camera()->MergeFrom(o.stereo_camera());
+  c.mutable_water()->MergeFrom(o.water());
   w.record.set_infeasible(infeasible_reason(c));
   return w;
 }
