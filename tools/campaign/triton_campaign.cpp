@@ -188,8 +188,8 @@ void print_table(const std::string& title, const Summary& s, const char* paper_s
                  bool with_sigmas) {
   std::printf("\n%s\n", title.c_str());
   std::printf("| figure | this run | paper |\n|---|---|---|\n");
-  std::printf("| success | %d/%d (Wilson 95 %% %.2f-%.2f) | %s |\n", s.ok, s.n, s.lo, s.hi,
-              paper_success);
+  std::printf("| success | %d/%d (Wilson 95 %% %.2f-%.2f)%s | %s |\n", s.ok, s.n, s.lo, s.hi,
+              s.infeasible > 0 ? " of the feasible worlds" : "", paper_success);
   std::printf("| docking time mean (max), s | %.1f (%.1f) | %s |\n", s.time.mean, s.time_max,
               with_sigmas ? "115" : "-");
   const char* ax[4] = {"x", "y", "z", "yaw"};
@@ -650,8 +650,8 @@ int main(int argc, char** argv) {
     std::vector<tc::TrialResult> still(results.begin(), results.begin() + 6),
         jet(results.begin() + 6, results.end());
     print_table("paper-tank: all 12 trials", all, "11/12", true);
-    print_table("paper-tank: still water (6)", summarise(still), "-", false);
-    print_table("paper-tank: jet 30-70 % (6)", summarise(jet), "-", false);
+    print_table("paper-tank: still water (6 trials)", summarise(still), "-", false);
+    print_table("paper-tank: jet 30-70 % (6 trials)", summarise(jet), "-", false);
   } else if (protocol == "paper-sea") {
     print_table("paper-sea: " + std::to_string(results.size()) + " trials", all, "5/6", false);
   } else {
