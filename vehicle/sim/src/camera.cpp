@@ -301,6 +301,40 @@ cv::Scalar Renderer::attenuate(const cv::Scalar& c, double range_m) const {
   return o;
 }
 
+namespace {
+// The first hit of the ray o + t d with the seabed, the surface or the tank walls.
+struct BackgroundHit {
+  double t = 1e9;         // ray parameter (1e9: none; may be <= 0 behind the origin)
+  int what = 0;           // 0 water, 1 seabed, 2 wall, 3 surface
+  double wall_coord = 0;  // along the wall, m (what == 2)
+};
+
+BackgroundHit cast_background(const Environment& env, const Vec3& o, const Vec3& d) {
+  BackgroundHit h;
+  if (d.z() > 1e-9) {
+    h.t = (env.seabed_depth_m - o.z()) / d.z();
+    h.what = 1;
+  } else if (d.z() < -1e-9) {
+    h.t = (env.surface_z_m - o.z()) / d.z();
+    h.what = 3;
+  }
+  if (env.tank_length_m > 0) {
+    for (int k = 0; k < 2; ++k) {
+      const double half = 0.5 * (k == 0 ? env.tank_length_m : env.tank_width_m);
+      if (std::abs(d[k]) > 1e-9) {
+        const double tw = ((d[k] > 0 ? half : -half) - o[k]) / d[k];
+        if (tw > 0 && tw < h.t) {
+          h.t = tw;
+          h.what = 2;
+          h.wall_coord = o[1 - k] + tw * d[1 - k];
+        }
+      }
+    }
+  }
+  return h;
+}
+}  // namespace
+
 void Renderer::background(const Environment& env, const Pose& T_w_c,
                           const std::vector<cv::Vec3d>& rays, cv::Mat* low,
                           const cv::Size& out_size, cv::Mat* out) {
@@ -320,29 +354,9 @@ void Renderer::background(const Environment& env, const Pose& T_w_c,
       const cv::Vec3d& dc = rays[static_cast<std::size_t>(v * lo.cols + u)];
       const Vec3 d = R * Vec3(dc[0], dc[1], dc[2]);
       const double len = d.norm();
-      double t = 1e9;
-      int what = 0;  // 0 water, 1 seabed, 2 wall, 3 surface
-      if (d.z() > 1e-9) {
-        t = (env.seabed_depth_m - o.z()) / d.z();
-        what = 1;
-      } else if (d.z() < -1e-9) {
-        t = (env.surface_z_m - o.z()) / d.z();
-        what = 3;
-      }
-      double wall_coord = 0;
-      if (env.tank_length_m > 0) {
-        for (int k = 0; k < 2; ++k) {
-          const double half = 0.5 * (k == 0 ? env.tank_length_m : env.tank_width_m);
-          if (std::abs(d[k]) > 1e-9) {
-            const double tw = ((d[k] > 0 ? half : -half) - o[k]) / d[k];
-            if (tw > 0 && tw < t) {
-              t = tw;
-              what = 2;
-              wall_coord = o[1 - k] + tw * d[1 - k];
-            }
-          }
-        }
-      }
+      const BackgroundHit hit = cast_background(env, o, d);
+      const double t = hit.t, wall_coord = hit.wall_coord;
+      const int what = hit.what;
       cv::Vec3d col(style_.backscatter_bgr[0], style_.backscatter_bgr[1],
                     style_.backscatter_bgr[2]);
       if (lamps) {
@@ -735,23 +749,7 @@ namespace {
 // Ray parameter t of the first hit of o + t d with the seabed, the tank walls or the surface
 // (1e9: none), as background() casts it.
 double background_hit(const Environment& env, const Vec3& o, const Vec3& d) {
-  double t = 1e9;
-  if (d.z() > 1e-9) {
-    t = (env.seabed_depth_m - o.z()) / d.z();
-  } else if (d.z() < -1e-9) {
-    t = (env.surface_z_m - o.z()) / d.z();
-  }
-  if (env.tank_length_m > 0) {
-    for (int k = 0; k < 2; ++k) {
-      const double half = 0.5 * (k == 0 ? env.tank_length_m : env.tank_width_m);
-      if (std::abs(d[k]) > 1e-9) {
-        const double tw = ((d[k] > 0 ? half : -half) - o[k]) / d[k];
-        if (tw > 0 && tw < t) {
-          t = tw;
-        }
-      }
-    }
-  }
+  const double t = cast_background(env, o, d).t;
   return t > 0 ? t : 1e9;
 }
 
