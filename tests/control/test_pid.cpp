@@ -50,6 +50,34 @@ TEST(Pid, IntegratesBackOutOfSaturation) {
   EXPECT_NEAR(p.integral(), 4.9, 1e-12);
 }
 
+// The pose loops' gains (config/vehicle/control.pbtxt): kp 0.4, ki 0.02, i_limit 0.05 m/s,
+// zone 5 cm.
+TEST(Pid, IntegralIsNotFilledOutsideItsZoneAndKeepsHelpingThere) {
+  Pid p({0.4, 0.02, 0.0, 0.05, 0.3, 0.05}, "z.pose");
+  for (int k = 0; k < 1000; ++k)
+    p.update(0.03, 0.0, 0.1);  // a steady 3 cm offset inside the zone fills it
+  EXPECT_NEAR(p.integral(), 0.05, 1e-12);
+  // A new waypoint 0.3 m further the same way: frozen, still pushing with the error.
+  EXPECT_NEAR(p.update(0.3, 0.0, 0.1), 0.4 * 0.3 + 0.05, 1e-12);
+  EXPECT_NEAR(p.integral(), 0.05, 1e-12);
+  EXPECT_NEAR(p.update(0.2, 0.0, 0.1), 0.4 * 0.2 + 0.05, 1e-12);
+}
+
+TEST(Pid, IntegralThatWouldHoldTheErrorOutsideItsZoneIsDropped) {
+  // Filled while seated: the vehicle pinned 3 cm from the set-point for minutes.
+  Pid p({0.4, 0.02, 0.0, 0.05, 0.3, 0.05}, "z.pose");
+  for (int k = 0; k < 1000; ++k)
+    p.update(-0.03, 0.0, 0.1);
+  EXPECT_NEAR(p.integral(), -0.05, 1e-12);
+  // Then a waypoint 12.5 cm the other way: kept, the integral would cancel kp x error
+  // (0.4 x 0.125 = 0.05) and the loop would ask for nothing, for ever.
+  EXPECT_NEAR(p.update(0.125, 0.0, 0.1), 0.05, 1e-12);
+  EXPECT_NEAR(p.integral(), 0.0, 1e-12);
+  // Back inside the zone it integrates again, from zero.
+  p.update(0.04, 0.0, 0.1);
+  EXPECT_NEAR(p.integral(), 0.02 * 0.04 * 0.1, 1e-12);
+}
+
 TEST(Pid, RejectsBadGains) {
   EXPECT_THROW(Pid({-1.0, 0.0, 0.0, 0.0, 1.0}, "x.pose"), std::invalid_argument);
   EXPECT_THROW(Pid({1.0, 0.0, 0.0, 0.0, 0.0}, "x.pose"), std::invalid_argument);

@@ -47,6 +47,10 @@ double Pid::update(double error, double measured_rate, double dt_s, double feedf
     const bool winding = (u > lim && candidate > integral_) || (u < -lim && candidate < integral_);
     if (!winding)
       integral_ = candidate;
+  } else if (!in_zone && integral_ * error < 0.0) {
+    // Outside its zone the integral is frozen; one that opposes the error would hold the
+    // error out there for good (the frozen integral balanced by kp x error), so it goes.
+    integral_ = 0.0;
   }
   const double u = base + integral_;
   saturated_ = std::abs(u) > lim;

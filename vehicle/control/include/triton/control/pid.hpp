@@ -23,7 +23,10 @@ void validate_gains(const PidGains& g, const std::string& name);
 //    (the caller passes the measured rate of the controlled quantity);
 //  - anti-windup: I is clamped to +-i_limit, and it does not grow while the output is
 //    saturated in the direction the error pushes (conditional integration), nor while
-//    |error| > i_zone (integral separation; i_zone = 0 disables it).
+//    |error| > i_zone (integral separation; i_zone = 0 disables it). Outside the zone an
+//    integral that opposes the error is dropped: frozen, it would balance kp x error and
+//    keep the error outside the zone (e.g. a pose integral filled while seated against the
+//    funnels, then a new waypoint).
 class Pid {
  public:
   Pid() = default;
