@@ -30,18 +30,27 @@ if(TARGET triton_campaign)
   # gave; docs/campaigns.md "Seeds").
   add_test(NAME campaign_paper_manipulation_nominal
     COMMAND triton-campaign --protocol paper-manipulation --scenarios tank --world nominal
-            --trials 20 --seed 1 --jobs 2
+            --trials 20 --seed 1 --jobs 2 --latency none
             --report ${CMAKE_BINARY_DIR}/campaign_paper_manipulation.json --min-successes 19)
   set_tests_properties(campaign_paper_manipulation_nominal PROPERTIES LABELS slow TIMEOUT 3600)
   triton_add_gtest(test_campaign LABELS integration TIMEOUT 300
     SOURCES test_campaign.cpp
     LIBS triton_campaign)
-  # The paper's protocols, full length: outside the default suite.
+  # The latency modes: the option, the delayed exchange on the simulator (unit), and a short
+  # trial in each mode (integration).
+  triton_add_gtest(test_campaign_latency LABELS unit TIMEOUT 120
+    SOURCES test_campaign_latency.cpp
+    LIBS triton_campaign)
+  triton_add_gtest(test_campaign_latency_trial LABELS integration TIMEOUT 300
+    SOURCES test_campaign_latency_trial.cpp
+    LIBS triton_campaign)
+  # The paper's protocols, full length: outside the default suite. Lock-step (--latency none),
+  # so their figures do not depend on the machine.
   add_test(NAME campaign_paper_tank_nominal
-    COMMAND triton-campaign --protocol paper-tank --world nominal --seed 1 --jobs 2
+    COMMAND triton-campaign --protocol paper-tank --world nominal --seed 1 --jobs 2 --latency none
             --report ${CMAKE_BINARY_DIR}/campaign_paper_tank.json --min-successes 11)
   add_test(NAME campaign_paper_sea_nominal
-    COMMAND triton-campaign --protocol paper-sea --world nominal --seed 1 --jobs 2
+    COMMAND triton-campaign --protocol paper-sea --world nominal --seed 1 --jobs 2 --latency none
             --report ${CMAKE_BINARY_DIR}/campaign_paper_sea.json --min-successes 5)
   set_tests_properties(campaign_paper_tank_nominal campaign_paper_sea_nominal
                        PROPERTIES LABELS slow TIMEOUT 3600)

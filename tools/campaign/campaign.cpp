@@ -1,10 +1,14 @@
 #include "campaign.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
+#include <stdexcept>
 
 #include "triton/autonomy/autonomy.hpp"
 #include "triton/config.hpp"
@@ -23,7 +27,162 @@ double wrap(double a) {
   return std::remainder(a, 2 * M_PI);
 }
 
+// A number as a short text ("50", "2.5").
+std::string short_number(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
+// The whole of text as a finite number, or nothing.
+std::optional<double> parse_number(const std::string& text) {
+  try {
+    std::size_t used = 0;
+    const double v = std::stod(text, &used);
+    if (used != text.size() || !std::isfinite(v))
+      return std::nullopt;
+    return v;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+// The pipeline's actuator outputs to the simulator: thrusters, arm joint velocities when
+// filled, the gripper when it changes.
+void apply_outputs(triton::sim::Simulator& sim, const autonomy::Outputs& out) {
+  sim.set_thrusters(out.thrusters);
+  if (out.arm_qdot.qdot_radps_size() > 0)
+    sim.set_arm_velocity(out.arm_qdot);
+  if (out.gripper)
+    sim.set_gripper(*out.gripper);
+}
+
+// The simulator's sensor data as the pipeline's inputs (the USBL fixes as delivered to the
+// vehicle), appended to *in.
+void append_inputs(const triton::sim::SensorOutputs& so, autonomy::Inputs* in) {
+  auto append = [](auto* to, const auto& from) { to->insert(to->end(), from.begin(), from.end()); };
+  append(&in->ahrs, so.ahrs);
+  append(&in->dvl, so.dvl);
+  append(&in->depth, so.depth);
+  append(&in->usbl, so.usbl_delivered);
+  append(&in->images, so.images);
+  append(&in->arm_state, so.arm_state);
+  append(&in->arm_currents, so.arm_currents);
+}
+
+// The campaign shell's side of the vehicle's loop: it times each Autonomy::update on the
+// wall clock (the autonomy core keeps no clock) and steps the simulator as the latency mode
+// says, lock-step for kNone.
+class VehicleLoop {
+ public:
+  VehicleLoop(const LatencySpec& latency, double dt_s) : latency_(latency), dt_s_(dt_s) {
+    stats_.latency = latency.name();
+  }
+
+  autonomy::Outputs update(autonomy::Autonomy& a, const autonomy::Inputs& in, double t_s) {
+    const auto t0 = std::chrono::steady_clock::now();
+    autonomy::Outputs o = a.update(in, t_s);
+    const double compute_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    compute_ms_.push_back(compute_s * 1e3);
+    latency_s_ = latency_.latency_s(compute_s);
+    return o;
+  }
+
+  // The exchange after the last update: its outputs to the simulator, and the inputs of the
+  // next update.
+  autonomy::Inputs step(triton::sim::Simulator& sim, const autonomy::Outputs& o) {
+    if (latency_.mode == LatencySpec::Mode::kNone)
+      return step_sim(sim, o, dt_s_);
+    DelayedExchange ex = step_sim_delayed(sim, o, dt_s_, latency_s_);
+    stats_.latency_max_ms = std::max(stats_.latency_max_ms, latency_s_ * 1e3);
+    if (ex.periods > 1)
+      ++stats_.overruns;
+    stats_.frames_skipped += static_cast<std::uint32_t>(ex.frames_skipped);
+    return std::move(ex.inputs);
+  }
+
+  TimingStats stats() const {
+    TimingStats s = stats_;
+    compute_percentiles(compute_ms_, &s);
+    return s;
+  }
+
+ private:
+  LatencySpec latency_;
+  double dt_s_;
+  double latency_s_ = 0;  // charged to the last update
+  std::vector<double> compute_ms_;
+  TimingStats stats_;
+};
+
 }  // namespace
+
+double LatencySpec::latency_s(double compute_s) const {
+  switch (mode) {
+    case Mode::kMeasured:
+      return compute_s * scale;
+    case Mode::kFixed:
+      return fixed_s;
+    case Mode::kNone:
+      break;
+  }
+  return 0.0;
+}
+
+std::string LatencySpec::name() const {
+  switch (mode) {
+    case Mode::kMeasured:
+      return scale == 1 ? "measured" : "measured x" + short_number(scale);
+    case Mode::kFixed:
+      return "fixed " + short_number(fixed_s * 1e3) + " ms";
+    case Mode::kNone:
+      break;
+  }
+  return "none";
+}
+
+LatencySpec parse_latency(const std::string& value, const std::string& scale_text) {
+  LatencySpec l;
+  const auto parsed_scale = parse_number(scale_text);
+  if (!parsed_scale || !(*parsed_scale > 0))
+    throw std::invalid_argument("--latency-scale: '" + scale_text + "' is not a factor > 0");
+  const double scale = *parsed_scale;
+  if (value == "none") {
+    l.mode = LatencySpec::Mode::kNone;
+  } else if (value == "measured") {
+    l.mode = LatencySpec::Mode::kMeasured;
+    l.scale = scale;
+  } else {
+    const auto ms = parse_number(value);
+    if (!ms || *ms < 0)
+      throw std::invalid_argument("--latency: '" + value +
+                                  "' is neither none, measured nor a latency in ms (>= 0)");
+    l.mode = LatencySpec::Mode::kFixed;
+    l.fixed_s = *ms * 1e-3;
+  }
+  if (scale != 1 && l.mode != LatencySpec::Mode::kMeasured)
+    throw std::invalid_argument("--latency-scale " + scale_text +
+                                ": scales the measured compute time only, not --latency " + value);
+  return l;
+}
+
+void compute_percentiles(std::vector<double> compute_ms, TimingStats* stats) {
+  stats->updates = static_cast<std::uint32_t>(compute_ms.size());
+  if (compute_ms.empty()) {
+    stats->compute_p50_ms = stats->compute_p99_ms = stats->compute_max_ms = 0;
+    return;
+  }
+  std::sort(compute_ms.begin(), compute_ms.end());
+  const auto rank = [&](double p) {
+    const auto n = static_cast<double>(compute_ms.size());
+    const auto k = static_cast<std::size_t>(std::max(1.0, std::ceil(p * n)));
+    return compute_ms[std::min(k, compute_ms.size()) - 1];
+  };
+  stats->compute_p50_ms = rank(0.50);
+  stats->compute_p99_ms = rank(0.99);
+  stats->compute_max_ms = compute_ms.back();
+}
 
 cmd::Command make_command(const std::string& id, std::uint32_t seq, double t_s) {
   cmd::Command c;
@@ -83,21 +242,45 @@ std::vector<cmd::Command> operator_commands(const triton::sim::Simulator& sim, s
 }
 
 autonomy::Inputs step_sim(triton::sim::Simulator& sim, const autonomy::Outputs& out, double dt_s) {
-  sim.set_thrusters(out.thrusters);
-  if (out.arm_qdot.qdot_radps_size() > 0)
-    sim.set_arm_velocity(out.arm_qdot);
-  if (out.gripper)
-    sim.set_gripper(*out.gripper);
-  const triton::sim::SensorOutputs so = sim.step(dt_s);
+  apply_outputs(sim, out);
   autonomy::Inputs in;
-  in.ahrs = so.ahrs;
-  in.dvl = so.dvl;
-  in.depth = so.depth;
-  in.usbl = so.usbl_delivered;
-  in.images = so.images;
-  in.arm_state = so.arm_state;
-  in.arm_currents = so.arm_currents;
+  append_inputs(sim.step(dt_s), &in);
   return in;
+}
+
+DelayedExchange step_sim_delayed(triton::sim::Simulator& sim, const autonomy::Outputs& out,
+                                 double dt_s, double latency_s) {
+  if (!(dt_s > 0) || !std::isfinite(dt_s))
+    throw std::invalid_argument("step_sim_delayed: exchange period " + short_number(dt_s) +
+                                " s is not > 0");
+  if (!(latency_s >= 0) || !std::isfinite(latency_s))
+    throw std::invalid_argument("step_sim_delayed: latency " + short_number(latency_s) +
+                                " s is not >= 0");
+  DelayedExchange ex;
+  // The vehicle is busy until latency_s; its next update is at the first tick after that
+  // (a latency of exactly k periods lands on the k-th tick).
+  constexpr double kTickEpsilon = 1e-9;
+  ex.periods = std::max(1, static_cast<int>(std::ceil(latency_s / dt_s - kTickEpsilon)));
+  const double span_s = ex.periods * dt_s;
+  autonomy::Inputs& in = ex.inputs;
+  if (latency_s > 0)  // the world keeps moving on the outputs the simulator holds
+    append_inputs(sim.step(latency_s), &in);
+  apply_outputs(sim, out);
+  if (span_s - latency_s > kTickEpsilon)
+    append_inputs(sim.step(span_s - latency_s), &in);
+  if (ex.periods > 1) {
+    // Of the frames queued while the vehicle was busy, the newest of each camera.
+    std::map<int, std::size_t> newest;
+    for (std::size_t i = 0; i < in.images.size(); ++i)
+      newest[in.images[i].camera_id()] = i;
+    std::vector<triton::hw::CameraImage> kept;
+    for (std::size_t i = 0; i < in.images.size(); ++i)
+      if (newest[in.images[i].camera_id()] == i)
+        kept.push_back(std::move(in.images[i]));
+    ex.frames_skipped = static_cast<int>(in.images.size() - kept.size());
+    in.images = std::move(kept);
+  }
+  return ex;
 }
 
 bool true_target(const std::string& name, const triton::sim::Simulator& sim,
@@ -130,11 +313,13 @@ bool true_target(const std::string& name, const triton::sim::Simulator& sim,
 
 ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t seed,
                                         double max_time_s, const std::string& scenario,
-                                        triton::config::SimWorld world) {
+                                        triton::config::SimWorld world,
+                                        const LatencySpec& latency) {
   const auto wall0 = std::chrono::steady_clock::now();
   ManipTrialResult r;
   r.scenario = scenario;
   r.seed = seed;
+  r.timing.latency = latency.name();
   const auto scfg = load_trial_scenario(root, scenario, world);
   triton::sim::Simulator sim(scfg, triton::sim::load_assets(scfg, root), seed);
   if (max_time_s <= 0)  // an open-water start (tens of metres away) takes longer
@@ -157,9 +342,10 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
     c.mutable_start();
     in.commands.push_back(c);
   }
+  VehicleLoop loop(latency, 0.1);
   while (sim.time_s() < max_time_s) {
     const double t = sim.time_s();
-    const autonomy::Outputs out = a.update(in, t);
+    const autonomy::Outputs out = loop.update(a, in, t);
     for (const auto& e : out.events) {
       r.log += std::to_string(t) + " s: " + e + "\n";
       const std::string key = "manipulation: reached ";
@@ -210,13 +396,14 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
         }
       }
     }
-    in = step_sim(sim, out, 0.1);
+    in = loop.step(sim, out);
     // The unplug from the truth: the stab out of its socket, in the gripper.
     if (sim.hotstab().state() == triton::sim::HOTSTAB_FREE && sim.hotstab().grasped())
       r.unplugged = true;
     if (a.phase() == telemetry::PHASE_DONE || a.phase() == telemetry::PHASE_ABORT)
       break;
   }
+  r.timing = loop.stats();
   const auto g = sim.truth();
   r.final_phase = a.phase();
   r.valve_angle_true_rad = g.valve_angle_rad();
@@ -334,6 +521,7 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
   const auto wall0 = std::chrono::steady_clock::now();
   TrialResult r;
   r.spec = spec;
+  r.timing.latency = spec.latency.name();
   auto scfg = load_trial_scenario(root, spec.scenario, spec.world);
   scfg.mutable_stereo_camera()->set_enabled(false);  // docking uses the front camera only
   triton::sim::Simulator sim(scfg, triton::sim::load_assets(scfg, root), spec.seed);
@@ -362,10 +550,10 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
   std::uint32_t collisions_at_dock = 0;
   double next_sample_s = 0;
   telemetry::Phase last_phase = telemetry::PHASE_UNSPECIFIED;
-  const double dt = 0.1;
+  VehicleLoop loop(spec.latency, 0.1);
   while (sim.time_s() < spec.max_time_s) {
     const double t = sim.time_s();
-    const autonomy::Outputs o = a.update(in, t);
+    const autonomy::Outputs o = loop.update(a, in, t);
     for (const auto& e : o.events)
       r.log += std::to_string(t) + " s: " + e + "\n";
     for (const auto& d : o.detections) {
@@ -415,8 +603,9 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
         (ph == telemetry::PHASE_ABORT && (a.manoeuvre().step() == docking::Step::kAborted ||
                                           a.manoeuvre().step() == docking::Step::kIdle)))
       break;
-    in = step_sim(sim, o, dt);
+    in = loop.step(sim, o);
   }
+  r.timing = loop.stats();
   r.final_phase = a.phase();
   r.sim_time_s = sim.time_s();
   r.collisions = sim.collisions();

@@ -5,6 +5,7 @@
 
 #include <Eigen/Dense>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -27,6 +28,41 @@ inline bool reporting_seed(std::uint64_t seed) {
   return seed >= kReportingSeedBase;
 }
 
+// How the vehicle's compute time enters the simulated world (docs/campaigns.md "Latency").
+// kNone: lock-step, the world stands still while the vehicle computes (exact, reproducible:
+// the tests and debugging). kMeasured: each update's outputs reach the actuators after the
+// wall-clock time that update took (times scale: a slower onboard computer), so the results
+// depend on the machine and its load. kFixed: the same latency for every update
+// (reproducible).
+struct LatencySpec {
+  enum class Mode { kNone, kMeasured, kFixed };
+  Mode mode = Mode::kNone;
+  double fixed_s = 0;  // kFixed: the latency of every update, s
+  double scale = 1;    // kMeasured: the measured compute time is charged times this
+  // The latency charged to an update that took compute_s of wall-clock time, s.
+  double latency_s(double compute_s) const;
+  // "none", "measured", "measured x3", "fixed 50 ms".
+  std::string name() const;
+};
+// --latency's value: none | measured | a fixed latency in ms (>= 0); scale is
+// --latency-scale's (a factor > 0, other than 1 only with measured). Throws
+// std::invalid_argument naming the option and the value.
+LatencySpec parse_latency(const std::string& value, const std::string& scale = "1");
+
+// One trial's timing: the wall-clock compute time of each Autonomy::update (measured in every
+// mode) and what the latency mode made of it.
+struct TimingStats {
+  std::string latency = "none";  // LatencySpec::name() of the mode the trial ran in
+  std::uint32_t updates = 0;
+  double compute_p50_ms = 0, compute_p99_ms = 0, compute_max_ms = 0;
+  double latency_max_ms = 0;   // the largest latency charged to an update
+  std::uint32_t overruns = 0;  // updates whose latency exceeded the exchange period
+  // Camera frames a newer frame of the same camera replaced while the vehicle was busy.
+  std::uint32_t frames_skipped = 0;
+};
+// Nearest-rank percentiles (p50, p99) and the maximum of compute times, ms (zeros when empty).
+void compute_percentiles(std::vector<double> compute_ms, TimingStats* stats);
+
 struct TrialSpec {
   std::string scenario = "tank";  // config/scenarios/<name>.pbtxt
   std::uint64_t seed = 1;
@@ -35,6 +71,7 @@ struct TrialSpec {
   triton::config::SimWorld world = triton::config::WORLD_NOMINAL;
   double max_time_s = 900;  // simulated, s
   bool record = false;      // keep the time series (for plots)
+  LatencySpec latency;      // default: lock-step
 };
 
 struct Sample {
@@ -67,6 +104,7 @@ struct TrialResult {
   std::vector<Sample> samples;
   triton::sim::AsBuiltWorld as_built;  // the world drawn for the trial
   std::string log;
+  TimingStats timing;
 };
 
 // A scenario for a trial: config/scenarios/<name>.pbtxt in the given world.
@@ -134,18 +172,39 @@ struct ManipTrialResult {
   triton::telemetry::Phase final_phase = triton::telemetry::PHASE_IDLE;
   triton::sim::AsBuiltWorld as_built;
   std::string log;
+  TimingStats timing;
 };
 // max_time_s 0: 900 s, or 1500 s from an open-water (USBL) start.
 ManipTrialResult run_manipulation_trial(
     const std::string& root, std::uint64_t seed, double max_time_s = 900,
     const std::string& scenario = "tank",
-    triton::config::SimWorld world = triton::config::WORLD_NOMINAL);
+    triton::config::SimWorld world = triton::config::WORLD_NOMINAL,
+    const LatencySpec& latency = LatencySpec());
 
 // One lock-step exchange between the vehicle's pipeline and the simulator: the pipeline's
 // actuator outputs (thrusters, arm joint velocities when filled, the gripper when it
 // changes) to the simulator, dt_s of simulation, and its sensor data back as the pipeline's
 // next inputs (the USBL fixes as delivered to the vehicle; no commands).
 autonomy::Inputs step_sim(triton::sim::Simulator& sim, const autonomy::Outputs& out, double dt_s);
+
+// The exchange with the vehicle's latency charged: the world keeps moving while the vehicle
+// computes. The simulator runs latency_s on the outputs it already holds (the previous
+// update's), then takes `out` and runs to the end of the exchange. A latency longer than
+// dt_s is an overrun: the simulator runs whole periods on the old outputs, takes `out` inside
+// the period where the latency ends, and the vehicle's next update is at the end of that
+// period (the ticks it was busy through are skipped, as a periodic onboard loop skips them).
+// That update reads what the hardware interface queued meanwhile: every AHRS, DVL, depth,
+// USBL and arm message, and of the camera frames only the newest of each camera (a frame
+// grabber keeps the newest; a backlog of frames would only deepen the overrun).
+// latency_s 0 is the lock-step exchange of step_sim.
+struct DelayedExchange {
+  autonomy::Inputs inputs;  // what the vehicle's next update reads
+  int periods = 1;          // exchange periods until that update (> 1: an overrun)
+  int frames_skipped = 0;   // camera frames replaced by a newer one of the same camera
+};
+// Throws std::invalid_argument for dt_s <= 0 or a latency that is negative or not finite.
+DelayedExchange step_sim_delayed(triton::sim::Simulator& sim, const autonomy::Outputs& out,
+                                 double dt_s, double latency_s);
 
 // The true target point in P of a named grasp waypoint ("valve_pre", "connector_plug", ...):
 // the planner's definition on the simulator's true valve cross and hot-stab socket. False

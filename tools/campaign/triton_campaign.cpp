@@ -5,6 +5,7 @@
 //   ..]
 //   triton-campaign --protocol paper-manipulation [--trials N] [--scenarios a,b] [--seed K] ...
 //   --world as-built (default) | nominal
+//   --latency none | measured (default for the paper protocols) | <fixed ms>, --latency-scale S
 #include <google/protobuf/util/json_util.h>
 
 #include <algorithm>
@@ -82,6 +83,50 @@ std::string seed_range(std::uint64_t first, std::uint64_t n) {
   return "seeds " + std::to_string(first) + "-" + std::to_string(last) +
          (reporting ? " (reporting range: no tuning used them)"
                     : " (development range: tuning may have used them)");
+}
+
+// The latency mode as JSON: {"mode": .., "scale": ..} or {"mode": "fixed", "fixed_ms": ..}.
+std::string latency_json(const tc::LatencySpec& l) {
+  std::ostringstream o;
+  o.precision(6);
+  switch (l.mode) {
+    case tc::LatencySpec::Mode::kMeasured:
+      o << "{\"mode\": \"measured\", \"scale\": " << l.scale << "}";
+      break;
+    case tc::LatencySpec::Mode::kFixed:
+      o << "{\"mode\": \"fixed\", \"fixed_ms\": " << l.fixed_s * 1e3 << "}";
+      break;
+    case tc::LatencySpec::Mode::kNone:
+      o << "{\"mode\": \"none\"}";
+      break;
+  }
+  return o.str();
+}
+
+// One trial's compute time and latency figures as JSON.
+std::string timing_json(const tc::TimingStats& t) {
+  std::ostringstream o;
+  o.precision(6);
+  o << "{\"latency\": " << jstr(t.latency) << ", \"updates\": " << t.updates
+    << ", \"compute_ms\": {\"p50\": " << t.compute_p50_ms << ", \"p99\": " << t.compute_p99_ms
+    << ", \"max\": " << t.compute_max_ms << "}, \"latency_max_ms\": " << t.latency_max_ms
+    << ", \"overruns\": " << t.overruns << ", \"frames_skipped\": " << t.frames_skipped << "}";
+  return o.str();
+}
+
+// Per trial: the compute time of the vehicle's updates and what the latency mode made of it.
+void print_timing(const std::vector<std::string>& names,
+                  const std::vector<const tc::TimingStats*>& timing) {
+  std::printf(
+      "\nvehicle compute time per trial (wall clock of each update):\n| trial | latency | "
+      "updates | compute p50 / p99 / max, ms | latency max, ms | overruns | frames skipped "
+      "|\n|---|---|---|---|---|---|---|\n");
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    const auto& t = *timing[i];
+    std::printf("| %s | %s | %u | %.2f / %.2f / %.2f | %.1f | %u | %u |\n", names[i].c_str(),
+                t.latency.c_str(), t.updates, t.compute_p50_ms, t.compute_p99_ms, t.compute_max_ms,
+                t.latency_max_ms, t.overruns, t.frames_skipped);
+  }
 }
 
 struct Summary {
@@ -172,7 +217,8 @@ std::string trial_json(const tc::TrialResult& r) {
     << ", \"collisions\": " << r.collisions
     << ", \"final_phase\": " << jstr(triton::telemetry::Phase_Name(r.final_phase))
     << ", \"sim_time_s\": " << r.sim_time_s << ", \"wall_time_s\": " << r.wall_time_s
-    << ", \"detections\": " << r.detections << ", \"detections_found\": " << r.detections_found;
+    << ", \"detections\": " << r.detections << ", \"detections_found\": " << r.detections_found
+    << ", \"timing\": " << timing_json(r.timing);
   if (r.predock_valid)
     o << ", \"pre_dock_error_true\": " << v4(r.predock_true)
       << ", \"pre_dock_error_estimated\": " << v4(r.predock_est);
@@ -216,6 +262,7 @@ struct ManipRun {
   triton::config::SimWorld world = triton::config::WORLD_AS_BUILT;
   std::string report;
   int min_successes = -1;  // over all scenarios
+  tc::LatencySpec latency;
 };
 
 // The tables of one scenario's manipulation trials; returns its summary as JSON.
@@ -385,7 +432,7 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
       const std::string& scenario = run.scenarios[i / static_cast<std::size_t>(trials)];
       const std::uint64_t seed = run.seed + i % static_cast<std::size_t>(trials);
       try {
-        results[i] = tc::run_manipulation_trial(root, seed, 0, scenario, run.world);
+        results[i] = tc::run_manipulation_trial(root, seed, 0, scenario, run.world, run.latency);
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> l(mu);
         error_text = scenario + " seed " + std::to_string(seed) + ": " + e.what();
@@ -415,6 +462,7 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
   }
   std::printf("paper-manipulation, %s world, %s\n", world_name(run.world),
               seed_range(run.seed, static_cast<std::uint64_t>(trials)).c_str());
+  std::printf("latency: %s\n", run.latency.name().c_str());
   int k = 0, n = 0;
   std::ostringstream sj;
   for (std::size_t si = 0; si < S; ++si) {
@@ -430,6 +478,15 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
   if (S > 1)
     std::printf("\npaper-manipulation, all scenarios: %d/%d (Wilson 95 %% %.2f-%.2f)\n", k, n, lo,
                 hi);
+  {
+    std::vector<std::string> names;
+    std::vector<const tc::TimingStats*> timing;
+    for (const auto& r : results) {
+      names.push_back(r.scenario + " seed " + std::to_string(r.seed));
+      timing.push_back(&r.timing);
+    }
+    print_timing(names, timing);
+  }
   // The event log of each failure (=all: of every trial).
   if (const char* logs = std::getenv("TRITON_CAMPAIGN_FAILURE_LOGS"))
     for (const auto& r : results)
@@ -440,7 +497,7 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
     std::ofstream f(run.report);
     f.precision(6);
     f << "{\"protocol\": \"paper-manipulation\", \"world\": " << jstr(world_name(run.world))
-      << ", \"seed\": " << run.seed
+      << ", \"latency\": " << latency_json(run.latency) << ", \"seed\": " << run.seed
       << ", \"seeds\": " << jstr(seed_range(run.seed, static_cast<std::uint64_t>(trials)))
       << ", \"summary\": {\"trials\": " << n << ", \"successes\": " << k << ", \"wilson95\": ["
       << lo << ", " << hi << "], \"scenarios\": {" << sj.str() << "}}, \"trials\": [\n";
@@ -459,7 +516,8 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
       f << "]}, \"collisions\": " << r.collisions << ", \"sim_time_s\": " << r.sim_time_s
         << ", \"wall_time_s\": " << r.wall_time_s
         << ", \"final_phase\": " << jstr(triton::telemetry::Phase_Name(r.final_phase))
-        << ", \"as_built\": " << pjson(r.as_built) << "}";
+        << ", \"timing\": " << timing_json(r.timing) << ", \"as_built\": " << pjson(r.as_built)
+        << "}";
     }
     f << "]}\n";
     if (!f) {
@@ -480,10 +538,17 @@ int usage() {
                "usage: triton-campaign (--scenario NAME --trials N | --protocol "
                "paper-tank|paper-sea|paper-manipulation) [--trials N] [--scenarios A,B,..] "
                "[--world as-built|nominal] [--seed K] [--jobs J] [--report out.json] "
-               "[--plots DIR] [--min-successes M] [--root SRC]\n"
+               "[--plots DIR] [--min-successes M] [--root SRC] [--latency none|measured|MS] "
+               "[--latency-scale S]\n"
                "  --world: as-built (default) draws each trial's world around the drawings; "
                "nominal is the world exactly as the vehicle's files describe it\n"
-               "  --seed: default the protocol's reporting seeds (500001 on; docs/campaigns.md)\n");
+               "  --seed: default the protocol's reporting seeds (500001 on; docs/campaigns.md)\n"
+               "  --latency: when the vehicle's outputs reach the actuators: none (lock-step, "
+               "the default for --scenario), measured (each update's wall-clock compute time, "
+               "the default for the protocols; depends on the machine's load) or a fixed "
+               "latency in ms (reproducible)\n"
+               "  --latency-scale: with measured, charge S times the measured time (a slower "
+               "onboard computer)\n");
   return 2;
 }
 
@@ -497,6 +562,7 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 0;  // 0: the protocol's reporting seeds
   triton::config::SimWorld world = triton::config::WORLD_AS_BUILT;
   std::vector<std::string> scenarios;
+  std::string latency_value, latency_scale = "1";  // empty: the default of the run's kind
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -525,6 +591,10 @@ int main(int argc, char** argv) {
         min_successes = std::stoi(next());
       else if (a == "--root")
         root = next();
+      else if (a == "--latency")
+        latency_value = next();
+      else if (a == "--latency-scale")
+        latency_scale = next();
       else if (a == "--world") {
         const std::string w = next();
         if (w != "as-built" && w != "nominal") {
@@ -544,6 +614,17 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  // The paper's protocols charge the vehicle's compute time; development runs (--scenario)
+  // are lock-step unless told.
+  if (latency_value.empty())
+    latency_value = protocol.rfind("paper-", 0) == 0 ? "measured" : "none";
+  tc::LatencySpec latency;
+  try {
+    latency = tc::parse_latency(latency_value, latency_scale);
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "triton-campaign: %s\n", e.what());
+    return 2;
+  }
   // Each protocol's reporting seeds: a range of its own above kReportingSeedBase.
   const std::uint64_t base = tc::kReportingSeedBase;
   if (protocol == "paper-manipulation") {
@@ -556,6 +637,7 @@ int main(int argc, char** argv) {
     run.world = world;
     run.report = report;
     run.min_successes = min_successes;
+    run.latency = latency;
     return run_manipulation(root, run);
   }
   if (seed == 0)
@@ -596,10 +678,12 @@ int main(int argc, char** argv) {
   for (auto& s : specs) {
     s.record = !plots.empty();
     s.world = world;
+    s.latency = latency;
   }
   const std::string title = protocol.empty() ? "campaign " + scenario : protocol;
   std::printf("%s, %s world, %s\n", title.c_str(), world_name(world),
               seed_range(seed, specs.size()).c_str());
+  std::printf("latency: %s\n", latency.name().c_str());
   jobs = std::clamp(jobs, 1, 64);
 
   std::vector<tc::TrialResult> results(specs.size());
@@ -661,6 +745,15 @@ int main(int argc, char** argv) {
     if (!r.success)
       std::printf("seed %llu %s: %s\n", static_cast<unsigned long long>(r.spec.seed),
                   r.spec.scenario.c_str(), r.failure.c_str());
+  {
+    std::vector<std::string> names;
+    std::vector<const tc::TimingStats*> timing;
+    for (const auto& r : results) {
+      names.push_back(r.spec.scenario + " seed " + std::to_string(r.spec.seed));
+      timing.push_back(&r.timing);
+    }
+    print_timing(names, timing);
+  }
   // The event log of each failure (=all: of every trial).
   if (const char* logs = std::getenv("TRITON_CAMPAIGN_FAILURE_LOGS"))
     for (const auto& r : results)
@@ -677,8 +770,8 @@ int main(int argc, char** argv) {
   if (!report.empty()) {
     std::ofstream f(report);
     f << "{\"protocol\": " << jstr(protocol) << ", \"scenario\": " << jstr(scenario)
-      << ", \"world\": " << jstr(world_name(world)) << ", \"seed\": " << seed
-      << ", \"seeds\": " << jstr(seed_range(seed, specs.size()))
+      << ", \"world\": " << jstr(world_name(world)) << ", \"latency\": " << latency_json(latency)
+      << ", \"seed\": " << seed << ", \"seeds\": " << jstr(seed_range(seed, specs.size()))
       << ", \"summary\": " << summary_json(all) << ", \"trials\": [\n";
     for (std::size_t i = 0; i < results.size(); ++i)
       f << (i ? ",\n" : "") << trial_json(results[i]);
