@@ -1,11 +1,11 @@
 // Docking trials in lock-step, in-process: the simulator (triton_sim) and the onboard
 // pipeline (triton_autonomy) stepped together at 10 Hz, scored with the simulator's ground
-// truth. Tool/test code: it links both, the autonomy never sees the truth.
+// truth; optionally with the vehicle's compute time charged as latency (LatencySpec).
+// Tool/test code: it links both, the autonomy never sees the truth.
 #pragma once
 
 #include <Eigen/Dense>
 #include <cstdint>
-#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
