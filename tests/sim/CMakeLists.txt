@@ -16,6 +16,8 @@ target_compile_definitions(test_sim_process PRIVATE TRITON_TEST_SOURCE_DIR="${PR
 add_dependencies(test_sim_process triton-sim)
 triton_add_gtest(test_sim_manipulation LABELS unit SOURCES test_manipulation.cpp LIBS triton_sim)
 target_compile_definitions(test_sim_manipulation PRIVATE TRITON_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+triton_add_gtest(test_sim_contacts LABELS unit SOURCES test_contacts.cpp LIBS triton_sim)
+target_compile_definitions(test_sim_contacts PRIVATE TRITON_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # The ground-truth channel is not reachable from the vehicle's targets.
 add_test(NAME SimTruthUnreachableFromVehicle

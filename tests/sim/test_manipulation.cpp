@@ -7,100 +7,17 @@
 
 #include <cmath>
 
+#include "arm_test_util.hpp"
 #include "sim_test_util.hpp"
 
 namespace ts = triton::sim;
+using triton::sim::testing::drive;
+using triton::sim::testing::grip;
 using triton::sim::testing::scenario;
 using triton::sim::testing::setpoints;
-
-namespace {
-
-// Tool tip and approach axis in P for joint angles q.
-ts::Pose T_p_e(ts::Simulator& sim, const ts::JointVec& q) {
-  const auto& g = sim.arm().true_geometry();
-  return sim.T_w_p().inverse() * sim.body().pose() * g.T_b_a * g.fk(q);
-}
-
-// Joint angles putting the tip at target (P) with the forearm pointing down
-// (+z_P): grid search then coordinate descent.
-ts::JointVec solve(ts::Simulator& sim, const ts::Vec3& target, double q4) {
-  auto cost = [&](const ts::JointVec& q) {
-    const ts::Pose T = T_p_e(sim, q);
-    const double down = 1.0 - T.linear().col(0).z();
-    return (T.translation() - target).squaredNorm() + 0.05 * down * down;
-  };
-  ts::JointVec best{0, 0, 0, q4};
-  double bc = 1e9;
-  for (double a = -0.8; a <= 0.8; a += 0.02) {
-    for (double b = -1.2; b <= 0.6; b += 0.02) {
-      for (double d = -0.2; d <= 0.2; d += 0.05) {
-        const ts::JointVec q{a, b, -M_PI / 2 - b + d, q4};
-        const double c = cost(q);
-        if (c < bc) {
-          bc = c;
-          best = q;
-        }
-      }
-    }
-  }
-  for (double step = 0.01; step > 1e-5; step *= 0.5) {
-    bool improved = true;
-    while (improved) {
-      improved = false;
-      for (int j = 0; j < 3; ++j) {
-        for (double s : {-step, step}) {
-          ts::JointVec q = best;
-          q[static_cast<std::size_t>(j)] += s;
-          const double c = cost(q);
-          if (c < bc) {
-            bc = c;
-            best = q;
-            improved = true;
-          }
-        }
-      }
-    }
-  }
-  return best;
-}
-
-// Servo the joints to q (P control on the velocity command), stepping the sim.
-void drive(ts::Simulator& sim, const ts::JointVec& q, double max_s) {
-  triton::hw::ArmJointVelocityCommand cmd;
-  for (double t = 0; t < max_s; t += 0.02) {
-    cmd.clear_qdot_radps();
-    double err = 0;
-    for (std::size_t j = 0; j < ts::kArmJoints; ++j) {
-      const double e = q[j] - sim.arm().q()[j];
-      err = std::max(err, std::abs(e));
-      cmd.add_qdot_radps(std::clamp(3.0 * e, -0.5, 0.5));
-    }
-    sim.set_arm_velocity(cmd);
-    sim.step(0.02);
-    if (err < 1e-4) {
-      break;
-    }
-  }
-}
-
-void wrist(ts::Simulator& sim, double rate, double seconds) {
-  triton::hw::ArmJointVelocityCommand cmd;
-  for (double r : {0.0, 0.0, 0.0, rate}) {
-    cmd.add_qdot_radps(r);
-  }
-  sim.set_arm_velocity(cmd);
-  sim.step(seconds);
-}
-
-void grip(ts::Simulator& sim, triton::hw::GripperCommand::Action a) {
-  triton::hw::GripperCommand g;
-  g.set_action(a);
-  g.set_speed(1.0);
-  sim.set_gripper(g);
-  sim.step(2.5);
-}
-
-}  // namespace
+using triton::sim::testing::solve;
+using triton::sim::testing::T_p_e;
+using triton::sim::testing::wrist;
 
 TEST(Manipulation, DockTurnTheValveThenUnplugTheHotStab) {
   auto cfg = scenario("tank");
@@ -117,6 +34,10 @@ TEST(Manipulation, DockTurnTheValveThenUnplugTheHotStab) {
   sim.set_thrusters(setpoints({0.6, 0.6, 0, 0, 0}));
   sim.step(5);
   ASSERT_TRUE(sim.docked());
+  // The parked gripper is a few millimetres from the face: fold the elbow back first.
+  ts::JointVec clear = sim.arm().q();
+  clear[2] = -2.1;
+  drive(sim, clear, 5);
 
   // Valve: find the wrist roll that lays the V notch along the crossbar.
   const ts::Vec3 cross = sim.valve().cross_p();
@@ -146,6 +67,8 @@ TEST(Manipulation, DockTurnTheValveThenUnplugTheHotStab) {
   ASSERT_FALSE(out.arm_currents.empty());
   EXPECT_GT(out.arm_currents.back().current_a(3), 0.8 * cfg.arm().joint(3).stall_current_a());
   wrist(sim, 0, 0.5);
+  // Lift straight off the handle (a sideways move on it would slip the V tool off).
+  drive(sim, solve(sim, cross - ts::Vec3(0, 0, 0.03), sim.arm().q()[3]), 10);
 
   // Hot stab: open, go down onto the handle, close, pull up along the axis.
   drive(sim, above, 20);
@@ -162,4 +85,6 @@ TEST(Manipulation, DockTurnTheValveThenUnplugTheHotStab) {
   EXPECT_EQ(sim.hotstab().state(), triton::sim::HOTSTAB_FREE);
   EXPECT_EQ(sim.hotstab().jams(), 0);
   EXPECT_LT((sim.hotstab().handle_p() - T_p_e(sim, sim.arm().q()).translation()).norm(), 1e-9);
+  EXPECT_EQ(sim.arm_collisions(), 0u);
+  EXPECT_EQ(sim.valve_slips(), 0u);
 }

@@ -147,6 +147,7 @@ TEST(HotStab, GraspUnplugAlongAxisJamSidewaysPlugWithinTolerance) {
   ts::HotStab s(cfg.hotstab(), shelf);
   const ts::Vec3 top = s.socket_top_p();
   ts::Pose e = ts::Pose::Identity();
+  e.linear() = ts::rot_zyx(0, -M_PI / 2, 0);  // x_E down (+z_P): the stab along the socket axis
   e.translation() = top + ts::Vec3(0.03, 0, 0);
   s.update(e, 0.3, true);
   EXPECT_FALSE(s.grasped());  // 3 cm from the handle
@@ -162,9 +163,9 @@ TEST(HotStab, GraspUnplugAlongAxisJamSidewaysPlugWithinTolerance) {
     }
   }
   EXPECT_EQ(s.state(), triton::sim::HOTSTAB_FREE);
-  // Plug 3 cm off the axis: rests beside the socket, not plugged.
+  // Plug 4 cm off the axis (outside the funnel's mouth): rests beside the socket, not plugged.
   for (double lift = 0.12; lift >= -0.01; lift -= 0.005) {
-    e.translation() = top + ts::Vec3(0.03, 0, -lift);
+    e.translation() = top + ts::Vec3(0.04, 0, -lift);
     s.update(e, 0.3, true);
   }
   EXPECT_EQ(s.state(), triton::sim::HOTSTAB_FREE);

@@ -11,6 +11,40 @@
 namespace triton::sim {
 
 namespace {
+// Radii of the valve's and the stab's parts as drawn (build_scene) and as the arm meets them, m.
+constexpr double kValveShaftRadiusM = 0.012, kValveBarRadiusM = 0.01;
+constexpr double kStabBodyRadiusM = 0.02, kStabBarRadiusM = 0.012, kStabBarHalfM = 0.04;
+
+// Distance between segments [p0, p1] and [q0, q1] (closest points, clamped to both).
+double segment_distance_m(const Vec3& p0, const Vec3& p1, const Vec3& q0, const Vec3& q1) {
+  const Vec3 d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  double s = 0, t = 0;
+  if (a < 1e-18 && e < 1e-18) {
+    return r.norm();
+  }
+  if (a < 1e-18) {
+    t = std::clamp(f / e, 0.0, 1.0);
+  } else {
+    const double c = d1.dot(r);
+    if (e < 1e-18) {
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else {
+      const double b = d1.dot(d2), den = a * e - b * b;
+      s = den > 1e-18 ? std::clamp((b * f - c * e) / den, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0) {
+        t = 0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+      } else if (t > 1) {
+        t = 1;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  return ((p0 + d1 * s) - (q0 + d2 * t)).norm();
+}
+
 // Independent, reproducible streams per component (SplitMix64 of seed + index).
 uint64_t sub_seed(uint64_t seed, uint64_t k) {
   uint64_t z = seed + 0x9e3779b97f4a7c15ULL * (k + 1);
@@ -264,15 +298,16 @@ void Simulator::physics(double h) {
   }
   // Arm, valve and hot stab.
   const Pose T_p_w = T_w_p_.inverse();
-  const Pose T_p_e0 = T_p_w * T_w_e();
-  const bool engaged = valve_.engaged(T_p_e0);
+  const ArmGeometry& g = arm_.true_geometry();
+  const Pose T_p_a = T_p_w * body_.state().pose() * g.T_b_a;
+  const Valve::ToolContact vc = valve_.contact(T_p_a * g.fk(arm_.q()));
+  const bool engaged = vc.engaged;
   const double wrist_cmd = arm_.commanded(3);
   std::array<bool, kArmJoints> blocked{false, false, false, false};
   blocked[3] = engaged && std::abs(wrist_cmd) > 0 && valve_.blocks(wrist_cmd > 0 ? 1.0 : -1.0);
   // The jaws on the touch pad or the shelf top (the touch-off): they stop any motion that would
   // take a jaw end deeper into them (the commanded joints stall, their currents rise as at a
   // limit). The pad is a post from its top down to the shelf.
-  const Pose T_p_a = T_p_w * body_.state().pose() * arm_.true_geometry().T_b_a;
   auto jaw_depth = [&](const JointVec& q) {  // deepest jaw end below a top, m
     double depth = -1e9;
     for (const Vec3& p_a : arm_.jaw_ends_a(q)) {
@@ -293,34 +328,156 @@ void Simulator::physics(double h) {
     }
     return depth;
   };
-  const double depth_now = jaw_depth(arm_.q());
-  const double depth_next = jaw_depth(arm_.predict(h, blocked));
-  const bool touching = depth_next > 0 && depth_next > depth_now;
-  if (touching) {
+  // Rigid stops, each a depth (> 0: in): the jaw ends, the V tool pressed past its spring's
+  // travel onto the handle, the held stab pushed past its handle spring's travel, and the arm
+  // links and gripper body in the panel. A step that would take one of them deeper is not
+  // taken by the commanded joints, which stall as at a limit; motion out of it is free.
+  Vec3 arm_hit_p = Vec3::Zero();
+  auto depths = [&](const JointVec& q, Vec3* hit_p) -> std::array<double, 4> {
+    const Pose T_p_e = T_p_a * g.fk(q);
+    return {jaw_depth(q), valve_.contact(T_p_e).beyond_m, stab_.beyond_m(T_p_e),
+            arm_depth_m(T_p_a, q, hit_p)};
+  };
+  const auto now = depths(arm_.q(), &arm_hit_p);
+  const auto next = depths(arm_.predict(h, blocked), nullptr);
+  bool stop = false;
+  for (std::size_t k = 0; k < now.size(); ++k) {
+    stop = stop || (next[k] > 0 && next[k] > now[k]);
+  }
+  const bool touching = next[0] > 0 && next[0] > now[0];
+  if (stop) {
     for (int j = 0; j < kArmJoints; ++j) {
       blocked[static_cast<std::size_t>(j)] =
           blocked[static_cast<std::size_t>(j)] || std::abs(arm_.commanded(j)) > 0;
     }
   }
-  const bool in_contact = touching || depth_now > -1e-4;
+  const bool in_contact = touching || now[0] > -1e-4;
   if (in_contact && !tool_in_contact_) {
     triton::sim::Contact c;
     c.set_stamp_s(t_s_);
     c.set_what("tool");
-    fill(Vec3(T_w_p_ * (T_p_a * arm_.true_geometry().fk(arm_.q()).translation())),
-         c.mutable_p_w_m());
+    fill(Vec3(T_w_p_ * (T_p_a * g.fk(arm_.q()).translation())), c.mutable_p_w_m());
     contacts_.push_back(c);
   }
   tool_in_contact_ = in_contact;
+  // In contact, or stopped at the surface by the step that would have gone in.
+  const bool arm_hit =
+      now[3] > -cfg_.arm_contact().clearance_m() || (next[3] > 0 && next[3] > now[3]);
+  if (arm_hit && !arm_in_contact_) {
+    ++arm_collisions_;
+    triton::sim::Contact c;
+    c.set_stamp_s(t_s_);
+    c.set_what("arm");
+    fill(Vec3(T_w_p_ * arm_hit_p), c.mutable_p_w_m());
+    contacts_.push_back(c);
+  }
+  arm_in_contact_ = arm_hit;
+  // Contact forces on the tool (the V tool's and the stab handle's compliance) load the joints
+  // through the arm's Jacobian (tau = J^T F, tip position in A); turning the handle loads the
+  // wrist with its running torque.
+  const Vec3 force_p = (engaged ? vc.force_p_n : Vec3::Zero()) + stab_.force_p_n();
+  tool_force_n_ = force_p.norm();
+  JointVec load{};
+  if (tool_force_n_ > 0) {
+    const Vec3 f_a = T_p_a.linear().transpose() * force_p;
+    const Vec3 tip = g.fk(arm_.q()).translation();
+    for (std::size_t k = 0; k < kArmJoints; ++k) {
+      JointVec dq = arm_.q();
+      dq[k] += 1e-6;
+      load[k] = ((g.fk(dq).translation() - tip) / 1e-6).dot(f_a);
+    }
+  }
+  if (engaged && std::abs(wrist_cmd) > 0 && !blocked[3]) {
+    load[3] += cfg_.valve().running_torque_nm();
+  }
+  arm_.set_load(load);
   const double q4 = arm_.q()[3];
   arm_.step(h, blocked, grip_stop_);
   if (engaged) {
     valve_.turn(arm_.q()[3] - q4);
   }
-  valve_engaged_ = engaged;
+  // Lost while still at the bar's height (moved off sideways or turned across it): a slip.
+  const Valve::ToolContact after = valve_.contact(T_p_a * g.fk(arm_.q()));
+  if (valve_engaged_ && !after.engaged && after.at_bar) {
+    ++valve_slips_;
+    triton::sim::Contact c;
+    c.set_stamp_s(t_s_);
+    c.set_what("valve slip");
+    fill(Vec3(T_w_p_ * valve_.cross_p()), c.mutable_p_w_m());
+    contacts_.push_back(c);
+  }
+  valve_engaged_ = after.engaged;
+  const int jams_before = stab_.jams();
   grip_stop_ = stab_.update(T_p_w * T_w_e(), arm_.gripper_opening(), arm_.gripper_closing());
+  if (stab_.jams() > jams_before) {
+    triton::sim::Contact c;
+    c.set_stamp_s(t_s_);
+    c.set_what("jam");
+    fill(Vec3(T_w_p_ * stab_.handle_p()), c.mutable_p_w_m());
+    contacts_.push_back(c);
+  }
   t_s_ += h;
   ++steps_;
+}
+
+double Simulator::arm_depth_m(const Pose& T_p_a, const JointVec& q, Vec3* hit_p) const {
+  const auto& ac = cfg_.arm_contact();
+  const ArmGeometry& g = arm_.true_geometry();
+  const auto pts = g.points(q);
+  const Vec3 x_e = g.fk(q).linear().col(0);
+  struct Capsule {
+    Vec3 a, b;
+    double r;
+  };
+  // The links joint to joint; the gripper body from the wrist, its rounded end reaching
+  // gripper_body_m along x_E (the jaws beyond it are the tool).
+  const double rg = ac.gripper_radius_m();
+  const Capsule arm[4] = {
+      {T_p_a * pts[0], T_p_a * pts[1], ac.link_radius_m()},
+      {T_p_a * pts[1], T_p_a * pts[2], ac.link_radius_m()},
+      {T_p_a * pts[2], T_p_a * pts[3], ac.link_radius_m()},
+      {T_p_a * pts[3], T_p_a * (pts[3] + x_e * std::max(0.0, ac.gripper_body_m() - rg)), rg}};
+  // The valve's shaft, crossbar and stem; the stab's body and T handle unless it is in the
+  // gripper (then it moves with the hand and its contacts are the socket's).
+  std::vector<Capsule> parts;
+  const Vec3 cross = valve_.cross_p();
+  parts.push_back(
+      {cross, Vec3(cross.x(), cross.y(), cfg_.panel().shelf_z_m()), kValveShaftRadiusM});
+  for (const auto& e : valve_.ends_p()) {
+    parts.push_back({cross, e, kValveBarRadiusM});
+  }
+  if (!stab_.grasped() && stab_.state() != triton::sim::HOTSTAB_DROPPED) {
+    const Vec3 hp = stab_.handle_p();
+    parts.push_back({hp, hp + Vec3(0, 0, cfg_.hotstab().handle_height_m()), kStabBodyRadiusM});
+    parts.push_back(
+        {hp - Vec3(kStabBarHalfM, 0, 0), hp + Vec3(kStabBarHalfM, 0, 0), kStabBarRadiusM});
+  }
+  double deepest = -1e9;
+  for (const Capsule& c : arm) {
+    // Against the structure and the shelf: sampled along the axis every centimetre.
+    const double len = (c.b - c.a).norm();
+    const int n = 1 + static_cast<int>(std::ceil(len / 0.01));
+    for (int i = 0; i <= n; ++i) {
+      const Vec3 p = c.a + (c.b - c.a) * (static_cast<double>(i) / n);
+      const double d = c.r - panel_.signed_distance_m(p);
+      if (d > deepest) {
+        deepest = d;
+        if (hit_p != nullptr) {
+          *hit_p = p;
+        }
+      }
+    }
+    for (const Capsule& o : parts) {
+      const double d = c.r + o.r - segment_distance_m(c.a, c.b, o.a, o.b);
+      if (d > deepest) {
+        deepest = d;
+        if (hit_p != nullptr) {
+          *hit_p = 0.5 * (o.a + o.b);
+        }
+      }
+    }
+  }
+  return deepest;
 }
 
 void Simulator::contacts() {
@@ -528,9 +685,10 @@ void Simulator::build_scene(bool stereo) {
   // Valve: shaft, T bars, red markers at the three ends.
   const Vec3 cross = valve_.cross_p();
   const cv::Scalar dark(45, 45, 45), red(30, 30, 210);
-  scene_.push_back(cyl(T * cross, T * Vec3(cross.x(), cross.y(), pc.shelf_z_m()), 0.012, dark, 7));
+  scene_.push_back(
+      cyl(T * cross, T * Vec3(cross.x(), cross.y(), pc.shelf_z_m()), kValveShaftRadiusM, dark, 7));
   for (const auto& e : valve_.ends_p()) {
-    scene_.push_back(cyl(T * cross, T * e, 0.01, dark, 7));
+    scene_.push_back(cyl(T * cross, T * e, kValveBarRadiusM, dark, 7));
     scene_.push_back(
         disc(T * (e - Vec3(0, 0, 0.011)), ex, ey, cfg_.valve().marker_radius_m(), red, 8));
   }
@@ -545,8 +703,10 @@ void Simulator::build_scene(bool stereo) {
   // Hot stab: body and T handle.
   const Vec3 hp = stab_.handle_p();
   const cv::Scalar orange(20, 120, 230);
-  scene_.push_back(cyl(T * hp, T * (hp + Vec3(0, 0, hs.handle_height_m())), 0.02, orange, 7));
-  scene_.push_back(cyl(T * (hp + Vec3(-0.04, 0, 0)), T * (hp + Vec3(0.04, 0, 0)), 0.012, dark, 8));
+  scene_.push_back(
+      cyl(T * hp, T * (hp + Vec3(0, 0, hs.handle_height_m())), kStabBodyRadiusM, orange, 7));
+  scene_.push_back(cyl(T * (hp + Vec3(-kStabBarHalfM, 0, 0)), T * (hp + Vec3(kStabBarHalfM, 0, 0)),
+                       kStabBarRadiusM, dark, 8));
   if (!stereo) {
     return;
   }
@@ -684,6 +844,10 @@ triton::sim::GroundTruth Simulator::truth() {
   g.set_step(steps_);
   g.set_docking_count(docking_count_);
   g.set_tool_in_contact(tool_in_contact_);
+  g.set_arm_collisions(arm_collisions_);
+  g.set_valve_slips(valve_slips_);
+  g.set_hotstab_jams(static_cast<uint32_t>(stab_.jams()));
+  g.set_tool_force_n(tool_force_n_);
   return g;
 }
 

@@ -111,7 +111,12 @@ void Arm::step(double dt_s, const std::array<bool, kArmJoints>& blocked, double 
     if (pushing) {
       target_i = jc.stall_current_a();
     } else {
-      target_i += jc.moving_current_a_per_radps() * std::abs(qdot_[k]);
+      // Moving: friction in the joint; a load torque (a contact) adds in proportion to the
+      // torque, up to the stall current (the motor's torque there is max_torque_nm).
+      target_i +=
+          jc.moving_current_a_per_radps() * std::abs(qdot_[k]) +
+          (jc.stall_current_a() - jc.free_current_a()) * std::abs(load_nm_[k]) / jc.max_torque_nm();
+      target_i = std::min(target_i, std::max(jc.stall_current_a(), jc.free_current_a()));
     }
     const double a = 1.0 - std::exp(-dt_s / jc.stall_rise_tau_s());
     current_[k] += (target_i - current_[k]) * a;
@@ -264,6 +269,21 @@ double Panel::distance_m(const Vec3& p) const {
   return best;
 }
 
+double Panel::signed_distance_m(const Vec3& p) const {
+  const double hw = 0.5 * cfg_.structure_width_m();
+  const Vec3 lo[2] = {Vec3(-cfg_.structure_depth_m(), -hw, cfg_.structure_top_m()),
+                      Vec3(0, -hw, cfg_.shelf_z_m())};
+  const Vec3 hi[2] = {Vec3(0, hw, cfg_.structure_bottom_m()),
+                      Vec3(cfg_.shelf_length_m(), hw, cfg_.structure_bottom_m())};
+  double best = 1e300;
+  for (int k = 0; k < 2; ++k) {
+    const Vec3 d = (lo[k] - p).cwiseMax(p - hi[k]);  // per axis: > 0 outside that slab
+    const double out = d.cwiseMax(0.0).norm();
+    best = std::min(best, out > 0 ? out : d.maxCoeff());
+  }
+  return best;
+}
+
 Valve::Valve(const triton::config::SimValve& cfg)
     : cfg_(cfg), angle_(std::clamp(cfg.initial_rad(), 0.0, cfg.range_rad())) {}
 
@@ -278,21 +298,41 @@ std::array<Vec3, 3> Valve::ends_p() const {
           c + R * Vec3(0, -cfg_.bar_half_length_m(), 0), c + R * Vec3(cfg_.stem_length_m(), 0, 0)};
 }
 
-bool Valve::engaged(const Pose& T_p_e) const {
-  const Vec3 tip = T_p_e.translation();
-  if ((tip - cross_p()).norm() > cfg_.engage_tolerance_m()) {
-    return false;
+Valve::ToolContact Valve::contact(const Pose& T_p_e) const {
+  ToolContact c;
+  const Vec3 e = T_p_e.translation() - cross_p();  // P, z down
+  c.lateral_m = std::hypot(e.x(), e.y());
+  c.above_m = std::max(0.0, -e.z());
+  c.press_m = std::max(0.0, e.z());
+  c.misalignment_m = std::hypot(c.lateral_m, c.above_m);
+  const double tol = cfg_.engage_tolerance_m();
+  c.at_bar = c.above_m <= tol;
+  // Over the handle (the V's flanks on the bar), pressing down past the spring's travel is a
+  // rigid stop whatever the tool's angles.
+  if (c.lateral_m <= tol) {
+    c.beyond_m = c.press_m - cfg_.axial_travel_m();
+  }
+  if (c.misalignment_m > tol) {
+    return c;
   }
   // Approach axis x_E must point down (+z_P) into the handle.
   const Vec3 xe = T_p_e.linear().col(0);
   if (std::acos(std::clamp(xe.z(), -1.0, 1.0)) > cfg_.engage_angle_tolerance_rad()) {
-    return false;
+    return c;
   }
   // The V notch (along y_E) must lie along the crossbar (y of the handle), modulo pi.
   const Vec3 ye = T_p_e.linear().col(1);
   const Vec3 bar = Rz(angle_) * Vec3::UnitY();
-  const double c = std::abs(ye.dot(bar)) / std::max(1e-9, std::hypot(ye.x(), ye.y()));
-  return std::acos(std::clamp(c, -1.0, 1.0)) < cfg_.engage_angle_tolerance_rad();
+  const double cr = std::abs(ye.dot(bar)) / std::max(1e-9, std::hypot(ye.x(), ye.y()));
+  if (std::acos(std::clamp(cr, -1.0, 1.0)) >= cfg_.engage_angle_tolerance_rad()) {
+    return c;
+  }
+  c.engaged = true;
+  // The V centres the tool on the bar: the mount's spring takes the lateral error, the axial
+  // spring the press onto the handle (up to its travel; past it the stop holds the arm).
+  c.force_p_n = Vec3(-cfg_.compliance_n_per_m() * e.x(), -cfg_.compliance_n_per_m() * e.y(),
+                     -cfg_.axial_stiffness_n_per_m() * std::min(c.press_m, cfg_.axial_travel_m()));
+  return c;
 }
 
 bool Valve::blocks(double sign) const {
@@ -320,7 +360,24 @@ Vec3 HotStab::socket_top_p() const {
   return Vec3(s.x(), s.y(), shelf_z_ - cfg_.handle_height_m());
 }
 
+void HotStab::jam(const Vec3& handle_p) {
+  if (!jammed_) {
+    ++jams_;
+  }
+  jammed_ = true;
+  state_ = triton::sim::HOTSTAB_IN_SOCKET;
+  handle_ = handle_p;
+}
+
+double HotStab::beyond_m(const Pose& T_p_e) const {
+  if (!grasped_ || !(state_ == triton::sim::HOTSTAB_PLUGGED || jammed_)) {
+    return -1e9;
+  }
+  return (T_p_e.translation().z() - handle_.z()) - cfg_.axial_travel_m();
+}
+
 double HotStab::update(const Pose& T_p_e, double opening, bool closing) {
+  force_p_n_.setZero();
   const Vec3 tip = T_p_e.translation();
   const Vec3 seat = socket_top_p();
   if (!grasped_ && closing && opening < 0.6 && state_ != triton::sim::HOTSTAB_DROPPED &&
@@ -336,34 +393,73 @@ double HotStab::update(const Pose& T_p_e, double opening, bool closing) {
   if (!grasped_) {
     return -1;
   }
-  const double lateral = std::hypot(tip.x() - seat.x(), tip.y() - seat.y());
   const double lift = seat.z() - tip.z();  // > 0: pulled up out of the socket
+  // The stab hangs along the approach axis x_E; the socket's axis is +z_P.
+  const double tilt =
+      std::acos(std::clamp(T_p_e.linear().col(0).z(), -1.0, 1.0));  // stab axis vs socket, rad
+  // In the socket the stab sits on its axis (jammed: where it bound); the handle's springs
+  // take the gripper's error to it.
+  auto spring = [&](const Vec3& axis_p, bool stopped) {
+    const Vec3 d = tip - axis_p;
+    force_p_n_ =
+        Vec3(-cfg_.handle_stiffness_n_per_m() * d.x(), -cfg_.handle_stiffness_n_per_m() * d.y(),
+             stopped ? -cfg_.axial_stiffness_n_per_m() *
+                           std::clamp(tip.z() - handle_.z(), 0.0, cfg_.axial_travel_m())
+                     : 0.0);
+  };
   switch (state_) {
     case triton::sim::HOTSTAB_PLUGGED:
-    case triton::sim::HOTSTAB_IN_SOCKET:
-      if (lateral > cfg_.jam_tolerance_m() + cfg_.grasp_tolerance_m()) {
-        // Pulled sideways: the stab jams in its socket and slips out of the gripper.
+    case triton::sim::HOTSTAB_IN_SOCKET: {
+      const Vec3 axis = jammed_ ? handle_ : seat;
+      const double lateral = std::hypot(tip.x() - axis.x(), tip.y() - axis.y());
+      if (lateral > cfg_.handle_travel_m() + cfg_.jam_tolerance_m()) {
+        // Pulled sideways past the handle's spring and the socket's play: the stab binds in
+        // its socket and slips out of the gripper.
         grasped_ = false;
         ++jams_;
+        jammed_ = state_ == triton::sim::HOTSTAB_IN_SOCKET;
         return -1;
+      }
+      if (jammed_) {
+        if (lift <= seat.z() - handle_.z()) {
+          spring(axis, true);  // stuck where it bound: it does not go deeper
+          break;
+        }
+        // Pulled back up along its axis: it comes out of the binding with the gripper.
+        jammed_ = false;
+        state_ = triton::sim::HOTSTAB_FREE;
+        handle_ = tip;
+        break;
       }
       if (lift <= 0) {
         state_ = triton::sim::HOTSTAB_PLUGGED;
         handle_ = seat;
+        spring(seat, true);
       } else if (lift >= cfg_.insert_depth_m()) {
         state_ = triton::sim::HOTSTAB_FREE;
         handle_ = tip;
       } else {
         state_ = triton::sim::HOTSTAB_IN_SOCKET;
         handle_ = Vec3(seat.x(), seat.y(), seat.z() - lift);
+        spring(seat, false);
       }
       break;
+    }
     case triton::sim::HOTSTAB_FREE:
       handle_ = tip;
       if (lift < cfg_.insert_depth_m() && lift > -0.01) {
-        if (lateral <= cfg_.plug_tolerance_m()) {
+        const double lateral = std::hypot(tip.x() - seat.x(), tip.y() - seat.y());
+        if (lateral <= cfg_.plug_tolerance_m() && tilt <= cfg_.tilt_tolerance_rad()) {
+          // The funnel captures it: guided onto the socket's axis.
           state_ = triton::sim::HOTSTAB_IN_SOCKET;
           handle_ = Vec3(seat.x(), seat.y(), seat.z() - std::max(lift, 0.0));
+          spring(seat, false);
+        } else if (lateral < cfg_.funnel_mouth_radius_m()) {
+          // In the funnel's mouth but beyond its capture (or tilted): it binds half-way.
+          if (lift <= cfg_.jam_lift_m()) {
+            jam(Vec3(tip.x(), tip.y(), seat.z() - cfg_.jam_lift_m()));
+            spring(handle_, true);
+          }
         } else if (lift < cfg_.insert_depth_m() - 0.01) {
           // Misaligned: the stab tip rests on the shelf beside the socket.
           handle_.z() = std::min(handle_.z(), seat.z() - cfg_.insert_depth_m() + 0.01);

@@ -75,6 +75,16 @@ class Simulator {
   Pose T_w_e() const;
   bool docked() const { return docked_; }
   uint32_t collisions() const { return collisions_; }
+  // Arm link / gripper body contacts with the panel, the valve and the stab (docs/simulator.md
+  // "Contacts"); V tool slips off the valve handle; both counted since start.
+  uint32_t arm_collisions() const { return arm_collisions_; }
+  uint32_t valve_slips() const { return valve_slips_; }
+  // Force of the tool's compliance on the arm at the last physics step, N.
+  double tool_force_n() const { return tool_force_n_; }
+  // How deep the arm's links and gripper body are in the panel, the valve or the stab (the
+  // largest capsule overlap, m; < 0: the smallest clearance) for joints q and the arm base
+  // T_p_a; hit_p (optional): the deepest point, P.
+  double arm_depth_m(const Pose& T_p_a, const JointVec& q, Vec3* hit_p) const;
   const Thrusters& thrusters() const { return thr_; }
   const WaterCurrents& currents() const { return water_; }
   const Panel& panel() const { return panel_; }
@@ -133,9 +143,10 @@ class Simulator {
   Pose T_b_front_, T_b_left_;
   bool cameras_on_ = true;
   bool docked_ = false, in_contact_ = false, valve_engaged_ = false, on_seabed_ = false,
-       at_wall_ = false, tool_in_contact_ = false;
+       at_wall_ = false, tool_in_contact_ = false, arm_in_contact_ = false;
   double grip_stop_ = -1;
-  uint32_t collisions_ = 0, docking_count_ = 0;
+  uint32_t collisions_ = 0, docking_count_ = 0, arm_collisions_ = 0, valve_slips_ = 0;
+  double tool_force_n_ = 0;
   Pose seat_ = Pose::Identity();
   std::vector<Vec3> hull_b_;
   std::vector<triton::sim::Contact> contacts_;

@@ -39,6 +39,10 @@ class Arm {
   void step(double dt_s, const std::array<bool, kArmJoints>& blocked, double grip_stop);
   // The joint angles the next step(dt_s, blocked, ...) would reach.
   JointVec predict(double dt_s, const std::array<bool, kArmJoints>& blocked) const;
+  // External load on the joints (contact forces through the arm's Jacobian), N m: from the
+  // next step on, each joint's current rises by (stall - free) |tau| / max_torque.
+  void set_load(const JointVec& tau_nm) { load_nm_ = tau_nm; }
+  const JointVec& load_nm() const { return load_nm_; }
   // Each jaw's offset from the x_E axis along y_E at the present opening, m.
   double jaw_offset_m() const { return 0.005 + 0.03 * grip_; }
   // The two jaw ends in A (the tip +- the jaws' offset along y_E at the present opening).
@@ -61,7 +65,7 @@ class Arm {
   triton::config::SimArm cfg_;
   std::mt19937_64 rng_;
   ArmGeometry nominal_, truth_;
-  JointVec lo_{}, hi_{}, vmax_{}, q_{}, qdot_{}, cmd_{}, q0_{}, current_{};
+  JointVec lo_{}, hi_{}, vmax_{}, q_{}, qdot_{}, cmd_{}, q0_{}, current_{}, load_nm_{};
   double grip_ = 1.0, grip_target_ = 1.0, grip_rate_ = 0, grip_current_ = 0;
   uint64_t seq_state_ = 0, seq_current_ = 0;
 };
@@ -86,6 +90,9 @@ class Panel {
   bool penetration(const Vec3& p_p, double* depth_m, Vec3* normal_p, std::string* what) const;
   // Distance of a point (in P) to the structure and shelf boxes, m; 0 inside.
   double distance_m(const Vec3& p_p) const;
+  // Signed distance to the structure and shelf boxes, m: > 0 outside, < 0 inside (minus the
+  // depth to the nearest face).
+  double signed_distance_m(const Vec3& p_p) const;
   const std::vector<Vec3>& funnels_p() const { return funnels_; }
   const Pose& T_p_b_dock() const { return dock_; }
   const triton::config::SimPanel& config() const { return cfg_; }
@@ -98,12 +105,25 @@ class Panel {
   std::vector<Vec3> probes_b_, funnels_;
 };
 
-// The 1/4-turn T-handle valve.
+// The 1/4-turn T-handle valve and the spring-mounted V tool on its handle.
 class Valve {
  public:
   explicit Valve(const triton::config::SimValve& cfg);
+  // The V tool (end-effector pose in P) on the handle.
+  struct ToolContact {
+    bool engaged = false;       // within the limits: turning the wrist turns the handle
+    bool at_bar = false;        // the tip no higher above the cross than the tolerance
+    double lateral_m = 0;       // tip off the valve axis (x, y in P), m
+    double above_m = 0;         // tip above the cross, m (0 when below)
+    double press_m = 0;         // tip below the cross (the handle pressed down), m
+    double misalignment_m = 0;  // combined: hypot(lateral, above), m
+    // Pressed past the axial spring travel onto the handle (a rigid stop), m; < 0: short of it.
+    double beyond_m = -1e9;
+    Vec3 force_p_n = Vec3::Zero();  // the compliance's force on the tool, P, N
+  };
+  ToolContact contact(const Pose& T_p_e) const;
   // Is the V end-effector (pose in P) engaged on the handle?
-  bool engaged(const Pose& T_p_e) const;
+  bool engaged(const Pose& T_p_e) const { return contact(T_p_e).engaged; }
   // Would turning by the wrist in direction `sign` be blocked (stop or friction)?
   bool blocks(double sign) const;
   void turn(double dq_rad);
@@ -127,6 +147,12 @@ class HotStab {
   double update(const Pose& T_p_e, double gripper_opening, bool closing);
   triton::sim::HotStabState state() const { return state_; }
   bool grasped() const { return grasped_; }
+  bool jammed() const { return jammed_; }
+  // The spring-mounted handle's force on the gripper after the last update, P, N.
+  const Vec3& force_p_n() const { return force_p_n_; }
+  // How far a gripper tip at T_p_e would push the held stab past its handle spring's travel
+  // (seated or jammed, it cannot go deeper: a rigid stop), m; < 0 short of it or not held.
+  double beyond_m(const Pose& T_p_e) const;
   Vec3 handle_p() const { return handle_; }
   Vec3 socket_top_p() const;  // handle position when seated
   const triton::config::SimHotStab& config() const { return cfg_; }
@@ -136,9 +162,11 @@ class HotStab {
   triton::config::SimHotStab cfg_;
   double shelf_z_;
   triton::sim::HotStabState state_;
-  bool grasped_ = false;
+  bool grasped_ = false, jammed_ = false;
   Vec3 handle_;
+  Vec3 force_p_n_ = Vec3::Zero();
   int jams_ = 0;
+  void jam(const Vec3& handle_p);
 };
 
 }  // namespace triton::sim
