@@ -223,6 +223,9 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
   r.valve_turned = std::abs(g.valve_angle_rad() - sim.config().valve().range_rad()) < 1e-3;
   r.plugged = g.hotstab_state() == triton::sim::HOTSTAB_PLUGGED;
   r.collisions = sim.collisions();
+  r.arm_collisions = sim.arm_collisions();
+  r.jams = static_cast<std::uint32_t>(sim.hotstab().jams());
+  r.valve_slips = sim.valve_slips();
   r.sim_time_s = sim.time_s();
   if (r.final_phase != telemetry::PHASE_DONE)
     r.failure = std::string("ended in ") + phase_name(r.final_phase) +
@@ -235,10 +238,12 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
     r.failure = "hot stab never unplugged";
   else if (!r.plugged)
     r.failure = "hot stab not plugged";
-  else if (sim.hotstab().jams() > 0)
+  else if (r.jams > 0)
     r.failure = "hot stab jammed";
   else if (r.collisions > 0)
     r.failure = "collision";
+  else if (r.arm_collisions > 0)
+    r.failure = "arm collision";
   r.success = r.failure.empty();
   r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return r;

@@ -96,7 +96,7 @@ struct ManipTrialResult {
   std::string scenario = "tank";
   std::uint64_t seed = 1;
   // DONE, valve at its end stop, hot stab out of its socket in the gripper at some time and
-  // plugged at the end, no jam, no collision: every one of them from the truth.
+  // plugged at the end, no jam, no collision of the hull or the arm: all from the truth.
   bool success = false;
   std::string failure;
   std::string infeasible;  // the drawn world cannot be done: not scored as a failure
@@ -131,6 +131,9 @@ struct ManipTrialResult {
   std::vector<WaypointSplit> waypoint_split;
   double sim_time_s = 0, wall_time_s = 0;
   std::uint32_t collisions = 0;
+  // Arm links / gripper body against the panel, the valve or the stab; hot-stab jams; V tool
+  // slips off the valve handle (reported, not scored: a slip that ends turned is recovered).
+  std::uint32_t arm_collisions = 0, jams = 0, valve_slips = 0;
   triton::telemetry::Phase final_phase = triton::telemetry::PHASE_IDLE;
   triton::sim::AsBuiltWorld as_built;
   std::string log;

@@ -277,6 +277,23 @@ std::string print_manipulation(const std::string& scenario,
       rep.marker_mean_m * 1e3, rep.marker_sd_m * 1e3, rep.marker_found, rep.frames);
   std::printf("| valve / marker bias (mean detection - truth) | %.2f / %.2f mm | |\n",
               rep.valve_bias_m * 1e3, rep.marker_bias_m * 1e3);
+  // Contacts (docs/simulator.md "Contacts"): totals over the trials, and in how many.
+  std::uint32_t arm_hits = 0, jams = 0, slips = 0;
+  int with_arm = 0, with_jam = 0, with_slip = 0;
+  for (const auto* r : results) {
+    if (!r->infeasible.empty())
+      continue;
+    arm_hits += r->arm_collisions;
+    jams += r->jams;
+    slips += r->valve_slips;
+    with_arm += r->arm_collisions > 0 ? 1 : 0;
+    with_jam += r->jams > 0 ? 1 : 0;
+    with_slip += r->valve_slips > 0 ? 1 : 0;
+  }
+  std::printf(
+      "| arm collisions / hot-stab jams / valve slips: total (trials) | %u (%d) / %u (%d) "
+      "/ %u (%d) | 0 |\n",
+      arm_hits, with_arm, jams, with_jam, slips, with_slip);
   for (const auto& [f, c] : failures)
     std::printf("| failure: %s | %d | |\n", f.c_str(), c);
   if (infeasible > 0)
@@ -349,7 +366,11 @@ std::string print_manipulation(const std::string& scenario,
   std::ostringstream o;
   o.precision(6);
   o << "{\"trials\": " << n << ", \"successes\": " << k << ", \"wilson95\": [" << lo << ", " << hi
-    << "], \"infeasible_worlds\": " << infeasible << ", \"failures\": {";
+    << "], \"infeasible_worlds\": " << infeasible
+    << ", \"contacts\": {\"arm_collisions\": " << arm_hits
+    << ", \"trials_with_arm_collisions\": " << with_arm << ", \"jams\": " << jams
+    << ", \"trials_with_jams\": " << with_jam << ", \"valve_slips\": " << slips
+    << ", \"trials_with_valve_slips\": " << with_slip << "}, \"failures\": {";
   first = true;
   for (const auto& [f, c] : failures) {
     o << (first ? "" : ", ") << jstr(f) << ": " << c;
@@ -456,8 +477,9 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
       for (std::size_t j = 0; j < r.waypoint_errors_true_m.size(); ++j)
         f << (j ? ", " : "") << "{\"name\": " << jstr(r.waypoint_errors_true_m[j].first)
           << ", \"error_m\": " << r.waypoint_errors_true_m[j].second << "}";
-      f << "]}, \"collisions\": " << r.collisions << ", \"sim_time_s\": " << r.sim_time_s
-        << ", \"wall_time_s\": " << r.wall_time_s
+      f << "]}, \"collisions\": " << r.collisions << ", \"arm_collisions\": " << r.arm_collisions
+        << ", \"jams\": " << r.jams << ", \"valve_slips\": " << r.valve_slips
+        << ", \"sim_time_s\": " << r.sim_time_s << ", \"wall_time_s\": " << r.wall_time_s
         << ", \"final_phase\": " << jstr(triton::telemetry::Phase_Name(r.final_phase))
         << ", \"as_built\": " << pjson(r.as_built) << "}";
     }
