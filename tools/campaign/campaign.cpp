@@ -397,7 +397,19 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
         }
       }
     }
+    const std::uint32_t hull_before = sim.collisions(), arm_before = sim.arm_collisions(),
+                        slips_before = sim.valve_slips();
+    const int jams_before = sim.hotstab().jams();
     in = loop.step(sim, out);
+    // What the truth counted during this exchange, into the trial's log (for failure logs).
+    if (sim.collisions() != hull_before || sim.arm_collisions() != arm_before ||
+        sim.valve_slips() != slips_before || sim.hotstab().jams() != jams_before) {
+      r.log += std::to_string(sim.time_s()) + " s: truth: in " + phase_name(a.phase()) +
+               ", hull collisions " + std::to_string(sim.collisions()) + ", arm collisions " +
+               std::to_string(sim.arm_collisions()) + ", valve slips " +
+               std::to_string(sim.valve_slips()) + ", hot-stab jams " +
+               std::to_string(sim.hotstab().jams()) + "\n";
+    }
     // The unplug from the truth: the stab out of its socket, in the gripper.
     if (sim.hotstab().state() == triton::sim::HOTSTAB_FREE && sim.hotstab().grasped())
       r.unplugged = true;
