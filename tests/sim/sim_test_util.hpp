@@ -18,6 +18,15 @@ inline triton::config::SimConfig scenario(const std::string& name) {
   return load_scenario(source_dir() + "/config/scenarios/" + name + ".pbtxt");
 }
 
+// The tank with neutral buoyancy and no cameras: for the mechanics tests.
+inline triton::config::SimConfig quiet_tank() {
+  auto cfg = scenario("tank");
+  cfg.mutable_vehicle()->set_w_minus_b_n(0);
+  cfg.mutable_front_camera()->set_enabled(false);
+  cfg.mutable_stereo_camera()->set_enabled(false);
+  return cfg;
+}
+
 inline SimAssets assets(const triton::config::SimConfig& cfg) {
   return load_assets(cfg, source_dir());
 }

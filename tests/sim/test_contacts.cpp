@@ -12,6 +12,7 @@
 
 namespace ts = triton::sim;
 using triton::sim::testing::drive;
+using triton::sim::testing::quiet_tank;
 using triton::sim::testing::scenario;
 using triton::sim::testing::setpoints;
 using triton::sim::testing::solve;
@@ -19,14 +20,6 @@ using triton::sim::testing::T_p_e;
 using triton::sim::testing::wrist;
 
 namespace {
-
-triton::config::SimConfig quiet_tank() {
-  auto cfg = scenario("tank");
-  cfg.mutable_vehicle()->set_w_minus_b_n(0);
-  cfg.mutable_front_camera()->set_enabled(false);
-  cfg.mutable_stereo_camera()->set_enabled(false);
-  return cfg;
-}
 
 // A simulator docked by pushing from 12 cm out of the funnels.
 std::unique_ptr<ts::Simulator> docked(const triton::config::SimConfig& cfg, uint64_t seed) {

@@ -7,17 +7,11 @@
 #include "sim_test_util.hpp"
 
 namespace ts = triton::sim;
+using triton::sim::testing::quiet_tank;
 using triton::sim::testing::scenario;
 using triton::sim::testing::setpoints;
 
 namespace {
-triton::config::SimConfig quiet_tank() {
-  auto cfg = scenario("tank");
-  cfg.mutable_vehicle()->set_w_minus_b_n(0);
-  cfg.mutable_front_camera()->set_enabled(false);
-  cfg.mutable_stereo_camera()->set_enabled(false);
-  return cfg;
-}
 
 void set_pose_p(ts::Simulator* sim, const ts::Pose& T_p_b) {
   const ts::Pose T = sim->T_w_p() * T_p_b;

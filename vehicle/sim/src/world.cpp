@@ -256,17 +256,7 @@ bool Panel::penetration(const Vec3& p, double* depth_m, Vec3* normal_p, std::str
 }
 
 double Panel::distance_m(const Vec3& p) const {
-  const double hw = 0.5 * cfg_.structure_width_m();
-  const Vec3 lo[2] = {Vec3(-cfg_.structure_depth_m(), -hw, cfg_.structure_top_m()),
-                      Vec3(0, -hw, cfg_.shelf_z_m())};
-  const Vec3 hi[2] = {Vec3(0, hw, cfg_.structure_bottom_m()),
-                      Vec3(cfg_.shelf_length_m(), hw, cfg_.structure_bottom_m())};
-  double best = 1e300;
-  for (int k = 0; k < 2; ++k) {
-    const Vec3 out = (lo[k] - p).cwiseMax(p - hi[k]).cwiseMax(0.0);
-    best = std::min(best, out.norm());
-  }
-  return best;
+  return std::max(0.0, signed_distance_m(p));
 }
 
 double Panel::signed_distance_m(const Vec3& p) const {
