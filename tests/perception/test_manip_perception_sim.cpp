@@ -4,6 +4,7 @@
 
 #include <sys/wait.h>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -151,6 +152,57 @@ TEST(ValveDetector, PoseOnSimFramesMatchesTruth) {
     EXPECT_LT(max_me, 0.004);
     EXPECT_LT(max_he, 0.008);  // marker tilt (~1.5 deg) over the 17 cm lever to the handle
     EXPECT_LT(max_fb, 0.02);
+  }
+}
+
+// A pair whose believed right principal point is off (a calibration residual of 1.5 px: the
+// ranges 1.4 % long or short, 8 mm at the valve) is put right by the valve's own geometry:
+// the offset estimated from the marker spacings, the same pixels triangulated again. The
+// frames are rendered with the vehicle's calibration; the detector is given a wrong one.
+TEST(ValveDetector, DisparityOffsetFromTheValveGeometryRestoresAMiscalibratedPair) {
+  const tp::StereoModel truth_pair = stereo();
+  for (const double off_px : {1.5, -1.5}) {
+    tp::StereoModel believed = truth_pair;
+    believed.right.k(0, 2) += off_px;
+    const tp::ValveDetector wrong(valve_cfg(), shipped_histogram(), believed);
+    auto cfg = scenario("tank");
+    ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 11);
+    std::vector<double> offsets;
+    std::vector<tp::ValveDetection> seen;
+    double before = 0;
+    for (int k = 0; k < 5; ++k) {
+      place_docked(sim, 0.003 * (k - 2), 0.002 * k, 0.002 * k, 0.004 * (k - 2));
+      sim.step(0.01);
+      place_docked(sim, 0.003 * (k - 2), 0.002 * k, 0.002 * k, 0.004 * (k - 2));
+      const auto [l, r] = sim.render_stereo();
+      const tp::ValveDetection d = wrong.detect(l, r);
+      ASSERT_TRUE(d.found) << d.detail;
+      const ts::Pose t = T_c_p(sim) * T_p_v(sim);
+      before = std::max(before, (d.T_c_v.translation() - t.translation()).norm());
+      offsets.push_back(wrong.disparity_offset_px(d));
+      seen.push_back(d);
+    }
+    std::sort(offsets.begin(), offsets.end());
+    const double dd = offsets[offsets.size() / 2];
+    const tp::StereoModel fixed = tp::with_disparity_offset(believed, dd);
+    const tp::ValveDetector right(valve_cfg(), shipped_histogram(), fixed);
+    double after = 0;
+    for (std::size_t k = 0; k < seen.size(); ++k) {
+      place_docked(sim, 0.003 * (static_cast<double>(k) - 2), 0.002 * static_cast<double>(k),
+                   0.002 * static_cast<double>(k), 0.004 * (static_cast<double>(k) - 2));
+      const ts::Pose t = T_c_p(sim) * T_p_v(sim);
+      const tp::ValveDetection d = right.refit(seen[k]);
+      ASSERT_TRUE(d.found) << d.detail;
+      after = std::max(after, (d.T_c_v.translation() - t.translation()).norm());
+    }
+    std::printf(
+        "right cx off by %+.1f px: estimated offset %+.2f px; valve error %.1f -> %.1f mm\n",
+        off_px, dd, before * 1e3, after * 1e3);
+    // What is left is the detector's own bias with the right calibration (~0.25 px of
+    // disparity, ~2 mm at the valve: its blob centroids sit ~0.25 % inside the drawn spacings).
+    EXPECT_GT(before, 0.008);
+    EXPECT_NEAR(fixed.right.k(0, 2), truth_pair.right.k(0, 2), 0.35);
+    EXPECT_LT(after, 0.003);
   }
 }
 

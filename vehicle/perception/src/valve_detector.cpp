@@ -436,16 +436,56 @@ ValveDetection ValveDetector::detect(const cv::Mat& left_bgr, const cv::Mat& rig
   d.points_c = {P[bp], P[bm], P[s], cross};
   d.left_px = {px[bp], px[bm], px[s]};
   d.right_px = {rpx[bp], rpx[bm], rpx[s]};
-  const RigidFit f = fit_rigid({M.begin(), M.end()}, {d.points_c.begin(), d.points_c.end()});
-  d.residual_m = f.rms_m;
-  if (!f.ok || f.rms_m > cfg_.max_residual_m()) {
-    d.detail = "rigid fit residual " + std::to_string(f.rms_m * 1000) + " mm too large";
-    return d;
-  }
-  d.T_c_v = f.T;
-  d.found = true;
-  d.detail = "ok";
+  fit_model(&d);
   return d;
+}
+
+void ValveDetector::fit_model(ValveDetection* d) const {
+  const auto M = model_points();
+  const RigidFit f = fit_rigid({M.begin(), M.end()}, {d->points_c.begin(), d->points_c.end()});
+  d->residual_m = f.rms_m;
+  d->found = false;
+  if (!f.ok || f.rms_m > cfg_.max_residual_m()) {
+    d->detail = "rigid fit residual " + std::to_string(f.rms_m * 1000) + " mm too large";
+    return;
+  }
+  d->T_c_v = f.T;
+  d->found = true;
+  d->detail = "ok";
+}
+
+ValveDetection ValveDetector::refit(const ValveDetection& seen) const {
+  ValveDetection d = seen;
+  for (size_t k = 0; k < 3; ++k) {
+    d.points_c[k] = triangulate(p_left_, p_right_, ideal(stereo_.left, d.left_px[k]),
+                                ideal(stereo_.right, d.right_px[k]));
+  }
+  d.points_c[3] = 0.5 * (d.points_c[0] + d.points_c[1]);
+  fit_model(&d);
+  return d;
+}
+
+double ValveDetector::disparity_offset_px(const ValveDetection& d) const {
+  // A rectified pair's depth is f B / disparity: an offset dd in the disparity scales every
+  // point at depth Z by k = d / (d + dd), and the valve's marker spacings with it. The
+  // spacings are known, so k, and with the measured disparity d + dd, the offset follows.
+  const auto M = model_points();
+  double seen = 0, drawn = 0, disparity = 0;
+  for (size_t i = 0; i < 3; ++i) {
+    for (size_t j = i + 1; j < 3; ++j) {
+      seen += (d.points_c[i] - d.points_c[j]).norm();
+      drawn += (M[i] - M[j]).norm();
+    }
+    disparity += (ideal(stereo_.left, d.left_px[i]).x - ideal(stereo_.right, d.right_px[i]).x) / 3;
+  }
+  return disparity * (1 - seen / drawn);
+}
+
+StereoModel with_disparity_offset(StereoModel stereo, double offset_px) {
+  // The right camera's principal point moved by the offset: every disparity read with this
+  // model is offset_px smaller than with the original.
+  stereo.right.k(0, 2) -= offset_px;
+  return stereo;
 }
 
 }  // namespace triton::perception

@@ -76,6 +76,14 @@ class ValveDetector {
   // One rectified stereo pair (BGR).
   ValveDetection detect(const cv::Mat& left_bgr, const cv::Mat& right_bgr) const;
 
+  // The same pixels triangulated and fitted again with this detector's stereo model (after
+  // a re-estimated calibration); found and detail say whether the fit still passes.
+  ValveDetection refit(const ValveDetection& seen) const;
+  // The pair's horizontal disparity offset, px, that makes the valve's triangulated marker
+  // spacings those of the model (the range scale error of a residual right-camera principal
+  // point, focal length, baseline or yaw): subtract it with with_disparity_offset().
+  double disparity_offset_px(const ValveDetection& found) const;
+
   // Marker mask of one image (the back-projection thresholded), for training and debugging.
   cv::Mat marker_mask(const cv::Mat& bgr) const;
   // The model points in V: bar +y, bar -y, stem, cross (marker centres).
@@ -84,12 +92,16 @@ class ValveDetector {
 
  private:
   std::vector<cv::Point2d> blobs(const cv::Mat& bgr) const;
+  void fit_model(ValveDetection* d) const;  // points_c -> T_c_v, residual, found
 
   triton::config::ValveDetectorConfig cfg_;
   HueSatHistogram hist_;
   StereoModel stereo_;
   cv::Matx34d p_left_, p_right_;
 };
+
+// The pair with every disparity offset_px smaller (the right camera's principal point moved).
+StereoModel with_disparity_offset(StereoModel stereo, double offset_px);
 
 // A point seen at left_px / right_px (image pixels), triangulated (DLT) in the left camera, m.
 Eigen::Vector3d triangulate(const StereoModel& stereo, const cv::Point2d& left_px,
