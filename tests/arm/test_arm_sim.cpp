@@ -280,8 +280,9 @@ Eigen::Vector3d pad_top(const triton::config::SimConfig& cfg) {
 }
 
 // top_p: where the pad's top is believed (P).
+// overtravel_m: the descent's depth below the believed top (negative: the config's).
 TouchRun touch_pad(const triton::config::SimConfig& cfg, const Eigen::Vector3d& top_p,
-                   double pad_offset_m, uint64_t seed) {
+                   double pad_offset_m, uint64_t seed, double overtravel_m = -1) {
   TouchRun run;
   auto acfg = arm_cfg();
   ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), seed);
@@ -313,7 +314,7 @@ TouchRun touch_pad(const triton::config::SimConfig& cfg, const Eigen::Vector3d& 
     command(sim, o.qdot_radps);
     io.take(sim.step(0.05));
   }
-  touch.start(p_a, n_a, hover.roll_rad);
+  touch.start(p_a, n_a, hover.roll_rad, overtravel_m);
   for (int i = 0; i < 800 && touch.state() == ta::TouchOff::State::kDescending; ++i) {
     run.out = touch.update(true_q(sim), io.current, sim.time_s());
     command(sim, run.out.qdot_radps);
@@ -363,6 +364,14 @@ TEST(ArmSim, TouchOffFailsWhenThePadIsNotWhereItIsBelieved) {
   const TouchRun high = touch_pad(cfg, pad_top(cfg), -0.014, 3);
   EXPECT_EQ(high.out.state, ta::TouchOff::State::kFailed);
   EXPECT_NE(high.out.detail.find("touch_max_correction_m"), std::string::npos) << high.out.detail;
+  // Believed 8 mm higher: found with the full overtravel (15 mm), not where the arm can only
+  // descend 6 mm below the believed top (a pad at the edge of the workspace).
+  const TouchRun found = touch_pad(cfg, pad_top(cfg), 0.008, 3);
+  EXPECT_EQ(found.out.state, ta::TouchOff::State::kDone) << found.out.detail;
+  const TouchRun shallow = touch_pad(cfg, pad_top(cfg), 0.008, 3, 0.006);
+  EXPECT_EQ(shallow.out.state, ta::TouchOff::State::kFailed);
+  EXPECT_NE(shallow.out.detail.find("no contact within 6"), std::string::npos)
+      << shallow.out.detail;
   // No pad at all: no contact (the descent ends below the pad's place, or at a joint limit).
   const Eigen::Vector3d believed = pad_top(cfg);
   cfg.clear_touch_pad();

@@ -35,14 +35,19 @@ struct ManipRig {
   // Pin the vehicle on the docking seat every step (perception tests: no docking run).
   bool pin_on_seat = false;
 
-  explicit ManipRig(std::uint64_t seed)
+  // adjust (optional) changes the vehicle's manipulation config before it is built.
+  explicit ManipRig(std::uint64_t seed,
+                    const std::function<void(ManipulationConfig&)>& adjust = nullptr)
       : scfg(triton::sim::load_scenario(manip_root() + "/config/scenarios/tank.pbtxt")),
         sim(scfg, triton::sim::load_assets(scfg, manip_root()), seed),
-        mc(enabled(load_manipulation_config(manip_root()))),
+        mc(enabled(load_manipulation_config(manip_root()), adjust)),
         m(mc) {}
 
-  static ManipulationConfig enabled(ManipulationConfig c) {
+  static ManipulationConfig enabled(ManipulationConfig c,
+                                    const std::function<void(ManipulationConfig&)>& adjust) {
     c.enabled = true;
+    if (adjust)
+      adjust(c);
     return c;
   }
 

@@ -184,6 +184,34 @@ TEST(ManipulationReports, ValveAndConnectorReportsMatchTheSimulatorTruthInBothCa
 }
 
 // A stereo pair without the valve: one not-found report (left) with the detector's reason.
+// DETECT re-estimates the stereo pair's disparity offset from the valve's known marker
+// spacings and plans with the corrected pair: believed with the right principal point 1.5 px
+// off (ranges ~1.4 % wrong, ~8 mm at the valve), the vehicle finds the offset and its
+// handle estimate is as good as with the right calibration; with the right one it finds
+// (almost) nothing to correct. The truth (the handle in the camera) only scores the result.
+TEST(ManipulationReports, DetectReEstimatesTheStereoDisparityOffsetFromTheValve) {
+  for (const double off_px : {0.0, 1.5}) {
+    ManipRig r(3, [&](ManipulationConfig& c) { c.stereo.right.k(0, 2) += off_px; });
+    r.pin_on_seat = true;
+    r.step();
+    r.m.start(r.sim.time_s());
+    ASSERT_TRUE(r.run_until([&] { return r.m.stage() != ManipStage::kDetect; }, 20.0)) << r.log;
+    ASSERT_TRUE(r.m.report().disparity_offset_px.has_value()) << r.log;
+    const double dd = *r.m.report().disparity_offset_px;
+    const auto file = load_manipulation_config(testing::manip_root()).stereo;
+    const Eigen::Vector3d truth_c =
+        (r.sim.T_w_stereo_left().inverse() * r.sim.T_w_p()) * r.sim.hotstab().socket_top_p();
+    ASSERT_TRUE(r.m.T_c_h().has_value());
+    const double handle_err = (r.m.T_c_h()->translation() - truth_c).norm();
+    std::cout << "right cx off by " << off_px << " px: offset " << dd << " px, handle error "
+              << handle_err * 1e3 << " mm\n";
+    EXPECT_NEAR(dd, off_px, 0.4);
+    EXPECT_NEAR(r.m.stereo().right.k(0, 2), file.right.k(0, 2), 0.4);
+    EXPECT_LT(handle_err, 0.006);
+    EXPECT_NE(r.log.find("stereo disparity offset from the valve's geometry"), std::string::npos);
+  }
+}
+
 TEST(ManipulationReports, ValveNotFoundGivesOneReportWithTheDetail) {
   ManipRig r(4);
   r.pin_on_seat = true;

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -23,9 +24,16 @@ TouchOff::TouchOff(const triton::config::ArmConfig& cfg, const Kinematics& kin)
     if (!(v > 0))
       throw std::invalid_argument(std::string(name) + ": " + std::to_string(v) + " is not > 0");
   }
+  if (cfg_.touch_min_overtravel_m() > cfg_.touch_overtravel_m())
+    throw std::invalid_argument(
+        "touch_min_overtravel_m: " + std::to_string(cfg_.touch_min_overtravel_m()) +
+        " is above touch_overtravel_m " + std::to_string(cfg_.touch_overtravel_m()));
 }
 
-void TouchOff::start(const Eigen::Vector3d& p_a, const Eigen::Vector3d& n_a, double roll_rad) {
+void TouchOff::start(const Eigen::Vector3d& p_a, const Eigen::Vector3d& n_a, double roll_rad,
+                     double overtravel_m) {
+  overtravel_m_ = overtravel_m < 0 ? cfg_.touch_overtravel_m()
+                                   : std::min(overtravel_m, cfg_.touch_overtravel_m());
   p_a_ = p_a;
   n_a_ = n_a.normalized();
   roll_rad_ = roll_rad;
@@ -82,11 +90,11 @@ TouchOff::Output TouchOff::update(const JointVec& q, const JointVec& current_a, 
   }
   Waypoint w;
   w.name = "touch_down";
-  w.p_a = p_a_ - cfg_.touch_overtravel_m() * n_a_;
+  w.p_a = p_a_ - overtravel_m_ * n_a_;
   w.roll_rad = roll_rad_;
   w.tolerance_m = 0.0005;
-  if (out.height_m < -cfg_.touch_overtravel_m() + w.tolerance_m) {
-    return fail("touch-off: no contact within " + std::to_string(cfg_.touch_overtravel_m() * 1e3) +
+  if (out.height_m < -overtravel_m_ + w.tolerance_m) {
+    return fail("touch-off: no contact within " + std::to_string(overtravel_m_ * 1e3) +
                 " mm below the surface believed");
   }
   // Progress: a descent held up without a contact (a joint at its limit) fails too.

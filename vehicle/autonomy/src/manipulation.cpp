@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "triton/proto_eigen.hpp"
@@ -207,8 +208,9 @@ Manipulation::Manipulation(ManipulationConfig cfg)
       planner_(cfg_.arm, kin_),
       settle_(cfg_.arm),
       touch_(cfg_.arm, kin_),
-      valve_det_(cfg_.valve, cfg_.valve_histogram, cfg_.stereo),
-      marker_det_(cfg_.marker, cfg_.stereo.left),
+      stereo_(cfg_.stereo),
+      valve_det_(cfg_.valve, cfg_.valve_histogram, stereo_),
+      marker_det_(cfg_.marker, stereo_.left),
       valve_angle_rad_(cfg_.valve_initial_rad) {}
 
 void Manipulation::enter(ManipStage s, double t_s, const std::string& why, ManipOutputs* out) {
@@ -229,6 +231,8 @@ void Manipulation::enter(ManipStage s, double t_s, const std::string& why, Manip
     // stage never ran: the first update came 0.1 s after the redock).
     valve_samples_.clear();
     handle_samples_.clear();
+    valve_seen_.clear();
+    connector_seen_.clear();
   }
 }
 
@@ -236,6 +240,9 @@ void Manipulation::start(double t_s) {
   report_ = ManipReport();
   valve_samples_.clear();
   handle_samples_.clear();
+  // A new intervention calibrates afresh: the pair as its files give it.
+  stereo_ = cfg_.stereo;
+  valve_det_ = perception::ValveDetector(cfg_.valve, cfg_.valve_histogram, stereo_);
   T_c_v_.reset();
   T_c_h_.reset();
   enter(ManipStage::kDetect, t_s, "start", nullptr);
@@ -352,21 +359,22 @@ void Manipulation::perceive(const ManipInputs& in, double t_s, ManipOutputs* out
     if (const auto gr = marker_det_.gripper(right_markers)) {
       gripper_T_c_m_ = g->T_c_m;
       gripper_T_c_m_->translation() =
-          perception::MarkerDetector::triangulate_centre(cfg_.stereo, *g, *gr);
+          perception::MarkerDetector::triangulate_centre(stereo_, *g, *gr);
       ++report_.gripper_detections;
     }
     out->detections.push_back(marker_report(
-        telemetry::DETECTION_TARGET_GRIPPER_MARKER, *left, cfg_.stereo.left, *g,
+        telemetry::DETECTION_TARGET_GRIPPER_MARKER, *left, stereo_.left, *g,
         gripper_T_c_m_ ? *gripper_T_c_m_ : g->T_c_m, marker_ms,
         gripper_T_c_m_ ? "ok (centre triangulated in the stereo pair)" : "ok (single-image pose)"));
   }
   // The connector marker's pose from both images when the right one sees it too.
-  std::optional<perception::MarkerPose> cs;
+  std::optional<perception::MarkerPose> cs, cr;
   if (c) {
     bool stereo = false;
-    cs = marker_det_.connector_pose(cfg_.stereo, *c, marker_det_.connector(right_markers), &stereo);
+    cr = marker_det_.connector(right_markers);
+    cs = marker_det_.connector_pose(stereo_, *c, cr, &stereo);
     out->detections.push_back(marker_report(
-        telemetry::DETECTION_TARGET_CONNECTOR, *left, cfg_.stereo.left, *c, cs->T_c_m, marker_ms,
+        telemetry::DETECTION_TARGET_CONNECTOR, *left, stereo_.left, *c, cs->T_c_m, marker_ms,
         stereo ? "ok (pose from the stereo pair)" : "ok (single-image pose)"));
   }
   const bool want_objects =
@@ -379,6 +387,8 @@ void Manipulation::perceive(const ManipInputs& in, double t_s, ManipOutputs* out
     const double valve_ms = thread_cpu_ms() - t0;
     if (d.found) {
       valve_samples_.push_back(d.T_c_v);
+      if (stage_ == ManipStage::kDetect)
+        valve_seen_.push_back(d);
       ++report_.valve_detections;
     }
     // One report per camera when found; a single (left) one when not.
@@ -394,9 +404,9 @@ void Manipulation::perceive(const ManipInputs& in, double t_s, ManipOutputs* out
         for (const auto& p : is_left ? d.left_px : d.right_px)
           add_px(r.mutable_outline_px(), p);
         if (is_left)
-          set_pose(&r, cfg_.stereo.left, d.T_c_v);
+          set_pose(&r, stereo_.left, d.T_c_v);
         else
-          set_pose(&r, cfg_.stereo.right, perception::T_right_left(cfg_.stereo) * d.T_c_v);
+          set_pose(&r, stereo_.right, perception::T_right_left(stereo_) * d.T_c_v);
       }
       out->detections.push_back(std::move(r));
     }
@@ -404,7 +414,60 @@ void Manipulation::perceive(const ManipInputs& in, double t_s, ManipOutputs* out
   if (c) {
     ++report_.marker_detections;
     handle_samples_.push_back(marker_det_.handle(cs, std::nullopt, 0).T_c_h);
+    if (stage_ == ManipStage::kDetect)
+      connector_seen_.emplace_back(*c, cr);
   }
+}
+
+Eigen::Isometry3d Manipulation::handle_from(
+    const perception::MarkerPose& left, const std::optional<perception::MarkerPose>& right) const {
+  return marker_det_.handle(marker_det_.connector_pose(stereo_, left, right), std::nullopt, 0)
+      .T_c_h;
+}
+
+void Manipulation::correct_disparity(ManipOutputs* out) {
+  std::vector<double> offsets;
+  for (const auto& d : valve_seen_)
+    offsets.push_back(valve_det_.disparity_offset_px(d));
+  if (offsets.empty())
+    return;
+  std::nth_element(offsets.begin(), offsets.begin() + offsets.size() / 2, offsets.end());
+  const double dd = offsets[offsets.size() / 2];
+  auto fmt = [](double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%+.2f", v);
+    return std::string(b);
+  };
+  if (std::abs(dd) > cfg_.valve.max_disparity_offset_px()) {
+    out->events.push_back(
+        "manipulation: warning: the valve's geometry says the stereo pair's "
+        "disparities are " +
+        fmt(dd) + " px off, beyond max_disparity_offset_px " +
+        fmt(cfg_.valve.max_disparity_offset_px()) + ": the calibration is kept (check it)");
+    return;
+  }
+  const perception::StereoModel fixed = perception::with_disparity_offset(stereo_, dd);
+  perception::ValveDetector fixed_det(cfg_.valve, cfg_.valve_histogram, fixed);
+  std::vector<Eigen::Isometry3d> valve;
+  for (const auto& seen : valve_seen_)
+    if (const auto d = fixed_det.refit(seen); d.found)
+      valve.push_back(d.T_c_v);
+  if (static_cast<int>(valve.size()) < cfg_.detect_frames) {
+    out->events.push_back("manipulation: warning: with the disparity offset " + fmt(dd) +
+                          " px only " + std::to_string(valve.size()) +
+                          " valve fits pass: the calibration is kept");
+    return;
+  }
+  stereo_ = fixed;
+  valve_det_ = std::move(fixed_det);
+  report_.disparity_offset_px = dd;
+  valve_samples_ = std::move(valve);
+  handle_samples_.clear();
+  for (const auto& [l, r] : connector_seen_)
+    handle_samples_.push_back(handle_from(l, r));
+  out->events.push_back("manipulation: stereo disparity offset from the valve's geometry " +
+                        fmt(dd) + " px (median of " + std::to_string(offsets.size()) +
+                        " pairs), corrected");
 }
 
 std::optional<Eigen::Isometry3d> Manipulation::estimate_handle(bool marker_ok, bool valve_ok,
@@ -441,6 +504,24 @@ std::optional<Eigen::Isometry3d> Manipulation::estimate_handle(bool marker_ok, b
   return m ? from("marker", m) : from(v ? "valve" : "", v);
 }
 
+Eigen::Isometry3d Manipulation::valve_in_arm() const {
+  Eigen::Isometry3d T = servo_.T_a_c() * *T_c_v_;
+  if (!cfg_.arm.valve_axis_from_drawing())
+    return T;
+  // The valve's shaft along z_A (the docked seat and the arm's mounting, both drawn level);
+  // its turn about it (x_V, the stem) from the stereo fit, which resolves that well.
+  Eigen::Vector3d x = T.linear().col(0);
+  x.z() = 0;
+  if (x.norm() < 0.5)
+    return T;  // not a valve seen from above: keep the fit
+  x.normalize();
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  T.linear().col(0) = x;
+  T.linear().col(1) = z.cross(x);
+  T.linear().col(2) = z;
+  return T;
+}
+
 bool Manipulation::start_touch_off(double t_s, ManipOutputs* out) {
   if (!T_c_v_) {
     abort(t_s, "touch-off: valve pose unknown");
@@ -449,7 +530,7 @@ bool Manipulation::start_touch_off(double t_s, ManipOutputs* out) {
   // The touch pad's top in V (valve closed; V turns with the handle), its normal out of the pad
   // (-z_V: V has the axes of P, z_P down).
   const Eigen::Isometry3d T_a_v =
-      servo_.T_a_c() * *T_c_v_ * Eigen::AngleAxisd(-valve_angle_rad_, Eigen::Vector3d::UnitZ());
+      valve_in_arm() * Eigen::AngleAxisd(-valve_angle_rad_, Eigen::Vector3d::UnitZ());
   const auto& tp = cfg_.arm.touch_point_v();
   touch_p_a_ = T_a_v * Eigen::Vector3d(tp.x_m(), tp.y_m(), tp.z_m());
   touch_n_a_ = -T_a_v.linear().col(2);
@@ -458,10 +539,28 @@ bool Manipulation::start_touch_off(double t_s, ManipOutputs* out) {
   hover.p_a = touch_p_a_ + cfg_.arm.touch_hover_m() * touch_n_a_;
   hover.tolerance_m = 2 * cfg_.arm.position_tolerance_m();  // passes through, no settle
   const auto q_hover = kin_.ik(hover.p_a, q()(3));
-  if (!q_hover || !kin_.ik(touch_p_a_ - cfg_.arm.touch_overtravel_m() * touch_n_a_, q()(3))) {
-    abort(t_s, "touch-off point out of the arm's reach");
+  // The deepest point of the descent the arm reaches, up to touch_overtravel_m below the top.
+  auto reaches = [&](double o) { return kin_.ik(touch_p_a_ - o * touch_n_a_, q()(3)).has_value(); };
+  double deep = cfg_.arm.touch_overtravel_m();
+  if (!reaches(deep)) {
+    double lo = 0, hi = deep;
+    if (!reaches(lo))
+      lo = -1;
+    for (int k = 0; lo >= 0 && k < 12; ++k)
+      (reaches(0.5 * (lo + hi)) ? lo : hi) = 0.5 * (lo + hi);
+    deep = lo;
+  }
+  if (!q_hover || deep < cfg_.arm.touch_min_overtravel_m()) {
+    abort(t_s, "touch-off point out of the arm's reach (" +
+                   std::to_string(std::max(deep, 0.0) * 1e3) +
+                   " mm of descent below the pad reachable, touch_min_overtravel_m " +
+                   std::to_string(cfg_.arm.touch_min_overtravel_m() * 1e3) + " mm)");
     return false;
   }
+  touch_overtravel_m_ = deep;
+  if (deep < cfg_.arm.touch_overtravel_m())
+    out->events.push_back("manipulation: touch-off: the arm reaches " + std::to_string(deep * 1e3) +
+                          " mm below the pad (not touch_overtravel_m): the descent stops there");
   hover.roll_rad = q()(3);
   plan_ = {hover};
   grip(GripperCommand::ACTION_CLOSE, out);  // the jaws' ends together on the axis
@@ -815,9 +914,18 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
 
     case ManipStage::kDetect: {
       const int n = cfg_.detect_frames;
-      const bool valve_ok = static_cast<int>(valve_samples_.size()) >= n;
+      // The disparity offset is estimated once per intervention, before ARM_INIT's
+      // calibration (a retried DETECT after it keeps the pair the arm was calibrated with).
+      const bool estimate = cfg_.valve.estimate_disparity_offset() && !report_.calibrated &&
+                            !report_.disparity_offset_px;
+      const int nv = estimate ? std::max(n, static_cast<int>(cfg_.valve.disparity_frames())) : n;
+      const bool valve_ok =
+          static_cast<int>(valve_samples_.size()) >= nv ||
+          (static_cast<int>(valve_samples_.size()) >= n && in_stage > 0.5 * cfg_.detect_timeout_s);
       const bool marker_ok = static_cast<int>(handle_samples_.size()) >= n;
       if (valve_ok && (marker_ok || in_stage > 0.5 * cfg_.detect_timeout_s)) {
+        if (estimate)
+          correct_disparity(&out);
         T_c_v_ = average(valve_samples_);
         report_.valve_detected = true;
         T_c_h_ = estimate_handle(marker_ok, true, &out);
@@ -914,7 +1022,7 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
           next(5);
       } else if (sub_ == 5) {  // the jaws closed: down
         if (gripper_settled(t_s)) {
-          touch_.start(touch_p_a_, touch_n_a_, plan_[0].roll_rad);
+          touch_.start(touch_p_a_, touch_n_a_, plan_[0].roll_rad, touch_overtravel_m_);
           next(6);
         }
       } else if (sub_ == 6) {  // down onto the pad until the currents say it stopped the arm
@@ -964,7 +1072,7 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
           abort(t_s, "valve pose unknown");
           break;
         }
-        plan_ = planner_.valve(T_a_c() * *T_c_v_);
+        plan_ = planner_.valve(valve_in_arm());
         if (plan_.empty()) {
           abort(t_s, "valve out of the arm's reach");
           break;

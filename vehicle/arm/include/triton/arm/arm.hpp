@@ -188,8 +188,10 @@ class TouchOff {
     std::string detail;
   };
   TouchOff(const triton::config::ArmConfig& cfg, const Kinematics& kin);
-  // Begin at the hover point (tip above p_a); roll_rad: the wrist roll to keep.
-  void start(const Eigen::Vector3d& p_a, const Eigen::Vector3d& n_a, double roll_rad);
+  // Begin at the hover point (tip above p_a); roll_rad: the wrist roll to keep; the descent
+  // goes at most overtravel_m below p_a (negative: touch_overtravel_m).
+  void start(const Eigen::Vector3d& p_a, const Eigen::Vector3d& n_a, double roll_rad,
+             double overtravel_m = -1);
   // q: the joint estimate (nominal arm joints of the calibrated tip), current_a: motor currents.
   Output update(const JointVec& q, const JointVec& current_a, double t_s);
   State state() const { return state_; }
@@ -203,6 +205,7 @@ class TouchOff {
   State state_ = State::kIdle;
   Eigen::Vector3d p_a_ = Eigen::Vector3d::Zero(), n_a_ = Eigen::Vector3d::UnitZ();
   double roll_rad_ = 0;
+  double overtravel_m_ = 0;
   std::array<double, 3> above_since_{-1, -1, -1};
   static constexpr double kStallS = 3.0;  // no 0.5 mm of progress for this long: failed, s
   double lowest_m_ = 1e9, progress_s_ = -1e9;

@@ -106,6 +106,9 @@ struct ManipReport {
   // CONNECTOR_PLUG's fresh detections), m; none where that source was not seen.
   std::optional<Eigen::Isometry3d> handle_marker_c, handle_valve_c;
   std::string handle_source;  // "marker", "valve", "marker+valve" (fused)
+  // The stereo pair's disparity offset re-estimated at DETECT from the valve's geometry, px
+  // (subtracted from every disparity from then on); none when not estimated.
+  std::optional<double> disparity_offset_px;
 };
 
 class Manipulation {
@@ -147,6 +150,9 @@ class Manipulation {
   // The Cartesian waypoint the arm is servoing to in this update (none while idle, homing,
   // calibrating or in a joint-space move such as the park).
   const std::optional<arm::Waypoint>& target() const { return target_; }
+  // The stereo pair as the vehicle uses it now (the calibration, with the disparity offset
+  // re-estimated at DETECT).
+  const triton::perception::StereoModel& stereo() const { return stereo_; }
   // The connector handle (socket top) in the left stereo camera the plans use (DETECT's, then
   // CONNECTOR_PLUG's fresh detection); none before the first.
   const std::optional<Eigen::Isometry3d>& T_c_h() const { return T_c_h_; }
@@ -172,6 +178,13 @@ class Manipulation {
   void safe_step(double t_s, ManipOutputs* out);  // kSafePark
   double stage_timeout_s(ManipStage s) const;
   std::optional<Eigen::Isometry3d> average(const std::vector<Eigen::Isometry3d>& v) const;
+  Eigen::Isometry3d valve_in_arm() const;  // T_a_v (T_c_v_ set; valve_axis_from_drawing)
+  // DETECT: the disparity offset from the valve frames seen so far (median), the pair
+  // corrected with it and this stage's valve and marker samples computed again.
+  void correct_disparity(ManipOutputs* out);
+  // The handle from one connector-marker sighting (left, and right when seen) with stereo_.
+  Eigen::Isometry3d handle_from(const triton::perception::MarkerPose& left,
+                                const std::optional<triton::perception::MarkerPose>& right) const;
 
   ManipulationConfig cfg_;
   arm::Kinematics kin_;
@@ -179,8 +192,9 @@ class Manipulation {
   arm::VisualServo servo_;
   arm::Controller ctl_;
   arm::GraspPlanner planner_;
-  arm::WaypointSettle settle_;  // the final settle at precise waypoints
-  arm::TouchOff touch_;         // ARM_INIT's touch-off on the touch pad
+  arm::WaypointSettle settle_;              // the final settle at precise waypoints
+  arm::TouchOff touch_;                     // ARM_INIT's touch-off on the touch pad
+  triton::perception::StereoModel stereo_;  // cfg_.stereo, then corrected (correct_disparity)
   triton::perception::ValveDetector valve_det_;
   triton::perception::MarkerDetector marker_det_;
 
@@ -197,9 +211,15 @@ class Manipulation {
   bool have_state_ = false;
   // Latest detections (camera frame) and their times.
   std::vector<Eigen::Isometry3d> valve_samples_, handle_samples_;
+  // DETECT's sightings behind those samples, kept to compute them again with a corrected pair.
+  std::vector<triton::perception::ValveDetection> valve_seen_;
+  std::vector<
+      std::pair<triton::perception::MarkerPose, std::optional<triton::perception::MarkerPose>>>
+      connector_seen_;
   std::optional<Eigen::Isometry3d> T_c_v_, T_c_h_;
   std::optional<Eigen::Isometry3d> gripper_T_c_m_;
   Eigen::Vector3d touch_p_a_ = Eigen::Vector3d::Zero(), touch_n_a_ = Eigen::Vector3d::UnitZ();
+  double touch_overtravel_m_ = 0;  // the touch-off's descent below the pad the arm reaches, m
   double valve_angle_rad_ = 0;
   bool holding_free_stab_ = false;  // grasped and out of the socket: never open
   std::vector<arm::Waypoint> plan_;
