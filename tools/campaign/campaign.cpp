@@ -445,6 +445,8 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
   else if (r.arm_collisions > 0)
     r.failure = "arm collision";
   r.success = r.failure.empty();
+  if (const auto* m = a.manipulation())
+    r.disparity_offset_px = m->report().disparity_offset_px;
   r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return r;
 }

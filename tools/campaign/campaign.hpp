@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -24,8 +25,10 @@ namespace triton::campaign {
 // Seeds: every protocol reports on seeds from kReportingSeedBase up, a range no tuning used;
 // tuning and development use seeds below it (docs/campaigns.md "Seeds").
 constexpr std::uint64_t kReportingSeedBase = 500000;
+// Reporting seeds a later change was worked out on: development seeds since.
+constexpr std::uint64_t kRetiredSeedFirst = 520001, kRetiredSeedLast = 520040;
 inline bool reporting_seed(std::uint64_t seed) {
-  return seed >= kReportingSeedBase;
+  return seed >= kReportingSeedBase && !(seed >= kRetiredSeedFirst && seed <= kRetiredSeedLast);
 }
 
 // How the vehicle's compute time enters the simulated world (docs/campaigns.md "Latency").
@@ -167,6 +170,7 @@ struct ManipTrialResult {
     Eigen::Vector4d joint_rad = Eigen::Vector4d::Zero();
   };
   std::vector<WaypointSplit> waypoint_split;
+  std::optional<double> disparity_offset_px;  // the vehicle's stereo correction at DETECT, px
   double sim_time_s = 0, wall_time_s = 0;
   std::uint32_t collisions = 0;
   // Arm links / gripper body against the panel, the valve or the stab; hot-stab jams; V tool

@@ -79,7 +79,9 @@ const char* world_name(triton::config::SimWorld w) {
 // Which seed range a run used (docs/campaigns.md "Seeds").
 std::string seed_range(std::uint64_t first, std::uint64_t n) {
   const std::uint64_t last = first + (n > 0 ? n - 1 : 0);
-  const bool reporting = tc::reporting_seed(first);
+  bool reporting = true;  // every seed of the run
+  for (std::uint64_t s = first; s <= last; ++s)
+    reporting = reporting && tc::reporting_seed(s);
   return "seeds " + std::to_string(first) + "-" + std::to_string(last) +
          (reporting ? " (reporting range: no tuning used them)"
                     : " (development range: tuning may have used them)");
@@ -352,34 +354,46 @@ std::string print_manipulation(const std::string& scenario,
   for (const auto* r : results)
     for (const auto& w : r->waypoint_split)
       split[w.name].push_back(&w);
-  std::printf(
-      "\nerror split, mean over trials (x y z in P, mm; joints mrad):\n| waypoint | true - "
-      "believed tip | target - true target | of which T_a_c | joint est - true | connector "
-      "T_c_h - true | tool beyond the marker, after the touch-off | true error, RMS per axis "
-      "|\n|---|---|---|---|---|---|---|---|\n");
-  for (const auto& name : order) {
-    const auto& v = split[name];
-    if (v.empty())
-      continue;
-    Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = a, c = a, h = a, tl = a;
-    Eigen::Vector4d q = Eigen::Vector4d::Zero();
-    Eigen::Vector3d e2 = Eigen::Vector3d::Zero();
-    for (const auto* w : v) {
-      e2 += w->error_p.cwiseAbs2() / static_cast<double>(v.size());
-      h += w->handle_p / static_cast<double>(v.size());
-      tl += w->tool_p / static_cast<double>(v.size());
-      a += w->tip_p / static_cast<double>(v.size());
-      b += w->target_p / static_cast<double>(v.size());
-      c += w->extrinsic_p / static_cast<double>(v.size());
-      q += w->joint_rad / static_cast<double>(v.size());
-    }
+  // Two tables: the mean over the trials (what every world shares: a bias) and the RMS (the
+  // spread from world to world, what the waypoint RMS is made of).
+  for (const bool rms : {false, true}) {
     std::printf(
-        "| %s | %.1f %.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f %.1f | %.1f "
-        "%.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f |\n",
-        name.c_str(), a.x() * 1e3, a.y() * 1e3, a.z() * 1e3, b.x() * 1e3, b.y() * 1e3, b.z() * 1e3,
-        c.x() * 1e3, c.y() * 1e3, c.z() * 1e3, q(0) * 1e3, q(1) * 1e3, q(2) * 1e3, q(3) * 1e3,
-        h.x() * 1e3, h.y() * 1e3, h.z() * 1e3, tl.x() * 1e3, tl.y() * 1e3, tl.z() * 1e3,
-        std::sqrt(e2.x()) * 1e3, std::sqrt(e2.y()) * 1e3, std::sqrt(e2.z()) * 1e3);
+        "\nerror split, %s over trials (x y z in P, mm; joints mrad):\n| waypoint | true - "
+        "believed tip | target - true target | of which T_a_c | joint est - true | connector "
+        "T_c_h - true | tool beyond the marker, after the touch-off | true error, RMS per axis "
+        "|\n|---|---|---|---|---|---|---|---|\n",
+        rms ? "RMS" : "mean");
+    for (const auto& name : order) {
+      const auto& v = split[name];
+      if (v.empty())
+        continue;
+      const double nv = static_cast<double>(v.size());
+      auto stat = [&](auto term) {
+        Eigen::VectorXd acc = Eigen::VectorXd::Zero(term(*v.front()).size());
+        for (const auto* w : v) {
+          const Eigen::VectorXd x = term(*w);
+          acc += (rms ? Eigen::VectorXd(x.cwiseAbs2()) : x) / nv;
+        }
+        const Eigen::VectorXd out_mm = 1e3 * (rms ? Eigen::VectorXd(acc.cwiseSqrt()) : acc);
+        return out_mm;  // a vector, not an expression over the temporaries above
+      };
+      using W = tc::ManipTrialResult::WaypointSplit;
+      const Eigen::VectorXd a = stat([](const W&w) { return Eigen::VectorXd(w.tip_p); }),
+                            b = stat([](const W&w) { return Eigen::VectorXd(w.target_p); }),
+                            c = stat([](const W&w) { return Eigen::VectorXd(w.extrinsic_p); }),
+                            q = stat([](const W&w) { return Eigen::VectorXd(w.joint_rad); }),
+                            h = stat([](const W&w) { return Eigen::VectorXd(w.handle_p); }),
+                            tl = stat([](const W&w) { return Eigen::VectorXd(w.tool_p); });
+      Eigen::Vector3d e2 = Eigen::Vector3d::Zero();
+      for (const auto* w : v)
+        e2 += w->error_p.cwiseAbs2() / nv;
+      std::printf(
+          "| %s | %.1f %.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f %.1f | %.1f "
+          "%.1f %.1f | %.1f %.1f %.1f | %.1f %.1f %.1f |\n",
+          name.c_str(), a(0), a(1), a(2), b(0), b(1), b(2), c(0), c(1), c(2), q(0), q(1), q(2),
+          q(3), h(0), h(1), h(2), tl(0), tl(1), tl(2), std::sqrt(e2.x()) * 1e3,
+          std::sqrt(e2.y()) * 1e3, std::sqrt(e2.z()) * 1e3);
+    }
   }
   // The connector handle by source (the vehicle's estimates scored with the truth), at the
   // grasp (DETECT's) and at the plug (CONNECTOR_PLUG's fresh detections after the redock).
@@ -534,7 +548,26 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
       for (std::size_t j = 0; j < r.waypoint_errors_true_m.size(); ++j)
         f << (j ? ", " : "") << "{\"name\": " << jstr(r.waypoint_errors_true_m[j].first)
           << ", \"error_m\": " << r.waypoint_errors_true_m[j].second << "}";
-      f << "]}, \"collisions\": " << r.collisions << ", \"arm_collisions\": " << r.arm_collisions
+      // Where each waypoint's error came from (the error split's terms, P, m).
+      auto v3 = [](const Eigen::Vector3d& v) {
+        std::ostringstream o;
+        o << "[" << v.x() << ", " << v.y() << ", " << v.z() << "]";
+        return o.str();
+      };
+      f << "], \"split_p_m\": [";
+      for (std::size_t j = 0; j < r.waypoint_split.size(); ++j) {
+        const auto& w = r.waypoint_split[j];
+        f << (j ? ", " : "") << "{\"name\": " << jstr(w.name) << ", \"error\": " << v3(w.error_p)
+          << ", \"tip\": " << v3(w.tip_p) << ", \"target\": " << v3(w.target_p)
+          << ", \"t_a_c\": " << v3(w.extrinsic_p) << ", \"tool\": " << v3(w.tool_p);
+        if (w.has_handle)
+          f << ", \"handle\": " << v3(w.handle_p);
+        f << "}";
+      }
+      f << "]";
+      if (r.disparity_offset_px)
+        f << ", \"disparity_offset_px\": " << *r.disparity_offset_px;
+      f << "}, \"collisions\": " << r.collisions << ", \"arm_collisions\": " << r.arm_collisions
         << ", \"jams\": " << r.jams << ", \"valve_slips\": " << r.valve_slips
         << ", \"sim_time_s\": " << r.sim_time_s << ", \"wall_time_s\": " << r.wall_time_s
         << ", \"final_phase\": " << jstr(triton::telemetry::Phase_Name(r.final_phase))
@@ -654,7 +687,10 @@ int main(int argc, char** argv) {
     if (!scenarios.empty())
       run.scenarios = scenarios;
     run.trials = trials;
-    run.seed = seed != 0 ? seed : base + 20001;
+    // 520001-520040 became development seeds when the stereo disparity correction, the
+    // touch-off's reachable descent and the level valve axis were worked out on their
+    // failure logs (docs/campaigns.md "Seeds").
+    run.seed = seed != 0 ? seed : base + 20041;
     run.jobs = jobs;
     run.world = world;
     run.report = report;
