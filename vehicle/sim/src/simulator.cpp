@@ -333,10 +333,22 @@ void Simulator::physics(double h) {
   // links and gripper body in the panel. A step that would take one of them deeper is not
   // taken by the commanded joints, which stall as at a limit; motion out of it is free.
   Vec3 arm_hit_p = Vec3::Zero();
+  // Far from the panel no link can touch it: every point of the arm is within its reach of
+  // the base, and the valve's and the stab's capsules lie within kPartsAboveM of the panel
+  // (radius included: they stand ~0.1 m above the shelf, radii under 5 cm), so the links'
+  // depth is at most r + reach + kPartsAboveM - the base's distance. Below
+  // -clearance that bound decides every test below as the full check would (and costs
+  // nothing: the check samples each link every centimetre against the panel).
+  constexpr double kPartsAboveM = 0.3;
+  const auto& ac = cfg_.arm_contact();
+  const double arm_bound_m = std::max(ac.link_radius_m(), ac.gripper_radius_m()) + g.a1 + g.l2 +
+                             g.l3 + g.lt + kPartsAboveM -
+                             panel_.signed_distance_m(T_p_a.translation());
+  const bool arm_far = arm_bound_m < -ac.clearance_m() - 0.01;
   auto depths = [&](const JointVec& q, Vec3* hit_p) -> std::array<double, 4> {
     const Pose T_p_e = T_p_a * g.fk(q);
     return {jaw_depth(q), valve_.contact(T_p_e).beyond_m, stab_.beyond_m(T_p_e),
-            arm_depth_m(T_p_a, q, hit_p)};
+            arm_far ? arm_bound_m : arm_depth_m(T_p_a, q, hit_p)};
   };
   const auto now = depths(arm_.q(), &arm_hit_p);
   const auto next = depths(arm_.predict(h, blocked), nullptr);
