@@ -54,4 +54,9 @@ if(TARGET triton_campaign)
             --report ${CMAKE_BINARY_DIR}/campaign_paper_sea.json --min-successes 5)
   set_tests_properties(campaign_paper_tank_nominal campaign_paper_sea_nominal
                        PROPERTIES LABELS slow TIMEOUT 3600)
+  # paper-tank is 12 trials: a --trials is refused with the reason, before any trial runs.
+  add_test(NAME campaign_paper_tank_refuses_trials
+    COMMAND triton-campaign --protocol paper-tank --trials 3)
+  set_tests_properties(campaign_paper_tank_refuses_trials PROPERTIES LABELS unit TIMEOUT 30
+                       PASS_REGULAR_EXPRESSION "--trials 3: paper-tank is the paper's 12 trials")
 endif()

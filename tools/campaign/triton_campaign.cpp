@@ -704,6 +704,14 @@ int main(int argc, char** argv) {
                                      : base + 30001;
   std::vector<tc::TrialSpec> specs;
   std::vector<std::string> groups;  // per spec
+  if (protocol == "paper-tank" && trials > 0) {
+    std::fprintf(stderr,
+                 "triton-campaign: --trials %d: paper-tank is the paper's 12 trials (6 in still "
+                 "water, 6 in the jet); for another count run --scenario tank or tank_currents "
+                 "--trials N\n",
+                 trials);
+    return 2;
+  }
   if (protocol == "paper-tank") {
     for (int i = 0; i < 12; ++i) {
       tc::TrialSpec s;
