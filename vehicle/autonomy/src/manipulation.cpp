@@ -413,16 +413,14 @@ void Manipulation::perceive(const ManipInputs& in, double t_s, ManipOutputs* out
   }
   if (c) {
     ++report_.marker_detections;
-    handle_samples_.push_back(marker_det_.handle(cs, std::nullopt, 0).T_c_h);
+    handle_samples_.push_back(handle_from(*cs));
     if (stage_ == ManipStage::kDetect)
       connector_seen_.emplace_back(*c, cr);
   }
 }
 
-Eigen::Isometry3d Manipulation::handle_from(
-    const perception::MarkerPose& left, const std::optional<perception::MarkerPose>& right) const {
-  return marker_det_.handle(marker_det_.connector_pose(stereo_, left, right), std::nullopt, 0)
-      .T_c_h;
+Eigen::Isometry3d Manipulation::handle_from(const perception::MarkerPose& connector) const {
+  return marker_det_.handle(connector, std::nullopt, 0).T_c_h;
 }
 
 void Manipulation::correct_disparity(ManipOutputs* out) {
@@ -464,7 +462,7 @@ void Manipulation::correct_disparity(ManipOutputs* out) {
   valve_samples_ = std::move(valve);
   handle_samples_.clear();
   for (const auto& [l, r] : connector_seen_)
-    handle_samples_.push_back(handle_from(l, r));
+    handle_samples_.push_back(handle_from(marker_det_.connector_pose(stereo_, l, r)));
   out->events.push_back("manipulation: stereo disparity offset from the valve's geometry " +
                         fmt(dd) + " px (median of " + std::to_string(offsets.size()) +
                         " pairs), corrected");
@@ -543,12 +541,14 @@ bool Manipulation::start_touch_off(double t_s, ManipOutputs* out) {
   auto reaches = [&](double o) { return kin_.ik(touch_p_a_ - o * touch_n_a_, q()(3)).has_value(); };
   double deep = cfg_.arm.touch_overtravel_m();
   if (!reaches(deep)) {
-    double lo = 0, hi = deep;
-    if (!reaches(lo))
-      lo = -1;
-    for (int k = 0; lo >= 0 && k < 12; ++k)
-      (reaches(0.5 * (lo + hi)) ? lo : hi) = 0.5 * (lo + hi);
-    deep = lo;
+    if (!reaches(0)) {
+      deep = -1;  // not even the pad's top
+    } else {
+      double lo = 0, hi = deep;  // lo reached, hi not
+      for (int k = 0; k < 12; ++k)
+        (reaches(0.5 * (lo + hi)) ? lo : hi) = 0.5 * (lo + hi);
+      deep = lo;
+    }
   }
   if (!q_hover || deep < cfg_.arm.touch_min_overtravel_m()) {
     abort(t_s, "touch-off point out of the arm's reach (" +

@@ -182,9 +182,8 @@ class Manipulation {
   // DETECT: the disparity offset from the valve frames seen so far (median), the pair
   // corrected with it and this stage's valve and marker samples computed again.
   void correct_disparity(ManipOutputs* out);
-  // The handle from one connector-marker sighting (left, and right when seen) with stereo_.
-  Eigen::Isometry3d handle_from(const triton::perception::MarkerPose& left,
-                                const std::optional<triton::perception::MarkerPose>& right) const;
+  // The handle from the connector marker's pose (MarkerDetector::connector_pose), T_c_h.
+  Eigen::Isometry3d handle_from(const triton::perception::MarkerPose& connector) const;
 
   ManipulationConfig cfg_;
   arm::Kinematics kin_;
