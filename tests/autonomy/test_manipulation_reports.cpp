@@ -212,6 +212,49 @@ TEST(ManipulationReports, DetectReEstimatesTheStereoDisparityOffsetFromTheValve)
   }
 }
 
+// The panel built off its drawing: the vehicle believes the socket 6 mm along x_P and 4 mm
+// along y_P from where it is, relative to both the marker and the valve. DETECT's handle
+// estimates from those carry the error; the handle seen directly does not (scored with the
+// truth, horizontally in P: the fit keeps the estimate's depth).
+TEST(ManipulationReports, DetectSeesTheHandleWhereTheDrawingIsWrong) {
+  const Eigen::Vector3d wrong_p(0.006, -0.004, 0);
+  ManipRig r(3, [&](ManipulationConfig& c) {
+    // H has the axes of P; T_m_h's translation is in M.
+    auto* v = c.marker.mutable_t_v_h();
+    v->set_x_m(v->x_m() + wrong_p.x());
+    v->set_y_m(v->y_m() + wrong_p.y());
+    const Eigen::Isometry3d T_m_h = triton::perception::to_isometry(c.marker.t_m_h());
+    const Eigen::Vector3d in_m = T_m_h.linear() * wrong_p;
+    auto* m = c.marker.mutable_t_m_h();
+    m->set_x_m(m->x_m() + in_m.x());
+    m->set_y_m(m->y_m() + in_m.y());
+    m->set_z_m(m->z_m() + in_m.z());
+  });
+  r.pin_on_seat = true;
+  r.step();
+  r.m.start(r.sim.time_s());
+  ASSERT_TRUE(r.run_until([&] { return r.m.stage() != ManipStage::kDetect; }, 20.0)) << r.log;
+  const auto& rep = r.m.report();
+  ASSERT_TRUE(rep.handle_seen_c.has_value()) << r.log;
+  ASSERT_TRUE(rep.handle_valve_c.has_value());
+  ASSERT_TRUE(rep.handle_marker_c.has_value());
+  const Eigen::Isometry3d T_p_c = r.sim.T_w_p().inverse() * r.sim.T_w_stereo_left();
+  const Eigen::Vector3d truth_p = r.sim.hotstab().socket_top_p();
+  auto horizontal_mm = [&](const Eigen::Isometry3d& T_c_h) {
+    const Eigen::Vector3d e = T_p_c * T_c_h.translation() - truth_p;
+    return std::hypot(e.x(), e.y()) * 1e3;
+  };
+  const double seen = horizontal_mm(*rep.handle_seen_c), valve = horizontal_mm(*rep.handle_valve_c),
+               marker = horizontal_mm(*rep.handle_marker_c);
+  std::cout << "handle off the truth horizontally: seen " << seen << " mm, from the valve " << valve
+            << " mm, from the marker " << marker << " mm\n";
+  EXPECT_LT(seen, 1.5);
+  EXPECT_GT(valve, 4.5);
+  EXPECT_GT(marker, 4.5);
+  EXPECT_NE(r.log.find("handle seen directly in 7 frames (7 of 7 fits agree"), std::string::npos)
+      << r.log;
+}
+
 TEST(ManipulationReports, ValveNotFoundGivesOneReportWithTheDetail) {
   ManipRig r(4);
   r.pin_on_seat = true;

@@ -12,6 +12,7 @@
 
 #include "manip_sim_util.hpp"
 #include "triton/config.hpp"
+#include "triton/perception/handle_detector.hpp"
 #include "triton/perception/marker_detector.hpp"
 #include "triton/perception/valve_detector.hpp"
 
@@ -32,6 +33,10 @@ triton::config::ValveDetectorConfig valve_cfg() {
 triton::config::MarkerDetectorConfig marker_cfg() {
   return triton::config::load<triton::config::MarkerDetectorConfig>(
       src_dir() + "/config/vehicle/perception/marker_detector.pbtxt");
+}
+triton::config::HandleDetectorConfig handle_cfg() {
+  return triton::config::load<triton::config::HandleDetectorConfig>(
+      src_dir() + "/config/vehicle/perception/handle_detector.pbtxt");
 }
 tp::StereoModel stereo() {
   return tp::load_stereo_yaml(src_dir() + "/config/vehicle/stereo_camera.yaml");
@@ -280,6 +285,71 @@ TEST(ValveDetector, RejectsAWrongModelAndFramesWithoutTheValve) {
   bad.set_min_blob_area_px2(100);
   bad.set_max_blob_area_px2(50);
   EXPECT_THROW(tp::ValveDetector(bad, shipped_histogram(), stereo()), std::invalid_argument);
+}
+
+// The stab's body fitted in the image finds the handle the marker and the valve put 5-9 mm
+// off (as a panel built off its drawing does): within 1 mm across its axis, left image alone
+// and with the right; the depth stays the estimate's. Scored with the truth.
+TEST(HandleDetector, FindsTheTrueHandleFromAnEstimateMillimetresOff) {
+  const auto cfg = scenario("tank");
+  const auto assets = ts::load_assets(cfg, src_dir());
+  auto with_right = handle_cfg();
+  with_right.set_use_right_image(true);
+  const tp::HandleDetector det(handle_cfg(), stereo());
+  for (int k = 0; k < 4; ++k) {
+    ts::Simulator sim(cfg, assets, 10 + k);
+    place_docked(sim, 0.004 * k - 0.006, 0.003 * k - 0.004, 0, 0.01 * (k - 2));
+    const auto [l, r] = sim.render_stereo();
+    const ts::Pose truth = T_c_p(sim) * T_p_h(sim);
+    Eigen::Isometry3d estimate = truth;
+    const Eigen::Vector3d off_h(0.006 - 0.004 * k, 0.005 + 0.001 * k, 0.002);
+    estimate.translation() += truth.linear() * off_h;
+    for (const bool right : {false, true}) {
+      const auto f = det.fit(l, right ? r : cv::Mat(), estimate);
+      ASSERT_TRUE(f.found) << f.detail;
+      EXPECT_GT(f.iou, 0.8);
+      const Eigen::Vector3d e_h =
+          truth.linear().transpose() * (f.T_c_h.translation() - truth.translation());
+      EXPECT_LT(std::hypot(e_h.x(), e_h.y()), 0.001)
+          << "k " << k << (right ? " stereo" : " left") << ": " << e_h.transpose() * 1e3 << " mm";
+      EXPECT_NEAR(e_h.z(), off_h.z(), 1e-9);  // depth kept
+      EXPECT_GT(f.pixels_left, 200);
+      EXPECT_EQ(f.pixels_right > 0, right);
+    }
+  }
+}
+
+TEST(HandleDetector, SaysWhyWhenTheBodyIsNotThere) {
+  const auto cfg = scenario("tank");
+  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 3);
+  place_docked(sim);
+  const auto [l, r] = sim.render_stereo();
+  const tp::HandleDetector det(handle_cfg(), stereo());
+  const ts::Pose truth = T_c_p(sim) * T_p_h(sim);
+  // Looking 12 cm beside the stab: no orange there.
+  Eigen::Isometry3d away = truth;
+  away.translation() += truth.linear() * Eigen::Vector3d(0, -0.12, 0);
+  const auto f = det.fit(l, cv::Mat(), away);
+  EXPECT_FALSE(f.found);
+  EXPECT_NE(f.detail.find("min_pixels"), std::string::npos) << f.detail;
+  // Farther off than the search: at the edge of it, refused.
+  Eigen::Isometry3d far = truth;
+  far.translation() += truth.linear() * Eigen::Vector3d(0.025, 0, 0);
+  const auto g = det.fit(l, cv::Mat(), far);
+  EXPECT_FALSE(g.found);
+  EXPECT_FALSE(det.fit(cv::Mat(), cv::Mat(), truth).found);
+  auto bad = handle_cfg();
+  bad.set_hue_min(30);
+  bad.set_hue_max(20);
+  try {
+    tp::HandleDetector d(bad, stereo());
+    FAIL() << "accepted hue_min above hue_max";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("hue_min"), std::string::npos) << e.what();
+  }
+  bad = handle_cfg();
+  bad.set_fine_step_m(0.01);
+  EXPECT_THROW(tp::HandleDetector(bad, stereo()), std::invalid_argument);
 }
 
 // The arm held over the connector marker hides it: the handle then comes

@@ -367,6 +367,8 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
           const Eigen::Vector3d p_c = T_a_c.inverse() * target_a;
           ManipTrialResult::WaypointSplit w;
           w.name = e.substr(k + key.size());
+          w.error_est_m = m->report().waypoints.back().error_est_m;
+          w.error_expected_m = m->report().waypoints.back().error_expected_m;
           w.error_p = tip - target;
           w.tip_p = tip - T_p_a * m->kinematics().fk(m->q()).translation();
           w.target_p = T_p_a * target_a - target;
@@ -383,6 +385,10 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
             if (const auto& hv = m->report().handle_valve_c) {
               w.handle_valve_p = T_p_c.linear() * (hv->translation() - truth_c);
               w.has_valve = true;
+            }
+            if (const auto& hs = m->report().handle_seen_c) {
+              w.handle_seen_p = T_p_c.linear() * (hs->translation() - truth_c);
+              w.has_seen = true;
             }
           }
           {

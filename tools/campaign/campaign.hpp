@@ -26,7 +26,7 @@ namespace triton::campaign {
 // tuning and development use seeds below it (docs/campaigns.md "Seeds").
 constexpr std::uint64_t kReportingSeedBase = 500000;
 // Reporting seeds a later change was worked out on: development seeds since.
-constexpr std::uint64_t kRetiredSeedFirst = 520001, kRetiredSeedLast = 520040;
+constexpr std::uint64_t kRetiredSeedFirst = 520001, kRetiredSeedLast = 520060;
 inline bool reporting_seed(std::uint64_t seed) {
   return seed >= kReportingSeedBase && !(seed >= kRetiredSeedFirst && seed <= kRetiredSeedLast);
 }
@@ -159,8 +159,9 @@ struct ManipTrialResult {
     bool has_handle = false;
     // each source's handle - the true one, in P (zero when that source was not seen)
     Eigen::Vector3d handle_marker_p = Eigen::Vector3d::Zero(),
-                    handle_valve_p = Eigen::Vector3d::Zero();
-    bool has_marker = false, has_valve = false;
+                    handle_valve_p = Eigen::Vector3d::Zero(),
+                    handle_seen_p = Eigen::Vector3d::Zero();  // the handle seen directly
+    bool has_marker = false, has_valve = false, has_seen = false;
     // the simulator's tool length error beyond the gripper marker (0.7 of the tool's, along
     // x_E), in P: the part of true - believed tip no marker observation can see; less the
     // touch-off's tool correction (what of it is left)
@@ -168,6 +169,9 @@ struct ManipTrialResult {
     // the true waypoint error, true tip - true target, in P
     Eigen::Vector3d error_p = Eigen::Vector3d::Zero();
     Eigen::Vector4d joint_rad = Eigen::Vector4d::Zero();
+    // The vehicle's own figures for it: its servo residual (the tip it believes against its
+    // target) and the true error it expects (that with its error budget), m.
+    double error_est_m = 0, error_expected_m = 0;
   };
   std::vector<WaypointSplit> waypoint_split;
   std::optional<double> disparity_offset_px;  // the vehicle's stereo correction at DETECT, px

@@ -395,14 +395,36 @@ std::string print_manipulation(const std::string& scenario,
           std::sqrt(e2.y()) * 1e3, std::sqrt(e2.z()) * 1e3);
     }
   }
+  // What the vehicle believes of its accuracy against the truth: RMS over the trials of its
+  // servo residual and of the error it expects (with its error budget), each over the RMS true
+  // error (1: consistent; below 1: overconfident).
+  std::printf(
+      "\nbelieved and true waypoint errors, RMS over trials, mm (ratio to the true):\n| waypoint "
+      "| true | servo residual (believed) | expected (residual + budget) |\n|---|---|---|---|\n");
+  for (const auto& name : order) {
+    const auto& v = split[name];
+    if (v.empty())
+      continue;
+    double st = 0, sb = 0, se = 0;
+    for (const auto* w : v) {
+      st += w->error_p.squaredNorm();
+      sb += w->error_est_m * w->error_est_m;
+      se += w->error_expected_m * w->error_expected_m;
+    }
+    const double nv = static_cast<double>(v.size());
+    const double t = std::sqrt(st / nv), b = std::sqrt(sb / nv), x = std::sqrt(se / nv);
+    std::printf("| %s | %.1f | %.1f (%.2f) | %.1f (%.2f) |\n", name.c_str(), t * 1e3, b * 1e3,
+                t > 0 ? b / t : 0.0, x * 1e3, t > 0 ? x / t : 0.0);
+  }
   // The connector handle by source (the vehicle's estimates scored with the truth), at the
   // grasp (DETECT's) and at the plug (CONNECTOR_PLUG's fresh detections after the redock).
   std::printf(
       "\nconnector handle estimates, RMS (max) of |estimate - true| over trials, mm:\n| at | "
-      "from the marker | from the valve | used by the plan |\n|---|---|---|---|\n");
+      "from the marker | from the valve | seen directly | used by the plan |\n|---|---|---|---|---|"
+      "\n");
   for (const std::string name : {"connector_manipulation", "connector_plug"}) {
-    double sm = 0, sv = 0, su = 0, mm = 0, mv = 0, mx_u = 0;
-    int nm = 0, nv = 0, nu = 0;
+    double sm = 0, sv = 0, ss = 0, su = 0, mm = 0, mv = 0, ms = 0, mx_u = 0;
+    int nm = 0, nv = 0, ns = 0, nu = 0;
     for (const auto* w : split[name]) {
       if (!w->has_handle)
         continue;
@@ -419,10 +441,16 @@ std::string print_manipulation(const std::string& scenario,
         mv = std::max(mv, w->handle_valve_p.norm());
         ++nv;
       }
+      if (w->has_seen) {
+        ss += w->handle_seen_p.squaredNorm();
+        ms = std::max(ms, w->handle_seen_p.norm());
+        ++ns;
+      }
     }
     auto rms = [](double s2, int c) { return c > 0 ? std::sqrt(s2 / c) * 1e3 : 0.0; };
-    std::printf("| %s | %.1f (%.1f), %d | %.1f (%.1f), %d | %.1f (%.1f), %d |\n", name.c_str(),
-                rms(sm, nm), mm * 1e3, nm, rms(sv, nv), mv * 1e3, nv, rms(su, nu), mx_u * 1e3, nu);
+    std::printf("| %s | %.1f (%.1f), %d | %.1f (%.1f), %d | %.1f (%.1f), %d | %.1f (%.1f), %d |\n",
+                name.c_str(), rms(sm, nm), mm * 1e3, nm, rms(sv, nv), mv * 1e3, nv, rms(ss, ns),
+                ms * 1e3, ns, rms(su, nu), mx_u * 1e3, nu);
   }
   std::ostringstream o;
   o.precision(6);
@@ -559,7 +587,9 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
         const auto& w = r.waypoint_split[j];
         f << (j ? ", " : "") << "{\"name\": " << jstr(w.name) << ", \"error\": " << v3(w.error_p)
           << ", \"tip\": " << v3(w.tip_p) << ", \"target\": " << v3(w.target_p)
-          << ", \"t_a_c\": " << v3(w.extrinsic_p) << ", \"tool\": " << v3(w.tool_p);
+          << ", \"t_a_c\": " << v3(w.extrinsic_p) << ", \"tool\": " << v3(w.tool_p)
+          << ", \"error_est_m\": " << w.error_est_m
+          << ", \"error_expected_m\": " << w.error_expected_m;
         if (w.has_handle)
           f << ", \"handle\": " << v3(w.handle_p);
         f << "}";
@@ -687,10 +717,9 @@ int main(int argc, char** argv) {
     if (!scenarios.empty())
       run.scenarios = scenarios;
     run.trials = trials;
-    // 520001-520040 became development seeds when the stereo disparity correction, the
-    // touch-off's reachable descent and the level valve axis were worked out on their
-    // failure logs (docs/campaigns.md "Seeds").
-    run.seed = seed != 0 ? seed : base + 20041;
+    // 520001-520060 became development seeds when later changes were worked out on their
+    // failure logs and error splits (docs/campaigns.md "Seeds").
+    run.seed = seed != 0 ? seed : base + 20061;
     run.jobs = jobs;
     run.world = world;
     run.report = report;

@@ -1,6 +1,7 @@
 # triton_perception: front-camera panel detector (onboard autonomy, no I/O in
 # the component), and the triton-detect tool that runs it on image files.
-add_library(triton_perception STATIC src/panel_detector.cpp src/valve_detector.cpp src/marker_detector.cpp)
+add_library(triton_perception STATIC src/panel_detector.cpp src/valve_detector.cpp src/marker_detector.cpp
+                                     src/handle_detector.cpp)
 target_include_directories(triton_perception PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(triton_perception SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(triton_perception PUBLIC triton_proto Eigen3::Eigen opencv_core opencv_imgproc

@@ -32,6 +32,8 @@ ManipulationConfig load_manipulation_config(const std::string& root) {
       h.rfind('/', 0) == 0 ? h : root + "/config/vehicle/perception/" + h);
   m.marker = triton::config::load<triton::config::MarkerDetectorConfig>(
       root + "/config/vehicle/perception/marker_detector.pbtxt");
+  m.handle = triton::config::load<triton::config::HandleDetectorConfig>(
+      root + "/config/vehicle/perception/handle_detector.pbtxt");
   m.stereo = triton::perception::load_stereo_yaml(root + "/config/vehicle/stereo_camera.yaml");
   return m;
 }

@@ -43,6 +43,8 @@ ManipulationConfig checked(ManipulationConfig c) {
     bad("handle_agree_m", c.handle_agree_m);
   if (!(c.handle_marker_weight >= 0) || c.handle_marker_weight > 1)
     bad("handle_marker_weight", c.handle_marker_weight);
+  if (c.handle.min_agreeing() > c.handle.frames())
+    bad("handle.min_agreeing (more than handle.frames)", c.handle.min_agreeing());
   if (c.arm.calibration_pose_rad_size() < arm::kJoints)
     throw std::invalid_argument("ManipulationConfig.arm.calibration_pose_rad: no pose");
   arm::joints_of(c.arm.park_pose_rad(), "ManipulationConfig.arm.park_pose_rad");
@@ -211,6 +213,7 @@ Manipulation::Manipulation(ManipulationConfig cfg)
       stereo_(cfg_.stereo),
       valve_det_(cfg_.valve, cfg_.valve_histogram, stereo_),
       marker_det_(cfg_.marker, stereo_.left),
+      handle_det_(cfg_.handle, stereo_),
       valve_angle_rad_(cfg_.valve_initial_rad) {}
 
 void Manipulation::enter(ManipStage s, double t_s, const std::string& why, ManipOutputs* out) {
@@ -230,21 +233,29 @@ void Manipulation::enter(ManipStage s, double t_s, const std::string& why, Manip
     // would plan the plug where the socket was (the earlier clear at the first 0.05 s of the
     // stage never ran: the first update came 0.1 s after the redock).
     valve_samples_.clear();
-    handle_samples_.clear();
+    marker_samples_.clear();
     valve_seen_.clear();
     connector_seen_.clear();
+    handle_fits_.clear();
+    handle_fit_iou_.clear();
   }
 }
 
 void Manipulation::start(double t_s) {
   report_ = ManipReport();
   valve_samples_.clear();
-  handle_samples_.clear();
+  marker_samples_.clear();
   // A new intervention calibrates afresh: the pair as its files give it.
   stereo_ = cfg_.stereo;
   valve_det_ = perception::ValveDetector(cfg_.valve, cfg_.valve_histogram, stereo_);
   T_c_v_.reset();
   T_c_h_.reset();
+  handle_seen_ = HandleSeen();
+  handle_missed_.clear();
+  handle_fits_.clear();
+  handle_fit_iou_.clear();
+  socket_learned_.reset();
+  handle_det_ = perception::HandleDetector(cfg_.handle, stereo_);
   enter(ManipStage::kDetect, t_s, "start", nullptr);
 }
 
@@ -413,14 +424,33 @@ void Manipulation::perceive(const ManipInputs& in, double t_s, ManipOutputs* out
   }
   if (c) {
     ++report_.marker_detections;
-    handle_samples_.push_back(handle_from(*cs));
+    marker_samples_.push_back(cs->T_c_m);
     if (stage_ == ManipStage::kDetect)
       connector_seen_.emplace_back(*c, cr);
   }
-}
-
-Eigen::Isometry3d Manipulation::handle_from(const perception::MarkerPose& connector) const {
-  return marker_det_.handle(connector, std::nullopt, 0).T_c_h;
+  // DETECT: the handle seen directly, around the estimate from this stage's samples so far.
+  const auto n = static_cast<std::size_t>(cfg_.detect_frames);
+  if (stage_ == ManipStage::kDetect && cfg_.handle.enabled() &&
+      handle_fits_.size() < cfg_.handle.frames() &&
+      (marker_samples_.size() >= n || valve_samples_.size() >= n)) {
+    HandleSeen s;
+    if (marker_samples_.size() >= n)
+      s.T_c_m = average(marker_samples_);
+    if (valve_samples_.size() >= n)
+      s.T_c_v = average(valve_samples_);
+    s.valve_angle_rad = valve_angle_rad_;
+    const HandleChoice prior = choose_handle(s, false);
+    if (prior.T_a_h) {
+      const auto f =
+          handle_det_.fit(l, pair && cfg_.handle.use_right_image() ? as_mat(*right) : cv::Mat(),
+                          servo_.T_a_c().inverse() * *prior.T_a_h);
+      if (f.found) {
+        handle_fits_.push_back(f.T_c_h);
+        handle_fit_iou_.push_back(f.iou);
+      }
+      handle_fit_detail_ = f.detail;
+    }
+  }
 }
 
 void Manipulation::correct_disparity(ManipOutputs* out) {
@@ -458,11 +488,12 @@ void Manipulation::correct_disparity(ManipOutputs* out) {
   }
   stereo_ = fixed;
   valve_det_ = std::move(fixed_det);
+  handle_det_ = perception::HandleDetector(cfg_.handle, stereo_);
   report_.disparity_offset_px = dd;
   valve_samples_ = std::move(valve);
-  handle_samples_.clear();
+  marker_samples_.clear();
   for (const auto& [l, r] : connector_seen_)
-    handle_samples_.push_back(handle_from(marker_det_.connector_pose(stereo_, l, r)));
+    marker_samples_.push_back(marker_det_.connector_pose(stereo_, l, r).T_c_m);
   out->events.push_back("manipulation: stereo disparity offset from the valve's geometry " +
                         fmt(dd) + " px (median of " + std::to_string(offsets.size()) +
                         " pairs), corrected");
@@ -470,54 +501,161 @@ void Manipulation::correct_disparity(ManipOutputs* out) {
 
 std::optional<Eigen::Isometry3d> Manipulation::estimate_handle(bool marker_ok, bool valve_ok,
                                                                ManipOutputs* out) {
-  report_.handle_marker_c.reset();
-  report_.handle_valve_c.reset();
+  handle_seen_ = HandleSeen();
   if (marker_ok)
-    report_.handle_marker_c = average(handle_samples_);
+    handle_seen_.T_c_m = average(marker_samples_);
   if (valve_ok)
-    report_.handle_valve_c =
-        marker_det_.handle(std::nullopt, average(valve_samples_), valve_angle_rad_).T_c_h;
-  const auto& m = report_.handle_marker_c;
-  const auto& v = report_.handle_valve_c;
-  auto from = [&](const char* source, std::optional<Eigen::Isometry3d> h) {
-    report_.handle_source = source;
-    report_.connector_from_marker = m.has_value() && report_.handle_source != "valve";
-    return h;
-  };
-  if (m && v) {
-    const double d = (m->translation() - v->translation()).norm();
-    if (d <= cfg_.handle_agree_m) {
-      // The orientation from the valve: the marker's tilts by up to ~1 deg (2 mm at the
-      // waypoints 8-12 cm up the stab's axis), the valve's four triangulated points span 16 cm.
-      Eigen::Isometry3d h = *v;
-      const double w = cfg_.handle_marker_weight;
-      h.translation() = w * m->translation() + (1 - w) * v->translation();
-      return from("marker+valve", h);
-    }
-    out->events.push_back("manipulation: the handle from the marker and from the valve " +
-                          std::to_string(d * 1e3) +
-                          " mm apart (the marker may be partly hidden): the valve's used");
-    return from("valve", v);
-  }
-  return m ? from("marker", m) : from(v ? "valve" : "", v);
+    handle_seen_.T_c_v = average(valve_samples_);
+  handle_seen_.valve_angle_rad = valve_angle_rad_;
+  return fuse_handle(out);
 }
 
-Eigen::Isometry3d Manipulation::valve_in_arm() const {
-  Eigen::Isometry3d T = servo_.T_a_c() * *T_c_v_;
-  if (!cfg_.arm.valve_axis_from_drawing())
-    return T;
-  // The valve's shaft along z_A (the docked seat and the arm's mounting, both drawn level);
-  // its turn about it (x_V, the stem) from the stereo fit, which resolves that well.
+Manipulation::HandleChoice Manipulation::choose_handle(const HandleSeen& seen, bool level) const {
+  HandleChoice c;
+  const Eigen::Isometry3d T_a_c = servo_.T_a_c();
+  if (seen.T_c_m) {
+    const Eigen::Isometry3d T_a_m = T_a_c * *seen.T_c_m;
+    const Eigen::Isometry3d& T_m_h = marker_det_.T_m_h();
+    c.marker_a = T_a_m * T_m_h;
+    if (level) {
+      // The stab's axis along z_A; the marker turned about its own centre to match, so its
+      // fitted tilt no longer swings the 17 cm to the handle.
+      Eigen::Isometry3d T_a_m_lev = T_a_m;
+      T_a_m_lev.linear() = level_in_arm(*c.marker_a).linear() * T_m_h.linear().transpose();
+      c.marker_a = T_a_m_lev * T_m_h;
+    }
+  }
+  if (seen.T_c_v) {
+    Eigen::Isometry3d T_a_v = T_a_c * *seen.T_c_v;
+    if (level)
+      T_a_v = level_in_arm(T_a_v);
+    // T_v_h is calibrated with the valve closed; the handle frame turns with it.
+    c.valve_a = T_a_v * Eigen::AngleAxisd(-seen.valve_angle_rad, Eigen::Vector3d::UnitZ()) *
+                marker_det_.T_v_h();
+  }
+  // Where the handle was seen directly, each source's offset to it (the panel as built).
+  if (level && socket_learned_) {
+    if (c.marker_a)
+      c.marker_a->translation() += c.marker_a->linear() * socket_learned_->from_marker_h;
+    if (c.valve_a)
+      c.valve_a->translation() += c.valve_a->linear() * socket_learned_->from_valve_h;
+  }
+  auto missed = [&](const std::string& source) {
+    return std::find(handle_missed_.begin(), handle_missed_.end(), source) != handle_missed_.end();
+  };
+  const auto& m = c.marker_a;
+  const auto& v = c.valve_a;
+  if (m && v) {
+    const double d = (m->translation() - v->translation()).norm();
+    // The orientation from the valve: the marker's tilts by up to ~1 deg (2 mm at the
+    // waypoints 8-12 cm up the stab's axis), the valve's four triangulated points span 16 cm.
+    Eigen::Isometry3d fused = *v;
+    const double w = cfg_.handle_marker_weight;
+    fused.translation() = w * m->translation() + (1 - w) * v->translation();
+    // By preference: fused when they agree, else the valve's (the marker may be partly
+    // hidden); then whichever a grasp has not yet missed with.
+    std::vector<std::pair<const char*, Eigen::Isometry3d>> order;
+    if (d <= cfg_.handle_agree_m)
+      order = {{"marker+valve", fused}, {"marker", *m}, {"valve", *v}};
+    else
+      order = {{"valve", *v}, {"marker", *m}};
+    std::size_t k = 0;
+    while (k + 1 < order.size() && missed(order[k].first))
+      ++k;
+    if (d > cfg_.handle_agree_m)
+      c.note = "the handle from the marker and from the valve " + std::to_string(d * 1e3) +
+               " mm apart: the " +
+               (k == 0 ? std::string("valve's used (the marker may be partly hidden)")
+                       : std::string("marker's used (a grasp missed with the valve's)"));
+    else if (k > 0)
+      c.note = std::string("a grasp missed with the handle from ") + order[0].first + ": the " +
+               order[k].first + " estimate used";
+    c.source = order[k].first;
+    c.T_a_h = order[k].second;
+  } else if (m || v) {
+    c.source = m ? "marker" : "valve";
+    c.T_a_h = m ? m : v;
+  }
+  return c;
+}
+
+std::optional<Eigen::Isometry3d> Manipulation::fuse_handle(ManipOutputs* out) {
+  const Eigen::Isometry3d T_a_c = servo_.T_a_c();
+  const Eigen::Isometry3d T_c_a = T_a_c.inverse();
+  // Levelled only in a calibrated A (before ARM_INIT T_a_c is the identity: no z_A to use).
+  const bool level = cfg_.arm.handle_axis_from_drawing() && report_.calibrated;
+  HandleChoice c = choose_handle(handle_seen_, level);
+  if (!c.note.empty() && out != nullptr)
+    out->events.push_back("manipulation: " + c.note);
+  report_.handle_marker_c.reset();
+  report_.handle_valve_c.reset();
+  report_.handle_seen_c.reset();
+  if (c.marker_a)
+    report_.handle_marker_c = T_c_a * *c.marker_a;
+  if (c.valve_a)
+    report_.handle_valve_c = T_c_a * *c.valve_a;
+  report_.connector_from_marker = c.marker_a.has_value() && c.source != "valve";
+  const bool seen_missed =
+      std::find(handle_missed_.begin(), handle_missed_.end(), "seen") != handle_missed_.end();
+  if (c.T_a_h && handle_seen_.T_c_s && level && !seen_missed) {
+    // The body seen directly: its place across the axis from the image, on its camera ray at
+    // the height the marker and the valve give (the fit keeps the estimate's depth).
+    const Eigen::Vector3d ray_a = T_a_c.linear() * handle_seen_.T_c_s->translation();
+    const double dz = c.T_a_h->translation().z() - T_a_c.translation().z();
+    if (std::abs(ray_a.z()) > 1e-6 && dz / ray_a.z() > 0) {
+      const Eigen::Vector3d p = T_a_c.translation() + (dz / ray_a.z()) * ray_a;
+      Eigen::Isometry3d T_a_s = *c.T_a_h;
+      T_a_s.translation() = p;
+      report_.handle_seen_c = T_c_a * T_a_s;
+      if (!socket_learned_) {
+        // Each source's offset to the handle seen, in H, for the plug after the redock (the
+        // stab is then in the gripper: the socket has nothing orange to see).
+        SocketLearned l;
+        if (c.marker_a)
+          l.from_marker_h = c.marker_a->linear().transpose() * (p - c.marker_a->translation());
+        if (c.valve_a)
+          l.from_valve_h = c.valve_a->linear().transpose() * (p - c.valve_a->translation());
+        socket_learned_ = l;
+        if (out != nullptr) {
+          char b[200];
+          std::snprintf(b, sizeof b,
+                        "manipulation: handle seen directly: %.1f mm from the %s estimate "
+                        "(the panel as built), used",
+                        (p - c.T_a_h->translation()).norm() * 1e3, c.source.c_str());
+          out->events.push_back(b);
+        }
+      }
+      c.T_a_h->translation() = p;
+      c.source = "seen";
+    }
+  }
+  report_.handle_source = c.source;
+  T_c_h_.reset();
+  if (c.T_a_h)
+    T_c_h_ = T_c_a * *c.T_a_h;
+  return c.T_a_h;
+}
+
+Eigen::Isometry3d Manipulation::level_in_arm(const Eigen::Isometry3d& T_a_x) {
+  // z_X along z_A; the turn about it from x_X's horizontal part.
+  Eigen::Isometry3d T = T_a_x;
   Eigen::Vector3d x = T.linear().col(0);
   x.z() = 0;
   if (x.norm() < 0.5)
-    return T;  // not a valve seen from above: keep the fit
+    return T;  // x_X nearly vertical: not a frame drawn with z along z_A, keep it
   x.normalize();
   const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
   T.linear().col(0) = x;
   T.linear().col(1) = z.cross(x);
   T.linear().col(2) = z;
   return T;
+}
+
+Eigen::Isometry3d Manipulation::valve_in_arm(const Eigen::Isometry3d& T_c_v) const {
+  const Eigen::Isometry3d T = servo_.T_a_c() * T_c_v;
+  // The valve's shaft along z_A (the docked seat and the arm's mounting, both drawn level);
+  // its turn about it (x_V, the stem) from the stereo fit, which resolves that well.
+  return cfg_.arm.valve_axis_from_drawing() ? level_in_arm(T) : T;
 }
 
 bool Manipulation::start_touch_off(double t_s, ManipOutputs* out) {
@@ -528,7 +666,7 @@ bool Manipulation::start_touch_off(double t_s, ManipOutputs* out) {
   // The touch pad's top in V (valve closed; V turns with the handle), its normal out of the pad
   // (-z_V: V has the axes of P, z_P down).
   const Eigen::Isometry3d T_a_v =
-      valve_in_arm() * Eigen::AngleAxisd(-valve_angle_rad_, Eigen::Vector3d::UnitZ());
+      valve_in_arm(*T_c_v_) * Eigen::AngleAxisd(-valve_angle_rad_, Eigen::Vector3d::UnitZ());
   const auto& tp = cfg_.arm.touch_point_v();
   touch_p_a_ = T_a_v * Eigen::Vector3d(tp.x_m(), tp.y_m(), tp.z_m());
   touch_n_a_ = -T_a_v.linear().col(2);
@@ -579,6 +717,11 @@ bool Manipulation::move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out
     r.name = w.name;
     r.t_s = t_s;
     r.error_est_m = o.error_m;
+    const auto& a = cfg_.arm;
+    const double ref_m =
+        w.name.rfind("connector", 0) == 0 ? a.budget_handle_m() : a.budget_valve_m();
+    const double cal_m = servo_.calibration_rms_m();
+    r.error_expected_m = std::sqrt(o.error_m * o.error_m + cal_m * cal_m + ref_m * ref_m);
     r.target_a = w.p_a;
     report_.waypoints.push_back(r);
     out->events.push_back("manipulation: reached " + w.name);
@@ -753,7 +896,7 @@ void Manipulation::resume(double t_s) {
   resume_pending_ = finishing_ = false;
   if (to == ManipStage::kDetect) {
     valve_samples_.clear();
-    handle_samples_.clear();
+    marker_samples_.clear();
   }
   enter(to, t_s, "resumed", nullptr);
   if (to == safe_from_)
@@ -903,7 +1046,6 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
     sub_ = s;
     sub_start_s_ = t_s;
   };
-  auto T_a_c = [&]() { return servo_.T_a_c(); };
 
   switch (stage_) {
     case ManipStage::kIdle:
@@ -922,13 +1064,52 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
       const bool valve_ok =
           static_cast<int>(valve_samples_.size()) >= nv ||
           (static_cast<int>(valve_samples_.size()) >= n && in_stage > 0.5 * cfg_.detect_timeout_s);
-      const bool marker_ok = static_cast<int>(handle_samples_.size()) >= n;
-      if (valve_ok && (marker_ok || in_stage > 0.5 * cfg_.detect_timeout_s)) {
+      const bool marker_ok = static_cast<int>(marker_samples_.size()) >= n;
+      const bool late = in_stage > 0.5 * cfg_.detect_timeout_s;
+      const bool handle_ok = !cfg_.handle.enabled() || handle_fits_.size() >= cfg_.handle.frames();
+      if (valve_ok && (marker_ok || late) && (handle_ok || late)) {
         if (estimate)
           correct_disparity(&out);
         T_c_v_ = average(valve_samples_);
         report_.valve_detected = true;
-        T_c_h_ = estimate_handle(marker_ok, true, &out);
+        estimate_handle(marker_ok, true, &out);
+        // The fits that agree with their median (a frame whose body was partly hidden or
+        // smeared fits elsewhere), averaged; too few agreeing and the handle is not seen.
+        std::vector<Eigen::Isometry3d> agree;
+        if (!handle_fits_.empty()) {
+          Eigen::Vector3d med;
+          for (int k = 0; k < 3; ++k) {
+            std::vector<double> v;
+            for (const auto& f : handle_fits_)
+              v.push_back(f.translation()(k));
+            std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+            med(k) = v[v.size() / 2];
+          }
+          for (const auto& f : handle_fits_)
+            if ((f.translation() - med).norm() <= cfg_.handle.fit_agree_m())
+              agree.push_back(f);
+        }
+        if (!agree.empty() && agree.size() >= cfg_.handle.min_agreeing()) {
+          handle_seen_.T_c_s = average(agree);
+          report_.handle_seen_c = handle_seen_.T_c_s;
+          double iou = 0;
+          for (const double u : handle_fit_iou_)
+            iou += u / static_cast<double>(handle_fit_iou_.size());
+          char b[160];
+          std::snprintf(b, sizeof b,
+                        "manipulation: handle seen directly in %zu frames (%zu of %zu fits "
+                        "agree, overlap %.2f)",
+                        agree.size(), agree.size(), handle_fits_.size(), iou);
+          out.events.push_back(b);
+        } else if (!handle_fits_.empty()) {
+          out.events.push_back(
+              "manipulation: handle not seen directly (" + std::to_string(agree.size()) + " of " +
+              std::to_string(handle_fits_.size()) + " fits agree, min_agreeing " +
+              std::to_string(cfg_.handle.min_agreeing()) + "): from the marker and the valve");
+        } else if (cfg_.handle.enabled()) {
+          out.events.push_back("manipulation: handle not seen directly (" + handle_fit_detail_ +
+                               "): from the marker and the valve");
+        }
         report_.connector_detected = true;
         enter(report_.calibrated ? ManipStage::kValveTurn : ManipStage::kArmInit, t_s,
               std::string("valve and connector detected (connector from ") +
@@ -937,9 +1118,9 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
       } else if (in_stage > cfg_.detect_timeout_s) {
         const std::string why = "detect timeout: valve frames " +
                                 std::to_string(valve_samples_.size()) + ", marker frames " +
-                                std::to_string(handle_samples_.size());
+                                std::to_string(marker_samples_.size());
         valve_samples_.clear();
-        handle_samples_.clear();
+        marker_samples_.clear();
         fail_or_retry(t_s, why, &out);
       }
       break;
@@ -1072,7 +1253,7 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
           abort(t_s, "valve pose unknown");
           break;
         }
-        plan_ = planner_.valve(valve_in_arm());
+        plan_ = planner_.valve(valve_in_arm(*T_c_v_));
         if (plan_.empty()) {
           abort(t_s, "valve out of the arm's reach");
           break;
@@ -1103,11 +1284,13 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
         break;
       }
       if (sub_ == 0) {
-        if (!T_c_h_) {
+        // DETECT's sightings again, with the arm's calibrated T_a_c.
+        const auto T_a_h = fuse_handle(&out);
+        if (!T_a_h) {
           abort(t_s, "connector pose unknown");
           break;
         }
-        plan_ = planner_.connector_unplug(T_a_c() * *T_c_h_);
+        plan_ = planner_.connector_unplug(*T_a_h);
         if (plan_.empty()) {
           abort(t_s, "connector out of the arm's reach");
           break;
@@ -1127,7 +1310,9 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
           next(4);
         } else {
           grip(GripperCommand::ACTION_OPEN, &out);
-          fail_or_retry(t_s, "grasp missed the handle", &out);
+          if (!report_.handle_source.empty())
+            handle_missed_.push_back(report_.handle_source);
+          fail_or_retry(t_s, "grasp missed the handle (from " + report_.handle_source + ")", &out);
         }
       } else if (sub_ == 4) {
         holding_free_stab_ = true;  // from here on the stab may be out of its socket
@@ -1146,11 +1331,10 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
       }
       if (sub_ == 0) {  // fresh detections: the arm base moved relative to the panel
         const int n = cfg_.detect_frames;
-        const bool marker_ok = static_cast<int>(handle_samples_.size()) >= n;
+        const bool marker_ok = static_cast<int>(marker_samples_.size()) >= n;
         const bool valve_ok = static_cast<int>(valve_samples_.size()) >= n;
         if ((marker_ok && valve_ok) || ((marker_ok || valve_ok) && in_sub > 4.0)) {
-          T_c_h_ = estimate_handle(marker_ok, valve_ok, &out);
-          Eigen::Isometry3d seat = T_a_c() * *T_c_h_;
+          Eigen::Isometry3d seat = *estimate_handle(marker_ok, valve_ok, &out);
           seat.translation() += cfg_.plug_push_m * seat.linear().col(2);  // into the socket
           plan_ = planner_.connector_plug(seat);
           if (plan_.empty()) {

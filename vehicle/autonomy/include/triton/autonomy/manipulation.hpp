@@ -17,6 +17,7 @@
 #include "triton/config/arm.pb.h"
 #include "triton/config/perception.pb.h"
 #include "triton/hw.pb.h"
+#include "triton/perception/handle_detector.hpp"
 #include "triton/perception/marker_detector.hpp"
 #include "triton/perception/valve_detector.hpp"
 #include "triton/telemetry.pb.h"
@@ -29,6 +30,7 @@ struct ManipulationConfig {
   triton::config::ValveDetectorConfig valve;
   triton::perception::HueSatHistogram valve_histogram;
   triton::config::MarkerDetectorConfig marker;
+  triton::config::HandleDetectorConfig handle;  // the stab's handle seen directly
   triton::perception::StereoModel stereo;
   int detect_frames = 3;              // stereo pairs averaged per object estimate, count
   double detect_timeout_s = 30;       // DETECT, s
@@ -97,6 +99,9 @@ struct ManipReport {
     std::string name;
     double t_s = 0;
     double error_est_m = 0;  // tip error by the vehicle's own estimate, m
+    // The true tip error the vehicle expects: error_est_m with the arm calibration's residual
+    // and the error budget of the waypoint's reference (arm budget_*_m), RMS, m.
+    double error_expected_m = 0;
     Eigen::Vector3d target_a = Eigen::Vector3d::Zero();  // in A, m
   };
   std::vector<Reached> waypoints;
@@ -105,7 +110,12 @@ struct ManipReport {
   // The handle in the left camera by each source at the last planning (DETECT, then
   // CONNECTOR_PLUG's fresh detections), m; none where that source was not seen.
   std::optional<Eigen::Isometry3d> handle_marker_c, handle_valve_c;
-  std::string handle_source;  // "marker", "valve", "marker+valve" (fused)
+  // The handle seen directly (HandleDetector at DETECT: the fits averaged, at the depth of
+  // the marker's and the valve's estimate; at the grasp's planning on the level axis); none
+  // when not seen (and at the plug: the stab is then in the gripper).
+  std::optional<Eigen::Isometry3d> handle_seen_c;
+  // "marker", "valve", "marker+valve" (fused), "seen" (the body fitted in the images)
+  std::string handle_source;
   // The stereo pair's disparity offset re-estimated at DETECT from the valve's geometry, px
   // (subtracted from every disparity from then on); none when not estimated.
   std::optional<double> disparity_offset_px;
@@ -165,10 +175,24 @@ class Manipulation {
   // ARM_INIT after the calibration: plan the touch-off (plan_ = its hover waypoint), close the
   // jaws; false (and aborted) when the valve is unknown or the spot out of reach.
   bool start_touch_off(double t_s, ManipOutputs* out);
-  // The handle from this stage's marker and valve samples (see handle_agree_m); sets
-  // report_.handle_* and report_.connector_from_marker; nullopt with neither.
+  // The handle in A from this stage's marker and valve samples (kept in handle_seen_, then
+  // fuse_handle); nullopt with neither.
   std::optional<Eigen::Isometry3d> estimate_handle(bool marker_ok, bool valve_ok,
                                                    ManipOutputs* out);
+  // The handle in A from the marker's and the valve's poses in the camera (see
+  // handle_agree_m; levelled with `level`, handle_axis_from_drawing), with the offsets learnt
+  // where the handle was seen; no side effects.
+  struct HandleSeen;
+  struct HandleChoice {
+    std::optional<Eigen::Isometry3d> marker_a, valve_a;  // each source's handle, T_a_h
+    std::optional<Eigen::Isometry3d> T_a_h;              // the one chosen
+    std::string source;                                  // as ManipReport::handle_source
+    std::string note;                                    // why not the preferred, if not
+  };
+  HandleChoice choose_handle(const HandleSeen& seen, bool level) const;
+  // T_a_h from handle_seen_ with the current T_a_c (choose_handle, then the handle seen
+  // directly where it was); sets T_c_h_, report_.handle_* and report_.connector_from_marker.
+  std::optional<Eigen::Isometry3d> fuse_handle(ManipOutputs* out);
   void grip(triton::hw::GripperCommand::Action a, ManipOutputs* out);
   bool gripper_settled(double t_s) const;
   // VALVE_TURN's turn step (wrist past the quarter turn until the end-stop current).
@@ -178,12 +202,13 @@ class Manipulation {
   void safe_step(double t_s, ManipOutputs* out);  // kSafePark
   double stage_timeout_s(ManipStage s) const;
   std::optional<Eigen::Isometry3d> average(const std::vector<Eigen::Isometry3d>& v) const;
-  Eigen::Isometry3d valve_in_arm() const;  // T_a_v (T_c_v_ set; valve_axis_from_drawing)
+  // T_a_v from a valve pose in the left camera (levelled with valve_axis_from_drawing).
+  Eigen::Isometry3d valve_in_arm(const Eigen::Isometry3d& T_c_v) const;
+  // A frame drawn with its z along z_A, turned so it is: x_X's horizontal part kept.
+  static Eigen::Isometry3d level_in_arm(const Eigen::Isometry3d& T_a_x);
   // DETECT: the disparity offset from the valve frames seen so far (median), the pair
   // corrected with it and this stage's valve and marker samples computed again.
   void correct_disparity(ManipOutputs* out);
-  // The handle from the connector marker's pose (MarkerDetector::connector_pose), T_c_h.
-  Eigen::Isometry3d handle_from(const triton::perception::MarkerPose& connector) const;
 
   ManipulationConfig cfg_;
   arm::Kinematics kin_;
@@ -196,6 +221,7 @@ class Manipulation {
   triton::perception::StereoModel stereo_;  // cfg_.stereo, then corrected (correct_disparity)
   triton::perception::ValveDetector valve_det_;
   triton::perception::MarkerDetector marker_det_;
+  triton::perception::HandleDetector handle_det_;  // with stereo_
 
   ManipStage stage_ = ManipStage::kIdle;
   ManipStage aborted_from_ = ManipStage::kIdle;
@@ -209,13 +235,31 @@ class Manipulation {
   triton::hw::GripperCommand::Action grip_action_ = triton::hw::GripperCommand::ACTION_UNSPECIFIED;
   bool have_state_ = false;
   // Latest detections (camera frame) and their times.
-  std::vector<Eigen::Isometry3d> valve_samples_, handle_samples_;
+  std::vector<Eigen::Isometry3d> valve_samples_, marker_samples_;  // T_c_v, T_c_m (connector)
   // DETECT's sightings behind those samples, kept to compute them again with a corrected pair.
   std::vector<triton::perception::ValveDetection> valve_seen_;
   std::vector<
       std::pair<triton::perception::MarkerPose, std::optional<triton::perception::MarkerPose>>>
       connector_seen_;
   std::optional<Eigen::Isometry3d> T_c_v_, T_c_h_;
+  // What the last handle estimate was made from (camera frame; averaged), so that it can be
+  // composed in A again once ARM_INIT has calibrated T_a_c.
+  struct HandleSeen {
+    std::optional<Eigen::Isometry3d> T_c_m, T_c_v;
+    std::optional<Eigen::Isometry3d> T_c_s;  // the handle seen directly (fits averaged)
+    double valve_angle_rad = 0;
+  } handle_seen_;
+  std::vector<Eigen::Isometry3d> handle_fits_;  // DETECT's direct fits of the handle, T_c_h
+  std::vector<double> handle_fit_iou_;          // and their overlaps
+  std::string handle_fit_detail_;               // the last fit's outcome (why not, if not)
+  // Where the handle was seen: the marker's and the valve's estimate to it, in H, m.
+  struct SocketLearned {
+    Eigen::Vector3d from_marker_h = Eigen::Vector3d::Zero(), from_valve_h = Eigen::Vector3d::Zero();
+  };
+  std::optional<SocketLearned> socket_learned_;
+  // The handle sources ("marker+valve", "marker", "valve") a grasp missed with in this
+  // intervention: the next estimate prefers one not yet missed with.
+  std::vector<std::string> handle_missed_;
   std::optional<Eigen::Isometry3d> gripper_T_c_m_;
   Eigen::Vector3d touch_p_a_ = Eigen::Vector3d::Zero(), touch_n_a_ = Eigen::Vector3d::UnitZ();
   double touch_overtravel_m_ = 0;  // the touch-off's descent below the pad the arm reaches, m
