@@ -184,5 +184,25 @@ TEST(ManipulationFailsafe, EachStageFinishesTheSafeStepParksHoldsAndResumes) {
   std::cout << r.log << "failsafe run: " << r.sim.time_s() << " s simulated\n";
 }
 
+// The valve's handle offset believed 25 mm off along y_P (the marker's right), the handle not
+// seen directly: the two estimates disagree, the valve's is tried first and the grasp closes
+// on nothing; the retry takes the marker's and unplugs. Before, every retry went back to the
+// same place.
+TEST(ManipulationRetry, AMissedGraspRetriesWithTheOtherHandleEstimate) {
+  ManipRig r(1, [](ManipulationConfig& c) {
+    c.handle.set_enabled(false);
+    c.marker.mutable_t_v_h()->set_y_m(c.marker.t_v_h().y_m() + 0.025);
+  });
+  ASSERT_TRUE(r.dock());
+  r.m.start(r.sim.time_s());
+  ASSERT_TRUE(r.run_until([&] { return r.m.stage() == S::kUndockRequested; }, 600)) << r.log;
+  EXPECT_TRUE(has_event(r.log, "manipulation: grasp missed the handle (from valve)")) << r.log;
+  EXPECT_TRUE(has_event(r.log, "the marker's used (a grasp missed with the valve's)")) << r.log;
+  EXPECT_EQ(r.m.report().handle_source, "marker");
+  const auto g = r.sim.truth();
+  EXPECT_EQ(g.hotstab_state(), triton::sim::HOTSTAB_FREE);
+  EXPECT_TRUE(g.hotstab_grasped());
+}
+
 }  // namespace
 }  // namespace triton::autonomy

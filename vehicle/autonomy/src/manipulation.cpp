@@ -1312,6 +1312,10 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
           grip(GripperCommand::ACTION_OPEN, &out);
           if (!report_.handle_source.empty())
             handle_missed_.push_back(report_.handle_source);
+          // A sighting the grasp missed is wrong: the offsets learnt from it go too (else the
+          // marker's and the valve's estimates would point back at it).
+          if (report_.handle_source == "seen")
+            socket_learned_.reset();
           fail_or_retry(t_s, "grasp missed the handle (from " + report_.handle_source + ")", &out);
         }
       } else if (sub_ == 4) {
