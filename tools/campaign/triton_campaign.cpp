@@ -423,34 +423,35 @@ std::string print_manipulation(const std::string& scenario,
       "from the marker | from the valve | seen directly | used by the plan |\n|---|---|---|---|---|"
       "\n");
   for (const std::string name : {"connector_manipulation", "connector_plug"}) {
-    double sm = 0, sv = 0, ss = 0, su = 0, mm = 0, mv = 0, ms = 0, mx_u = 0;
-    int nm = 0, nv = 0, ns = 0, nu = 0;
+    // |estimate - true| of one source over the trials: RMS (max), count.
+    struct Stat {
+      double s2 = 0, mx = 0;
+      int n = 0;
+      void add(const Eigen::Vector3d& e) {
+        s2 += e.squaredNorm();
+        mx = std::max(mx, e.norm());
+        ++n;
+      }
+      std::string cell() const {
+        char b[64];
+        std::snprintf(b, sizeof b, "%.1f (%.1f), %d", n > 0 ? std::sqrt(s2 / n) * 1e3 : 0.0,
+                      mx * 1e3, n);
+        return b;
+      }
+    } marker, valve, seen, used;
     for (const auto* w : split[name]) {
       if (!w->has_handle)
         continue;
-      su += w->handle_p.squaredNorm();
-      mx_u = std::max(mx_u, w->handle_p.norm());
-      ++nu;
-      if (w->has_marker) {
-        sm += w->handle_marker_p.squaredNorm();
-        mm = std::max(mm, w->handle_marker_p.norm());
-        ++nm;
-      }
-      if (w->has_valve) {
-        sv += w->handle_valve_p.squaredNorm();
-        mv = std::max(mv, w->handle_valve_p.norm());
-        ++nv;
-      }
-      if (w->has_seen) {
-        ss += w->handle_seen_p.squaredNorm();
-        ms = std::max(ms, w->handle_seen_p.norm());
-        ++ns;
-      }
+      used.add(w->handle_p);
+      if (w->has_marker)
+        marker.add(w->handle_marker_p);
+      if (w->has_valve)
+        valve.add(w->handle_valve_p);
+      if (w->has_seen)
+        seen.add(w->handle_seen_p);
     }
-    auto rms = [](double s2, int c) { return c > 0 ? std::sqrt(s2 / c) * 1e3 : 0.0; };
-    std::printf("| %s | %.1f (%.1f), %d | %.1f (%.1f), %d | %.1f (%.1f), %d | %.1f (%.1f), %d |\n",
-                name.c_str(), rms(sm, nm), mm * 1e3, nm, rms(sv, nv), mv * 1e3, nv, rms(ss, ns),
-                ms * 1e3, ns, rms(su, nu), mx_u * 1e3, nu);
+    std::printf("| %s | %s | %s | %s | %s |\n", name.c_str(), marker.cell().c_str(),
+                valve.cell().c_str(), seen.cell().c_str(), used.cell().c_str());
   }
   std::ostringstream o;
   o.precision(6);

@@ -237,7 +237,6 @@ void Manipulation::enter(ManipStage s, double t_s, const std::string& why, Manip
     valve_seen_.clear();
     connector_seen_.clear();
     handle_fits_.clear();
-    handle_fit_iou_.clear();
   }
 }
 
@@ -253,7 +252,6 @@ void Manipulation::start(double t_s) {
   handle_seen_ = HandleSeen();
   handle_missed_.clear();
   handle_fits_.clear();
-  handle_fit_iou_.clear();
   socket_learned_.reset();
   handle_det_ = perception::HandleDetector(cfg_.handle, stereo_);
   enter(ManipStage::kDetect, t_s, "start", nullptr);
@@ -444,10 +442,8 @@ void Manipulation::perceive(const ManipInputs& in, double t_s, ManipOutputs* out
       const auto f =
           handle_det_.fit(l, pair && cfg_.handle.use_right_image() ? as_mat(*right) : cv::Mat(),
                           servo_.T_a_c().inverse() * *prior.T_a_h);
-      if (f.found) {
-        handle_fits_.push_back(f.T_c_h);
-        handle_fit_iou_.push_back(f.iou);
-      }
+      if (f.found)
+        handle_fits_.push_back(f);
       handle_fit_detail_ = f.detail;
     }
   }
@@ -510,6 +506,50 @@ std::optional<Eigen::Isometry3d> Manipulation::estimate_handle(bool marker_ok, b
   return fuse_handle(out);
 }
 
+void Manipulation::take_handle_fits(ManipOutputs* out) {
+  // The fits that agree with their median (a frame whose body was partly hidden or smeared
+  // fits elsewhere), averaged; too few agreeing and the handle is not seen.
+  std::vector<Eigen::Isometry3d> agree;
+  double iou = 0;
+  if (!handle_fits_.empty()) {
+    Eigen::Vector3d med;
+    for (int k = 0; k < 3; ++k) {
+      std::vector<double> v;
+      for (const auto& f : handle_fits_)
+        v.push_back(f.T_c_h.translation()(k));
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      med(k) = v[v.size() / 2];
+    }
+    for (const auto& f : handle_fits_) {
+      iou += f.iou / static_cast<double>(handle_fits_.size());
+      if ((f.T_c_h.translation() - med).norm() <= cfg_.handle.fit_agree_m())
+        agree.push_back(f.T_c_h);
+    }
+  }
+  if (!agree.empty() && agree.size() >= cfg_.handle.min_agreeing()) {
+    handle_seen_.T_c_s = average(agree);
+    report_.handle_seen_c = handle_seen_.T_c_s;
+    char b[160];
+    std::snprintf(b, sizeof b,
+                  "manipulation: handle seen directly in %zu frames (%zu of %zu fits agree, "
+                  "overlap %.2f)",
+                  agree.size(), agree.size(), handle_fits_.size(), iou);
+    out->events.push_back(b);
+  } else if (!handle_fits_.empty()) {
+    out->events.push_back(
+        "manipulation: handle not seen directly (" + std::to_string(agree.size()) + " of " +
+        std::to_string(handle_fits_.size()) + " fits agree, min_agreeing " +
+        std::to_string(cfg_.handle.min_agreeing()) + "): from the marker and the valve");
+  } else if (cfg_.handle.enabled()) {
+    out->events.push_back("manipulation: handle not seen directly (" + handle_fit_detail_ +
+                          "): from the marker and the valve");
+  }
+}
+
+bool Manipulation::missed_with(const std::string& source) const {
+  return std::find(handle_missed_.begin(), handle_missed_.end(), source) != handle_missed_.end();
+}
+
 Manipulation::HandleChoice Manipulation::choose_handle(const HandleSeen& seen, bool level) const {
   HandleChoice c;
   const Eigen::Isometry3d T_a_c = servo_.T_a_c();
@@ -540,9 +580,6 @@ Manipulation::HandleChoice Manipulation::choose_handle(const HandleSeen& seen, b
     if (c.valve_a)
       c.valve_a->translation() += c.valve_a->linear() * socket_learned_->from_valve_h;
   }
-  auto missed = [&](const std::string& source) {
-    return std::find(handle_missed_.begin(), handle_missed_.end(), source) != handle_missed_.end();
-  };
   const auto& m = c.marker_a;
   const auto& v = c.valve_a;
   if (m && v) {
@@ -560,7 +597,7 @@ Manipulation::HandleChoice Manipulation::choose_handle(const HandleSeen& seen, b
     else
       order = {{"valve", *v}, {"marker", *m}};
     std::size_t k = 0;
-    while (k + 1 < order.size() && missed(order[k].first))
+    while (k + 1 < order.size() && missed_with(order[k].first))
       ++k;
     if (d > cfg_.handle_agree_m)
       c.note = "the handle from the marker and from the valve " + std::to_string(d * 1e3) +
@@ -595,9 +632,7 @@ std::optional<Eigen::Isometry3d> Manipulation::fuse_handle(ManipOutputs* out) {
   if (c.valve_a)
     report_.handle_valve_c = T_c_a * *c.valve_a;
   report_.connector_from_marker = c.marker_a.has_value() && c.source != "valve";
-  const bool seen_missed =
-      std::find(handle_missed_.begin(), handle_missed_.end(), "seen") != handle_missed_.end();
-  if (c.T_a_h && handle_seen_.T_c_s && level && !seen_missed) {
+  if (c.T_a_h && handle_seen_.T_c_s && level && !missed_with("seen")) {
     // The body seen directly: its place across the axis from the image, on its camera ray at
     // the height the marker and the valve give (the fit keeps the estimate's depth).
     const Eigen::Vector3d ray_a = T_a_c.linear() * handle_seen_.T_c_s->translation();
@@ -1073,43 +1108,7 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
         T_c_v_ = average(valve_samples_);
         report_.valve_detected = true;
         estimate_handle(marker_ok, true, &out);
-        // The fits that agree with their median (a frame whose body was partly hidden or
-        // smeared fits elsewhere), averaged; too few agreeing and the handle is not seen.
-        std::vector<Eigen::Isometry3d> agree;
-        if (!handle_fits_.empty()) {
-          Eigen::Vector3d med;
-          for (int k = 0; k < 3; ++k) {
-            std::vector<double> v;
-            for (const auto& f : handle_fits_)
-              v.push_back(f.translation()(k));
-            std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-            med(k) = v[v.size() / 2];
-          }
-          for (const auto& f : handle_fits_)
-            if ((f.translation() - med).norm() <= cfg_.handle.fit_agree_m())
-              agree.push_back(f);
-        }
-        if (!agree.empty() && agree.size() >= cfg_.handle.min_agreeing()) {
-          handle_seen_.T_c_s = average(agree);
-          report_.handle_seen_c = handle_seen_.T_c_s;
-          double iou = 0;
-          for (const double u : handle_fit_iou_)
-            iou += u / static_cast<double>(handle_fit_iou_.size());
-          char b[160];
-          std::snprintf(b, sizeof b,
-                        "manipulation: handle seen directly in %zu frames (%zu of %zu fits "
-                        "agree, overlap %.2f)",
-                        agree.size(), agree.size(), handle_fits_.size(), iou);
-          out.events.push_back(b);
-        } else if (!handle_fits_.empty()) {
-          out.events.push_back(
-              "manipulation: handle not seen directly (" + std::to_string(agree.size()) + " of " +
-              std::to_string(handle_fits_.size()) + " fits agree, min_agreeing " +
-              std::to_string(cfg_.handle.min_agreeing()) + "): from the marker and the valve");
-        } else if (cfg_.handle.enabled()) {
-          out.events.push_back("manipulation: handle not seen directly (" + handle_fit_detail_ +
-                               "): from the marker and the valve");
-        }
+        take_handle_fits(&out);
         report_.connector_detected = true;
         enter(report_.calibrated ? ManipStage::kValveTurn : ManipStage::kArmInit, t_s,
               std::string("valve and connector detected (connector from ") +

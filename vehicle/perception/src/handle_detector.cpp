@@ -175,48 +175,31 @@ HandleFit HandleDetector::fit(const cv::Mat& left, const cv::Mat& right,
       s += iou(v, p0 + sx * x + sy * y, x, z);
     return s / static_cast<double>(views.size());
   };
-  double best = -1, bx = 0, by = 0;
-  auto search = [&](double cx, double cy, double half, double step) {
+  // The shifts of a square grid around (cx, cy), each with its score: sx, sy, score.
+  auto grid = [&](double cx, double cy, double half, double step) {
     const int n = static_cast<int>(std::lround(half / step));
-    double b = -1, ox = cx, oy = cy;
+    std::vector<Eigen::Vector3d> g;
     for (int i = -n; i <= n; ++i)
-      for (int j = -n; j <= n; ++j) {
-        const double sx = cx + i * step, sy = cy + j * step;
-        const double s = score(sx, sy);
-        if (s > b) {
-          b = s;
-          ox = sx;
-          oy = sy;
-        }
-      }
-    best = b;
-    bx = ox;
-    by = oy;
+      for (int j = -n; j <= n; ++j)
+        g.emplace_back(cx + i * step, cy + j * step, score(cx + i * step, cy + j * step));
+    return g;
   };
-  search(0, 0, cfg_.search_m(), cfg_.coarse_step_m());
+  auto by_score = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return a.z() < b.z(); };
+  const auto coarse = grid(0, 0, cfg_.search_m(), cfg_.coarse_step_m());
+  const Eigen::Vector3d c = *std::max_element(coarse.begin(), coarse.end(), by_score);
   // The fine grid's best is one of a plateau (the silhouette moves by whole pixels): the
   // plateau's centre, its positions within kPlateau of the best averaged.
   constexpr double kPlateau = 0.004;
-  {
-    const double cx = bx, cy = by, step = cfg_.fine_step_m();
-    const int n = static_cast<int>(std::lround(cfg_.coarse_step_m() / step));
-    std::vector<Eigen::Vector3d> grid;  // sx, sy, score
-    for (int i = -n; i <= n; ++i)
-      for (int j = -n; j <= n; ++j)
-        grid.emplace_back(cx + i * step, cy + j * step, score(cx + i * step, cy + j * step));
-    best = -1;
-    for (const auto& g : grid)
-      best = std::max(best, g.z());
-    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
-    int k = 0;
-    for (const auto& g : grid)
-      if (g.z() >= best - kPlateau) {
-        sum += g.head<2>();
-        ++k;
-      }
-    bx = sum.x() / k;
-    by = sum.y() / k;
-  }
+  const auto fine = grid(c.x(), c.y(), cfg_.coarse_step_m(), cfg_.fine_step_m());
+  const double best = std::max_element(fine.begin(), fine.end(), by_score)->z();
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  int k = 0;
+  for (const auto& g : fine)
+    if (g.z() >= best - kPlateau) {
+      sum += g.head<2>();
+      ++k;
+    }
+  const double bx = sum.x() / k, by = sum.y() / k;
   out.iou = best;
   out.shift_m = Eigen::Vector2d(bx, by);
   out.T_c_h.translation() = p0 + bx * x + by * y;

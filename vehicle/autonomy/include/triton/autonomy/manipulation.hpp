@@ -193,6 +193,10 @@ class Manipulation {
   // T_a_h from handle_seen_ with the current T_a_c (choose_handle, then the handle seen
   // directly where it was); sets T_c_h_, report_.handle_* and report_.connector_from_marker.
   std::optional<Eigen::Isometry3d> fuse_handle(ManipOutputs* out);
+  // DETECT's end: the agreeing handle fits averaged into handle_seen_.T_c_s (and the report),
+  // or the reason there is no sighting, as an event.
+  void take_handle_fits(ManipOutputs* out);
+  bool missed_with(const std::string& source) const;  // a grasp missed with that handle source
   void grip(triton::hw::GripperCommand::Action a, ManipOutputs* out);
   bool gripper_settled(double t_s) const;
   // VALVE_TURN's turn step (wrist past the quarter turn until the end-stop current).
@@ -249,9 +253,8 @@ class Manipulation {
     std::optional<Eigen::Isometry3d> T_c_s;  // the handle seen directly (fits averaged)
     double valve_angle_rad = 0;
   } handle_seen_;
-  std::vector<Eigen::Isometry3d> handle_fits_;  // DETECT's direct fits of the handle, T_c_h
-  std::vector<double> handle_fit_iou_;          // and their overlaps
-  std::string handle_fit_detail_;               // the last fit's outcome (why not, if not)
+  std::vector<triton::perception::HandleFit> handle_fits_;  // DETECT's direct fits (found)
+  std::string handle_fit_detail_;  // the last fit's outcome (why not, if not)
   // Where the handle was seen: the marker's and the valve's estimate to it, in H, m.
   struct SocketLearned {
     Eigen::Vector3d from_marker_h = Eigen::Vector3d::Zero(), from_valve_h = Eigen::Vector3d::Zero();
