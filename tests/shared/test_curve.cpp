@@ -153,9 +153,11 @@ TEST(Curve, ZapAdmitsAllowedKeyAndRefusesOthersAtTheHandshake) {
   auto bad = client(mallory, "inproc://mon-bad");
   EXPECT_EQ(wait_handshake_event(ctx, "inproc://mon-bad", 5), ZMQ_EVENT_HANDSHAKE_FAILED_AUTH);
 
-  // The good client's command arrives with its ZAP user id; the bad one's never does.
+  // The good client's command arrives with its ZAP user id; the bad one's never does. After a
+  // refused handshake libzmq tears the bad client's session down asynchronously, so its send may
+  // be queued or refused at once; either way nothing may reach the server.
   ASSERT_TRUE(good->send(good->make(0)));
-  ASSERT_TRUE(bad->send(bad->make(0)));
+  (void)bad->send(bad->make(0));
   zmq::message_t first;
   zmq::pollitem_t item{cmd_server->socket().handle(), 0, ZMQ_POLLIN, 0};
   zmq::poll(&item, 1, std::chrono::milliseconds(3000));
