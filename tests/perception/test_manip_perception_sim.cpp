@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <opencv2/aruco.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 
@@ -350,6 +351,43 @@ TEST(HandleDetector, SaysWhyWhenTheBodyIsNotThere) {
   bad = handle_cfg();
   bad.set_fine_step_m(0.01);
   EXPECT_THROW(tp::HandleDetector(bad, stereo()), std::invalid_argument);
+}
+
+// OpenCV 4.6's contour corner refinement (the gripper marker's) asserts on some candidates:
+// a 42 x 42 crop of a sea frame (tests/perception/data/aruco_contour_assert.png) where the
+// bare call throws from aruco.cpp _interpolate2Dline. That once ended a campaign trial; the
+// detector now keeps what its first pass found and reads nothing from the pass that threw.
+TEST(MarkerDetector, ContourRefinementThatThrowsDoesNotEndTheProcess) {
+  const cv::Mat g = cv::imread(src_dir() + "/tests/perception/data/aruco_contour_assert.png",
+                               cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(g.empty());
+  auto p = cv::aruco::DetectorParameters::create();
+  p->cornerRefinementMethod = cv::aruco::CORNER_REFINE_CONTOUR;
+  std::vector<int> ids;
+  std::vector<std::vector<cv::Point2f>> corners;
+  // The OpenCV behaviour guarded against (this fails once an OpenCV without it is installed).
+  EXPECT_THROW(cv::aruco::detectMarkers(
+                   g, cv::aruco::getPredefinedDictionary(cv::aruco::DICT_4X4_50), corners, ids, p),
+               cv::Exception);
+  auto cfg = marker_cfg();
+  ASSERT_EQ(cfg.gripper_corner_refinement(), "contour");
+  const tp::MarkerDetector det(cfg, stereo().left);
+  std::vector<tp::MarkerPose> seen{tp::MarkerPose()};
+  EXPECT_NO_THROW(seen = det.detect_configured(g));
+  // What the first (sub-pixel) pass finds is kept: here one candidate the snow makes look like
+  // a marker (id 17, neither the connector's nor the gripper's).
+  auto ids_of = [](const std::vector<tp::MarkerPose>& m) {
+    std::vector<int> v;
+    for (const auto& x : m)
+      v.push_back(x.id);
+    return v;
+  };
+  EXPECT_EQ(ids_of(seen), ids_of(det.detect(g)));
+  EXPECT_FALSE(det.gripper(seen).has_value());
+  cv::Mat bgr;
+  cv::cvtColor(g, bgr, cv::COLOR_GRAY2BGR);
+  EXPECT_NO_THROW(seen = det.detect_configured(bgr));
+  EXPECT_EQ(ids_of(seen), ids_of(det.detect(g)));
 }
 
 // The arm held over the connector marker hides it: the handle then comes

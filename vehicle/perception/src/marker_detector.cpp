@@ -87,7 +87,12 @@ std::vector<MarkerPose> MarkerDetector::detect_configured(const cv::Mat& image) 
   }
   // The gripper marker again with its own corner refinement.
   const int gid = static_cast<int>(cfg_.gripper_marker_id());
-  const auto again = detect_with(image, sizes, cfg_.connector_marker_size_m(), gripper_params_);
+  bool failed = false;
+  const auto again =
+      detect_with(image, sizes, cfg_.connector_marker_size_m(), gripper_params_, &failed);
+  if (failed) {
+    return out;  // the refinement threw: the first pass's gripper marker stands
+  }
   const auto g = gripper(again);
   std::vector<MarkerPose> merged;
   for (const auto& m : out) {
@@ -109,7 +114,7 @@ std::vector<MarkerPose> MarkerDetector::detect_sized(const cv::Mat& image,
 
 std::vector<MarkerPose> MarkerDetector::detect_with(
     const cv::Mat& image, const std::map<int, double>& size_by_id_m, double default_size_m,
-    const cv::Ptr<cv::aruco::DetectorParameters>& params) const {
+    const cv::Ptr<cv::aruco::DetectorParameters>& params, bool* failed) const {
   std::vector<MarkerPose> out;
   if (image.empty()) {
     return out;
@@ -122,7 +127,17 @@ std::vector<MarkerPose> MarkerDetector::detect_with(
   }
   std::vector<int> ids;
   std::vector<std::vector<cv::Point2f>> corners, rejected;
-  cv::aruco::detectMarkers(grey, dict_, corners, ids, params, rejected);
+  try {
+    cv::aruco::detectMarkers(grey, dict_, corners, ids, params, rejected);
+  } catch (const cv::Exception&) {
+    // OpenCV 4.6's contour corner refinement asserts on some candidates (a side with fewer
+    // than two contour points: aruco.cpp _interpolate2Dline), seen on a sea frame; the image
+    // is then read as having no markers rather than ending the process.
+    if (failed != nullptr) {
+      *failed = true;
+    }
+    return out;
+  }
   for (size_t i = 0; i < ids.size(); ++i) {
     const auto it = size_by_id_m.find(ids[i]);
     const double s = it != size_by_id_m.end() ? it->second : default_size_m;

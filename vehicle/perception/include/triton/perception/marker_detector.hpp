@@ -89,10 +89,12 @@ class MarkerDetector {
   triton::config::MarkerDetectorConfig cfg_;
   CameraModel cam_;
   cv::Ptr<cv::aruco::Dictionary> dict_;
+  // Nothing, with *failed set, when OpenCV throws on the image (see detect_with's body).
   std::vector<MarkerPose> detect_with(const cv::Mat& image,
                                       const std::map<int, double>& size_by_id_m,
                                       double default_size_m,
-                                      const cv::Ptr<cv::aruco::DetectorParameters>& params) const;
+                                      const cv::Ptr<cv::aruco::DetectorParameters>& params,
+                                      bool* failed = nullptr) const;
   cv::Ptr<cv::aruco::DetectorParameters> params_, gripper_params_;  // connector / others; gripper
   Eigen::Isometry3d T_m_h_, T_v_h_;
 };
