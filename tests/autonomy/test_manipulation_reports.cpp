@@ -216,19 +216,25 @@ TEST(ManipulationReports, DetectReEstimatesTheStereoDisparityOffsetFromTheValve)
 // along y_P from where it is, relative to both the marker and the valve. DETECT's handle
 // estimates from those carry the error; the handle seen directly does not (scored with the
 // truth, horizontally in P: the fit keeps the estimate's depth).
+// The vehicle's drawing with the socket moved by wrong_p (in P) relative to both the marker
+// and the valve.
+void move_socket_in_drawing(ManipulationConfig& c, const Eigen::Vector3d& wrong_p) {
+  // H has the axes of P; T_m_h's translation is in M.
+  auto* v = c.marker.mutable_t_v_h();
+  v->set_x_m(v->x_m() + wrong_p.x());
+  v->set_y_m(v->y_m() + wrong_p.y());
+  v->set_z_m(v->z_m() + wrong_p.z());
+  const Eigen::Isometry3d T_m_h = triton::perception::to_isometry(c.marker.t_m_h());
+  const Eigen::Vector3d in_m = T_m_h.linear() * wrong_p;
+  auto* m = c.marker.mutable_t_m_h();
+  m->set_x_m(m->x_m() + in_m.x());
+  m->set_y_m(m->y_m() + in_m.y());
+  m->set_z_m(m->z_m() + in_m.z());
+}
+
 TEST(ManipulationReports, DetectSeesTheHandleWhereTheDrawingIsWrong) {
-  const Eigen::Vector3d wrong_p(0.006, -0.004, 0);
   ManipRig r(3, [&](ManipulationConfig& c) {
-    // H has the axes of P; T_m_h's translation is in M.
-    auto* v = c.marker.mutable_t_v_h();
-    v->set_x_m(v->x_m() + wrong_p.x());
-    v->set_y_m(v->y_m() + wrong_p.y());
-    const Eigen::Isometry3d T_m_h = triton::perception::to_isometry(c.marker.t_m_h());
-    const Eigen::Vector3d in_m = T_m_h.linear() * wrong_p;
-    auto* m = c.marker.mutable_t_m_h();
-    m->set_x_m(m->x_m() + in_m.x());
-    m->set_y_m(m->y_m() + in_m.y());
-    m->set_z_m(m->z_m() + in_m.z());
+    move_socket_in_drawing(c, Eigen::Vector3d(0.006, -0.004, 0));
   });
   r.pin_on_seat = true;
   r.step();
@@ -253,6 +259,46 @@ TEST(ManipulationReports, DetectSeesTheHandleWhereTheDrawingIsWrong) {
   EXPECT_GT(marker, 4.5);
   EXPECT_NE(r.log.find("handle seen directly in 7 frames (7 of 7 fits agree"), std::string::npos)
       << r.log;
+}
+
+// The socket drawn 5 mm too deep (along z_P) and the pair believed with the right principal
+// point 0 or 1.5 px off: fitted in both images, the handle's depth comes from their
+// disparity once DETECT has corrected the pair from the valve's geometry, so the handle seen
+// is within 2 mm of the truth in all three axes while the marker's and the valve's estimates
+// are 4 mm or more off. Scored with the truth.
+TEST(ManipulationReports, DetectSeesTheHandlesDepthInTheCorrectedPair) {
+  for (const double off_px : {0.0, 1.5}) {
+    ManipRig r(3, [&](ManipulationConfig& c) {
+      move_socket_in_drawing(c, Eigen::Vector3d(0, 0, 0.005));
+      c.stereo.right.k(0, 2) += off_px;
+      c.handle.set_use_right_image(true);
+      c.handle.set_depth_search_m(0.008);
+    });
+    r.pin_on_seat = true;
+    r.step();
+    r.m.start(r.sim.time_s());
+    ASSERT_TRUE(r.run_until([&] { return r.m.stage() != ManipStage::kDetect; }, 20.0)) << r.log;
+    const auto& rep = r.m.report();
+    ASSERT_TRUE(rep.disparity_offset_px.has_value()) << r.log;
+    ASSERT_TRUE(rep.handle_seen_c.has_value()) << r.log;
+    ASSERT_TRUE(rep.handle_valve_c.has_value());
+    ASSERT_TRUE(rep.handle_marker_c.has_value());
+    const Eigen::Isometry3d T_p_c = r.sim.T_w_p().inverse() * r.sim.T_w_stereo_left();
+    const Eigen::Vector3d truth_p = r.sim.hotstab().socket_top_p();
+    auto err_p = [&](const Eigen::Isometry3d& T_c_h) {
+      return Eigen::Vector3d(T_p_c * T_c_h.translation() - truth_p);
+    };
+    const Eigen::Vector3d seen = err_p(*rep.handle_seen_c), valve = err_p(*rep.handle_valve_c),
+                          marker = err_p(*rep.handle_marker_c);
+    std::cout << "right cx off by " << off_px << " px (offset found " << *rep.disparity_offset_px
+              << " px): handle off the truth, seen " << seen.transpose() * 1e3
+              << " mm, from the valve " << valve.transpose() * 1e3 << " mm, from the marker "
+              << marker.transpose() * 1e3 << " mm\n";
+    EXPECT_LT(seen.norm(), 0.002);
+    EXPECT_GT(std::abs(valve.z()), 0.004);
+    EXPECT_GT(std::abs(marker.z()), 0.004);
+    EXPECT_NE(r.log.find("handle seen directly in"), std::string::npos) << r.log;
+  }
 }
 
 TEST(ManipulationReports, ValveNotFoundGivesOneReportWithTheDetail) {

@@ -294,8 +294,6 @@ TEST(ValveDetector, RejectsAWrongModelAndFramesWithoutTheValve) {
 TEST(HandleDetector, FindsTheTrueHandleFromAnEstimateMillimetresOff) {
   const auto cfg = scenario("tank");
   const auto assets = ts::load_assets(cfg, src_dir());
-  auto with_right = handle_cfg();
-  with_right.set_use_right_image(true);
   const tp::HandleDetector det(handle_cfg(), stereo());
   for (int k = 0; k < 4; ++k) {
     ts::Simulator sim(cfg, assets, 10 + k);
@@ -317,6 +315,41 @@ TEST(HandleDetector, FindsTheTrueHandleFromAnEstimateMillimetresOff) {
       EXPECT_GT(f.pixels_left, 200);
       EXPECT_EQ(f.pixels_right > 0, right);
     }
+  }
+}
+
+// With depth_search_m the right image's disparity also finds the depth: from an estimate
+// 1-10 mm off across the axis and 6 mm along it, single pairs land within 1.5 mm in all three
+// axes (0.2-0.8 mm measured), where the depth kept would stay 6 mm off. Scored with the
+// truth.
+TEST(HandleDetector, FindsTheHandlesDepthFromTheDisparity) {
+  const auto cfg = scenario("tank");
+  const auto assets = ts::load_assets(cfg, src_dir());
+  auto c = handle_cfg();
+  c.set_depth_search_m(0.012);
+  const tp::HandleDetector det(c, stereo());
+  for (int k = 0; k < 4; ++k) {
+    ts::Simulator sim(cfg, assets, 20 + k);
+    place_docked(sim, 0.004 * k - 0.006, 0.003 * k - 0.004, 0, 0.01 * (k - 2));
+    const auto [l, r] = sim.render_stereo();
+    const ts::Pose truth = T_c_p(sim) * T_p_h(sim);
+    Eigen::Isometry3d estimate = truth;
+    const Eigen::Vector3d off_h(0.005 - 0.004 * k, 0.004 + 0.001 * k, k % 2 ? 0.006 : -0.006);
+    estimate.translation() += truth.linear() * off_h;
+    const auto f = det.fit(l, r, estimate);
+    ASSERT_TRUE(f.found) << f.detail;
+    EXPECT_TRUE(f.depth_fitted);
+    EXPECT_GT(f.pixels_right, 200);
+    const Eigen::Vector3d e_h =
+        truth.linear().transpose() * (f.T_c_h.translation() - truth.translation());
+    EXPECT_LT(e_h.norm(), 0.0015) << "k " << k << ": " << e_h.transpose() * 1e3 << " mm";
+    std::cout << "k " << k << ": from " << off_h.transpose() * 1e3 << " mm off to "
+              << e_h.transpose() * 1e3 << " mm (x_H y_H z_H)\n";
+    // The left image alone has no disparity: the depth stays the estimate's.
+    const auto left = det.fit(l, cv::Mat(), estimate);
+    ASSERT_TRUE(left.found) << left.detail;
+    EXPECT_FALSE(left.depth_fitted);
+    EXPECT_EQ(left.shift_m.z(), 0.0);
   }
 }
 
@@ -351,6 +384,22 @@ TEST(HandleDetector, SaysWhyWhenTheBodyIsNotThere) {
   bad = handle_cfg();
   bad.set_fine_step_m(0.01);
   EXPECT_THROW(tp::HandleDetector(bad, stereo()), std::invalid_argument);
+  bad = handle_cfg();
+  bad.set_depth_search_m(0.001);  // below one coarse step: nothing to search
+  try {
+    tp::HandleDetector d(bad, stereo());
+    FAIL() << "accepted depth_search_m below coarse_step_m";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("depth_search_m"), std::string::npos) << e.what();
+  }
+  // Depth searched but the estimate 20 mm off along the ray: at the edge of it, refused.
+  bad = handle_cfg();
+  bad.set_depth_search_m(0.008);
+  Eigen::Isometry3d deep = truth;
+  deep.translation() += 0.02 * truth.translation().normalized();
+  const auto h = tp::HandleDetector(bad, stereo()).fit(l, r, deep);
+  EXPECT_FALSE(h.found);
+  EXPECT_NE(h.detail.find("edge of the search"), std::string::npos) << h.detail;
 }
 
 // OpenCV 4.6's contour corner refinement (the gripper marker's) asserts on some candidates:

@@ -253,6 +253,7 @@ void Manipulation::start(double t_s) {
   handle_missed_.clear();
   handle_fits_.clear();
   socket_learned_.reset();
+  disparity_tried_ = false;
   handle_det_ = perception::HandleDetector(cfg_.handle, stereo_);
   enter(ManipStage::kDetect, t_s, "start", nullptr);
 }
@@ -428,7 +429,7 @@ void Manipulation::perceive(const ManipInputs& in, double t_s, ManipOutputs* out
   }
   // DETECT: the handle seen directly, around the estimate from this stage's samples so far.
   const auto n = static_cast<std::size_t>(cfg_.detect_frames);
-  if (stage_ == ManipStage::kDetect && cfg_.handle.enabled() &&
+  if (stage_ == ManipStage::kDetect && cfg_.handle.enabled() && !disparity_pending() &&
       handle_fits_.size() < cfg_.handle.frames() &&
       (marker_samples_.size() >= n || valve_samples_.size() >= n)) {
     HandleSeen s;
@@ -528,6 +529,7 @@ void Manipulation::take_handle_fits(ManipOutputs* out) {
   }
   if (!agree.empty() && agree.size() >= cfg_.handle.min_agreeing()) {
     handle_seen_.T_c_s = average(agree);
+    handle_seen_.depth_seen = handle_fits_.front().depth_fitted;
     report_.handle_seen_c = handle_seen_.T_c_s;
     char b[160];
     std::snprintf(b, sizeof b,
@@ -544,6 +546,10 @@ void Manipulation::take_handle_fits(ManipOutputs* out) {
     out->events.push_back("manipulation: handle not seen directly (" + handle_fit_detail_ +
                           "): from the marker and the valve");
   }
+}
+
+bool Manipulation::disparity_pending() const {
+  return cfg_.valve.estimate_disparity_offset() && !report_.calibrated && !disparity_tried_;
 }
 
 bool Manipulation::missed_with(const std::string& source) const {
@@ -633,12 +639,15 @@ std::optional<Eigen::Isometry3d> Manipulation::fuse_handle(ManipOutputs* out) {
     report_.handle_valve_c = T_c_a * *c.valve_a;
   report_.connector_from_marker = c.marker_a.has_value() && c.source != "valve";
   if (c.T_a_h && handle_seen_.T_c_s && level && !missed_with("seen")) {
-    // The body seen directly: its place across the axis from the image, on its camera ray at
-    // the height the marker and the valve give (the fit keeps the estimate's depth).
+    // The body seen directly: where the pair's fit put it when it fitted the depth too;
+    // otherwise its place across the axis from the image, on its camera ray at the height
+    // the marker and the valve give.
     const Eigen::Vector3d ray_a = T_a_c.linear() * handle_seen_.T_c_s->translation();
     const double dz = c.T_a_h->translation().z() - T_a_c.translation().z();
-    if (std::abs(ray_a.z()) > 1e-6 && dz / ray_a.z() > 0) {
-      const Eigen::Vector3d p = T_a_c.translation() + (dz / ray_a.z()) * ray_a;
+    if (handle_seen_.depth_seen || (std::abs(ray_a.z()) > 1e-6 && dz / ray_a.z() > 0)) {
+      const Eigen::Vector3d p =
+          handle_seen_.depth_seen ? Eigen::Vector3d(T_a_c * handle_seen_.T_c_s->translation())
+                                  : Eigen::Vector3d(T_a_c.translation() + (dz / ray_a.z()) * ray_a);
       Eigen::Isometry3d T_a_s = *c.T_a_h;
       T_a_s.translation() = p;
       report_.handle_seen_c = T_c_a * T_a_s;
@@ -1091,10 +1100,15 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
 
     case ManipStage::kDetect: {
       const int n = cfg_.detect_frames;
-      // The disparity offset is estimated once per intervention, before ARM_INIT's
-      // calibration (a retried DETECT after it keeps the pair the arm was calibrated with).
-      const bool estimate = cfg_.valve.estimate_disparity_offset() && !report_.calibrated &&
-                            !report_.disparity_offset_px;
+      // The disparity offset is estimated once per intervention, as soon as enough valve
+      // frames are in and before ARM_INIT's calibration (a retried DETECT after it keeps the
+      // pair the arm was calibrated with); the handle is fitted in the corrected pair.
+      if (disparity_pending() &&
+          valve_samples_.size() >= std::max<std::size_t>(n, cfg_.valve.disparity_frames())) {
+        correct_disparity(&out);
+        disparity_tried_ = true;
+      }
+      const bool estimate = disparity_pending();
       const int nv = estimate ? std::max(n, static_cast<int>(cfg_.valve.disparity_frames())) : n;
       const bool valve_ok =
           static_cast<int>(valve_samples_.size()) >= nv ||
@@ -1103,8 +1117,10 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
       const bool late = in_stage > 0.5 * cfg_.detect_timeout_s;
       const bool handle_ok = !cfg_.handle.enabled() || handle_fits_.size() >= cfg_.handle.frames();
       if (valve_ok && (marker_ok || late) && (handle_ok || late)) {
-        if (estimate)
+        if (estimate) {  // late: from the frames there are
           correct_disparity(&out);
+          disparity_tried_ = true;
+        }
         T_c_v_ = average(valve_samples_);
         report_.valve_detected = true;
         estimate_handle(marker_ok, true, &out);

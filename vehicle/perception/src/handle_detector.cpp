@@ -71,6 +71,8 @@ HandleDetector::HandleDetector(const triton::config::HandleDetectorConfig& confi
     bad("coarse_step_m (0 < coarse_step_m <= search_m)", cfg_.coarse_step_m());
   if (!(cfg_.fine_step_m() > 0) || cfg_.fine_step_m() > cfg_.coarse_step_m())
     bad("fine_step_m (0 < fine_step_m <= coarse_step_m)", cfg_.fine_step_m());
+  if (cfg_.depth_search_m() > 0 && cfg_.depth_search_m() < cfg_.coarse_step_m())
+    bad("depth_search_m (0, or at least coarse_step_m)", cfg_.depth_search_m());
   if (!(cfg_.body_radius_m() > 0))
     bad("body_radius_m", cfg_.body_radius_m());
   if (!(cfg_.bar_radius_m() > 0))
@@ -169,47 +171,85 @@ HandleFit HandleDetector::fit(const cv::Mat& left, const cv::Mat& right,
                  std::to_string(cfg_.min_pixels());
     return out;
   }
-  auto score = [&](double sx, double sy) {
-    double s = 0;
-    for (const auto& v : views)
-      s += iou(v, p0 + sx * x + sy * y, x, z);
-    return s / static_cast<double>(views.size());
+  // With both images and depth_search_m the left image places the handle across its axis and
+  // the right one then moves it along the left camera's ray through it: that leaves the left
+  // silhouette in place and slides the right one along its epipolar line, so the depth comes
+  // from the disparity alone (a silhouette that differs from the drawn cylinder's shifts both
+  // images alike). Otherwise every image used places it across its axis, at the estimate's
+  // depth.
+  const bool depth = views.size() == 2 && cfg_.depth_search_m() > 0;
+  const std::size_t across_views = depth ? 1 : views.size();
+  auto score = [&](const Eigen::Vector3d& p_c, std::size_t first, std::size_t end) {
+    double sum = 0;
+    for (std::size_t i = first; i < end; ++i)
+      sum += iou(views[i], p_c, x, z);
+    return sum / static_cast<double>(end - first);
   };
-  // The shifts of a square grid around (cx, cy), each with its score: sx, sy, score.
-  auto grid = [&](double cx, double cy, double half, double step) {
-    const int n = static_cast<int>(std::lround(half / step));
-    std::vector<Eigen::Vector3d> g;
-    for (int i = -n; i <= n; ++i)
-      for (int j = -n; j <= n; ++j)
-        g.emplace_back(cx + i * step, cy + j * step, score(cx + i * step, cy + j * step));
-    return g;
-  };
-  auto by_score = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return a.z() < b.z(); };
-  const auto coarse = grid(0, 0, cfg_.search_m(), cfg_.coarse_step_m());
-  const Eigen::Vector3d c = *std::max_element(coarse.begin(), coarse.end(), by_score);
-  // The fine grid's best is one of a plateau (the silhouette moves by whole pixels): the
-  // plateau's centre, its positions within kPlateau of the best averaged.
+  // The best of a grid of points c + i*step*u + j*step*v (|i*step|, |j*step| within half_u,
+  // half_v) under f, refined on a grid of fine steps around it. The fine grid's best is one
+  // of a plateau (the silhouette moves by whole pixels): the plateau's centre, its points
+  // within kPlateau of the best averaged. Returns (i, j) in metres and the best score.
   constexpr double kPlateau = 0.004;
-  const auto fine = grid(c.x(), c.y(), cfg_.coarse_step_m(), cfg_.fine_step_m());
-  const double best = std::max_element(fine.begin(), fine.end(), by_score)->z();
-  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
-  int k = 0;
-  for (const auto& g : fine)
-    if (g.z() >= best - kPlateau) {
-      sum += g.head<2>();
-      ++k;
-    }
-  const double bx = sum.x() / k, by = sum.y() / k;
+  auto search = [&](const auto& f, const Eigen::Vector3d& c, const Eigen::Vector3d& u,
+                    const Eigen::Vector3d& v, double half_u, double half_v) {
+    struct Cell {
+      Eigen::Vector2d s;
+      double score;
+    };
+    auto grid = [&](const Eigen::Vector2d& mid, double hu, double hv, double step) {
+      const int nu = static_cast<int>(std::lround(hu / step));
+      const int nv = static_cast<int>(std::lround(hv / step));
+      std::vector<Cell> g;
+      for (int i = -nu; i <= nu; ++i)
+        for (int j = -nv; j <= nv; ++j) {
+          const Eigen::Vector2d sh = mid + step * Eigen::Vector2d(i, j);
+          g.push_back({sh, f(c + sh.x() * u + sh.y() * v)});
+        }
+      return g;
+    };
+    auto by_score = [](const Cell& l, const Cell& r) { return l.score < r.score; };
+    const auto coarse = grid(Eigen::Vector2d::Zero(), half_u, half_v, cfg_.coarse_step_m());
+    const Eigen::Vector2d mid = std::max_element(coarse.begin(), coarse.end(), by_score)->s;
+    const double fu = half_u > 0 ? cfg_.coarse_step_m() : 0.0;
+    const double fv = half_v > 0 ? cfg_.coarse_step_m() : 0.0;
+    const auto fine = grid(mid, fu, fv, cfg_.fine_step_m());
+    const double top = std::max_element(fine.begin(), fine.end(), by_score)->score;
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    int n = 0;
+    for (const auto& g : fine)
+      if (g.score >= top - kPlateau) {
+        sum += g.s;
+        ++n;
+      }
+    return std::pair<Eigen::Vector2d, double>(sum / n, top);
+  };
+  const auto [across, across_iou] =
+      search([&](const Eigen::Vector3d& p) { return score(p, 0, across_views); }, p0, x, y,
+             cfg_.search_m(), cfg_.search_m());
+  const Eigen::Vector3d p1 = p0 + across.x() * x + across.y() * y;
+  double along = 0, best = across_iou;
+  if (depth) {
+    const Eigen::Vector3d ray = p1.normalized();
+    const auto [d, depth_iou] = search([&](const Eigen::Vector3d& p) { return score(p, 1, 2); }, p1,
+                                       ray, Eigen::Vector3d::Zero(), cfg_.depth_search_m(), 0);
+    along = d.x();
+    best = 0.5 * (across_iou + depth_iou);
+    out.T_c_h.translation() = p1 + along * ray;
+    out.depth_fitted = true;
+  } else {
+    out.T_c_h.translation() = p1;
+  }
   out.iou = best;
-  out.shift_m = Eigen::Vector2d(bx, by);
-  out.T_c_h.translation() = p0 + bx * x + by * y;
+  out.shift_m = Eigen::Vector3d(across.x(), across.y(), along);
   if (best < cfg_.min_iou()) {
     char b[96];
     std::snprintf(b, sizeof b, "best overlap %.2f below min_iou %.2f", best, cfg_.min_iou());
     out.detail = b;
     return out;
   }
-  if (std::max(std::abs(bx), std::abs(by)) >= cfg_.search_m() - 0.5 * cfg_.coarse_step_m()) {
+  const double edge = 0.5 * cfg_.coarse_step_m();
+  if (std::max(std::abs(across.x()), std::abs(across.y())) >= cfg_.search_m() - edge ||
+      (depth && std::abs(along) >= cfg_.depth_search_m() - edge)) {
     out.detail = "fit at the edge of the search (estimate too far off)";
     return out;
   }

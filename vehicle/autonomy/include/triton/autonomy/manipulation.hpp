@@ -213,6 +213,10 @@ class Manipulation {
   // DETECT: the disparity offset from the valve frames seen so far (median), the pair
   // corrected with it and this stage's valve and marker samples computed again.
   void correct_disparity(ManipOutputs* out);
+  // The disparity offset is still to be estimated in this intervention (DETECT before
+  // ARM_INIT's calibration, not yet tried).
+  bool disparity_pending() const;
+  bool disparity_tried_ = false;
 
   ManipulationConfig cfg_;
   arm::Kinematics kin_;
@@ -251,6 +255,7 @@ class Manipulation {
   struct HandleSeen {
     std::optional<Eigen::Isometry3d> T_c_m, T_c_v;
     std::optional<Eigen::Isometry3d> T_c_s;  // the handle seen directly (fits averaged)
+    bool depth_seen = false;                 // T_c_s's depth from the pair, not the estimate
     double valve_angle_rad = 0;
   } handle_seen_;
   std::vector<triton::perception::HandleFit> handle_fits_;  // DETECT's direct fits (found)

@@ -15,12 +15,14 @@ namespace triton::perception {
 struct HandleFit {
   bool found = false;
   std::string detail;  // why not found, or "ok"
-  // The estimate moved across its axis (along x_H and y_H) to where the drawn body's
-  // silhouette best covers the body pixels seen; left camera, m.
+  // The estimate moved (across its axis, and along the left camera's ray when both images are
+  // used and depth_search_m is set) to where the drawn body's silhouette best covers the body
+  // pixels seen; left camera, m.
   Eigen::Isometry3d T_c_h = Eigen::Isometry3d::Identity();
-  Eigen::Vector2d shift_m = Eigen::Vector2d::Zero();  // that move, along x_H and y_H, m
-  double iou = 0;                                     // mean over the images used, 0..1
-  int pixels_left = 0, pixels_right = 0;              // body pixels in each window
+  Eigen::Vector3d shift_m = Eigen::Vector3d::Zero();  // along x_H, y_H and that ray, m
+  bool depth_fitted = false;  // the depth from the pair's disparity (else the estimate's)
+  double iou = 0;             // mean over the images used, 0..1
+  int pixels_left = 0, pixels_right = 0;  // body pixels in each window
 };
 
 class HandleDetector {
@@ -29,8 +31,9 @@ class HandleDetector {
   HandleDetector(const triton::config::HandleDetectorConfig& config, const StereoModel& stereo);
 
   // Fit around T_c_h_estimate (left camera; z_H down the body, x_H along the bar) in the pair
-  // (BGR, the right image may be empty: the left alone). Depth stays the estimate's: the fit
-  // moves the handle across its axis only.
+  // (BGR, the right image may be empty: the left alone). With the left alone the depth stays
+  // the estimate's and the fit moves the handle across its axis only; with both and
+  // depth_search_m > 0 it also moves it along the left camera's ray (the depth).
   HandleFit fit(const cv::Mat& left, const cv::Mat& right,
                 const Eigen::Isometry3d& T_c_h_estimate) const;
 
