@@ -285,6 +285,57 @@ TEST(DockingManoeuvre, PanelNeverSeenWhileCentringSearchesCloserThenBacksOff) {
   EXPECT_FALSE(o.failed);
 }
 
+// With search_yaw_rad the centring that never sees the panel first looks that far to the
+// left of the believed panel, then to the right (panel_lost_s each), and only then searches
+// closer. Seen while looking aside, it turns back to the panel's estimate (the vision's by
+// then) and docks.
+TEST(DockingManoeuvre, PanelNeverSeenWhileCentringLooksToEitherSideFirst) {
+  auto cfg = fast_config();  // standoff 3.0 m, search 0.5 m down to 2.0 m, panel_lost_s 3
+  cfg.set_search_yaw_rad(0.5);
+  DockingManoeuvre m(cfg);
+  double t = 0.0;
+  m.start(t);
+  std::vector<std::string> events;
+  // As run() (the panel unseen), keeping every update's events.
+  auto unseen = [&](double d_m, double dur_s) {
+    Output out;
+    for (int k = 0; k < static_cast<int>(std::lround(dur_s / 0.1)); ++k) {
+      out = m.update(at(d_m), t);
+      events.insert(events.end(), out.events.begin(), out.events.end());
+      t += 0.1;
+    }
+    return out;
+  };
+  Output o = m.update(at(3.0), t);
+  ASSERT_EQ(o.step, Step::kCenter);
+  const double at_panel = -M_PI / 2;  // the bearing from the vehicle to the panel
+  EXPECT_NEAR(o.request.pose(3), at_panel, 1e-9);
+  o = unseen(3.0, 3.3);
+  EXPECT_EQ(o.step, Step::kCenter);
+  EXPECT_NEAR(o.request.pose(3), at_panel + 0.5, 1e-9);  // to the left
+  EXPECT_NEAR(o.request.pose(1), 5 + 3.0, 1e-6);         // from where it was
+  ASSERT_FALSE(events.empty());
+  EXPECT_NE(events.back().find("looking 0.5 rad beside it"), std::string::npos) << events.back();
+  o = unseen(3.0, 3.3);
+  EXPECT_NEAR(o.request.pose(3), at_panel - 0.5, 1e-9);  // to the right
+  EXPECT_NEAR(o.request.pose(1), 5 + 3.0, 1e-6);
+  EXPECT_NE(events.back().find("looking -0.5 rad beside it"), std::string::npos) << events.back();
+  o = unseen(3.0, 3.3);
+  EXPECT_EQ(o.step, Step::kCenter);
+  EXPECT_EQ(o.attempt, 1u);
+  EXPECT_NEAR(o.request.pose(3), at_panel, 1e-9);  // closer, at the panel again
+  EXPECT_NEAR(o.request.pose(1), 5 + 2.5, 1e-6);
+  EXPECT_NE(events.back().find("searching closer, at 2.5 m"), std::string::npos) << events.back();
+  // Nothing at 2.5 m either: to the left again, and there the panel comes into view.
+  o = unseen(2.5, 3.3);
+  EXPECT_NEAR(o.request.pose(3), at_panel + 0.5, 1e-9);
+  o = run(m, at(2.5), t, 0.1, [](Inputs& in) { ++in.vision_updates; });
+  EXPECT_NEAR(o.request.pose(3), at_panel, 1e-9);  // seen: back to the panel's estimate
+  o = run(m, at(2.5), t, 1.0, [](Inputs& in) { ++in.vision_updates; });
+  EXPECT_EQ(o.step, Step::kDockFar);
+  EXPECT_FALSE(o.failed);
+}
+
 TEST(DockingManoeuvre, AbortWhilePushingReversesFirst) {
   DockingManoeuvre m(fast_config());
   double t = 0.0;

@@ -140,6 +140,7 @@ bool DockingManoeuvre::start(double t_s) {
   failed_ = false;
   failure_.clear();
   center_standoff_m_ = cfg_.approach_standoff_m();
+  look_ = 0;
   enter(Step::kApproach, t_s, "start");
   return true;
 }
@@ -171,6 +172,7 @@ void DockingManoeuvre::recover(double t_s, const std::string& why, double curren
     return;
   }
   backoff_d_m_ = std::max(current_x_p, origin_x_p(cfg_.dock_near_m())) + cfg_.backoff_m();
+  look_ = 0;
   enter(Step::kBackoff, t_s,
         why + "; backing off to " + fmt(backoff_d_m_) + " m, attempt " + std::to_string(attempt_));
 }
@@ -263,20 +265,33 @@ Output DockingManoeuvre::update(const Inputs& in, double t_s) {
           }
           const std::uint64_t collected = in.vision_updates - vision_at_step_start_;
           Eigen::Vector4d wp = waypoint_w(panel, origin_x_p(center_standoff_m_));
-          // Centre the panel in the camera's field of view: point at the panel centre.
+          // Centre the panel in the camera's field of view: point at the panel centre (or,
+          // looking around for it, to one side; once seen, its estimate is the vision's).
+          if (collected > 0)
+            look_ = 0;
           const Eigen::Vector3d to_panel = panel.p_w_p_m - v.p_w_b_m;
-          wp(3) = std::atan2(to_panel.y(), to_panel.x());
+          const double look_rad[] = {0.0, cfg_.search_yaw_rad(), -cfg_.search_yaw_rad()};
+          wp(3) = wrap_angle(std::atan2(to_panel.y(), to_panel.x()) + look_rad[look_]);
           req = Request::pose_4dof(wp, "center");
           const double closer_m = center_standoff_m_ - cfg_.search_step_m();
+          const bool unseen = since_detection > cfg_.panel_lost_s() && collected == 0;
           if (collected >= cfg_.min_vision_updates()) {
             enter(Step::kDockFar, t_s, std::to_string(collected) + " vision updates collected");
-          } else if (since_detection > cfg_.panel_lost_s() && collected == 0 &&
-                     cfg_.search_step_m() > 0 && closer_m >= cfg_.search_min_standoff_m() - 1e-9) {
+          } else if (unseen && cfg_.search_yaw_rad() > 0 && look_ < 2) {
+            // Never seen this way: the panel may sit beside where it is believed (the USBL
+            // fixes place the vehicle metres off). Look to either side before going closer.
+            ++look_;
+            enter(Step::kCenter, t_s,
+                  "panel not seen in " + fmt(in_step) + " s at " + fmt(center_standoff_m_) +
+                      " m; looking " + fmt(look_rad[look_]) + " rad beside it");
+          } else if (unseen && cfg_.search_step_m() > 0 &&
+                     closer_m >= cfg_.search_min_standoff_m() - 1e-9) {
             // Never seen here: out of the camera's range (turbid water), not lost. Closer.
             enter(Step::kCenter, t_s,
                   "panel not seen in " + fmt(in_step) + " s at " + fmt(center_standoff_m_) +
                       " m; searching closer, at " + fmt(closer_m) + " m");
             center_standoff_m_ = closer_m;
+            look_ = 0;
           } else if (since_detection > cfg_.panel_lost_s()) {
             recover(t_s, "panel lost while centring (" + std::to_string(collected) + " updates)",
                     v_p(0));

@@ -119,6 +119,7 @@ class DockingManoeuvre {
   double backoff_d_m_ = 0.0;        // target x_P of a back-off
   double center_standoff_m_ = 0.0;  // centring distance now: approach_standoff_m, less after
                                     // a search step
+  int look_ = 0;  // the centring's look-around: 0 at the panel, 1 to its left, 2 to its right
   bool failed_ = false;
   std::string failure_;
   std::vector<std::string> events_;
