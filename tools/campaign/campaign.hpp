@@ -26,7 +26,7 @@ namespace triton::campaign {
 // tuning and development use seeds below it (docs/campaigns.md "Seeds").
 constexpr std::uint64_t kReportingSeedBase = 500000;
 // Reporting seeds a later change was worked out on: development seeds since.
-constexpr std::uint64_t kRetiredSeedFirst = 520001, kRetiredSeedLast = 520080;
+constexpr std::uint64_t kRetiredSeedFirst = 520001, kRetiredSeedLast = 520100;
 inline bool reporting_seed(std::uint64_t seed) {
   return seed >= kReportingSeedBase && !(seed >= kRetiredSeedFirst && seed <= kRetiredSeedLast);
 }

@@ -718,9 +718,9 @@ int main(int argc, char** argv) {
     if (!scenarios.empty())
       run.scenarios = scenarios;
     run.trials = trials;
-    // 520001-520080 became development seeds when later changes were worked out on their
+    // 520001-520100 became development seeds when later changes were worked out on their
     // failure logs, error splits and drawn worlds (docs/campaigns.md "Seeds").
-    run.seed = seed != 0 ? seed : base + 20081;
+    run.seed = seed != 0 ? seed : base + 20101;
     run.jobs = jobs;
     run.world = world;
     run.report = report;
