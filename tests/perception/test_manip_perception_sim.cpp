@@ -372,26 +372,25 @@ TEST(HandleDetector, SaysWhyWhenTheBodyIsNotThere) {
   const auto g = det.fit(l, cv::Mat(), far);
   EXPECT_FALSE(g.found);
   EXPECT_FALSE(det.fit(cv::Mat(), cv::Mat(), truth).found);
+  // A bad config is refused at construction, the error naming the field.
+  auto refused = [](const triton::config::HandleDetectorConfig& c, const std::string& field) {
+    try {
+      tp::HandleDetector d(c, stereo());
+      ADD_FAILURE() << "accepted a bad " << field;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  };
   auto bad = handle_cfg();
   bad.set_hue_min(30);
   bad.set_hue_max(20);
-  try {
-    tp::HandleDetector d(bad, stereo());
-    FAIL() << "accepted hue_min above hue_max";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("hue_min"), std::string::npos) << e.what();
-  }
+  refused(bad, "hue_min");
   bad = handle_cfg();
   bad.set_fine_step_m(0.01);
-  EXPECT_THROW(tp::HandleDetector(bad, stereo()), std::invalid_argument);
+  refused(bad, "fine_step_m");
   bad = handle_cfg();
   bad.set_depth_search_m(0.001);  // below one coarse step: nothing to search
-  try {
-    tp::HandleDetector d(bad, stereo());
-    FAIL() << "accepted depth_search_m below coarse_step_m";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("depth_search_m"), std::string::npos) << e.what();
-  }
+  refused(bad, "depth_search_m");
   // Depth searched but the estimate 20 mm off along the ray: at the edge of it, refused.
   bad = handle_cfg();
   bad.set_depth_search_m(0.008);

@@ -451,6 +451,7 @@ void Manipulation::perceive(const ManipInputs& in, double t_s, ManipOutputs* out
 }
 
 void Manipulation::correct_disparity(ManipOutputs* out) {
+  disparity_tried_ = true;  // once per intervention, whatever comes of it
   std::vector<double> offsets;
   for (const auto& d : valve_seen_)
     offsets.push_back(valve_det_.disparity_offset_px(d));
@@ -575,9 +576,7 @@ Manipulation::HandleChoice Manipulation::choose_handle(const HandleSeen& seen, b
     Eigen::Isometry3d T_a_v = T_a_c * *seen.T_c_v;
     if (level)
       T_a_v = level_in_arm(T_a_v);
-    // T_v_h is calibrated with the valve closed; the handle frame turns with it.
-    c.valve_a = T_a_v * Eigen::AngleAxisd(-seen.valve_angle_rad, Eigen::Vector3d::UnitZ()) *
-                marker_det_.T_v_h();
+    c.valve_a = marker_det_.handle_from_valve(T_a_v, seen.valve_angle_rad);
   }
   // Where the handle was seen directly, each source's offset to it (the panel as built).
   if (level && socket_learned_) {
@@ -1104,23 +1103,18 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
       // frames are in and before ARM_INIT's calibration (a retried DETECT after it keeps the
       // pair the arm was calibrated with); the handle is fitted in the corrected pair.
       if (disparity_pending() &&
-          valve_samples_.size() >= std::max<std::size_t>(n, cfg_.valve.disparity_frames())) {
+          valve_samples_.size() >= std::max<std::size_t>(n, cfg_.valve.disparity_frames()))
         correct_disparity(&out);
-        disparity_tried_ = true;
-      }
       const bool estimate = disparity_pending();
       const int nv = estimate ? std::max(n, static_cast<int>(cfg_.valve.disparity_frames())) : n;
-      const bool valve_ok =
-          static_cast<int>(valve_samples_.size()) >= nv ||
-          (static_cast<int>(valve_samples_.size()) >= n && in_stage > 0.5 * cfg_.detect_timeout_s);
-      const bool marker_ok = static_cast<int>(marker_samples_.size()) >= n;
       const bool late = in_stage > 0.5 * cfg_.detect_timeout_s;
+      const bool valve_ok = static_cast<int>(valve_samples_.size()) >= nv ||
+                            (static_cast<int>(valve_samples_.size()) >= n && late);
+      const bool marker_ok = static_cast<int>(marker_samples_.size()) >= n;
       const bool handle_ok = !cfg_.handle.enabled() || handle_fits_.size() >= cfg_.handle.frames();
       if (valve_ok && (marker_ok || late) && (handle_ok || late)) {
-        if (estimate) {  // late: from the frames there are
+        if (estimate)  // late: from the frames there are
           correct_disparity(&out);
-          disparity_tried_ = true;
-        }
         T_c_v_ = average(valve_samples_);
         report_.valve_detected = true;
         estimate_handle(marker_ok, true, &out);

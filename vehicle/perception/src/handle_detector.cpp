@@ -157,6 +157,12 @@ HandleFit HandleDetector::fit(const cv::Mat& left, const cv::Mat& right,
     return out;
   }
   out.pixels_left = views[0].seen_count;
+  if (out.pixels_left < static_cast<int>(cfg_.min_pixels())) {
+    out.detail = "left image: " + std::to_string(out.pixels_left) +
+                 " body-coloured pixels around the estimate, min_pixels " +
+                 std::to_string(cfg_.min_pixels());
+    return out;
+  }
   if (!right.empty()) {
     View r;
     if (view(right, stereo_.right, T_right_left(stereo_), p0, &r, &why)) {
@@ -164,12 +170,6 @@ HandleFit HandleDetector::fit(const cv::Mat& left, const cv::Mat& right,
       if (r.seen_count >= static_cast<int>(cfg_.min_pixels()))
         views.push_back(std::move(r));
     }
-  }
-  if (out.pixels_left < static_cast<int>(cfg_.min_pixels())) {
-    out.detail = "left image: " + std::to_string(out.pixels_left) +
-                 " body-coloured pixels around the estimate, min_pixels " +
-                 std::to_string(cfg_.min_pixels());
-    return out;
   }
   // With both images and depth_search_m the left image places the handle across its axis and
   // the right one then moves it along the left camera's ray through it: that leaves the left

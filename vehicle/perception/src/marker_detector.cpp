@@ -298,11 +298,16 @@ ConnectorEstimate MarkerDetector::handle(const std::optional<MarkerPose>& connec
     e.from_marker = true;
     e.T_c_h = connector_marker->T_c_m * T_m_h_;
   } else if (T_c_v) {
-    // T_v_h is calibrated with the valve closed; the handle frame turns with it.
     e.found = true;
-    e.T_c_h = *T_c_v * Eigen::AngleAxisd(-valve_angle_rad, Eigen::Vector3d::UnitZ()) * T_v_h_;
+    e.T_c_h = handle_from_valve(*T_c_v, valve_angle_rad);
   }
   return e;
+}
+
+Eigen::Isometry3d MarkerDetector::handle_from_valve(const Eigen::Isometry3d& T_x_v,
+                                                    double valve_angle_rad) const {
+  // T_v_h is calibrated with the valve closed; the handle frame turns with it.
+  return T_x_v * Eigen::AngleAxisd(-valve_angle_rad, Eigen::Vector3d::UnitZ()) * T_v_h_;
 }
 
 }  // namespace triton::perception

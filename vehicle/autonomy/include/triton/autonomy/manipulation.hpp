@@ -211,7 +211,8 @@ class Manipulation {
   // A frame drawn with its z along z_A, turned so it is: x_X's horizontal part kept.
   static Eigen::Isometry3d level_in_arm(const Eigen::Isometry3d& T_a_x);
   // DETECT: the disparity offset from the valve frames seen so far (median), the pair
-  // corrected with it and this stage's valve and marker samples computed again.
+  // corrected with it and this stage's valve and marker samples computed again; marks the
+  // estimate tried (disparity_pending() false from then on).
   void correct_disparity(ManipOutputs* out);
   // The disparity offset is still to be estimated in this intervention (DETECT before
   // ARM_INIT's calibration, not yet tried).

@@ -22,7 +22,7 @@ struct HandleFit {
   Eigen::Vector3d shift_m = Eigen::Vector3d::Zero();  // along x_H, y_H and that ray, m
   bool depth_fitted = false;  // the depth from the pair's disparity (else the estimate's)
   double iou = 0;             // mean over the images used, 0..1
-  int pixels_left = 0, pixels_right = 0;  // body pixels in each window
+  int pixels_left = 0, pixels_right = 0;  // body pixels in each window (right: 0 if not used)
 };
 
 class HandleDetector {

@@ -81,6 +81,10 @@ class MarkerDetector {
                            const std::optional<Eigen::Isometry3d>& T_c_v,
                            double valve_angle_rad) const;
 
+  // The handle from a valve pose in any frame X (T_x_v), the valve turned by valve_angle_rad
+  // from closed: T_x_h.
+  Eigen::Isometry3d handle_from_valve(const Eigen::Isometry3d& T_x_v, double valve_angle_rad) const;
+
   const Eigen::Isometry3d& T_m_h() const { return T_m_h_; }
   const Eigen::Isometry3d& T_v_h() const { return T_v_h_; }
   const triton::config::MarkerDetectorConfig& config() const { return cfg_; }
