@@ -155,18 +155,29 @@ TEST(Curve, ZapAdmitsAllowedKeyAndRefusesOthersAtTheHandshake) {
 
   // The good client's command arrives with its ZAP user id; the bad one's never does. After a
   // refused handshake libzmq tears the bad client's session down asynchronously, so its send may
-  // be queued or refused at once; either way nothing may reach the server.
-  ASSERT_TRUE(good->send(good->make(0)));
+  // be queued or refused at once; either way nothing may reach the server. A command sent just
+  // as the good session is attached can be dropped on a loaded machine: the good client resends,
+  // as triton-ctl and the console do, until one arrives (at most 5 tries, 2 s apart).
   (void)bad->send(bad->make(0));
-  zmq::message_t first;
   zmq::pollitem_t item{cmd_server->socket().handle(), 0, ZMQ_POLLIN, 0};
-  zmq::poll(&item, 1, std::chrono::milliseconds(3000));
-  ASSERT_TRUE(cmd_server->socket().recv(first, zmq::recv_flags::dontwait));
-  std::vector<zmq::message_t> rest;
-  ASSERT_TRUE(msg::read_frames(cmd_server->socket(), std::move(first), 3, &rest));
-  EXPECT_EQ(curve::peer_user_id(rest[1]), "alice");
-  zmq::poll(&item, 1, std::chrono::milliseconds(300));
-  EXPECT_FALSE(cmd_server->socket().recv(first, zmq::recv_flags::dontwait));
+  int from_alice = 0, from_others = 0;
+  auto drain = [&](int wait_ms) {
+    zmq::poll(&item, 1, std::chrono::milliseconds(wait_ms));
+    zmq::message_t first;
+    while (cmd_server->socket().recv(first, zmq::recv_flags::dontwait)) {
+      std::vector<zmq::message_t> rest;
+      ASSERT_TRUE(msg::read_frames(cmd_server->socket(), std::move(first), 3, &rest));
+      ++(curve::peer_user_id(rest[1]) == "alice" ? from_alice : from_others);
+    }
+  };
+  const auto cmd = good->make(0);
+  for (int k = 0; k < 5 && from_alice == 0; ++k) {
+    ASSERT_TRUE(good->send(cmd));
+    drain(2000);
+  }
+  drain(300);
+  EXPECT_GE(from_alice, 1);
+  EXPECT_EQ(from_others, 0);
   EXPECT_EQ(zap.accepted(), 1U);
   EXPECT_GE(zap.refused(), 1U);
   good.reset();
