@@ -342,13 +342,54 @@ TEST(VisualServo, ToolCorrectionMovesTheTipAlongTheToolNotTheMarker) {
 }
 
 TEST(TouchOff, ConfigErrorsNameTheField) {
-  auto cfg = arm_cfg();
-  const ta::Kinematics kin(cfg);
-  cfg.set_touch_speed_mps(0);
-  try {
-    ta::TouchOff t(cfg, kin);
-    FAIL() << "accepted touch_speed_mps 0";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("touch_speed_mps"), std::string::npos) << e.what();
+  const auto good = arm_cfg();
+  const ta::Kinematics kin(good);
+  for (const char* field : {"touch_speed_mps", "touch_spring_speed_mps", "touch_spring_check_m"}) {
+    auto cfg = good;
+    const auto* f = cfg.GetDescriptor()->FindFieldByName(field);
+    ASSERT_NE(f, nullptr) << field;
+    cfg.GetReflection()->SetDouble(&cfg, f, 0);
+    try {
+      ta::TouchOff t(cfg, kin);
+      ADD_FAILURE() << "accepted " << field << " 0";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
   }
+}
+
+// The knee on synthetic readings: a descent at 2 mm/s, the shoulder's current rising 14 mA
+// per mm of press from the knee, through the drive's 0.3 s lag, with 20 mA of noise and a
+// step 20 mm above the knee (the V's flanks meeting the bar), down to a stop 20 mm below it.
+TEST(TouchOff, SpringKneeFoundThroughTheLagAndTheNoise) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.02);
+  for (double knee_m : {0.0, 0.004, -0.006}) {
+    std::vector<ta::TouchSample> samples;
+    const double stop_m = knee_m - 0.02;
+    double lagged = 0;
+    for (double t = 0, h = 0.04; h > stop_m; t += 0.05, h -= 0.002 * 0.05) {
+      const double press = std::max(0.0, knee_m - h);
+      lagged += (press - lagged) * (1.0 - std::exp(-0.05 / 0.3));
+      const double step = h < knee_m + 0.02 ? 0.05 : 0.0;
+      ta::TouchSample s;
+      s.t_s = t;
+      s.height_m = h;
+      s.current_a = {0.3 + noise(rng), 0.3 + step + 14.0 * lagged + noise(rng), 0.3 + noise(rng)};
+      samples.push_back(s);
+    }
+    const auto k = ta::fit_spring_knee(samples, stop_m, 0.3, stop_m + 0.015, stop_m + 0.025);
+    ASSERT_TRUE(k.has_value());
+    EXPECT_NEAR(k->height_m, knee_m, 5e-4) << knee_m;
+    EXPECT_EQ(k->joint, 1);
+    EXPECT_NEAR(k->slope_a_per_m, 14.0, 2.0);
+    EXPECT_GT(k->t_stat, 8.0);
+    // Searched with the step inside the fit (a window reaching 20 mm above the knee), the
+    // step's own rise is taken for the press.
+    const auto wide = ta::fit_spring_knee(samples, stop_m, 0.3, stop_m + 0.001, stop_m + 0.045);
+    ASSERT_TRUE(wide.has_value());
+    EXPECT_GT(std::abs(wide->height_m - knee_m), 1e-3) << knee_m;
+  }
+  // Too few readings above the stop: none.
+  EXPECT_FALSE(ta::fit_spring_knee({}, 0.0, 0.3, 0.01, 0.02).has_value());
 }

@@ -380,3 +380,97 @@ TEST(ArmSim, TouchOffFailsWhenThePadIsNotWhereItIsBelieved) {
   EXPECT_NE(none.out.detail.find("without a contact"), std::string::npos) << none.out.detail;
   EXPECT_FALSE(none.in_contact);
 }
+
+// The touch-off on the valve itself: the V tool, its notch along the crossbar, comes down on
+// the simulator's handle, the tool's spring is pressed (the currents rise with it) until its
+// stop holds the arm; the knee of the currents is where the tip met the cross. The joint
+// estimate is the truth and the kinematics the true links with the nominal tool, so with the
+// cross believed where it is the correction is the simulator's tool-length error, and a cross
+// believed higher than it is is found that much lower.
+namespace {
+double acfg_travel() {
+  return arm_cfg().touch_spring_travel_m();
+}
+
+TouchRun touch_valve(double cross_offset_m, uint64_t seed, double roll_extra_rad = 0) {
+  TouchRun run;
+  const auto cfg = arm_scenario(false);
+  auto acfg = arm_cfg();
+  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), seed);
+  place_docked(sim);
+  const auto& tg = sim.arm().true_geometry();
+  acfg.set_shoulder_offset_m(tg.a1);
+  acfg.set_upper_arm_m(tg.l2);
+  acfg.set_forearm_m(tg.l3);
+  const ta::Kinematics kin(acfg);
+  const ta::Controller ctl(acfg, kin);
+  ta::TouchOff touch(acfg, kin);
+  run.tool_error_m = tg.lt - sim.arm().nominal_geometry().lt;
+  const ts::Pose T_a_p = (sim.T_w_p().inverse() * sim.body().pose() * tg.T_b_a).inverse();
+  Eigen::Isometry3d T_p_v = Eigen::Isometry3d::Identity();
+  T_p_v.translation() = sim.valve().cross_p();
+  T_p_v.linear() =
+      Eigen::AngleAxisd(sim.valve().angle_rad(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const auto plan = ta::GraspPlanner(acfg, kin).valve(Eigen::Isometry3d(T_a_p.matrix()) * T_p_v);
+  EXPECT_GE(plan.size(), 2u);
+  const Eigen::Vector3d n_a = T_a_p.linear() * Eigen::Vector3d(0, 0, -1);
+  const Eigen::Vector3d p_a = plan.at(1).p_a + cross_offset_m * n_a;
+  ArmIo io;
+  ta::Waypoint hover = plan.at(1);
+  hover.p_a = p_a + acfg.touch_hover_m() * n_a;
+  hover.roll_rad += roll_extra_rad;
+  for (int i = 0; i < 800; ++i) {
+    const auto o = ctl.update(true_q(sim), hover);
+    if (o.reached && i > 60)
+      break;
+    command(sim, o.qdot_radps);
+    io.take(sim.step(0.05));
+  }
+  const double overtravel =
+      acfg.touch_max_correction_m() + acfg.touch_spring_travel_m() + acfg.touch_spring_check_m();
+  touch.start(p_a, n_a, hover.roll_rad, overtravel, true);
+  for (int i = 0; i < 2000 && touch.state() == ta::TouchOff::State::kDescending; ++i) {
+    run.out = touch.update(true_q(sim), io.current, sim.time_s());
+    command(sim, run.out.qdot_radps);
+    io.take(sim.step(0.05));
+    run.in_contact = run.in_contact || sim.valve().engaged(sim.T_w_p().inverse() * sim.T_w_e());
+  }
+  run.true_tip_above_pad_m =
+      sim.valve().cross_p().z() - (sim.T_w_p().inverse() * sim.T_w_e()).translation().z();
+  const double angle_before = sim.valve().angle_rad();
+  const double z0 = (sim.T_w_p().inverse() * sim.T_w_e()).translation().z();
+  for (int i = 0; i < 200; ++i) {
+    command(sim, ctl.update(true_q(sim), hover).qdot_radps);
+    io.take(sim.step(0.05));
+  }
+  run.lifted_m = z0 - (sim.T_w_p().inverse() * sim.T_w_e()).translation().z();
+  EXPECT_EQ(sim.collisions(), 0u);
+  EXPECT_EQ(sim.valve_slips(), 0u);
+  EXPECT_NEAR(sim.valve().angle_rad(), angle_before, 0.01);  // pressed, not turned
+  return run;
+}
+}  // namespace
+
+TEST(ArmSim, TouchOffOnTheValvesSpringMeasuresTheTool) {
+  for (uint64_t seed : {3u, 5u, 7u}) {
+    for (double offset : {0.0, 0.006, -0.005}) {
+      const TouchRun r = touch_valve(offset, seed);
+      std::printf("seed %llu, cross believed %+.1f mm: %s; true tool error %.2f mm\n",
+                  static_cast<unsigned long long>(seed), offset * 1e3, r.out.detail.c_str(),
+                  r.tool_error_m * 1e3);
+      ASSERT_EQ(r.out.state, ta::TouchOff::State::kDone) << r.out.detail;
+      EXPECT_TRUE(r.in_contact);
+      // Pointing straight down, the correction is the height: the tool's error less the
+      // cross believed higher than it is.
+      EXPECT_NEAR(r.out.correction_m, r.tool_error_m - offset, 3e-4);
+      EXPECT_NEAR(r.true_tip_above_pad_m, -acfg_travel(), 2e-4);  // held at the spring's stop
+      EXPECT_GT(r.lifted_m, 0.02);
+    }
+  }
+  // The notch across the crossbar: the V does not take the handle, nothing is pressed, and the
+  // stop alone (the flanks on the bar) is not taken for the cross.
+  const TouchRun across = touch_valve(0.0, 3, 1.5708);
+  EXPECT_EQ(across.out.state, ta::TouchOff::State::kFailed) << across.out.detail;
+  EXPECT_NE(across.out.detail.find("no spring's press"), std::string::npos) << across.out.detail;
+  EXPECT_FALSE(across.in_contact);
+}

@@ -53,13 +53,14 @@ TEST(ConsoleIntervention, StereoOverlaysAndArmPlotFromARealRun) {
   const std::string rec = dir.path().toStdString() + "/run.mcap";
   const std::string log = dir.path().toStdString() + "/demo.log";
   {
-    // VALVE_TURN (the first arm waypoint) begins 100-125 s into the mission.
+    // VALVE_TURN (the first arm waypoint) begins 160-175 s into the mission (ARM_INIT ends
+    // with the touch-off on the valve).
     Subprocess demo(
         {test::bin("triton-demo"), "--bin-dir", test::bin_dir(), "--root", test::source_dir(),
-         "--rate", "0", "--headless", "--no-acoustic", "--record", rec, "--max-sim-time", "160"},
+         "--rate", "0", "--headless", "--no-acoustic", "--record", rec, "--max-sim-time", "215"},
         log);
-    const auto rc = demo.wait(170);
-    ASSERT_TRUE(rc.has_value()) << "demo did not end in 170 s:\n" << slurp(log);
+    const auto rc = demo.wait(230);
+    ASSERT_TRUE(rc.has_value()) << "demo did not end in 230 s:\n" << slurp(log);
   }
   const std::string out = slurp(log);
   ASSERT_NE(out.find("begin VALVE_TURN"), std::string::npos) << out;

@@ -131,7 +131,13 @@ if args.intervention:
     check(r["connector"]["unplugged"] and r["connector"]["plugged"],
           f"hot stab unplugged and plugged back: {r['connector']}")
     wps = r["arm"]["waypoint_errors_true_m"]
-    check(len(wps) >= 9, f"every grasp waypoint scored ({len(wps)})")
+    # The demo scores a waypoint from the telemetry that reaches the surface: while the surface
+    # is lost none does, and a loss as VALVE_TURN begins hides its first two (valve_pre and
+    # valve_manipulation, reached within the loss's first seconds).
+    lost = r.get("link_loss") is not None
+    least = 7 if lost else 9
+    check(len(wps) >= least, f"every grasp waypoint scored that the surface saw ({len(wps)}, "
+          f"at least {least})")
     # docs/manipulation.md: the arm reaches its waypoints to 1-2 cm (the 2 mm goal is not
     # met); a waypoint 5 cm off would be a miss.
     check(all(0 <= w["error_true_m"] < 0.05 for w in wps),

@@ -48,9 +48,10 @@ ManipulationConfig checked(ManipulationConfig c) {
   if (c.arm.calibration_pose_rad_size() < arm::kJoints)
     throw std::invalid_argument("ManipulationConfig.arm.calibration_pose_rad: no pose");
   arm::joints_of(c.arm.park_pose_rad(), "ManipulationConfig.arm.park_pose_rad");
-  if (c.arm.touch_off() && !c.arm.has_touch_point_v())
+  if (c.arm.touch_off() && !c.arm.touch_on_valve() && !c.arm.has_touch_point_v())
     throw std::invalid_argument(
-        "ManipulationConfig.arm.touch_point_v: required with touch_off (the touch pad's top in V)");
+        "ManipulationConfig.arm.touch_point_v: required with touch_off on the pad (the touch "
+        "pad's top in V; touch_on_valve touches the valve instead)");
   return c;
 }
 
@@ -706,21 +707,55 @@ bool Manipulation::start_touch_off(double t_s, ManipOutputs* out) {
     abort(t_s, "touch-off: valve pose unknown");
     return false;
   }
-  // The touch pad's top in V (valve closed; V turns with the handle), its normal out of the pad
-  // (-z_V: V has the axes of P, z_P down).
-  const Eigen::Isometry3d T_a_v =
-      valve_in_arm(*T_c_v_) * Eigen::AngleAxisd(-valve_angle_rad_, Eigen::Vector3d::UnitZ());
-  const auto& tp = cfg_.arm.touch_point_v();
-  touch_p_a_ = T_a_v * Eigen::Vector3d(tp.x_m(), tp.y_m(), tp.z_m());
-  touch_n_a_ = -T_a_v.linear().col(2);
+  const bool on_valve = cfg_.arm.touch_on_valve();
+  const Eigen::Isometry3d T_a_v_now = valve_in_arm(*T_c_v_);
+  sight_.reset();
   arm::Waypoint hover;
   hover.name = "touch_pre";
+  hover.roll_rad = q()(3);
+  if (on_valve) {
+    // The valve's cross, the V along the crossbar as for the turn, its normal up the shaft.
+    const auto plan = planner_.valve(T_a_v_now);
+    if (plan.size() < 2) {
+      abort(t_s, "touch-off: valve out of the arm's reach");
+      return false;
+    }
+    touch_p_a_ = plan[1].p_a;
+    hover.roll_rad = plan[1].roll_rad;
+    if (cfg_.arm.has_touch_sight_point_v()) {
+      const auto& sp = cfg_.arm.touch_sight_point_v();
+      arm::Waypoint sight;
+      sight.name = "touch_sight";
+      sight.p_a = T_a_v_now * Eigen::AngleAxisd(-valve_angle_rad_, Eigen::Vector3d::UnitZ()) *
+                  Eigen::Vector3d(sp.x_m(), sp.y_m(), sp.z_m());
+      sight.roll_rad = q()(3);
+      sight.tolerance_m = 2 * cfg_.arm.position_tolerance_m();
+      if (kin_.ik(sight.p_a, sight.roll_rad))
+        sight_ = sight;
+      else
+        out->events.push_back(
+            "manipulation: touch-off: the sighting point is out of the arm's reach (skipped)");
+    }
+  } else {
+    // The touch pad's top in V (valve closed; V turns with the handle).
+    const Eigen::Isometry3d T_a_v =
+        T_a_v_now * Eigen::AngleAxisd(-valve_angle_rad_, Eigen::Vector3d::UnitZ());
+    const auto& tp = cfg_.arm.touch_point_v();
+    touch_p_a_ = T_a_v * Eigen::Vector3d(tp.x_m(), tp.y_m(), tp.z_m());
+  }
+  touch_n_a_ = -T_a_v_now.linear().col(2);  // out of the pad or up the shaft (-z_V, z_P down)
   hover.p_a = touch_p_a_ + cfg_.arm.touch_hover_m() * touch_n_a_;
   hover.tolerance_m = 2 * cfg_.arm.position_tolerance_m();  // passes through, no settle
-  const auto q_hover = kin_.ik(hover.p_a, q()(3));
-  // The deepest point of the descent the arm reaches, up to touch_overtravel_m below the top.
-  auto reaches = [&](double o) { return kin_.ik(touch_p_a_ - o * touch_n_a_, q()(3)).has_value(); };
-  double deep = cfg_.arm.touch_overtravel_m();
+  const auto q_hover = kin_.ik(hover.p_a, hover.roll_rad);
+  // The deepest point of the descent the arm reaches, up to touch_overtravel_m below the top
+  // (on the valve: past the spring's stop for a cross up to touch_max_correction_m higher).
+  auto reaches = [&](double o) {
+    return kin_.ik(touch_p_a_ - o * touch_n_a_, hover.roll_rad).has_value();
+  };
+  double deep = on_valve ? cfg_.arm.touch_max_correction_m() + cfg_.arm.touch_spring_travel_m() +
+                               cfg_.arm.touch_spring_check_m()
+                         : cfg_.arm.touch_overtravel_m();
+  const double wanted = deep;
   if (!reaches(deep)) {
     if (!reaches(0)) {
       deep = -1;  // not even the pad's top
@@ -731,20 +766,23 @@ bool Manipulation::start_touch_off(double t_s, ManipOutputs* out) {
       deep = lo;
     }
   }
-  if (!q_hover || deep < cfg_.arm.touch_min_overtravel_m()) {
-    abort(t_s, "touch-off point out of the arm's reach (" +
-                   std::to_string(std::max(deep, 0.0) * 1e3) +
-                   " mm of descent below the pad reachable, touch_min_overtravel_m " +
-                   std::to_string(cfg_.arm.touch_min_overtravel_m() * 1e3) + " mm)");
+  const char* what = on_valve ? "the valve's cross" : "the pad";
+  // On the valve the descent must reach the spring's stop: the whole depth.
+  const double least = on_valve ? wanted : cfg_.arm.touch_min_overtravel_m();
+  if (!q_hover || deep < least - 1e-9) {
+    abort(t_s, std::string("touch-off point out of the arm's reach (") +
+                   std::to_string(std::max(deep, 0.0) * 1e3) + " mm of descent below " + what +
+                   " reachable, " + std::to_string(least * 1e3) + " mm needed)");
     return false;
   }
   touch_overtravel_m_ = deep;
-  if (deep < cfg_.arm.touch_overtravel_m())
+  if (deep < wanted)
     out->events.push_back("manipulation: touch-off: the arm reaches " + std::to_string(deep * 1e3) +
                           " mm below the pad (not touch_overtravel_m): the descent stops there");
-  hover.roll_rad = q()(3);
   plan_ = {hover};
-  grip(GripperCommand::ACTION_CLOSE, out);  // the jaws' ends together on the axis
+  // On the pad the closed jaws' ends together on the axis; on the valve the V tool as it turns.
+  if (!on_valve)
+    grip(GripperCommand::ACTION_CLOSE, out);
   gripper_changed_s_ = t_s;
   return true;
 }
@@ -1081,7 +1119,12 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
   qdot_.setZero();
   target_.reset();
   const JointVec q_int = reading_ + zero_;
-  if (servo_.calibrated())
+  // On the valve's spring the touch-off reads the tip's height from the encoders while it
+  // moves; the marker's sightings arrive late (the frame's age, the offset's low-pass) and
+  // would shift the believed height under the descent: the offset is held for it.
+  const bool touching_spring =
+      stage_ == ManipStage::kArmInit && sub_ >= 5 && sub_ <= 6 && cfg_.arm.touch_on_valve();
+  if (servo_.calibrated() && !touching_spring)
     servo_.update(q_int, gripper_T_c_m_);
   const double in_stage = t_s - stage_start_s_;
   const double in_sub = t_s - sub_start_s_;
@@ -1196,7 +1239,7 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
             if (!cfg_.arm.touch_off()) {
               enter(ManipStage::kValveTurn, t_s, "arm initialised (homed, T_a_c calibrated)", &out);
             } else if (start_touch_off(t_s, &out)) {
-              next(4);
+              next(sight_ ? 9 : 4);
             }
           } else {
             fail_or_retry(t_s,
@@ -1207,12 +1250,27 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
         }
         break;
       }
-      if (sub_ == 4) {  // touch-off: the closing jaws to above the pad
+      if (sub_ == 9) {  // to where the stereo pair sees the gripper marker
+        if (move_to(*sight_, t_s, &out)) {
+          sight_accepted_ = servo_.accepted();
+          next(10);
+        }
+      } else if (sub_ == 10) {  // the joint offset refreshed from the marker, then the touch
+        const int seen = servo_.accepted() - sight_accepted_;
+        if (seen >= static_cast<int>(cfg_.arm.touch_sight_frames()) ||
+            in_sub > cfg_.arm.touch_sight_max_s()) {
+          out.events.push_back("manipulation: touch-off: the gripper marker sighted " +
+                               std::to_string(seen) + " times before the touch (joint offset " +
+                               (seen > 0 ? "refreshed)" : "as calibrated)"));
+          next(4);
+        }
+      } else if (sub_ == 4) {  // touch-off: above the pad (the jaws closing) or the valve's cross
         if (move_to(plan_[0], t_s, &out))
           next(5);
       } else if (sub_ == 5) {  // the jaws closed: down
         if (gripper_settled(t_s)) {
-          touch_.start(touch_p_a_, touch_n_a_, plan_[0].roll_rad, touch_overtravel_m_);
+          touch_.start(touch_p_a_, touch_n_a_, plan_[0].roll_rad, touch_overtravel_m_,
+                       cfg_.arm.touch_on_valve());
           next(6);
         }
       } else if (sub_ == 6) {  // down onto the pad until the currents say it stopped the arm
@@ -1223,7 +1281,8 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
           report_.touched = true;
           report_.tool_correction_m = servo_.tool_correction_m();
           out.events.push_back("manipulation: " + o.detail);
-          grip(GripperCommand::ACTION_OPEN, &out);
+          if (!cfg_.arm.touch_on_valve())
+            grip(GripperCommand::ACTION_OPEN, &out);
           gripper_changed_s_ = t_s;
           next(7);
         } else if (o.state == arm::TouchOff::State::kFailed) {

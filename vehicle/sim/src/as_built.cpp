@@ -206,6 +206,12 @@ DrawnWorld draw_world(const triton::config::SimConfig& cfg, const SimAssets& ass
     r->set_dead_band(db);
     r->set_reverse_ratio(t.reverse_ratio());
   }
+  // The V tool's spring travel (drawn last: the draws above stay those of every seed before).
+  {
+    const double t = d.normal(tol.tool_spring_travel_sigma_m());
+    c.mutable_valve()->set_axial_travel_m(c.valve().axial_travel_m() + t);
+    w.record.set_tool_spring_travel_m(t);
+  }
   // The sea-trial sensor error models.
   const auto& o = tol.sensors();
   c.mutable_dvl()->MergeFrom(o.dvl());

@@ -271,7 +271,9 @@ class Manipulation {
   std::vector<std::string> handle_missed_;
   std::optional<Eigen::Isometry3d> gripper_T_c_m_;
   Eigen::Vector3d touch_p_a_ = Eigen::Vector3d::Zero(), touch_n_a_ = Eigen::Vector3d::UnitZ();
-  double touch_overtravel_m_ = 0;  // the touch-off's descent below the pad the arm reaches, m
+  std::optional<arm::Waypoint> sight_;  // the touch-off's marker sighting before the valve
+  int sight_accepted_ = 0;              // the servo's accepted sightings on arrival there
+  double touch_overtravel_m_ = 0;       // the touch-off's descent below the pad the arm reaches, m
   double valve_angle_rad_ = 0;
   bool holding_free_stab_ = false;  // grasped and out of the socket: never open
   std::vector<arm::Waypoint> plan_;
