@@ -279,41 +279,71 @@ Eigen::Vector3d pad_top(const triton::config::SimConfig& cfg) {
   return Eigen::Vector3d(pad.x(), pad.y(), pad.z());
 }
 
-// top_p: where the pad's top is believed (P).
-// overtravel_m: the descent's depth below the believed top (negative: the config's).
-TouchRun touch_pad(const triton::config::SimConfig& cfg, const Eigen::Vector3d& top_p,
-                   double pad_offset_m, uint64_t seed, double overtravel_m = -1) {
-  TouchRun run;
-  auto acfg = arm_cfg();
-  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), seed);
-  place_docked(sim);
-  const auto& tg = sim.arm().true_geometry();
-  acfg.set_shoulder_offset_m(tg.a1);
-  acfg.set_upper_arm_m(tg.l2);
-  acfg.set_forearm_m(tg.l3);
-  const ta::Kinematics kin(acfg);
-  const ta::Controller ctl(acfg, kin);
-  ta::TouchOff touch(acfg, kin);
-  run.tool_error_m = tg.lt - sim.arm().nominal_geometry().lt;
-  // The pad's top in A (the truth), told pad_offset_m higher than it is.
-  const ts::Pose T_a_p = (sim.T_w_p().inverse() * sim.body().pose() * tg.T_b_a).inverse();
-  const Eigen::Vector3d n_a = T_a_p.linear() * Eigen::Vector3d(0, 0, -1);
-  const Eigen::Vector3d p_a = T_a_p * top_p + pad_offset_m * n_a;
-  triton::hw::GripperCommand close;
-  close.set_action(triton::hw::GripperCommand::ACTION_CLOSE);
-  sim.set_gripper(close);
-  ArmIo io;
-  ta::Waypoint hover;
-  hover.name = "touch_pre";
-  hover.p_a = p_a + acfg.touch_hover_m() * n_a;
-  hover.roll_rad = 0;
+// The true links with the nominal tool: the tool's error is what a touch-off must find.
+void with_true_links(const ts::ArmGeometry& tg, triton::config::ArmConfig* acfg) {
+  acfg->set_shoulder_offset_m(tg.a1);
+  acfg->set_upper_arm_m(tg.l2);
+  acfg->set_forearm_m(tg.l3);
+}
+
+// Servo the true joints to a touch-off's hover point and stay there a moment.
+void hover_at(ts::Simulator& sim, const ta::Controller& ctl, const ta::Waypoint& hover, ArmIo* io) {
   for (int i = 0; i < 800; ++i) {
     const auto o = ctl.update(true_q(sim), hover);
     if (o.reached && i > 60)
       break;
     command(sim, o.qdot_radps);
-    io.take(sim.step(0.05));
+    io->take(sim.step(0.05));
   }
+}
+
+// The docked simulator and a touch-off on the true links with the nominal tool; T_a_p: the
+// panel in the true arm base.
+struct TouchRig {
+  TouchRig(const triton::config::SimConfig& cfg, uint64_t seed)
+      : sim(cfg, ts::load_assets(cfg, src_dir()), seed),
+        acfg(docked_true_links(sim)),
+        kin(acfg),
+        ctl(acfg, kin),
+        touch(acfg, kin),
+        tool_error_m(sim.arm().true_geometry().lt - sim.arm().nominal_geometry().lt),
+        T_a_p((sim.T_w_p().inverse() * sim.body().pose() * sim.arm().true_geometry().T_b_a)
+                  .inverse()) {}
+  static triton::config::ArmConfig docked_true_links(ts::Simulator& sim) {
+    place_docked(sim);
+    auto a = arm_cfg();
+    with_true_links(sim.arm().true_geometry(), &a);
+    return a;
+  }
+  ts::Simulator sim;
+  const triton::config::ArmConfig acfg;
+  const ta::Kinematics kin;
+  const ta::Controller ctl;
+  ta::TouchOff touch;
+  const double tool_error_m;
+  const ts::Pose T_a_p;
+  ArmIo io;
+};
+
+// top_p: where the pad's top is believed (P).
+// overtravel_m: the descent's depth below the believed top (negative: the config's).
+TouchRun touch_pad(const triton::config::SimConfig& cfg, const Eigen::Vector3d& top_p,
+                   double pad_offset_m, uint64_t seed, double overtravel_m = -1) {
+  TouchRun run;
+  TouchRig rig(cfg, seed);
+  auto& [sim, acfg, kin, ctl, touch, tool_error_m, T_a_p, io] = rig;
+  run.tool_error_m = tool_error_m;
+  // The pad's top in A (the truth), told pad_offset_m higher than it is.
+  const Eigen::Vector3d n_a = T_a_p.linear() * Eigen::Vector3d(0, 0, -1);
+  const Eigen::Vector3d p_a = T_a_p * top_p + pad_offset_m * n_a;
+  triton::hw::GripperCommand close;
+  close.set_action(triton::hw::GripperCommand::ACTION_CLOSE);
+  sim.set_gripper(close);
+  ta::Waypoint hover;
+  hover.name = "touch_pre";
+  hover.p_a = p_a + acfg.touch_hover_m() * n_a;
+  hover.roll_rad = 0;
+  hover_at(sim, ctl, hover, &io);
   touch.start(p_a, n_a, hover.roll_rad, overtravel_m);
   for (int i = 0; i < 800 && touch.state() == ta::TouchOff::State::kDescending; ++i) {
     run.out = touch.update(true_q(sim), io.current, sim.time_s());
@@ -394,19 +424,9 @@ double acfg_travel() {
 
 TouchRun touch_valve(double cross_offset_m, uint64_t seed, double roll_extra_rad = 0) {
   TouchRun run;
-  const auto cfg = arm_scenario(false);
-  auto acfg = arm_cfg();
-  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), seed);
-  place_docked(sim);
-  const auto& tg = sim.arm().true_geometry();
-  acfg.set_shoulder_offset_m(tg.a1);
-  acfg.set_upper_arm_m(tg.l2);
-  acfg.set_forearm_m(tg.l3);
-  const ta::Kinematics kin(acfg);
-  const ta::Controller ctl(acfg, kin);
-  ta::TouchOff touch(acfg, kin);
-  run.tool_error_m = tg.lt - sim.arm().nominal_geometry().lt;
-  const ts::Pose T_a_p = (sim.T_w_p().inverse() * sim.body().pose() * tg.T_b_a).inverse();
+  TouchRig rig(arm_scenario(false), seed);
+  auto& [sim, acfg, kin, ctl, touch, tool_error_m, T_a_p, io] = rig;
+  run.tool_error_m = tool_error_m;
   Eigen::Isometry3d T_p_v = Eigen::Isometry3d::Identity();
   T_p_v.translation() = sim.valve().cross_p();
   T_p_v.linear() =
@@ -415,17 +435,10 @@ TouchRun touch_valve(double cross_offset_m, uint64_t seed, double roll_extra_rad
   EXPECT_GE(plan.size(), 2u);
   const Eigen::Vector3d n_a = T_a_p.linear() * Eigen::Vector3d(0, 0, -1);
   const Eigen::Vector3d p_a = plan.at(1).p_a + cross_offset_m * n_a;
-  ArmIo io;
   ta::Waypoint hover = plan.at(1);
   hover.p_a = p_a + acfg.touch_hover_m() * n_a;
   hover.roll_rad += roll_extra_rad;
-  for (int i = 0; i < 800; ++i) {
-    const auto o = ctl.update(true_q(sim), hover);
-    if (o.reached && i > 60)
-      break;
-    command(sim, o.qdot_radps);
-    io.take(sim.step(0.05));
-  }
+  hover_at(sim, ctl, hover, &io);
   const double overtravel =
       acfg.touch_max_correction_m() + acfg.touch_spring_travel_m() + acfg.touch_spring_check_m();
   touch.start(p_a, n_a, hover.roll_rad, overtravel, true);

@@ -194,18 +194,7 @@ TouchOff::Output TouchOff::update(const JointVec& q, const JointVec& current_a, 
     if (since >= 0 && t_s - since >= cfg_.touch_debounce_s()) {
       if (on_spring_)
         return finish_on_spring(out, into);
-      if (std::abs(out.height_m) > cfg_.touch_max_correction_m()) {
-        return fail("touch-off: contact " + std::to_string(out.height_m * 1e3) +
-                    " mm from the surface believed (more than touch_max_correction_m " +
-                    std::to_string(cfg_.touch_max_correction_m() * 1e3) + " mm)");
-      }
-      state_ = State::kDone;
-      out.state = state_;
-      out.correction_m = out.height_m / into;
-      out.detail = "touch-off: contact at " + std::to_string(out.height_m * 1e3) +
-                   " mm above the surface believed (" + cfg_.joint(j).name() + " current): tool " +
-                   std::to_string(out.correction_m * 1e3) + " mm";
-      return out;
+      return contact(out, out.height_m, into, cfg_.joint(j).name() + " current");
     }
   }
   Waypoint w;
@@ -258,20 +247,30 @@ TouchOff::Output TouchOff::finish_on_spring(Output out, double into) {
   }
   // The stop, read at rest, less the travel measures the contact; the knee, read on the move
   // (at sea the docked vehicle moves under it), only confirms that the spring was pressed.
-  out.height_m = from_stop_m;
-  if (std::abs(out.height_m) > cfg_.touch_max_correction_m()) {
-    return fail("touch-off: contact " + std::to_string(out.height_m * 1e3) +
-                " mm from the surface believed (more than touch_max_correction_m " +
-                std::to_string(cfg_.touch_max_correction_m() * 1e3) + " mm)");
+  return contact(out, from_stop_m, into,
+                 "the spring's stop less its travel; the press began at " +
+                     std::to_string(knee->height_m * 1e3) + " mm, " +
+                     cfg_.joint(knee->joint).name() + " current, t " +
+                     std::to_string(knee->t_stat));
+}
+
+TouchOff::Output TouchOff::contact(Output out, double height_m, double into,
+                                   const std::string& how) {
+  out.qdot_radps.setZero();
+  out.height_m = height_m;
+  if (std::abs(height_m) > cfg_.touch_max_correction_m()) {
+    state_ = State::kFailed;
+    out.state = state_;
+    out.detail = "touch-off: contact " + std::to_string(height_m * 1e3) +
+                 " mm from the surface believed (more than touch_max_correction_m " +
+                 std::to_string(cfg_.touch_max_correction_m() * 1e3) + " mm)";
+    return out;
   }
   state_ = State::kDone;
   out.state = state_;
-  out.correction_m = out.height_m / into;
-  out.detail = "touch-off: contact at " + std::to_string(out.height_m * 1e3) +
-               " mm above the surface believed (the spring's stop less its travel; the press "
-               "began at " +
-               std::to_string(knee->height_m * 1e3) + " mm, " + cfg_.joint(knee->joint).name() +
-               " current, t " + std::to_string(knee->t_stat) + "): tool " +
+  out.correction_m = height_m / into;
+  out.detail = "touch-off: contact at " + std::to_string(height_m * 1e3) +
+               " mm above the surface believed (" + how + "): tool " +
                std::to_string(out.correction_m * 1e3) + " mm";
   return out;
 }

@@ -234,6 +234,9 @@ class TouchOff {
   triton::config::ArmConfig cfg_;
   const Kinematics* kin_;
   Output finish_on_spring(Output out, double into);
+  // The contact h above the surface believed: kDone with the tool correction, or kFailed
+  // beyond touch_max_correction_m; how: what measured it, for the detail.
+  Output contact(Output out, double height_m, double into, const std::string& how);
   Controller slow_;    // the J+ controller at touch_speed_mps
   Controller spring_;  // and at touch_spring_speed_mps
   State state_ = State::kIdle;
