@@ -264,3 +264,22 @@ TEST(Contacts, ArmDrivenIntoTheStructureStopsThereAndIsCounted) {
   drive(*sim, into, 8);
   EXPECT_EQ(sim->arm_collisions(), 2u);
 }
+
+// Lifted straight off with the tip 5 mm beside the cross: the engagement ends 19.4 mm above it,
+// just under the 2 cm; a release, not a slip (the lift passes that band in 0.2 mm steps).
+TEST(Contacts, VToolLiftedStraightOffBesideTheCrossIsAReleaseNotASlip) {
+  const auto cfg = quiet_tank();
+  auto sim = docked(cfg, 43);
+  ASSERT_TRUE(sim->docked());
+  const ts::Vec3 cross = sim->valve().cross_p();
+  const double roll = notch_roll(*sim, solve(*sim, cross, 0));
+  const ts::Vec3 beside(0.005, 0, 0);
+  drive(*sim, solve(*sim, cross + beside - ts::Vec3(0, 0, 0.08), roll), 20);
+  drive(*sim, solve(*sim, cross + beside, sim->arm().q()[3]), 10);
+  ASSERT_TRUE(sim->truth().valve_engaged());
+  const double q4 = sim->arm().q()[3];
+  for (double up = 0.015; up <= 0.024 + 1e-9; up += 0.0002)
+    drive(*sim, solve(*sim, cross + beside - ts::Vec3(0, 0, up), q4), 0.2);
+  EXPECT_FALSE(sim->truth().valve_engaged());
+  EXPECT_EQ(sim->valve_slips(), 0u);
+}

@@ -296,7 +296,11 @@ Valve::ToolContact Valve::contact(const Pose& T_p_e) const {
   c.press_m = std::max(0.0, e.z());
   c.misalignment_m = std::hypot(c.lateral_m, c.above_m);
   const double tol = cfg_.engage_tolerance_m();
-  c.at_bar = c.above_m <= tol;
+  // On the bar's height: lower than the engagement's top by 1 mm. Lifting straight off with a
+  // lateral offset e leaves the engagement's sphere at sqrt(tol^2 - e^2) above the cross, just
+  // under tol: that is a release, not a slip.
+  constexpr double kLiftReleaseM = 0.001;
+  c.at_bar = c.above_m <= tol - kLiftReleaseM;
   // Over the handle (the V's flanks on the bar), pressing down past the spring's travel is a
   // rigid stop whatever the tool's angles.
   if (c.lateral_m <= tol) {

@@ -112,7 +112,7 @@ class Valve {
   // The V tool (end-effector pose in P) on the handle.
   struct ToolContact {
     bool engaged = false;       // within the limits: turning the wrist turns the handle
-    bool at_bar = false;        // the tip no higher above the cross than the tolerance
+    bool at_bar = false;        // the tip more than 1 mm below the engagement's top (tolerance)
     double lateral_m = 0;       // tip off the valve axis (x, y in P), m
     double above_m = 0;         // tip above the cross, m (0 when below)
     double press_m = 0;         // tip below the cross (the handle pressed down), m
