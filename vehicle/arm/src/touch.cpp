@@ -91,23 +91,19 @@ std::optional<SpringKnee> fit_spring_knee(const std::vector<TouchSample>& sample
     }
     return ss;
   };
-  const double lo = lo_m, hi = hi_m;
-  double best = lo, best_ss = 1e300;
-  for (double h0 = lo; h0 <= hi; h0 += 1e-4) {
-    const double ss = cost(h0, nullptr);
-    if (ss < best_ss) {
-      best_ss = ss;
-      best = h0;
+  double best = lo_m, best_ss = 1e300;
+  auto scan = [&](double from, double to, double step) {
+    for (double h0 = from; h0 <= to; h0 += step) {
+      const double ss = cost(h0, nullptr);
+      if (ss < best_ss) {
+        best_ss = ss;
+        best = h0;
+      }
     }
-  }
-  const double c = best;
-  for (double h0 = std::max(lo, c - 2e-4); h0 <= std::min(hi, c + 2e-4); h0 += 1e-5) {
-    const double ss = cost(h0, nullptr);
-    if (ss < best_ss) {
-      best_ss = ss;
-      best = h0;
-    }
-  }
+  };
+  scan(lo_m, hi_m, 1e-4);  // the grid, then finer about its best
+  const double coarse = best;
+  scan(std::max(lo_m, coarse - 2e-4), std::min(hi_m, coarse + 2e-4), 1e-5);
   SpringKnee knee;
   knee.height_m = best;
   cost(best, &knee);

@@ -709,6 +709,12 @@ bool Manipulation::start_touch_off(double t_s, ManipOutputs* out) {
   }
   const bool on_valve = cfg_.arm.touch_on_valve();
   const Eigen::Isometry3d T_a_v_now = valve_in_arm(*T_c_v_);
+  // A point of the panel drawing given in V with the valve closed (V turns with the handle).
+  const Eigen::Isometry3d T_a_v_closed =
+      T_a_v_now * Eigen::AngleAxisd(-valve_angle_rad_, Eigen::Vector3d::UnitZ());
+  auto drawn_in_arm = [&](const triton::config::PoseConfig& p) -> Eigen::Vector3d {
+    return T_a_v_closed * Eigen::Vector3d(p.x_m(), p.y_m(), p.z_m());
+  };
   sight_.reset();
   arm::Waypoint hover;
   hover.name = "touch_pre";
@@ -723,11 +729,9 @@ bool Manipulation::start_touch_off(double t_s, ManipOutputs* out) {
     touch_p_a_ = plan[1].p_a;
     hover.roll_rad = plan[1].roll_rad;
     if (cfg_.arm.has_touch_sight_point_v()) {
-      const auto& sp = cfg_.arm.touch_sight_point_v();
       arm::Waypoint sight;
       sight.name = "touch_sight";
-      sight.p_a = T_a_v_now * Eigen::AngleAxisd(-valve_angle_rad_, Eigen::Vector3d::UnitZ()) *
-                  Eigen::Vector3d(sp.x_m(), sp.y_m(), sp.z_m());
+      sight.p_a = drawn_in_arm(cfg_.arm.touch_sight_point_v());
       sight.roll_rad = q()(3);
       sight.tolerance_m = 2 * cfg_.arm.position_tolerance_m();
       if (kin_.ik(sight.p_a, sight.roll_rad))
@@ -737,11 +741,7 @@ bool Manipulation::start_touch_off(double t_s, ManipOutputs* out) {
             "manipulation: touch-off: the sighting point is out of the arm's reach (skipped)");
     }
   } else {
-    // The touch pad's top in V (valve closed; V turns with the handle).
-    const Eigen::Isometry3d T_a_v =
-        T_a_v_now * Eigen::AngleAxisd(-valve_angle_rad_, Eigen::Vector3d::UnitZ());
-    const auto& tp = cfg_.arm.touch_point_v();
-    touch_p_a_ = T_a_v * Eigen::Vector3d(tp.x_m(), tp.y_m(), tp.z_m());
+    touch_p_a_ = drawn_in_arm(cfg_.arm.touch_point_v());  // the touch pad's top
   }
   touch_n_a_ = -T_a_v_now.linear().col(2);  // out of the pad or up the shaft (-z_V, z_P down)
   hover.p_a = touch_p_a_ + cfg_.arm.touch_hover_m() * touch_n_a_;
