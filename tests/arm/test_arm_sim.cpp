@@ -441,7 +441,7 @@ TouchRun touch_valve(double cross_offset_m, uint64_t seed, double roll_extra_rad
   hover_at(sim, ctl, hover, &io);
   const double overtravel =
       acfg.touch_max_correction_m() + acfg.touch_spring_travel_m() + acfg.touch_spring_check_m();
-  touch.start(p_a, n_a, hover.roll_rad, overtravel, true);
+  touch.start(p_a, n_a, hover.roll_rad, overtravel, acfg.touch_spring_travel_m());
   for (int i = 0; i < 2000 && touch.state() == ta::TouchOff::State::kDescending; ++i) {
     run.out = touch.update(true_q(sim), io.current, sim.time_s());
     command(sim, run.out.qdot_radps);
@@ -486,4 +486,195 @@ TEST(ArmSim, TouchOffOnTheValvesSpringMeasuresTheTool) {
   EXPECT_EQ(across.out.state, ta::TouchOff::State::kFailed) << across.out.detail;
   EXPECT_NE(across.out.detail.find("no spring's press"), std::string::npos) << across.out.detail;
   EXPECT_FALSE(across.in_contact);
+}
+
+// The press on the stab handle's spring (ArmConfig.connector_touch): the jaws close on the
+// plugged stab's handle, go up with it (the stab slides in its socket) and come down through
+// the handle's spring until its stop holds the arm; the seat is the stop less the spring's
+// travel. As above, the joint estimate is the truth and the kinematics the true links with the
+// nominal tool: with the seat believed where it is the height found is the tool's error, and a
+// seat believed higher than it is is found that much lower.
+namespace {
+struct StabPress {
+  ta::TouchOff::Output out;
+  double tool_error_m = 0;
+  bool grasped = false;
+  triton::sim::HotStabState state_after = triton::sim::HOTSTAB_FREE;
+  uint32_t collisions = 0, arm_collisions = 0;
+  int jams = 0;
+};
+
+StabPress press_stab(double seat_offset_m, uint64_t seed, double spring_travel_m) {
+  StabPress run;
+  TouchRig rig(arm_scenario(false), seed);
+  auto& [sim, acfg, kin, ctl, touch, tool_error_m, T_a_p, io] = rig;
+  run.tool_error_m = tool_error_m;
+  Eigen::Isometry3d T_p_h = Eigen::Isometry3d::Identity();  // z into the socket (+z_P)
+  T_p_h.translation() = sim.hotstab().socket_top_p();
+  const Eigen::Vector3d n_a = T_a_p.linear() * Eigen::Vector3d(0, 0, -1);  // up the stab
+  Eigen::Isometry3d T_a_h = Eigen::Isometry3d(T_a_p.matrix()) * T_p_h;
+  T_a_h.translation() += seat_offset_m * n_a;
+  const auto plan = ta::GraspPlanner(acfg, kin).connector_unplug(T_a_h);
+  EXPECT_EQ(plan.size(), 3u);
+  auto grip = [&](triton::hw::GripperCommand::Action a) {
+    triton::hw::GripperCommand g;
+    g.set_action(a);
+    sim.set_gripper(g);
+    for (int i = 0; i < 20; ++i)
+      io.take(sim.step(0.05));
+  };
+  grip(triton::hw::GripperCommand::ACTION_OPEN);
+  hover_at(sim, ctl, plan.at(0), &io);
+  hover_at(sim, ctl, plan.at(1), &io);
+  grip(triton::hw::GripperCommand::ACTION_CLOSE);
+  run.grasped = sim.hotstab().grasped();
+  ta::Waypoint lift = plan.at(1);
+  lift.p_a += acfg.connector_touch_lift_m() * n_a;
+  hover_at(sim, ctl, lift, &io);
+  const double deep = acfg.touch_max_correction_m() + spring_travel_m + acfg.touch_spring_check_m();
+  touch.start(plan.at(1).p_a, n_a, lift.roll_rad, deep, spring_travel_m);
+  for (int i = 0; i < 2000 && touch.state() == ta::TouchOff::State::kDescending; ++i) {
+    run.out = touch.update(true_q(sim), io.current, sim.time_s());
+    command(sim, run.out.qdot_radps);
+    io.take(sim.step(0.05));
+  }
+  run.state_after = sim.hotstab().state();
+  run.collisions = sim.collisions();
+  run.arm_collisions = sim.arm_collisions();
+  run.jams = sim.hotstab().jams();
+  return run;
+}
+}  // namespace
+
+TEST(ArmSim, PressOnTheStabHandlesSpringFindsTheSeat) {
+  const double travel = arm_cfg().connector_spring_travel_m();
+  for (uint64_t seed : {3u, 5u}) {
+    for (double offset : {0.0, 0.005, -0.004}) {
+      const StabPress r = press_stab(offset, seed, travel);
+      std::printf("seed %llu, seat believed %+.1f mm: %s; true tool error %.2f mm\n",
+                  static_cast<unsigned long long>(seed), offset * 1e3, r.out.detail.c_str(),
+                  r.tool_error_m * 1e3);
+      EXPECT_TRUE(r.grasped);
+      ASSERT_EQ(r.out.state, ta::TouchOff::State::kDone) << r.out.detail;
+      EXPECT_NEAR(r.out.height_m, r.tool_error_m - offset, 3e-4);
+      EXPECT_EQ(r.state_after, triton::sim::HOTSTAB_PLUGGED);  // pressed home, not pulled out
+      EXPECT_EQ(r.collisions, 0u);
+      EXPECT_EQ(r.arm_collisions, 0u);
+      EXPECT_EQ(r.jams, 0);
+    }
+  }
+  // The handle's spring believed 1 cm shorter than it is: the stop less the travel believed
+  // puts the seat 1 cm too low, where the currents show no press: the press fails.
+  const StabPress wrong = press_stab(0.0, 3, travel - 0.010);
+  EXPECT_EQ(wrong.out.state, ta::TouchOff::State::kFailed) << wrong.out.detail;
+}
+
+// The centring on the handle's lateral spring (ArmConfig.centre_scan_*): the jaws close on the
+// plugged stab's handle where it is believed, off its axis by a lateral error; held still at
+// points across the believed axis, the slew's and the shoulder's and elbow's currents show the
+// spring's pull, and the bottoms of their Vs put the axis where it is. Lateral errors are not
+// touched by the nominal tool (x_E is vertical), so the axis found is the true one.
+namespace {
+struct Centred {
+  ta::CentreScan::Output out;
+  Eigen::Vector3d true_axis_a = Eigen::Vector3d::Zero();
+  Eigen::Vector3d up_a = Eigen::Vector3d::UnitZ();
+  uint32_t arm_collisions = 0;
+  int jams = 0;
+  triton::sim::HotStabState state_after = triton::sim::HOTSTAB_FREE;
+};
+
+Centred centre_on_stab(const Eigen::Vector3d& lateral_error_p, uint64_t seed) {
+  Centred run;
+  TouchRig rig(arm_scenario(false), seed);
+  auto& [sim, acfg, kin, ctl, touch, tool_error_m, T_a_p, io] = rig;
+  Eigen::Isometry3d T_p_h = Eigen::Isometry3d::Identity();
+  T_p_h.translation() = sim.hotstab().socket_top_p();
+  const Eigen::Isometry3d T_a_p_e(T_a_p.matrix());
+  run.up_a = T_a_p.linear() * Eigen::Vector3d(0, 0, -1);
+  run.true_axis_a = T_a_p_e * T_p_h.translation();
+  Eigen::Isometry3d T_a_h = T_a_p_e * T_p_h;
+  T_a_h.translation() += T_a_p.linear() * lateral_error_p;
+  const auto plan = ta::GraspPlanner(acfg, kin).connector_unplug(T_a_h);
+  EXPECT_EQ(plan.size(), 3u);
+  auto grip = [&](triton::hw::GripperCommand::Action a) {
+    triton::hw::GripperCommand g;
+    g.set_action(a);
+    sim.set_gripper(g);
+    for (int i = 0; i < 20; ++i)
+      io.take(sim.step(0.05));
+  };
+  grip(triton::hw::GripperCommand::ACTION_OPEN);
+  hover_at(sim, ctl, plan.at(0), &io);
+  hover_at(sim, ctl, plan.at(1), &io);
+  grip(triton::hw::GripperCommand::ACTION_CLOSE);
+  EXPECT_TRUE(sim.hotstab().grasped());
+  // 2 mm above the seat: the stab in its socket, its axial spring not pressed.
+  ta::Waypoint above = plan.at(1);
+  above.p_a += 0.002 * run.up_a;
+  hover_at(sim, ctl, above, &io);
+  ta::CentreScan scan(acfg, kin);
+  scan.start(above.p_a, run.up_a, above.roll_rad, true_q(sim));
+  for (int i = 0; i < 4000 && scan.state() == ta::CentreScan::State::kScanning; ++i) {
+    run.out = scan.update(true_q(sim), io.current, sim.time_s());
+    command(sim, run.out.qdot_radps);
+    io.take(sim.step(0.05));
+  }
+  run.arm_collisions = sim.arm_collisions();
+  run.jams = sim.hotstab().jams();
+  run.state_after = sim.hotstab().state();
+  return run;
+}
+
+Eigen::Vector3d across(const Eigen::Vector3d& v, const Eigen::Vector3d& up) {
+  return v - v.dot(up) * up;
+}
+}  // namespace
+
+TEST(ArmSim, CentringOnTheHandlesLateralSpringFindsTheStabsAxis) {
+  for (uint64_t seed : {3u, 5u}) {
+    for (const Eigen::Vector3d& e :
+         {Eigen::Vector3d(0.003, -0.002, 0), Eigen::Vector3d(0, 0, 0),
+          Eigen::Vector3d(-0.004, 0.0035, 0), Eigen::Vector3d(0.005, 0.004, 0)}) {
+      const Centred r = centre_on_stab(e, seed);
+      const Eigen::Vector3d off = across(r.out.axis_a - r.true_axis_a, r.up_a);
+      std::printf("seed %llu, believed %+.1f %+.1f mm off: %s; axis found %.2f mm off\n",
+                  static_cast<unsigned long long>(seed), e.x() * 1e3, e.y() * 1e3,
+                  r.out.detail.c_str(), off.norm() * 1e3);
+      ASSERT_EQ(r.out.state, ta::CentreScan::State::kDone);
+      EXPECT_TRUE(r.out.found_tangential && r.out.found_radial) << r.out.detail;
+      EXPECT_LT(off.norm(), 0.0006);
+      EXPECT_EQ(r.arm_collisions, 0u);
+      EXPECT_EQ(r.jams, 0);
+      EXPECT_EQ(r.state_after, triton::sim::HOTSTAB_IN_SOCKET);
+    }
+  }
+  // Believed 12 mm off along x: beyond the 8 mm scan, the V's bottom is at its end in the
+  // direction that carries it: not taken.
+  const Centred far = centre_on_stab(Eigen::Vector3d(0.012, 0, 0), 3);
+  EXPECT_FALSE(far.out.found_tangential && far.out.found_radial) << far.out.detail;
+}
+
+// fit_v on synthetic readings: the bottom through noise, and no V in a flat line.
+TEST(CentreScan, VFitFindsTheBottomAndRefusesAFlatLine) {
+  std::vector<double> s, y, flat;
+  uint32_t state = 12345;
+  auto noise = [&] {
+    state = state * 1664525u + 1013904223u;
+    return (static_cast<double>(state >> 8) / 16777216.0 - 0.5) * 0.01;  // +-5 mA
+  };
+  for (int k = 0; k < 5; ++k) {
+    const double sk = -0.006 + 0.003 * k;
+    s.push_back(sk);
+    y.push_back(0.3 + 20.0 * std::abs(sk - 0.0017) + noise());
+    flat.push_back(0.3 + noise());
+  }
+  const auto v = ta::fit_v(s, y, -0.006, 0.006);
+  ASSERT_TRUE(v.has_value());
+  EXPECT_NEAR(v->bottom_m, 0.0017, 3e-4);
+  EXPECT_NEAR(v->slope, 20.0, 2.0);
+  EXPECT_GT(v->t_stat, 6.0);
+  const auto f = ta::fit_v(s, flat, -0.006, 0.006);
+  ASSERT_TRUE(f.has_value());
+  EXPECT_LT(f->t_stat, 6.0);
 }

@@ -69,6 +69,14 @@ TEST(Intervention, DockTurnValveUnplugRedockPlugParkUndock) {
   EXPECT_TRUE(rep.touched);
   EXPECT_NEAR(rep.tool_correction_m, beyond_m, 0.0012);
   EXPECT_NEAR(m->servo().tool_correction_m(), rep.tool_correction_m, 1e-12);
+  // The press on the stab handle's spring found the seat within the handle estimate's
+  // error of it (the exact world: the estimate is off by the stereo fits alone), and the
+  // centring on its lateral spring the stab's axis.
+  std::cout << "press on the handle: the seat " << rep.connector_touch_height_m * 1e3
+            << " mm above the estimate\n";
+  EXPECT_TRUE(rep.connector_touched);
+  EXPECT_LT(std::abs(rep.connector_touch_height_m), 0.003);
+  EXPECT_TRUE(rep.connector_centred);
   std::cout << "finished at " << r.sim.time_s() << " s sim\n";
 }
 

@@ -186,8 +186,10 @@ TEST(ManipulationFailsafe, EachStageFinishesTheSafeStepParksHoldsAndResumes) {
 
 // The valve's handle offset believed 25 mm off along y_P (the marker's right), the handle not
 // seen directly: the two estimates disagree, the valve's is tried first and the grasp closes
-// on nothing; the retry takes the marker's and unplugs. Before, every retry went back to the
-// same place.
+// on nothing; the retry takes the marker's, presses on the handle and centres on it, and
+// unplugs. Before, every retry went back to the same place. After the press both estimates
+// have learnt their offset to the seat found (the valve's its 25 mm), so the grasp from it
+// plans with them fused again.
 TEST(ManipulationRetry, AMissedGraspRetriesWithTheOtherHandleEstimate) {
   ManipRig r(1, [](ManipulationConfig& c) {
     c.handle.set_enabled(false);
@@ -198,7 +200,9 @@ TEST(ManipulationRetry, AMissedGraspRetriesWithTheOtherHandleEstimate) {
   ASSERT_TRUE(r.run_until([&] { return r.m.stage() == S::kUndockRequested; }, 600)) << r.log;
   EXPECT_TRUE(has_event(r.log, "manipulation: grasp missed the handle (from valve)")) << r.log;
   EXPECT_TRUE(has_event(r.log, "the marker's used (a grasp missed with the valve's)")) << r.log;
-  EXPECT_EQ(r.m.report().handle_source, "marker");
+  EXPECT_TRUE(r.m.report().connector_touched);
+  EXPECT_TRUE(r.m.report().connector_centred);
+  EXPECT_EQ(r.m.report().handle_source, "marker+valve");
   const auto g = r.sim.truth();
   EXPECT_EQ(g.hotstab_state(), triton::sim::HOTSTAB_FREE);
   EXPECT_TRUE(g.hotstab_grasped());

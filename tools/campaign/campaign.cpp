@@ -295,9 +295,9 @@ bool true_target(const std::string& name, const triton::sim::Simulator& sim,
     *p = cross + a.valve_approach_height_m() * up;
   else if (name == "valve_manipulation")
     *p = cross;
-  else if (name == "connector_pre")
+  else if (name == "connector_pre" || name == "connector_touch_pre")
     *p = seat + a.connector_approach_height_m() * up;
-  else if (name == "connector_manipulation")
+  else if (name == "connector_manipulation" || name == "connector_touch")
     *p = seat;
   else if (name == "connector_unplug")
     *p = seat + a.unplug_lift_m() * up;

@@ -134,11 +134,15 @@ TouchOff::TouchOff(const triton::config::ArmConfig& cfg, const Kinematics& kin)
 }
 
 void TouchOff::start(const Eigen::Vector3d& p_a, const Eigen::Vector3d& n_a, double roll_rad,
-                     double overtravel_m, bool on_spring) {
-  on_spring_ = on_spring;
+                     double overtravel_m, double spring_travel_m) {
+  if (!(spring_travel_m >= 0))
+    throw std::invalid_argument("TouchOff::start: spring_travel_m " +
+                                std::to_string(spring_travel_m) + " is not >= 0");
+  on_spring_ = spring_travel_m > 0;
+  spring_travel_m_ = spring_travel_m;
   samples_.clear();
   overtravel_m_ = overtravel_m < 0 ? cfg_.touch_overtravel_m()
-                  : on_spring      ? overtravel_m
+                  : on_spring_     ? overtravel_m
                                    : std::min(overtravel_m, cfg_.touch_overtravel_m());
   p_a_ = p_a;
   n_a_ = n_a.normalized();
@@ -219,7 +223,7 @@ TouchOff::Output TouchOff::finish_on_spring(Output out, double into) {
   out.qdot_radps.setZero();
   const double stop_m = out.height_m;
   // The press began about the spring's travel above the stop: the knee is looked for there.
-  const double from_stop_m = stop_m + cfg_.touch_spring_travel_m();
+  const double from_stop_m = stop_m + spring_travel_m_;
   const double window_m = cfg_.touch_spring_check_m();
   const auto knee = fit_spring_knee(samples_, stop_m, cfg_.touch_current_tau_s(),
                                     from_stop_m - window_m, from_stop_m + window_m);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 
 #include "triton/proto_eigen.hpp"
@@ -211,6 +212,7 @@ Manipulation::Manipulation(ManipulationConfig cfg)
       planner_(cfg_.arm, kin_),
       settle_(cfg_.arm),
       touch_(cfg_.arm, kin_),
+      centre_(cfg_.arm, kin_),
       stereo_(cfg_.stereo),
       valve_det_(cfg_.valve, cfg_.valve_histogram, stereo_),
       marker_det_(cfg_.marker, stereo_.left),
@@ -254,6 +256,8 @@ void Manipulation::start(double t_s) {
   handle_missed_.clear();
   handle_fits_.clear();
   socket_learned_.reset();
+  connector_touch_done_ = false;
+  connector_centred_ = false;
   disparity_tried_ = false;
   handle_det_ = perception::HandleDetector(cfg_.handle, stereo_);
   enter(ManipStage::kDetect, t_s, "start", nullptr);
@@ -638,16 +642,20 @@ std::optional<Eigen::Isometry3d> Manipulation::fuse_handle(ManipOutputs* out) {
   if (c.valve_a)
     report_.handle_valve_c = T_c_a * *c.valve_a;
   report_.connector_from_marker = c.marker_a.has_value() && c.source != "valve";
-  if (c.T_a_h && handle_seen_.T_c_s && level && !missed_with("seen")) {
+  if (c.T_a_h && handle_seen_.T_c_s && level && !missed_with("seen") && !connector_centred_) {
     // The body seen directly: where the pair's fit put it when it fitted the depth too;
     // otherwise its place across the axis from the image, on its camera ray at the height
     // the marker and the valve give.
     const Eigen::Vector3d ray_a = T_a_c.linear() * handle_seen_.T_c_s->translation();
     const double dz = c.T_a_h->translation().z() - T_a_c.translation().z();
     if (handle_seen_.depth_seen || (std::abs(ray_a.z()) > 1e-6 && dz / ray_a.z() > 0)) {
-      const Eigen::Vector3d p =
+      const Eigen::Vector3d p_seen =
           handle_seen_.depth_seen ? Eigen::Vector3d(T_a_c * handle_seen_.T_c_s->translation())
                                   : Eigen::Vector3d(T_a_c.translation() + (dz / ray_a.z()) * ray_a);
+      Eigen::Vector3d p = p_seen;
+      // The seat's height measured by the press holds over the pair's depth fit.
+      if (connector_touch_done_)
+        p.z() = c.T_a_h->translation().z();
       Eigen::Isometry3d T_a_s = *c.T_a_h;
       T_a_s.translation() = p;
       report_.handle_seen_c = T_c_a * T_a_s;
@@ -678,6 +686,100 @@ std::optional<Eigen::Isometry3d> Manipulation::fuse_handle(ManipOutputs* out) {
   if (c.T_a_h)
     T_c_h_ = T_c_a * *c.T_a_h;
   return c.T_a_h;
+}
+
+void Manipulation::learn_seat(const Eigen::Vector3d& seat_a, bool height,
+                              const std::vector<Eigen::Vector3d>& across, ManipOutputs* out) {
+  const bool level = cfg_.arm.handle_axis_from_drawing() && report_.calibrated;
+  const HandleChoice c = choose_handle(handle_seen_, level);
+  SocketLearned l = socket_learned_.value_or(SocketLearned());
+  std::string detail;
+  auto take = [&](const std::optional<Eigen::Isometry3d>& x, Eigen::Vector3d* from_h,
+                  const char* name) {
+    if (!x)
+      return;
+    const Eigen::Vector3d d = seat_a - x->translation();
+    const Eigen::Vector3d z = x->linear().col(2);
+    Eigen::Vector3d learnt = height ? Eigen::Vector3d(z.dot(d) * z)  // up the axis: the press
+                                    : Eigen::Vector3d::Zero();
+    for (const auto& a : across)
+      learnt += a.dot(d) * a;  // across it, from the centring
+    *from_h += x->linear().transpose() * learnt;
+    char b[96];
+    std::snprintf(b, sizeof b, "%s%s %.1f mm (%.1f up)", detail.empty() ? "" : ", ", name,
+                  learnt.norm() * 1e3, -z.dot(learnt) * 1e3);
+    detail += b;
+  };
+  take(c.marker_a, &l.from_marker_h, "the marker's");
+  take(c.valve_a, &l.from_valve_h, "the valve's");
+  socket_learned_ = l;
+  connector_touch_done_ = true;
+  connector_centred_ = connector_centred_ || across.size() == 2;
+  const char* what = height && !across.empty() ? "the press and the centring"
+                     : height                  ? "the press"
+                     : !across.empty()         ? "the centring"
+                                               : "neither the press nor the centring";
+  out->events.push_back(
+      std::string("manipulation: the seat taken from ") + what +
+      " (the estimates moved: " + (detail.empty() ? std::string("none") : detail) + ")");
+}
+
+Eigen::Vector3d Manipulation::centred_seat(const arm::CentreScan::Output& o,
+                                           const Eigen::Vector3d& seat_a,
+                                           std::vector<Eigen::Vector3d>* across,
+                                           ManipOutputs* out) const {
+  out->events.push_back("manipulation: " + o.detail);
+  Eigen::Vector3d seat = seat_a;
+  for (const auto& a : o.across_a) {  // the axis at the scan's height, moved to the seat's
+    seat += a.dot(o.axis_a - seat_a) * a;
+    across->push_back(a);
+  }
+  return seat;
+}
+
+arm::Waypoint Manipulation::press_lift(const arm::Waypoint& at, const char* name) const {
+  arm::Waypoint lift = at;
+  lift.name = name;
+  lift.p_a = touch_p_a_ + cfg_.arm.connector_touch_lift_m() * touch_n_a_;
+  // Precise (settled): the press goes straight down from here, and the centring's offsets
+  // are read from here.
+  lift.tolerance_m = cfg_.arm.position_tolerance_m();
+  return lift;
+}
+
+bool Manipulation::start_press(double roll_rad, ManipOutputs* out) {
+  const double deep = cfg_.arm.touch_max_correction_m() + cfg_.arm.connector_spring_travel_m() +
+                      cfg_.arm.touch_spring_check_m();
+  if (!kin_.ik(touch_p_a_ - deep * touch_n_a_, roll_rad)) {
+    out->events.push_back(
+        "manipulation: the press on the handle's spring is out of the arm's reach (skipped): "
+        "the estimate kept");
+    return false;
+  }
+  touch_.start(touch_p_a_, touch_n_a_, roll_rad, deep, cfg_.arm.connector_spring_travel_m());
+  return true;
+}
+
+std::optional<double> Manipulation::update_press(double t_s, ManipOutputs* out) {
+  const auto o = touch_.update(q(), current_, t_s);
+  qdot_ = o.qdot_radps;
+  if (o.state == arm::TouchOff::State::kDone) {
+    char b[96];
+    std::snprintf(b, sizeof b, "the seat %.1f mm above the estimate", o.height_m * 1e3);
+    out->events.push_back("manipulation: the press on the handle's spring: " + std::string(b) +
+                          " (" + o.detail + ")");
+    return o.height_m;
+  }
+  if (o.state == arm::TouchOff::State::kFailed) {
+    out->events.push_back("manipulation: the press on the handle's spring: " + o.detail +
+                          ": the estimate kept");
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  return std::nullopt;
+}
+
+bool Manipulation::connector_touch_pending() const {
+  return cfg_.arm.connector_touch() && !connector_touch_done_ && report_.calibrated;
 }
 
 Eigen::Isometry3d Manipulation::level_in_arm(const Eigen::Isometry3d& T_a_x) {
@@ -799,8 +901,10 @@ bool Manipulation::move_to(const arm::Waypoint& w, double t_s, ManipOutputs* out
     r.t_s = t_s;
     r.error_est_m = o.error_m;
     const auto& a = cfg_.arm;
-    const double ref_m =
-        w.name.rfind("connector", 0) == 0 ? a.budget_handle_m() : a.budget_valve_m();
+    const double ref_m = w.name.rfind("connector", 0) != 0 ? a.budget_valve_m()
+                         : connector_touch_done_ && report_.connector_touched
+                             ? a.budget_handle_touched_m()
+                             : a.budget_handle_m();
     const double cal_m = servo_.calibration_rms_m();
     r.error_expected_m = std::sqrt(o.error_m * o.error_m + cal_m * cal_m + ref_m * ref_m);
     r.target_a = w.p_a;
@@ -923,7 +1027,7 @@ void Manipulation::safe_park(double t_s, const std::string& why) {
         what = "the grasp (then the pull-out to connector_unplug, grip kept)";
         resume_stage_ = S::kUndockRequested;
         finishing_ = true;
-      } else if (from_sub >= 4) {
+      } else if (from_sub >= 4 && from_sub < 10) {  // 10-13: the press, the stab in its socket
         step = kSafePull;
         what = "the pull-out to connector_unplug (grip kept)";
         resume_stage_ = S::kUndockRequested;
@@ -937,10 +1041,10 @@ void Manipulation::safe_park(double t_s, const std::string& why) {
       if (from_sub == 0) {
         what = "the park (the stab kept in the jaws)";
       } else {
-        step = from_sub == 1   ? kSafeInsertPre
-               : from_sub == 2 ? kSafeInsert
-               : from_sub == 3 ? kSafeRelease
-                               : kSafePlugPost;
+        step = from_sub == 1                     ? kSafeInsertPre
+               : from_sub == 2 || from_sub >= 10 ? kSafeInsert  // 10-11: the press
+               : from_sub == 3                   ? kSafeRelease
+                                                 : kSafePlugPost;
         what = "the plug (insert, release, lift to connector_post)";
         resume_stage_ = S::kPark;
         finishing_ = true;
@@ -1123,7 +1227,9 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
   // moves; the marker's sightings arrive late (the frame's age, the offset's low-pass) and
   // would shift the believed height under the descent: the offset is held for it.
   const bool touching_spring =
-      stage_ == ManipStage::kArmInit && sub_ >= 5 && sub_ <= 6 && cfg_.arm.touch_on_valve();
+      (stage_ == ManipStage::kArmInit && sub_ >= 5 && sub_ <= 6 && cfg_.arm.touch_on_valve()) ||
+      ((stage_ == ManipStage::kUnplug || stage_ == ManipStage::kPlug) &&
+       (sub_ == 11 || sub_ == 15));
   if (servo_.calibrated() && !touching_spring)
     servo_.update(q_int, gripper_T_c_m_);
   const double in_stage = t_s - stage_start_s_;
@@ -1270,7 +1376,7 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
       } else if (sub_ == 5) {  // the jaws closed: down
         if (gripper_settled(t_s)) {
           touch_.start(touch_p_a_, touch_n_a_, plan_[0].roll_rad, touch_overtravel_m_,
-                       cfg_.arm.touch_on_valve());
+                       cfg_.arm.touch_on_valve() ? cfg_.arm.touch_spring_travel_m() : 0.0);
           next(6);
         }
       } else if (sub_ == 6) {  // down onto the pad until the currents say it stopped the arm
@@ -1363,6 +1469,12 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
           abort(t_s, "connector out of the arm's reach");
           break;
         }
+        if (connector_touch_pending()) {
+          // The first grasp presses on the handle's spring (below): its waypoints are the
+          // press's, the grasp's own come after it from the seat it finds.
+          plan_[0].name = "connector_touch_pre";
+          plan_[1].name = "connector_touch";
+        }
         grip(GripperCommand::ACTION_OPEN, &out);
         gripper_changed_s_ = t_s;
         next(1);
@@ -1375,15 +1487,23 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
         next(3);
       } else if (sub_ == 3 && gripper_settled(t_s)) {
         if (gripper_opening_ > cfg_.grasp_min_opening) {
-          next(4);
+          if (connector_touch_pending()) {
+            touch_p_a_ = plan_[1].p_a;  // the seat believed, and up the stab's axis
+            touch_n_a_ = (plan_[0].p_a - plan_[1].p_a).normalized();
+            next(10);
+          } else {
+            next(4);
+          }
         } else {
           grip(GripperCommand::ACTION_OPEN, &out);
           if (!report_.handle_source.empty())
             handle_missed_.push_back(report_.handle_source);
           // A sighting the grasp missed is wrong: the offsets learnt from it go too (else the
           // marker's and the valve's estimates would point back at it).
-          if (report_.handle_source == "seen")
+          if (report_.handle_source == "seen") {
             socket_learned_.reset();
+            connector_touch_done_ = false;  // and the seat's height with them: pressed again
+          }
           fail_or_retry(t_s, "grasp missed the handle (from " + report_.handle_source + ")", &out);
         }
       } else if (sub_ == 4) {
@@ -1392,6 +1512,58 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
           report_.unplugged = true;
           enter(ManipStage::kUndockRequested, t_s, "connector unplugged: undock and redock", &out);
         }
+      } else if (sub_ == 10) {  // up with the stab (it slides in its socket), then the centring
+        const arm::Waypoint lift = press_lift(plan_[1], "connector_touch_lift");
+        if (move_to(lift, t_s, &out)) {
+          centre_across_.clear();
+          if (cfg_.arm.centre_scan()) {
+            centre_.start(lift.p_a, touch_n_a_, lift.roll_rad, q());
+            next(15);
+          } else {
+            next(16);
+          }
+        }
+      } else if (sub_ == 15) {  // the handle's lateral spring read across the believed axis
+        const auto o = centre_.update(q(), current_, t_s);
+        qdot_ = o.qdot_radps;
+        if (o.state == arm::CentreScan::State::kDone) {
+          touch_p_a_ = centred_seat(o, touch_p_a_, &centre_across_, &out);
+          report_.connector_centred = centre_across_.size() == 2;
+          next(16);
+        }
+      } else if (sub_ == 16) {  // over the axis found, the press from above the seat
+        const arm::Waypoint lift = press_lift(plan_[1], "connector_touch_lift_centred");
+        if (move_to(lift, t_s, &out)) {
+          if (start_press(lift.roll_rad, &out)) {
+            next(11);
+          } else {
+            learn_seat(touch_p_a_, false, centre_across_, &out);
+            next(12);
+          }
+        }
+      } else if (sub_ == 11) {  // down through the handle's spring to its stop
+        if (const auto h = update_press(t_s, &out)) {
+          const bool found = std::isfinite(*h);
+          if (found) {
+            report_.connector_touched = true;
+            report_.connector_touch_height_m = *h;
+            touch_p_a_ += *h * touch_n_a_;  // the seat found
+          }
+          // Not tried again either way: the grasp from what was found.
+          learn_seat(touch_p_a_, found, centre_across_, &out);
+          next(12);
+        }
+      } else if (sub_ == 12) {  // back up to the seat, holding, and let go there
+        arm::Waypoint seat = plan_[1];
+        seat.name = "connector_touch_release";
+        seat.p_a = touch_p_a_;
+        if (move_to(seat, t_s, &out)) {
+          grip(GripperCommand::ACTION_OPEN, &out);
+          gripper_changed_s_ = t_s;
+          next(13);
+        }
+      } else if (sub_ == 13 && gripper_settled(t_s)) {
+        next(0);  // approach and grasp again, from the seat found
       }
       break;
     }
@@ -1418,12 +1590,50 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
         }
         break;
       }
-      if (sub_ == 1 && move_to(plan_[0], t_s, &out))
-        next(2);
-      else if (sub_ == 2 && move_to(plan_[1], t_s, &out)) {
+      if (sub_ == 1 && move_to(plan_[0], t_s, &out)) {
+        if (cfg_.arm.connector_touch()) {
+          // The stab into its funnel, then pressed home through the handle's spring: the
+          // plug waypoint from the seat found.
+          touch_n_a_ = (plan_[0].p_a - plan_[1].p_a).normalized();
+          touch_p_a_ = plan_[1].p_a + cfg_.plug_push_m * touch_n_a_;  // the seat believed
+          next(10);
+        } else {
+          next(2);
+        }
+      } else if (sub_ == 2 && move_to(plan_[1], t_s, &out)) {
         grip(GripperCommand::ACTION_OPEN, &out);
         gripper_changed_s_ = t_s;
         next(3);
+      } else if (sub_ == 10) {  // into the funnel above the seat, then the centring
+        const arm::Waypoint lift = press_lift(plan_[1], "connector_plug_lift");
+        if (move_to(lift, t_s, &out)) {
+          if (cfg_.arm.centre_scan()) {
+            centre_.start(lift.p_a, touch_n_a_, lift.roll_rad, q());
+            next(15);
+          } else {
+            next(16);
+          }
+        }
+      } else if (sub_ == 15) {
+        const auto o = centre_.update(q(), current_, t_s);
+        qdot_ = o.qdot_radps;
+        if (o.state == arm::CentreScan::State::kDone) {
+          std::vector<Eigen::Vector3d> across;
+          const Eigen::Vector3d shift = centred_seat(o, touch_p_a_, &across, &out) - touch_p_a_;
+          touch_p_a_ += shift;
+          plan_[1].p_a += shift;
+          next(16);
+        }
+      } else if (sub_ == 16) {  // over the axis found, the press home from above the seat
+        const arm::Waypoint lift = press_lift(plan_[1], "connector_plug_lift_centred");
+        if (move_to(lift, t_s, &out))
+          next(start_press(lift.roll_rad, &out) ? 11 : 2);
+      } else if (sub_ == 11) {
+        if (const auto h = update_press(t_s, &out)) {
+          if (std::isfinite(*h))
+            plan_[1].p_a += *h * touch_n_a_;  // the plug waypoint from the seat found
+          next(2);
+        }
       } else if (sub_ == 3 && gripper_settled(t_s)) {
         holding_free_stab_ = false;
         report_.plugged = true;

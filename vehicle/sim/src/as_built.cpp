@@ -212,6 +212,12 @@ DrawnWorld draw_world(const triton::config::SimConfig& cfg, const SimAssets& ass
     c.mutable_valve()->set_axial_travel_m(c.valve().axial_travel_m() + t);
     w.record.set_tool_spring_travel_m(t);
   }
+  // The stab handle's spring travel (after the V tool's, for the same reason).
+  {
+    const double t = d.normal(tol.stab_spring_travel_sigma_m());
+    c.mutable_hotstab()->set_axial_travel_m(c.hotstab().axial_travel_m() + t);
+    w.record.set_stab_spring_travel_m(t);
+  }
   // The sea-trial sensor error models.
   const auto& o = tol.sensors();
   c.mutable_dvl()->MergeFrom(o.dvl());

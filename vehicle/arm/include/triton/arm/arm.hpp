@@ -202,10 +202,11 @@ std::optional<SpringKnee> fit_spring_knee(const std::vector<TouchSample>& sample
 // further along x_E than believed). kFailed: no contact within touch_overtravel_m below the
 // surface, a contact further than touch_max_correction_m from it, a descent that stops 3 s
 // without one (a joint at its limit), or x_E not pointing into the surface.
-// On a spring (start(..., on_spring = true); the V tool on the valve handle, ArmConfig
-// touch_on_valve): the descent goes on at touch_spring_speed_mps through the spring's press
-// until its rigid stop holds the tip still with a current above touch_current_a; the surface
-// is the stop less touch_spring_travel_m, and the knee of the currents against the believed
+// On a spring (start(..., spring_travel_m > 0); the V tool on the valve handle, ArmConfig
+// touch_on_valve, or the stab handle's spring, connector_touch): the descent goes on at
+// touch_spring_speed_mps through the spring's press until its rigid stop holds the tip still
+// with a current above touch_current_a; the surface is the stop less the spring's travel,
+// and the knee of the currents against the believed
 // height (fit_spring_knee), looked for within touch_spring_check_m of it, must show that the
 // spring was pressed (kFailed: no knee, or one at the window's edge).
 class TouchOff {
@@ -221,9 +222,11 @@ class TouchOff {
   TouchOff(const triton::config::ArmConfig& cfg, const Kinematics& kin);
   // Begin at the hover point (tip above p_a); roll_rad: the wrist roll to keep; the descent
   // goes at most overtravel_m below p_a (negative: touch_overtravel_m; on a spring the caller
-  // passes the depth that reaches the stop).
+  // passes the depth that reaches the stop). spring_travel_m > 0: the surface is pressed
+  // through a spring of that travel to a rigid stop (the V tool's, the stab handle's); 0: a
+  // rigid surface (the pad).
   void start(const Eigen::Vector3d& p_a, const Eigen::Vector3d& n_a, double roll_rad,
-             double overtravel_m = -1, bool on_spring = false);
+             double overtravel_m = -1, double spring_travel_m = 0);
   // q: the joint estimate (nominal arm joints of the calibrated tip), current_a: motor currents.
   Output update(const JointVec& q, const JointVec& current_a, double t_s);
   State state() const { return state_; }
@@ -244,11 +247,70 @@ class TouchOff {
   double roll_rad_ = 0;
   double overtravel_m_ = 0;
   bool on_spring_ = false;
+  double spring_travel_m_ = 0;        // on_spring_: the spring's travel to its stop, m
   std::vector<TouchSample> samples_;  // on a spring: the descent, for the knee
   std::array<double, 3> above_since_{-1, -1, -1};
   std::array<double, 3> above_height_m_{0, 0, 0};  // the height when the current rose, m
   static constexpr double kStallS = 3.0;           // no 0.5 mm of progress for this long: failed, s
   double lowest_m_ = 1e9, progress_s_ = -1e9;
+};
+
+// The knee of a V: the bottom s0 of y = b + a |s - s0| (a > 0) over s0 in [lo, hi] by least
+// squares (a 0.05 mm grid, then 0.005 mm); t_stat: the slope a over its standard error.
+struct VFit {
+  double bottom_m = 0, slope = 0, t_stat = 0;
+};
+std::optional<VFit> fit_v(const std::vector<double>& s_m, const std::vector<double>& y, double lo_m,
+                          double hi_m);
+
+// The centring on a spring-mounted handle held in the closed jaws (ArmConfig.centre_scan_*):
+// the tip is held still at points across the believed axis point p_a, along the sum of the
+// directions the slew and the shoulder move the tip across the axis (from the Jacobian), each
+// within +-centre_scan_span_m; at each point, after the settle, the slew current and the
+// shoulder + elbow currents are averaged with the believed tip. The handle's spring pulls the
+// tip towards the axis and the drive reports the current's size, so each joint's reading is a
+// V whose bottom is where the pull has no component along its direction (fit_v); the two
+// bottoms place the axis. kDone: axis_a, with found_* false for a V with no significant slope
+// or its bottom at the scan's ends (that direction stays p_a's).
+class CentreScan {
+ public:
+  enum class State { kIdle, kScanning, kDone };
+  struct Output {
+    JointVec qdot_radps = JointVec::Zero();
+    State state = State::kIdle;
+    Eigen::Vector3d axis_a = Eigen::Vector3d::Zero();
+    bool found_tangential = false, found_radial = false;  // the slew's V, the shoulder's
+    // Orthonormal directions across the axis along which axis_a was measured (both: the
+    // plane; one: that joint's direction; none: axis_a is p_a).
+    std::vector<Eigen::Vector3d> across_a;
+    std::string detail;
+  };
+  CentreScan(const triton::config::ArmConfig& cfg, const Kinematics& kin);
+  // p_a: the believed axis at the height to scan; up_a: the stab's axis (up); roll kept;
+  // q: the joints there (the directions the joints load).
+  void start(const Eigen::Vector3d& p_a, const Eigen::Vector3d& up_a, double roll_rad,
+             const JointVec& q);
+  Output update(const JointVec& q, const JointVec& current_a, double t_s);
+  State state() const { return state_; }
+
+ private:
+  Output finish(Output out);
+  triton::config::ArmConfig cfg_;
+  const Kinematics* kin_;
+  Controller ctl_;
+  State state_ = State::kIdle;
+  Eigen::Vector3d p_a_ = Eigen::Vector3d::Zero(), dir_[2], basis_[2];
+  double roll_rad_ = 0;
+  int point_ = 0;  // along the scan
+  enum class Step { kMove, kSettle, kAverage } step_ = Step::kMove;
+  double step_since_s_ = 0;
+  struct Sums {
+    double y[2] = {0, 0}, s[2] = {0, 0};
+    int n = 0;
+  } sum_;
+  std::vector<double> s_m_[2], y_[2];       // [0] tangential, [1] radial: offsets, m; currents, A
+  static constexpr double kMoveMaxS = 2.5;  // the move to a point, at most, s
+  static constexpr double kAtPointM = 0.0005;  // believed within this of the point: there, m
 };
 
 // The final settle at a precise waypoint (tolerance <= ArmConfig.position_tolerance_m): the

@@ -36,8 +36,8 @@ struct ManipulationConfig {
   double detect_timeout_s = 30;       // DETECT, s
   double arm_init_timeout_s = 180;    // ARM_INIT (homing, calibration, touch-off: ~100 s), s
   double valve_timeout_s = 90;        // VALVE_TURN per attempt, s
-  double unplug_timeout_s = 90;       // CONNECTOR_UNPLUG per attempt, s
-  double plug_timeout_s = 90;         // CONNECTOR_PLUG per attempt, s
+  double unplug_timeout_s = 150;      // CONNECTOR_UNPLUG per attempt (the press, the centring), s
+  double plug_timeout_s = 150;        // CONNECTOR_PLUG per attempt (the press, the centring), s
   double park_timeout_s = 60;         // ARM_PARK and the abort's arm retreat, s
   int max_retries = 2;                // retries per phase before the abort, count
   double turn_stall_current_a = 1.5;  // wrist current at the valve's end stop, A
@@ -94,6 +94,11 @@ struct ManipReport {
   bool homed = false, calibrated = false;
   bool touched = false;          // ARM_INIT's touch-off found the pad
   double tool_correction_m = 0;  // the tool length correction it gave (along x_E), m
+  // The press on the stab handle's spring (ArmConfig.connector_touch): the seat found, and
+  // how far above the handle estimate it was (along the stab's axis, up), m.
+  bool connector_touched = false;
+  double connector_touch_height_m = 0;
+  bool connector_centred = false;  // the centring found the stab's axis in both directions
   bool valve_turned = false, unplugged = false, plugged = false, parked = false;
   struct Reached {
     std::string name;
@@ -193,6 +198,24 @@ class Manipulation {
   // T_a_h from handle_seen_ with the current T_a_c (choose_handle, then the handle seen
   // directly where it was); sets T_c_h_, report_.handle_* and report_.connector_from_marker.
   std::optional<Eigen::Isometry3d> fuse_handle(ManipOutputs* out);
+  // The press on the handle's spring found the seat at seat_a (A) (height: it did), and the
+  // centring its axis along the directions in `across` (A, unit): each source's estimate
+  // (marker, valve) learns its offset to it along z_H and those, kept in socket_learned_.
+  void learn_seat(const Eigen::Vector3d& seat_a, bool height,
+                  const std::vector<Eigen::Vector3d>& across, ManipOutputs* out);
+  // The centring's result as a seat (A) from the scan's axis at the height it scanned: the
+  // directions found appended to `across`, an event.
+  Eigen::Vector3d centred_seat(const arm::CentreScan::Output& o, const Eigen::Vector3d& seat_a,
+                               std::vector<Eigen::Vector3d>* across, ManipOutputs* out) const;
+  // Whether the next grasp of CONNECTOR_UNPLUG presses on the handle's spring first.
+  bool connector_touch_pending() const;
+  // The press on the handle's spring from touch_p_a_ (the seat believed) along touch_n_a_
+  // (up the stab's axis): the waypoint connector_touch_lift_m above the seat to start from
+  // (at's roll); the start (false: out of the arm's reach, an event); each update: none while
+  // pressing, then the seat's height above the believed one, m, or NaN (failed, an event).
+  arm::Waypoint press_lift(const arm::Waypoint& at, const char* name) const;
+  bool start_press(double roll_rad, ManipOutputs* out);
+  std::optional<double> update_press(double t_s, ManipOutputs* out);
   // DETECT's end: the agreeing handle fits averaged into handle_seen_.T_c_s (and the report),
   // or the reason there is no sighting, as an event.
   void take_handle_fits(ManipOutputs* out);
@@ -227,6 +250,7 @@ class Manipulation {
   arm::GraspPlanner planner_;
   arm::WaypointSettle settle_;              // the final settle at precise waypoints
   arm::TouchOff touch_;                     // ARM_INIT's touch-off on the touch pad
+  arm::CentreScan centre_;                  // the centring on the stab handle's spring
   triton::perception::StereoModel stereo_;  // cfg_.stereo, then corrected (correct_disparity)
   triton::perception::ValveDetector valve_det_;
   triton::perception::MarkerDetector marker_det_;
@@ -266,6 +290,11 @@ class Manipulation {
     Eigen::Vector3d from_marker_h = Eigen::Vector3d::Zero(), from_valve_h = Eigen::Vector3d::Zero();
   };
   std::optional<SocketLearned> socket_learned_;
+  // The press on the handle's spring: pending (before the first grasp of an attempt that has
+  // not yet pressed), done (its seat taken into socket_learned_ along z_H).
+  bool connector_touch_done_ = false;
+  bool connector_centred_ = false;  // the centring found the axis: the seen handle no longer used
+  std::vector<Eigen::Vector3d> centre_across_;  // the directions the centring found (A)
   // The handle sources ("marker+valve", "marker", "valve") a grasp missed with in this
   // intervention: the next estimate prefers one not yet missed with.
   std::vector<std::string> handle_missed_;
