@@ -495,6 +495,34 @@ TEST(ArmSim, TouchOffOnTheValvesSpringMeasuresTheTool) {
 // nominal tool: with the seat believed where it is the height found is the tool's error, and a
 // seat believed higher than it is is found that much lower.
 namespace {
+// The plugged stab's handle (its seat, z into the socket) in the rig's true arm base A.
+Eigen::Isometry3d true_handle_a(const TouchRig& rig) {
+  Eigen::Isometry3d T_p_h = Eigen::Isometry3d::Identity();
+  T_p_h.translation() = rig.sim.hotstab().socket_top_p();
+  return Eigen::Isometry3d(rig.T_a_p.matrix()) * T_p_h;
+}
+
+// The jaws open, to the grasp plan's pre and grasp points for a handle believed at T_a_h, the
+// jaws closed on it: the plan, and whether the simulator's stab is held.
+std::vector<ta::Waypoint> grasp_stab(TouchRig& rig, const Eigen::Isometry3d& T_a_h, bool* grasped) {
+  auto& [sim, acfg, kin, ctl, touch, tool_error_m, T_a_p, io] = rig;
+  const auto plan = ta::GraspPlanner(acfg, kin).connector_unplug(T_a_h);
+  EXPECT_EQ(plan.size(), 3u);
+  auto grip = [&](triton::hw::GripperCommand::Action a) {
+    triton::hw::GripperCommand g;
+    g.set_action(a);
+    sim.set_gripper(g);
+    for (int i = 0; i < 20; ++i)
+      io.take(sim.step(0.05));
+  };
+  grip(triton::hw::GripperCommand::ACTION_OPEN);
+  hover_at(sim, ctl, plan.at(0), &io);
+  hover_at(sim, ctl, plan.at(1), &io);
+  grip(triton::hw::GripperCommand::ACTION_CLOSE);
+  *grasped = sim.hotstab().grasped();
+  return plan;
+}
+
 struct StabPress {
   ta::TouchOff::Output out;
   double tool_error_m = 0;
@@ -509,25 +537,10 @@ StabPress press_stab(double seat_offset_m, uint64_t seed, double spring_travel_m
   TouchRig rig(arm_scenario(false), seed);
   auto& [sim, acfg, kin, ctl, touch, tool_error_m, T_a_p, io] = rig;
   run.tool_error_m = tool_error_m;
-  Eigen::Isometry3d T_p_h = Eigen::Isometry3d::Identity();  // z into the socket (+z_P)
-  T_p_h.translation() = sim.hotstab().socket_top_p();
   const Eigen::Vector3d n_a = T_a_p.linear() * Eigen::Vector3d(0, 0, -1);  // up the stab
-  Eigen::Isometry3d T_a_h = Eigen::Isometry3d(T_a_p.matrix()) * T_p_h;
+  Eigen::Isometry3d T_a_h = true_handle_a(rig);
   T_a_h.translation() += seat_offset_m * n_a;
-  const auto plan = ta::GraspPlanner(acfg, kin).connector_unplug(T_a_h);
-  EXPECT_EQ(plan.size(), 3u);
-  auto grip = [&](triton::hw::GripperCommand::Action a) {
-    triton::hw::GripperCommand g;
-    g.set_action(a);
-    sim.set_gripper(g);
-    for (int i = 0; i < 20; ++i)
-      io.take(sim.step(0.05));
-  };
-  grip(triton::hw::GripperCommand::ACTION_OPEN);
-  hover_at(sim, ctl, plan.at(0), &io);
-  hover_at(sim, ctl, plan.at(1), &io);
-  grip(triton::hw::GripperCommand::ACTION_CLOSE);
-  run.grasped = sim.hotstab().grasped();
+  const auto plan = grasp_stab(rig, T_a_h, &run.grasped);
   ta::Waypoint lift = plan.at(1);
   lift.p_a += acfg.connector_touch_lift_m() * n_a;
   hover_at(sim, ctl, lift, &io);
@@ -588,27 +601,13 @@ Centred centre_on_stab(const Eigen::Vector3d& lateral_error_p, uint64_t seed) {
   Centred run;
   TouchRig rig(arm_scenario(false), seed);
   auto& [sim, acfg, kin, ctl, touch, tool_error_m, T_a_p, io] = rig;
-  Eigen::Isometry3d T_p_h = Eigen::Isometry3d::Identity();
-  T_p_h.translation() = sim.hotstab().socket_top_p();
-  const Eigen::Isometry3d T_a_p_e(T_a_p.matrix());
   run.up_a = T_a_p.linear() * Eigen::Vector3d(0, 0, -1);
-  run.true_axis_a = T_a_p_e * T_p_h.translation();
-  Eigen::Isometry3d T_a_h = T_a_p_e * T_p_h;
+  Eigen::Isometry3d T_a_h = true_handle_a(rig);
+  run.true_axis_a = T_a_h.translation();
   T_a_h.translation() += T_a_p.linear() * lateral_error_p;
-  const auto plan = ta::GraspPlanner(acfg, kin).connector_unplug(T_a_h);
-  EXPECT_EQ(plan.size(), 3u);
-  auto grip = [&](triton::hw::GripperCommand::Action a) {
-    triton::hw::GripperCommand g;
-    g.set_action(a);
-    sim.set_gripper(g);
-    for (int i = 0; i < 20; ++i)
-      io.take(sim.step(0.05));
-  };
-  grip(triton::hw::GripperCommand::ACTION_OPEN);
-  hover_at(sim, ctl, plan.at(0), &io);
-  hover_at(sim, ctl, plan.at(1), &io);
-  grip(triton::hw::GripperCommand::ACTION_CLOSE);
-  EXPECT_TRUE(sim.hotstab().grasped());
+  bool grasped = false;
+  const auto plan = grasp_stab(rig, T_a_h, &grasped);
+  EXPECT_TRUE(grasped);
   // 2 mm above the seat: the stab in its socket, its axial spring not pressed.
   ta::Waypoint above = plan.at(1);
   above.p_a += 0.002 * run.up_a;
@@ -642,7 +641,7 @@ TEST(ArmSim, CentringOnTheHandlesLateralSpringFindsTheStabsAxis) {
                   static_cast<unsigned long long>(seed), e.x() * 1e3, e.y() * 1e3,
                   r.out.detail.c_str(), off.norm() * 1e3);
       ASSERT_EQ(r.out.state, ta::CentreScan::State::kDone);
-      EXPECT_TRUE(r.out.found_tangential && r.out.found_radial) << r.out.detail;
+      EXPECT_TRUE(r.out.found_slew && r.out.found_shoulder) << r.out.detail;
       EXPECT_LT(off.norm(), 0.0006);
       EXPECT_EQ(r.arm_collisions, 0u);
       EXPECT_EQ(r.jams, 0);
@@ -652,7 +651,7 @@ TEST(ArmSim, CentringOnTheHandlesLateralSpringFindsTheStabsAxis) {
   // Believed 12 mm off along x: beyond the 8 mm scan, the V's bottom is at its end in the
   // direction that carries it: not taken.
   const Centred far = centre_on_stab(Eigen::Vector3d(0.012, 0, 0), 3);
-  EXPECT_FALSE(far.out.found_tangential && far.out.found_radial) << far.out.detail;
+  EXPECT_FALSE(far.out.found_slew && far.out.found_shoulder) << far.out.detail;
 }
 
 // fit_v on synthetic readings: the bottom through noise, and no V in a flat line.

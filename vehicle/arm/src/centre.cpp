@@ -106,8 +106,8 @@ CentreScan::Output CentreScan::update(const JointVec& q, const JointVec& current
     out.detail = state_ == State::kIdle ? "not started" : "finished";
     return out;
   }
-  // One scan along the diagonal of the two directions: each point is as far along the
-  // tangential as along the radial, so every point reads both Vs.
+  // One scan along the sum of the two directions: every point is offset along both, so each
+  // reads both Vs.
   const int points = static_cast<int>(cfg_.centre_scan_points());
   const double span = cfg_.centre_scan_span_m();
   const double offset = -span + 2 * span * point_ / (points - 1);
@@ -138,8 +138,8 @@ CentreScan::Output CentreScan::update(const JointVec& q, const JointVec& current
       }
       break;
     case Step::kAverage:
-      sum_.y[0] += current_a(0);                 // the slew: the tangential pull
-      sum_.y[1] += current_a(1) + current_a(2);  // the shoulder and the elbow: the radial
+      sum_.y[0] += current_a(0);                 // the slew
+      sum_.y[1] += current_a(1) + current_a(2);  // the shoulder and the elbow (one plane)
       for (int a = 0; a < 2; ++a)
         sum_.s[a] += dir_[a].dot(tip - p_a_);
       ++sum_.n;
@@ -168,7 +168,7 @@ CentreScan::Output CentreScan::finish(Output out) {
   const double span = cfg_.centre_scan_span_m();
   const double margin = 0.1 * span;
   const char* names[2] = {"slew", "shoulder and elbow"};
-  bool* found[2] = {&out.found_tangential, &out.found_radial};
+  bool* found[2] = {&out.found_slew, &out.found_shoulder};
   double bottom[2] = {0, 0};
   out.detail = "centring:";
   for (int axis = 0; axis < 2; ++axis) {
@@ -190,7 +190,7 @@ CentreScan::Output CentreScan::finish(Output out) {
       out.detail += ",";
   }
   // The axis c: dir_a . (c - p) = bottom_a for each direction found.
-  if (out.found_tangential && out.found_radial) {
+  if (out.found_slew && out.found_shoulder) {
     Eigen::Matrix2d M;
     for (int a = 0; a < 2; ++a)
       for (int e = 0; e < 2; ++e)
@@ -201,7 +201,7 @@ CentreScan::Output CentreScan::finish(Output out) {
       out.across_a = {basis_[0], basis_[1]};
       return out;
     }
-    out.found_radial = false;  // nearly parallel: the slew's alone
+    out.found_shoulder = false;  // nearly parallel: the slew's alone
   }
   for (int a = 0; a < 2; ++a) {
     if (*found[a]) {

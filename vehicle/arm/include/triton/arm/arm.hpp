@@ -279,7 +279,7 @@ class CentreScan {
     JointVec qdot_radps = JointVec::Zero();
     State state = State::kIdle;
     Eigen::Vector3d axis_a = Eigen::Vector3d::Zero();
-    bool found_tangential = false, found_radial = false;  // the slew's V, the shoulder's
+    bool found_slew = false, found_shoulder = false;  // the slew's V, the shoulder's
     // Orthonormal directions across the axis along which axis_a was measured (both: the
     // plane; one: that joint's direction; none: axis_a is p_a).
     std::vector<Eigen::Vector3d> across_a;
@@ -308,8 +308,8 @@ class CentreScan {
     double y[2] = {0, 0}, s[2] = {0, 0};
     int n = 0;
   } sum_;
-  std::vector<double> s_m_[2], y_[2];       // [0] tangential, [1] radial: offsets, m; currents, A
-  static constexpr double kMoveMaxS = 2.5;  // the move to a point, at most, s
+  std::vector<double> s_m_[2], y_[2];          // [0] slew, [1] shoulder: offsets along dir_, m; A
+  static constexpr double kMoveMaxS = 2.5;     // the move to a point, at most, s
   static constexpr double kAtPointM = 0.0005;  // believed within this of the point: there, m
 };
 
