@@ -8,9 +8,15 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
 #include <cstring>
+#include <random>
 #include <stdexcept>
+#include <utility>
 
 #include "triton/clock.hpp"
 
@@ -104,22 +110,62 @@ int Subprocess::stop(double grace_s) {
   return wait(5.0).value_or(-1);
 }
 
-int free_tcp_port() {
+namespace {
+// Binds a TCP socket to 127.0.0.1:port (0: the kernel picks); the port bound, or -1.
+int try_bind_port(int port) {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
   if (fd < 0)
     throw std::runtime_error("free_tcp_port: socket() failed");
   sockaddr_in addr{};
   addr.sin_family = AF_INET;
   addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  addr.sin_port = 0;
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-    ::close(fd);
-    throw std::runtime_error("free_tcp_port: bind() failed");
+  addr.sin_port = htons(static_cast<std::uint16_t>(port));
+  int bound = -1;
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0) {
+    socklen_t len = sizeof addr;
+    ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+    bound = ntohs(addr.sin_port);
   }
-  socklen_t len = sizeof addr;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
   ::close(fd);
-  return ntohs(addr.sin_port);
+  return bound;
+}
+
+// The kernel's ephemeral range (the source ports of outgoing connections).
+std::pair<int, int> ephemeral_range() {
+  int lo = 32768, hi = 60999;
+  if (FILE* f = std::fopen("/proc/sys/net/ipv4/ip_local_port_range", "r")) {
+    if (std::fscanf(f, "%d %d", &lo, &hi) != 2) {
+      lo = 32768;
+      hi = 60999;
+    }
+    std::fclose(f);
+  }
+  return {lo, hi};
+}
+}  // namespace
+
+int free_tcp_port() {
+  // Below the ephemeral range: a port the kernel hands out (bind to 0) can be taken as the
+  // source port of any process's outgoing connection before the caller binds it (parallel
+  // tests full of ZeroMQ connections did). Ports below it are taken only by explicit binds.
+  const auto [lo, hi] = ephemeral_range();
+  (void)hi;
+  const int first = 10000, last = std::min(lo, 65536) - 1;
+  if (last - first > 100) {
+    static std::mt19937 rng(
+        static_cast<std::uint32_t>(::getpid()) * 2654435761u ^
+        static_cast<std::uint32_t>(std::chrono::steady_clock::now().time_since_epoch().count()));
+    std::uniform_int_distribution<int> pick(first, last);
+    for (int k = 0; k < 64; ++k) {
+      const int port = try_bind_port(pick(rng));
+      if (port > 0)
+        return port;
+    }
+  }
+  const int port = try_bind_port(0);
+  if (port < 0)
+    throw std::runtime_error("free_tcp_port: bind() failed");
+  return port;
 }
 
 int run_capture(const std::vector<std::string>& argv, std::string* out, double timeout_s) {

@@ -449,12 +449,15 @@ int main(int argc, char** argv) {
     if (loss.started && !loss.restarted)
       mission_queue.push_back(m);
   });
-  std::deque<sim::GroundTruth> truths;  // the last few seconds
+  // The last two minutes of simulated time: a waypoint reached while the surface is lost is
+  // reported only when the link is back, tens of seconds later.
+  constexpr double kTruthSpanS = 120;
+  std::deque<sim::GroundTruth> truths;
   std::optional<sim::GroundTruth> truth;
   truth_sub.on(sim::topics::kGroundTruth, [&](const sim::GroundTruth& g) {
     truth = g;
     truths.push_back(g);
-    while (truths.size() > 100)
+    while (truths.back().header().stamp_s() - truths.front().header().stamp_s() > kTruthSpanS)
       truths.pop_front();
   });
   truth_sub.connect(s_truth);
@@ -622,6 +625,14 @@ int main(int argc, char** argv) {
       if (!geometry || !campaign::true_target(a.reached_name(), *geometry, mcfg, &target_p))
         continue;
       const sim::GroundTruth& g = nearest_truth(a.reached_t_s());
+      constexpr double kTruthNearS = 0.5;  // no truth that close: not scored (said so)
+      if (std::abs(g.header().stamp_s() - a.reached_t_s()) > kTruthNearS) {
+        std::printf(
+            "[demo]            arm waypoint %-22s reached at %.1f s: not scored (no truth "
+            "within %.1f s of it)\n",
+            a.reached_name().c_str(), a.reached_t_s(), kTruthNearS);
+        continue;
+      }
       const Eigen::Vector3d tip_p = (iso(g.t_w_p()).inverse() * iso(g.t_w_e())).translation();
       waypoint_scores.push_back({a.reached_name(), (tip_p - target_p).norm(), a.reached_error_m()});
       std::printf(

@@ -33,7 +33,8 @@ class Subprocess {
   std::optional<int> status_;
 };
 
-// A TCP port on 127.0.0.1 that was free a moment ago (bind to port 0).
+// A TCP port on 127.0.0.1 that was free a moment ago: drawn below the kernel's ephemeral
+// range (where outgoing connections take their source ports), else the kernel's pick.
 int free_tcp_port();
 
 // Run a command to completion, capturing stdout; returns the exit status.
