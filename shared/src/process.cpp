@@ -14,7 +14,9 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <mutex>
 #include <random>
+#include <set>
 #include <stdexcept>
 #include <utility>
 
@@ -155,11 +157,21 @@ int free_tcp_port() {
     static std::mt19937 rng(
         static_cast<std::uint32_t>(::getpid()) * 2654435761u ^
         static_cast<std::uint32_t>(std::chrono::steady_clock::now().time_since_epoch().count()));
+    // A port is only checked, not held, until the caller binds it: never hand the same one
+    // out twice (a demo draws eight before any process binds; two equal draws collided).
+    static std::set<int> given;
+    static std::mutex given_mutex;
     std::uniform_int_distribution<int> pick(first, last);
+    std::lock_guard<std::mutex> lock(given_mutex);
     for (int k = 0; k < 64; ++k) {
-      const int port = try_bind_port(pick(rng));
-      if (port > 0)
+      const int candidate = pick(rng);
+      if (given.count(candidate) > 0)
+        continue;
+      const int port = try_bind_port(candidate);
+      if (port > 0) {
+        given.insert(port);
         return port;
+      }
     }
   }
   const int port = try_bind_port(0);
