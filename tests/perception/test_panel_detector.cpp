@@ -142,6 +142,46 @@ TEST(PanelDetector, PoseErrorVersusRangeOnRenderedFrames) {
   EXPECT_GE(found_total, n_total - 5);  // 5 m with a 1.0 x 0.6 m face is beyond reach
 }
 
+// A panel off the image centre is seen along its own ray: the covariance's axes are those
+// of the line of sight (range along it, the well-measured rotation about it), not of the
+// optical axis. Off-axis, the tilt ambiguity turns the panel about an axis with a
+// component along z_C, which a covariance tight about z_C would not allow for.
+TEST(PanelDetector, CovarianceAxesFollowTheLineOfSightToAnOffCentrePanel) {
+  const auto cfg = shipped_config();
+  const cv::Mat tpl = tp::testing::make_panel_texture(42);
+  const tp::CameraModel cam = tp::testing::front_camera();
+  const tp::PanelDetector det(cfg, tpl, cam);
+  const Renderer ren(cam);
+  for (const double dx : {0.0, 0.6, -0.6}) {
+    Eigen::Vector3d p;
+    Eigen::Matrix3d rot;
+    tp::testing::panel_pose(2.0, 0.0, dx, 0.05, &p, &rot);
+    const cv::Mat img = ren.render(tpl, cfg.panel_width_m(), cfg.panel_height_m(), p, rot, Water{},
+                                   static_cast<uint64_t>(7 + dx * 10));
+    const tp::PanelDetection d = det.detect(img);
+    ASSERT_TRUE(d.found && d.has_pose) << dx << ": " << d.detail;
+    const Eigen::Vector3d ray = d.p_c_p_m.normalized();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pos(d.covariance.topLeftCorner<3, 3>());
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> ang(d.covariance.bottomRightCorner<3, 3>());
+    // Eigenvalues ascending: range is the largest position variance, the rotation about
+    // the ray the smallest rotation variance.
+    const double range_axis_deg =
+        std::acos(std::min(1.0, std::abs(pos.eigenvectors().col(2).dot(ray)))) * 180 / M_PI;
+    const double roll_axis_deg =
+        std::acos(std::min(1.0, std::abs(ang.eigenvectors().col(0).dot(ray)))) * 180 / M_PI;
+    const double ray_off_axis_deg = std::acos(ray.z()) * 180 / M_PI;
+    std::printf(
+        "panel %.1f m across at 2 m: ray %.1f deg off the optical axis, range axis "
+        "%.2f deg and roll axis %.2f deg from the ray\n",
+        dx, ray_off_axis_deg, range_axis_deg, roll_axis_deg);
+    EXPECT_LT(range_axis_deg, 0.5) << dx;
+    EXPECT_LT(roll_axis_deg, 0.5) << dx;
+    if (dx != 0.0) {
+      EXPECT_GT(ray_off_axis_deg, 15.0);  // the case that matters: far off the axis
+    }
+  }
+}
+
 // Detection rate under turbidity and glare (20 frames per condition).
 TEST(PanelDetector, DetectionRateUnderTurbidityAndGlare) {
   const auto cfg = shipped_config();

@@ -381,10 +381,14 @@ PanelDetection PanelDetector::detect(const cv::Mat& image) const {
     if (nsol == 2 && errs.size() == 2 && tvecs[0].at<double>(2) > 0 && tvecs[1].at<double>(2) > 0)
       ambiguous = std::abs(errs[0] - errs[1]) <= 0.1 * std::max(errs[0], errs[1]);
     if (ambiguous) {
-      for (const cv::Mat& rv : rvecs) {
+      for (std::size_t i = 0; i < 2; ++i) {
         cv::Mat rm;
-        cv::Rodrigues(rv, rm);
-        min_cos_view = std::min(min_cos_view, rm.at<double>(2, 2));  // z_Q . z_C
+        cv::Rodrigues(rvecs[i], rm);
+        const cv::Vec3d ray = cv::normalize(cv::Vec3d(tvecs[i]));
+        // z_Q along the ray to the panel: the cosine of the view angle.
+        min_cos_view =
+            std::min(min_cos_view, rm.at<double>(0, 2) * ray[0] + rm.at<double>(1, 2) * ray[1] +
+                                       rm.at<double>(2, 2) * ray[2]);
       }
     }
     if (best >= 0) {
@@ -421,10 +425,16 @@ PanelDetection PanelDetector::detect(const cv::Mat& image) const {
       // L at range z, focal f (docs/perception.md):
       //   lateral  ~ z s / (f sqrt n)
       //   range    ~ z^2 s / (f L sqrt n)
-      //   tilt about the image axes ~ 4 z^2 s / (f L^2 sqrt n) (foreshortening)
-      //   rotation about the optical axis ~ z s / (f L sqrt n)
+      //   tilt about the axes across the line of sight ~ 4 z^2 s / (f L^2 sqrt n)
+      //   (foreshortening)
+      //   rotation about the line of sight ~ z s / (f L sqrt n)
       // scaled by covariance_factor; the tilt ambiguity also moves the range.
-      const double z = out.p_c_p_m.z();
+      // The axes are those of the line of sight to the panel, not of the
+      // optical axis: a panel off the image centre is seen along its own ray,
+      // and its tilt ambiguity (a mirror about that ray) then turns it about
+      // an axis that has a component along z_C.
+      const double z = out.p_c_p_m.norm();
+      const Eigen::Vector3d los = out.p_c_p_m / z;
       const double f = 0.5 * (camera_->k(0, 0) + camera_->k(1, 1));
       const double sq = std::sqrt(static_cast<double>(tin.size()));
       const double l = std::min(cfg_.panel_width_m(), cfg_.panel_height_m());
@@ -438,14 +448,23 @@ PanelDetection PanelDetector::detect(const cv::Mat& image) const {
       const double s_lat = std::max(cfg_.min_sigma_m(), k * z / (f * sq));
       // Range and tilt trade off through the foreshortening: at a view angle
       // theta, a tilt error d moves the range by z tan(theta) d.
-      const double cos_view = std::clamp(std::min(-out.r_c_p(2, 0), min_cos_view), 0.2, 1.0);
+      const double cos_view =
+          std::clamp(std::min(-out.r_c_p.col(0).dot(los), min_cos_view), 0.2, 1.0);
       const double tan_view = std::sqrt(1 - cos_view * cos_view) / cos_view;
       const double s_rng =
           std::max(cfg_.min_sigma_m(),
                    std::hypot(k * z * z / (f * l * sq), s_tilt * z * (tan_view + 0.5 * l / z)));
+      // R_c_s: the line-of-sight frame S in C (z_S along the ray, x_S across it
+      // in the image's horizontal plane, y_S completing it).
+      Eigen::Matrix3d r_c_s;
+      r_c_s.col(2) = los;
+      r_c_s.col(0) = Eigen::Vector3d::UnitY().cross(los).normalized();
+      r_c_s.col(1) = los.cross(r_c_s.col(0));
+      const Eigen::Vector3d var_p(s_lat * s_lat, s_lat * s_lat, s_rng * s_rng);
+      const Eigen::Vector3d var_r(s_tilt * s_tilt, s_tilt * s_tilt, s_roll * s_roll);
       out.covariance.setZero();
-      out.covariance.diagonal() << s_lat * s_lat, s_lat * s_lat, s_rng * s_rng, s_tilt * s_tilt,
-          s_tilt * s_tilt, s_roll * s_roll;
+      out.covariance.topLeftCorner<3, 3>() = r_c_s * var_p.asDiagonal() * r_c_s.transpose();
+      out.covariance.bottomRightCorner<3, 3>() = r_c_s * var_r.asDiagonal() * r_c_s.transpose();
     } else {
       out.detail = "pose: PnP failed";
     }
