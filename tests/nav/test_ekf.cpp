@@ -375,6 +375,79 @@ TEST(NavEkfGate, TenMetreUsblJumpsRejectedNominalAccepted) {
   EXPECT_GE(nominal_accepted, 0.99 * nominal);
 }
 
+// A filter that took one wrong detection (0.5 m off across the view) is sure of it and
+// turns every right one away; with vision_reseed_count it re-seeds the panel from the
+// run of consistent rejections and tracks the truth again. Without it, it stays wrong.
+TEST(NavEkfGate, AFilterSureOfAWrongPanelReseedsFromAConsistentRunOfRejections) {
+  double error_without = 0, error_with = 0;
+  for (const uint32_t count : {0u, 20u}) {
+    NavConfig c = base_config();
+    c.set_init_mode(NavConfig::INIT_TANK);
+    c.set_vision_reseed_count(count);
+    tn::Ekf ekf(c);
+    TruthParams p;
+    p.p0 = tn::Vec3(0, 0, 0);
+    p.l0 = tn::Vec3(3.5, 0.3, 0.1);
+    TruthGen gen(p, 5);
+    bool corrupted = false;
+    tn::Vec3 truth_rel = tn::Vec3::Zero();
+    for (double t = 0; t < 30; t += p.dt_s) {
+      Tick tick = gen.step();
+      if (!corrupted && !ekf.initialised() && !tick.in.vision.empty()) {
+        tick.in.vision.front().p_c_p_m.x() += 0.5;
+        corrupted = true;
+      }
+      feed(ekf, tick);
+      truth_rel = tick.truth.segment<3>(tn::kL) - tick.truth.segment<3>(tn::kP);
+    }
+    ASSERT_TRUE(corrupted);
+    const tn::State x = ekf.state();
+    const double err = (x.segment<3>(tn::kL) - x.segment<3>(tn::kP) - truth_rel).norm();
+    const auto& v = ekf.counters(tn::kVisionPanel);
+    std::printf(
+        "reseed after %u: relative error %.3f m, vision accepted %llu rejected %llu "
+        "reseeded %llu\n",
+        count, err, static_cast<unsigned long long>(v.accepted()),
+        static_cast<unsigned long long>(v.rejected_gate()),
+        static_cast<unsigned long long>(v.reseeded()));
+    if (count == 0) {
+      error_without = err;
+      EXPECT_EQ(v.reseeded(), 0u);
+    } else {
+      error_with = err;
+      EXPECT_EQ(v.reseeded(), 1u);
+      EXPECT_GT(v.accepted(), 50u);  // the right detections are used again
+    }
+  }
+  EXPECT_GT(error_without, 0.3);
+  EXPECT_LT(error_with, 0.05);
+}
+
+// A run of rejected detections that disagree with each other (each one a different wrong
+// pose, as far-off mirror poses are) does not re-seed the panel.
+TEST(NavEkfGate, InconsistentRejectionsDoNotReseed) {
+  NavConfig c = base_config();
+  c.set_init_mode(NavConfig::INIT_TANK);
+  c.set_vision_reseed_count(20);
+  tn::Ekf ekf(c);
+  TruthParams p;
+  p.p0 = tn::Vec3(0, 0, 0);
+  p.l0 = tn::Vec3(3.5, 0.3, 0.1);
+  TruthGen gen(p, 6);
+  int k = 0;
+  for (double t = 0; t < 30; t += p.dt_s) {
+    Tick tick = gen.step();
+    if (t > 10) {
+      for (auto& v : tick.in.vision)  // +-0.6 m jumps across the view, alternating
+        v.p_c_p_m.x() += (k++ % 2 == 0 ? 0.6 : -0.6);
+    }
+    feed(ekf, tick);
+  }
+  const auto& v = ekf.counters(tn::kVisionPanel);
+  EXPECT_GT(v.rejected_gate(), 100u);  // five times the re-seed count
+  EXPECT_EQ(v.reseeded(), 0u);
+}
+
 // Figures for the closing note: navigation error relative to the panel
 // (sigma x, y, z in P and yaw) while holding the 1.5 m and 0.7 m docking
 // waypoints, USBL only vs USBL + vision. Truth generator noise levels as in

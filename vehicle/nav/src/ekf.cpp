@@ -105,6 +105,8 @@ const char* status_name(UpdateStatus s) {
       return "not_initialised";
     case UpdateStatus::kInitialised:
       return "initialised";
+    case UpdateStatus::kReseeded:
+      return "reseeded";
   }
   return "?";
 }
@@ -187,6 +189,10 @@ void Ekf::record(Sensor s, UpdateStatus st) {
       break;
     case UpdateStatus::kOutOfOrder:
       c.set_out_of_order(c.out_of_order() + 1);
+      break;
+    case UpdateStatus::kReseeded:
+      c.set_rejected_gate(c.rejected_gate() + 1);
+      c.set_reseeded(c.reseeded() + 1);
       break;
     case UpdateStatus::kNotInitialised:
       break;
@@ -337,7 +343,37 @@ UpdateStatus Ekf::apply(Event& e, bool replay) {
         r.topLeftCorner<3, 3>() += j * s_ahrs * j.transpose();
         r.bottomRightCorner<3, 3>() += einv * s_ahrs * einv.transpose();
       }
-      return linear_update<6>(y, h, r, gate_for(kVisionPanel), kVisionPanel, e, replay);
+      UpdateStatus st = linear_update<6>(y, h, r, gate_for(kVisionPanel), kVisionPanel, e, replay);
+      if (replay) {
+        if (e.reseed) {
+          reseed_panel(e, r);
+          st = UpdateStatus::kReseeded;
+        }
+        return st;
+      }
+      if (st != UpdateStatus::kRejectedGate) {
+        rejected_run_.clear();
+        return st;
+      }
+      if (cfg_.vision_reseed_count() == 0)
+        return st;
+      rejected_run_.push_back(x_.segment<3>(kP) + r_w_b_ * t_b_c_ + r_w_c * zp);
+      if (rejected_run_.size() < cfg_.vision_reseed_count())
+        return st;
+      Vec3 mean = Vec3::Zero();
+      for (const Vec3& l : rejected_run_)
+        mean += l / static_cast<double>(rejected_run_.size());
+      double spread = 0;
+      for (const Vec3& l : rejected_run_)
+        spread = std::max(spread, (l - mean).norm());
+      if (spread > cfg_.vision_reseed_spread_m()) {
+        rejected_run_.erase(rejected_run_.begin());  // a sliding window of the latest
+        return st;
+      }
+      rejected_run_.clear();
+      e.reseed = true;
+      reseed_panel(e, r);
+      return UpdateStatus::kReseeded;
     }
     case Kind::kHeading: {
       Eigen::Matrix<double, 1, kN> h = Eigen::Matrix<double, 1, kN>::Zero();
@@ -486,10 +522,32 @@ UpdateStatus Ekf::add_vision(const VisionPanelMeasurement& m) {
     pa(2, 2) += ahrs_sigma_yaw_rad_ * ahrs_sigma_yaw_rad_;
     p_.block<3, 3>(kA, kA) = pa;
     initialised_ = true;
+    rejected_run_.clear();
     record(kVisionPanel, UpdateStatus::kInitialised);
     return UpdateStatus::kInitialised;
   }
   return offer(e, kVisionPanel);
+}
+
+void Ekf::reseed_panel(const Event& e, const Mat6& r_w) {
+  const Mat3 r_w_c = r_w_b_ * r_b_c_;
+  // l = p + R_w_b t_b_c + R_w_c p_c_p: the panel's rows take the vehicle position's.
+  x_.segment<3>(kL) = x_.segment<3>(kP) + r_w_b_ * t_b_c_ + r_w_c * e.z.head<3>();
+  const Vec3 rpy = rpy_from_rot(r_w_c * e.rot);
+  x_(kA + 0) = 0;  // level, as at initialisation
+  x_(kA + 1) = 0;
+  x_(kA + 2) = rpy(2);
+  p_.block<3, kN>(kL, 0) = p_.block<3, kN>(kP, 0);
+  p_.block<kN, 3>(0, kL) = p_.block<kN, 3>(0, kP);
+  p_.block<3, 3>(kL, kL) =
+      p_.block<3, 3>(kP, kP) + r_w_c * r_w.topLeftCorner<3, 3>() * r_w_c.transpose();
+  p_.block<3, kN>(kA, 0).setZero();
+  p_.block<kN, 3>(0, kA).setZero();
+  const double st = cfg_.init_panel_tilt_sigma_rad();
+  p_(kA + 0, kA + 0) = st * st;
+  p_(kA + 1, kA + 1) = st * st;
+  p_(kA + 2, kA + 2) = r_w(5, 5);
+  p_ = 0.5 * (p_ + p_.transpose());
 }
 
 bool Ekf::try_initialise() {
@@ -520,6 +578,7 @@ bool Ekf::try_initialise() {
   p_(kA + 2, kA + 2) = heading_prior_sigma_rad_ * heading_prior_sigma_rad_;
   initialised_ = true;
   history_.clear();
+  rejected_run_.clear();
   return true;
 }
 

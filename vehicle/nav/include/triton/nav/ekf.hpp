@@ -57,6 +57,7 @@ enum class UpdateStatus {
   kOutOfOrder,
   kNotInitialised,  // held for initialisation (or dropped) before the filter starts
   kInitialised,     // this measurement completed the initialisation
+  kReseeded,        // rejected, the last of a consistent run: the panel was placed from it
 };
 const char* status_name(UpdateStatus s);
 
@@ -103,6 +104,9 @@ class Ekf {
   const Mat3& r_b_c() const { return r_b_c_; }
   const Vec3& t_b_c() const { return t_b_c_; }
   double time_s() const { return t_s_; }
+  // 1-sigma heading error of the latest AHRS message, rad (the vehicle's heading is not in
+  // the state: the filter takes it from the AHRS).
+  double ahrs_sigma_yaw_rad() const { return ahrs_sigma_yaw_rad_; }
   const State& state() const { return x_; }
   const Cov& covariance() const { return p_; }
   const triton::telemetry::SensorCounters& counters(Sensor s) const { return counters_[s]; }
@@ -123,6 +127,7 @@ class Ekf {
     Mat6 r = Mat6::Zero();        // measurement covariance
     Mat3 rot = Mat3::Identity();  // attitude (AHRS) or R_c_p (vision)
     bool accepted = false;        // gate decision at first application (kept on replay)
+    bool reseed = false;          // the panel was re-seeded from it (redone on replay)
   };
   struct Snapshot {
     double t_s;
@@ -146,6 +151,9 @@ class Ekf {
                              bool replay);
   UpdateStatus delayed_vehicle_fix(Event e, double now_s);
   bool try_initialise();
+  // Place the panel from a vision event relative to the vehicle; r_w: the event's
+  // covariance mapped to [position in C, Euler angles in W].
+  void reseed_panel(const Event& e, const Mat6& r_w);
   void record(Sensor s, UpdateStatus st);
   void prune_history();
   double gate_for(Sensor s) const;
@@ -158,6 +166,9 @@ class Ekf {
   double t_s_ = 0;
   State x_ = State::Zero();
   Cov p_ = Cov::Zero();
+  // Panel origins in W implied by the vision detections rejected in a row (first
+  // application only; cleared by an accepted one).
+  std::vector<Vec3> rejected_run_;
   Mat3 r_w_b_ = Mat3::Identity();
   double ahrs_sigma_yaw_rad_ = 0;
   std::array<triton::telemetry::SensorCounters, kNumSensors> counters_{};
