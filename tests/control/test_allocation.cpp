@@ -119,6 +119,35 @@ TEST(Allocation, RejectsBadGeometry) {
   EXPECT_THROW(ThrusterAllocator bad(weak), std::invalid_argument);
 }
 
+TEST(Allocation, PitchMomentComesFromTheHeavePairAloneAndLeavesXYZNAsRequested) {
+  const auto a = nominal();
+  ASSERT_TRUE(a.can_pitch());
+  const Eigen::Vector4d w(12.0, -3.0, 37.0, 2.5);
+  for (double m : {-6.0, 0.0, 4.0}) {
+    const Allocation out = a.allocate(w, m);
+    ASSERT_FALSE(out.saturated);
+    const Eigen::VectorXd f = forces_from(a, out.setpoint);
+    const Eigen::VectorXd full = a.full_matrix() * f;
+    EXPECT_LT((a.matrix() * f - w).norm(), 1e-9) << "m " << m;
+    EXPECT_NEAR(full(4), m, 1e-9);
+    EXPECT_NEAR(out.pitch_moment_nm, m, 1e-9);
+    EXPECT_NEAR(full(3), 0.0, 1e-9);  // no roll
+    // Only the heave pair changes: bow - stern = M / 0.55 m.
+    const Allocation level = a.allocate(w);
+    EXPECT_NEAR(out.force_n(0), level.force_n(0), 1e-9);
+    EXPECT_NEAR(out.force_n(4), level.force_n(4), 1e-9);
+    EXPECT_NEAR(out.force_n(3) - out.force_n(2), m / 0.55, 1e-9);
+  }
+  // Without a differential pair (one heave thruster), no pitch is offered and none given.
+  auto ts = thrusters_from_config(test::load_vehicle_config());
+  ts.erase(ts.begin() + 3);
+  ts[2].p_b_m.x() = 0.0;
+  const ThrusterAllocator single(ts);
+  EXPECT_FALSE(single.can_pitch());
+  EXPECT_NEAR(single.allocate(w, 5.0).pitch_moment_nm, 0.0, 1e-9);
+  EXPECT_TRUE(a.allocate(w, std::nan("")).setpoint.isZero());
+}
+
 TEST(Allocation, NonFiniteWrenchGivesZeroThrust) {
   const auto a = nominal();
   const Allocation out = a.allocate(Eigen::Vector4d(1.0, std::nan(""), 0.0, 0.0));

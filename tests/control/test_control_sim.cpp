@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 
 #include "plant.hpp"
 #include "triton/control/cascade.hpp"
@@ -39,9 +40,18 @@ google::protobuf::RepeatedPtrField<triton::config::SimThruster> sim_thrusters() 
   return out;
 }
 
+// The nominal layout with the bow heave thruster weaker than its twin by `factor`.
+google::protobuf::RepeatedPtrField<triton::config::SimThruster> weak_bow(double factor) {
+  auto ts = sim_thrusters();
+  ts.Mutable(2)->set_max_thrust_n(ts.Get(2).max_thrust_n() * factor);
+  return ts;
+}
+
 class SimLoop {
  public:
-  SimLoop() : thrusters_(sim_thrusters()), body_(triton::config::SimVehicleModel()) {}
+  SimLoop() : SimLoop(sim_thrusters()) {}
+  explicit SimLoop(const google::protobuf::RepeatedPtrField<triton::config::SimThruster>& ts)
+      : thrusters_(ts), body_(triton::config::SimVehicleModel()) {}
 
   void set_pose(const Eigen::Vector3d& p_w, double yaw_rad) {
     body_.state().p_w = p_w;
@@ -55,8 +65,11 @@ class SimLoop {
     v.p_w_b_m = s.p_w;
     v.yaw_rad = triton::sim::euler_zyx(s.q_w_b.toRotationMatrix())(2);
     v.twist_b = Eigen::Vector4d(s.v_b.x(), s.v_b.y(), s.v_b.z(), s.w_b.z());
+    v.pitch_rad = pitch();
+    v.pitch_rate_radps = s.w_b.y();
     return v;
   }
+  double pitch() const { return triton::sim::euler_zyx(body_.state().q_w_b.toRotationMatrix())(1); }
 
   // Controller at 10 Hz, physics at 100 Hz.
   void run(CascadeController& ctl, const Request& req, double duration_s) {
@@ -129,6 +142,45 @@ TEST(CascadeOnSim, SurgeStep) {
   }
   EXPECT_LT(overshoot, 0.05);
   EXPECT_NEAR(sim.state().p_w_b_m.x(), 2.0, 0.01);
+}
+
+TEST(CascadeOnSim, PitchTrimLevelsAVehicleWithAWeakBowThruster) {
+  // The heave pair holds the vehicle's 37 N of buoyancy; with the bow thruster 30 % weak
+  // the even split the allocation believes in pitches the passively stable vehicle by
+  // degrees. The trim's integral finds the differential that levels it, and X Y Z N hold.
+  const Eigen::Vector4d goal(0.0, 0.0, 2.0, 0.0);
+  auto off = test::load_vehicle_config();
+  off.mutable_pitch_trim()->set_enabled(false);
+  CascadeController untrimmed(off);
+  SimLoop a(weak_bow(0.7));
+  a.set_pose({0.0, 0.0, 2.0}, 0.0);
+  a.run(untrimmed, Request::pose_4dof(goal), 90.0);
+  EXPECT_GT(std::abs(a.pitch()), 0.03) << "the weak thruster should pitch an untrimmed vehicle";
+
+  CascadeController ctl(test::load_vehicle_config());
+  ASSERT_TRUE(ctl.config().pitch_trim().enabled());
+  SimLoop b(weak_bow(0.7));
+  b.set_pose({0.0, 0.0, 2.0}, 0.0);
+  b.run(ctl, Request::pose_4dof(goal), 90.0);
+  std::cout << "pitch untrimmed " << a.pitch() << " rad, trimmed " << b.pitch() << " rad, trim "
+            << ctl.pitch_trim_pid().integral() << " N m\n";
+  EXPECT_LT(std::abs(b.pitch()), 0.003);
+  const auto s = b.state();
+  EXPECT_NEAR(s.p_w_b_m.x(), 0.0, 0.01);
+  EXPECT_NEAR(s.p_w_b_m.z(), 2.0, 0.01);
+  EXPECT_NEAR(s.yaw_rad, 0.0, 0.005);
+  // Seated, the trim is held: the moment stays what it learnt whatever the pitch reads.
+  const double learnt = ctl.pitch_trim_pid().integral();
+  Request seated = Request::pose_4dof(goal);
+  seated.hold_pitch_trim = true;
+  VehicleState tilted = b.state();
+  tilted.pitch_rad = 0.2;
+  double t = 90.0;  // the loop's next step (a gap of more than max_gap_s resets every loop)
+  for (int k = 0; k < 50; ++k, t += 0.1) {
+    const Output out = ctl.update(seated, tilted, t);
+    EXPECT_DOUBLE_EQ(out.pitch_trim_nm, learnt);
+  }
+  EXPECT_DOUBLE_EQ(ctl.pitch_trim_pid().integral(), learnt);
 }
 
 }  // namespace

@@ -186,9 +186,11 @@ TEST(DockingManoeuvre, FullSequenceFromApproachToUndocked) {
   EXPECT_EQ(o.step, Step::kPush);
   EXPECT_EQ(o.request.mode[control::kY], AxisMode::kWrench);  // near the seat: sway free
   EXPECT_NEAR(o.request.wrench(control::kY), 0.0, 1e-12);
+  EXPECT_FALSE(o.request.hold_pitch_trim);  // not seated yet: the trim still levels it
   o = run(m, at(0.46, 0.0), t, 1.2);
   EXPECT_EQ(o.step, Step::kDocked);
   EXPECT_TRUE(o.docked);
+  EXPECT_TRUE(o.request.hold_pitch_trim);           // the seat holds the pitch
   EXPECT_EQ(o.request.mode[kX], AxisMode::kTwist);  // keeps pushing
   EXPECT_NEAR(o.request.wrench_limit(kX), fast_config().push_force_n(), 1e-9);
   // Undock: reverse thrust, then back off to the far waypoint.

@@ -257,15 +257,18 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
                                                                   cfg_.seat_sigma_rad);
     ni.vision.push_back(v);
   }
-  if (!in.ahrs.empty())
+  if (!in.ahrs.empty()) {
     yaw_rate_radps_ = in.ahrs.back().omega_b_radps().z();
+    pitch_rate_radps_ = in.ahrs.back().omega_b_radps().y();
+  }
 
   // 3. Navigation.
   const nav::NavOutputs no = ekf_.update(ni, t_s);
   out.nav = no.nav;
   out.panel = no.panel;
   out.nav_health = no.health;
-  const control::VehicleState v = control::vehicle_state_from(no.nav, yaw_rate_radps_);
+  const control::VehicleState v =
+      control::vehicle_state_from(no.nav, yaw_rate_radps_, pitch_rate_radps_);
   docking::Inputs din;
   din.vehicle = v;
   din.panel = docking::panel_from(no.panel);

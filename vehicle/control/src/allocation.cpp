@@ -64,6 +64,14 @@ ThrusterAllocator::ThrusterAllocator(std::vector<Thruster> thrusters)
     throw std::invalid_argument(os.str());
   }
   b_pinv_ = svd.matrixV() * sv.cwiseInverse().asDiagonal() * svd.matrixU().transpose();
+  // With the pitch row: rank 5 means a pitch moment is available without X Y Z N.
+  Eigen::MatrixXd b5(5, n);
+  b5 << b_.topRows(3), b6_.row(4), b6_.row(5);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd5(b5, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::VectorXd sv5 = svd5.singularValues();
+  can_pitch_ = sv5.size() == 5 && sv5.minCoeff() > 1e-9 * (1.0 + sv5.maxCoeff());
+  if (can_pitch_)
+    b5_pinv_ = svd5.matrixV() * sv5.cwiseInverse().asDiagonal() * svd5.matrixU().transpose();
 }
 
 double ThrusterAllocator::force_from_setpoint(double setpoint, double max_thrust_n) {
@@ -77,9 +85,28 @@ double ThrusterAllocator::setpoint_from_force(double force_n, double max_thrust_
 }
 
 Allocation ThrusterAllocator::allocate(const Eigen::Vector4d& wrench) const {
+  if (!wrench.allFinite())
+    return finish(Eigen::VectorXd());
+  return finish(b_pinv_ * wrench);
+}
+
+Allocation ThrusterAllocator::allocate(const Eigen::Vector4d& wrench,
+                                       double pitch_moment_nm) const {
+  if (!can_pitch_)
+    return allocate(wrench);
+  if (!wrench.allFinite() || !std::isfinite(pitch_moment_nm))
+    return finish(Eigen::VectorXd());
+  Eigen::Matrix<double, 5, 1> w5;
+  w5 << wrench.head<3>(), pitch_moment_nm, wrench(3);
+  return finish(b5_pinv_ * w5);
+}
+
+// Saturation by uniform scaling, set-points and the produced wrench; an empty force
+// vector (a non-finite request) gives zero thrust.
+Allocation ThrusterAllocator::finish(Eigen::VectorXd force_n) const {
   Allocation a;
   const auto n = static_cast<Eigen::Index>(thrusters_.size());
-  if (!wrench.allFinite()) {
+  if (force_n.size() != n) {
     a.force_n = Eigen::VectorXd::Zero(n);
     a.setpoint = Eigen::VectorXd::Zero(n);
     a.wrench = Eigen::Vector4d::Zero();
@@ -87,7 +114,7 @@ Allocation ThrusterAllocator::allocate(const Eigen::Vector4d& wrench) const {
     a.saturated = true;
     return a;
   }
-  a.force_n = b_pinv_ * wrench;
+  a.force_n = std::move(force_n);
   const double worst = (a.force_n.array().abs() / max_n_.array()).maxCoeff();
   if (worst > 1.0) {
     a.scale = 1.0 / worst;
@@ -98,6 +125,7 @@ Allocation ThrusterAllocator::allocate(const Eigen::Vector4d& wrench) const {
   for (Eigen::Index i = 0; i < n; ++i)
     a.setpoint(i) = setpoint_from_force(a.force_n(i), max_n_(i));
   a.wrench = b_ * a.force_n;
+  a.pitch_moment_nm = b6_.row(4).dot(a.force_n);
   return a;
 }
 

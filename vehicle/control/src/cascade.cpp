@@ -138,6 +138,13 @@ CascadeController::CascadeController(const triton::config::ControlConfig& cfg)
     pose_[k] = Pid(gains(a.pose(), max_twist_[k]), std::string(axis_name(i)) + ".pose");
     twist_[k] = Pid(gains(a.twist(), max_wrench_[k]), std::string(axis_name(i)) + ".twist");
   }
+  const auto& pt = cfg_.pitch_trim();
+  if (pt.enabled() && !allocator_.can_pitch()) {
+    throw std::invalid_argument(
+        "ControlConfig.pitch_trim.enabled: the thrusters cannot give a pitch moment without "
+        "X Y Z N (no differential pair)");
+  }
+  pitch_trim_ = Pid(gains(pt.gains(), pt.max_moment_nm()), "pitch_trim");
 }
 
 void CascadeController::reset() {
@@ -145,6 +152,7 @@ void CascadeController::reset() {
     p.reset();
   for (auto& p : twist_)
     p.reset();
+  pitch_trim_.reset();
   accel_filtered_.setZero();
   started_ = false;
 }
@@ -181,6 +189,7 @@ Output CascadeController::update(const Request& request, const VehicleState& est
       p.reset();
     for (auto& p : twist_)
       p.reset();
+    pitch_trim_.reset();
     accel_filtered_.setZero();
     last_twist_ = est.twist_b;
     out.reset = true;
@@ -268,7 +277,18 @@ Output CascadeController::update(const Request& request, const VehicleState& est
     last_mode_[k] = mode;
   }
 
-  out.allocation = allocator_.allocate(wrench);
+  if (cfg_.pitch_trim().enabled()) {
+    // Set-point 0: error = -pitch, derivative on the measured pitch rate. Seated, the
+    // learnt moment is kept as it is.
+    const bool pitch_ok = std::isfinite(est.pitch_rad) && std::isfinite(est.pitch_rate_radps);
+    if (request.hold_pitch_trim || !pitch_ok)
+      out.pitch_trim_nm = pitch_trim_.integral();
+    else
+      out.pitch_trim_nm = pitch_trim_.update(-est.pitch_rad, est.pitch_rate_radps, dt);
+    out.allocation = allocator_.allocate(wrench, out.pitch_trim_nm);
+  } else {
+    out.allocation = allocator_.allocate(wrench);
+  }
   if (out.allocation.saturated) {
     // Anti-windup through the allocation: a twist loop whose integral pushed further in the
     // direction of its (scaled-down) wrench keeps its previous integral.
@@ -301,6 +321,7 @@ void to_status(const Output& out, const std::string& manoeuvre, double t_s,
     status->add_thruster_setpoints(out.allocation.setpoint(i));
   }
   status->set_saturated(out.allocation.saturated);
+  status->set_pitch_trim_nm(out.pitch_trim_nm);
   status->set_manoeuvre(manoeuvre);
 }
 
@@ -316,8 +337,11 @@ void to_setpoints(const Output& out, double t_s, triton::hw::ThrusterSetpoints* 
   }
 }
 
-VehicleState vehicle_state_from(const triton::telemetry::NavState& nav, double yaw_rate_radps) {
+VehicleState vehicle_state_from(const triton::telemetry::NavState& nav, double yaw_rate_radps,
+                                double pitch_rate_radps) {
   VehicleState s;
+  s.pitch_rad = nav.pitch_rad();
+  s.pitch_rate_radps = pitch_rate_radps;
   s.p_w_b_m = Eigen::Vector3d(nav.p_w_b_m().x(), nav.p_w_b_m().y(), nav.p_w_b_m().z());
   s.yaw_rad = nav.yaw_rad();
   s.twist_b =

@@ -342,6 +342,7 @@ Output DockingManoeuvre::update(const Inputs& in, double t_s) {
               cfg_.push_speed_mps() > 0.0
                   ? Request::seat(wp(2), wp(3), cfg_.push_speed_mps(), cfg_.push_force_n(), "push")
                   : Request::push(wp(2), wp(3), cfg_.push_force_n(), "push");
+          req.hold_pitch_trim = step_ == Step::kDocked;  // the seat holds the pitch
           if (step_ == Step::kPush && v_p(0) > cfg_.docked_x_p_m() + cfg_.push_hold_sway_m()) {
             // Far from the seat: hold the docking line against a cross current.
             req.mode[control::kY] = control::AxisMode::kPose;

@@ -133,6 +133,7 @@ class Autonomy {
   triton::mission::Executive exec_;
 
   double yaw_rate_radps_ = 0;
+  double pitch_rate_radps_ = 0;
   double last_detect_s_ = -1e18;
   double last_seat_s_ = -1e18;  // the last seat observation, s
   std::uint64_t vision_seen_ = 0;

@@ -27,11 +27,12 @@ std::vector<Thruster> thrusters_from_config(const triton::config::ControlConfig&
 
 // Result of one allocation.
 struct Allocation {
-  Eigen::VectorXd force_n;   // per-thruster force after scaling, N
-  Eigen::VectorXd setpoint;  // per-thruster normalised command in [-1, 1], unitless
-  Eigen::Vector4d wrench;    // wrench the forces produce, [X Y Z N] in B (N, N m)
-  double scale = 1.0;        // factor applied to the requested wrench, in (0, 1]
-  bool saturated = false;    // scale < 1: a thruster would have exceeded its limit
+  Eigen::VectorXd force_n;     // per-thruster force after scaling, N
+  Eigen::VectorXd setpoint;    // per-thruster normalised command in [-1, 1], unitless
+  Eigen::Vector4d wrench;      // wrench the forces produce, [X Y Z N] in B (N, N m)
+  double pitch_moment_nm = 0;  // pitch moment M the forces produce, N m about y_B
+  double scale = 1.0;          // factor applied to the requested wrench, in (0, 1]
+  bool saturated = false;      // scale < 1: a thruster would have exceeded its limit
 };
 
 class ThrusterAllocator {
@@ -42,6 +43,13 @@ class ThrusterAllocator {
 
   // Allocate a wrench [X Y Z N] in B (N, N m). Non-finite requests give zero thrust.
   Allocation allocate(const Eigen::Vector4d& wrench) const;
+  // The same and a pitch moment M (N m about y_B): the least-norm forces that give
+  // [X Y Z M N] exactly (before saturation scaling). Needs can_pitch(); otherwise the
+  // pitch moment is ignored. A non-finite moment gives zero thrust.
+  Allocation allocate(const Eigen::Vector4d& wrench, double pitch_moment_nm) const;
+  // The thrusters can give a pitch moment with zero X Y Z N (Girona 500: the heave pair's
+  // differential).
+  bool can_pitch() const { return can_pitch_; }
 
   // 4 x n matrix mapping thruster forces (N) to [X Y Z N].
   const Eigen::MatrixXd& matrix() const { return b_; }
@@ -62,7 +70,10 @@ class ThrusterAllocator {
   Eigen::MatrixXd b_;
   Eigen::MatrixXd b_pinv_;
   Eigen::MatrixXd b6_;
+  Eigen::MatrixXd b5_pinv_;  // n x 5 pseudo-inverse of [X Y Z M N] (when can_pitch_)
+  bool can_pitch_ = false;
   Eigen::VectorXd max_n_;
+  Allocation finish(Eigen::VectorXd force_n) const;
 };
 
 }  // namespace triton::control

@@ -40,6 +40,9 @@ struct Request {
   // Per-axis wrench bound for this request, N / N m; > 0 lowers the configured max_wrench.
   Eigen::Vector4d wrench_limit = Eigen::Vector4d::Zero();
   std::string manoeuvre;  // human-readable name
+  // Seated on the panel: the pitch trim keeps the moment it has learnt and does not
+  // integrate (the seat, not the thrusters, holds the pitch there).
+  bool hold_pitch_trim = false;
 
   // Pose on all four axes (dock, hold).
   static Request pose_4dof(const Eigen::Vector4d& pose_w, std::string name = "pose");
@@ -60,6 +63,8 @@ struct VehicleState {
   Eigen::Vector3d p_w_b_m = Eigen::Vector3d::Zero();  // vehicle position in W, m
   double yaw_rad = 0.0;                               // heading of B in W, rad
   Eigen::Vector4d twist_b = Eigen::Vector4d::Zero();  // u v w (m/s, B), r (rad/s)
+  double pitch_rad = 0.0;         // pitch of B in W (ZYX Euler, from the AHRS), rad
+  double pitch_rate_radps = 0.0;  // AHRS angular rate about y_B, rad/s
 };
 
 struct Output {
@@ -75,7 +80,8 @@ struct Output {
   Eigen::Vector4d wrench_request =
       Eigen::Vector4d::Zero();                            // X Y Z (N), N (N m), before allocation
   Eigen::Vector4d feedforward = Eigen::Vector4d::Zero();  // model part of wrench_request
-  Allocation allocation;  // forces, set-points, produced wrench, scale, saturated
+  double pitch_trim_nm = 0.0;  // pitch trim moment requested, N m about y_B (0 with it off)
+  Allocation allocation;       // forces, set-points, produced wrench, scale, saturated
 };
 
 // Fill the telemetry message from an output (header stamp = t_s, frame "B").
@@ -85,9 +91,10 @@ void to_status(const Output& out, const std::string& manoeuvre, double t_s,
 // The thruster set-points of an output, for the hardware interface (header stamp = t_s).
 void to_setpoints(const Output& out, double t_s, triton::hw::ThrusterSetpoints* msg);
 
-// The controller's input from the navigation filter's state and the AHRS yaw rate (r is
-// not in the filter's state), rad/s.
-VehicleState vehicle_state_from(const triton::telemetry::NavState& nav, double yaw_rate_radps);
+// The controller's input from the navigation filter's state and the AHRS yaw and pitch
+// rates (not in the filter's state), rad/s.
+VehicleState vehicle_state_from(const triton::telemetry::NavState& nav, double yaw_rate_radps,
+                                double pitch_rate_radps = 0.0);
 
 // Wrap an angle to (-pi, pi].
 double wrap_angle(double a_rad);
@@ -110,12 +117,14 @@ class CascadeController {
   const triton::config::ControlConfig& config() const { return cfg_; }
   const Pid& pose_pid(int axis) const { return pose_[static_cast<std::size_t>(axis)]; }
   const Pid& twist_pid(int axis) const { return twist_[static_cast<std::size_t>(axis)]; }
+  const Pid& pitch_trim_pid() const { return pitch_trim_; }
 
  private:
   triton::config::ControlConfig cfg_;
   ThrusterAllocator allocator_;
   std::array<Pid, kAxes> pose_;
   std::array<Pid, kAxes> twist_;
+  Pid pitch_trim_;
   std::array<double, kAxes> max_twist_{};
   std::array<double, kAxes> max_wrench_{};
   std::array<AxisMode, kAxes> last_mode_{AxisMode::kOff, AxisMode::kOff, AxisMode::kOff,
