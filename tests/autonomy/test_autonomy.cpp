@@ -171,6 +171,9 @@ TEST(Autonomy, DocksInStillWaterFromTheTankStart) {
   EXPECT_EQ(t.collisions, 0u);
   ASSERT_TRUE(t.predock_valid);
   EXPECT_LT(t.predock_true.head<3>().norm(), 0.10) << "within the funnels' capture radius";
+  // The filter's own 1-sigma of the pose in P at the push: the campaigns' consistency figure.
+  EXPECT_GT(t.predock_nav_sigma.minCoeff(), 0.0) << t.predock_nav_sigma.transpose();
+  EXPECT_LT(t.predock_nav_sigma.head<3>().maxCoeff(), 0.05) << t.predock_nav_sigma.transpose();
   // The phases in order.
   // The phases in order (the tank start is at the standoff: APPROACH ends as it begins).
   std::vector<std::string> names;

@@ -25,10 +25,19 @@ namespace triton::campaign {
 // Seeds: every protocol reports on seeds from kReportingSeedBase up, a range no tuning used;
 // tuning and development use seeds below it (docs/campaigns.md "Seeds").
 constexpr std::uint64_t kReportingSeedBase = 500000;
-// Reporting seeds a later change was worked out on: development seeds since.
-constexpr std::uint64_t kRetiredSeedFirst = 520001, kRetiredSeedLast = 520100;
+// Reporting seeds a later change was worked out on: development seeds since (paper-sea
+// 510001-510020, paper-manipulation 520001-520100).
+struct SeedRange {
+  std::uint64_t first, last;
+};
+constexpr SeedRange kRetiredSeeds[] = {{510001, 510020}, {520001, 520100}};
 inline bool reporting_seed(std::uint64_t seed) {
-  return seed >= kReportingSeedBase && !(seed >= kRetiredSeedFirst && seed <= kRetiredSeedLast);
+  if (seed < kReportingSeedBase)
+    return false;
+  for (const SeedRange& r : kRetiredSeeds)
+    if (seed >= r.first && seed <= r.last)
+      return false;
+  return true;
 }
 
 // How the vehicle's compute time enters the simulated world (docs/campaigns.md "Latency").
@@ -98,6 +107,10 @@ struct TrialResult {
   Eigen::Vector4d predock_true =
       Eigen::Vector4d::Zero();                            // vehicle - waypoint in P (truth): m, rad
   Eigen::Vector4d predock_est = Eigen::Vector4d::Zero();  // the same as the vehicle estimated it
+  // The navigation filter's 1-sigma of the vehicle's pose in P at the same moment: x y z
+  // (m), yaw (rad: the panel heading's and the AHRS heading's). predock_est - predock_true
+  // is the error it is the sigma of.
+  Eigen::Vector4d predock_nav_sigma = Eigen::Vector4d::Zero();
   double sim_time_s = 0, wall_time_s = 0;
   std::uint32_t collisions = 0;  // during the whole mission
   std::uint32_t attempts = 1;

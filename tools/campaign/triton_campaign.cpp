@@ -137,6 +137,9 @@ struct Summary {
   Stats time;
   double time_max = 0;
   Stats t[4], e[4];  // predock error true / estimated: x y z (m), yaw (rad)
+  // The filter's pre-dock estimate: its error (estimated - true) RMS and its own 1-sigma
+  // RMS, over the trials: x y z (m), yaw (rad).
+  double nav_err_rms[4] = {0, 0, 0, 0}, nav_sigma_rms[4] = {0, 0, 0, 0};
   std::map<std::string, int> failures;
   int infeasible = 0;  // drawn worlds that cannot be done: not counted in n
 };
@@ -163,7 +166,15 @@ Summary summarise(const std::vector<tc::TrialResult>& rs) {
       for (int k = 0; k < 4; ++k) {
         tv[k].push_back(r.predock_true(k));
         ev[k].push_back(r.predock_est(k));
+        const double err = r.predock_est(k) - r.predock_true(k);
+        s.nav_err_rms[k] += err * err;
+        s.nav_sigma_rms[k] += r.predock_nav_sigma(k) * r.predock_nav_sigma(k);
       }
+  }
+  for (int k = 0; k < 4; ++k) {
+    const double n = std::max<std::size_t>(1, tv[k].size());
+    s.nav_err_rms[k] = std::sqrt(s.nav_err_rms[k] / n);
+    s.nav_sigma_rms[k] = std::sqrt(s.nav_sigma_rms[k] / n);
   }
   std::tie(s.lo, s.hi) = tc::wilson95(s.ok, s.n);
   s.time = stats(times);
@@ -192,6 +203,11 @@ std::string summary_json(const Summary& s) {
     }
     o << "}";
   }
+  o << ", \"pre_dock_estimate\": {";
+  for (int k = 0; k < 4; ++k)
+    o << (k ? ", " : "") << "\"" << ax[k] << "\": {\"error_rms\": " << s.nav_err_rms[k]
+      << ", \"filter_sigma_rms\": " << s.nav_sigma_rms[k] << "}";
+  o << "}";
   o << ", \"failures\": {";
   bool first = true;
   for (const auto& [k, v] : s.failures) {
@@ -223,7 +239,8 @@ std::string trial_json(const tc::TrialResult& r) {
     << ", \"timing\": " << timing_json(r.timing);
   if (r.predock_valid)
     o << ", \"pre_dock_error_true\": " << v4(r.predock_true)
-      << ", \"pre_dock_error_estimated\": " << v4(r.predock_est);
+      << ", \"pre_dock_error_estimated\": " << v4(r.predock_est)
+      << ", \"pre_dock_filter_sigma\": " << v4(r.predock_nav_sigma);
   o << ", \"phases\": [";
   for (std::size_t i = 0; i < r.phases.size(); ++i)
     o << (i ? ", " : "") << "{\"name\": " << jstr(r.phases[i].second)
@@ -249,6 +266,13 @@ void print_table(const std::string& title, const Summary& s, const char* paper_s
                 s.t[k].sigma * sc, u, s.t[k].mean * sc, with_sigmas ? paper[k] : "-");
     std::printf("| pre-dock sigma %s, estimated (mean) | %.2f %s (%+.2f) | |\n", ax[k],
                 s.e[k].sigma * sc, u, s.e[k].mean * sc);
+  }
+  for (int k = 0; k < 4; ++k) {
+    const double sc = k == 3 ? 180 / M_PI : 100;
+    std::printf(
+        "| pre-dock estimate %s: error RMS / filter 1-sigma RMS | %.2f / %.2f %s (%.2f) | |\n",
+        ax[k], s.nav_err_rms[k] * sc, s.nav_sigma_rms[k] * sc, k == 3 ? "deg" : "cm",
+        s.nav_err_rms[k] > 0 ? s.nav_sigma_rms[k] / s.nav_err_rms[k] : 0.0);
   }
   for (const auto& [k, v] : s.failures)
     std::printf("| failure: %s | %d | |\n", k.c_str(), v);
@@ -730,7 +754,7 @@ int main(int argc, char** argv) {
   }
   if (seed == 0)
     seed = protocol == "paper-tank"  ? base + 1
-           : protocol == "paper-sea" ? base + 10001
+           : protocol == "paper-sea" ? base + 10021  // 510001-510020: development since
                                      : base + 30001;
   std::vector<tc::TrialSpec> specs;
   std::vector<std::string> groups;  // per spec
