@@ -423,6 +423,50 @@ TEST(NavEkfGate, AFilterSureOfAWrongPanelReseedsFromAConsistentRunOfRejections) 
   EXPECT_LT(error_with, 0.05);
 }
 
+// The vehicle's reported covariance of its position in P is the filter's plus the camera
+// calibration's consider part: at least the mounting offset's variance on every axis, and
+// the range scale along the camera-panel line; nothing added with a perfect calibration.
+TEST(NavEkf, PoseInPCovarianceAddsTheCameraCalibrationsResidual) {
+  for (const bool calibrated : {true, false}) {
+    NavConfig c = base_config();
+    c.set_init_mode(NavConfig::INIT_TANK);
+    if (!calibrated)
+      c.clear_camera_calibration();
+    tn::Ekf ekf(c);
+    TruthParams p;
+    p.p0 = tn::Vec3(0, 0, 0);
+    p.l0 = tn::Vec3(3.5, 0.3, 0.1);
+    TruthGen gen(p, 8);
+    for (double t = 0; t < 10; t += p.dt_s)
+      feed(ekf, gen.step());
+    ASSERT_TRUE(ekf.initialised());
+    const tn::Mat3 f = ekf.p_p_b_covariance(false), b = ekf.p_p_b_covariance(true);
+    const auto pe = ekf.panel_estimate();
+    ASSERT_EQ(pe.p_p_b_covariance_size(), 9);
+    for (int i = 0; i < 9; ++i)
+      EXPECT_DOUBLE_EQ(pe.p_p_b_covariance(i), b(i / 3, i % 3));
+    if (!calibrated) {
+      EXPECT_LT((b - f).norm(), 1e-15);
+      continue;
+    }
+    const auto& cc = c.camera_calibration();
+    ASSERT_GT(cc.mount_m(), 0.0);
+    Eigen::SelfAdjointEigenSolver<tn::Mat3> es(b - f);
+    EXPECT_GE(es.eigenvalues().minCoeff(), 0.999 * cc.mount_m() * cc.mount_m());
+    // Along x_P (the vehicle faces the panel, its camera 0.7 m ahead of the origin): the
+    // range scale's part too.
+    const double range_m = pe.p_p_b_m().x() - 0.7;
+    ASSERT_GT(range_m, 1.0);
+    EXPECT_GT((b - f)(0, 0),
+              cc.mount_m() * cc.mount_m() + 0.8 * std::pow(cc.range_scale() * range_m, 2));
+    std::printf(
+        "pose in P, 1-sigma x y z: filter %.4f %.4f %.4f m, with the calibration "
+        "%.4f %.4f %.4f m\n",
+        std::sqrt(f(0, 0)), std::sqrt(f(1, 1)), std::sqrt(f(2, 2)), std::sqrt(b(0, 0)),
+        std::sqrt(b(1, 1)), std::sqrt(b(2, 2)));
+  }
+}
+
 // A run of rejected detections that disagree with each other (each one a different wrong
 // pose, as far-off mirror poses are) does not re-seed the panel.
 TEST(NavEkfGate, InconsistentRejectionsDoNotReseed) {

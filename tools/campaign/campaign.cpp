@@ -543,32 +543,15 @@ std::pair<double, double> wilson95(int k, int n) {
   return {std::max(0.0, c - h), std::min(1.0, c + h)};
 }
 
-// 1-sigma of the vehicle's position in P, R_w_p(l_angles)^T (p - l), from the filter's full
-// covariance (numerical Jacobian in p, l and the panel's angles), and of its heading in P
-// (the panel's heading variance and the AHRS's): x y z (m), yaw (rad).
-Eigen::Vector4d relative_sigma_p(const triton::nav::Ekf& ekf) {
-  using triton::nav::kA;
-  using triton::nav::kL;
-  using triton::nav::kP;
-  const triton::nav::State& x = ekf.state();
-  auto f = [](const triton::nav::State& s) -> Eigen::Vector3d {
-    const Eigen::Matrix3d r_w_p = triton::nav::rot_from_rpy(s(kA), s(kA + 1), s(kA + 2));
-    return r_w_p.transpose() * (s.segment<3>(kP) - s.segment<3>(kL));
-  };
-  Eigen::Matrix<double, 3, triton::nav::kN> j;
-  const double h = 1e-6;
-  for (int i = 0; i < triton::nav::kN; ++i) {
-    triton::nav::State a = x, b = x;
-    a(i) += h;
-    b(i) -= h;
-    j.col(i) = (f(a) - f(b)) / (2 * h);
-  }
-  const Eigen::Matrix3d cov = j * ekf.covariance() * j.transpose();
-  const auto& p = ekf.covariance();
-  return Eigen::Vector4d(
-      std::sqrt(std::max(0.0, cov(0, 0))), std::sqrt(std::max(0.0, cov(1, 1))),
-      std::sqrt(std::max(0.0, cov(2, 2))),
-      std::hypot(std::sqrt(std::max(0.0, p(kA + 2, kA + 2))), ekf.ahrs_sigma_yaw_rad()));
+// 1-sigma of the vehicle's pose in P: x y z (m) from the filter's covariance of R_w_p^T (p - l),
+// with or without the camera calibration's consider part, and yaw (rad) from the panel's
+// heading variance and the AHRS's.
+Eigen::Vector4d relative_sigma_p(const triton::nav::Ekf& ekf, bool with_calibration) {
+  const Eigen::Matrix3d cov = ekf.p_p_b_covariance(with_calibration);
+  const double yaw_var = ekf.covariance()(triton::nav::kA + 2, triton::nav::kA + 2);
+  return Eigen::Vector4d(std::sqrt(std::max(0.0, cov(0, 0))), std::sqrt(std::max(0.0, cov(1, 1))),
+                         std::sqrt(std::max(0.0, cov(2, 2))),
+                         std::hypot(std::sqrt(std::max(0.0, yaw_var)), ekf.ahrs_sigma_yaw_rad()));
 }
 
 TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
@@ -630,7 +613,8 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
       r.predock_true = true_p - wp_near_p;
       r.predock_true(3) = wrap(r.predock_true(3));
       r.predock_est = o.docking.waypoint_error_p;
-      r.predock_nav_sigma = relative_sigma_p(a.ekf());
+      r.predock_nav_sigma = relative_sigma_p(a.ekf(), false);
+      r.predock_believed_sigma = relative_sigma_p(a.ekf(), true);
     }
     if (o.docking.docked && !declared) {
       declared = true;

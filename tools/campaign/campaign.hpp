@@ -111,6 +111,9 @@ struct TrialResult {
   // (m), yaw (rad: the panel heading's and the AHRS heading's). predock_est - predock_true
   // is the error it is the sigma of.
   Eigen::Vector4d predock_nav_sigma = Eigen::Vector4d::Zero();
+  // The same with the camera calibration's stated residual (what the vehicle reports in
+  // PanelEstimate.p_p_b_covariance).
+  Eigen::Vector4d predock_believed_sigma = Eigen::Vector4d::Zero();
   double sim_time_s = 0, wall_time_s = 0;
   std::uint32_t collisions = 0;  // during the whole mission
   std::uint32_t attempts = 1;

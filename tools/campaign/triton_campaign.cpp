@@ -140,6 +140,7 @@ struct Summary {
   // The filter's pre-dock estimate: its error (estimated - true) RMS and its own 1-sigma
   // RMS, over the trials: x y z (m), yaw (rad).
   double nav_err_rms[4] = {0, 0, 0, 0}, nav_sigma_rms[4] = {0, 0, 0, 0};
+  double believed_sigma_rms[4] = {0, 0, 0, 0};  // the same with the calibration's residual
   std::map<std::string, int> failures;
   int infeasible = 0;  // drawn worlds that cannot be done: not counted in n
 };
@@ -169,12 +170,14 @@ Summary summarise(const std::vector<tc::TrialResult>& rs) {
         const double err = r.predock_est(k) - r.predock_true(k);
         s.nav_err_rms[k] += err * err;
         s.nav_sigma_rms[k] += r.predock_nav_sigma(k) * r.predock_nav_sigma(k);
+        s.believed_sigma_rms[k] += r.predock_believed_sigma(k) * r.predock_believed_sigma(k);
       }
   }
   for (int k = 0; k < 4; ++k) {
     const double n = std::max<std::size_t>(1, tv[k].size());
     s.nav_err_rms[k] = std::sqrt(s.nav_err_rms[k] / n);
     s.nav_sigma_rms[k] = std::sqrt(s.nav_sigma_rms[k] / n);
+    s.believed_sigma_rms[k] = std::sqrt(s.believed_sigma_rms[k] / n);
   }
   std::tie(s.lo, s.hi) = tc::wilson95(s.ok, s.n);
   s.time = stats(times);
@@ -206,7 +209,8 @@ std::string summary_json(const Summary& s) {
   o << ", \"pre_dock_estimate\": {";
   for (int k = 0; k < 4; ++k)
     o << (k ? ", " : "") << "\"" << ax[k] << "\": {\"error_rms\": " << s.nav_err_rms[k]
-      << ", \"filter_sigma_rms\": " << s.nav_sigma_rms[k] << "}";
+      << ", \"filter_sigma_rms\": " << s.nav_sigma_rms[k]
+      << ", \"believed_sigma_rms\": " << s.believed_sigma_rms[k] << "}";
   o << "}";
   o << ", \"failures\": {";
   bool first = true;
@@ -240,7 +244,8 @@ std::string trial_json(const tc::TrialResult& r) {
   if (r.predock_valid)
     o << ", \"pre_dock_error_true\": " << v4(r.predock_true)
       << ", \"pre_dock_error_estimated\": " << v4(r.predock_est)
-      << ", \"pre_dock_filter_sigma\": " << v4(r.predock_nav_sigma);
+      << ", \"pre_dock_filter_sigma\": " << v4(r.predock_nav_sigma)
+      << ", \"pre_dock_believed_sigma\": " << v4(r.predock_believed_sigma);
   o << ", \"phases\": [";
   for (std::size_t i = 0; i < r.phases.size(); ++i)
     o << (i ? ", " : "") << "{\"name\": " << jstr(r.phases[i].second)
@@ -269,10 +274,12 @@ void print_table(const std::string& title, const Summary& s, const char* paper_s
   }
   for (int k = 0; k < 4; ++k) {
     const double sc = k == 3 ? 180 / M_PI : 100;
+    const double e = s.nav_err_rms[k] > 0 ? s.nav_err_rms[k] : 1.0;
     std::printf(
-        "| pre-dock estimate %s: error RMS / filter 1-sigma RMS | %.2f / %.2f %s (%.2f) | |\n",
-        ax[k], s.nav_err_rms[k] * sc, s.nav_sigma_rms[k] * sc, k == 3 ? "deg" : "cm",
-        s.nav_err_rms[k] > 0 ? s.nav_sigma_rms[k] / s.nav_err_rms[k] : 0.0);
+        "| pre-dock estimate %s: error RMS / 1-sigma RMS, filter (with the camera calibration) "
+        "| %.2f / %.2f (%.2f) %s, ratio %.2f (%.2f) | |\n",
+        ax[k], s.nav_err_rms[k] * sc, s.nav_sigma_rms[k] * sc, s.believed_sigma_rms[k] * sc,
+        k == 3 ? "deg" : "cm", s.nav_sigma_rms[k] / e, s.believed_sigma_rms[k] / e);
   }
   for (const auto& [k, v] : s.failures)
     std::printf("| failure: %s | %d | |\n", k.c_str(), v);

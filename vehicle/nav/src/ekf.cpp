@@ -794,7 +794,43 @@ triton::telemetry::PanelEstimate Ekf::panel_estimate() const {
   const Mat3 r_w_p = rot_from_rpy(x_(kA), x_(kA + 1), x_(kA + 2));
   set_vec(out.mutable_p_p_b_m(), r_w_p.transpose() * (x_.segment<3>(kP) - x_.segment<3>(kL)));
   out.set_yaw_p_b_rad(wrap_pi(rpy_from_rot(r_w_b_)(2) - x_(kA + 2)));
+  const Mat3 cov = p_p_b_covariance(true);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c)
+      out.add_p_p_b_covariance(cov(r, c));
   return out;
+}
+
+Mat3 Ekf::p_p_b_covariance(bool with_calibration) const {
+  // J = d(R_w_p^T (p - l)) / d[p, l, angles]: R_p_w, -R_p_w, and the angles numerically.
+  const Mat3 r_p_w = rot_from_rpy(x_(kA), x_(kA + 1), x_(kA + 2)).transpose();
+  const Vec3 d_w = x_.segment<3>(kP) - x_.segment<3>(kL);
+  Eigen::Matrix<double, 3, kN> j = Eigen::Matrix<double, 3, kN>::Zero();
+  j.block<3, 3>(0, kP) = r_p_w;
+  j.block<3, 3>(0, kL) = -r_p_w;
+  const double h = 1e-6;
+  for (int i = 0; i < 3; ++i) {
+    Vec3 a = x_.segment<3>(kA), b = a;
+    a(i) += h;
+    b(i) -= h;
+    j.col(kA + i) = (rot_from_rpy(a(0), a(1), a(2)).transpose() * d_w -
+                     rot_from_rpy(b(0), b(1), b(2)).transpose() * d_w) /
+                    (2 * h);
+  }
+  Mat3 cov = j * p_ * j.transpose();
+  if (with_calibration && cfg_.has_camera_calibration()) {
+    const auto& cc = cfg_.camera_calibration();
+    const Mat3 r_p_b = r_p_w * r_w_b_;
+    // A mounting offset moves the vehicle's position in P by itself; a mounting rotation
+    // by the rotation times the camera's lever t_b_c (the panel's attitude is seen through
+    // the same camera, so the rest cancels); a range scale along the camera-panel vector.
+    const Mat3 t_x = skew(t_b_c_);
+    const Vec3 v_p = r_p_w * (x_.segment<3>(kL) - x_.segment<3>(kP) - r_w_b_ * t_b_c_);
+    cov += Mat3::Identity() * (cc.mount_m() * cc.mount_m());
+    cov += r_p_b * t_x * t_x.transpose() * r_p_b.transpose() * (cc.mount_rad() * cc.mount_rad());
+    cov += v_p * v_p.transpose() * (cc.range_scale() * cc.range_scale());
+  }
+  return 0.5 * (cov + cov.transpose());
 }
 
 triton::telemetry::NavHealth Ekf::health() const {

@@ -115,6 +115,11 @@ class Ekf {
 
   triton::telemetry::NavState nav_state() const;
   triton::telemetry::PanelEstimate panel_estimate() const;
+  // Covariance of the vehicle's position in P, R_w_p^T (p - l), m^2: the filter's own and,
+  // with_calibration, plus the camera calibration's consider part (NavConfig
+  // camera_calibration: mounting offset, mounting rotation through the camera's lever
+  // t_b_c, range scale along the line of sight to the panel).
+  Mat3 p_p_b_covariance(bool with_calibration) const;
   triton::telemetry::NavHealth health() const;
 
  private:
