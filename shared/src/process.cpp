@@ -18,7 +18,6 @@
 #include <random>
 #include <set>
 #include <stdexcept>
-#include <utility>
 
 #include "triton/clock.hpp"
 
@@ -132,17 +131,15 @@ int try_bind_port(int port) {
   return bound;
 }
 
-// The kernel's ephemeral range (the source ports of outgoing connections).
-std::pair<int, int> ephemeral_range() {
-  int lo = 32768, hi = 60999;
+// The lowest port of the kernel's ephemeral range (the source ports of outgoing connections).
+int ephemeral_low() {
+  int lo = 32768;  // the Linux default
   if (FILE* f = std::fopen("/proc/sys/net/ipv4/ip_local_port_range", "r")) {
-    if (std::fscanf(f, "%d %d", &lo, &hi) != 2) {
+    if (std::fscanf(f, "%d", &lo) != 1)
       lo = 32768;
-      hi = 60999;
-    }
     std::fclose(f);
   }
-  return {lo, hi};
+  return lo;
 }
 }  // namespace
 
@@ -150,9 +147,7 @@ int free_tcp_port() {
   // Below the ephemeral range: a port the kernel hands out (bind to 0) can be taken as the
   // source port of any process's outgoing connection before the caller binds it (parallel
   // tests full of ZeroMQ connections did). Ports below it are taken only by explicit binds.
-  const auto [lo, hi] = ephemeral_range();
-  (void)hi;
-  const int first = 10000, last = std::min(lo, 65536) - 1;
+  const int first = 10000, last = std::min(ephemeral_low(), 65536) - 1;
   if (last - first > 100) {
     static std::mt19937 rng(
         static_cast<std::uint32_t>(::getpid()) * 2654435761u ^

@@ -23,6 +23,19 @@ std::vector<Thruster> thrusters_from_config(const triton::config::ControlConfig&
   return out;
 }
 
+namespace {
+// The SVD pseudo-inverse of m when its rows are independent (rank = rows, relative to the
+// largest singular value); false and *pinv untouched otherwise.
+bool full_row_rank_pinv(const Eigen::MatrixXd& m, Eigen::MatrixXd* pinv) {
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(m, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::VectorXd sv = svd.singularValues();
+  if (sv.size() != m.rows() || !(sv.minCoeff() > 1e-9 * (1.0 + sv.maxCoeff())))
+    return false;
+  *pinv = svd.matrixV() * sv.cwiseInverse().asDiagonal() * svd.matrixU().transpose();
+  return true;
+}
+}  // namespace
+
 ThrusterAllocator::ThrusterAllocator(std::vector<Thruster> thrusters)
     : thrusters_(std::move(thrusters)) {
   const auto n = static_cast<Eigen::Index>(thrusters_.size());
@@ -54,24 +67,16 @@ ThrusterAllocator::ThrusterAllocator(std::vector<Thruster> thrusters)
   b_.row(1) = b6_.row(1);
   b_.row(2) = b6_.row(2);
   b_.row(3) = b6_.row(5);
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(b_, Eigen::ComputeThinU | Eigen::ComputeThinV);
-  const Eigen::VectorXd sv = svd.singularValues();
-  const bool full_rank = sv.size() == 4 && sv.minCoeff() > 1e-9 * (1.0 + sv.maxCoeff());
-  if (!full_rank) {
+  if (!full_row_rank_pinv(b_, &b_pinv_)) {
     std::ostringstream os;
     os << "thrusters: the " << n
        << " thrusters cannot produce every wrench in X Y Z N (allocation matrix rank < 4)";
     throw std::invalid_argument(os.str());
   }
-  b_pinv_ = svd.matrixV() * sv.cwiseInverse().asDiagonal() * svd.matrixU().transpose();
   // With the pitch row: rank 5 means a pitch moment is available without X Y Z N.
   Eigen::MatrixXd b5(5, n);
   b5 << b_.topRows(3), b6_.row(4), b6_.row(5);
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd5(b5, Eigen::ComputeThinU | Eigen::ComputeThinV);
-  const Eigen::VectorXd sv5 = svd5.singularValues();
-  can_pitch_ = sv5.size() == 5 && sv5.minCoeff() > 1e-9 * (1.0 + sv5.maxCoeff());
-  if (can_pitch_)
-    b5_pinv_ = svd5.matrixV() * sv5.cwiseInverse().asDiagonal() * svd5.matrixU().transpose();
+  can_pitch_ = full_row_rank_pinv(b5, &b5_pinv_);
 }
 
 double ThrusterAllocator::force_from_setpoint(double setpoint, double max_thrust_n) {

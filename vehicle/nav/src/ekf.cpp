@@ -357,7 +357,7 @@ UpdateStatus Ekf::apply(Event& e, bool replay) {
       }
       if (cfg_.vision_reseed_count() == 0)
         return st;
-      rejected_run_.push_back(x_.segment<3>(kP) + r_w_b_ * t_b_c_ + r_w_c * zp);
+      rejected_run_.push_back(panel_from_detection(x_.segment<3>(kP), zp));
       if (rejected_run_.size() < cfg_.vision_reseed_count())
         return st;
       Vec3 mean = Vec3::Zero();
@@ -506,7 +506,7 @@ UpdateStatus Ekf::add_vision(const VisionPanelMeasurement& m) {
     x_.segment<3>(kP) = p0;
     if (last_dvl_v_b_)
       x_.segment<3>(kV) = *last_dvl_v_b_;
-    x_.segment<3>(kL) = p0 + r_w_b_ * t_b_c_ + r_w_c * m.p_c_p_m;
+    x_.segment<3>(kL) = panel_from_detection(p0, m.p_c_p_m);
     const Vec3 rpy = rpy_from_rot(r_w_c * m.r_c_p);
     x_.segment<3>(kA) = rpy;
     const double s0 = cfg_.init_position_sigma_m() * cfg_.init_position_sigma_m();
@@ -529,10 +529,14 @@ UpdateStatus Ekf::add_vision(const VisionPanelMeasurement& m) {
   return offer(e, kVisionPanel);
 }
 
+Vec3 Ekf::panel_from_detection(const Vec3& p_w_b, const Vec3& p_c_p) const {
+  return p_w_b + r_w_b_ * t_b_c_ + r_w_b_ * r_b_c_ * p_c_p;
+}
+
 void Ekf::reseed_panel(const Event& e, const Mat6& r_w) {
   const Mat3 r_w_c = r_w_b_ * r_b_c_;
   // l = p + R_w_b t_b_c + R_w_c p_c_p: the panel's rows take the vehicle position's.
-  x_.segment<3>(kL) = x_.segment<3>(kP) + r_w_b_ * t_b_c_ + r_w_c * e.z.head<3>();
+  x_.segment<3>(kL) = panel_from_detection(x_.segment<3>(kP), e.z.head<3>());
   const Vec3 rpy = rpy_from_rot(r_w_c * e.rot);
   x_(kA + 0) = 0;  // level, as at initialisation
   x_(kA + 1) = 0;

@@ -156,6 +156,9 @@ class Ekf {
                              bool replay);
   UpdateStatus delayed_vehicle_fix(Event e, double now_s);
   bool try_initialise();
+  // The panel origin in W that a detection p_c_p implies with the vehicle at p_w_b and the
+  // current attitude: p_w_b + R_w_b t_b_c + R_w_c p_c_p.
+  Vec3 panel_from_detection(const Vec3& p_w_b, const Vec3& p_c_p) const;
   // Place the panel from a vision event relative to the vehicle; r_w: the event's
   // covariance mapped to [position in C, Euler angles in W].
   void reseed_panel(const Event& e, const Mat6& r_w);
