@@ -20,3 +20,5 @@ triton_strict(triton_shared)
 add_subdirectory(mcap)
 # triton_acoustic: the acoustic link's wire format and components, used by both ends.
 add_subdirectory(acoustic)
+# triton_board: calibration boards, for the calibration tools and the simulator.
+add_subdirectory(board)

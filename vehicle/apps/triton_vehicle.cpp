@@ -15,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "triton/autonomy/autonomy.hpp"
+#include "triton/calibration/calibration_files.hpp"
 #include "triton/config/acoustic.pb.h"
 #include "triton/config/vehicle.pb.h"
 #include "triton/link/acoustic_port.hpp"
@@ -111,6 +112,11 @@ int run(const triton::NodeArgs& args) {
         "same step");
   }
   autonomy::Autonomy pipeline(autonomy_config(cfg));
+  // Stale, undated or poor calibrations are not fatal (the drawing's values still run), but
+  // the supervisor must know: one line each, at start and in --check.
+  const std::string root = cfg.config_root().empty() ? TRITON_SOURCE_DIR : cfg.config_root();
+  for (const auto& w : calibration::check_vehicle_calibrations(root, calibration::today_iso()))
+    std::cerr << "triton-vehicle: calibration warning: " << w << std::endl;
   if (check_only) {
     std::cout << "triton-vehicle: config OK (config_root "
               << (cfg.config_root().empty() ? std::string(TRITON_SOURCE_DIR) : cfg.config_root())

@@ -9,15 +9,22 @@ add_library(triton_sim STATIC
   src/simulator.cpp
   src/assets.cpp
   src/as_built.cpp
+  src/calibration_views.cpp
 )
 target_include_directories(triton_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(triton_sim PUBLIC triton_proto triton_shared Eigen3::Eigen
+target_link_libraries(triton_sim PUBLIC triton_proto triton_shared triton_board Eigen3::Eigen
                                         opencv_core opencv_imgproc opencv_imgcodecs
                                         opencv_calib3d opencv_aruco)
 target_include_directories(triton_sim SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 triton_strict(triton_sim)
 triton_sim_target(triton_sim)
 triton_domain(triton_sim sim)
+
+# The simulated tank day's board images for triton-calibrate (docs/calibration.md).
+add_executable(triton-sim-calibration-views tools/calibration_views.cpp)
+target_link_libraries(triton-sim-calibration-views PRIVATE triton_sim CLI11::CLI11)
+triton_strict(triton-sim-calibration-views)
+triton_sim_target(triton-sim-calibration-views)
 
 # Generates config/sim/panel_template.png (deterministic; committed with the PNG).
 add_executable(triton-sim-make-template tools/make_panel_template.cpp)

@@ -20,33 +20,6 @@ Eigen::Isometry3d to_isometry(const triton::config::PoseConfig& p) {
   return T;
 }
 
-cv::aruco::PREDEFINED_DICTIONARY_NAME dictionary_by_name(const std::string& name) {
-  static const std::map<std::string, cv::aruco::PREDEFINED_DICTIONARY_NAME> names = {
-      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},
-      {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},
-      {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
-      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
-      {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
-      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
-      {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
-      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
-      {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
-      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
-      {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
-      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
-      {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
-      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},
-      {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
-      {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
-  };
-  const auto it = names.find(name);
-  if (it == names.end()) {
-    throw std::invalid_argument("dictionary: '" + name + "' is not a predefined ArUco dictionary");
-  }
-  return it->second;
-}
-
 MarkerDetector::MarkerDetector(const triton::config::MarkerDetectorConfig& config,
                                const CameraModel& camera)
     : cfg_(config), cam_(camera) {

@@ -62,53 +62,6 @@ const triton::config::SimConfig& checked(const triton::config::SimConfig& cfg) {
   return cfg;
 }
 
-// The render style of a camera mounted at T_b_c (its lamps are given in B).
-RenderStyle style_of(const triton::config::SimConfig& c, const triton::config::SimCamera& cam,
-                     const Pose& T_b_c, const std::string& name) {
-  RenderStyle s;
-  s.attenuation_per_m = c.water().attenuation_per_m();
-  const auto& b = c.water().backscatter_bgr();
-  s.backscatter_bgr = cv::Scalar(b.x(), b.y(), b.z());
-  s.glare_amplitude = c.water().glare_amplitude();
-  s.glare_frequency_hz = c.water().glare_frequency_hz();
-  s.glare_depth_scale_m = c.water().glare_depth_scale_m();
-  s.noise_sigma_dn = cam.noise_sigma_dn();
-  s.blur_sigma_px = cam.blur_sigma_px();
-  s.drop_probability = cam.drop_probability();
-  s.drop_burst_mean_frames = cam.drop_burst_mean_frames();
-  s.auto_exposure = cam.auto_exposure();
-  s.ae_target_dn = cam.ae_target_dn();
-  s.ae_time_constant_s = cam.ae_time_constant_s();
-  s.ae_min_gain = cam.ae_min_gain();
-  s.ae_max_gain = cam.ae_max_gain();
-  s.gain_step_rate_hz = cam.gain_step_rate_hz();
-  s.gain_step_sigma = cam.gain_step_sigma();
-  s.gain_flicker_sigma = cam.gain_flicker_sigma();
-  const Pose T_c_b = T_b_c.inverse();
-  for (int i = 0; i < cam.lamp_size(); ++i) {
-    const auto& l = cam.lamp(i);
-    const Vec3 dir_b = to_vec(l.direction_b());
-    if (!(dir_b.norm() > 1e-9)) {
-      throw std::invalid_argument(name + ".lamp[" + std::to_string(i) +
-                                  "].direction_b: must not be zero");
-    }
-    Lamp lamp;
-    lamp.p_c_m = T_c_b * to_vec(l.position_b_m());
-    lamp.dir_c = T_c_b.linear() * dir_b.normalized();
-    lamp.half_angle_rad = l.half_angle_rad();
-    lamp.intensity_1m = l.intensity_1m();
-    s.lamps.push_back(lamp);
-  }
-  s.lamp_ambient = cam.lamp_ambient();
-  s.vignetting = cam.vignetting();
-  s.snow_density_per_m3 = c.water().snow_density_per_m3();
-  s.snow_diameter_m = c.water().snow_diameter_m();
-  s.snow_brightness_dn = c.water().snow_brightness_dn();
-  s.snow_max_range_m = c.water().snow_max_range_m();
-  s.exposure_time_s = cam.exposure_time_s();
-  return s;
-}
-
 Primitive quad(const Vec3& c, const Vec3& up, const Vec3& right, double hw, double hh,
                std::shared_ptr<const Texture> tex, int group) {
   Primitive p;
@@ -167,8 +120,59 @@ void box_faces(const Pose& T, const Vec3& lo, const Vec3& hi, const cv::Scalar& 
 }
 }  // namespace
 
+RenderStyle render_style(const triton::config::SimConfig& c, const triton::config::SimCamera& cam,
+                         const Pose& T_b_c, const std::string& name) {
+  RenderStyle s;
+  s.attenuation_per_m = c.water().attenuation_per_m();
+  const auto& b = c.water().backscatter_bgr();
+  s.backscatter_bgr = cv::Scalar(b.x(), b.y(), b.z());
+  s.glare_amplitude = c.water().glare_amplitude();
+  s.glare_frequency_hz = c.water().glare_frequency_hz();
+  s.glare_depth_scale_m = c.water().glare_depth_scale_m();
+  s.noise_sigma_dn = cam.noise_sigma_dn();
+  s.blur_sigma_px = cam.blur_sigma_px();
+  s.drop_probability = cam.drop_probability();
+  s.drop_burst_mean_frames = cam.drop_burst_mean_frames();
+  s.auto_exposure = cam.auto_exposure();
+  s.ae_target_dn = cam.ae_target_dn();
+  s.ae_time_constant_s = cam.ae_time_constant_s();
+  s.ae_min_gain = cam.ae_min_gain();
+  s.ae_max_gain = cam.ae_max_gain();
+  s.gain_step_rate_hz = cam.gain_step_rate_hz();
+  s.gain_step_sigma = cam.gain_step_sigma();
+  s.gain_flicker_sigma = cam.gain_flicker_sigma();
+  const Pose T_c_b = T_b_c.inverse();
+  for (int i = 0; i < cam.lamp_size(); ++i) {
+    const auto& l = cam.lamp(i);
+    const Vec3 dir_b = to_vec(l.direction_b());
+    if (!(dir_b.norm() > 1e-9)) {
+      throw std::invalid_argument(name + ".lamp[" + std::to_string(i) +
+                                  "].direction_b: must not be zero");
+    }
+    Lamp lamp;
+    lamp.p_c_m = T_c_b * to_vec(l.position_b_m());
+    lamp.dir_c = T_c_b.linear() * dir_b.normalized();
+    lamp.half_angle_rad = l.half_angle_rad();
+    lamp.intensity_1m = l.intensity_1m();
+    s.lamps.push_back(lamp);
+  }
+  s.lamp_ambient = cam.lamp_ambient();
+  s.vignetting = cam.vignetting();
+  s.snow_density_per_m3 = c.water().snow_density_per_m3();
+  s.snow_diameter_m = c.water().snow_diameter_m();
+  s.snow_brightness_dn = c.water().snow_brightness_dn();
+  s.snow_max_range_m = c.water().snow_max_range_m();
+  s.exposure_time_s = cam.exposure_time_s();
+  return s;
+}
+
+DrawnWorld trial_world(const triton::config::SimConfig& cfg, const SimAssets& assets,
+                       uint64_t seed) {
+  return draw_world(checked(cfg), assets, sub_seed(seed, 100));
+}
+
 Simulator::Simulator(const triton::config::SimConfig& cfg, const SimAssets& assets, uint64_t seed)
-    : Simulator(draw_world(checked(cfg), assets, sub_seed(seed, 100)), seed) {}
+    : Simulator(trial_world(cfg, assets, seed), seed) {}
 
 Simulator::Simulator(const DrawnWorld& world, uint64_t seed)
     : Simulator(world.cfg, world.assets, seed, world.record) {}
@@ -227,15 +231,15 @@ Simulator::Simulator(const triton::config::SimConfig& cfg, const SimAssets& asse
   for (const auto& p : cfg.docking().probe_b_m()) {
     hull_b_.push_back(to_vec(p));
   }
-  front_ = std::make_unique<Renderer>(assets.front,
-                                      style_of(cfg, cfg.front_camera(), T_b_front_, "front_camera"),
-                                      sub_seed(seed, 8));
-  left_ = std::make_unique<Renderer>(assets.stereo.left,
-                                     style_of(cfg, cfg.stereo_camera(), T_b_left_, "stereo_camera"),
-                                     sub_seed(seed, 9));
+  front_ = std::make_unique<Renderer>(
+      assets.front, render_style(cfg, cfg.front_camera(), T_b_front_, "front_camera"),
+      sub_seed(seed, 8));
+  left_ = std::make_unique<Renderer>(
+      assets.stereo.left, render_style(cfg, cfg.stereo_camera(), T_b_left_, "stereo_camera"),
+      sub_seed(seed, 9));
   right_ = std::make_unique<Renderer>(
       assets.stereo.right,
-      style_of(cfg, cfg.stereo_camera(), T_b_left_ * assets.stereo.T_l_r, "stereo_camera"),
+      render_style(cfg, cfg.stereo_camera(), T_b_left_ * assets.stereo.T_l_r, "stereo_camera"),
       sub_seed(seed, 10));
   right_->share_snow_of(left_.get());  // one water volume seen by both cameras of the pair
   face_tex_ = Texture::make(assets.panel_template);

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "triton/board.hpp"
 #include "triton/config/perception.pb.h"
 #include "triton/perception/panel_detector.hpp"
 
@@ -25,7 +26,7 @@ struct StereoModel;
 Eigen::Isometry3d to_isometry(const triton::config::PoseConfig& p);
 
 // Predefined dictionary by name ("DICT_4X4_50", ...); throws std::invalid_argument if unknown.
-cv::aruco::PREDEFINED_DICTIONARY_NAME dictionary_by_name(const std::string& name);
+using triton::board::dictionary_by_name;
 
 struct MarkerPose {
   int id = -1;

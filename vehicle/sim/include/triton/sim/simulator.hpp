@@ -19,6 +19,12 @@
 
 namespace triton::sim {
 
+// The render style of a camera of `c` mounted at T_b_c (its lamps are given in B): the water's
+// attenuation, backscatter, glare and snow, the camera's noise, blur, exposure and lamps. `name`
+// appears in errors. Throws std::invalid_argument on a lamp with no direction.
+RenderStyle render_style(const triton::config::SimConfig& c, const triton::config::SimCamera& cam,
+                         const Pose& T_b_c, const std::string& name);
+
 struct SimAssets {
   CameraModel front;
   StereoModel stereo;
@@ -40,6 +46,11 @@ struct SensorOutputs {
 };
 
 struct DrawnWorld;
+
+// The world a Simulator(cfg, assets, seed) runs: cfg and assets as given in a nominal world, or
+// drawn from the seed as built (as_built.hpp). Throws std::invalid_argument on a bad cfg.
+DrawnWorld trial_world(const triton::config::SimConfig& cfg, const SimAssets& assets,
+                       uint64_t seed);
 
 class Simulator {
  public:

@@ -1,0 +1,133 @@
+// triton-calibrate and triton-sim-calibration-views as a user runs them (real subprocesses): the
+// simulated tank day end to end, and bad input (exit 2, a message naming the problem, no
+// calibration file touched).
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "triton/calibration/calibration_files.hpp"
+#include "triton_test_paths.hpp"
+#include "triton_test_process.hpp"
+
+namespace fs = std::filesystem;
+using triton::test::run_command;
+
+namespace {
+
+std::string src(const std::string& rel) {
+  return triton::test::source_dir() + "/" + rel;
+}
+std::string calibrate() {
+  return triton::test::bin("triton-calibrate");
+}
+
+std::string slurp(const std::string& p) {
+  std::ifstream f(p);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+// One simulated day, rendered once for the whole file.
+const std::string& day_dir() {
+  static const std::string dir = [] {
+    // Per process: ctest runs each test of this file in its own process, at the same time.
+    const std::string d = ::testing::TempDir() + "/calday_" + std::to_string(::getpid());
+    fs::remove_all(d);
+    const auto r = run_command(triton::test::bin("triton-sim-calibration-views") +
+                               " --scenario tank --seed 500002 --root " +
+                               triton::test::source_dir() + " --out " + d);
+    EXPECT_EQ(r.rc, 0) << r.out;
+    return d;
+  }();
+  return dir;
+}
+
+std::string intrinsics(const std::string& images, const std::string& out,
+                       const std::string& board = src("config/calibration/front_board.pbtxt")) {
+  return calibrate() + " intrinsics --board " + board + " --config " +
+         src("config/calibration/front.pbtxt") + " --images " + images + " --out " + out;
+}
+
+}  // namespace
+
+TEST(CalibrateTool, SimulatedTankDayWritesTheVehiclesFiles) {
+  const std::string d = day_dir();
+  const std::string root = d + "/root";
+  fs::create_directories(root + "/config/vehicle");
+  fs::copy_file(src("config/vehicle/calibration.pbtxt"),
+                root + "/config/vehicle/calibration.pbtxt");
+  auto r = run_command(intrinsics(d + "/front", root + "/config/vehicle/front_camera.yaml") +
+                       " --date 2026-12-20");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("blurred"), std::string::npos) << r.out;
+  r = run_command(calibrate() + " stereo --board " + src("config/calibration/stereo_board.pbtxt") +
+                  " --config " + src("config/calibration/stereo.pbtxt") + " --left " + d +
+                  "/stereo/left --right " + d + "/stereo/right --out " + root +
+                  "/config/vehicle/stereo_camera.yaml --date 2026-12-20 --json");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("\"baseline_m\": 0.12"), std::string::npos) << r.out;
+  // The files read back as the vehicle reads them, against the world's truth.
+  cv::FileStorage got(root + "/config/vehicle/front_camera.yaml", cv::FileStorage::READ),
+      truth(d + "/truth/front_camera.yaml", cv::FileStorage::READ);
+  cv::Mat k, kt;
+  got["camera_matrix"] >> k;
+  truth["camera_matrix"] >> kt;
+  ASSERT_FALSE(k.empty() || kt.empty());
+  EXPECT_NEAR(k.at<double>(0, 0) / kt.at<double>(0, 0), 1, 0.002);
+  EXPECT_EQ(static_cast<std::string>(got["calibration_date"]), "2026-12-20");
+  // The start-up check: current a few days later, stale a year later.
+  r = run_command(calibrate() + " check --root " + root + " --today 2026-12-24");
+  EXPECT_EQ(r.rc, 0) << r.out;
+  r = run_command(calibrate() + " check --root " + root + " --today 2027-12-24");
+  EXPECT_EQ(r.rc, 1) << r.out;
+  EXPECT_NE(r.out.find("front_camera.yaml: calibrated 2026-12-20, 369 days ago (max 180)"),
+            std::string::npos)
+      << r.out;
+}
+
+TEST(CalibrateTool, BadInputExitsTwoAndLeavesTheFileAlone) {
+  const std::string d = day_dir();
+  const std::string out = d + "/kept.yaml";
+  std::ofstream(out) << "%YAML:1.0\n---\nkept: 1\n";
+  auto expect_refused = [&](const std::string& cmd, const std::string& says) {
+    const auto r = run_command(cmd);
+    EXPECT_EQ(r.rc, 2) << cmd << "\n" << r.out;
+    EXPECT_NE(r.out.find(says), std::string::npos) << cmd << "\n" << r.out;
+    EXPECT_EQ(slurp(out), "%YAML:1.0\n---\nkept: 1\n") << "overwritten by: " << cmd;
+  };
+  // Too few views.
+  const std::string few = d + "/few";
+  fs::create_directories(few);
+  for (const char* f : {"000.png", "001.png", "002.png"})
+    fs::copy_file(d + "/front/" + f, few + "/" + f, fs::copy_options::overwrite_existing);
+  expect_refused(intrinsics(few, out), "3 usable views of 3");
+  // No board in the images.
+  const std::string none = d + "/none";
+  fs::create_directories(none);
+  for (int i = 0; i < 12; ++i)
+    fs::copy_file("/usr/share/doc/opencv-doc/examples/data/graf1.png",
+                  none + "/g" + std::to_string(i) + ".png", fs::copy_options::overwrite_existing);
+  expect_refused(intrinsics(none, out), "12 board not found");
+  // A folder that is not there, an empty folder, a board that cannot exist.
+  expect_refused(intrinsics(d + "/nowhere", out), "nowhere: no such file or folder");
+  fs::create_directories(d + "/empty");
+  expect_refused(intrinsics(d + "/empty", out), "no images in the folder");
+  std::ofstream(d + "/bad_board.pbtxt") << "kind: CHARUCO\nsquares_x: 9\nsquares_y: 7\n"
+                                           "square_m: 0.04\nmarker_m: 0.05\n";
+  expect_refused(intrinsics(d + "/front", out, d + "/bad_board.pbtxt"), "marker_m");
+  std::ofstream(d + "/typo_board.pbtxt") << "kind: CHARUCO\nsquares_x: 9\nsquares_y: 7\n"
+                                            "square: 0.04\n";
+  expect_refused(intrinsics(d + "/front", out, d + "/typo_board.pbtxt"), "square");
+  // Stereo: unequal image counts.
+  expect_refused(calibrate() + " stereo --board " + src("config/calibration/stereo_board.pbtxt") +
+                     " --config " + src("config/calibration/stereo.pbtxt") + " --left " + few +
+                     " --right " + d + "/stereo/right --out " + out,
+                 "3 left images but 40 right images");
+  expect_refused(intrinsics(d + "/front", out) + " --date 2026-24-12", "not a YYYY-MM-DD date");
+  expect_refused(calibrate() + " intrinsics --images x", "--board is required");
+}

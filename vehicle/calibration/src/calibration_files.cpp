@@ -1,0 +1,174 @@
+#include "triton/calibration/calibration_files.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <opencv2/core/persistence.hpp>
+#include <stdexcept>
+
+#include "triton/config.hpp"
+
+namespace triton::calibration {
+namespace {
+
+// Write through `path`.tmp renamed over `path` once FileStorage has closed it.
+template <class F>
+void write_atomically(const std::string& path, F&& body) {
+  const std::string tmp = path + ".tmp";
+  try {
+    cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+    if (!fs.isOpened())
+      throw std::runtime_error("cannot open for writing");
+    body(fs);
+    fs.release();
+  } catch (const std::exception& e) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error("calibration file '" + path + "': " + e.what());
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error("calibration file '" + path + "': cannot replace it");
+  }
+}
+
+cv::Mat row(const cv::Vec<double, 5>& d) {
+  return cv::Mat(cv::Matx<double, 1, 5>(d.val)).clone();
+}
+
+void provenance(cv::FileStorage& fs, const Provenance& p, const std::string& board) {
+  fs.writeComment(" Written by " + p.tool + " from " + p.source + ".");
+  fs.writeComment(" Board: " + board + ". Figures: docs/calibration.md.");
+  fs << "calibration_date" << p.date;
+  fs << "calibration_source" << p.source;
+  fs << "calibration_board" << board;
+}
+
+}  // namespace
+
+void write_camera_yaml(const std::string& path, const IntrinsicsResult& r, const Provenance& p) {
+  write_atomically(path, [&](cv::FileStorage& fs) {
+    provenance(fs, p, r.board);
+    fs << "image_width" << r.image_size.width;
+    fs << "image_height" << r.image_size.height;
+    fs << "camera_matrix" << cv::Mat(r.k);
+    fs << "distortion_coefficients" << row(r.dist);
+    fs << "reprojection_rms_px" << r.rms_px;
+    fs << "views_used" << r.views_used;
+    fs << "views_offered" << static_cast<int>(r.views.size());
+    fs.writeComment(" 1-sigma of fx fy cx cy (px) and k1 k2 p1 p2 k3 from the fit.");
+    fs << "sigma_fx_fy_cx_cy_px"
+       << cv::Mat(cv::Vec4d(r.sigma[0], r.sigma[1], r.sigma[2], r.sigma[3])).t();
+    fs << "sigma_distortion" << cv::Mat(cv::Matx<double, 1, 5>(&r.sigma[4]));
+  });
+}
+
+void write_stereo_yaml(const std::string& path, const StereoResult& r, const Provenance& p) {
+  write_atomically(path, [&](cv::FileStorage& fs) {
+    provenance(fs, p, r.left.board);
+    fs.writeComment(" OpenCV's stereoCalibrate convention: p_right = R * p_left + T, metres.");
+    fs << "image_width" << r.left.image_size.width;
+    fs << "image_height" << r.left.image_size.height;
+    fs << "K1" << cv::Mat(r.left.k);
+    fs << "D1" << row(r.left.dist);
+    fs << "K2" << cv::Mat(r.right.k);
+    fs << "D2" << row(r.right.dist);
+    fs << "R" << cv::Mat(r.r_r_l);
+    fs << "T" << cv::Mat(r.t_r_l_m);
+    fs << "reprojection_rms_px" << r.rms_px;
+    fs << "left_reprojection_rms_px" << r.left.rms_px;
+    fs << "right_reprojection_rms_px" << r.right.rms_px;
+    fs << "pairs_used" << r.pairs_used;
+    fs << "baseline_m" << cv::norm(r.t_r_l_m);
+    fs << "baseline_sigma_m" << r.baseline_sigma_m;
+    fs << "rotation_sigma_rad" << cv::Mat(r.rotation_sigma_rad).t();
+    fs << "sigma_left_fx_fy_cx_cy_px"
+       << cv::Mat(cv::Vec4d(r.left.sigma[0], r.left.sigma[1], r.left.sigma[2], r.left.sigma[3]))
+              .t();
+    fs << "sigma_right_fx_fy_cx_cy_px"
+       << cv::Mat(cv::Vec4d(r.right.sigma[0], r.right.sigma[1], r.right.sigma[2], r.right.sigma[3]))
+              .t();
+  });
+}
+
+CalibrationStamp read_calibration_stamp(const std::string& path) {
+  CalibrationStamp s;
+  s.file = path;
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(path, cv::FileStorage::READ))
+      throw std::runtime_error("cannot open");
+  } catch (const std::exception& e) {
+    throw std::runtime_error("calibration file '" + path + "': cannot read (" + e.what() + ")");
+  }
+  if (fs["calibration_date"].isString())
+    s.date = static_cast<std::string>(fs["calibration_date"]);
+  if (fs["reprojection_rms_px"].isReal() || fs["reprojection_rms_px"].isInt())
+    s.reprojection_rms_px = static_cast<double>(fs["reprojection_rms_px"]);
+  return s;
+}
+
+std::optional<long> days_of(const std::string& iso) {
+  int y = 0, m = 0, d = 0;
+  char tail = 0;
+  if (iso.size() != 10 || std::sscanf(iso.c_str(), "%4d-%2d-%2d%c", &y, &m, &d, &tail) != 3 ||
+      m < 1 || m > 12 || d < 1 || d > 31)
+    return std::nullopt;
+  // Days from civil (proleptic Gregorian), 1970-01-01 = 0.
+  y -= m <= 2 ? 1 : 0;
+  const long era = (y >= 0 ? y : y - 399) / 400;
+  const long yoe = y - era * 400;
+  const long doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
+  const long doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+  return era * 146097 + doe - 719468;
+}
+
+std::string today_iso() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[16];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d", &tm);
+  return buf;
+}
+
+std::vector<std::string> calibration_warnings(const std::vector<CalibrationStamp>& stamps,
+                                              const std::string& today, double max_age_days) {
+  std::vector<std::string> w;
+  const auto now = days_of(today);
+  char buf[256];
+  for (const auto& s : stamps) {
+    if (!s.date) {
+      w.push_back(s.file + ": no calibration_date: the drawing's values, not a calibration");
+      continue;
+    }
+    const auto then = days_of(*s.date);
+    if (!then) {
+      w.push_back(s.file + ": calibration_date '" + *s.date + "' is not a YYYY-MM-DD date");
+    } else if (now && static_cast<double>(*now - *then) > max_age_days) {
+      std::snprintf(buf, sizeof buf, "%s: calibrated %s, %ld days ago (max %.0f)", s.file.c_str(),
+                    s.date->c_str(), *now - *then, max_age_days);
+      w.push_back(buf);
+    } else if (now && *then > *now) {
+      w.push_back(s.file + ": calibration_date " + *s.date + " is after today " + today);
+    }
+    if (s.max_rms_px > 0 && s.reprojection_rms_px && *s.reprojection_rms_px > s.max_rms_px) {
+      std::snprintf(buf, sizeof buf, "%s: reprojection residual %.3f px over its bound %.3f px",
+                    s.file.c_str(), *s.reprojection_rms_px, s.max_rms_px);
+      w.push_back(buf);
+    }
+  }
+  return w;
+}
+
+std::vector<std::string> check_vehicle_calibrations(const std::string& root,
+                                                    const std::string& today) {
+  const auto cfg = triton::config::load<triton::config::CalibrationCheckConfig>(
+      root + "/config/vehicle/calibration.pbtxt");
+  auto front = read_calibration_stamp(root + "/config/vehicle/front_camera.yaml");
+  front.max_rms_px = cfg.front_max_rms_px();
+  auto stereo = read_calibration_stamp(root + "/config/vehicle/stereo_camera.yaml");
+  stereo.max_rms_px = cfg.stereo_max_rms_px();
+  return calibration_warnings({front, stereo}, today, cfg.max_age_days());
+}
+
+}  // namespace triton::calibration

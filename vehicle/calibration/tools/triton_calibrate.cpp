@@ -1,0 +1,362 @@
+// triton-calibrate: the vehicle's calibrations from board images (a folder of real images, or
+// the simulated tank day's). Writes the files the vehicle reads, with their residuals,
+// uncertainty and date; writes nothing when a calibration cannot be made.
+//   triton-calibrate intrinsics --config front.pbtxt --images DIR|FILES... --out front_camera.yaml
+//   triton-calibrate stereo --config stereo.pbtxt --left DIR|FILES... --right DIR|FILES... --out S
+//   triton-calibrate compare --calibration A.yaml --against B.yaml
+//   triton-calibrate check --root DIR
+// Exit status: 0 done, 1 check found warnings, 2 bad input or a calibration that cannot be made.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <stdexcept>
+
+#include "triton/calibration/calibration_files.hpp"
+#include "triton/calibration/camera_calibration.hpp"
+#include "triton/config.hpp"
+#include "triton/json.hpp"
+
+namespace fs = std::filesystem;
+namespace tc = triton::calibration;
+using triton::json::number;
+using triton::json::quote;
+
+namespace {
+
+struct BadInput : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Files named directly, and every .png / .jpg / .jpeg / .bmp / .tif of a folder, sorted by name.
+std::vector<std::string> image_files(const std::vector<std::string>& args, const char* what) {
+  std::vector<std::string> out;
+  for (const auto& a : args) {
+    std::error_code ec;
+    if (fs::is_directory(a, ec)) {
+      std::vector<std::string> here;
+      for (const auto& e : fs::directory_iterator(a)) {
+        std::string ext = e.path().extension().string();
+        std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+        if (e.is_regular_file() &&
+            (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif"))
+          here.push_back(e.path().string());
+      }
+      std::sort(here.begin(), here.end());
+      if (here.empty())
+        throw BadInput(std::string("--") + what + " " + a + ": no images in the folder");
+      out.insert(out.end(), here.begin(), here.end());
+    } else if (fs::is_regular_file(a, ec)) {
+      out.push_back(a);
+    } else {
+      throw BadInput(std::string("--") + what + " " + a + ": no such file or folder");
+    }
+  }
+  return out;
+}
+
+cv::Mat read_image(const std::string& path) {
+  cv::Mat m = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  if (m.empty())
+    throw BadInput(path + ": not an image OpenCV can read");
+  return m;
+}
+
+std::string name_of(const std::string& path) {
+  return fs::path(path).filename().string();
+}
+
+void check_out(const std::string& out) {
+  const fs::path p(out);
+  std::error_code ec;
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  if (!fs::is_directory(dir, ec))
+    throw BadInput("--out " + out + ": folder " + dir.string() + " does not exist");
+}
+
+std::string views_text(const tc::IntrinsicsResult& r) {
+  std::ostringstream os;
+  char buf[256];
+  for (const auto& v : r.views) {
+    std::snprintf(buf, sizeof buf,
+                  "  %-28s %-4s corners %3d  edge %4.1f px  tilt %4.0f deg  rms %5.3f px  %s\n",
+                  v.name.c_str(), v.used ? "used" : "out", v.corners, v.edge_width_px, v.tilt_deg,
+                  v.rms_px, v.used ? "" : v.reason.c_str());
+    os << buf;
+  }
+  return os.str();
+}
+
+std::string camera_text(const char* label, const tc::IntrinsicsResult& r) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "%s: %d of %zu views used, RMS %.3f px\n"
+                "  fx %.2f +- %.2f  fy %.2f +- %.2f  cx %.2f +- %.2f  cy %.2f +- %.2f px\n"
+                "  k1 %.4f +- %.4f  k2 %.4f +- %.4f  p1 %.5f  p2 %.5f  k3 %.4f\n",
+                label, r.views_used, r.views.size(), r.rms_px, r.k(0, 0), r.sigma[0], r.k(1, 1),
+                r.sigma[1], r.k(0, 2), r.sigma[2], r.k(1, 2), r.sigma[3], r.dist[0], r.sigma[4],
+                r.dist[1], r.sigma[5], r.dist[2], r.dist[3], r.dist[4]);
+  return buf;
+}
+
+std::string camera_json(const tc::IntrinsicsResult& r) {
+  std::ostringstream os;
+  os << "{\"image_size\": [" << r.image_size.width << ", " << r.image_size.height << "]"
+     << ", \"rms_px\": " << number(r.rms_px) << ", \"views_used\": " << r.views_used
+     << ", \"fx_fy_cx_cy_px\": [" << number(r.k(0, 0)) << ", " << number(r.k(1, 1)) << ", "
+     << number(r.k(0, 2)) << ", " << number(r.k(1, 2)) << "], \"distortion\": [";
+  for (int i = 0; i < 5; ++i)
+    os << (i ? ", " : "") << number(r.dist[i]);
+  os << "], \"sigma\": [";
+  for (int i = 0; i < 9; ++i)
+    os << (i ? ", " : "") << number(r.sigma[i]);
+  os << "], \"views\": [";
+  for (size_t i = 0; i < r.views.size(); ++i) {
+    const auto& v = r.views[i];
+    os << (i ? ", " : "") << "{\"name\": " << quote(v.name)
+       << ", \"used\": " << (v.used ? "true" : "false") << ", \"reason\": " << quote(v.reason)
+       << ", \"corners\": " << v.corners << ", \"edge_width_px\": " << number(v.edge_width_px)
+       << ", \"tilt_deg\": " << number(v.tilt_deg) << ", \"rms_px\": " << number(v.rms_px) << "}";
+  }
+  os << "]}";
+  return os.str();
+}
+
+template <class T>
+T load_config(const std::string& path) {
+  try {
+    return triton::config::load<T>(path);
+  } catch (const std::exception& e) {
+    throw BadInput(e.what());
+  }
+}
+
+tc::Provenance provenance(const std::string& tool, const std::string& source,
+                          const std::string& date) {
+  if (!tc::days_of(date))
+    throw BadInput("--date '" + date + "': not a YYYY-MM-DD date");
+  return {date, source, tool};
+}
+
+// "DIR/ (13 images, left01.jpg ... left14.jpg)" when the images share a folder.
+std::string source_of(const std::vector<std::string>& files) {
+  if (files.empty())
+    return "no images";
+  const fs::path dir = fs::path(files.front()).parent_path();
+  const bool one_dir = std::all_of(files.begin(), files.end(), [&](const std::string& f) {
+    return fs::path(f).parent_path() == dir;
+  });
+  const std::string n = std::to_string(files.size()) + " images, " + name_of(files.front()) +
+                        (files.size() > 1 ? " ... " + name_of(files.back()) : "");
+  return one_dir ? dir.string() + "/ (" + n + ")" : n;
+}
+
+int run_intrinsics(const std::string& config, const std::string& board,
+                   const std::vector<std::string>& images, const std::string& out,
+                   const std::string& date, bool json) {
+  const auto cfg = load_config<triton::config::CameraCalibrationConfig>(config);
+  const auto bcfg = load_config<triton::config::CalibrationBoard>(board);
+  check_out(out);
+  const auto files = image_files(images, "images");
+  const auto prov = provenance("triton-calibrate intrinsics", source_of(files), date);
+  std::unique_ptr<tc::IntrinsicsCalibrator> cal;
+  try {
+    cal = std::make_unique<tc::IntrinsicsCalibrator>(cfg, bcfg);
+  } catch (const std::invalid_argument& e) {
+    throw BadInput(board + ": " + e.what());
+  }
+  for (const auto& f : files) {
+    try {
+      cal->add(name_of(f), read_image(f));
+    } catch (const std::invalid_argument& e) {
+      throw BadInput(e.what());
+    }
+  }
+  tc::IntrinsicsResult r;
+  try {
+    r = cal->calibrate();
+  } catch (const tc::CalibrationError& e) {
+    throw BadInput(std::string("cannot calibrate (") + out + " left as it was): " + e.what());
+  }
+  tc::write_camera_yaml(out, r, prov);
+  if (json) {
+    std::cout << "{\"out\": " << quote(out) << ", \"camera\": " << camera_json(r) << "}\n";
+  } else {
+    std::cout << views_text(r) << camera_text("camera", r) << "wrote " << out << "\n";
+  }
+  return 0;
+}
+
+int run_stereo(const std::string& config, const std::string& board,
+               const std::vector<std::string>& left, const std::vector<std::string>& right,
+               const std::string& out, const std::string& date, bool json) {
+  const auto cfg = load_config<triton::config::StereoCalibrationConfig>(config);
+  const auto bcfg = load_config<triton::config::CalibrationBoard>(board);
+  check_out(out);
+  const auto lf = image_files(left, "left"), rf = image_files(right, "right");
+  const auto prov =
+      provenance("triton-calibrate stereo", source_of(lf) + " and " + source_of(rf), date);
+  if (lf.size() != rf.size())
+    throw BadInput(std::to_string(lf.size()) + " left images but " + std::to_string(rf.size()) +
+                   " right images: the pairs are taken in name order and must match");
+  std::unique_ptr<tc::StereoCalibrator> cal;
+  try {
+    cal = std::make_unique<tc::StereoCalibrator>(cfg, bcfg);
+  } catch (const std::invalid_argument& e) {
+    throw BadInput(board + ": " + e.what());
+  }
+  for (size_t i = 0; i < lf.size(); ++i) {
+    try {
+      cal->add(name_of(lf[i]) + "|" + name_of(rf[i]), read_image(lf[i]), read_image(rf[i]));
+    } catch (const std::invalid_argument& e) {
+      throw BadInput(e.what());
+    }
+  }
+  tc::StereoResult r;
+  try {
+    r = cal->calibrate();
+  } catch (const tc::CalibrationError& e) {
+    throw BadInput(std::string("cannot calibrate (") + out + " left as it was): " + e.what());
+  }
+  tc::write_stereo_yaml(out, r, prov);
+  const double b = cv::norm(r.t_r_l_m);
+  if (json) {
+    std::cout << "{\"out\": " << quote(out) << ", \"left\": " << camera_json(r.left)
+              << ", \"right\": " << camera_json(r.right) << ", \"rms_px\": " << number(r.rms_px)
+              << ", \"pairs_used\": " << r.pairs_used << ", \"t_r_l_m\": [" << number(r.t_r_l_m[0])
+              << ", " << number(r.t_r_l_m[1]) << ", " << number(r.t_r_l_m[2])
+              << "], \"baseline_m\": " << number(b)
+              << ", \"baseline_sigma_m\": " << number(r.baseline_sigma_m)
+              << ", \"rotation_sigma_rad\": [" << number(r.rotation_sigma_rad[0]) << ", "
+              << number(r.rotation_sigma_rad[1]) << ", " << number(r.rotation_sigma_rad[2])
+              << "]}\n";
+  } else {
+    char buf[256];
+    std::snprintf(
+        buf, sizeof buf,
+        "pair: %d pairs used, RMS %.3f px, baseline %.5f +- %.5f m, T [%.5f %.5f %.5f] m\n",
+        r.pairs_used, r.rms_px, b, r.baseline_sigma_m, r.t_r_l_m[0], r.t_r_l_m[1], r.t_r_l_m[2]);
+    std::cout << camera_text("left", r.left) << camera_text("right", r.right) << buf;
+    for (const auto& p : r.pairs_left_out)
+      std::cout << "  left out " << p << "\n";
+    std::cout << "wrote " << out << "\n";
+  }
+  return 0;
+}
+
+int run_check(const std::string& root, const std::string& today) {
+  if (!tc::days_of(today))
+    throw BadInput("--today '" + today + "': not a YYYY-MM-DD date");
+  const auto w = tc::check_vehicle_calibrations(root, today);
+  for (const auto& s : w)
+    std::cout << "warning: " << s << "\n";
+  if (w.empty())
+    std::cout << "calibrations current\n";
+  return w.empty() ? 0 : 1;
+}
+
+// Two calibration files of one camera (or pair) side by side: a new calibration against an
+// old one, or the simulated day's result against the simulator's truth.
+int run_compare(const std::string& a_path, const std::string& b_path) {
+  cv::FileStorage a, b;
+  for (auto [fs, p] : {std::pair{&a, &a_path}, std::pair{&b, &b_path}}) {
+    try {
+      if (!fs->open(*p, cv::FileStorage::READ))
+        throw std::runtime_error("cannot open");
+    } catch (const std::exception& e) {
+      throw BadInput(*p + ": cannot read (" + e.what() + ")");
+    }
+  }
+  auto mat = [](cv::FileStorage& fs, const std::string& path, const char* key) {
+    cv::Mat m;
+    fs[key] >> m;
+    if (m.empty())
+      throw BadInput(path + ": no " + key);
+    m.convertTo(m, CV_64F);
+    return m;
+  };
+  auto camera = [&](const char* label, const char* kk, const char* dk) {
+    const cv::Mat ka = mat(a, a_path, kk), kb = mat(b, b_path, kk);
+    const cv::Mat da = mat(a, a_path, dk).reshape(1, 1), db = mat(b, b_path, dk).reshape(1, 1);
+    std::printf("%s: fx %+.3f %%  fy %+.3f %%  cx %+.2f px  cy %+.2f px  k1 %+.4f  k2 %+.4f\n",
+                label, 100 * (ka.at<double>(0, 0) / kb.at<double>(0, 0) - 1),
+                100 * (ka.at<double>(1, 1) / kb.at<double>(1, 1) - 1),
+                ka.at<double>(0, 2) - kb.at<double>(0, 2),
+                ka.at<double>(1, 2) - kb.at<double>(1, 2), da.at<double>(0) - db.at<double>(0),
+                da.at<double>(1) - db.at<double>(1));
+  };
+  std::printf("%s against %s\n", a_path.c_str(), b_path.c_str());
+  if (!a["camera_matrix"].empty()) {
+    camera("camera", "camera_matrix", "distortion_coefficients");
+    return 0;
+  }
+  camera("left", "K1", "D1");
+  camera("right", "K2", "D2");
+  const cv::Mat ta = mat(a, a_path, "T"), tb = mat(b, b_path, "T");
+  const cv::Mat ra = mat(a, a_path, "R"), rb = mat(b, b_path, "R");
+  cv::Mat w;
+  cv::Rodrigues(ra * rb.t(), w);
+  std::printf("pair: baseline %+.3f %% (%+.3f mm)  rotation %.4f deg\n",
+              100 * (cv::norm(ta) / cv::norm(tb) - 1), 1e3 * (cv::norm(ta) - cv::norm(tb)),
+              cv::norm(w) * 180 / CV_PI);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"triton-calibrate: the vehicle's calibrations from board images"};
+  app.require_subcommand(1);
+  std::string config, board, out, root = ".", date = tc::today_iso(), today = tc::today_iso();
+  std::vector<std::string> images, left, right;
+  bool json = false;
+  auto* in = app.add_subcommand("intrinsics", "one camera's intrinsics and distortion");
+  in->add_option("--board", board, "CalibrationBoard: the board in the images")->required();
+  in->add_option("--config", config, "CameraCalibrationConfig: limits and distortion model")
+      ->required();
+  in->add_option("--images", images, "folders or image files of the board")->required();
+  in->add_option("--out", out, "OpenCV calibration YAML to write")->required();
+  in->add_option("--date", date, "calibration date, YYYY-MM-DD (default today)");
+  in->add_flag("--json", json, "print one JSON object");
+  auto* st = app.add_subcommand("stereo", "a stereo pair: intrinsics, rotation and baseline");
+  st->add_option("--board", board, "CalibrationBoard: the board in the images")->required();
+  st->add_option("--config", config, "StereoCalibrationConfig")->required();
+  st->add_option("--left", left, "folders or image files, left camera")->required();
+  st->add_option("--right", right, "folders or image files, right camera")->required();
+  st->add_option("--out", out, "stereo YAML to write (K1 D1 K2 D2 R T)")->required();
+  st->add_option("--date", date, "calibration date, YYYY-MM-DD (default today)");
+  st->add_flag("--json", json, "print one JSON object");
+  std::string against;
+  auto* cp = app.add_subcommand("compare", "a calibration file against another (or the truth)");
+  cp->add_option("--calibration", out, "the calibration file (camera or stereo YAML)")->required();
+  cp->add_option("--against", against, "the file to compare it with")->required();
+  auto* ck = app.add_subcommand("check", "the vehicle's start-up check of its calibration files");
+  ck->add_option("--root", root, "folder holding config/vehicle (default .)");
+  ck->add_option("--today", today, "date to check against, YYYY-MM-DD (default today)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  const std::string verb = app.get_subcommands().front()->get_name();
+  try {
+    if (verb == "intrinsics")
+      return run_intrinsics(config, board, images, out, date, json);
+    if (verb == "stereo")
+      return run_stereo(config, board, left, right, out, date, json);
+    if (verb == "compare")
+      return run_compare(out, against);
+    return run_check(root, today);
+  } catch (const std::exception& e) {
+    std::cerr << "triton-calibrate " << verb << ": " << e.what() << "\n";
+    return 2;
+  }
+}

@@ -1,0 +1,127 @@
+// triton-sim-calibration-views: the simulated tank day's images. A board held in front of the
+// front camera and below the stereo pair of one world (nominal, or as built from a trial seed),
+// written as PNG files for triton-calibrate, and the world's true cameras beside them (truth/,
+// for the tests and the comparison; the vehicle's tools never read it).
+//   triton-sim-calibration-views --scenario tank --seed N --out DIR [--world as-built|nominal]
+// Writes DIR/front/NNN.png, DIR/stereo/left/NNN.png, DIR/stereo/right/NNN.png,
+// DIR/truth/front_camera.yaml, DIR/truth/stereo_camera.yaml, DIR/truth/as_built.pbtxt.
+#include <google/protobuf/text_format.h>
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <opencv2/core/persistence.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "triton/config.hpp"
+#include "triton/sim/as_built.hpp"
+#include "triton/sim/assets.hpp"
+#include "triton/sim/calibration_views.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+void write_png(const fs::path& p, const cv::Mat& m) {
+  if (!cv::imwrite(p.string(), m))
+    throw std::runtime_error(p.string() + ": cannot write");
+}
+
+cv::Mat dist_row(const triton::sim::CameraModel& c) {
+  return cv::Mat(cv::Matx<double, 1, 5>(c.D.val)).clone();
+}
+
+void write_truth(const fs::path& dir, const triton::sim::DrawnWorld& w) {
+  {
+    cv::FileStorage f((dir / "front_camera.yaml").string(), cv::FileStorage::WRITE);
+    f.writeComment(" The simulated world's true front camera (not the vehicle's belief).");
+    f << "image_width" << w.assets.front.size.width << "image_height" << w.assets.front.size.height;
+    f << "camera_matrix" << cv::Mat(w.assets.front.K) << "distortion_coefficients"
+      << dist_row(w.assets.front);
+  }
+  {
+    const auto& s = w.assets.stereo;
+    const triton::sim::Pose T_r_l = s.T_l_r.inverse();
+    cv::Matx33d R;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        R(i, j) = T_r_l.linear()(i, j);
+    const cv::Vec3d T(T_r_l.translation().x(), T_r_l.translation().y(), T_r_l.translation().z());
+    cv::FileStorage f((dir / "stereo_camera.yaml").string(), cv::FileStorage::WRITE);
+    f.writeComment(" The simulated world's true stereo pair (not the vehicle's belief).");
+    f << "image_width" << s.left.size.width << "image_height" << s.left.size.height;
+    f << "K1" << cv::Mat(s.left.K) << "D1" << dist_row(s.left) << "K2" << cv::Mat(s.right.K) << "D2"
+      << dist_row(s.right) << "R" << cv::Mat(R) << "T" << cv::Mat(T);
+  }
+  std::string text;
+  google::protobuf::TextFormat::PrintToString(w.record, &text);
+  std::ofstream(dir / "as_built.pbtxt") << text;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"triton-sim-calibration-views: the simulated tank day's board images"};
+  std::string scenario = "tank", world = "as-built", out, root = ".";
+  std::string front_board = "config/calibration/front_board.pbtxt",
+              stereo_board = "config/calibration/stereo_board.pbtxt",
+              front_views = "config/sim/calibration_views_front.pbtxt",
+              stereo_views = "config/sim/calibration_views_stereo.pbtxt";
+  uint64_t seed = 1;
+  app.add_option("--scenario", scenario, "scenario name (config/scenarios/NAME.pbtxt) or file");
+  app.add_option("--world", world, "as-built (drawn from the seed, as a trial) or nominal")
+      ->check(CLI::IsMember({"as-built", "nominal"}));
+  app.add_option("--seed", seed, "trial seed: the world a campaign trial of this seed runs");
+  app.add_option("--out", out, "folder to write (created)")->required();
+  app.add_option("--root", root, "folder holding config/ (default .)");
+  app.add_option("--front-board", front_board, "CalibrationBoard held before the front camera");
+  app.add_option("--stereo-board", stereo_board, "CalibrationBoard held below the stereo pair");
+  app.add_option("--front-views", front_views, "CalibrationViewsConfig, front camera");
+  app.add_option("--stereo-views", stereo_views, "CalibrationViewsConfig, stereo pair");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  try {
+    auto rel = [&](const std::string& p) { return p.rfind('/', 0) == 0 ? p : root + "/" + p; };
+    const std::string scen_file =
+        scenario.find('/') == std::string::npos && scenario.find('.') == std::string::npos
+            ? root + "/config/scenarios/" + scenario + ".pbtxt"
+            : scenario;
+    auto cfg = triton::sim::load_scenario(scen_file);
+    cfg.set_world(world == "as-built" ? triton::config::WORLD_AS_BUILT
+                                      : triton::config::WORLD_NOMINAL);
+    const auto fb = triton::config::load<triton::config::CalibrationBoard>(rel(front_board));
+    const auto sb = triton::config::load<triton::config::CalibrationBoard>(rel(stereo_board));
+    const auto fv = triton::config::load<triton::config::CalibrationViewsConfig>(rel(front_views));
+    const auto sv = triton::config::load<triton::config::CalibrationViewsConfig>(rel(stereo_views));
+    const auto w = triton::sim::trial_world(cfg, triton::sim::load_assets(cfg, root), seed);
+    const fs::path o(out);
+    for (const char* d : {"front", "stereo/left", "stereo/right", "truth"})
+      fs::create_directories(o / d);
+    const auto front = triton::sim::render_front_board_views(w, fb, fv, seed);
+    const auto stereo = triton::sim::render_stereo_board_views(w, sb, sv, seed);
+    char name[32];
+    for (size_t i = 0; i < front.size(); ++i) {
+      std::snprintf(name, sizeof name, "%03zu.png", i);
+      write_png(o / "front" / name, front[i].image);
+    }
+    for (size_t i = 0; i < stereo.size(); ++i) {
+      std::snprintf(name, sizeof name, "%03zu.png", i);
+      write_png(o / "stereo/left" / name, stereo[i].image);
+      write_png(o / "stereo/right" / name, stereo[i].right);
+    }
+    write_truth(o / "truth", w);
+    std::cout << "wrote " << front.size() << " front views and " << stereo.size()
+              << " stereo pairs of the " << world << " world of seed " << seed << " (" << scenario
+              << ") to " << out << "\n";
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "triton-sim-calibration-views: " << e.what() << "\n";
+    return 2;
+  }
+}
