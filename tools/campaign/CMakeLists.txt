@@ -3,7 +3,7 @@
 # and tests/autonomy share; it links the simulator, so it is never an autonomy target.
 add_library(triton_campaign STATIC campaign.cpp)
 target_include_directories(triton_campaign PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(triton_campaign PUBLIC triton_autonomy triton_sim opencv_imgproc
+target_link_libraries(triton_campaign PUBLIC triton_autonomy triton_calibration triton_sim opencv_imgproc
                                              opencv_imgcodecs)
 triton_strict(triton_campaign)
 triton_sim_target(triton_campaign)

@@ -12,11 +12,13 @@
 #include <stdexcept>
 
 #include "triton/autonomy/autonomy.hpp"
+#include "triton/calibration/camera_calibration.hpp"
 #include "triton/config.hpp"
 #include "triton/perception/marker_detector.hpp"
 #include "triton/perception/valve_detector.hpp"
 #include "triton/phase.hpp"
 #include "triton/sim/assets.hpp"
+#include "triton/sim/calibration_views.hpp"
 #include "triton/sim/geometry.hpp"
 #include "triton/sim/simulator.hpp"
 
@@ -312,10 +314,83 @@ bool true_target(const std::string& name, const triton::sim::Simulator& sim,
   return true;
 }
 
+CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::SimConfig& scfg,
+                                 std::uint64_t seed, bool stereo, autonomy::AutonomyConfig* acfg) {
+  namespace cal = triton::calibration;
+  using triton::config::load;
+  CalibrationDay day;
+  const auto world = triton::sim::trial_world(scfg, triton::sim::load_assets(scfg, root), seed);
+  const std::string c = root + "/config/";
+  // The vehicle's side sees the images only; the truth below is for the report.
+  {
+    const auto board = load<triton::config::CalibrationBoard>(c + "calibration/front_board.pbtxt");
+    const auto shots = triton::sim::render_front_board_views(
+        world, board,
+        load<triton::config::CalibrationViewsConfig>(c + "sim/calibration_views_front.pbtxt"),
+        seed);
+    cal::IntrinsicsCalibrator ic(
+        load<triton::config::CameraCalibrationConfig>(c + "calibration/front.pbtxt"), board);
+    for (size_t i = 0; i < shots.size(); ++i)
+      ic.add(std::to_string(i), shots[i].image);
+    cal::IntrinsicsResult r;
+    try {
+      r = ic.calibrate();
+    } catch (const cal::CalibrationError& e) {
+      day.failure = std::string("front camera: ") + e.what();
+      return day;
+    }
+    acfg->front_camera.k = r.k;
+    acfg->front_camera.dist = cv::Mat(cv::Matx<double, 1, 5>(r.dist.val)).clone();
+    acfg->front_camera.width_px = r.image_size.width;
+    acfg->front_camera.height_px = r.image_size.height;
+    const cv::Matx33d& K = world.assets.front.K;
+    day.front_fx_rel = r.k(0, 0) / K(0, 0) - 1;
+    day.front_fy_rel = r.k(1, 1) / K(1, 1) - 1;
+    day.front_cx_px = r.k(0, 2) - K(0, 2);
+    day.front_cy_px = r.k(1, 2) - K(1, 2);
+    day.front_rms_px = r.rms_px;
+    day.front_views = r.views_used;
+  }
+  if (!stereo)
+    return day;
+  const auto board = load<triton::config::CalibrationBoard>(c + "calibration/stereo_board.pbtxt");
+  const auto shots = triton::sim::render_stereo_board_views(
+      world, board,
+      load<triton::config::CalibrationViewsConfig>(c + "sim/calibration_views_stereo.pbtxt"), seed);
+  cal::StereoCalibrator sc(
+      load<triton::config::StereoCalibrationConfig>(c + "calibration/stereo.pbtxt"), board);
+  for (size_t i = 0; i < shots.size(); ++i)
+    sc.add(std::to_string(i), shots[i].image, shots[i].right);
+  cal::StereoResult r;
+  try {
+    r = sc.calibrate();
+  } catch (const cal::CalibrationError& e) {
+    day.failure = std::string("stereo pair: ") + e.what();
+    return day;
+  }
+  auto& st = acfg->manipulation.stereo;
+  st.left.k = r.left.k;
+  st.left.dist = cv::Mat(cv::Matx<double, 1, 5>(r.left.dist.val)).clone();
+  st.right.k = r.right.k;
+  st.right.dist = cv::Mat(cv::Matx<double, 1, 5>(r.right.dist.val)).clone();
+  st.r = r.r_r_l;
+  st.t_m = r.t_r_l_m;
+  const triton::sim::Pose T_r_l = world.assets.stereo.T_l_r.inverse();
+  day.stereo_baseline_rel = cv::norm(r.t_r_l_m) / T_r_l.translation().norm() - 1;
+  Eigen::Matrix3d R;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      R(i, j) = r.r_r_l(i, j);
+  day.stereo_rotation_deg = Eigen::AngleAxisd(R * T_r_l.linear().transpose()).angle() * 180 / M_PI;
+  day.stereo_rms_px = r.rms_px;
+  day.stereo_pairs = r.pairs_used;
+  return day;
+}
+
 ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t seed,
                                         double max_time_s, const std::string& scenario,
-                                        triton::config::SimWorld world,
-                                        const LatencySpec& latency) {
+                                        triton::config::SimWorld world, const LatencySpec& latency,
+                                        bool calibrated) {
   const auto wall0 = std::chrono::steady_clock::now();
   ManipTrialResult r;
   r.scenario = scenario;
@@ -334,6 +409,13 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
   autonomy::AutonomyConfig acfg = vehicle_config(root, sim, seed);
   acfg.manipulation = autonomy::load_manipulation_config(root);
   acfg.manipulation.enabled = true;
+  if (calibrated) {
+    r.calibration = calibrate_vehicle(root, scfg, seed, true, &acfg);
+    if (!r.calibration->failure.empty()) {
+      r.failure = "calibration: " + r.calibration->failure;
+      return r;
+    }
+  }
   autonomy::Autonomy a(acfg);
   autonomy::Inputs in;
   std::uint32_t seq = 0;
@@ -569,7 +651,15 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
     return r;
   }
 
-  autonomy::Autonomy a(vehicle_config(root, sim, spec.seed));
+  autonomy::AutonomyConfig acfg = vehicle_config(root, sim, spec.seed);
+  if (spec.calibrated) {
+    r.calibration = calibrate_vehicle(root, scfg, spec.seed, false, &acfg);
+    if (!r.calibration->failure.empty()) {
+      r.failure = "calibration: " + r.calibration->failure;
+      return r;
+    }
+  }
+  autonomy::Autonomy a(acfg);
   const auto& dcfg = a.config().docking;
   const Eigen::Vector4d wp_near_p(a.manoeuvre().origin_x_p(dcfg.dock_near_m()), 0.0,
                                   dcfg.dock_z_offset_m(), 0.0);

@@ -75,6 +75,19 @@ struct TimingStats {
 // Nearest-rank percentiles (p50, p99) and the maximum of compute times, ms (zeros when empty).
 void compute_percentiles(std::vector<double> compute_ms, TimingStats* stats);
 
+// What the vehicle's calibration day measured on a trial's world (calibrate_vehicle).
+struct CalibrationDay {
+  std::string failure;                        // why a calibration could not be made ("" when done)
+  double front_fx_rel = 0, front_fy_rel = 0;  // (estimate - true) / true
+  double front_cx_px = 0, front_cy_px = 0;    // estimate - true, px
+  double front_rms_px = 0;                    // reprojection RMS
+  int front_views = 0;                        // views used
+  double stereo_baseline_rel = 0;             // (estimate - true) / true
+  double stereo_rotation_deg = 0;             // angle of R_est R_true^T
+  double stereo_rms_px = 0;
+  int stereo_pairs = 0;
+};
+
 struct TrialSpec {
   std::string scenario = "tank";  // config/scenarios/<name>.pbtxt
   std::uint64_t seed = 1;
@@ -84,6 +97,9 @@ struct TrialSpec {
   double max_time_s = 900;  // simulated, s
   bool record = false;      // keep the time series (for plots)
   LatencySpec latency;      // default: lock-step
+  // The vehicle calibrates its cameras on the trial's world first (calibrate_vehicle) instead
+  // of believing the drawings' files.
+  bool calibrated = false;
 };
 
 struct Sample {
@@ -121,7 +137,8 @@ struct TrialResult {
   triton::telemetry::Phase final_phase = triton::telemetry::PHASE_IDLE;
   std::vector<std::pair<double, std::string>> phases;  // start time, name
   std::vector<Sample> samples;
-  triton::sim::AsBuiltWorld as_built;  // the world drawn for the trial
+  triton::sim::AsBuiltWorld as_built;         // the world drawn for the trial
+  std::optional<CalibrationDay> calibration;  // when the vehicle calibrated first
   std::string log;
   TimingStats timing;
 };
@@ -198,6 +215,7 @@ struct ManipTrialResult {
   std::uint32_t arm_collisions = 0, jams = 0, valve_slips = 0;
   triton::telemetry::Phase final_phase = triton::telemetry::PHASE_IDLE;
   triton::sim::AsBuiltWorld as_built;
+  std::optional<CalibrationDay> calibration;  // when the vehicle calibrated first
   std::string log;
   TimingStats timing;
 };
@@ -206,7 +224,16 @@ ManipTrialResult run_manipulation_trial(
     const std::string& root, std::uint64_t seed, double max_time_s = 900,
     const std::string& scenario = "tank",
     triton::config::SimWorld world = triton::config::WORLD_NOMINAL,
-    const LatencySpec& latency = LatencySpec());
+    const LatencySpec& latency = LatencySpec(), bool calibrated = false);
+
+// The simulated tank day of a trial's world (docs/calibration.md): the boards of
+// config/calibration/ held as config/sim/calibration_views_*.pbtxt say, rendered through the
+// world's true cameras and water, calibrated from the images alone as triton-calibrate does,
+// and the results set as the vehicle's front camera (and stereo pair, when `stereo`). The
+// errors against the world's truth are for the report only.
+CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::SimConfig& scfg,
+                                 std::uint64_t seed, bool stereo,
+                                 triton::autonomy::AutonomyConfig* acfg);
 
 // One lock-step exchange between the vehicle's pipeline and the simulator: the pipeline's
 // actuator outputs (thrusters, arm joint velocities when filled, the gripper when it

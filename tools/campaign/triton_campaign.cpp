@@ -6,6 +6,7 @@
 //   triton-campaign --protocol paper-manipulation [--trials N] [--scenarios a,b] [--seed K] ...
 //   --world as-built (default) | nominal
 //   --latency none | measured (default for the paper protocols) | <fixed ms>, --latency-scale S
+//   --calibrated: the vehicle calibrates its cameras on each trial's world first
 #include <google/protobuf/util/json_util.h>
 
 #include <algorithm>
@@ -222,6 +223,46 @@ std::string summary_json(const Summary& s) {
   return o.str();
 }
 
+// The calibration day's errors against the world's truth, as JSON.
+std::string calibration_json(const std::optional<tc::CalibrationDay>& c) {
+  if (!c)
+    return "null";
+  std::ostringstream o;
+  o.precision(6);
+  o << "{\"failure\": " << jstr(c->failure) << ", \"front_fx_rel\": " << c->front_fx_rel
+    << ", \"front_fy_rel\": " << c->front_fy_rel << ", \"front_cx_px\": " << c->front_cx_px
+    << ", \"front_cy_px\": " << c->front_cy_px << ", \"front_rms_px\": " << c->front_rms_px
+    << ", \"front_views\": " << c->front_views
+    << ", \"stereo_baseline_rel\": " << c->stereo_baseline_rel
+    << ", \"stereo_rotation_deg\": " << c->stereo_rotation_deg
+    << ", \"stereo_rms_px\": " << c->stereo_rms_px << ", \"stereo_pairs\": " << c->stereo_pairs
+    << "}";
+  return o.str();
+}
+
+// One line on what the vehicle believed about its cameras, with the largest calibration errors.
+template <class R>
+void print_calibration(const std::vector<R>& results, bool calibrated) {
+  if (!calibrated) {
+    std::printf("cameras: the vehicle believes the drawings' files (config/vehicle/)\n");
+    return;
+  }
+  double f = 0, b = 0, rot = 0;
+  int n = 0;
+  for (const auto& r : results) {
+    if (!r.calibration || !r.calibration->failure.empty())
+      continue;
+    ++n;
+    f = std::max({f, std::abs(r.calibration->front_fx_rel), std::abs(r.calibration->front_fy_rel)});
+    b = std::max(b, std::abs(r.calibration->stereo_baseline_rel));
+    rot = std::max(rot, r.calibration->stereo_rotation_deg);
+  }
+  std::printf(
+      "cameras: calibrated on each trial's world (%d calibrated): front focal error max "
+      "%.3f %%, stereo baseline error max %.3f %%, rotation max %.3f deg\n",
+      n, 100 * f, 100 * b, rot);
+}
+
 std::string trial_json(const tc::TrialResult& r) {
   std::ostringstream o;
   o.precision(6);
@@ -250,7 +291,8 @@ std::string trial_json(const tc::TrialResult& r) {
   for (std::size_t i = 0; i < r.phases.size(); ++i)
     o << (i ? ", " : "") << "{\"name\": " << jstr(r.phases[i].second)
       << ", \"start_s\": " << r.phases[i].first << "}";
-  o << "], \"as_built\": " << pjson(r.as_built) << "}";
+  o << "], \"calibration\": " << calibration_json(r.calibration)
+    << ", \"as_built\": " << pjson(r.as_built) << "}";
   return o.str();
 }
 
@@ -296,6 +338,7 @@ struct ManipRun {
   std::string report;
   int min_successes = -1;  // over all scenarios
   tc::LatencySpec latency;
+  bool calibrated = false;
 };
 
 // The tables of one scenario's manipulation trials; returns its summary as JSON.
@@ -527,7 +570,8 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
       const std::string& scenario = run.scenarios[i / static_cast<std::size_t>(trials)];
       const std::uint64_t seed = run.seed + i % static_cast<std::size_t>(trials);
       try {
-        results[i] = tc::run_manipulation_trial(root, seed, 0, scenario, run.world, run.latency);
+        results[i] = tc::run_manipulation_trial(root, seed, 0, scenario, run.world, run.latency,
+                                                run.calibrated);
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> l(mu);
         error_text = scenario + " seed " + std::to_string(seed) + ": " + e.what();
@@ -558,6 +602,7 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
   std::printf("paper-manipulation, %s world, %s\n", world_name(run.world),
               seed_range(run.seed, static_cast<std::uint64_t>(trials)).c_str());
   std::printf("latency: %s\n", run.latency.name().c_str());
+  print_calibration(results, run.calibrated);
   int k = 0, n = 0;
   std::ostringstream sj;
   for (std::size_t si = 0; si < S; ++si) {
@@ -600,6 +645,7 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
       const auto& r = results[i];
       f << (i ? ",\n" : "") << "{\"scenario\": " << jstr(r.scenario) << ", \"seed\": " << r.seed
         << ", \"result\": " << jstr(r.success ? "success" : r.failure)
+        << ", \"calibration\": " << calibration_json(r.calibration)
         << ", \"valve\": {\"turned\": " << (r.valve_turned ? "true" : "false")
         << ", \"angle_true_rad\": " << r.valve_angle_true_rad
         << "}, \"connector\": {\"unplugged\": " << (r.unplugged ? "true" : "false")
@@ -656,7 +702,7 @@ int usage() {
                "paper-tank|paper-sea|paper-manipulation) [--trials N] [--scenarios A,B,..] "
                "[--world as-built|nominal] [--seed K] [--jobs J] [--report out.json] "
                "[--plots DIR] [--min-successes M] [--root SRC] [--latency none|measured|MS] "
-               "[--latency-scale S]\n"
+               "[--latency-scale S] [--calibrated]\n"
                "  --world: as-built (default) draws each trial's world around the drawings; "
                "nominal is the world exactly as the vehicle's files describe it\n"
                "  --seed: default the protocol's reporting seeds (500001 on; docs/campaigns.md)\n"
@@ -665,7 +711,10 @@ int usage() {
                "the default for the protocols; depends on the machine's load) or a fixed "
                "latency in ms (reproducible)\n"
                "  --latency-scale: with measured, charge S times the measured time (a slower "
-               "onboard computer)\n");
+               "onboard computer)\n"
+               "  --calibrated: before each trial the vehicle calibrates its cameras on the "
+               "trial's world (the simulated tank day, docs/calibration.md) instead of believing "
+               "the drawings' files\n");
   return 2;
 }
 
@@ -680,6 +729,7 @@ int main(int argc, char** argv) {
   triton::config::SimWorld world = triton::config::WORLD_AS_BUILT;
   std::vector<std::string> scenarios;
   std::string latency_value, latency_scale = "1";  // empty: the default of the run's kind
+  bool calibrated = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -712,6 +762,8 @@ int main(int argc, char** argv) {
         latency_value = next();
       else if (a == "--latency-scale")
         latency_scale = next();
+      else if (a == "--calibrated")
+        calibrated = true;
       else if (a == "--world") {
         const std::string w = next();
         if (w != "as-built" && w != "nominal") {
@@ -757,6 +809,7 @@ int main(int argc, char** argv) {
     run.report = report;
     run.min_successes = min_successes;
     run.latency = latency;
+    run.calibrated = calibrated;
     return run_manipulation(root, run);
   }
   if (seed == 0)
@@ -806,6 +859,7 @@ int main(int argc, char** argv) {
     s.record = !plots.empty();
     s.world = world;
     s.latency = latency;
+    s.calibrated = calibrated;
   }
   const std::string title = protocol.empty() ? "campaign " + scenario : protocol;
   std::printf("%s, %s world, %s\n", title.c_str(), world_name(world),
@@ -856,6 +910,7 @@ int main(int argc, char** argv) {
     return 1;
   }
 
+  print_calibration(results, calibrated);
   const Summary all = summarise(results);
   if (protocol == "paper-tank") {
     std::vector<tc::TrialResult> still(results.begin(), results.begin() + 6),
