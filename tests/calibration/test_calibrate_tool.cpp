@@ -71,6 +71,13 @@ TEST(CalibrateTool, SimulatedTankDayWritesTheVehiclesFiles) {
                   "/config/vehicle/stereo_camera.yaml --date 2026-12-20 --json");
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("\"baseline_m\": 0.12"), std::string::npos) << r.out;
+  r = run_command(calibrate() + " mounting --board " + src("config/calibration/front_board.pbtxt") +
+                  " --config " + src("config/calibration/front.pbtxt") + " --jig " +
+                  src("config/calibration/front_mount_jig.pbtxt") + " --camera " + root +
+                  "/config/vehicle/front_camera.yaml --images " + d + "/mount --out " + root +
+                  "/config/vehicle/front_camera_mount.pbtxt --date 2026-12-20 --json");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("\"views_used\": 7"), std::string::npos) << r.out;
   // The files read back as the vehicle reads them, against the world's truth.
   cv::FileStorage got(root + "/config/vehicle/front_camera.yaml", cv::FileStorage::READ),
       truth(d + "/truth/front_camera.yaml", cv::FileStorage::READ);
@@ -129,5 +136,14 @@ TEST(CalibrateTool, BadInputExitsTwoAndLeavesTheFileAlone) {
                      " --right " + d + "/stereo/right --out " + out,
                  "3 left images but 40 right images");
   expect_refused(intrinsics(d + "/front", out) + " --date 2026-24-12", "not a YYYY-MM-DD date");
+  // Mounting: fewer images than the jig has poses; intrinsics that are not a camera file.
+  const std::string mount = calibrate() + " mounting --board " +
+                            src("config/calibration/front_board.pbtxt") + " --config " +
+                            src("config/calibration/front.pbtxt") + " --jig " +
+                            src("config/calibration/front_mount_jig.pbtxt") + " --out " + out;
+  expect_refused(mount + " --camera " + d + "/truth/front_camera.yaml --images " + few,
+                 "3 images for the jig's 7 poses");
+  expect_refused(mount + " --camera " + d + "/truth/stereo_camera.yaml --images " + d + "/mount",
+                 "no 3x3 camera_matrix");
   expect_refused(calibrate() + " intrinsics --images x", "--board is required");
 }

@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "triton/autonomy/autonomy.hpp"
 #include "triton/calibration/calibration_files.hpp"
 #include "triton/calibration/camera_calibration.hpp"
 #include "triton/config.hpp"
@@ -258,4 +259,36 @@ TEST(CalibrationCheck, TheShippedFilesAreTheDrawingsAndSaySo) {
   ASSERT_EQ(w.size(), 2u);
   EXPECT_NE(w[0].find("front_camera.yaml: no calibration_date"), std::string::npos) << w[0];
   EXPECT_NE(w[1].find("stereo_camera.yaml: no calibration_date"), std::string::npos) << w[1];
+}
+
+// A calibrated mount written where the vehicle looks replaces the drawing's camera block, with
+// the sigmas it states.
+TEST(CalibrationFiles, TheVehicleBelievesAWrittenMount) {
+  namespace fs = std::filesystem;
+  const std::string root = ::testing::TempDir() + "/mount_root";
+  fs::remove_all(root);
+  fs::create_directories(root + "/config");
+  fs::copy(triton::test::source_dir() + "/config/vehicle", root + "/config/vehicle",
+           fs::copy_options::recursive);
+  const auto drawn = triton::autonomy::load_config(root);
+  tc::MountingResult m;
+  m.T_b_c = cv::Matx44d(0, 0, 1, 0.71, 1, 0, 0, 0.004, 0, 1, 0, -0.09, 0, 0, 0, 1);
+  m.mount = tc::camera_mount_of(m.T_b_c);
+  m.views_used = 7;
+  m.position_sigma_m = 0.0012;
+  m.rotation_sigma_rad = 0.0011;
+  tc::write_mount_pbtxt(root + "/config/vehicle/front_camera_mount.pbtxt", m,
+                        {"2026-12-24", "test", "test"});
+  const auto got = triton::autonomy::load_config(root);
+  EXPECT_DOUBLE_EQ(got.nav.camera().x_m(), 0.71);
+  EXPECT_DOUBLE_EQ(got.nav.camera().y_m(), 0.004);
+  EXPECT_NEAR(got.nav.camera().yaw_rad(), 0, 1e-12);
+  EXPECT_DOUBLE_EQ(got.nav.camera_calibration().mount_m(), 0.0012);
+  EXPECT_DOUBLE_EQ(got.nav.camera_calibration().mount_rad(), 0.0011);
+  EXPECT_NE(drawn.nav.camera_calibration().mount_m(), 0.0012);
+  // The start-up check now covers the mount too.
+  const auto w = tc::check_vehicle_calibrations(root, "2027-12-24");
+  ASSERT_EQ(w.size(), 3u);
+  EXPECT_NE(w[2].find("front_camera_mount.pbtxt: calibrated 2026-12-24"), std::string::npos)
+      << w[2];
 }

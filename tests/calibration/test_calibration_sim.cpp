@@ -5,10 +5,12 @@
 #include <cstdio>
 
 #include "triton/calibration/camera_calibration.hpp"
+#include "triton/calibration/mounting.hpp"
 #include "triton/config.hpp"
 #include "triton/sim/as_built.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/calibration_views.hpp"
+#include "triton/sim/geometry.hpp"
 #include "triton_test_paths.hpp"
 
 namespace tc = triton::calibration;
@@ -119,6 +121,51 @@ TEST(CalibrationDay, StereoPairMatchesTheDrawnPair) {
     EXPECT_LT(std::abs(b - b_true), 4 * s.baseline_sigma_m + 1e-5);
     EXPECT_LT(rot_err, 0.1 * M_PI / 180);
     EXPECT_GE(s.pairs_used, 15);
+  }
+}
+
+TEST(CalibrationDay, FrontCameraMountMatchesTheDrawnMount) {
+  const auto board = load<triton::config::CalibrationBoard>("config/calibration/front_board.pbtxt");
+  const auto cfg = load<triton::config::CameraCalibrationConfig>("config/calibration/front.pbtxt");
+  const auto views =
+      load<triton::config::CalibrationViewsConfig>("config/sim/calibration_views_front.pbtxt");
+  const auto jig = load<triton::config::CalibrationJig>("config/calibration/front_mount_jig.pbtxt");
+  for (const Case& c : kCases) {
+    const ts::DrawnWorld w = world(c.scenario, c.kind, c.seed);
+    // The intrinsics first, from the diver's views, as on the day.
+    tc::IntrinsicsCalibrator ic(cfg, board);
+    for (const auto& shot : ts::render_front_board_views(w, board, views, c.seed))
+      ic.add("view", shot.image);
+    const tc::IntrinsicsResult in = ic.calibrate();
+    tc::MountingCalibrator mc(cfg, board, jig, in.k, cv::Mat(cv::Matx<double, 1, 5>(in.dist.val)));
+    for (const auto& shot : ts::render_jig_views(w, board, jig, c.seed))
+      mc.add("jig", shot.image);
+    const tc::MountingResult m = mc.calibrate();
+    const ts::Pose T = ts::to_pose(w.cfg.front_camera().pose_b());
+    Eigen::Matrix3d R;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        R(i, j) = m.T_b_c(i, j);
+    const double rot_err = Eigen::AngleAxisd(R * T.linear().transpose()).angle();
+    const double pos_err =
+        (Eigen::Vector3d(m.T_b_c(0, 3), m.T_b_c(1, 3), m.T_b_c(2, 3)) - T.translation()).norm();
+    // The drawing's mount, for scale: what the vehicle believed before.
+    Eigen::Matrix3d nominal;
+    nominal << 0, 0, 1, 1, 0, 0, 0, 1, 0;
+    const double drawn_err = Eigen::AngleAxisd(nominal * T.linear().transpose()).angle();
+    std::printf(
+        "front mount, %s %s seed %llu: %d/%zu jig poses; rotation error %.3f deg (sigma "
+        "%.3f per axis; the drawing was %.3f deg off), position error %.2f mm (sigma %.2f "
+        "per axis)\n",
+        c.scenario, c.kind == triton::config::WORLD_AS_BUILT ? "as-built" : "nominal",
+        static_cast<unsigned long long>(c.seed), m.views_used, m.views.size(), rot_err * 180 / M_PI,
+        m.rotation_sigma_rad * 180 / M_PI, drawn_err * 180 / M_PI, 1e3 * pos_err,
+        1e3 * m.position_sigma_m);
+    EXPECT_LT(rot_err, 0.2 * M_PI / 180);
+    EXPECT_LT(pos_err, 0.005);
+    EXPECT_LT(rot_err, 3 * std::sqrt(3.0) * m.rotation_sigma_rad);
+    EXPECT_LT(pos_err, 3 * std::sqrt(3.0) * m.position_sigma_m);
+    EXPECT_EQ(m.views_used, jig.board_b_size());
   }
 }
 

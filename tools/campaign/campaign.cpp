@@ -13,6 +13,7 @@
 
 #include "triton/autonomy/autonomy.hpp"
 #include "triton/calibration/camera_calibration.hpp"
+#include "triton/calibration/mounting.hpp"
 #include "triton/config.hpp"
 #include "triton/perception/marker_detector.hpp"
 #include "triton/perception/valve_detector.hpp"
@@ -343,6 +344,38 @@ CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::
     acfg->front_camera.dist = cv::Mat(cv::Matx<double, 1, 5>(r.dist.val)).clone();
     acfg->front_camera.width_px = r.image_size.width;
     acfg->front_camera.height_px = r.image_size.height;
+    // The mounting jig, with the intrinsics just made.
+    cal::MountingCalibrator mc(
+        load<triton::config::CameraCalibrationConfig>(c + "calibration/front.pbtxt"), board,
+        load<triton::config::CalibrationJig>(c + "calibration/front_mount_jig.pbtxt"), r.k,
+        acfg->front_camera.dist);
+    const auto jig_shots = triton::sim::render_jig_views(
+        world, board, load<triton::config::CalibrationJig>(c + "calibration/front_mount_jig.pbtxt"),
+        seed);
+    for (size_t i = 0; i < jig_shots.size(); ++i)
+      mc.add(std::to_string(i), jig_shots[i].image);
+    cal::MountingResult m;
+    try {
+      m = mc.calibrate();
+    } catch (const cal::CalibrationError& e) {
+      day.failure = std::string("front camera mount: ") + e.what();
+      return day;
+    }
+    triton::config::FrontCameraMount fm;
+    *fm.mutable_mount() = m.mount;
+    fm.set_position_sigma_m(m.position_sigma_m);
+    fm.set_rotation_sigma_rad(m.rotation_sigma_rad);
+    autonomy::apply_camera_mount(fm, &acfg->nav);
+    const triton::sim::Pose T_true = triton::sim::to_pose(world.cfg.front_camera().pose_b());
+    Eigen::Matrix3d R_est;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        R_est(i, j) = m.T_b_c(i, j);
+    day.mount_rotation_deg =
+        Eigen::AngleAxisd(R_est * T_true.linear().transpose()).angle() * 180 / M_PI;
+    day.mount_position_m =
+        (Eigen::Vector3d(m.T_b_c(0, 3), m.T_b_c(1, 3), m.T_b_c(2, 3)) - T_true.translation())
+            .norm();
     const cv::Matx33d& K = world.assets.front.K;
     day.front_fx_rel = r.k(0, 0) / K(0, 0) - 1;
     day.front_fy_rel = r.k(1, 1) / K(1, 1) - 1;

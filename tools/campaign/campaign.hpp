@@ -82,6 +82,8 @@ struct CalibrationDay {
   double front_cx_px = 0, front_cy_px = 0;    // estimate - true, px
   double front_rms_px = 0;                    // reprojection RMS
   int front_views = 0;                        // views used
+  double mount_rotation_deg = 0;              // angle of R_b_c,est R_b_c,true^T
+  double mount_position_m = 0;                // |p_b_c,est - p_b_c,true|
   double stereo_baseline_rel = 0;             // (estimate - true) / true
   double stereo_rotation_deg = 0;             // angle of R_est R_true^T
   double stereo_rms_px = 0;

@@ -233,6 +233,8 @@ std::string calibration_json(const std::optional<tc::CalibrationDay>& c) {
     << ", \"front_fy_rel\": " << c->front_fy_rel << ", \"front_cx_px\": " << c->front_cx_px
     << ", \"front_cy_px\": " << c->front_cy_px << ", \"front_rms_px\": " << c->front_rms_px
     << ", \"front_views\": " << c->front_views
+    << ", \"mount_rotation_deg\": " << c->mount_rotation_deg
+    << ", \"mount_position_m\": " << c->mount_position_m
     << ", \"stereo_baseline_rel\": " << c->stereo_baseline_rel
     << ", \"stereo_rotation_deg\": " << c->stereo_rotation_deg
     << ", \"stereo_rms_px\": " << c->stereo_rms_px << ", \"stereo_pairs\": " << c->stereo_pairs
@@ -247,7 +249,7 @@ void print_calibration(const std::vector<R>& results, bool calibrated) {
     std::printf("cameras: the vehicle believes the drawings' files (config/vehicle/)\n");
     return;
   }
-  double f = 0, b = 0, rot = 0;
+  double f = 0, b = 0, rot = 0, mr = 0, mp = 0;
   int n = 0;
   for (const auto& r : results) {
     if (!r.calibration || !r.calibration->failure.empty())
@@ -256,6 +258,8 @@ void print_calibration(const std::vector<R>& results, bool calibrated) {
     f = std::max({f, std::abs(r.calibration->front_fx_rel), std::abs(r.calibration->front_fy_rel)});
     b = std::max(b, std::abs(r.calibration->stereo_baseline_rel));
     rot = std::max(rot, r.calibration->stereo_rotation_deg);
+    mr = std::max(mr, r.calibration->mount_rotation_deg);
+    mp = std::max(mp, r.calibration->mount_position_m);
   }
   std::printf(
       "cameras: calibrated on each trial's world (%d calibrated): front focal error max "

@@ -1,3 +1,4 @@
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
 
@@ -6,9 +7,21 @@
 
 namespace triton::autonomy {
 
+void apply_camera_mount(const triton::config::FrontCameraMount& m, triton::config::NavConfig* nav) {
+  *nav->mutable_camera() = m.mount();
+  nav->mutable_camera_calibration()->set_mount_m(m.position_sigma_m());
+  nav->mutable_camera_calibration()->set_mount_rad(m.rotation_sigma_rad());
+}
+
 AutonomyConfig load_config(const std::string& root) {
   AutonomyConfig c;
   c.nav = triton::config::load<triton::config::NavConfig>(root + "/config/vehicle/nav/ekf.pbtxt");
+  // A calibrated front camera mount replaces the drawing's, with the uncertainty it states.
+  const std::string mount_file = root + "/config/vehicle/front_camera_mount.pbtxt";
+  if (std::ifstream(mount_file).good()) {
+    const auto m = triton::config::load<triton::config::FrontCameraMount>(mount_file);
+    apply_camera_mount(m, &c.nav);
+  }
   c.detector = triton::config::load<triton::config::PanelDetectorConfig>(
       root + "/config/vehicle/perception/panel_detector.pbtxt");
   c.front_camera = triton::perception::load_camera_yaml(root + "/config/vehicle/front_camera.yaml");

@@ -1,8 +1,10 @@
 #include "triton/calibration/calibration_files.hpp"
 
+#include <google/protobuf/text_format.h>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <fstream>
 #include <opencv2/core/persistence.hpp>
 #include <stdexcept>
 
@@ -90,6 +92,37 @@ void write_stereo_yaml(const std::string& path, const StereoResult& r, const Pro
   });
 }
 
+void write_mount_pbtxt(const std::string& path, const MountingResult& r, const Provenance& p) {
+  triton::config::FrontCameraMount m;
+  *m.mutable_mount() = r.mount;
+  m.set_calibration_date(p.date);
+  m.set_calibration_source(p.source);
+  m.set_views(static_cast<uint32_t>(r.views_used));
+  m.set_position_sigma_m(r.position_sigma_m);
+  m.set_rotation_sigma_rad(r.rotation_sigma_rad);
+  m.set_position_residual_m(r.position_residual_m);
+  m.set_rotation_residual_rad(r.rotation_residual_rad);
+  std::string text;
+  google::protobuf::TextFormat::PrintToString(m, &text);
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp);
+    f << "# The front camera's mounting in B, written by " << p.tool << " from " << p.source
+      << ".\n# Schema: FrontCameraMount (proto/triton/config/calibration.proto); the vehicle "
+         "believes it\n# instead of nav/ekf.pbtxt's camera block. docs/calibration.md.\n"
+      << text;
+    f.flush();
+    if (!f) {
+      std::remove(tmp.c_str());
+      throw std::runtime_error("calibration file '" + path + "': cannot write");
+    }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error("calibration file '" + path + "': cannot replace it");
+  }
+}
+
 CalibrationStamp read_calibration_stamp(const std::string& path) {
   CalibrationStamp s;
   s.file = path;
@@ -168,7 +201,13 @@ std::vector<std::string> check_vehicle_calibrations(const std::string& root,
   front.max_rms_px = cfg.front_max_rms_px();
   auto stereo = read_calibration_stamp(root + "/config/vehicle/stereo_camera.yaml");
   stereo.max_rms_px = cfg.stereo_max_rms_px();
-  return calibration_warnings({front, stereo}, today, cfg.max_age_days());
+  std::vector<CalibrationStamp> stamps{front, stereo};
+  const std::string mount_file = root + "/config/vehicle/front_camera_mount.pbtxt";
+  if (std::ifstream(mount_file).good()) {
+    const auto m = triton::config::load<triton::config::FrontCameraMount>(mount_file);
+    stamps.push_back({mount_file, m.calibration_date(), std::nullopt, 0});
+  }
+  return calibration_warnings(stamps, today, cfg.max_age_days());
 }
 
 }  // namespace triton::calibration

@@ -3,6 +3,8 @@
 // uncertainty and date; writes nothing when a calibration cannot be made.
 //   triton-calibrate intrinsics --config front.pbtxt --images DIR|FILES... --out front_camera.yaml
 //   triton-calibrate stereo --config stereo.pbtxt --left DIR|FILES... --right DIR|FILES... --out S
+//   triton-calibrate mounting --board B --config C --jig J --camera front_camera.yaml --images DIR
+//                    --out front_camera_mount.pbtxt
 //   triton-calibrate compare --calibration A.yaml --against B.yaml
 //   triton-calibrate check --root DIR
 // Exit status: 0 done, 1 check found warnings, 2 bad input or a calibration that cannot be made.
@@ -19,6 +21,7 @@
 
 #include "triton/calibration/calibration_files.hpp"
 #include "triton/calibration/camera_calibration.hpp"
+#include "triton/calibration/mounting.hpp"
 #include "triton/config.hpp"
 #include "triton/json.hpp"
 
@@ -249,6 +252,74 @@ int run_stereo(const std::string& config, const std::string& board,
   return 0;
 }
 
+int run_mounting(const std::string& config, const std::string& board, const std::string& jig,
+                 const std::string& camera, const std::vector<std::string>& images,
+                 const std::string& out, const std::string& date, bool json) {
+  const auto cfg = load_config<triton::config::CameraCalibrationConfig>(config);
+  const auto bcfg = load_config<triton::config::CalibrationBoard>(board);
+  const auto jcfg = load_config<triton::config::CalibrationJig>(jig);
+  check_out(out);
+  cv::FileStorage cam;
+  try {
+    if (!cam.open(camera, cv::FileStorage::READ))
+      throw std::runtime_error("cannot open");
+  } catch (const std::exception& e) {
+    throw BadInput("--camera " + camera + ": cannot read (" + e.what() + ")");
+  }
+  cv::Mat k, d;
+  cam["camera_matrix"] >> k;
+  cam["distortion_coefficients"] >> d;
+  if (k.rows != 3 || k.cols != 3)
+    throw BadInput("--camera " + camera + ": no 3x3 camera_matrix");
+  k.convertTo(k, CV_64F);
+  if (!d.empty())
+    d.convertTo(d, CV_64F);
+  const auto files = image_files(images, "images");
+  const auto prov = provenance("triton-calibrate mounting", source_of(files), date);
+  std::unique_ptr<tc::MountingCalibrator> cal;
+  try {
+    cal = std::make_unique<tc::MountingCalibrator>(cfg, bcfg, jcfg, cv::Matx33d(k), d);
+  } catch (const std::invalid_argument& e) {
+    throw BadInput(jig + ": " + e.what());
+  }
+  for (const auto& f : files) {
+    try {
+      cal->add(name_of(f), read_image(f));
+    } catch (const std::invalid_argument& e) {
+      throw BadInput(e.what());
+    }
+  }
+  tc::MountingResult r;
+  try {
+    r = cal->calibrate();
+  } catch (const tc::CalibrationError& e) {
+    throw BadInput(std::string("cannot calibrate (") + out + " left as it was): " + e.what());
+  }
+  tc::write_mount_pbtxt(out, r, prov);
+  const auto& m = r.mount;
+  char buf[400];
+  std::snprintf(buf, sizeof buf,
+                "mount: %d of %zu jig poses, position [%.4f %.4f %.4f] m +- %.4f, rotation after "
+                "the nominal mount [%.3f %.3f %.3f] deg +- %.3f; residuals %.4f m %.3f deg\n",
+                r.views_used, r.views.size(), m.x_m(), m.y_m(), m.z_m(), r.position_sigma_m,
+                m.roll_rad() * 180 / CV_PI, m.pitch_rad() * 180 / CV_PI, m.yaw_rad() * 180 / CV_PI,
+                r.rotation_sigma_rad * 180 / CV_PI, r.position_residual_m,
+                r.rotation_residual_rad * 180 / CV_PI);
+  if (json) {
+    std::cout << "{\"out\": " << quote(out) << ", \"views_used\": " << r.views_used
+              << ", \"position_b_m\": [" << number(m.x_m()) << ", " << number(m.y_m()) << ", "
+              << number(m.z_m()) << "], \"rpy_rad\": [" << number(m.roll_rad()) << ", "
+              << number(m.pitch_rad()) << ", " << number(m.yaw_rad())
+              << "], \"position_sigma_m\": " << number(r.position_sigma_m)
+              << ", \"rotation_sigma_rad\": " << number(r.rotation_sigma_rad) << "}\n";
+  } else {
+    for (const auto& v : r.views)
+      std::cout << "  " << v.name << (v.used ? " used" : " out: " + v.reason) << "\n";
+    std::cout << buf << "wrote " << out << "\n";
+  }
+  return 0;
+}
+
 int run_check(const std::string& root, const std::string& today) {
   if (!tc::days_of(today))
     throw BadInput("--today '" + today + "': not a YYYY-MM-DD date");
@@ -331,6 +402,16 @@ int main(int argc, char** argv) {
   st->add_option("--out", out, "stereo YAML to write (K1 D1 K2 D2 R T)")->required();
   st->add_option("--date", date, "calibration date, YYYY-MM-DD (default today)");
   st->add_flag("--json", json, "print one JSON object");
+  std::string jig, camera;
+  auto* mt = app.add_subcommand("mounting", "the front camera's mounting from a jig's board views");
+  mt->add_option("--board", board, "CalibrationBoard: the board on the jig")->required();
+  mt->add_option("--config", config, "CameraCalibrationConfig: limits")->required();
+  mt->add_option("--jig", jig, "CalibrationJig: the board's surveyed poses in B")->required();
+  mt->add_option("--camera", camera, "the camera's calibrated intrinsics (YAML)")->required();
+  mt->add_option("--images", images, "one image per jig pose, in the jig's order")->required();
+  mt->add_option("--out", out, "FrontCameraMount pbtxt to write")->required();
+  mt->add_option("--date", date, "calibration date, YYYY-MM-DD (default today)");
+  mt->add_flag("--json", json, "print one JSON object");
   std::string against;
   auto* cp = app.add_subcommand("compare", "a calibration file against another (or the truth)");
   cp->add_option("--calibration", out, "the calibration file (camera or stereo YAML)")->required();
@@ -352,6 +433,8 @@ int main(int argc, char** argv) {
       return run_intrinsics(config, board, images, out, date, json);
     if (verb == "stereo")
       return run_stereo(config, board, left, right, out, date, json);
+    if (verb == "mounting")
+      return run_mounting(config, board, jig, camera, images, out, date, json);
     if (verb == "compare")
       return run_compare(out, against);
     return run_check(root, today);

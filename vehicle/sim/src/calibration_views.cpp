@@ -181,4 +181,28 @@ std::vector<BoardShot> render_stereo_board_views(
   return out;
 }
 
+std::vector<BoardShot> render_jig_views(const DrawnWorld& world,
+                                        const triton::config::CalibrationBoard& board,
+                                        const triton::config::CalibrationJig& jig, uint64_t seed) {
+  const auto& cfg = world.cfg;
+  const PrintedBoard pb = print(board);
+  const Pose T_b_c = to_pose(cfg.front_camera().pose_b());
+  Renderer cam(world.assets.front, render_style(cfg, cfg.front_camera(), T_b_c, "front_camera"),
+               seed);
+  const Environment env = environment_of(cfg);
+  const Pose T_w_c = camera_in_water(cfg);
+  std::vector<BoardShot> out;
+  for (int i = 0; i < jig.board_b_size(); ++i) {
+    const auto& p = jig.board_b(i);
+    Pose T_b_g = Pose::Identity();
+    T_b_g.linear() = rot_zyx(p.roll_rad(), p.pitch_rad(), p.yaw_rad());
+    T_b_g.translation() = Vec3(p.x_m(), p.y_m(), p.z_m());
+    BoardShot s;
+    s.T_c_g = T_b_c.inverse() * T_b_g;
+    s.image = cam.render(board_scene(pb, T_w_c * s.T_c_g), env, T_w_c, 2.0 * i);
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
 }  // namespace triton::sim

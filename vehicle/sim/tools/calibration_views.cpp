@@ -3,8 +3,9 @@
 // written as PNG files for triton-calibrate, and the world's true cameras beside them (truth/,
 // for the tests and the comparison; the vehicle's tools never read it).
 //   triton-sim-calibration-views --scenario tank --seed N --out DIR [--world as-built|nominal]
-// Writes DIR/front/NNN.png, DIR/stereo/left/NNN.png, DIR/stereo/right/NNN.png,
-// DIR/truth/front_camera.yaml, DIR/truth/stereo_camera.yaml, DIR/truth/as_built.pbtxt.
+// Writes DIR/front/NNN.png, DIR/mount/NNN.png (the mounting jig's poses), DIR/stereo/left/NNN.png,
+// DIR/stereo/right/NNN.png, DIR/truth/front_camera.yaml, DIR/truth/stereo_camera.yaml,
+// DIR/truth/front_camera_mount.txt, DIR/truth/as_built.pbtxt.
 #include <google/protobuf/text_format.h>
 #include <CLI/CLI.hpp>
 #include <filesystem>
@@ -17,6 +18,7 @@
 #include "triton/sim/as_built.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/calibration_views.hpp"
+#include "triton/sim/geometry.hpp"
 
 namespace fs = std::filesystem;
 
@@ -53,6 +55,18 @@ void write_truth(const fs::path& dir, const triton::sim::DrawnWorld& w) {
     f << "K1" << cv::Mat(s.left.K) << "D1" << dist_row(s.left) << "K2" << cv::Mat(s.right.K) << "D2"
       << dist_row(s.right) << "R" << cv::Mat(R) << "T" << cv::Mat(T);
   }
+  {
+    // The true mount, as the navigation's CameraMount would read it (position in B, rotation
+    // after the nominal forward mount, ZYX Euler).
+    const triton::sim::Pose T = triton::sim::to_pose(w.cfg.front_camera().pose_b());
+    triton::sim::Mat3 nominal;
+    nominal << 0, 0, 1, 1, 0, 0, 0, 1, 0;
+    const triton::sim::Vec3 rpy = triton::sim::euler_zyx(nominal.transpose() * T.linear());
+    std::ofstream(dir / "front_camera_mount.txt")
+        << "x_m: " << T.translation().x() << " y_m: " << T.translation().y()
+        << " z_m: " << T.translation().z() << " roll_rad: " << rpy.x() << " pitch_rad: " << rpy.y()
+        << " yaw_rad: " << rpy.z() << "\n";
+  }
   std::string text;
   google::protobuf::TextFormat::PrintToString(w.record, &text);
   std::ofstream(dir / "as_built.pbtxt") << text;
@@ -66,7 +80,8 @@ int main(int argc, char** argv) {
   std::string front_board = "config/calibration/front_board.pbtxt",
               stereo_board = "config/calibration/stereo_board.pbtxt",
               front_views = "config/sim/calibration_views_front.pbtxt",
-              stereo_views = "config/sim/calibration_views_stereo.pbtxt";
+              stereo_views = "config/sim/calibration_views_stereo.pbtxt",
+              jig = "config/calibration/front_mount_jig.pbtxt";
   uint64_t seed = 1;
   app.add_option("--scenario", scenario, "scenario name (config/scenarios/NAME.pbtxt) or file");
   app.add_option("--world", world, "as-built (drawn from the seed, as a trial) or nominal")
@@ -78,6 +93,7 @@ int main(int argc, char** argv) {
   app.add_option("--stereo-board", stereo_board, "CalibrationBoard held below the stereo pair");
   app.add_option("--front-views", front_views, "CalibrationViewsConfig, front camera");
   app.add_option("--stereo-views", stereo_views, "CalibrationViewsConfig, stereo pair");
+  app.add_option("--jig", jig, "CalibrationJig: the front board's mounting jig");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -99,9 +115,10 @@ int main(int argc, char** argv) {
     const auto sb = triton::config::load<triton::config::CalibrationBoard>(rel(stereo_board));
     const auto fv = triton::config::load<triton::config::CalibrationViewsConfig>(rel(front_views));
     const auto sv = triton::config::load<triton::config::CalibrationViewsConfig>(rel(stereo_views));
+    const auto jg = triton::config::load<triton::config::CalibrationJig>(rel(jig));
     const auto w = triton::sim::trial_world(cfg, triton::sim::load_assets(cfg, root), seed);
     const fs::path o(out);
-    for (const char* d : {"front", "stereo/left", "stereo/right", "truth"})
+    for (const char* d : {"front", "mount", "stereo/left", "stereo/right", "truth"})
       fs::create_directories(o / d);
     const auto front = triton::sim::render_front_board_views(w, fb, fv, seed);
     const auto stereo = triton::sim::render_stereo_board_views(w, sb, sv, seed);
@@ -114,6 +131,11 @@ int main(int argc, char** argv) {
       std::snprintf(name, sizeof name, "%03zu.png", i);
       write_png(o / "stereo/left" / name, stereo[i].image);
       write_png(o / "stereo/right" / name, stereo[i].right);
+    }
+    const auto mount = triton::sim::render_jig_views(w, fb, jg, seed);
+    for (size_t i = 0; i < mount.size(); ++i) {
+      std::snprintf(name, sizeof name, "%03zu.png", i);
+      write_png(o / "mount" / name, mount[i].image);
     }
     write_truth(o / "truth", w);
     std::cout << "wrote " << front.size() << " front views and " << stereo.size()

@@ -16,6 +16,7 @@
 
 #include "triton/autonomy/manipulation.hpp"
 #include "triton/command.pb.h"
+#include "triton/config/calibration.pb.h"
 #include "triton/config/control.pb.h"
 #include "triton/config/nav.pb.h"
 #include "triton/config/perception.pb.h"
@@ -170,8 +171,12 @@ class Autonomy {
 // Node/tool-side helper (file I/O, not used by the component): the vehicle's own beliefs
 // under root/config/vehicle (never a file the simulator reads): nav/ekf.pbtxt,
 // perception/panel_detector.pbtxt, front_camera.yaml (its calibration of the front camera),
-// panel_template.png (its photograph of the docking face), control.pbtxt, docking.pbtxt.
+// panel_template.png (its photograph of the docking face), control.pbtxt, docking.pbtxt, and
+// front_camera_mount.pbtxt when a calibration wrote it (apply_camera_mount).
 AutonomyConfig load_config(const std::string& root);
+// A calibrated front camera mount into the navigation config: the mount itself, and its stated
+// sigmas as the camera calibration's mount sigmas.
+void apply_camera_mount(const triton::config::FrontCameraMount& m, triton::config::NavConfig* nav);
 // The shipped manipulation config under root (enabled = false; the caller enables it):
 // config/vehicle/arm/arm.pbtxt, config/vehicle/perception/{valve_detector,marker_detector}.pbtxt,
 // the valve histogram next to them, config/vehicle/stereo_camera.yaml.

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "triton/calibration/camera_calibration.hpp"
+#include "triton/calibration/mounting.hpp"
 #include "triton/config/calibration.pb.h"
 
 namespace triton::calibration {
@@ -23,6 +24,8 @@ struct Provenance {
 // file whole. Throws std::runtime_error naming the file.
 void write_camera_yaml(const std::string& path, const IntrinsicsResult& r, const Provenance& p);
 void write_stereo_yaml(const std::string& path, const StereoResult& r, const Provenance& p);
+// The front camera's mounting as config/vehicle/front_camera_mount.pbtxt (FrontCameraMount).
+void write_mount_pbtxt(const std::string& path, const MountingResult& r, const Provenance& p);
 
 // What a calibration file says about itself (nothing when it was not written by a calibration,
 // e.g. the drawing's values).

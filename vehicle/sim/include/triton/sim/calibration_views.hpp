@@ -30,4 +30,10 @@ std::vector<BoardShot> render_stereo_board_views(
     const DrawnWorld& world, const triton::config::CalibrationBoard& board,
     const triton::config::CalibrationViewsConfig& views, uint64_t seed);
 
+// The front board held by the mounting jig at each of its surveyed poses in B (one view per
+// pose, in order), seen through the world's true front camera on its true mount.
+std::vector<BoardShot> render_jig_views(const DrawnWorld& world,
+                                        const triton::config::CalibrationBoard& board,
+                                        const triton::config::CalibrationJig& jig, uint64_t seed);
+
 }  // namespace triton::sim
