@@ -263,8 +263,9 @@ void print_calibration(const std::vector<R>& results, bool calibrated) {
   }
   std::printf(
       "cameras: calibrated on each trial's world (%d calibrated): front focal error max "
-      "%.3f %%, stereo baseline error max %.3f %%, rotation max %.3f deg\n",
-      n, 100 * f, 100 * b, rot);
+      "%.3f %%, front mount error max %.3f deg %.1f mm, stereo baseline error max %.3f %%, "
+      "rotation max %.3f deg\n",
+      n, 100 * f, mr, 1e3 * mp, 100 * b, rot);
 }
 
 std::string trial_json(const tc::TrialResult& r) {
