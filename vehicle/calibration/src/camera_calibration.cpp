@@ -97,6 +97,19 @@ double tilt_deg(const cv::Matx44d& T_c_g, const triton::board::Board& b) {
 
 }  // namespace
 
+ViewVerdict screen_view(const std::string& name, const BoardView& v, uint32_t min_corners) {
+  ViewVerdict vv;
+  vv.name = name;
+  vv.corners = static_cast<int>(v.ids.size());
+  vv.edge_width_px = v.edge_width_px;
+  if (!v.found)
+    vv.reason = "board not found: " + v.detail;
+  else if (v.ids.size() < min_corners)
+    vv.reason = "only " + std::to_string(v.ids.size()) + " corners (need " +
+                std::to_string(min_corners) + ")";
+  return vv;
+}
+
 BoardView detect_board(const triton::board::Board& board, const cv::Mat& image) {
   BoardView v;
   if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
@@ -221,23 +234,15 @@ IntrinsicsResult IntrinsicsCalibrator::calibrate() const {
   const double typical_width = median(widths);
   std::vector<size_t> use;
   for (size_t i = 0; i < views_.size(); ++i) {
-    ViewVerdict vv;
-    vv.name = names_[i];
     const BoardView& v = views_[i];
-    vv.corners = static_cast<int>(v.ids.size());
-    vv.edge_width_px = v.edge_width_px;
-    if (!v.found) {
-      vv.reason = "board not found: " + v.detail;
-    } else if (v.ids.size() < cfg_.min_corners()) {
-      vv.reason = "only " + std::to_string(v.ids.size()) + " corners (need " +
-                  std::to_string(cfg_.min_corners()) + ")";
-    } else if (v.edge_width_px > cfg_.max_edge_width_px()) {
+    ViewVerdict vv = screen_view(names_[i], v, cfg_.min_corners());
+    if (vv.reason.empty() && v.edge_width_px > cfg_.max_edge_width_px())
       vv.reason =
           fmt("blurred: edges %.1f px wide (max %.1f)", v.edge_width_px, cfg_.max_edge_width_px());
-    } else if (v.edge_width_px > cfg_.max_edge_width_ratio() * typical_width) {
+    else if (vv.reason.empty() && v.edge_width_px > cfg_.max_edge_width_ratio() * typical_width)
       vv.reason = fmt("blurred: edges %.1f px wide, the views' median is %.1f", v.edge_width_px,
                       typical_width);
-    } else {
+    if (vv.reason.empty()) {
       vv.reason = "ok";
       use.push_back(i);
     }

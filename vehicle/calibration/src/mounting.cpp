@@ -92,17 +92,9 @@ MountingResult MountingCalibrator::calibrate() const {
   MountingResult r;
   std::vector<cv::Matx44d> each;
   for (size_t i = 0; i < views_.size(); ++i) {
-    ViewVerdict vv;
-    vv.name = names_[i];
     const BoardView& v = views_[i];
-    vv.corners = static_cast<int>(v.ids.size());
-    vv.edge_width_px = v.edge_width_px;
-    if (!v.found) {
-      vv.reason = "board not found: " + v.detail;
-    } else if (v.ids.size() < cfg_.min_corners()) {
-      vv.reason = "only " + std::to_string(v.ids.size()) + " corners (need " +
-                  std::to_string(cfg_.min_corners()) + ")";
-    } else {
+    ViewVerdict vv = screen_view(names_[i], v, cfg_.min_corners());
+    if (vv.reason.empty()) {
       cv::Mat rvec, tvec;
       cv::solvePnP(v.p_g_m, v.uv_px, cv::Mat(k_), dist_, rvec, tvec, false, cv::SOLVEPNP_IPPE);
       cv::solvePnPRefineLM(v.p_g_m, v.uv_px, cv::Mat(k_), dist_, rvec, tvec);

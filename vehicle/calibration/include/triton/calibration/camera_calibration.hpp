@@ -47,6 +47,10 @@ struct ViewVerdict {
   cv::Matx44d T_c_g = cv::Matx44d::eye();  // board pose in the camera (used views)
 };
 
+// The verdict every calibration gives a view first: its name, corners and blur, and the
+// reason it cannot count ("board not found: ...", "only N corners (need M)"), or "" when it may.
+ViewVerdict screen_view(const std::string& name, const BoardView& v, uint32_t min_corners);
+
 struct IntrinsicsResult {
   cv::Size image_size;
   cv::Matx33d k = cv::Matx33d::eye();                    // px
