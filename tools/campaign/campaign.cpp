@@ -325,10 +325,11 @@ CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::
   // The vehicle's side sees the images only; the truth below is for the report.
   {
     const auto board = load<triton::config::CalibrationBoard>(c + "calibration/front_board.pbtxt");
-    const auto shots = triton::sim::render_front_board_views(
-        world, board,
-        load<triton::config::CalibrationViewsConfig>(c + "sim/calibration_views_front.pbtxt"),
-        seed);
+    const auto views =
+        load<triton::config::CalibrationViewsConfig>(c + "sim/calibration_views_front.pbtxt");
+    // The day is held in the calibration tank's water, with the world's own cameras.
+    const auto place = triton::sim::calibration_world(world, views.water_scenario(), root);
+    const auto shots = triton::sim::render_front_board_views(place, board, views, seed);
     cal::IntrinsicsCalibrator ic(
         load<triton::config::CameraCalibrationConfig>(c + "calibration/front.pbtxt"), board);
     for (size_t i = 0; i < shots.size(); ++i)
@@ -350,7 +351,7 @@ CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::
         load<triton::config::CalibrationJig>(c + "calibration/front_mount_jig.pbtxt"), r.k,
         acfg->front_camera.dist);
     const auto jig_shots = triton::sim::render_jig_views(
-        world, board, load<triton::config::CalibrationJig>(c + "calibration/front_mount_jig.pbtxt"),
+        place, board, load<triton::config::CalibrationJig>(c + "calibration/front_mount_jig.pbtxt"),
         seed);
     for (size_t i = 0; i < jig_shots.size(); ++i)
       mc.add(std::to_string(i), jig_shots[i].image);
@@ -387,9 +388,10 @@ CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::
   if (!stereo)
     return day;
   const auto board = load<triton::config::CalibrationBoard>(c + "calibration/stereo_board.pbtxt");
+  const auto views =
+      load<triton::config::CalibrationViewsConfig>(c + "sim/calibration_views_stereo.pbtxt");
   const auto shots = triton::sim::render_stereo_board_views(
-      world, board,
-      load<triton::config::CalibrationViewsConfig>(c + "sim/calibration_views_stereo.pbtxt"), seed);
+      triton::sim::calibration_world(world, views.water_scenario(), root), board, views, seed);
   cal::StereoCalibrator sc(
       load<triton::config::StereoCalibrationConfig>(c + "calibration/stereo.pbtxt"), board);
   for (size_t i = 0; i < shots.size(); ++i)

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "triton/config.hpp"
+#include "triton/sim/calibration_views.hpp"
 
 namespace triton::sim {
 
@@ -30,6 +31,14 @@ SimAssets load_assets(const triton::config::SimConfig& cfg, const std::string& r
     throw std::runtime_error(tp + ": cannot read the panel template image");
   }
   return a;
+}
+
+DrawnWorld calibration_world(const DrawnWorld& world, const std::string& water_scenario,
+                             const std::string& root_dir) {
+  if (water_scenario.empty())
+    return world;
+  return in_water_of(
+      world, load_scenario(join(root_dir, "config/scenarios/" + water_scenario + ".pbtxt")));
 }
 
 }  // namespace triton::sim

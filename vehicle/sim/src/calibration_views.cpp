@@ -118,6 +118,16 @@ bool is_blurred(uint32_t i, const triton::config::CalibrationViewsConfig& v) {
 
 }  // namespace
 
+DrawnWorld in_water_of(const DrawnWorld& world, const triton::config::SimConfig& place) {
+  DrawnWorld w = world;
+  *w.cfg.mutable_water() = place.water();
+  w.cfg.set_seabed_depth_m(place.seabed_depth_m());
+  w.cfg.set_tank_length_m(place.tank_length_m());
+  w.cfg.set_tank_width_m(place.tank_width_m());
+  w.cfg.set_seabed_texture(place.seabed_texture());
+  return w;
+}
+
 std::vector<BoardShot> render_front_board_views(const DrawnWorld& world,
                                                 const triton::config::CalibrationBoard& board,
                                                 const triton::config::CalibrationViewsConfig& views,

@@ -120,8 +120,11 @@ int main(int argc, char** argv) {
     const fs::path o(out);
     for (const char* d : {"front", "mount", "stereo/left", "stereo/right", "truth"})
       fs::create_directories(o / d);
-    const auto front = triton::sim::render_front_board_views(w, fb, fv, seed);
-    const auto stereo = triton::sim::render_stereo_board_views(w, sb, sv, seed);
+    // The day is held in the calibration tank's water, with the world's own cameras.
+    const auto wf = triton::sim::calibration_world(w, fv.water_scenario(), root);
+    const auto ws = triton::sim::calibration_world(w, sv.water_scenario(), root);
+    const auto front = triton::sim::render_front_board_views(wf, fb, fv, seed);
+    const auto stereo = triton::sim::render_stereo_board_views(ws, sb, sv, seed);
     char name[32];
     for (size_t i = 0; i < front.size(); ++i) {
       std::snprintf(name, sizeof name, "%03zu.png", i);
@@ -132,7 +135,7 @@ int main(int argc, char** argv) {
       write_png(o / "stereo/left" / name, stereo[i].image);
       write_png(o / "stereo/right" / name, stereo[i].right);
     }
-    const auto mount = triton::sim::render_jig_views(w, fb, jg, seed);
+    const auto mount = triton::sim::render_jig_views(wf, fb, jg, seed);
     for (size_t i = 0; i < mount.size(); ++i) {
       std::snprintf(name, sizeof name, "%03zu.png", i);
       write_png(o / "mount" / name, mount[i].image);

@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "triton/sim/as_built.hpp"
 #include "triton/sim/simulator.hpp"
 
 namespace triton::sim {
@@ -12,5 +13,10 @@ namespace triton::sim {
 triton::config::SimConfig load_scenario(const std::string& path);
 // Read the calibration YAMLs and the template named in cfg, relative to root_dir.
 SimAssets load_assets(const triton::config::SimConfig& cfg, const std::string& root_dir);
+// The world where its calibration day is held: in the water and basin of
+// root_dir/config/scenarios/<water_scenario>.pbtxt (calibration_views.hpp in_water_of), or the
+// world itself when water_scenario is empty.
+DrawnWorld calibration_world(const DrawnWorld& world, const std::string& water_scenario,
+                             const std::string& root_dir);
 
 }  // namespace triton::sim

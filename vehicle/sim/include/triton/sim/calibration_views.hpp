@@ -20,6 +20,10 @@ struct BoardShot {
   bool blurred = false;           // moved during the exposure (the tools must reject it)
 };
 
+// The world seen in another scenario's water and basin (the calibration tank): the cameras,
+// mounts and vehicle stay the world's; the water, seabed and tank walls are `place`'s.
+DrawnWorld in_water_of(const DrawnWorld& world, const triton::config::SimConfig& place);
+
 // Views of `board` in front of the world's front camera / stereo pair. Deterministic
 // for a world, config and seed. Throws std::invalid_argument on a board or range that cannot be.
 std::vector<BoardShot> render_front_board_views(const DrawnWorld& world,
