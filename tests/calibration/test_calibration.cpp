@@ -272,7 +272,8 @@ TEST(CalibrationFiles, TheVehicleBelievesAWrittenMount) {
            fs::copy_options::recursive);
   const auto drawn = triton::autonomy::load_config(root);
   tc::MountingResult m;
-  m.T_b_c = cv::Matx44d(0, 0, 1, 0.71, 1, 0, 0, 0.004, 0, 1, 0, -0.09, 0, 0, 0, 1);
+  m.T_b_c.linear() << 0, 0, 1, 1, 0, 0, 0, 1, 0;
+  m.T_b_c.translation() = Eigen::Vector3d(0.71, 0.004, -0.09);
   m.mount = tc::camera_mount_of(m.T_b_c);
   m.views_used = 7;
   m.position_sigma_m = 0.0012;

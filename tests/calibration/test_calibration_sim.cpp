@@ -2,7 +2,9 @@
 // calibrated as real images are. Each result is compared with the simulator's drawn truth.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cstdio>
+#include <opencv2/core/eigen.hpp>
 
 #include "triton/calibration/camera_calibration.hpp"
 #include "triton/calibration/mounting.hpp"
@@ -100,9 +102,7 @@ TEST(CalibrationDay, StereoPairMatchesTheDrawnPair) {
     const ts::Pose T_r_l = st.T_l_r.inverse();
     const double b_true = T_r_l.translation().norm(), b = cv::norm(s.t_r_l_m);
     Eigen::Matrix3d R;
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j)
-        R(i, j) = s.r_r_l(i, j);
+    cv::cv2eigen(s.r_r_l, R);
     const double rot_err = Eigen::AngleAxisd(R * T_r_l.linear().transpose()).angle();
     const double efl = s.left.k(0, 0) / st.left.K(0, 0) - 1,
                  efr = s.right.k(0, 0) / st.right.K(0, 0) - 1;
@@ -137,18 +137,13 @@ TEST(CalibrationDay, FrontCameraMountMatchesTheDrawnMount) {
     for (const auto& shot : ts::render_front_board_views(w, board, views, c.seed))
       ic.add("view", shot.image);
     const tc::IntrinsicsResult in = ic.calibrate();
-    tc::MountingCalibrator mc(cfg, board, jig, in.k, cv::Mat(cv::Matx<double, 1, 5>(in.dist.val)));
+    tc::MountingCalibrator mc(cfg, board, jig, in.k, tc::distortion_row(in.dist));
     for (const auto& shot : ts::render_jig_views(w, board, jig, c.seed))
       mc.add("jig", shot.image);
     const tc::MountingResult m = mc.calibrate();
     const ts::Pose T = ts::to_pose(w.cfg.front_camera().pose_b());
-    Eigen::Matrix3d R;
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j)
-        R(i, j) = m.T_b_c(i, j);
-    const double rot_err = Eigen::AngleAxisd(R * T.linear().transpose()).angle();
-    const double pos_err =
-        (Eigen::Vector3d(m.T_b_c(0, 3), m.T_b_c(1, 3), m.T_b_c(2, 3)) - T.translation()).norm();
+    const double rot_err = Eigen::AngleAxisd(m.T_b_c.linear() * T.linear().transpose()).angle();
+    const double pos_err = (m.T_b_c.translation() - T.translation()).norm();
     // The drawing's mount, for scale: what the vehicle believed before.
     Eigen::Matrix3d nominal;
     nominal << 0, 0, 1, 1, 0, 0, 0, 1, 0;

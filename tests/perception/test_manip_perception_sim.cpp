@@ -16,6 +16,7 @@
 #include "triton/perception/handle_detector.hpp"
 #include "triton/perception/marker_detector.hpp"
 #include "triton/perception/valve_detector.hpp"
+#include "triton_test_process.hpp"
 
 namespace tp = triton::perception;
 namespace ts = triton::sim;
@@ -468,18 +469,11 @@ TEST(MarkerDetector, OccludedConnectorFallsBackToTheValve) {
 }
 
 namespace {
+// The tool's exit status, and what it prints on stdout (stderr is not read here).
 int run(const std::string& cmd, std::string* out) {
-  FILE* p = ::popen((cmd + " 2>/dev/null").c_str(), "r");
-  if (p == nullptr) {
-    return -1;
-  }
-  char buf[4096];
-  out->clear();
-  while (std::fgets(buf, sizeof buf, p) != nullptr) {
-    *out += buf;
-  }
-  const int st = ::pclose(p);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  const auto r = triton::test::run_command(cmd, false);
+  *out = r.out;
+  return r.rc;
 }
 }  // namespace
 

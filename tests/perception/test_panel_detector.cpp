@@ -11,6 +11,7 @@
 #include "render.hpp"
 #include "triton/config.hpp"
 #include "triton/perception/panel_detector.hpp"
+#include "triton_test_process.hpp"
 
 namespace tp = triton::perception;
 using tp::testing::Renderer;
@@ -39,21 +40,10 @@ double angle_between(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   return Eigen::AngleAxisd(a.transpose() * b).angle();
 }
 
-struct ProcResult {
-  int rc = -1;
-  std::string out;
-};
+using triton::test::ProcResult;
+// What the tool prints on stdout (stderr is not read here).
 ProcResult run(const std::string& cmd) {
-  ProcResult r;
-  FILE* p = popen((cmd + " 2>/dev/null").c_str(), "r");
-  if (!p)
-    return r;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, p))
-    r.out.append(buf, n);
-  const int st = pclose(p);
-  r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
+  return triton::test::run_command(cmd, false);
 }
 
 std::vector<double> json_numbers(const std::string& js, const std::string& key) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <opencv2/core/eigen.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <optional>
@@ -330,8 +331,10 @@ CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::
     // The day is held in the calibration tank's water, with the world's own cameras.
     const auto place = triton::sim::calibration_world(world, views.water_scenario(), root);
     const auto shots = triton::sim::render_front_board_views(place, board, views, seed);
-    cal::IntrinsicsCalibrator ic(
-        load<triton::config::CameraCalibrationConfig>(c + "calibration/front.pbtxt"), board);
+    const auto front_cfg =
+        load<triton::config::CameraCalibrationConfig>(c + "calibration/front.pbtxt");
+    const auto jig = load<triton::config::CalibrationJig>(c + "calibration/front_mount_jig.pbtxt");
+    cal::IntrinsicsCalibrator ic(front_cfg, board);
     for (size_t i = 0; i < shots.size(); ++i)
       ic.add(std::to_string(i), shots[i].image);
     cal::IntrinsicsResult r;
@@ -342,17 +345,12 @@ CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::
       return day;
     }
     acfg->front_camera.k = r.k;
-    acfg->front_camera.dist = cv::Mat(cv::Matx<double, 1, 5>(r.dist.val)).clone();
+    acfg->front_camera.dist = cal::distortion_row(r.dist);
     acfg->front_camera.width_px = r.image_size.width;
     acfg->front_camera.height_px = r.image_size.height;
     // The mounting jig, with the intrinsics just made.
-    cal::MountingCalibrator mc(
-        load<triton::config::CameraCalibrationConfig>(c + "calibration/front.pbtxt"), board,
-        load<triton::config::CalibrationJig>(c + "calibration/front_mount_jig.pbtxt"), r.k,
-        acfg->front_camera.dist);
-    const auto jig_shots = triton::sim::render_jig_views(
-        place, board, load<triton::config::CalibrationJig>(c + "calibration/front_mount_jig.pbtxt"),
-        seed);
+    cal::MountingCalibrator mc(front_cfg, board, jig, r.k, acfg->front_camera.dist);
+    const auto jig_shots = triton::sim::render_jig_views(place, board, jig, seed);
     for (size_t i = 0; i < jig_shots.size(); ++i)
       mc.add(std::to_string(i), jig_shots[i].image);
     cal::MountingResult m;
@@ -368,15 +366,9 @@ CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::
     fm.set_rotation_sigma_rad(m.rotation_sigma_rad);
     autonomy::apply_camera_mount(fm, &acfg->nav);
     const triton::sim::Pose T_true = triton::sim::to_pose(world.cfg.front_camera().pose_b());
-    Eigen::Matrix3d R_est;
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j)
-        R_est(i, j) = m.T_b_c(i, j);
     day.mount_rotation_deg =
-        Eigen::AngleAxisd(R_est * T_true.linear().transpose()).angle() * 180 / M_PI;
-    day.mount_position_m =
-        (Eigen::Vector3d(m.T_b_c(0, 3), m.T_b_c(1, 3), m.T_b_c(2, 3)) - T_true.translation())
-            .norm();
+        Eigen::AngleAxisd(m.T_b_c.linear() * T_true.linear().transpose()).angle() * 180 / M_PI;
+    day.mount_position_m = (m.T_b_c.translation() - T_true.translation()).norm();
     const cv::Matx33d& K = world.assets.front.K;
     day.front_fx_rel = r.k(0, 0) / K(0, 0) - 1;
     day.front_fy_rel = r.k(1, 1) / K(1, 1) - 1;
@@ -405,17 +397,15 @@ CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::
   }
   auto& st = acfg->manipulation.stereo;
   st.left.k = r.left.k;
-  st.left.dist = cv::Mat(cv::Matx<double, 1, 5>(r.left.dist.val)).clone();
+  st.left.dist = cal::distortion_row(r.left.dist);
   st.right.k = r.right.k;
-  st.right.dist = cv::Mat(cv::Matx<double, 1, 5>(r.right.dist.val)).clone();
+  st.right.dist = cal::distortion_row(r.right.dist);
   st.r = r.r_r_l;
   st.t_m = r.t_r_l_m;
   const triton::sim::Pose T_r_l = world.assets.stereo.T_l_r.inverse();
   day.stereo_baseline_rel = cv::norm(r.t_r_l_m) / T_r_l.translation().norm() - 1;
   Eigen::Matrix3d R;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      R(i, j) = r.r_r_l(i, j);
+  cv::cv2eigen(r.r_r_l, R);
   day.stereo_rotation_deg = Eigen::AngleAxisd(R * T_r_l.linear().transpose()).angle() * 180 / M_PI;
   day.stereo_rms_px = r.rms_px;
   day.stereo_pairs = r.pairs_used;

@@ -13,16 +13,13 @@
 namespace triton::calibration {
 namespace {
 
-// Write through `path`.tmp renamed over `path` once FileStorage has closed it.
+// Write `path` through `path`.tmp, renamed over it once `write(tmp)` has written and closed it:
+// a failed write leaves the old file whole. `write` throws on failure.
 template <class F>
-void write_atomically(const std::string& path, F&& body) {
+void replace_file(const std::string& path, F&& write) {
   const std::string tmp = path + ".tmp";
   try {
-    cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
-    if (!fs.isOpened())
-      throw std::runtime_error("cannot open for writing");
-    body(fs);
-    fs.release();
+    write(tmp);
   } catch (const std::exception& e) {
     std::remove(tmp.c_str());
     throw std::runtime_error("calibration file '" + path + "': " + e.what());
@@ -33,8 +30,16 @@ void write_atomically(const std::string& path, F&& body) {
   }
 }
 
-cv::Mat row(const cv::Vec<double, 5>& d) {
-  return cv::Mat(cv::Matx<double, 1, 5>(d.val)).clone();
+// An OpenCV YAML file through replace_file.
+template <class F>
+void write_yaml(const std::string& path, F&& body) {
+  replace_file(path, [&](const std::string& tmp) {
+    cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+    if (!fs.isOpened())
+      throw std::runtime_error("cannot open for writing");
+    body(fs);
+    fs.release();
+  });
 }
 
 void provenance(cv::FileStorage& fs, const Provenance& p, const std::string& board) {
@@ -48,12 +53,12 @@ void provenance(cv::FileStorage& fs, const Provenance& p, const std::string& boa
 }  // namespace
 
 void write_camera_yaml(const std::string& path, const IntrinsicsResult& r, const Provenance& p) {
-  write_atomically(path, [&](cv::FileStorage& fs) {
+  write_yaml(path, [&](cv::FileStorage& fs) {
     provenance(fs, p, r.board);
     fs << "image_width" << r.image_size.width;
     fs << "image_height" << r.image_size.height;
     fs << "camera_matrix" << cv::Mat(r.k);
-    fs << "distortion_coefficients" << row(r.dist);
+    fs << "distortion_coefficients" << distortion_row(r.dist);
     fs << "reprojection_rms_px" << r.rms_px;
     fs << "views_used" << r.views_used;
     fs << "views_offered" << static_cast<int>(r.views.size());
@@ -65,15 +70,15 @@ void write_camera_yaml(const std::string& path, const IntrinsicsResult& r, const
 }
 
 void write_stereo_yaml(const std::string& path, const StereoResult& r, const Provenance& p) {
-  write_atomically(path, [&](cv::FileStorage& fs) {
+  write_yaml(path, [&](cv::FileStorage& fs) {
     provenance(fs, p, r.left.board);
     fs.writeComment(" OpenCV's stereoCalibrate convention: p_right = R * p_left + T, metres.");
     fs << "image_width" << r.left.image_size.width;
     fs << "image_height" << r.left.image_size.height;
     fs << "K1" << cv::Mat(r.left.k);
-    fs << "D1" << row(r.left.dist);
+    fs << "D1" << distortion_row(r.left.dist);
     fs << "K2" << cv::Mat(r.right.k);
-    fs << "D2" << row(r.right.dist);
+    fs << "D2" << distortion_row(r.right.dist);
     fs << "R" << cv::Mat(r.r_r_l);
     fs << "T" << cv::Mat(r.t_r_l_m);
     fs << "reprojection_rms_px" << r.rms_px;
@@ -104,23 +109,16 @@ void write_mount_pbtxt(const std::string& path, const MountingResult& r, const P
   m.set_rotation_residual_rad(r.rotation_residual_rad);
   std::string text;
   google::protobuf::TextFormat::PrintToString(m, &text);
-  const std::string tmp = path + ".tmp";
-  {
+  replace_file(path, [&](const std::string& tmp) {
     std::ofstream f(tmp);
     f << "# The front camera's mounting in B, written by " << p.tool << " from " << p.source
       << ".\n# Schema: FrontCameraMount (proto/triton/config/calibration.proto); the vehicle "
          "believes it\n# instead of nav/ekf.pbtxt's camera block. docs/calibration.md.\n"
       << text;
     f.flush();
-    if (!f) {
-      std::remove(tmp.c_str());
-      throw std::runtime_error("calibration file '" + path + "': cannot write");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error("calibration file '" + path + "': cannot replace it");
-  }
+    if (!f)
+      throw std::runtime_error("cannot write");
+  });
 }
 
 CalibrationStamp read_calibration_stamp(const std::string& path) {

@@ -6,6 +6,7 @@
 #include <map>
 #include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace triton::calibration {
@@ -61,41 +62,31 @@ double edge_rise(const cv::Mat& g, cv::Point2d mid, cv::Point2d n, double half_p
   return between * kStep;
 }
 
-cv::Matx44d pose_of(const cv::Mat& rvec, const cv::Mat& tvec) {
-  cv::Matx33d r;
-  cv::Rodrigues(rvec, r);
-  cv::Matx44d T = cv::Matx44d::eye();
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j)
-      T(i, j) = r(i, j);
-    T(i, 3) = tvec.at<double>(i);
-  }
-  return T;
-}
-
-cv::Matx44d inverse(const cv::Matx44d& T) {
-  cv::Matx44d I = cv::Matx44d::eye();
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j)
-      I(i, j) = T(j, i);
-  }
-  for (int i = 0; i < 3; ++i)
-    I(i, 3) = -(I(i, 0) * T(0, 3) + I(i, 1) * T(1, 3) + I(i, 2) * T(2, 3));
-  return I;
-}
-
 // Angle between the board's normal and the ray to the board's centre, deg.
-double tilt_deg(const cv::Matx44d& T_c_g, const triton::board::Board& b) {
-  const cv::Vec3d n(T_c_g(0, 2), T_c_g(1, 2), T_c_g(2, 2));
-  const double cx = 0.5 * b.width_m(), cy = 0.5 * b.height_m();
-  const cv::Vec3d c(T_c_g(0, 0) * cx + T_c_g(0, 1) * cy + T_c_g(0, 3),
-                    T_c_g(1, 0) * cx + T_c_g(1, 1) * cy + T_c_g(1, 3),
-                    T_c_g(2, 0) * cx + T_c_g(2, 1) * cy + T_c_g(2, 3));
-  const double cosang = std::abs(n.dot(c)) / std::max(1e-12, cv::norm(c));
+double tilt_deg(const Eigen::Isometry3d& T_c_g, const triton::board::Board& b) {
+  const Eigen::Vector3d n = T_c_g.linear().col(2);
+  const Eigen::Vector3d c = T_c_g * Eigen::Vector3d(0.5 * b.width_m(), 0.5 * b.height_m(), 0);
+  const double cosang = std::abs(n.dot(c)) / std::max(1e-12, c.norm());
   return std::acos(std::min(1.0, cosang)) * 180 / CV_PI;
 }
 
 }  // namespace
+
+Eigen::Isometry3d pose_of(const cv::Mat& rvec, const cv::Mat& tvec) {
+  cv::Matx33d r;
+  cv::Rodrigues(rvec, r);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j)
+      T.linear()(i, j) = r(i, j);
+    T.translation()(i) = tvec.at<double>(i);
+  }
+  return T;
+}
+
+cv::Mat distortion_row(const cv::Vec<double, 5>& d) {
+  return cv::Mat(cv::Matx<double, 1, 5>(d.val)).clone();
+}
 
 ViewVerdict screen_view(const std::string& name, const BoardView& v, uint32_t min_corners) {
   ViewVerdict vv;
@@ -350,7 +341,7 @@ StereoResult StereoCalibrator::calibrate() const {
   }
   std::vector<std::vector<cv::Point3f>> obj;
   std::vector<std::vector<cv::Point2f>> img_l, img_r;
-  std::vector<cv::Matx44d> T_r_l_each;
+  std::vector<Eigen::Isometry3d> T_r_l_each;
   for (size_t i = 0; i < left_.views_.size(); ++i) {
     const auto& vl = s.left.views[i];
     const auto& vr = s.right.views[i];
@@ -381,53 +372,46 @@ StereoResult StereoCalibrator::calibrate() const {
     obj.push_back(o);
     img_l.push_back(l);
     img_r.push_back(r);
-    T_r_l_each.push_back(vr.T_c_g * inverse(vl.T_c_g));
+    T_r_l_each.push_back(vr.T_c_g * vl.T_c_g.inverse());
   }
   if (obj.size() < cfg_.min_pairs()) {
     throw CalibrationError(std::to_string(obj.size()) +
                            " pairs with the board in both cameras (need " +
                            std::to_string(cfg_.min_pairs()) + ")");
   }
-  cv::Mat k1(s.left.k), d1(s.left.dist), k2(s.right.k), d2(s.right.dist), R, T, E, F;
-  k1 = k1.clone();
-  d1 = d1.reshape(1, 1).clone();
-  k2 = k2.clone();
-  d2 = d2.reshape(1, 1).clone();
+  cv::Mat k1(s.left.k), d1 = distortion_row(s.left.dist), k2(s.right.k),
+                        d2 = distortion_row(s.right.dist), R, T, E, F;
   s.rms_px = cv::stereoCalibrate(obj, img_l, img_r, k1, d1, k2, d2, s.left.image_size, R, T, E, F,
                                  cv::CALIB_FIX_INTRINSIC);
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j)
-      s.r_r_l(i, j) = R.at<double>(i, j);
-    s.t_r_l_m[i] = T.at<double>(i);
-  }
+  s.r_r_l = cv::Matx33d(R);
+  s.t_r_l_m = cv::Vec3d(T);
   s.pairs_used = static_cast<int>(obj.size());
-  // Uncertainty from the spread of the per-pair estimates.
+  // Uncertainty from the spread of the per-pair estimates: their baselines, and their rotations
+  // against the fit's as rotation vectors.
+  Eigen::Matrix3d r_fit;
+  cv::cv2eigen(s.r_r_l, r_fit);
   const double n = static_cast<double>(T_r_l_each.size());
-  double mb = 0, vb = 0;
-  cv::Vec3d mr(0, 0, 0), vr(0, 0, 0);
   std::vector<double> b;
-  std::vector<cv::Vec3d> rot;
+  std::vector<Eigen::Vector3d> w;
+  double mb = 0;
+  Eigen::Vector3d mw = Eigen::Vector3d::Zero();
   for (const auto& Ti : T_r_l_each) {
-    b.push_back(std::sqrt(Ti(0, 3) * Ti(0, 3) + Ti(1, 3) * Ti(1, 3) + Ti(2, 3) * Ti(2, 3)));
-    cv::Matx33d Ri;
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j)
-        Ri(i, j) = Ti(i, j);
-    cv::Vec3d w;
-    cv::Rodrigues(cv::Mat(Ri * s.r_r_l.t()), w);
-    rot.push_back(w);
+    b.push_back(Ti.translation().norm());
+    const Eigen::AngleAxisd d(Ti.linear() * r_fit.transpose());
+    w.push_back(d.angle() * d.axis());
     mb += b.back() / n;
-    mr += w / n;
+    mw += w.back() / n;
   }
+  double vb = 0;
+  Eigen::Vector3d vw = Eigen::Vector3d::Zero();
   for (size_t i = 0; i < b.size(); ++i) {
     vb += (b[i] - mb) * (b[i] - mb);
-    for (int a = 0; a < 3; ++a)
-      vr[a] += (rot[i][a] - mr[a]) * (rot[i][a] - mr[a]);
+    vw += (w[i] - mw).cwiseAbs2();
   }
   const double dof = std::max(1.0, n - 1);
   s.baseline_sigma_m = std::sqrt(vb / dof / n);
-  for (int a = 0; a < 3; ++a)
-    s.rotation_sigma_rad[a] = std::sqrt(vr[a] / dof / n);
+  for (int k = 0; k < 3; ++k)
+    s.rotation_sigma_rad[k] = std::sqrt(vw[k] / dof / n);
   return s;
 }
 

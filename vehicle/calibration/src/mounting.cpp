@@ -9,52 +9,23 @@
 namespace triton::calibration {
 namespace {
 
-cv::Matx44d pose_of(const triton::config::PoseConfig& p) {
-  const Eigen::Matrix3d r = triton::nav::rot_from_rpy(p.roll_rad(), p.pitch_rad(), p.yaw_rad());
-  cv::Matx44d T = cv::Matx44d::eye();
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      T(i, j) = r(i, j);
-  T(0, 3) = p.x_m();
-  T(1, 3) = p.y_m();
-  T(2, 3) = p.z_m();
+Eigen::Isometry3d pose_of(const triton::config::PoseConfig& p) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = triton::nav::rot_from_rpy(p.roll_rad(), p.pitch_rad(), p.yaw_rad());
+  T.translation() = Eigen::Vector3d(p.x_m(), p.y_m(), p.z_m());
   return T;
-}
-
-Eigen::Matrix3d rot(const cv::Matx44d& T) {
-  Eigen::Matrix3d r;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      r(i, j) = T(i, j);
-  return r;
-}
-
-Eigen::Vector3d pos(const cv::Matx44d& T) {
-  return {T(0, 3), T(1, 3), T(2, 3)};
-}
-
-cv::Matx44d inverse(const cv::Matx44d& T) {
-  const Eigen::Matrix3d rt = rot(T).transpose();
-  const Eigen::Vector3d t = -rt * pos(T);
-  cv::Matx44d I = cv::Matx44d::eye();
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j)
-      I(i, j) = rt(i, j);
-    I(i, 3) = t(i);
-  }
-  return I;
 }
 
 }  // namespace
 
-triton::config::CameraMount camera_mount_of(const cv::Matx44d& T_b_c) {
+triton::config::CameraMount camera_mount_of(const Eigen::Isometry3d& T_b_c) {
   Eigen::Matrix3d nominal;
   nominal << 0, 0, 1, 1, 0, 0, 0, 1, 0;
-  const Eigen::Vector3d rpy = triton::nav::rpy_from_rot(nominal.transpose() * rot(T_b_c));
+  const Eigen::Vector3d rpy = triton::nav::rpy_from_rot(nominal.transpose() * T_b_c.linear());
   triton::config::CameraMount m;
-  m.set_x_m(T_b_c(0, 3));
-  m.set_y_m(T_b_c(1, 3));
-  m.set_z_m(T_b_c(2, 3));
+  m.set_x_m(T_b_c.translation().x());
+  m.set_y_m(T_b_c.translation().y());
+  m.set_z_m(T_b_c.translation().z());
   m.set_roll_rad(rpy.x());
   m.set_pitch_rad(rpy.y());
   m.set_yaw_rad(rpy.z());
@@ -90,7 +61,7 @@ MountingResult MountingCalibrator::calibrate() const {
     throw CalibrationError(std::to_string(views_.size()) + " images for the jig's " +
                            std::to_string(T_b_g_.size()) + " poses (one image per pose, in order)");
   MountingResult r;
-  std::vector<cv::Matx44d> each;
+  std::vector<Eigen::Isometry3d> each;
   for (size_t i = 0; i < views_.size(); ++i) {
     const BoardView& v = views_[i];
     ViewVerdict vv = screen_view(names_[i], v, cfg_.min_corners());
@@ -106,15 +77,7 @@ MountingResult MountingCalibrator::calibrate() const {
         se += d.dot(d);
       }
       vv.rms_px = std::sqrt(se / static_cast<double>(back.size()));
-      cv::Matx33d R;
-      cv::Rodrigues(rvec, R);
-      cv::Matx44d T_c_g = cv::Matx44d::eye();
-      for (int a = 0; a < 3; ++a) {
-        for (int b = 0; b < 3; ++b)
-          T_c_g(a, b) = R(a, b);
-        T_c_g(a, 3) = tvec.at<double>(a);
-      }
-      vv.T_c_g = T_c_g;
+      vv.T_c_g = pose_of(rvec, tvec);
       if (vv.rms_px > cfg_.max_view_rms_px()) {
         char buf[96];
         std::snprintf(buf, sizeof buf, "outlier: view RMS %.2f px (max %.2f)", vv.rms_px,
@@ -123,7 +86,7 @@ MountingResult MountingCalibrator::calibrate() const {
       } else {
         vv.reason = "ok";
         vv.used = true;
-        each.push_back(T_b_g_[i] * inverse(T_c_g));
+        each.push_back(T_b_g_[i] * vv.T_c_g.inverse());
       }
     }
     r.views.push_back(vv);
@@ -135,8 +98,8 @@ MountingResult MountingCalibrator::calibrate() const {
   Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& T : each) {
-    sum += rot(T);
-    mean += pos(T) / static_cast<double>(each.size());
+    sum += T.linear();
+    mean += T.translation() / static_cast<double>(each.size());
   }
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(sum, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
@@ -144,8 +107,8 @@ MountingResult MountingCalibrator::calibrate() const {
   const Eigen::Matrix3d R = svd.matrixU() * d * svd.matrixV().transpose();
   double sr = 0, sp = 0;
   for (const auto& T : each) {
-    sr += std::pow(Eigen::AngleAxisd(rot(T) * R.transpose()).angle(), 2);
-    sp += (pos(T) - mean).squaredNorm();
+    sr += std::pow(Eigen::AngleAxisd(T.linear() * R.transpose()).angle(), 2);
+    sp += (T.translation() - mean).squaredNorm();
   }
   const double n = static_cast<double>(each.size());
   r.rotation_residual_rad = std::sqrt(sr / n);
@@ -154,11 +117,8 @@ MountingResult MountingCalibrator::calibrate() const {
   // The jig's survey error is shared by every view: added, not averaged.
   r.rotation_sigma_rad = std::hypot(std::sqrt(sr / (3 * (n - 1))) / std::sqrt(n), survey_rad_);
   r.position_sigma_m = std::hypot(std::sqrt(sp / (3 * (n - 1))) / std::sqrt(n), survey_m_);
-  for (int a = 0; a < 3; ++a) {
-    for (int b = 0; b < 3; ++b)
-      r.T_b_c(a, b) = R(a, b);
-    r.T_b_c(a, 3) = mean(a);
-  }
+  r.T_b_c.linear() = R;
+  r.T_b_c.translation() = mean;
   r.mount = camera_mount_of(r.T_b_c);
   r.views_used = static_cast<int>(each.size());
   return r;

@@ -8,9 +8,11 @@
 // DIR/truth/front_camera_mount.txt, DIR/truth/as_built.pbtxt.
 #include <google/protobuf/text_format.h>
 #include <CLI/CLI.hpp>
+#include <Eigen/Geometry>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <opencv2/core/eigen.hpp>
 #include <opencv2/core/persistence.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -44,16 +46,14 @@ void write_truth(const fs::path& dir, const triton::sim::DrawnWorld& w) {
   {
     const auto& s = w.assets.stereo;
     const triton::sim::Pose T_r_l = s.T_l_r.inverse();
-    cv::Matx33d R;
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j)
-        R(i, j) = T_r_l.linear()(i, j);
-    const cv::Vec3d T(T_r_l.translation().x(), T_r_l.translation().y(), T_r_l.translation().z());
+    cv::Mat R, T;
+    cv::eigen2cv(Eigen::Matrix3d(T_r_l.linear()), R);
+    cv::eigen2cv(Eigen::Vector3d(T_r_l.translation()), T);
     cv::FileStorage f((dir / "stereo_camera.yaml").string(), cv::FileStorage::WRITE);
     f.writeComment(" The simulated world's true stereo pair (not the vehicle's belief).");
     f << "image_width" << s.left.size.width << "image_height" << s.left.size.height;
     f << "K1" << cv::Mat(s.left.K) << "D1" << dist_row(s.left) << "K2" << cv::Mat(s.right.K) << "D2"
-      << dist_row(s.right) << "R" << cv::Mat(R) << "T" << cv::Mat(T);
+      << dist_row(s.right) << "R" << R << "T" << T;
   }
   {
     // The true mount, as the navigation's CameraMount would read it (position in B, rotation

@@ -4,6 +4,7 @@
 // cv::Mat, results go out as structs (calibration_files.hpp writes them).
 #pragma once
 
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 #include <stdexcept>
 #include <string>
@@ -32,6 +33,11 @@ struct BoardView {
   double edge_width_px = 0;
 };
 
+// The pose of a board from OpenCV's rotation and translation vectors (rvec, tvec).
+Eigen::Isometry3d pose_of(const cv::Mat& rvec, const cv::Mat& tvec);
+// Distortion coefficients as the 1x5 row OpenCV's functions and files take.
+cv::Mat distortion_row(const cv::Vec<double, 5>& d);
+
 // Find the board's corners in an 8-bit grey or BGR image, sub-pixel.
 BoardView detect_board(const triton::board::Board& board, const cv::Mat& image);
 
@@ -44,7 +50,7 @@ struct ViewVerdict {
   double edge_width_px = 0;
   double tilt_deg = 0;  // board normal vs the ray to its centre (after the first fit)
   double rms_px = 0;    // this view's reprojection RMS in the final fit (0 when left out)
-  cv::Matx44d T_c_g = cv::Matx44d::eye();  // board pose in the camera (used views)
+  Eigen::Isometry3d T_c_g = Eigen::Isometry3d::Identity();  // board pose in the camera (used views)
 };
 
 // The verdict every calibration gives a view first: its name, corners and blur, and the

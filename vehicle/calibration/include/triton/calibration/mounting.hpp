@@ -15,8 +15,8 @@
 namespace triton::calibration {
 
 struct MountingResult {
-  cv::Matx44d T_b_c = cv::Matx44d::eye();  // the camera in B
-  triton::config::CameraMount mount;       // the same as the navigation's config reads it
+  Eigen::Isometry3d T_b_c = Eigen::Isometry3d::Identity();  // the camera in B
+  triton::config::CameraMount mount;  // the same as the navigation's config reads it
   int views_used = 0;
   // Of the mean, per axis, with the jig's survey sigma.
   double position_sigma_m = 0, rotation_sigma_rad = 0;
@@ -41,7 +41,7 @@ class MountingCalibrator {
  private:
   triton::config::CameraCalibrationConfig cfg_;
   triton::board::Board board_;
-  std::vector<cv::Matx44d> T_b_g_;
+  std::vector<Eigen::Isometry3d> T_b_g_;
   double survey_m_ = 0, survey_rad_ = 0;
   cv::Matx33d k_;
   cv::Mat dist_;
@@ -51,6 +51,6 @@ class MountingCalibrator {
 
 // The navigation's CameraMount of a camera pose in B: the position, and the ZYX Euler angles of
 // the rotation after the nominal forward mount (z_C = x_B, x_C = y_B, y_C = z_B).
-triton::config::CameraMount camera_mount_of(const cv::Matx44d& T_b_c);
+triton::config::CameraMount camera_mount_of(const Eigen::Isometry3d& T_b_c);
 
 }  // namespace triton::calibration
