@@ -1,6 +1,8 @@
 // Panel detector (front camera): ORB features of the image matched against
-// pre-computed template features, RANSAC homography, validation, and the pose
-// of the panel in the camera from its physical size (PnP with distortion).
+// pre-computed template features, RANSAC homography, guided matching over the
+// whole face and a weighted refit, validation (with the corner geometry), and
+// the pose of the panel in the camera from its physical size (with
+// distortion).
 // No I/O: images come in as cv::Mat, results go out as a struct / report.
 #pragma once
 
@@ -32,11 +34,14 @@ CameraModel load_camera_yaml(const std::string& path);
 
 struct PanelDetection {
   bool found = false;
-  std::string detail;                       // why not found, or "ok"
-  int keypoints = 0;                        // image keypoints
-  int matches = 0;                          // matches passing the ratio test
-  int inliers = 0;                          // RANSAC inliers
-  double reprojection_px = 0;               // RMS homography reprojection error of the inliers, px
+  std::string detail;  // why not found, or "ok"
+  int keypoints = 0;   // image keypoints
+  int matches = 0;     // matches passing the ratio test
+  int inliers = 0;     // inliers of the refined homography (guided matches)
+  // Homography reprojection error of the inliers, each divided by its
+  // localisation scale, as a robust RMS (median scaled to a Gaussian's RMS),
+  // px at the finest pyramid level.
+  double reprojection_px = 0;
   cv::Matx33d h = cv::Matx33d::eye();       // template px -> image px (distorted image pixels)
   std::array<cv::Point2d, 4> corners_px{};  // template TL, TR, BR, BL in image px
   bool has_pose = false;                    // a camera model was given and PnP succeeded
@@ -62,18 +67,31 @@ class PanelDetector {
   triton::telemetry::DetectionReport report(const PanelDetection& d, double stamp_s,
                                             double time_ms) const;
 
-  int template_features() const { return static_cast<int>(tpl_points_.size()); }
+  int template_features() const { return static_cast<int>(match_.points.size()); }
   cv::Size template_size() const { return tpl_size_; }
   const triton::config::PanelDetectorConfig& config() const { return cfg_; }
 
  private:
+  // Template keypoints in full-resolution template px, their pyramid scale
+  // (template px per px of the level they were found at) and their ORB
+  // descriptors as 4 x 64-bit words each (`packed`) and regrouped by eight
+  // for a vectorised search (`blocks`).
+  struct TemplateFeatures {
+    std::vector<cv::Point2f> points;
+    std::vector<float> scale;
+    std::vector<uint64_t> packed;
+    std::vector<uint64_t> blocks;
+  };
+  // `budget` features over the template's octaves; grid > 0 spreads each
+  // pyramid level's share over grid cells across the longer side.
+  TemplateFeatures extract_template(const cv::Mat& tpl, uint32_t budget, int grid) const;
+
   triton::config::PanelDetectorConfig cfg_;
   std::optional<CameraModel> camera_;
   cv::Size tpl_size_;
   cv::Ptr<cv::ORB> orb_;
-  std::vector<cv::Point2f> tpl_points_;  // template keypoints in full-resolution template px
-  cv::Mat tpl_desc_;
-  std::vector<uint64_t> tpl_packed_;  // tpl_desc_ as 4 x 64-bit words per descriptor
+  TemplateFeatures match_;  // matched by descriptor alone (ratio test)
+  TemplateFeatures guide_;  // denser and spread: matched near the first homography's prediction
 };
 
 // Euler ZYX (roll, pitch, yaw) of a rotation matrix, rad.
