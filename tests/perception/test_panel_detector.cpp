@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <regex>
 #include <string>
 
@@ -83,6 +84,42 @@ TEST(PanelDetector, ConfigErrorsNameTheField) {
   }
   EXPECT_THROW(tp::PanelDetector(shipped_config(), cv::Mat(480, 640, CV_8UC1, cv::Scalar(100))),
                std::invalid_argument);  // no texture
+  auto bad_angle = shipped_config();
+  bad_angle.set_min_corner_angle_deg(95);
+  try {
+    tp::PanelDetector d(bad_angle, tpl);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("min_corner_angle_deg"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("95"), std::string::npos) << e.what();
+  }
+}
+
+// The corner-geometry check with a camera: told the face is twice as tall
+// as it is, no rigid view of that rectangle explains the homography of an
+// oblique view, and the detection is refused rather than given a wrong pose.
+// With the true size the same frames are found.
+TEST(PanelDetector, CornerGeometryRefusesAPanelOfTheWrongAspect) {
+  const auto cfg = shipped_config();
+  const cv::Mat tpl = tp::testing::make_panel_texture(42);
+  const tp::CameraModel cam = tp::testing::front_camera();
+  auto wrong = cfg;
+  wrong.set_panel_height_m(2 * cfg.panel_height_m());
+  const tp::PanelDetector det(cfg, tpl, cam), det_wrong(wrong, tpl, cam);
+  const Renderer ren(cam);
+  for (const double yaw_deg : {-30.0, 30.0}) {
+    Eigen::Vector3d p;
+    Eigen::Matrix3d rot;
+    tp::testing::panel_pose(1.2, yaw_deg * M_PI / 180, 0.05, 0.02, &p, &rot);
+    const cv::Mat img = ren.render(tpl, cfg.panel_width_m(), cfg.panel_height_m(), p, rot, Water{},
+                                   static_cast<uint64_t>(300 + yaw_deg));
+    const tp::PanelDetection good = det.detect(img);
+    ASSERT_TRUE(good.found && good.has_pose) << yaw_deg << ": " << good.detail;
+    EXPECT_LT((good.p_c_p_m - p).norm(), 0.02) << yaw_deg;
+    const tp::PanelDetection bad = det_wrong.detect(img);
+    EXPECT_FALSE(bad.found) << yaw_deg << ": " << bad.detail;
+    EXPECT_NE(bad.detail.find("no rigid view"), std::string::npos) << bad.detail;
+  }
 }
 
 // Position error table against range and view angle on rendered frames.
@@ -297,8 +334,75 @@ TEST(TritonDetect, RealPhotographLargeViewpointChangeCornerError) {
       "mean %.2f px, max %.2f px; interior mean %.2f px\n",
       sum / 4, mx, se / n);
   RecordProperty("graf_corner_error_mean_px", std::to_string(sum / 4));
-  EXPECT_LT(sum / 4, 15.0);
-  EXPECT_LT(se / n, 5.0);
+  RecordProperty("graf_corner_error_max_px", std::to_string(mx));
+  EXPECT_LE(mx, 3.0);
+  EXPECT_LT(se / n, 1.0);
+}
+
+// Real photographs (opencv-doc; not used for tuning) seen through a known
+// homography: a virtual 600 px camera looks at the picture, 1 m wide, from
+// 1.2 to 3 m, turned by 0 to 45 deg about its vertical axis and 10 deg about
+// its horizontal one, over another photograph as background, with blur and
+// sensor noise. Ground truth is that homography, so the template-corner error
+// is exact. Scale (the picture is 100 to 500 px wide) and viewpoint change.
+TEST(PanelDetector, RealPhotographsThroughKnownViewsCornerError) {
+  const cv::Mat background = cv::imread(kData + "baboon.jpg", cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(background.empty());
+  triton::config::PanelDetectorConfig cfg;  // triton-detect's defaults
+  int found = 0, total = 0;
+  double worst = 0;
+  for (const char* name : {"starry_night.jpg", "board.jpg"}) {
+    const cv::Mat t = cv::imread(kData + name, cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(t.empty()) << name;
+    const tp::PanelDetector det(cfg, t);
+    const double w = t.cols, hh = t.rows;
+    for (const double yaw_deg : {0.0, 30.0, 45.0})
+      for (const double range : {1.2, 2.0, 3.0}) {
+        const double a = yaw_deg * M_PI / 180, b = 10 * M_PI / 180;
+        const cv::Matx33d ry(std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a));
+        const cv::Matx33d rx(1, 0, 0, 0, std::cos(b), -std::sin(b), 0, std::sin(b), std::cos(b));
+        const cv::Matx33d r = ry * rx;
+        // Template px -> metres on the picture (1 m wide, centred) -> camera -> image px.
+        const cv::Matx33d s(1 / w, 0, -0.5, 0, 1 / w, -0.5 * hh / w, 0, 0, 1);
+        const cv::Matx33d m(r(0, 0), r(0, 1), 0.05, r(1, 0), r(1, 1), 0.02, r(2, 0), r(2, 1),
+                            range);
+        const cv::Matx33d k(600, 0, 320, 0, 600, 240, 0, 0, 1);
+        const cv::Matx33d truth = k * m * s;
+        cv::Mat img;
+        cv::resize(background, img, cv::Size(640, 480));
+        img = img * 0.5 + 60;
+        cv::warpPerspective(t, img, cv::Mat(truth), img.size(), cv::INTER_AREA,
+                            cv::BORDER_TRANSPARENT);
+        cv::GaussianBlur(img, img, cv::Size(0, 0), 0.7);
+        cv::Mat noise(img.size(), CV_16S), img16;
+        cv::randn(noise, 0, 3);
+        img.convertTo(img16, CV_16S);
+        img16 += noise;
+        img16.convertTo(img, CV_8U);
+        const tp::PanelDetection d = det.detect(img);
+        ++total;
+        if (!d.found) {
+          std::printf("  %s %.0f deg %.1f m: not found (%s)\n", name, yaw_deg, range,
+                      d.detail.c_str());
+          continue;
+        }
+        ++found;
+        const double tc[4][2] = {{0, 0}, {w, 0}, {w, hh}, {0, hh}};
+        double mx = 0;
+        for (size_t i = 0; i < 4; ++i) {
+          const cv::Vec3d q = truth * cv::Vec3d(tc[i][0], tc[i][1], 1);
+          mx = std::max(
+              mx, std::hypot(d.corners_px[i].x - q[0] / q[2], d.corners_px[i].y - q[1] / q[2]));
+        }
+        std::printf("  %s %.0f deg %.1f m: %d inliers, template-corner error max %.2f px\n", name,
+                    yaw_deg, range, d.inliers, mx);
+        worst = std::max(worst, mx);
+      }
+  }
+  std::printf("known views of real photographs: found %d/%d, worst corner error %.2f px\n", found,
+              total, worst);
+  EXPECT_GE(found, total - 2);  // the smallest, most oblique views may be out of reach
+  EXPECT_LE(worst, 3.0);
 }
 
 TEST(TritonDetect, BoxInSceneFoundAndExitCodes) {
