@@ -18,6 +18,7 @@ std::vector<Thruster> thrusters_from_config(const triton::config::ControlConfig&
     th.p_b_m = Eigen::Vector3d(t.x_m(), t.y_m(), t.z_m());
     th.dir_b = Eigen::Vector3d(t.dir_x(), t.dir_y(), t.dir_z());
     th.max_thrust_n = t.max_thrust_n();
+    th.reverse_ratio = t.reverse_ratio();
     out.push_back(th);
   }
   return out;
@@ -43,6 +44,7 @@ ThrusterAllocator::ThrusterAllocator(std::vector<Thruster> thrusters)
     throw std::invalid_argument("thrusters: at least one thruster is needed");
   b6_.resize(6, n);
   max_n_.resize(n);
+  reverse_n_.resize(n);
   for (Eigen::Index i = 0; i < n; ++i) {
     auto& t = thrusters_[static_cast<std::size_t>(i)];
     const std::string field = "thrusters[" + std::to_string(i) + "] '" + t.name + "'";
@@ -57,10 +59,16 @@ ThrusterAllocator::ThrusterAllocator(std::vector<Thruster> thrusters)
       os << field << ": max_thrust_n must be positive, got " << t.max_thrust_n;
       throw std::invalid_argument(os.str());
     }
+    if (!(t.reverse_ratio > 0.0) || !std::isfinite(t.reverse_ratio)) {
+      std::ostringstream os;
+      os << field << ": reverse_ratio must be positive, got " << t.reverse_ratio;
+      throw std::invalid_argument(os.str());
+    }
     t.dir_b /= norm;
     b6_.block<3, 1>(0, i) = t.dir_b;
     b6_.block<3, 1>(3, i) = t.p_b_m.cross(t.dir_b);
     max_n_(i) = t.max_thrust_n;
+    reverse_n_(i) = t.max_thrust_n * t.reverse_ratio;
   }
   b_.resize(4, n);
   b_.row(0) = b6_.row(0);
@@ -79,13 +87,16 @@ ThrusterAllocator::ThrusterAllocator(std::vector<Thruster> thrusters)
   can_pitch_ = full_row_rank_pinv(b5, &b5_pinv_);
 }
 
-double ThrusterAllocator::force_from_setpoint(double setpoint, double max_thrust_n) {
+double ThrusterAllocator::force_from_setpoint(double setpoint, double max_thrust_n,
+                                              double reverse_ratio) {
   const double s = std::clamp(setpoint, -1.0, 1.0);
-  return max_thrust_n * s * std::abs(s);
+  return (s < 0.0 ? reverse_ratio : 1.0) * max_thrust_n * s * std::abs(s);
 }
 
-double ThrusterAllocator::setpoint_from_force(double force_n, double max_thrust_n) {
-  const double s = std::sqrt(std::min(std::abs(force_n) / max_thrust_n, 1.0));
+double ThrusterAllocator::setpoint_from_force(double force_n, double max_thrust_n,
+                                              double reverse_ratio) {
+  const double limit = force_n < 0.0 ? max_thrust_n * reverse_ratio : max_thrust_n;
+  const double s = std::sqrt(std::min(std::abs(force_n) / limit, 1.0));
   return force_n < 0.0 ? -s : s;
 }
 
@@ -120,7 +131,10 @@ Allocation ThrusterAllocator::finish(Eigen::VectorXd force_n) const {
     return a;
   }
   a.force_n = std::move(force_n);
-  const double worst = (a.force_n.array().abs() / max_n_.array()).maxCoeff();
+  double worst = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i)
+    worst =
+        std::max(worst, std::abs(a.force_n(i)) / (a.force_n(i) < 0.0 ? reverse_n_(i) : max_n_(i)));
   if (worst > 1.0) {
     a.scale = 1.0 / worst;
     a.saturated = true;
@@ -128,7 +142,7 @@ Allocation ThrusterAllocator::finish(Eigen::VectorXd force_n) const {
   }
   a.setpoint.resize(n);
   for (Eigen::Index i = 0; i < n; ++i)
-    a.setpoint(i) = setpoint_from_force(a.force_n(i), max_n_(i));
+    a.setpoint(i) = setpoint_from_force(a.force_n(i), max_n_(i), reverse_n_(i) / max_n_(i));
   a.wrench = b_ * a.force_n;
   a.pitch_moment_nm = b6_.row(4).dot(a.force_n);
   return a;

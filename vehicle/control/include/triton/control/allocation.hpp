@@ -19,7 +19,8 @@ struct Thruster {
   std::string name;
   Eigen::Vector3d p_b_m = Eigen::Vector3d::Zero();   // point of application in B, m
   Eigen::Vector3d dir_b = Eigen::Vector3d::UnitX();  // direction of positive thrust in B, unitless
-  double max_thrust_n = 30.0;                        // thrust at set-point +-1, N
+  double max_thrust_n = 30.0;                        // thrust at set-point +1, N
+  double reverse_ratio = 1.0;                        // thrust at -1 over thrust at +1, unitless
 };
 
 // Thrusters as configured (order kept).
@@ -61,9 +62,12 @@ class ThrusterAllocator {
   const std::vector<Thruster>& thrusters() const { return thrusters_; }
   std::size_t size() const { return thrusters_.size(); }
 
-  // Thruster model and its inverse: F = F_max s |s|  <=>  s = sign(F) sqrt(|F| / F_max).
-  static double force_from_setpoint(double setpoint, double max_thrust_n);
-  static double setpoint_from_force(double force_n, double max_thrust_n);
+  // Thruster model and its inverse: F = F_max s |s| (times reverse_ratio for s < 0)
+  //   <=>  s = sign(F) sqrt(|F| / F_max') with F_max' the limit in F's direction.
+  static double force_from_setpoint(double setpoint, double max_thrust_n,
+                                    double reverse_ratio = 1.0);
+  static double setpoint_from_force(double force_n, double max_thrust_n,
+                                    double reverse_ratio = 1.0);
 
  private:
   std::vector<Thruster> thrusters_;
@@ -72,7 +76,8 @@ class ThrusterAllocator {
   Eigen::MatrixXd b6_;
   Eigen::MatrixXd b5_pinv_;  // n x 5 pseudo-inverse of [X Y Z M N] (when can_pitch_)
   bool can_pitch_ = false;
-  Eigen::VectorXd max_n_;
+  Eigen::VectorXd max_n_;      // forward limit per thruster, N
+  Eigen::VectorXd reverse_n_;  // reverse limit per thruster, N
   Allocation finish(Eigen::VectorXd force_n) const;
 };
 
