@@ -2,10 +2,19 @@
 # photographs (opencv-doc) and on the simulated tank day's rendered boards.
 triton_add_gtest(test_calibration LABELS unit SOURCES test_calibration.cpp
                  LIBS triton_calibration triton_autonomy triton_shared opencv_imgcodecs)
+triton_add_gtest(test_dynamics LABELS unit SOURCES test_dynamics.cpp
+                 LIBS triton_calibration triton_autonomy triton_shared)
+if(TARGET triton_campaign)
+  triton_add_gtest(test_dynamics_sim LABELS unit SOURCES test_dynamics_sim.cpp
+                   LIBS triton_campaign triton_calibration triton_shared)
+endif()
 if(TARGET triton_sim)
   triton_add_gtest(test_calibration_sim LABELS unit SOURCES test_calibration_sim.cpp
                    LIBS triton_calibration triton_sim triton_shared opencv_imgcodecs)
   triton_add_gtest(test_calibrate_tool LABELS integration SOURCES test_calibrate_tool.cpp
-                   LIBS triton_calibration triton_shared opencv_imgcodecs)
+                   LIBS triton_calibration triton_mcap triton_shared opencv_imgcodecs)
   add_dependencies(test_calibrate_tool triton-calibrate triton-sim-calibration-views)
+  if(TARGET triton-sim-dynamics-run)
+    add_dependencies(test_calibrate_tool triton-sim-dynamics-run)
+  endif()
 endif()

@@ -10,6 +10,9 @@
 #include <sstream>
 
 #include "triton/calibration/calibration_files.hpp"
+#include "triton/config.hpp"
+#include "triton/hw.pb.h"
+#include "triton/mcap/mcap.hpp"
 #include "triton_test_paths.hpp"
 #include "triton_test_process.hpp"
 
@@ -146,4 +149,58 @@ TEST(CalibrateTool, BadInputExitsTwoAndLeavesTheFileAlone) {
   expect_refused(mount + " --camera " + d + "/truth/stereo_camera.yaml --images " + d + "/mount",
                  "no 3x3 camera_matrix");
   expect_refused(calibrate() + " intrinsics --images x", "--board is required");
+}
+
+// The dynamics day through the tools: the simulated run's recording, the fit, the comparison
+// with the truth; and recordings that cannot give a fit.
+TEST(CalibrateTool, DynamicsFromARecordingAndRefusedRecordings) {
+  const std::string d = ::testing::TempDir() + "/dynday_" + std::to_string(::getpid());
+  fs::remove_all(d);
+  fs::create_directories(d);
+  auto r = run_command(triton::test::bin("triton-sim-dynamics-run") +
+                       " --scenario tank --seed 500003 --root " + triton::test::source_dir() +
+                       " --out " + d + "/run.mcap --truth " + d + "/truth.pbtxt");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const std::string fit = calibrate() + " dynamics --config " +
+                          src("config/calibration/dynamics.pbtxt") + " --control " +
+                          src("config/vehicle/control.pbtxt") + " --recording ";
+  r = run_command(fit + d + "/run.mcap --out " + d + "/dynamics.pbtxt --date 2026-12-20");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const auto written =
+      triton::config::load<triton::config::DynamicsCalibration>(d + "/dynamics.pbtxt");
+  EXPECT_EQ(written.calibration_date(), "2026-12-20");
+  EXPECT_EQ(written.fit_size(), 4);
+  r = run_command(calibrate() + " compare --calibration " + d + "/dynamics.pbtxt --against " + d +
+                  "/truth.pbtxt");
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("mu_kg"), std::string::npos) << r.out;
+
+  // Refused: the file that is there stays as it was.
+  const std::string out = d + "/kept.pbtxt";
+  std::ofstream(out) << "# kept\n";
+  auto expect_refused = [&](const std::string& cmd, const std::string& says) {
+    const auto rr = run_command(cmd);
+    EXPECT_EQ(rr.rc, 2) << cmd << "\n" << rr.out;
+    EXPECT_NE(rr.out.find(says), std::string::npos) << cmd << "\n" << rr.out;
+    EXPECT_EQ(slurp(out), "# kept\n") << "overwritten by: " << cmd;
+  };
+  expect_refused(fit + d + "/missing.mcap --out " + out, "missing.mcap");
+  // A recording without thruster set-points (a DVL log alone).
+  {
+    triton::mcap::Writer w(d + "/dvl_only.mcap");
+    const auto ch = w.add_channel("hw.dvl", w.add_schema(triton::hw::DvlVelocity::descriptor()));
+    for (int i = 0; i < 50; ++i) {
+      triton::hw::DvlVelocity m;
+      m.mutable_header()->set_stamp_s(0.2 * i);
+      m.set_bottom_lock(true);
+      w.write(ch, triton::mcap::to_ns(0.2 * i), triton::mcap::to_ns(0.2 * i),
+              m.SerializeAsString());
+    }
+    w.close();
+  }
+  expect_refused(fit + d + "/dvl_only.mcap --out " + out, "no thruster set-points");
+  // A file that is not a recording at all.
+  std::ofstream(d + "/text.mcap") << "not an mcap file\n";
+  expect_refused(fit + d + "/text.mcap --out " + out, "text.mcap");
+  fs::remove_all(d);
 }

@@ -224,9 +224,9 @@ TEST(CalibrationFiles, WrittenFileLoadsBackWithItsStamp) {
   EXPECT_EQ(d.cols, 5);
   EXPECT_DOUBLE_EQ(d.at<double>(3), -0.002);
   const auto st = tc::read_calibration_stamp(path);
-  ASSERT_TRUE(st.date && st.reprojection_rms_px);
+  ASSERT_TRUE(st.date && st.residual);
   EXPECT_EQ(*st.date, "2026-12-24");
-  EXPECT_DOUBLE_EQ(*st.reprojection_rms_px, 0.17);
+  EXPECT_DOUBLE_EQ(*st.residual, 0.17);
   // A folder that does not exist: an error naming the file, nothing written.
   EXPECT_THROW(tc::write_camera_yaml(dir + "/no/such/x.yaml", r, {"2026-12-24", "", ""}),
                std::runtime_error);

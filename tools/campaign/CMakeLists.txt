@@ -21,3 +21,10 @@ target_link_libraries(bench-manip PRIVATE triton_campaign triton_shared opencv_a
 target_compile_definitions(bench-manip PRIVATE TRITON_SOURCE_DIR_DEFAULT="${PROJECT_SOURCE_DIR}")
 triton_strict(bench-manip)
 triton_sim_target(bench-manip)
+
+# triton-sim-dynamics-run: the simulated tank day's dynamics run to an MCAP recording
+# (./triton calibrate; docs/calibration.md).
+add_executable(triton-sim-dynamics-run sim_dynamics_run.cpp)
+target_link_libraries(triton-sim-dynamics-run PRIVATE triton_campaign triton_mcap CLI11::CLI11)
+triton_strict(triton-sim-dynamics-run)
+triton_sim_target(triton-sim-dynamics-run)

@@ -1,6 +1,7 @@
 #include "campaign.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -14,8 +15,10 @@
 
 #include "triton/autonomy/autonomy.hpp"
 #include "triton/calibration/camera_calibration.hpp"
+#include "triton/calibration/dynamics.hpp"
 #include "triton/calibration/mounting.hpp"
 #include "triton/config.hpp"
+#include "triton/control/allocation.hpp"
 #include "triton/perception/marker_detector.hpp"
 #include "triton/perception/valve_detector.hpp"
 #include "triton/phase.hpp"
@@ -316,13 +319,187 @@ bool true_target(const std::string& name, const triton::sim::Simulator& sim,
   return true;
 }
 
+DynamicsRun fly_dynamics_run(const std::string& root, const triton::config::SimConfig& scfg,
+                             std::uint64_t seed, const triton::config::ControlConfig& control) {
+  using triton::config::load;
+  const auto drawn = triton::sim::trial_world(scfg, triton::sim::load_assets(scfg, root), seed);
+  // The calibration tank with the trial's vehicle: its plant, thrusters and sensors.
+  auto tank = triton::sim::load_scenario(root + "/config/scenarios/tank.pbtxt");
+  *tank.mutable_vehicle() = drawn.cfg.vehicle();
+  *tank.mutable_thruster() = drawn.cfg.thruster();
+  *tank.mutable_dvl() = drawn.cfg.dvl();
+  *tank.mutable_ahrs() = drawn.cfg.ahrs();
+  *tank.mutable_depth() = drawn.cfg.depth();
+  tank.set_world(triton::config::WORLD_NOMINAL);
+  tank.clear_as_built();
+  DynamicsRun run;
+  run.world = tank;
+  triton::sim::Simulator sim(tank, triton::sim::load_assets(tank, root), seed);
+  sim.set_cameras_enabled(false);
+  const auto program_cfg =
+      load<triton::config::DynamicsRunConfig>(root + "/config/calibration/dynamics_run.pbtxt");
+  triton::calibration::ManoeuvreProgram program(program_cfg, control);
+  triton::calibration::ManoeuvreInputs in;
+  const double dt = 0.1, limit = program.duration_s() + 60.0;
+  while (sim.time_s() < limit) {
+    const auto out = program.update(in, sim.time_s());
+    if (out.done)
+      break;
+    sim.set_thrusters(out.thrusters);
+    run.thrusters.push_back(out.thrusters);
+    const auto so = sim.step(dt);
+    const double z = sim.body().p_w.z();
+    run.min_depth_m = run.thrusters.size() == 1 ? z : std::min(run.min_depth_m, z);
+    run.max_depth_m = run.thrusters.size() == 1 ? z : std::max(run.max_depth_m, z);
+    in.dvl = so.dvl;
+    in.ahrs = so.ahrs;
+    in.depth = so.depth;
+    run.dvl.insert(run.dvl.end(), so.dvl.begin(), so.dvl.end());
+    run.ahrs.insert(run.ahrs.end(), so.ahrs.begin(), so.ahrs.end());
+    run.depth.insert(run.depth.end(), so.depth.begin(), so.depth.end());
+  }
+  run.collisions = sim.collisions();
+  run.duration_s = sim.time_s();
+  return run;
+}
+
+triton::calibration::DynamicsRecording recording_of(const DynamicsRun& run) {
+  triton::calibration::DynamicsRecording rec;
+  for (const auto& m : run.dvl)
+    rec.add(m);
+  for (const auto& m : run.ahrs)
+    rec.add(m);
+  for (const auto& m : run.thrusters)
+    rec.add(m);
+  return rec;
+}
+
+triton::config::DynamicsCalibration dynamics_truth(const triton::config::SimConfig& world,
+                                                   const triton::config::ControlConfig& control) {
+  const triton::control::ThrusterAllocator alloc(triton::control::thrusters_from_config(control));
+  if (static_cast<int>(alloc.size()) != world.thruster_size())
+    throw std::invalid_argument("dynamics_truth: the world has " +
+                                std::to_string(world.thruster_size()) + " thrusters, control " +
+                                std::to_string(alloc.size()));
+  const Eigen::MatrixXd& B = alloc.matrix();
+  const auto n_thr = alloc.size();
+  std::vector<double> ratio(n_thr), reverse(n_thr);
+  for (std::size_t i = 0; i < n_thr; ++i) {
+    ratio[i] =
+        world.thruster(static_cast<int>(i)).max_thrust_n() / alloc.thrusters()[i].max_thrust_n;
+    reverse[i] = world.thruster(static_cast<int>(i)).reverse_ratio();
+  }
+  // Thrusters that act alike on the four axes cannot be told apart by the motion: their mean.
+  auto tied_mean = [&](std::vector<double> x) {
+    std::vector<double> out(n_thr);
+    for (std::size_t i = 0; i < n_thr; ++i) {
+      double sum = 0;
+      int n = 0;
+      for (std::size_t j = 0; j < n_thr; ++j)
+        if ((B.col(static_cast<Eigen::Index>(i)) - B.col(static_cast<Eigen::Index>(j))).norm() <
+            1e-6)
+          sum += x[j], ++n;
+      out[i] = sum / n;
+    }
+    return out;
+  };
+  ratio = tied_mean(ratio);
+  reverse = tied_mean(reverse);
+  // Each axis's scale: the mean true/drawn forward thrust of the thrusters that drive it.
+  std::array<double, 4> g{};
+  for (int a = 0; a < 4; ++a) {
+    double sum = 0;
+    int n = 0;
+    for (std::size_t i = 0; i < alloc.size(); ++i)
+      if (std::abs(B(a, static_cast<Eigen::Index>(i))) > 1e-9)
+        sum += ratio[i], ++n;
+    g[static_cast<std::size_t>(a)] = n ? sum / n : 1.0;
+  }
+  const auto& v = world.vehicle();
+  triton::config::DynamicsCalibration d;
+  auto* m = d.mutable_model();
+  m->set_mu_kg(v.mu_kg() / g[0]);
+  m->set_xu(v.xu() / g[0]);
+  m->set_xuu(v.xuu() / g[0]);
+  m->set_mv_kg(v.mv_kg() / g[1]);
+  m->set_yv(v.yv() / g[1]);
+  m->set_yvv(v.yvv() / g[1]);
+  m->set_mw_kg(v.mw_kg() / g[2]);
+  m->set_zw(v.zw() / g[2]);
+  m->set_zww(v.zww() / g[2]);
+  m->set_w_minus_b_n(v.w_minus_b_n() / g[2]);
+  m->set_ir_kgm2(v.ir_kgm2() / g[3]);
+  m->set_nr(v.nr() / g[3]);
+  m->set_nrr(v.nrr() / g[3]);
+  for (std::size_t i = 0; i < alloc.size(); ++i) {
+    // The group's scale: every axis the thruster drives has the same one.
+    double gi = 1.0;
+    for (int a = 0; a < 4; ++a)
+      if (std::abs(B(a, static_cast<Eigen::Index>(i))) > 1e-9)
+        gi = g[static_cast<std::size_t>(a)];
+    auto* t = d.add_thruster();
+    t->set_name(alloc.thrusters()[i].name);
+    t->set_max_thrust_n(alloc.thrusters()[i].max_thrust_n * ratio[i] / gi);
+    t->set_reverse_ratio(reverse[i]);
+  }
+  d.set_calibration_date("1970-01-01");
+  d.set_calibration_source("the simulator's drawn world (truth)");
+  return d;
+}
+
+void score_dynamics(const triton::config::DynamicsCalibration& d,
+                    const triton::config::DynamicsCalibration& truth, CalibrationDay* day) {
+  const auto& a = d.model();
+  const auto& b = truth.model();
+  auto rel = [](double x, double y) { return std::abs(x / y - 1); };
+  day->dynamics = true;
+  day->dyn_mass_rel = std::max({rel(a.mu_kg(), b.mu_kg()), rel(a.mv_kg(), b.mv_kg()),
+                                rel(a.mw_kg(), b.mw_kg()), rel(a.ir_kgm2(), b.ir_kgm2())});
+  day->dyn_damping_rel = std::max(
+      {rel(a.xu(), b.xu()), rel(a.xuu(), b.xuu()), rel(a.yv(), b.yv()), rel(a.yvv(), b.yvv()),
+       rel(a.zw(), b.zw()), rel(a.zww(), b.zww()), rel(a.nr(), b.nr()), rel(a.nrr(), b.nrr())});
+  day->dyn_buoyancy_rel = rel(a.w_minus_b_n(), b.w_minus_b_n());
+  for (int i = 0; i < d.thruster_size() && i < truth.thruster_size(); ++i) {
+    day->dyn_thrust_rel = std::max(
+        day->dyn_thrust_rel, rel(d.thruster(i).max_thrust_n(), truth.thruster(i).max_thrust_n()));
+    if (d.thruster(i).reverse_fitted())
+      day->dyn_reverse_rel = std::max(day->dyn_reverse_rel, rel(d.thruster(i).reverse_ratio(),
+                                                                truth.thruster(i).reverse_ratio()));
+  }
+  for (const auto& f : d.fit())
+    day->dyn_fit_ratio = std::max(day->dyn_fit_ratio, f.fit_ratio());
+}
+
 CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::SimConfig& scfg,
-                                 std::uint64_t seed, bool stereo, autonomy::AutonomyConfig* acfg) {
+                                 std::uint64_t seed, bool stereo, autonomy::AutonomyConfig* acfg,
+                                 bool dynamics) {
   namespace cal = triton::calibration;
   using triton::config::load;
   CalibrationDay day;
   const auto world = triton::sim::trial_world(scfg, triton::sim::load_assets(scfg, root), seed);
   const std::string c = root + "/config/";
+  // The dynamics run: the vehicle sees its own sensors only; the truth is for the report.
+  if (dynamics) {
+    const DynamicsRun run = fly_dynamics_run(root, scfg, seed, acfg->control);
+    if (run.collisions > 0) {
+      day.failure =
+          "dynamics run: the hull touched the tank " + std::to_string(run.collisions) + " times";
+      return day;
+    }
+    const cal::DynamicsRecording rec = recording_of(run);
+    triton::config::DynamicsCalibration d;
+    try {
+      d = cal::DynamicsIdentifier(
+              load<triton::config::DynamicsIdentificationConfig>(c + "calibration/dynamics.pbtxt"),
+              acfg->control)
+              .identify(rec);
+    } catch (const cal::CalibrationError& e) {
+      day.failure = std::string("dynamics: ") + e.what();
+      return day;
+    }
+    score_dynamics(d, dynamics_truth(run.world, acfg->control), &day);
+    autonomy::apply_dynamics(d, &acfg->control);
+  }
   // The vehicle's side sees the images only; the truth below is for the report.
   {
     const auto board = load<triton::config::CalibrationBoard>(c + "calibration/front_board.pbtxt");
@@ -678,7 +855,8 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
 
   autonomy::AutonomyConfig acfg = vehicle_config(root, sim, spec.seed);
   if (spec.calibrated) {
-    r.calibration = calibrate_vehicle(root, scfg, spec.seed, false, &acfg);
+    r.calibration =
+        calibrate_vehicle(root, scfg, spec.seed, false, &acfg, spec.calibrated_dynamics);
     if (!r.calibration->failure.empty()) {
       r.failure = "calibration: " + r.calibration->failure;
       return r;

@@ -12,6 +12,8 @@
 #include <vector>
 
 #include "triton/autonomy/autonomy.hpp"
+#include "triton/calibration/dynamics.hpp"
+#include "triton/config/calibration.pb.h"
 #include "triton/config/sim.pb.h"
 #include "triton/sim.pb.h"
 #include "triton/telemetry.pb.h"
@@ -88,7 +90,42 @@ struct CalibrationDay {
   double stereo_rotation_deg = 0;             // angle of R_est R_true^T
   double stereo_rms_px = 0;
   int stereo_pairs = 0;
+  // Dynamics (with --calibrated-dynamics; score_dynamics: the fit against the truth in the
+  // vehicle's thrust scale, dynamics_truth): the largest |estimate
+  // / true - 1| of the masses and inertia, of the damping terms, of W - B, and of the thrusters'
+  // forward thrust and reverse ratio.
+  bool dynamics = false;
+  double dyn_mass_rel = 0, dyn_damping_rel = 0, dyn_buoyancy_rel = 0;
+  double dyn_thrust_rel = 0, dyn_reverse_rel = 0;
+  double dyn_fit_ratio = 0;  // worst axis
 };
+
+// The tank's dynamics run: the vehicle flies config/calibration/dynamics_run.pbtxt with its
+// ManoeuvreProgram in the calibration tank (config/scenarios/tank.pbtxt) with the trial's
+// as-built vehicle (its plant, thrusters and sensors); the messages its hardware interface
+// carried.
+struct DynamicsRun {
+  std::vector<triton::hw::DvlVelocity> dvl;
+  std::vector<triton::hw::AhrsAttitude> ahrs;
+  std::vector<triton::hw::Depth> depth;
+  std::vector<triton::hw::ThrusterSetpoints> thrusters;
+  std::uint32_t collisions = 0;             // hull contacts (walls, seabed, panel) during the run
+  double min_depth_m = 0, max_depth_m = 0;  // the vehicle's true depth range during the run
+  double duration_s = 0;
+  triton::config::SimConfig world;  // the tank with the trial's vehicle (truth; scoring only)
+};
+DynamicsRun fly_dynamics_run(const std::string& root, const triton::config::SimConfig& scfg,
+                             std::uint64_t seed, const triton::config::ControlConfig& control);
+// The run's messages as the fit reads them.
+triton::calibration::DynamicsRecording recording_of(const DynamicsRun& run);
+// What a perfect identification would give for a simulated vehicle, in the thrust scale the
+// fit keeps (each group's mean forward thrust as control.pbtxt draws it; docs/calibration.md):
+// the true plant divided by the group's mean true/drawn forward thrust.
+// The identified dynamics against that truth into day's dyn_* figures.
+void score_dynamics(const triton::config::DynamicsCalibration& d,
+                    const triton::config::DynamicsCalibration& truth, CalibrationDay* day);
+triton::config::DynamicsCalibration dynamics_truth(const triton::config::SimConfig& world,
+                                                   const triton::config::ControlConfig& control);
 
 struct TrialSpec {
   std::string scenario = "tank";  // config/scenarios/<name>.pbtxt
@@ -102,6 +139,9 @@ struct TrialSpec {
   // The vehicle calibrates its cameras on the trial's world first (calibrate_vehicle) instead
   // of believing the drawings' files.
   bool calibrated = false;
+  // With calibrated: it identifies its dynamics too (fly_dynamics_run, the fit) and its
+  // controller uses them.
+  bool calibrated_dynamics = false;
 };
 
 struct Sample {
@@ -231,11 +271,12 @@ ManipTrialResult run_manipulation_trial(
 // The simulated tank day of a trial's world (docs/calibration.md): the boards of
 // config/calibration/ held as config/sim/calibration_views_*.pbtxt say, rendered through the
 // world's true cameras and water, calibrated from the images alone as triton-calibrate does,
-// and the results set as the vehicle's front camera (and stereo pair, when `stereo`). The
-// errors against the world's truth are for the report only.
+// and the results set as the vehicle's front camera (and stereo pair, when `stereo`); with
+// `dynamics`, the dynamics run flown and fitted first and set as the vehicle's control model
+// and thrusters. The errors against the world's truth are for the report only.
 CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::SimConfig& scfg,
                                  std::uint64_t seed, bool stereo,
-                                 triton::autonomy::AutonomyConfig* acfg);
+                                 triton::autonomy::AutonomyConfig* acfg, bool dynamics = false);
 
 // One lock-step exchange between the vehicle's pipeline and the simulator: the pipeline's
 // actuator outputs (thrusters, arm joint velocities when filled, the gripper when it

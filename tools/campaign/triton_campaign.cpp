@@ -237,8 +237,14 @@ std::string calibration_json(const std::optional<tc::CalibrationDay>& c) {
     << ", \"mount_position_m\": " << c->mount_position_m
     << ", \"stereo_baseline_rel\": " << c->stereo_baseline_rel
     << ", \"stereo_rotation_deg\": " << c->stereo_rotation_deg
-    << ", \"stereo_rms_px\": " << c->stereo_rms_px << ", \"stereo_pairs\": " << c->stereo_pairs
-    << "}";
+    << ", \"stereo_rms_px\": " << c->stereo_rms_px << ", \"stereo_pairs\": " << c->stereo_pairs;
+  if (c->dynamics)
+    o << ", \"dynamics\": {\"mass_rel\": " << c->dyn_mass_rel
+      << ", \"damping_rel\": " << c->dyn_damping_rel
+      << ", \"w_minus_b_rel\": " << c->dyn_buoyancy_rel << ", \"thrust_rel\": " << c->dyn_thrust_rel
+      << ", \"reverse_rel\": " << c->dyn_reverse_rel << ", \"fit_ratio\": " << c->dyn_fit_ratio
+      << "}";
+  o << "}";
   return o.str();
 }
 
@@ -266,6 +272,23 @@ void print_calibration(const std::vector<R>& results, bool calibrated) {
       "%.3f %%, front mount error max %.3f deg %.1f mm, stereo baseline error max %.3f %%, "
       "rotation max %.3f deg\n",
       n, 100 * f, mr, 1e3 * mp, 100 * b, rot);
+  double dm = 0, dd = 0, dt = 0;
+  int nd = 0, failed = 0;
+  for (const auto& r : results) {
+    if (r.calibration && !r.calibration->failure.empty())
+      ++failed;
+    if (!r.calibration || !r.calibration->dynamics)
+      continue;
+    ++nd;
+    dm = std::max(dm, r.calibration->dyn_mass_rel);
+    dd = std::max(dd, r.calibration->dyn_damping_rel);
+    dt = std::max(dt, r.calibration->dyn_thrust_rel);
+  }
+  if (nd > 0 || failed > 0)
+    std::printf(
+        "dynamics: identified on %d worlds (%d calibrations refused): mass error max "
+        "%.1f %%, damping term error max %.0f %%, thrust share error max %.2f %%\n",
+        nd, failed, 100 * dm, 100 * dd, 100 * dt);
 }
 
 std::string trial_json(const tc::TrialResult& r) {
@@ -707,7 +730,7 @@ int usage() {
                "paper-tank|paper-sea|paper-manipulation) [--trials N] [--scenarios A,B,..] "
                "[--world as-built|nominal] [--seed K] [--jobs J] [--report out.json] "
                "[--plots DIR] [--min-successes M] [--root SRC] [--latency none|measured|MS] "
-               "[--latency-scale S] [--calibrated]\n"
+               "[--latency-scale S] [--calibrated] [--calibrated-dynamics]\n"
                "  --world: as-built (default) draws each trial's world around the drawings; "
                "nominal is the world exactly as the vehicle's files describe it\n"
                "  --seed: default the protocol's reporting seeds (500001 on; docs/campaigns.md)\n"
@@ -719,7 +742,9 @@ int usage() {
                "onboard computer)\n"
                "  --calibrated: before each trial the vehicle calibrates its cameras on the "
                "trial's world (the simulated tank day, docs/calibration.md) instead of believing "
-               "the drawings' files\n");
+               "the drawings' files\n"
+               "  --calibrated-dynamics: --calibrated, and the vehicle identifies its dynamics "
+               "in the tank first (docking protocols)\n");
   return 2;
 }
 
@@ -734,7 +759,7 @@ int main(int argc, char** argv) {
   triton::config::SimWorld world = triton::config::WORLD_AS_BUILT;
   std::vector<std::string> scenarios;
   std::string latency_value, latency_scale = "1";  // empty: the default of the run's kind
-  bool calibrated = false;
+  bool calibrated = false, calibrated_dynamics = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -769,6 +794,8 @@ int main(int argc, char** argv) {
         latency_scale = next();
       else if (a == "--calibrated")
         calibrated = true;
+      else if (a == "--calibrated-dynamics")
+        calibrated = calibrated_dynamics = true;
       else if (a == "--world") {
         const std::string w = next();
         if (w != "as-built" && w != "nominal") {
@@ -815,6 +842,12 @@ int main(int argc, char** argv) {
     run.min_successes = min_successes;
     run.latency = latency;
     run.calibrated = calibrated;
+    if (calibrated_dynamics) {
+      std::fprintf(stderr,
+                   "triton-campaign: --calibrated-dynamics is for the docking protocols "
+                   "and scenarios; manipulation trials calibrate cameras only\n");
+      return 2;
+    }
     return run_manipulation(root, run);
   }
   if (seed == 0)
@@ -865,6 +898,7 @@ int main(int argc, char** argv) {
     s.world = world;
     s.latency = latency;
     s.calibrated = calibrated;
+    s.calibrated_dynamics = calibrated_dynamics;
   }
   const std::string title = protocol.empty() ? "campaign " + scenario : protocol;
   std::printf("%s, %s world, %s\n", title.c_str(), world_name(world),

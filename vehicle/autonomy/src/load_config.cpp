@@ -13,6 +13,25 @@ void apply_camera_mount(const triton::config::FrontCameraMount& m, triton::confi
   nav->mutable_camera_calibration()->set_mount_rad(m.rotation_sigma_rad());
 }
 
+void apply_dynamics(const triton::config::DynamicsCalibration& d,
+                    triton::config::ControlConfig* control) {
+  if (d.thruster_size() != control->thrusters_size())
+    throw std::invalid_argument("dynamics file lists " + std::to_string(d.thruster_size()) +
+                                " thrusters, control.pbtxt " +
+                                std::to_string(control->thrusters_size()));
+  for (int i = 0; i < d.thruster_size(); ++i)
+    if (d.thruster(i).name() != control->thrusters(i).name())
+      throw std::invalid_argument("dynamics file thruster[" + std::to_string(i) + "] is '" +
+                                  d.thruster(i).name() + "', control.pbtxt has '" +
+                                  control->thrusters(i).name() + "'");
+  for (int i = 0; i < d.thruster_size(); ++i) {
+    auto* t = control->mutable_thrusters(i);
+    t->set_max_thrust_n(d.thruster(i).max_thrust_n());
+    t->set_reverse_ratio(d.thruster(i).reverse_ratio());
+  }
+  *control->mutable_model() = d.model();
+}
+
 AutonomyConfig load_config(const std::string& root) {
   AutonomyConfig c;
   c.nav = triton::config::load<triton::config::NavConfig>(root + "/config/vehicle/nav/ekf.pbtxt");
@@ -30,6 +49,16 @@ AutonomyConfig load_config(const std::string& root) {
     throw std::runtime_error("cannot read " + root + "/config/vehicle/panel_template.png");
   c.control =
       triton::config::load<triton::config::ControlConfig>(root + "/config/vehicle/control.pbtxt");
+  // Identified dynamics replace the drawing's model and thrust.
+  const std::string dyn_file = root + "/config/vehicle/dynamics.pbtxt";
+  if (std::ifstream(dyn_file).good()) {
+    try {
+      apply_dynamics(triton::config::load<triton::config::DynamicsCalibration>(dyn_file),
+                     &c.control);
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(dyn_file + ": " + e.what());
+    }
+  }
   c.docking =
       triton::config::load<triton::config::DockingConfig>(root + "/config/vehicle/docking.pbtxt");
   return c;

@@ -9,6 +9,8 @@
 #include <stdexcept>
 
 #include "triton/config.hpp"
+#include "triton/mcap/mcap.hpp"
+#include "triton/msg/topics.hpp"
 
 namespace triton::calibration {
 namespace {
@@ -121,6 +123,54 @@ void write_mount_pbtxt(const std::string& path, const MountingResult& r, const P
   });
 }
 
+void write_dynamics_pbtxt(const std::string& path, triton::config::DynamicsCalibration d,
+                          const Provenance& p) {
+  d.set_calibration_date(p.date);
+  d.set_calibration_source(p.source);
+  std::string text;
+  google::protobuf::TextFormat::PrintToString(d, &text);
+  replace_file(path, [&](const std::string& tmp) {
+    std::ofstream f(tmp);
+    f << "# The vehicle's dynamics as identified, written by " << p.tool << " from " << p.source
+      << ".\n# Schema: DynamicsCalibration (proto/triton/config/calibration.proto); the vehicle's"
+         "\n# controller uses it instead of control.pbtxt's model and thrust. "
+         "docs/calibration.md.\n"
+      << text;
+    f.flush();
+    if (!f)
+      throw std::runtime_error("cannot write");
+  });
+}
+
+DynamicsRecording read_dynamics_recording(const std::string& path) {
+  namespace topics = triton::msg::topics;
+  DynamicsRecording rec;
+  triton::mcap::Reader reader(path);
+  triton::mcap::Message m;
+  auto parse = [&](auto* msg, const std::string& topic) {
+    if (!msg->ParseFromString(m.data))
+      throw std::runtime_error("recording '" + path + "': a " + topic +
+                               " message does not parse as " + msg->GetTypeName());
+    rec.add(*msg);
+  };
+  while (reader.next(&m)) {
+    const std::string& topic = reader.topic(m);
+    if (topic == topics::kDvl.name) {
+      triton::hw::DvlVelocity msg;
+      parse(&msg, topic);
+    } else if (topic == topics::kAhrs.name) {
+      triton::hw::AhrsAttitude msg;
+      parse(&msg, topic);
+    } else if (topic == topics::kThrusters.name) {
+      triton::hw::ThrusterSetpoints msg;
+      parse(&msg, topic);
+    }
+  }
+  if (!reader.error().empty())
+    throw std::runtime_error("recording '" + path + "': " + reader.error());
+  return rec;
+}
+
 CalibrationStamp read_calibration_stamp(const std::string& path) {
   CalibrationStamp s;
   s.file = path;
@@ -134,7 +184,7 @@ CalibrationStamp read_calibration_stamp(const std::string& path) {
   if (fs["calibration_date"].isString())
     s.date = static_cast<std::string>(fs["calibration_date"]);
   if (fs["reprojection_rms_px"].isReal() || fs["reprojection_rms_px"].isInt())
-    s.reprojection_rms_px = static_cast<double>(fs["reprojection_rms_px"]);
+    s.residual = static_cast<double>(fs["reprojection_rms_px"]);
   return s;
 }
 
@@ -182,9 +232,10 @@ std::vector<std::string> calibration_warnings(const std::vector<CalibrationStamp
     } else if (now && *then > *now) {
       w.push_back(s.file + ": calibration_date " + *s.date + " is after today " + today);
     }
-    if (s.max_rms_px > 0 && s.reprojection_rms_px && *s.reprojection_rms_px > s.max_rms_px) {
-      std::snprintf(buf, sizeof buf, "%s: reprojection residual %.3f px over its bound %.3f px",
-                    s.file.c_str(), *s.reprojection_rms_px, s.max_rms_px);
+    if (s.max_residual > 0 && s.residual && *s.residual > s.max_residual) {
+      std::snprintf(buf, sizeof buf, "%s: %s %.3f %s over its bound %.3f %s", s.file.c_str(),
+                    s.residual_name.c_str(), *s.residual, s.residual_unit.c_str(), s.max_residual,
+                    s.residual_unit.c_str());
       w.push_back(buf);
     }
   }
@@ -196,14 +247,32 @@ std::vector<std::string> check_vehicle_calibrations(const std::string& root,
   const auto cfg = triton::config::load<triton::config::CalibrationCheckConfig>(
       root + "/config/vehicle/calibration.pbtxt");
   auto front = read_calibration_stamp(root + "/config/vehicle/front_camera.yaml");
-  front.max_rms_px = cfg.front_max_rms_px();
+  front.max_residual = cfg.front_max_rms_px();
   auto stereo = read_calibration_stamp(root + "/config/vehicle/stereo_camera.yaml");
-  stereo.max_rms_px = cfg.stereo_max_rms_px();
+  stereo.max_residual = cfg.stereo_max_rms_px();
   std::vector<CalibrationStamp> stamps{front, stereo};
   const std::string mount_file = root + "/config/vehicle/front_camera_mount.pbtxt";
   if (std::ifstream(mount_file).good()) {
     const auto m = triton::config::load<triton::config::FrontCameraMount>(mount_file);
-    stamps.push_back({mount_file, m.calibration_date(), std::nullopt, 0});
+    CalibrationStamp st;
+    st.file = mount_file;
+    st.date = m.calibration_date();
+    stamps.push_back(st);
+  }
+  const std::string dyn_file = root + "/config/vehicle/dynamics.pbtxt";
+  if (std::ifstream(dyn_file).good()) {
+    const auto d = triton::config::load<triton::config::DynamicsCalibration>(dyn_file);
+    CalibrationStamp st;
+    st.file = dyn_file;
+    st.date = d.calibration_date();
+    double worst = 0;
+    for (const auto& f : d.fit())
+      worst = std::max(worst, f.fit_ratio());
+    st.residual = worst;
+    st.max_residual = cfg.dynamics_max_fit_ratio();
+    st.residual_name = "worst axis fit ratio";
+    st.residual_unit = "";
+    stamps.push_back(st);
   }
   return calibration_warnings(stamps, today, cfg.max_age_days());
 }

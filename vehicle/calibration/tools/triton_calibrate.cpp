@@ -1,11 +1,13 @@
 // triton-calibrate: the vehicle's calibrations from board images (a folder of real images, or
-// the simulated tank day's). Writes the files the vehicle reads, with their residuals,
-// uncertainty and date; writes nothing when a calibration cannot be made.
+// the simulated tank day's) and its dynamics from a recording. Writes the files the vehicle reads,
+// with their residuals, uncertainty and date; writes nothing when a calibration cannot be made.
 //   triton-calibrate intrinsics --config front.pbtxt --images DIR|FILES... --out front_camera.yaml
 //   triton-calibrate stereo --config stereo.pbtxt --left DIR|FILES... --right DIR|FILES... --out S
 //   triton-calibrate mounting --board B --config C --jig J --camera front_camera.yaml --images DIR
 //                    --out front_camera_mount.pbtxt
-//   triton-calibrate compare --calibration A.yaml --against B.yaml
+//   triton-calibrate dynamics --config dynamics.pbtxt --control control.pbtxt --recording R.mcap
+//                    --out config/vehicle/dynamics.pbtxt
+//   triton-calibrate compare --calibration A.yaml|A.pbtxt --against B.yaml|B.pbtxt
 //   triton-calibrate check --root DIR
 // Exit status: 0 done, 1 check found warnings, 2 bad input or a calibration that cannot be made.
 #include <CLI/CLI.hpp>
@@ -21,6 +23,7 @@
 
 #include "triton/calibration/calibration_files.hpp"
 #include "triton/calibration/camera_calibration.hpp"
+#include "triton/calibration/dynamics.hpp"
 #include "triton/calibration/mounting.hpp"
 #include "triton/config.hpp"
 #include "triton/json.hpp"
@@ -320,6 +323,120 @@ int run_mounting(const std::string& config, const std::string& board, const std:
   return 0;
 }
 
+// The model's parameters by name, for printing and comparing.
+std::vector<std::pair<const char*, double>> model_terms(
+    const triton::config::VehicleModelConfig& m) {
+  return {{"mu_kg", m.mu_kg()},
+          {"mv_kg", m.mv_kg()},
+          {"mw_kg", m.mw_kg()},
+          {"ir_kgm2", m.ir_kgm2()},
+          {"w_minus_b_n", m.w_minus_b_n()},
+          {"xu", m.xu()},
+          {"xuu", m.xuu()},
+          {"yv", m.yv()},
+          {"yvv", m.yvv()},
+          {"zw", m.zw()},
+          {"zww", m.zww()},
+          {"nr", m.nr()},
+          {"nrr", m.nrr()}};
+}
+
+int run_dynamics(const std::string& config, const std::string& control,
+                 const std::string& recording, const std::string& out, const std::string& date,
+                 bool json) {
+  const auto cfg = load_config<triton::config::DynamicsIdentificationConfig>(config);
+  const auto ccfg = load_config<triton::config::ControlConfig>(control);
+  check_out(out);
+  const auto prov = provenance("triton-calibrate dynamics", recording, date);
+  tc::DynamicsRecording rec;
+  try {
+    rec = tc::read_dynamics_recording(recording);
+  } catch (const std::exception& e) {
+    throw BadInput(std::string("--recording: ") + e.what());
+  }
+  std::unique_ptr<tc::DynamicsIdentifier> id;
+  try {
+    id = std::make_unique<tc::DynamicsIdentifier>(cfg, ccfg);
+  } catch (const std::invalid_argument& e) {
+    throw BadInput(e.what());
+  }
+  triton::config::DynamicsCalibration d;
+  try {
+    d = id->identify(rec);
+  } catch (const tc::CalibrationError& e) {
+    throw BadInput(std::string("cannot identify (") + out + " left as it was): " + recording +
+                   ": " + e.what());
+  }
+  tc::write_dynamics_pbtxt(out, d, prov);
+  if (json) {
+    std::cout << "{\"out\": " << quote(out) << ", \"duration_s\": " << number(d.duration_s())
+              << ", \"model\": {";
+    bool first = true;
+    for (const auto& [name, v] : model_terms(d.model())) {
+      std::cout << (first ? "" : ", ") << quote(name) << ": " << number(v);
+      first = false;
+    }
+    std::cout << "}, \"thrusters\": [";
+    for (int i = 0; i < d.thruster_size(); ++i) {
+      const auto& t = d.thruster(i);
+      std::cout << (i ? ", " : "") << "{\"name\": " << quote(t.name())
+                << ", \"max_thrust_n\": " << number(t.max_thrust_n())
+                << ", \"reverse_ratio\": " << number(t.reverse_ratio()) << "}";
+    }
+    std::cout << "], \"fit_ratio\": [";
+    for (int i = 0; i < d.fit_size(); ++i)
+      std::cout << (i ? ", " : "") << number(d.fit(i).fit_ratio());
+    std::cout << "]}\n";
+    return 0;
+  }
+  std::printf("recording %s: %.0f s\n", recording.c_str(), d.duration_s());
+  for (const auto& f : d.fit())
+    std::printf(
+        "  %-5s %4u windows, residual %.4f (fit ratio %.3f); sigma mass %.1f %%, "
+        "linear %.1f %%, quadratic %.1f %%\n",
+        f.axis().c_str(), f.windows(), f.residual_rms(), f.fit_ratio(), 100 * f.mass_sigma_rel(),
+        100 * f.linear_sigma_rel(), 100 * f.quadratic_sigma_rel());
+  for (const auto& [name, v] : model_terms(d.model()))
+    std::printf("  %-12s %10.3f  (drawing %10.3f)\n", name, v, [&, n = std::string(name)] {
+      for (const auto& [n2, v2] : model_terms(ccfg.model()))
+        if (n == n2)
+          return v2;
+      return 0.0;
+    }());
+  for (const auto& t : d.thruster())
+    std::printf("  %-16s forward %6.2f N +- %.2f, reverse ratio %.3f %s\n", t.name().c_str(),
+                t.max_thrust_n(), t.max_thrust_sigma_n(), t.reverse_ratio(),
+                t.reverse_fitted() ? "(fitted)" : "(the drawing's: not flown in reverse)");
+  std::cout << "wrote " << out << "\n";
+  return 0;
+}
+
+// Two dynamics files side by side, relative differences of a against b.
+int compare_dynamics(const std::string& a_path, const std::string& b_path) {
+  const auto a = load_config<triton::config::DynamicsCalibration>(a_path);
+  const auto b = load_config<triton::config::DynamicsCalibration>(b_path);
+  std::printf("%s against %s\n", a_path.c_str(), b_path.c_str());
+  const auto ta = model_terms(a.model()), tb = model_terms(b.model());
+  double worst = 0;
+  for (std::size_t i = 0; i < ta.size(); ++i) {
+    const double rel = tb[i].second != 0 ? ta[i].second / tb[i].second - 1 : 0.0;
+    worst = std::max(worst, std::abs(rel));
+    std::printf("  %-12s %10.3f against %10.3f  %+6.1f %%\n", ta[i].first, ta[i].second,
+                tb[i].second, 100 * rel);
+  }
+  if (a.thruster_size() != b.thruster_size())
+    throw BadInput(a_path + " lists " + std::to_string(a.thruster_size()) + " thrusters, " +
+                   b_path + " " + std::to_string(b.thruster_size()));
+  for (int i = 0; i < a.thruster_size(); ++i) {
+    const auto &x = a.thruster(i), &y = b.thruster(i);
+    std::printf("  %-16s forward %+6.1f %%  reverse ratio %+6.1f %%\n", x.name().c_str(),
+                100 * (x.max_thrust_n() / y.max_thrust_n() - 1),
+                100 * (x.reverse_ratio() / y.reverse_ratio() - 1));
+  }
+  std::printf("largest model difference %.1f %%\n", 100 * worst);
+  return 0;
+}
+
 int run_check(const std::string& root, const std::string& today) {
   if (!tc::days_of(today))
     throw BadInput("--today '" + today + "': not a YYYY-MM-DD date");
@@ -334,6 +451,8 @@ int run_check(const std::string& root, const std::string& today) {
 // Two calibration files of one camera (or pair) side by side: a new calibration against an
 // old one, or the simulated day's result against the simulator's truth.
 int run_compare(const std::string& a_path, const std::string& b_path) {
+  if (fs::path(a_path).extension() == ".pbtxt")
+    return compare_dynamics(a_path, b_path);
   cv::FileStorage a, b;
   for (auto [fs, p] : {std::pair{&a, &a_path}, std::pair{&b, &b_path}}) {
     try {
@@ -412,9 +531,22 @@ int main(int argc, char** argv) {
   mt->add_option("--out", out, "FrontCameraMount pbtxt to write")->required();
   mt->add_option("--date", date, "calibration date, YYYY-MM-DD (default today)");
   mt->add_flag("--json", json, "print one JSON object");
+  std::string control, recording;
+  auto* dy = app.add_subcommand("dynamics", "the model of eqs. 8-11 and the thrusters from a run");
+  dy->add_option("--config", config, "DynamicsIdentificationConfig: windows and checks")
+      ->required();
+  dy->add_option("--control", control, "ControlConfig: the drawing's thrusters and model")
+      ->required();
+  dy->add_option("--recording", recording, "MCAP with hw.dvl, hw.ahrs and hw.thrusters")
+      ->required();
+  dy->add_option("--out", out, "DynamicsCalibration pbtxt to write")->required();
+  dy->add_option("--date", date, "calibration date, YYYY-MM-DD (default today)");
+  dy->add_flag("--json", json, "print one JSON object");
   std::string against;
   auto* cp = app.add_subcommand("compare", "a calibration file against another (or the truth)");
-  cp->add_option("--calibration", out, "the calibration file (camera or stereo YAML)")->required();
+  cp->add_option("--calibration", out,
+                 "the calibration file (camera or stereo YAML, or dynamics pbtxt)")
+      ->required();
   cp->add_option("--against", against, "the file to compare it with")->required();
   auto* ck = app.add_subcommand("check", "the vehicle's start-up check of its calibration files");
   ck->add_option("--root", root, "folder holding config/vehicle (default .)");
@@ -435,6 +567,8 @@ int main(int argc, char** argv) {
       return run_stereo(config, board, left, right, out, date, json);
     if (verb == "mounting")
       return run_mounting(config, board, jig, camera, images, out, date, json);
+    if (verb == "dynamics")
+      return run_dynamics(config, control, recording, out, date, json);
     if (verb == "compare")
       return run_compare(out, against);
     return run_check(root, today);

@@ -172,8 +172,14 @@ class Autonomy {
 // under root/config/vehicle (never a file the simulator reads): nav/ekf.pbtxt,
 // perception/panel_detector.pbtxt, front_camera.yaml (its calibration of the front camera),
 // panel_template.png (its photograph of the docking face), control.pbtxt, docking.pbtxt, and
-// front_camera_mount.pbtxt when a calibration wrote it (apply_camera_mount).
+// front_camera_mount.pbtxt and dynamics.pbtxt when a calibration wrote them
+// (apply_camera_mount, apply_dynamics).
 AutonomyConfig load_config(const std::string& root);
+// An identified dynamics file into the control config: its model, and each thruster's
+// max_thrust_n and reverse_ratio. Throws std::invalid_argument naming the thruster when the file
+// and the config do not list the same thrusters in the same order.
+void apply_dynamics(const triton::config::DynamicsCalibration& d,
+                    triton::config::ControlConfig* control);
 // A calibrated front camera mount into the navigation config: the mount itself, and its stated
 // sigmas as the camera calibration's mount sigmas.
 void apply_camera_mount(const triton::config::FrontCameraMount& m, triton::config::NavConfig* nav);

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "triton/calibration/camera_calibration.hpp"
+#include "triton/calibration/dynamics.hpp"
 #include "triton/calibration/mounting.hpp"
 #include "triton/config/calibration.pb.h"
 
@@ -26,14 +27,25 @@ void write_camera_yaml(const std::string& path, const IntrinsicsResult& r, const
 void write_stereo_yaml(const std::string& path, const StereoResult& r, const Provenance& p);
 // The front camera's mounting as config/vehicle/front_camera_mount.pbtxt (FrontCameraMount).
 void write_mount_pbtxt(const std::string& path, const MountingResult& r, const Provenance& p);
+// The identified dynamics as config/vehicle/dynamics.pbtxt (DynamicsCalibration, date and
+// source from p).
+void write_dynamics_pbtxt(const std::string& path, triton::config::DynamicsCalibration d,
+                          const Provenance& p);
+
+// A recording's hw.dvl, hw.ahrs and hw.thrusters messages (MCAP, protobuf; other topics are
+// skipped). Throws std::runtime_error naming the file when it cannot be read or a message does
+// not parse; a file cut short (a crash) is read up to its last whole chunk.
+DynamicsRecording read_dynamics_recording(const std::string& path);
 
 // What a calibration file says about itself (nothing when it was not written by a calibration,
 // e.g. the drawing's values).
 struct CalibrationStamp {
   std::string file;
   std::optional<std::string> date;  // ISO date
-  std::optional<double> reprojection_rms_px;
-  double max_rms_px = 0;  // the bound this file is held to (set by the caller; 0: none)
+  std::optional<double> residual;   // the file's own residual, in residual_unit
+  double max_residual = 0;          // the bound this file is held to (set by the caller; 0: none)
+  std::string residual_name = "reprojection residual";
+  std::string residual_unit = "px";
 };
 // Throws std::runtime_error naming the file when it cannot be read.
 CalibrationStamp read_calibration_stamp(const std::string& path);

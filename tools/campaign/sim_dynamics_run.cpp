@@ -1,0 +1,97 @@
+// triton-sim-dynamics-run: the simulated tank day's dynamics run. The vehicle's manoeuvre
+// program (config/calibration/dynamics_run.pbtxt) flies the trial's as-built vehicle in the
+// calibration tank; its hardware interface's messages go to an MCAP recording for
+// triton-calibrate dynamics, and the world's truth in the fit's thrust scale beside it (for the
+// comparison; the vehicle's tools never read it).
+//   triton-sim-dynamics-run --scenario tank --seed N --out run.mcap --truth truth.pbtxt
+//                           [--world as-built|nominal] [--root DIR]
+#include <google/protobuf/text_format.h>
+#include <CLI/CLI.hpp>
+#include <fstream>
+#include <iostream>
+
+#include "campaign.hpp"
+#include "triton/config.hpp"
+#include "triton/mcap/mcap.hpp"
+#include "triton/msg/topics.hpp"
+
+namespace {
+
+namespace topics = triton::msg::topics;
+using namespace triton::campaign;
+
+template <class T>
+void write_all(triton::mcap::Writer& w, std::uint16_t channel, const std::vector<T>& msgs) {
+  for (const auto& m : msgs) {
+    const auto ns = triton::mcap::to_ns(m.header().stamp_s());
+    w.write(channel, ns, ns, m.SerializeAsString());
+  }
+}
+
+template <class T>
+std::uint16_t channel(triton::mcap::Writer& w, const triton::msg::Topic<T>& topic) {
+  return w.add_channel(std::string(topic.name), w.add_schema(T::descriptor()));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"triton-sim-dynamics-run: the simulated tank day's dynamics run"};
+  std::string scenario = "tank", world = "as-built", out, truth, root = ".";
+  std::uint64_t seed = 1;
+  app.add_option("--scenario", scenario, "the trial's scenario (config/scenarios/NAME.pbtxt)");
+  app.add_option("--world", world, "as-built (drawn from the seed, as a trial) or nominal")
+      ->check(CLI::IsMember({"as-built", "nominal"}));
+  app.add_option("--seed", seed, "trial seed: the vehicle a campaign trial of this seed flies");
+  app.add_option("--out", out, "MCAP recording to write")->required();
+  app.add_option("--truth", truth, "the world's DynamicsCalibration to write (truth)");
+  app.add_option("--root", root, "folder holding config/ (default .)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  try {
+    const auto scfg = load_trial_scenario(
+        root, scenario,
+        world == "as-built" ? triton::config::WORLD_AS_BUILT : triton::config::WORLD_NOMINAL);
+    const auto control =
+        triton::config::load<triton::config::ControlConfig>(root + "/config/vehicle/control.pbtxt");
+    const DynamicsRun run = fly_dynamics_run(root, scfg, seed, control);
+    if (run.collisions > 0)
+      throw std::runtime_error("the hull touched the tank " + std::to_string(run.collisions) +
+                               " times: the run is not free motion");
+    {
+      triton::mcap::Writer w(out);
+      const auto dvl = channel(w, topics::kDvl), ahrs = channel(w, topics::kAhrs),
+                 depth = channel(w, topics::kDepth), thr = channel(w, topics::kThrusters);
+      write_all(w, dvl, run.dvl);
+      write_all(w, ahrs, run.ahrs);
+      write_all(w, depth, run.depth);
+      write_all(w, thr, run.thrusters);
+      w.close();
+      if (!w.ok())
+        throw std::runtime_error(out + ": cannot write");
+    }
+    if (!truth.empty()) {
+      std::string text;
+      google::protobuf::TextFormat::PrintToString(dynamics_truth(run.world, control), &text);
+      std::ofstream f(truth);
+      f << "# The simulated vehicle's true dynamics in the fit's thrust scale (truth, not the "
+           "vehicle's belief).\n"
+        << text;
+      if (!f)
+        throw std::runtime_error(truth + ": cannot write");
+    }
+    std::cout << "flew " << run.duration_s << " s: " << run.dvl.size() << " DVL, "
+              << run.ahrs.size() << " AHRS, " << run.thrusters.size() << " set-points, depth "
+              << run.min_depth_m << "-" << run.max_depth_m << " m -> " << out << "\n";
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "triton-sim-dynamics-run: " << e.what() << "\n";
+    return 2;
+  }
+}
