@@ -330,6 +330,9 @@ DynamicsRun fly_dynamics_run(const std::string& root, const triton::config::SimC
   *tank.mutable_dvl() = drawn.cfg.dvl();
   *tank.mutable_ahrs() = drawn.cfg.ahrs();
   *tank.mutable_depth() = drawn.cfg.depth();
+  // Mid-tank, 7.5 m from the panel and 7 m from the back wall: open loop, the vehicle's true
+  // drag and reverse thrust are not the drawing's, and it drifts metres along the steps.
+  tank.mutable_initial_pose_w()->set_x(-1.0);
   tank.set_world(triton::config::WORLD_NOMINAL);
   tank.clear_as_built();
   DynamicsRun run;
@@ -357,8 +360,13 @@ DynamicsRun fly_dynamics_run(const std::string& root, const triton::config::SimC
     run.dvl.insert(run.dvl.end(), so.dvl.begin(), so.dvl.end());
     run.ahrs.insert(run.ahrs.end(), so.ahrs.begin(), so.ahrs.end());
     run.depth.insert(run.depth.end(), so.depth.begin(), so.depth.end());
+    // The hull against the panel, the tank's walls or floor: the motion was not free.
+    const auto truth = sim.truth();
+    for (const auto& c : truth.recent_contacts())
+      if (c.what() == "panel" || c.what() == "structure" || c.what() == "shelf" ||
+          c.what() == "seabed" || c.what() == "wall")
+        ++run.collisions;
   }
-  run.collisions = sim.collisions();
   run.duration_s = sim.time_s();
   return run;
 }
@@ -481,24 +489,22 @@ CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::
   // The dynamics run: the vehicle sees its own sensors only; the truth is for the report.
   if (dynamics) {
     const DynamicsRun run = fly_dynamics_run(root, scfg, seed, acfg->control);
+    // A refused run or fit leaves the drawing's model, as triton-calibrate leaves the old file.
     if (run.collisions > 0) {
-      day.failure =
-          "dynamics run: the hull touched the tank " + std::to_string(run.collisions) + " times";
-      return day;
+      day.dynamics_refused =
+          "the hull touched the tank " + std::to_string(run.collisions) + " times";
+    } else {
+      try {
+        const auto d = cal::DynamicsIdentifier(load<triton::config::DynamicsIdentificationConfig>(
+                                                   c + "calibration/dynamics.pbtxt"),
+                                               acfg->control)
+                           .identify(recording_of(run));
+        score_dynamics(d, dynamics_truth(run.world, acfg->control), &day);
+        autonomy::apply_dynamics(d, &acfg->control);
+      } catch (const cal::CalibrationError& e) {
+        day.dynamics_refused = e.what();
+      }
     }
-    const cal::DynamicsRecording rec = recording_of(run);
-    triton::config::DynamicsCalibration d;
-    try {
-      d = cal::DynamicsIdentifier(
-              load<triton::config::DynamicsIdentificationConfig>(c + "calibration/dynamics.pbtxt"),
-              acfg->control)
-              .identify(rec);
-    } catch (const cal::CalibrationError& e) {
-      day.failure = std::string("dynamics: ") + e.what();
-      return day;
-    }
-    score_dynamics(d, dynamics_truth(run.world, acfg->control), &day);
-    autonomy::apply_dynamics(d, &acfg->control);
   }
   // The vehicle's side sees the images only; the truth below is for the report.
   {

@@ -98,6 +98,9 @@ struct CalibrationDay {
   double dyn_mass_rel = 0, dyn_damping_rel = 0, dyn_buoyancy_rel = 0;
   double dyn_thrust_rel = 0, dyn_reverse_rel = 0;
   double dyn_fit_ratio = 0;  // worst axis
+  // Why the run or the fit was refused ("" when made); the vehicle then keeps the drawing's
+  // model.
+  std::string dynamics_refused;
 };
 
 // The tank's dynamics run: the vehicle flies config/calibration/dynamics_run.pbtxt with its

@@ -238,6 +238,8 @@ std::string calibration_json(const std::optional<tc::CalibrationDay>& c) {
     << ", \"stereo_baseline_rel\": " << c->stereo_baseline_rel
     << ", \"stereo_rotation_deg\": " << c->stereo_rotation_deg
     << ", \"stereo_rms_px\": " << c->stereo_rms_px << ", \"stereo_pairs\": " << c->stereo_pairs;
+  if (!c->dynamics_refused.empty())
+    o << ", \"dynamics_refused\": " << jstr(c->dynamics_refused);
   if (c->dynamics)
     o << ", \"dynamics\": {\"mass_rel\": " << c->dyn_mass_rel
       << ", \"damping_rel\": " << c->dyn_damping_rel
@@ -275,7 +277,7 @@ void print_calibration(const std::vector<R>& results, bool calibrated) {
   double dm = 0, dd = 0, dt = 0;
   int nd = 0, failed = 0;
   for (const auto& r : results) {
-    if (r.calibration && !r.calibration->failure.empty())
+    if (r.calibration && !r.calibration->dynamics_refused.empty())
       ++failed;
     if (!r.calibration || !r.calibration->dynamics)
       continue;
@@ -286,8 +288,8 @@ void print_calibration(const std::vector<R>& results, bool calibrated) {
   }
   if (nd > 0 || failed > 0)
     std::printf(
-        "dynamics: identified on %d worlds (%d calibrations refused): mass error max "
-        "%.1f %%, damping term error max %.0f %%, thrust share error max %.2f %%\n",
+        "dynamics: identified on %d worlds (%d fits refused: the drawing's model kept): mass "
+        "error max %.1f %%, damping term error max %.0f %%, thrust share error max %.2f %%\n",
         nd, failed, 100 * dm, 100 * dd, 100 * dt);
 }
 

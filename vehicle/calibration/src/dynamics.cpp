@@ -211,6 +211,18 @@ ManoeuvreOutput ManoeuvreProgram::update(const ManoeuvreInputs& in, double t_s) 
       req.mode[static_cast<std::size_t>(axis)] = triton::control::AxisMode::kWrench;
       req.wrench(axis) = hold_wrench_(axis) + cascade_.model_feedforward(v)(axis) -
                          cascade_.model_feedforward(Eigen::Vector4d::Zero())(axis);
+    } else if (axis == triton::control::kZ || axis == triton::control::kYaw) {
+      // Closed loop on the pose, along the path the requested speed traces from the start:
+      // the axis moves at that speed, and what the controller cannot follow (a buoyant
+      // vehicle rises more easily than it dives) does not add up from step to step.
+      if (path_segment_ != seg - segments_.begin()) {
+        path_segment_ = seg - segments_.begin();
+        path_offset_ = 0.0;
+        path_t_s_ = t_s;
+      }
+      path_offset_ += twist_at(m, rel) * std::max(t_s - path_t_s_, 0.0);
+      path_t_s_ = t_s;
+      req.pose(axis) = start_(axis) + path_offset_;
     } else {
       req.mode[static_cast<std::size_t>(axis)] = triton::control::AxisMode::kTwist;
       req.twist(axis) = twist_at(m, rel);

@@ -95,6 +95,9 @@ class ManoeuvreProgram {
   // Mean wrench [X Y Z N] of the last settle's second half: the open-loop manoeuvres' bias.
   Eigen::Vector4d hold_sum_ = Eigen::Vector4d::Zero(), hold_wrench_ = Eigen::Vector4d::Zero();
   int hold_n_ = 0;
+  // A closed-loop manoeuvre's path: the held pose plus the integral of its speed.
+  long path_segment_ = -1;
+  double path_offset_ = 0, path_t_s_ = 0;
 };
 
 // The fit.
