@@ -52,6 +52,20 @@ void provenance(cv::FileStorage& fs, const Provenance& p, const std::string& boa
   fs << "calibration_board" << board;
 }
 
+// A protobuf text file through replace_file, the header's comment lines above the message.
+void write_pbtxt(const std::string& path, const google::protobuf::Message& msg,
+                 const std::string& header) {
+  std::string text;
+  google::protobuf::TextFormat::PrintToString(msg, &text);
+  replace_file(path, [&](const std::string& tmp) {
+    std::ofstream f(tmp);
+    f << header << text;
+    f.flush();
+    if (!f)
+      throw std::runtime_error("cannot write");
+  });
+}
+
 }  // namespace
 
 void write_camera_yaml(const std::string& path, const IntrinsicsResult& r, const Provenance& p) {
@@ -109,37 +123,22 @@ void write_mount_pbtxt(const std::string& path, const MountingResult& r, const P
   m.set_rotation_sigma_rad(r.rotation_sigma_rad);
   m.set_position_residual_m(r.position_residual_m);
   m.set_rotation_residual_rad(r.rotation_residual_rad);
-  std::string text;
-  google::protobuf::TextFormat::PrintToString(m, &text);
-  replace_file(path, [&](const std::string& tmp) {
-    std::ofstream f(tmp);
-    f << "# The front camera's mounting in B, written by " << p.tool << " from " << p.source
-      << ".\n# Schema: FrontCameraMount (proto/triton/config/calibration.proto); the vehicle "
-         "believes it\n# instead of nav/ekf.pbtxt's camera block. docs/calibration.md.\n"
-      << text;
-    f.flush();
-    if (!f)
-      throw std::runtime_error("cannot write");
-  });
+  write_pbtxt(path, m,
+              "# The front camera's mounting in B, written by " + p.tool + " from " + p.source +
+                  ".\n# Schema: FrontCameraMount (proto/triton/config/calibration.proto); the "
+                  "vehicle believes it\n# instead of nav/ekf.pbtxt's camera block. "
+                  "docs/calibration.md.\n");
 }
 
 void write_dynamics_pbtxt(const std::string& path, triton::config::DynamicsCalibration d,
                           const Provenance& p) {
   d.set_calibration_date(p.date);
   d.set_calibration_source(p.source);
-  std::string text;
-  google::protobuf::TextFormat::PrintToString(d, &text);
-  replace_file(path, [&](const std::string& tmp) {
-    std::ofstream f(tmp);
-    f << "# The vehicle's dynamics as identified, written by " << p.tool << " from " << p.source
-      << ".\n# Schema: DynamicsCalibration (proto/triton/config/calibration.proto); the vehicle's"
-         "\n# controller uses it instead of control.pbtxt's model and thrust. "
-         "docs/calibration.md.\n"
-      << text;
-    f.flush();
-    if (!f)
-      throw std::runtime_error("cannot write");
-  });
+  write_pbtxt(path, d,
+              "# The vehicle's dynamics as identified, written by " + p.tool + " from " + p.source +
+                  ".\n# Schema: DynamicsCalibration (proto/triton/config/calibration.proto); the "
+                  "vehicle's\n# controller uses it instead of control.pbtxt's model and thrust. "
+                  "docs/calibration.md.\n");
 }
 
 DynamicsRecording read_dynamics_recording(const std::string& path) {
