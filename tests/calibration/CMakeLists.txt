@@ -4,8 +4,12 @@ triton_add_gtest(test_calibration LABELS unit SOURCES test_calibration.cpp
                  LIBS triton_calibration triton_autonomy triton_shared opencv_imgcodecs)
 triton_add_gtest(test_dynamics LABELS unit SOURCES test_dynamics.cpp
                  LIBS triton_calibration triton_autonomy triton_shared)
+triton_add_gtest(test_hand_eye LABELS unit SOURCES test_hand_eye.cpp
+                 LIBS triton_calibration triton_shared)
 if(TARGET triton_campaign)
   triton_add_gtest(test_dynamics_sim LABELS unit SOURCES test_dynamics_sim.cpp
+                   LIBS triton_campaign triton_calibration triton_shared)
+  triton_add_gtest(test_hand_eye_sim LABELS integration SOURCES test_hand_eye_sim.cpp
                    LIBS triton_campaign triton_calibration triton_shared)
 endif()
 if(TARGET triton_sim)
@@ -15,6 +19,6 @@ if(TARGET triton_sim)
                    LIBS triton_calibration triton_mcap triton_shared opencv_imgcodecs)
   add_dependencies(test_calibrate_tool triton-calibrate triton-sim-calibration-views)
   if(TARGET triton-sim-dynamics-run)
-    add_dependencies(test_calibrate_tool triton-sim-dynamics-run)
+    add_dependencies(test_calibrate_tool triton-sim-dynamics-run triton-sim-hand-eye-run)
   endif()
 endif()

@@ -35,6 +35,28 @@ std::string slurp(const std::string& p) {
   return s.str();
 }
 
+// A refused command: exit 2, a message with `says`, and `kept` still holding `text`.
+void expect_refused(const std::string& cmd, const std::string& says, const std::string& kept,
+                    const std::string& text) {
+  const auto r = run_command(cmd);
+  EXPECT_EQ(r.rc, 2) << cmd << "\n" << r.out;
+  EXPECT_NE(r.out.find(says), std::string::npos) << cmd << "\n" << r.out;
+  EXPECT_EQ(slurp(kept), text) << "overwritten by: " << cmd;
+}
+
+// A recording of the vehicle's DVL alone (no thruster set-points, no arm).
+void write_dvl_only(const std::string& path) {
+  triton::mcap::Writer w(path);
+  const auto ch = w.add_channel("hw.dvl", w.add_schema(triton::hw::DvlVelocity::descriptor()));
+  for (int i = 0; i < 50; ++i) {
+    triton::hw::DvlVelocity m;
+    m.mutable_header()->set_stamp_s(0.2 * i);
+    m.set_bottom_lock(true);
+    w.write(ch, triton::mcap::to_ns(0.2 * i), triton::mcap::to_ns(0.2 * i), m.SerializeAsString());
+  }
+  w.close();
+}
+
 // One simulated day, rendered once for the whole file.
 const std::string& day_dir() {
   static const std::string dir = [] {
@@ -54,6 +76,53 @@ std::string intrinsics(const std::string& images, const std::string& out,
                        const std::string& board = src("config/calibration/front_board.pbtxt")) {
   return calibrate() + " intrinsics --board " + board + " --config " +
          src("config/calibration/front.pbtxt") + " --images " + images + " --out " + out;
+}
+
+TEST(CalibrateTool, HandEyeFromARecordingAndRefusedRecordings) {
+  const std::string d = ::testing::TempDir() + "/handeye_" + std::to_string(::getpid());
+  fs::remove_all(d);
+  fs::create_directories(d);
+  auto r = run_command(triton::test::bin("triton-sim-hand-eye-run") +
+                       " --scenario tank --seed 500007 --root " + triton::test::source_dir() +
+                       " --out " + d + "/run.mcap --truth " + d + "/truth.pbtxt --online " + d +
+                       "/online.pbtxt");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const std::string fit = calibrate() + " hand-eye --config " +
+                          src("config/calibration/hand_eye.pbtxt") + " --root " +
+                          triton::test::source_dir() + " --recording ";
+  r = run_command(fit + d + "/run.mcap --out " + d + "/hand_eye.pbtxt --date 2026-12-20");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("samples at"), std::string::npos) << r.out;
+  const auto written =
+      triton::config::load<triton::config::HandEyeCalibration>(d + "/hand_eye.pbtxt");
+  EXPECT_EQ(written.calibration_date(), "2026-12-20");
+  EXPECT_GE(written.poses(), 6u);
+  EXPECT_EQ(written.joint_offset_rad_size(), 4);
+  r = run_command(calibrate() + " compare --root " + triton::test::source_dir() +
+                  " --calibration " + d + "/hand_eye.pbtxt --against " + d + "/truth.pbtxt");
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("the gripper marker in the camera at the 17 calibration poses"),
+            std::string::npos)
+      << r.out;
+
+  // Refused: the file that is there stays as it was.
+  const std::string out = d + "/kept.pbtxt";
+  std::ofstream(out) << "# kept\n";
+  auto expect_refused = [&](const std::string& cmd, const std::string& says) {
+    ::expect_refused(cmd, says, out, "# kept\n");
+  };
+  expect_refused(fit + d + "/missing.mcap --out " + out, "missing.mcap");
+  // A recording of the vehicle's navigation sensors only.
+  write_dvl_only(d + "/dvl_only.mcap");
+  expect_refused(fit + d + "/dvl_only.mcap --out " + out, "no arm joint readings");
+  std::ofstream(d + "/text.mcap") << "not an mcap file\n";
+  expect_refused(fit + d + "/text.mcap --out " + out, "text.mcap");
+  // A config the calibrator refuses.
+  std::ofstream(d + "/bad.pbtxt") << "min_poses: 1\n";
+  expect_refused(calibrate() + " hand-eye --config " + d + "/bad.pbtxt --root " +
+                     triton::test::source_dir() + " --recording " + d + "/run.mcap --out " + out,
+                 "min_poses");
+  fs::remove_all(d);
 }
 
 }  // namespace
@@ -105,10 +174,7 @@ TEST(CalibrateTool, BadInputExitsTwoAndLeavesTheFileAlone) {
   const std::string out = d + "/kept.yaml";
   std::ofstream(out) << "%YAML:1.0\n---\nkept: 1\n";
   auto expect_refused = [&](const std::string& cmd, const std::string& says) {
-    const auto r = run_command(cmd);
-    EXPECT_EQ(r.rc, 2) << cmd << "\n" << r.out;
-    EXPECT_NE(r.out.find(says), std::string::npos) << cmd << "\n" << r.out;
-    EXPECT_EQ(slurp(out), "%YAML:1.0\n---\nkept: 1\n") << "overwritten by: " << cmd;
+    ::expect_refused(cmd, says, out, "%YAML:1.0\n---\nkept: 1\n");
   };
   // Too few views.
   const std::string few = d + "/few";
@@ -179,25 +245,11 @@ TEST(CalibrateTool, DynamicsFromARecordingAndRefusedRecordings) {
   const std::string out = d + "/kept.pbtxt";
   std::ofstream(out) << "# kept\n";
   auto expect_refused = [&](const std::string& cmd, const std::string& says) {
-    const auto rr = run_command(cmd);
-    EXPECT_EQ(rr.rc, 2) << cmd << "\n" << rr.out;
-    EXPECT_NE(rr.out.find(says), std::string::npos) << cmd << "\n" << rr.out;
-    EXPECT_EQ(slurp(out), "# kept\n") << "overwritten by: " << cmd;
+    ::expect_refused(cmd, says, out, "# kept\n");
   };
   expect_refused(fit + d + "/missing.mcap --out " + out, "missing.mcap");
   // A recording without thruster set-points (a DVL log alone).
-  {
-    triton::mcap::Writer w(d + "/dvl_only.mcap");
-    const auto ch = w.add_channel("hw.dvl", w.add_schema(triton::hw::DvlVelocity::descriptor()));
-    for (int i = 0; i < 50; ++i) {
-      triton::hw::DvlVelocity m;
-      m.mutable_header()->set_stamp_s(0.2 * i);
-      m.set_bottom_lock(true);
-      w.write(ch, triton::mcap::to_ns(0.2 * i), triton::mcap::to_ns(0.2 * i),
-              m.SerializeAsString());
-    }
-    w.close();
-  }
+  write_dvl_only(d + "/dvl_only.mcap");
   expect_refused(fit + d + "/dvl_only.mcap --out " + out, "no thruster set-points");
   // A file that is not a recording at all.
   std::ofstream(d + "/text.mcap") << "not an mcap file\n";

@@ -74,6 +74,34 @@ void expect_corners_where_drawn(const CalibrationBoard& cfg) {
   EXPECT_LT(v.edge_width_px, 3.0);
 }
 
+// A hand-eye file where the vehicle looks: the manipulation config carries it, and the start-up
+// check holds its marker-centre RMS to hand_eye_max_rms_m.
+TEST(CalibrationFiles, AHandEyeFileIsReadAndChecked) {
+  namespace fs = std::filesystem;
+  const std::string root = ::testing::TempDir() + "/hand_eye_root";
+  fs::remove_all(root);
+  fs::create_directories(root + "/config");
+  fs::copy(triton::test::source_dir() + "/config/vehicle", root + "/config/vehicle",
+           fs::copy_options::recursive);
+  EXPECT_FALSE(triton::autonomy::load_manipulation_config(root).hand_eye);
+  tc::HandEyeResult r;
+  r.T_a_c.translation() = Eigen::Vector3d(0.35, -0.05, 0.06);
+  r.rms_m = 0.0042;  // over the 3 mm bound
+  r.samples = 50;
+  r.poses = 17;
+  tc::write_hand_eye_pbtxt(root + "/config/vehicle/hand_eye.pbtxt", tc::hand_eye_message(r),
+                           {"2026-12-24", "test.mcap", "test"});
+  const auto m = triton::autonomy::load_manipulation_config(root);
+  ASSERT_TRUE(m.hand_eye);
+  EXPECT_EQ(m.hand_eye->calibration_date(), "2026-12-24");
+  EXPECT_DOUBLE_EQ(m.hand_eye->t_a_c().x_m(), 0.35);
+  const auto w = tc::check_vehicle_calibrations(root, "2026-12-24");
+  ASSERT_EQ(w.size(), 3u);
+  EXPECT_NE(w[2].find("hand_eye.pbtxt: marker-centre RMS 4.200 mm over its bound 3.000 mm"),
+            std::string::npos)
+      << w[2];
+}
+
 }  // namespace
 
 TEST(Board, CharucoCornersAreFoundWhereTheBoardDrawsThem) {

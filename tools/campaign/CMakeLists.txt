@@ -28,3 +28,9 @@ add_executable(triton-sim-dynamics-run sim_dynamics_run.cpp)
 target_link_libraries(triton-sim-dynamics-run PRIVATE triton_campaign triton_mcap CLI11::CLI11)
 triton_strict(triton-sim-dynamics-run)
 triton_sim_target(triton-sim-dynamics-run)
+
+# The simulated tank day's hand-eye run as an MCAP recording (triton-calibrate hand-eye).
+add_executable(triton-sim-hand-eye-run sim_hand_eye_run.cpp)
+target_link_libraries(triton-sim-hand-eye-run PRIVATE triton_campaign triton_mcap CLI11::CLI11)
+triton_strict(triton-sim-hand-eye-run)
+triton_sim_target(triton-sim-hand-eye-run)

@@ -16,9 +16,12 @@
 #include "triton/autonomy/autonomy.hpp"
 #include "triton/calibration/camera_calibration.hpp"
 #include "triton/calibration/dynamics.hpp"
+#include "triton/calibration/hand_eye.hpp"
 #include "triton/calibration/mounting.hpp"
 #include "triton/config.hpp"
 #include "triton/control/allocation.hpp"
+#include "triton/mcap/mcap.hpp"
+#include "triton/msg/topics.hpp"
 #include "triton/perception/marker_detector.hpp"
 #include "triton/perception/valve_detector.hpp"
 #include "triton/phase.hpp"
@@ -246,6 +249,15 @@ std::vector<cmd::Command> operator_commands(const triton::sim::Simulator& sim, s
     c.mutable_set_panel_heading_prior()->set_sigma_rad(ops.panel_heading_declared_sigma_rad());
     out.push_back(c);
   }
+  return out;
+}
+
+std::vector<cmd::Command> mission_start(const triton::sim::Simulator& sim, std::uint64_t seed,
+                                        std::uint32_t* seq) {
+  std::vector<cmd::Command> out = operator_commands(sim, seed, seq);
+  cmd::Command c = make_command("start", ++*seq, 0.0);
+  c.mutable_start();
+  out.push_back(c);
   return out;
 }
 
@@ -595,6 +607,132 @@ CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::
   return day;
 }
 
+HandEyeRun fly_hand_eye_run(const std::string& root, const std::string& scenario,
+                            triton::config::SimWorld world, std::uint64_t seed, int jpeg_quality,
+                            const autonomy::ManipulationConfig* manipulation) {
+  namespace topics = triton::msg::topics;
+  HandEyeRun run;
+  const auto scfg = load_trial_scenario(root, scenario, world);
+  triton::sim::Simulator sim(scfg, triton::sim::load_assets(scfg, root), seed);
+  if (!sim.as_built().infeasible().empty()) {
+    run.failure = "infeasible world: " + sim.as_built().infeasible();
+    return run;
+  }
+  autonomy::AutonomyConfig acfg = vehicle_config(root, sim, seed);
+  acfg.manipulation =
+      manipulation != nullptr ? *manipulation : autonomy::load_manipulation_config(root);
+  acfg.manipulation.enabled = true;
+  autonomy::Autonomy a(acfg);
+  autonomy::Inputs in;
+  std::uint32_t seq = 0;
+  in.commands = mission_start(sim, seed, &seq);
+  VehicleLoop loop(LatencySpec{}, 0.1);
+  const std::vector<int> jpeg{cv::IMWRITE_JPEG_QUALITY, jpeg_quality};
+  bool recording = false, have_online = false;
+  double t_start = 0;
+  const double limit_s = 900;
+  while (sim.time_s() < limit_s) {
+    const auto* m = a.manipulation();
+    const bool arm_init = m != nullptr && m->stage() == autonomy::ManipStage::kArmInit;
+    if (arm_init && !recording) {
+      recording = true;
+      t_start = sim.time_s();
+    }
+    // The vehicle's calibration as it is made (the joint offset moves with each sighting after).
+    if (recording && !have_online && m != nullptr && m->servo().calibrated()) {
+      const auto& servo = m->servo();
+      triton::calibration::HandEyeResult online;
+      online.T_a_c = servo.T_a_c();
+      online.homing_zero_rad = m->homing_zero();
+      online.joint_offset_rad = servo.offset();
+      online.length_correction_m = servo.length_corrections_m();
+      online.rms_m = servo.calibration_rms_m();
+      run.online = triton::calibration::hand_eye_message(online);
+      have_online = true;
+    }
+    if (recording && !arm_init) {
+      if (!have_online) {
+        run.failure = "ARM_INIT ended without a calibration";
+        return run;
+      }
+      // The truth, docked (the vehicle rigid on the panel).
+      const auto& g = sim.arm().true_geometry();
+      const auto& gn = sim.arm().nominal_geometry();
+      triton::calibration::HandEyeResult truth;
+      truth.T_a_c =
+          (sim.T_p_b() * g.T_b_a).inverse() * sim.T_w_p().inverse() * sim.T_w_stereo_left();
+      // In the vehicle's homed terms: its homing's zeros, and the true zeros' difference to them.
+      const auto enc = sim.arm().encoder_offset();
+      truth.homing_zero_rad = m->homing_zero();
+      for (int j = 0; j < 4; ++j)
+        truth.joint_offset_rad(j) = enc[static_cast<std::size_t>(j)] - truth.homing_zero_rad(j);
+      // The marker sits on the tool at 0.3 of its length from the wrist (the renderer), so what
+      // the vehicle's forearm + tool length sees is the forearm's and that part of the tool's.
+      truth.length_correction_m =
+          Eigen::Vector3d(g.a1 - gn.a1, g.l2 - gn.l2, g.l3 - gn.l3 + 0.3 * (g.lt - gn.lt));
+      run.truth = triton::calibration::hand_eye_message(truth);
+      run.duration_s = sim.time_s() - t_start;
+      return run;
+    }
+    const autonomy::Outputs out = loop.update(a, in, sim.time_s());
+    in = loop.step(sim, out);
+    if (!recording)
+      continue;
+    run.events.insert(run.events.end(), out.events.begin(), out.events.end());
+    // What the vehicle receives, in its order: the arm's messages, then the frames.
+    for (const auto& j : in.arm_state)
+      run.messages.push_back(
+          {std::string(topics::kArmJoints.name), j.header().stamp_s(), j.SerializeAsString()});
+    for (const auto& c : in.arm_currents)
+      run.messages.push_back(
+          {std::string(topics::kArmCurrents.name), c.header().stamp_s(), c.SerializeAsString()});
+    for (const auto& im : in.images) {
+      if (im.camera_id() != triton::common::CAMERA_STEREO_LEFT &&
+          im.camera_id() != triton::common::CAMERA_STEREO_RIGHT)
+        continue;
+      triton::hw::CameraImage c = im;
+      const cv::Mat bgr(static_cast<int>(im.height_px()), static_cast<int>(im.width_px()), CV_8UC3,
+                        const_cast<char*>(im.data().data()), im.step_bytes());
+      std::vector<std::uint8_t> bytes;
+      cv::imencode(jpeg_quality > 0 ? ".jpg" : ".png", bgr, bytes,
+                   jpeg_quality > 0 ? jpeg : std::vector<int>{});
+      c.set_encoding(jpeg_quality > 0 ? triton::hw::ENCODING_JPEG : triton::hw::ENCODING_PNG);
+      c.set_step_bytes(0);
+      c.set_data(bytes.data(), bytes.size());
+      run.messages.push_back(
+          {std::string(topics::kCameraImage.name), c.header().stamp_s(), c.SerializeAsString()});
+    }
+  }
+  run.failure = recording
+                    ? "ARM_INIT did not end within " + std::to_string(limit_s) + " s"
+                    : "the vehicle never reached ARM_INIT within " + std::to_string(limit_s) + " s";
+  return run;
+}
+
+std::size_t write_hand_eye_recording(const std::string& path, const HandEyeRun& run) {
+  namespace topics = triton::msg::topics;
+  triton::mcap::Writer w(path);
+  auto channel = [&](const auto& topic, const google::protobuf::Descriptor* d) {
+    return w.add_channel(std::string(topic.name), w.add_schema(d));
+  };
+  const auto joints = channel(topics::kArmJoints, triton::hw::ArmJointState::descriptor()),
+             currents = channel(topics::kArmCurrents, triton::hw::ArmMotorCurrents::descriptor()),
+             images = channel(topics::kCameraImage, triton::hw::CameraImage::descriptor());
+  std::size_t bytes = 0;
+  for (const auto& m : run.messages) {
+    const auto ch = m.topic == topics::kArmJoints.name     ? joints
+                    : m.topic == topics::kArmCurrents.name ? currents
+                                                           : images;
+    const auto ns = triton::mcap::to_ns(m.stamp_s);
+    w.write(ch, ns, ns, m.bytes);
+    bytes += m.bytes.size();
+  }
+  w.close();
+  if (!w.ok())
+    throw std::runtime_error(path + ": cannot write");
+  return bytes;
+}
+
 ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t seed,
                                         double max_time_s, const std::string& scenario,
                                         triton::config::SimWorld world, const LatencySpec& latency,
@@ -627,12 +765,7 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
   autonomy::Autonomy a(acfg);
   autonomy::Inputs in;
   std::uint32_t seq = 0;
-  in.commands = operator_commands(sim, seed, &seq);
-  {
-    cmd::Command c = make_command("start", ++seq, 0.0);
-    c.mutable_start();
-    in.commands.push_back(c);
-  }
+  in.commands = mission_start(sim, seed, &seq);
   VehicleLoop loop(latency, 0.1);
   while (sim.time_s() < max_time_s) {
     const double t = sim.time_s();
@@ -875,12 +1008,7 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
 
   autonomy::Inputs in;
   std::uint32_t seq = 0;
-  in.commands = operator_commands(sim, spec.seed, &seq);
-  {
-    cmd::Command c = make_command("start", ++seq, 0.0);
-    c.mutable_start();
-    in.commands.push_back(c);
-  }
+  in.commands = mission_start(sim, spec.seed, &seq);
   bool declared = false;
   bool seated = false;
   std::uint32_t collisions_at_dock = 0;

@@ -15,6 +15,7 @@
 #include "triton/calibration/dynamics.hpp"
 #include "triton/config/calibration.pb.h"
 #include "triton/config/sim.pb.h"
+#include "triton/perception/valve_detector.hpp"
 #include "triton/sim.pb.h"
 #include "triton/telemetry.pb.h"
 
@@ -130,6 +131,37 @@ void score_dynamics(const triton::config::DynamicsCalibration& d,
 triton::config::DynamicsCalibration dynamics_truth(const triton::config::SimConfig& world,
                                                    const triton::config::ControlConfig& control);
 
+// The tank day's hand-eye run: a paper-manipulation trial's vehicle docks and runs ARM_INIT
+// (homing, the calibration poses, the touch-off); a recorder started as ARM_INIT begins and
+// stopped as it ends keeps what the hardware interface carried to the vehicle (hw.arm_joints,
+// hw.arm_currents, the stereo pair's hw.camera frames as JPEG, quality jpeg_quality, or PNG when
+// it is 0), in the order the vehicle received them.
+struct HandEyeRun {
+  struct Message {
+    std::string topic;
+    double stamp_s = 0;
+    std::string bytes;  // the serialised message
+  };
+  std::vector<Message> messages;
+  std::string failure;              // why there is no recording ("" when ARM_INIT ran to its end)
+  std::vector<std::string> events;  // the vehicle's, during ARM_INIT
+  // The vehicle's own on-line ARM_INIT calibration at its end (the vehicle's belief).
+  triton::config::HandEyeCalibration online;
+  // The world's truth: the left stereo camera in A; homing_zero_rad = the vehicle's homing's,
+  // joint_offset_rad = the true encoder zeros (true angle - reading) minus them; the true link
+  // lengths - the drawing's.
+  triton::config::HandEyeCalibration truth;
+  double duration_s = 0;
+};
+// manipulation: the vehicle's manipulation config (nullptr: root's config/vehicle files).
+HandEyeRun fly_hand_eye_run(const std::string& root, const std::string& scenario,
+                            triton::config::SimWorld world, std::uint64_t seed,
+                            int jpeg_quality = 95,
+                            const autonomy::ManipulationConfig* manipulation = nullptr);
+// The run's messages as an MCAP recording, in their order. Throws std::runtime_error naming the
+// file when it cannot be written; returns the messages' bytes.
+std::size_t write_hand_eye_recording(const std::string& path, const HandEyeRun& run);
+
 struct TrialSpec {
   std::string scenario = "tank";  // config/scenarios/<name>.pbtxt
   std::uint64_t seed = 1;
@@ -203,6 +235,9 @@ triton::autonomy::AutonomyConfig vehicle_config(const std::string& root,
 // declares one (the true heading with the declared error). seq is advanced per command.
 std::vector<triton::cmd::Command> operator_commands(const triton::sim::Simulator& sim,
                                                     std::uint64_t seed, std::uint32_t* seq);
+// operator_commands, then the mission's start.
+std::vector<triton::cmd::Command> mission_start(const triton::sim::Simulator& sim,
+                                                std::uint64_t seed, std::uint32_t* seq);
 // A command from the "campaign" issuer (action to be set by the caller).
 triton::cmd::Command make_command(const std::string& id, std::uint32_t seq, double t_s);
 

@@ -77,6 +77,9 @@ ManipulationConfig load_manipulation_config(const std::string& root) {
   m.handle = triton::config::load<triton::config::HandleDetectorConfig>(
       root + "/config/vehicle/perception/handle_detector.pbtxt");
   m.stereo = triton::perception::load_stereo_yaml(root + "/config/vehicle/stereo_camera.yaml");
+  const std::string he_file = root + "/config/vehicle/hand_eye.pbtxt";
+  if (std::ifstream(he_file).good())
+    m.hand_eye = triton::config::load<triton::config::HandEyeCalibration>(he_file);
   return m;
 }
 

@@ -8,6 +8,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "triton/calibration/hand_eye.hpp"
 #include "triton/proto_eigen.hpp"
 
 namespace triton::autonomy {
@@ -42,6 +43,8 @@ ManipulationConfig checked(ManipulationConfig c) {
     bad("plug_push_m", c.plug_push_m);
   if (!(c.handle_agree_m > 0) || c.handle_agree_m > 0.1)
     bad("handle_agree_m", c.handle_agree_m);
+  if (!(c.hand_eye_agree_m > 0))
+    bad("hand_eye_agree_m", c.hand_eye_agree_m);
   if (!(c.handle_marker_weight >= 0) || c.handle_marker_weight > 1)
     bad("handle_marker_weight", c.handle_marker_weight);
   if (c.handle.min_agreeing() > c.handle.frames())
@@ -804,6 +807,24 @@ Eigen::Isometry3d Manipulation::valve_in_arm(const Eigen::Isometry3d& T_c_v) con
   return cfg_.arm.valve_axis_from_drawing() ? level_in_arm(T) : T;
 }
 
+std::string Manipulation::hand_eye_event() const {
+  calibration::HandEyeResult online;
+  online.T_a_c = servo_.T_a_c();
+  online.joint_offset_rad = servo_.offset();
+  online.length_correction_m = servo_.length_corrections_m();
+  const auto g =
+      calibration::hand_eye_agreement(online, calibration::hand_eye_of(*cfg_.hand_eye), cfg_.arm);
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "manipulation: hand-eye: ARM_INIT's calibration puts the gripper marker %.1f mm "
+                "RMS (max %.1f) from hand_eye.pbtxt's (%s)%s",
+                1e3 * g.rms_m, 1e3 * g.max_m, cfg_.hand_eye->calibration_date().c_str(),
+                g.rms_m > cfg_.hand_eye_agree_m
+                    ? ": over the bound, the stereo pair or the arm may have moved since"
+                    : "");
+  return buf;
+}
+
 bool Manipulation::start_touch_off(double t_s, ManipOutputs* out) {
   if (!T_c_v_) {
     abort(t_s, "touch-off: valve pose unknown");
@@ -1342,6 +1363,8 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
             next(2);
           } else if (servo_.finish_calibration()) {
             report_.calibrated = true;
+            if (cfg_.hand_eye)
+              out.events.push_back(hand_eye_event());
             if (!cfg_.arm.touch_off()) {
               enter(ManipStage::kValveTurn, t_s, "arm initialised (homed, T_a_c calibrated)", &out);
             } else if (start_touch_off(t_s, &out)) {

@@ -6,6 +6,8 @@
 #include <ctime>
 #include <fstream>
 #include <opencv2/core/persistence.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
 #include "triton/config.hpp"
@@ -170,6 +172,93 @@ DynamicsRecording read_dynamics_recording(const std::string& path) {
   return rec;
 }
 
+cv::Mat image_of(const triton::hw::CameraImage& im) {
+  const int w = static_cast<int>(im.width_px()), h = static_cast<int>(im.height_px());
+  const auto& d = im.data();
+  switch (im.encoding()) {
+    case triton::hw::ENCODING_MONO8:
+    case triton::hw::ENCODING_BGR8: {
+      const int channels = im.encoding() == triton::hw::ENCODING_BGR8 ? 3 : 1;
+      const size_t step = im.step_bytes() > 0 ? im.step_bytes() : static_cast<size_t>(w) * channels;
+      if (w <= 0 || h <= 0 || step < static_cast<size_t>(w) * channels ||
+          d.size() < step * static_cast<size_t>(h))
+        return {};
+      return cv::Mat(h, w, channels == 3 ? CV_8UC3 : CV_8UC1, const_cast<char*>(d.data()), step)
+          .clone();
+    }
+    case triton::hw::ENCODING_JPEG:
+    case triton::hw::ENCODING_PNG: {
+      const cv::Mat bytes(1, static_cast<int>(d.size()), CV_8UC1, const_cast<char*>(d.data()));
+      return cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+    }
+    default:
+      return {};
+  }
+}
+
+HandEyeRecordingSummary read_hand_eye_recording(const std::string& path, HandEyeCalibrator* cal) {
+  namespace topics = triton::msg::topics;
+  HandEyeRecordingSummary sum;
+  triton::mcap::Reader reader(path);
+  triton::mcap::Message m;
+  auto parse = [&](auto* msg, const std::string& topic) {
+    if (!msg->ParseFromString(m.data))
+      throw std::runtime_error("recording '" + path + "': a " + topic +
+                               " message does not parse as " + msg->GetTypeName());
+  };
+  // The stereo pair: a left image waits for the right one with its stamp.
+  std::optional<triton::hw::CameraImage> left;
+  while (reader.next(&m)) {
+    const std::string& topic = reader.topic(m);
+    if (topic == topics::kArmJoints.name) {
+      triton::hw::ArmJointState msg;
+      parse(&msg, topic);
+      cal->add(msg);
+      ++sum.joint_states;
+    } else if (topic == topics::kArmCurrents.name) {
+      triton::hw::ArmMotorCurrents msg;
+      parse(&msg, topic);
+      cal->add(msg);
+      ++sum.currents;
+    } else if (topic == topics::kCameraImage.name) {
+      triton::hw::CameraImage msg;
+      parse(&msg, topic);
+      if (msg.camera_id() == triton::common::CAMERA_STEREO_LEFT) {
+        left = std::move(msg);
+      } else if (msg.camera_id() == triton::common::CAMERA_STEREO_RIGHT && left &&
+                 std::abs(msg.header().stamp_s() - left->header().stamp_s()) <=
+                     cal->pair_skew_s()) {
+        ++sum.stereo_pairs;
+        const double t = left->header().stamp_s();
+        if (cal->wants_pair(t)) {
+          const cv::Mat l = image_of(*left), r = image_of(msg);
+          if (l.empty() || r.empty())
+            throw std::runtime_error("recording '" + path + "': a stereo image at " +
+                                     std::to_string(t) + " s does not decode (encoding " +
+                                     std::to_string(static_cast<int>(left->encoding())) + ")");
+          cal->add_pair(t, l, r);
+          ++sum.pairs_decoded;
+        }
+        left.reset();
+      }
+    }
+  }
+  if (!reader.error().empty())
+    throw std::runtime_error("recording '" + path + "': " + reader.error());
+  return sum;
+}
+
+void write_hand_eye_pbtxt(const std::string& path, triton::config::HandEyeCalibration h,
+                          const Provenance& p) {
+  h.set_calibration_date(p.date);
+  h.set_calibration_source(p.source);
+  write_pbtxt(path, h,
+              "# The arm against the stereo camera, written by " + p.tool + " from " + p.source +
+                  ".\n# Schema: HandEyeCalibration (proto/triton/config/calibration.proto); the "
+                  "vehicle compares\n# its on-line ARM_INIT calibration with it. "
+                  "docs/calibration.md.\n");
+}
+
 CalibrationStamp read_calibration_stamp(const std::string& path) {
   CalibrationStamp s;
   s.file = path;
@@ -271,6 +360,18 @@ std::vector<std::string> check_vehicle_calibrations(const std::string& root,
     st.max_residual = cfg.dynamics_max_fit_ratio();
     st.residual_name = "worst axis fit ratio";
     st.residual_unit = "";
+    stamps.push_back(st);
+  }
+  const std::string he_file = root + "/config/vehicle/hand_eye.pbtxt";
+  if (std::ifstream(he_file).good()) {
+    const auto h = triton::config::load<triton::config::HandEyeCalibration>(he_file);
+    CalibrationStamp st;
+    st.file = he_file;
+    st.date = h.calibration_date();
+    st.residual = h.rms_m() * 1e3;
+    st.max_residual = cfg.hand_eye_max_rms_m() * 1e3;
+    st.residual_name = "marker-centre RMS";
+    st.residual_unit = "mm";
     stamps.push_back(st);
   }
   return calibration_warnings(stamps, today, cfg.max_age_days());

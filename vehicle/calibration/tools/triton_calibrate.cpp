@@ -7,6 +7,8 @@
 //                    --out front_camera_mount.pbtxt
 //   triton-calibrate dynamics --config dynamics.pbtxt --control control.pbtxt --recording R.mcap
 //                    --out config/vehicle/dynamics.pbtxt
+//   triton-calibrate hand-eye --config hand_eye.pbtxt --root DIR --recording R.mcap
+//                    --out config/vehicle/hand_eye.pbtxt
 //   triton-calibrate compare --calibration A.yaml|A.pbtxt --against B.yaml|B.pbtxt
 //   triton-calibrate check --root DIR
 // Exit status: 0 done, 1 check found warnings, 2 bad input or a calibration that cannot be made.
@@ -24,8 +26,10 @@
 #include "triton/calibration/calibration_files.hpp"
 #include "triton/calibration/camera_calibration.hpp"
 #include "triton/calibration/dynamics.hpp"
+#include "triton/calibration/hand_eye.hpp"
 #include "triton/calibration/mounting.hpp"
 #include "triton/config.hpp"
+#include "triton/config/arm.pb.h"
 #include "triton/json.hpp"
 
 namespace fs = std::filesystem;
@@ -411,6 +415,112 @@ int run_dynamics(const std::string& config, const std::string& control,
   return 0;
 }
 
+int run_hand_eye(const std::string& config, const std::string& root, const std::string& recording,
+                 const std::string& out, const std::string& date, bool json) {
+  const auto cfg = load_config<triton::config::HandEyeCalibrationConfig>(config);
+  const auto arm = load_config<triton::config::ArmConfig>(root + "/config/vehicle/arm/arm.pbtxt");
+  const auto marker = load_config<triton::config::MarkerDetectorConfig>(
+      root + "/config/vehicle/perception/marker_detector.pbtxt");
+  triton::perception::StereoModel stereo;
+  try {
+    stereo = triton::perception::load_stereo_yaml(root + "/config/vehicle/stereo_camera.yaml");
+  } catch (const std::exception& e) {
+    throw BadInput(e.what());
+  }
+  check_out(out);
+  const auto prov = provenance("triton-calibrate hand-eye", recording, date);
+  std::unique_ptr<tc::HandEyeCalibrator> cal;
+  try {
+    cal = std::make_unique<tc::HandEyeCalibrator>(cfg, arm, marker, stereo);
+  } catch (const std::invalid_argument& e) {
+    throw BadInput(config + ": " + e.what());
+  }
+  tc::HandEyeRecordingSummary sum;
+  try {
+    sum = tc::read_hand_eye_recording(recording, cal.get());
+  } catch (const std::exception& e) {
+    throw BadInput(std::string("--recording: ") + e.what());
+  }
+  tc::HandEyeResult r;
+  try {
+    r = cal->calibrate();
+  } catch (const tc::CalibrationError& e) {
+    throw BadInput(std::string("cannot calibrate (") + out + " left as it was): " + recording +
+                   ": " + e.what());
+  }
+  tc::write_hand_eye_pbtxt(out, tc::hand_eye_message(r), prov);
+  const Eigen::Vector3d t = r.T_a_c.translation();
+  const Eigen::Vector3d rpy = triton::perception::rpy_of(r.T_a_c.linear());
+  if (json) {
+    std::cout << "{\"out\": " << quote(out) << ", \"t_a_c_m\": [" << number(t.x()) << ", "
+              << number(t.y()) << ", " << number(t.z()) << "], \"rpy_a_c_rad\": [" << number(rpy(0))
+              << ", " << number(rpy(1)) << ", " << number(rpy(2)) << "], \"joint_offset_rad\": [";
+    for (int j = 0; j < 4; ++j)
+      std::cout << (j ? ", " : "") << number(r.joint_offset_rad(j));
+    std::cout << "], \"length_correction_m\": [" << number(r.length_correction_m(0)) << ", "
+              << number(r.length_correction_m(1)) << ", " << number(r.length_correction_m(2))
+              << "], \"rms_m\": " << number(r.rms_m) << ", \"samples\": " << r.samples
+              << ", \"poses\": " << r.poses << ", \"refined\": " << (r.refined ? "true" : "false")
+              << "}\n";
+    return 0;
+  }
+  std::printf(
+      "recording %s: %.0f s, %d joint states, %d stereo pairs (%d decoded), homed at %.1f s\n",
+      recording.c_str(), r.duration_s, sum.joint_states, sum.stereo_pairs, sum.pairs_decoded,
+      r.homed_s);
+  std::printf("  %d samples at %d poses (%d pairs without the marker in both images)\n", r.samples,
+              r.poses, cal->pairs_without_marker());
+  std::printf("  T_a_c: t %.4f %.4f %.4f m, rpy %.3f %.3f %.3f deg\n", t.x(), t.y(), t.z(),
+              rpy(0) * 180 / M_PI, rpy(1) * 180 / M_PI, rpy(2) * 180 / M_PI);
+  std::printf("  joint offsets beyond homing %.2f %.2f %.2f mrad; lengths %+.2f %+.2f %+.2f mm%s\n",
+              1e3 * r.joint_offset_rad(0), 1e3 * r.joint_offset_rad(1), 1e3 * r.joint_offset_rad(2),
+              1e3 * r.length_correction_m(0), 1e3 * r.length_correction_m(1),
+              1e3 * r.length_correction_m(2),
+              r.refined ? "" : " (the rigid fit alone: the refinement was refused)");
+  std::printf("  marker-centre RMS %.2f mm\n", 1e3 * r.rms_m);
+  std::cout << "wrote " << out << "\n";
+  return 0;
+}
+
+// Two hand-eye files side by side: a against b.
+int compare_hand_eye(const std::string& a_path, const std::string& b_path,
+                     const std::string& root) {
+  const auto arm = load_config<triton::config::ArmConfig>(root + "/config/vehicle/arm/arm.pbtxt");
+  const auto a = tc::hand_eye_of(load_config<triton::config::HandEyeCalibration>(a_path));
+  const auto b = tc::hand_eye_of(load_config<triton::config::HandEyeCalibration>(b_path));
+  std::printf("%s against %s\n", a_path.c_str(), b_path.c_str());
+  const Eigen::Vector3d dt = a.T_a_c.translation() - b.T_a_c.translation();
+  const Eigen::AngleAxisd aa(a.T_a_c.linear() * b.T_a_c.linear().transpose());
+  const Eigen::Vector3d w_a = aa.angle() * aa.axis();  // the rotation difference in A, rad
+  std::printf("  T_a_c: %.2f mm (%+.2f %+.2f %+.2f), rotation %.3f deg (in A: %+.3f %+.3f %+.3f)\n",
+              1e3 * dt.norm(), 1e3 * dt.x(), 1e3 * dt.y(), 1e3 * dt.z(), aa.angle() * 180 / M_PI,
+              w_a.x() * 180 / M_PI, w_a.y() * 180 / M_PI, w_a.z() * 180 / M_PI);
+  const auto zero_a = a.homing_zero_rad + a.joint_offset_rad,
+             zero_b = b.homing_zero_rad + b.joint_offset_rad;
+  // The slew's offset and T_a_c's rotation about z_A are one motion (the slew turns the arm
+  // about z_A): what the marker and the camera fix is Rz(-slew offset) T_a_c. Its difference:
+  const Eigen::Isometry3d S_a =
+                              Eigen::AngleAxisd(-a.joint_offset_rad(0), Eigen::Vector3d::UnitZ()) *
+                              a.T_a_c,
+                          S_b =
+                              Eigen::AngleAxisd(-b.joint_offset_rad(0), Eigen::Vector3d::UnitZ()) *
+                              b.T_a_c;
+  const Eigen::Vector3d ds = S_a.translation() - S_b.translation();
+  std::printf("  slew-aligned T_a_c: %.2f mm, rotation %.3f deg\n", 1e3 * ds.norm(),
+              Eigen::AngleAxisd(S_a.linear() * S_b.linear().transpose()).angle() * 180 / M_PI);
+  std::printf("  joint zeros (homing + offset; one recording's): %+.2f %+.2f %+.2f mrad\n",
+              1e3 * (zero_a(0) - zero_b(0)), 1e3 * (zero_a(1) - zero_b(1)),
+              1e3 * (zero_a(2) - zero_b(2)));
+  const Eigen::Vector3d dl = a.length_correction_m - b.length_correction_m;
+  std::printf("  lengths: %+.2f %+.2f %+.2f mm\n", 1e3 * dl(0), 1e3 * dl(1), 1e3 * dl(2));
+  const auto g = tc::hand_eye_agreement(a, b, arm);
+  std::printf(
+      "  the gripper marker in the camera at the %d calibration poses: RMS %.2f mm, max "
+      "%.2f mm\n",
+      g.poses, 1e3 * g.rms_m, 1e3 * g.max_m);
+  return 0;
+}
+
 // Two dynamics files side by side, relative differences of a against b.
 int compare_dynamics(const std::string& a_path, const std::string& b_path) {
   const auto a = load_config<triton::config::DynamicsCalibration>(a_path);
@@ -450,9 +560,17 @@ int run_check(const std::string& root, const std::string& today) {
 
 // Two calibration files of one camera (or pair) side by side: a new calibration against an
 // old one, or the simulated day's result against the simulator's truth.
-int run_compare(const std::string& a_path, const std::string& b_path) {
-  if (fs::path(a_path).extension() == ".pbtxt")
-    return compare_dynamics(a_path, b_path);
+int run_compare(const std::string& a_path, const std::string& b_path, const std::string& root) {
+  if (fs::path(a_path).extension() == ".pbtxt") {
+    // A hand-eye file when it parses as one, else a dynamics file.
+    bool hand_eye = true;
+    try {
+      triton::config::load<triton::config::HandEyeCalibration>(a_path);
+    } catch (const std::exception&) {
+      hand_eye = false;
+    }
+    return hand_eye ? compare_hand_eye(a_path, b_path, root) : compare_dynamics(a_path, b_path);
+  }
   cv::FileStorage a, b;
   for (auto [fs, p] : {std::pair{&a, &a_path}, std::pair{&b, &b_path}}) {
     try {
@@ -542,12 +660,23 @@ int main(int argc, char** argv) {
   dy->add_option("--out", out, "DynamicsCalibration pbtxt to write")->required();
   dy->add_option("--date", date, "calibration date, YYYY-MM-DD (default today)");
   dy->add_flag("--json", json, "print one JSON object");
+  auto* he = app.add_subcommand("hand-eye", "the arm against the stereo camera from a recording");
+  he->add_option("--config", config, "HandEyeCalibrationConfig: poses and samples")->required();
+  he->add_option("--root", root,
+                 "folder holding config/vehicle: the arm, marker and stereo files (default .)");
+  he->add_option("--recording", recording,
+                 "MCAP with hw.arm_joints, hw.arm_currents and the stereo hw.camera images")
+      ->required();
+  he->add_option("--out", out, "HandEyeCalibration pbtxt to write")->required();
+  he->add_option("--date", date, "calibration date, YYYY-MM-DD (default today)");
+  he->add_flag("--json", json, "print one JSON object");
   std::string against;
   auto* cp = app.add_subcommand("compare", "a calibration file against another (or the truth)");
   cp->add_option("--calibration", out,
-                 "the calibration file (camera or stereo YAML, or dynamics pbtxt)")
+                 "the calibration file (camera or stereo YAML, dynamics or hand-eye pbtxt)")
       ->required();
   cp->add_option("--against", against, "the file to compare it with")->required();
+  cp->add_option("--root", root, "folder holding config/vehicle (hand-eye: the arm; default .)");
   auto* ck = app.add_subcommand("check", "the vehicle's start-up check of its calibration files");
   ck->add_option("--root", root, "folder holding config/vehicle (default .)");
   ck->add_option("--today", today, "date to check against, YYYY-MM-DD (default today)");
@@ -569,8 +698,10 @@ int main(int argc, char** argv) {
       return run_mounting(config, board, jig, camera, images, out, date, json);
     if (verb == "dynamics")
       return run_dynamics(config, control, recording, out, date, json);
+    if (verb == "hand-eye")
+      return run_hand_eye(config, root, recording, out, date, json);
     if (verb == "compare")
-      return run_compare(out, against);
+      return run_compare(out, against, root);
     return run_check(root, today);
   } catch (const std::exception& e) {
     std::cerr << "triton-calibrate " << verb << ": " << e.what() << "\n";

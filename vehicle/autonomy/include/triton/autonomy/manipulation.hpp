@@ -15,6 +15,7 @@
 
 #include "triton/arm/arm.hpp"
 #include "triton/config/arm.pb.h"
+#include "triton/config/calibration.pb.h"
 #include "triton/config/perception.pb.h"
 #include "triton/hw.pb.h"
 #include "triton/perception/handle_detector.hpp"
@@ -52,6 +53,12 @@ struct ManipulationConfig {
   // the valve's is used (the arm holding the stab over the marker can hide part of it).
   double handle_agree_m = 0.006;
   double handle_marker_weight = 0.25;  // 0..1 (DETECT, 6 trials: valve 0.7 mm RMS, marker 2.3)
+  // The tank day's off-line hand-eye calibration (config/vehicle/hand_eye.pbtxt) when there is
+  // one: ARM_INIT's own calibration is compared with it and the distance reported; further than
+  // hand_eye_agree_m (the gripper marker in the camera, RMS over the calibration poses, m), the
+  // event says the stereo pair or the arm may have moved since.
+  std::optional<triton::config::HandEyeCalibration> hand_eye;
+  double hand_eye_agree_m = 0.003;
 };
 
 // Stage of the intervention (the owner maps stages to mission phases).
@@ -160,6 +167,8 @@ class Manipulation {
   arm::JointVec q() const { return servo_.corrected(reading_ + zero_); }
   // The same estimate in the calibrated arm's own joints (servo().calibrated_kinematics()), rad.
   arm::JointVec q_calibrated() const { return reading_ + zero_ + servo_.offset(); }
+  // Homing's joint zeros (angle = reading + zero), rad; zero until homed.
+  const arm::JointVec& homing_zero() const { return zero_; }
   const arm::Kinematics& kinematics() const { return kin_; }
   const arm::VisualServo& servo() const { return servo_; }
   // The Cartesian waypoint the arm is servoing to in this update (none while idle, homing,
@@ -180,6 +189,8 @@ class Manipulation {
   // ARM_INIT after the calibration: plan the touch-off (plan_ = its hover waypoint), close the
   // jaws; false (and aborted) when the valve is unknown or the spot out of reach.
   bool start_touch_off(double t_s, ManipOutputs* out);
+  // How far ARM_INIT's calibration is from the tank day's file (cfg_.hand_eye), as an event.
+  std::string hand_eye_event() const;
   // The handle in A from this stage's marker and valve samples (kept in handle_seen_, then
   // fuse_handle); nullopt with neither.
   std::optional<Eigen::Isometry3d> estimate_handle(bool marker_ok, bool valve_ok,

@@ -9,6 +9,7 @@
 
 #include "triton/calibration/camera_calibration.hpp"
 #include "triton/calibration/dynamics.hpp"
+#include "triton/calibration/hand_eye.hpp"
 #include "triton/calibration/mounting.hpp"
 #include "triton/config/calibration.pb.h"
 
@@ -36,6 +37,24 @@ void write_dynamics_pbtxt(const std::string& path, triton::config::DynamicsCalib
 // skipped). Throws std::runtime_error naming the file when it cannot be read or a message does
 // not parse; a file cut short (a crash) is read up to its last whole chunk.
 DynamicsRecording read_dynamics_recording(const std::string& path);
+
+// The arm against the stereo camera as config/vehicle/hand_eye.pbtxt (HandEyeCalibration, date
+// and source from p).
+void write_hand_eye_pbtxt(const std::string& path, triton::config::HandEyeCalibration h,
+                          const Provenance& p);
+
+// A camera image as an OpenCV image (MONO8, BGR8, JPEG or PNG); empty when it does not decode.
+cv::Mat image_of(const triton::hw::CameraImage& im);
+
+// What read_hand_eye_recording found, counts.
+struct HandEyeRecordingSummary {
+  int joint_states = 0, currents = 0, stereo_pairs = 0, pairs_decoded = 0;
+};
+// Feeds a recording's hw.arm_joints, hw.arm_currents and stereo hw.camera messages to `cal` in
+// the file's order (a stereo pair's images decoded only when the calibrator wants the pair).
+// Throws std::runtime_error naming the file when it cannot be read, a message does not parse or
+// a wanted image does not decode; a file cut short is read up to its last whole chunk.
+HandEyeRecordingSummary read_hand_eye_recording(const std::string& path, HandEyeCalibrator* cal);
 
 // What a calibration file says about itself (nothing when it was not written by a calibration,
 // e.g. the drawing's values).
