@@ -143,6 +143,14 @@ Ekf::Ekf(const triton::config::NavConfig& config) : cfg_(config) {
   const auto& cam = cfg_.camera();
   r_b_c_ = nominal * rot_from_rpy(cam.roll_rad(), cam.pitch_rad(), cam.yaw_rad());
   t_b_c_ = Vec3(cam.x_m(), cam.y_m(), cam.z_m());
+  const auto& al = cfg_.sensor_alignment();
+  require(std::abs(al.dvl_yaw_rad()) <= 0.2, "sensor_alignment.dvl_yaw_rad", al.dvl_yaw_rad(),
+          "must be within +-0.2 rad");
+  require(std::abs(al.ahrs_heading_offset_rad()) <= 0.2, "sensor_alignment.ahrs_heading_offset_rad",
+          al.ahrs_heading_offset_rad(), "must be within +-0.2 rad");
+  dvl_yaw_rad_ = al.dvl_yaw_rad();
+  ahrs_offset_rad_ = al.ahrs_heading_offset_rad();
+  r_dvl_b_ = Eigen::AngleAxisd(-dvl_yaw_rad_, Vec3::UnitZ()).toRotationMatrix();
   if (cfg_.has_panel_yaw_prior_rad()) {
     heading_prior_rad_ = cfg_.panel_yaw_prior_rad();
     heading_prior_sigma_rad_ = cfg_.panel_yaw_prior_sigma_rad();
@@ -443,7 +451,10 @@ UpdateStatus Ekf::add_ahrs(const triton::hw::AhrsAttitude& m) {
     record(kAhrs, UpdateStatus::kInvalid);
     return UpdateStatus::kInvalid;
   }
-  e.rot = rot_from_rpy(m.roll_rad(), m.pitch_rad(), m.yaw_rad());
+  // The calibrated heading offset (reported - true heading of B) comes off the heading.
+  e.rot = ahrs_offset_rad_ != 0
+              ? rot_from_rpy(m.roll_rad(), m.pitch_rad(), m.yaw_rad() - ahrs_offset_rad_)
+              : rot_from_rpy(m.roll_rad(), m.pitch_rad(), m.yaw_rad());
   return offer(e, kAhrs);
 }
 
@@ -456,6 +467,9 @@ UpdateStatus Ekf::add_dvl(const triton::hw::DvlVelocity& m) {
   e.kind = Kind::kDvl;
   e.stamp_s = m.header().stamp_s();
   e.z.head<3>() = to_eigen(m.v_b_mps());
+  // A DVL misaligned by dvl_yaw about z_B reports Rz(dvl_yaw) v_b: turned back into B.
+  if (dvl_yaw_rad_ != 0)
+    e.z.head<3>() = r_dvl_b_ * e.z.head<3>().eval();
   const double s = m.sigma_mps() > 0 ? m.sigma_mps() : cfg_.default_dvl_sigma_mps();
   e.r.topLeftCorner<3, 3>() = Mat3::Identity() * (s * s);
   if (!(std::abs(e.z(0)) < 20 && std::abs(e.z(1)) < 20 && std::abs(e.z(2)) < 20)) {

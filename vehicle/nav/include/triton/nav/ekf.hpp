@@ -169,6 +169,10 @@ class Ekf {
   triton::config::NavConfig cfg_;
   Mat3 r_b_c_ = Mat3::Identity();
   Vec3 t_b_c_ = Vec3::Zero();
+  // The sensors' calibrated alignment (NavConfig.sensor_alignment): the DVL's yaw about z_B and
+  // Rz(-dvl_yaw) that turns its velocities back into B; the AHRS heading offset.
+  double dvl_yaw_rad_ = 0, ahrs_offset_rad_ = 0;
+  Mat3 r_dvl_b_ = Mat3::Identity();
   bool initialised_ = false;
   bool have_attitude_ = false;
   double t_s_ = 0;
