@@ -4,6 +4,8 @@ triton_add_gtest(test_calibration LABELS unit SOURCES test_calibration.cpp
                  LIBS triton_calibration triton_autonomy triton_shared opencv_imgcodecs)
 triton_add_gtest(test_dynamics LABELS unit SOURCES test_dynamics.cpp
                  LIBS triton_calibration triton_autonomy triton_shared)
+triton_add_gtest(test_heading LABELS unit SOURCES test_heading.cpp
+                 LIBS triton_calibration triton_nav triton_shared)
 if(TARGET triton_campaign)
   triton_add_gtest(test_dynamics_sim LABELS unit SOURCES test_dynamics_sim.cpp
                    LIBS triton_campaign triton_calibration triton_shared)

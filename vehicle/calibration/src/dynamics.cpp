@@ -211,10 +211,11 @@ ManoeuvreOutput ManoeuvreProgram::update(const ManoeuvreInputs& in, double t_s) 
       req.mode[static_cast<std::size_t>(axis)] = triton::control::AxisMode::kWrench;
       req.wrench(axis) = hold_wrench_(axis) + cascade_.model_feedforward(v)(axis) -
                          cascade_.model_feedforward(Eigen::Vector4d::Zero())(axis);
-    } else if (axis == triton::control::kZ || axis == triton::control::kYaw) {
+    } else {
       // Closed loop on the pose, along the path the requested speed traces from the start:
       // the axis moves at that speed, and what the controller cannot follow (a buoyant
-      // vehicle rises more easily than it dives) does not add up from step to step.
+      // vehicle rises more easily than it dives) does not add up from step to step. Surge and
+      // sway follow a straight line along x_B or y_B of the start heading.
       if (path_segment_ != seg - segments_.begin()) {
         path_segment_ = seg - segments_.begin();
         path_offset_ = 0.0;
@@ -222,10 +223,15 @@ ManoeuvreOutput ManoeuvreProgram::update(const ManoeuvreInputs& in, double t_s) 
       }
       path_offset_ += twist_at(m, rel) * std::max(t_s - path_t_s_, 0.0);
       path_t_s_ = t_s;
-      req.pose(axis) = start_(axis) + path_offset_;
-    } else {
-      req.mode[static_cast<std::size_t>(axis)] = triton::control::AxisMode::kTwist;
-      req.twist(axis) = twist_at(m, rel);
+      if (axis == triton::control::kZ || axis == triton::control::kYaw) {
+        req.pose(axis) = start_(axis) + path_offset_;
+      } else {
+        const double c = std::cos(start_(3)), s = std::sin(start_(3));
+        const Eigen::Vector2d along =
+            axis == triton::control::kX ? Eigen::Vector2d(c, s) : Eigen::Vector2d(-s, c);
+        req.pose(0) = start_(0) + path_offset_ * along.x();
+        req.pose(1) = start_(1) + path_offset_ * along.y();
+      }
     }
     out.segment =
         std::string(axis_label(axis)) + (rel < m.level_size() * m.hold_s() ? " steps" : " sine");
