@@ -32,6 +32,11 @@ void apply_dynamics(const triton::config::DynamicsCalibration& d,
   *control->mutable_model() = d.model();
 }
 
+void apply_sensor_alignment(const triton::config::SensorAlignmentCalibration& a,
+                            triton::config::NavConfig* nav) {
+  *nav->mutable_sensor_alignment() = a.alignment();
+}
+
 AutonomyConfig load_config(const std::string& root) {
   AutonomyConfig c;
   c.nav = triton::config::load<triton::config::NavConfig>(root + "/config/vehicle/nav/ekf.pbtxt");
@@ -41,6 +46,11 @@ AutonomyConfig load_config(const std::string& root) {
     const auto m = triton::config::load<triton::config::FrontCameraMount>(mount_file);
     apply_camera_mount(m, &c.nav);
   }
+  // A calibrated DVL yaw and AHRS heading offset (triton-calibrate heading).
+  const std::string alignment_file = root + "/config/vehicle/sensor_alignment.pbtxt";
+  if (std::ifstream(alignment_file).good())
+    apply_sensor_alignment(
+        triton::config::load<triton::config::SensorAlignmentCalibration>(alignment_file), &c.nav);
   c.detector = triton::config::load<triton::config::PanelDetectorConfig>(
       root + "/config/vehicle/perception/panel_detector.pbtxt");
   c.front_camera = triton::perception::load_camera_yaml(root + "/config/vehicle/front_camera.yaml");

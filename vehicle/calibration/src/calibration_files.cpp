@@ -8,6 +8,7 @@
 #include <opencv2/core/persistence.hpp>
 #include <stdexcept>
 
+#include "triton/calibration/heading_files.hpp"
 #include "triton/config.hpp"
 #include "triton/mcap/mcap.hpp"
 #include "triton/msg/topics.hpp"
@@ -273,6 +274,9 @@ std::vector<std::string> check_vehicle_calibrations(const std::string& root,
     st.residual_unit = "";
     stamps.push_back(st);
   }
+  const std::string alignment_file = root + kSensorAlignmentFile;
+  if (std::ifstream(alignment_file).good())
+    stamps.push_back(alignment_stamp(alignment_file, cfg));
   return calibration_warnings(stamps, today, cfg.max_age_days());
 }
 

@@ -7,6 +7,8 @@
 //                    --out front_camera_mount.pbtxt
 //   triton-calibrate dynamics --config dynamics.pbtxt --control control.pbtxt --recording R.mcap
 //                    --out config/vehicle/dynamics.pbtxt
+//   triton-calibrate heading --config heading.pbtxt --nav nav/ekf.pbtxt [--mount M.pbtxt]
+//                    --recording R.mcap --out config/vehicle/sensor_alignment.pbtxt
 //   triton-calibrate compare --calibration A.yaml|A.pbtxt --against B.yaml|B.pbtxt
 //   triton-calibrate check --root DIR
 // Exit status: 0 done, 1 check found warnings, 2 bad input or a calibration that cannot be made.
@@ -21,6 +23,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "calibrate_heading.hpp"
 #include "triton/calibration/calibration_files.hpp"
 #include "triton/calibration/camera_calibration.hpp"
 #include "triton/calibration/dynamics.hpp"
@@ -542,6 +545,8 @@ int main(int argc, char** argv) {
   dy->add_option("--out", out, "DynamicsCalibration pbtxt to write")->required();
   dy->add_option("--date", date, "calibration date, YYYY-MM-DD (default today)");
   dy->add_flag("--json", json, "print one JSON object");
+  triton::calibrate_tool::HeadingOptions heading;
+  triton::calibrate_tool::add_heading_subcommand(app, &heading);
   std::string against;
   auto* cp = app.add_subcommand("compare", "a calibration file against another (or the truth)");
   cp->add_option("--calibration", out,
@@ -569,6 +574,8 @@ int main(int argc, char** argv) {
       return run_mounting(config, board, jig, camera, images, out, date, json);
     if (verb == "dynamics")
       return run_dynamics(config, control, recording, out, date, json);
+    if (verb == "heading")
+      return triton::calibrate_tool::run_heading(heading);
     if (verb == "compare")
       return run_compare(out, against);
     return run_check(root, today);

@@ -172,8 +172,8 @@ class Autonomy {
 // under root/config/vehicle (never a file the simulator reads): nav/ekf.pbtxt,
 // perception/panel_detector.pbtxt, front_camera.yaml (its calibration of the front camera),
 // panel_template.png (its photograph of the docking face), control.pbtxt, docking.pbtxt, and
-// front_camera_mount.pbtxt and dynamics.pbtxt when a calibration wrote them
-// (apply_camera_mount, apply_dynamics).
+// front_camera_mount.pbtxt, dynamics.pbtxt and sensor_alignment.pbtxt when a calibration wrote
+// them (apply_camera_mount, apply_dynamics, apply_sensor_alignment).
 AutonomyConfig load_config(const std::string& root);
 // An identified dynamics file into the control config: its model, and each thruster's
 // max_thrust_n and reverse_ratio. Throws std::invalid_argument naming the thruster when the file
@@ -183,6 +183,10 @@ void apply_dynamics(const triton::config::DynamicsCalibration& d,
 // A calibrated front camera mount into the navigation config: the mount itself, and its stated
 // sigmas as the camera calibration's mount sigmas.
 void apply_camera_mount(const triton::config::FrontCameraMount& m, triton::config::NavConfig* nav);
+// A calibrated DVL yaw and AHRS heading offset (config/vehicle/sensor_alignment.pbtxt) into the
+// navigation config.
+void apply_sensor_alignment(const triton::config::SensorAlignmentCalibration& a,
+                            triton::config::NavConfig* nav);
 // The shipped manipulation config under root (enabled = false; the caller enables it):
 // config/vehicle/arm/arm.pbtxt, config/vehicle/perception/{valve_detector,marker_detector}.pbtxt,
 // the valve histogram next to them, config/vehicle/stereo_camera.yaml.
