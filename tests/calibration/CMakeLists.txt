@@ -9,6 +9,8 @@ triton_add_gtest(test_heading LABELS unit SOURCES test_heading.cpp
 if(TARGET triton_campaign)
   triton_add_gtest(test_dynamics_sim LABELS unit SOURCES test_dynamics_sim.cpp
                    LIBS triton_campaign triton_calibration triton_shared)
+  triton_add_gtest(test_heading_sim LABELS unit SOURCES test_heading_sim.cpp
+                   LIBS triton_campaign triton_calibration triton_shared)
 endif()
 if(TARGET triton_sim)
   triton_add_gtest(test_calibration_sim LABELS unit SOURCES test_calibration_sim.cpp
@@ -18,5 +20,10 @@ if(TARGET triton_sim)
   add_dependencies(test_calibrate_tool triton-calibrate triton-sim-calibration-views)
   if(TARGET triton-sim-dynamics-run)
     add_dependencies(test_calibrate_tool triton-sim-dynamics-run)
+  endif()
+  if(TARGET triton-sim-heading-run)
+    triton_add_gtest(test_heading_tool LABELS integration SOURCES test_heading_tool.cpp
+                     LIBS triton_calibration triton_autonomy triton_mcap triton_shared)
+    add_dependencies(test_heading_tool triton-calibrate triton-sim-heading-run)
   endif()
 endif()

@@ -1,7 +1,7 @@
 # triton-campaign: docking trials in lock-step in-process (simulator + onboard autonomy),
 # scored with ground truth (docs/campaigns.md). triton_campaign is the trial runner the tool
 # and tests/autonomy share; it links the simulator, so it is never an autonomy target.
-add_library(triton_campaign STATIC campaign.cpp)
+add_library(triton_campaign STATIC campaign.cpp heading_run.cpp)
 target_include_directories(triton_campaign PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(triton_campaign PUBLIC triton_autonomy triton_calibration triton_sim opencv_imgproc
                                              opencv_imgcodecs)
@@ -28,3 +28,10 @@ add_executable(triton-sim-dynamics-run sim_dynamics_run.cpp)
 target_link_libraries(triton-sim-dynamics-run PRIVATE triton_campaign triton_mcap CLI11::CLI11)
 triton_strict(triton-sim-dynamics-run)
 triton_sim_target(triton-sim-dynamics-run)
+
+# triton-sim-heading-run: the simulated tank day's heading run (DVL yaw, AHRS heading offset) to
+# an MCAP recording (./triton calibrate; docs/calibration.md).
+add_executable(triton-sim-heading-run sim_heading_run.cpp)
+target_link_libraries(triton-sim-heading-run PRIVATE triton_campaign triton_mcap CLI11::CLI11)
+triton_strict(triton-sim-heading-run)
+triton_sim_target(triton-sim-heading-run)

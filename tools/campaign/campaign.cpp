@@ -13,9 +13,11 @@
 #include <random>
 #include <stdexcept>
 
+#include "heading_run.hpp"
 #include "triton/autonomy/autonomy.hpp"
 #include "triton/calibration/camera_calibration.hpp"
 #include "triton/calibration/dynamics.hpp"
+#include "triton/calibration/heading.hpp"
 #include "triton/calibration/mounting.hpp"
 #include "triton/config.hpp"
 #include "triton/control/allocation.hpp"
@@ -480,7 +482,7 @@ void score_dynamics(const triton::config::DynamicsCalibration& d,
 
 CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::SimConfig& scfg,
                                  std::uint64_t seed, bool stereo, autonomy::AutonomyConfig* acfg,
-                                 bool dynamics) {
+                                 bool dynamics, bool heading) {
   namespace cal = triton::calibration;
   using triton::config::load;
   CalibrationDay day;
@@ -559,6 +561,33 @@ CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::
     day.front_cy_px = r.k(1, 2) - K(1, 2);
     day.front_rms_px = r.rms_px;
     day.front_views = r.views_used;
+    // The heading run before the tank's panel, the detector with the camera just calibrated.
+    if (heading) {
+      const auto hcfg =
+          load<triton::config::HeadingCalibrationConfig>(c + "calibration/heading.pbtxt");
+      const HeadingRun run =
+          fly_heading_run(root, scfg, seed, acfg->control, *acfg, hcfg.heading_max_range_m());
+      if (run.collisions > 0) {
+        day.heading_refused =
+            "the hull touched the tank " + std::to_string(run.collisions) + " times";
+      } else {
+        try {
+          const auto est = cal::HeadingCalibrator(hcfg, acfg->nav.camera(), m.rotation_sigma_rad)
+                               .estimate(heading_recording_of(run));
+          const auto& a = est.calibration.alignment();
+          constexpr double kDeg = 180.0 / M_PI;
+          day.heading = true;
+          day.dvl_yaw_err_deg = (a.dvl_yaw_rad() - run.dvl_yaw_rad) * kDeg;
+          day.ahrs_offset_err_deg = (a.ahrs_heading_offset_rad() - run.ahrs_offset_rad) * kDeg;
+          day.ahrs_lumped_err_deg = (a.ahrs_heading_offset_rad() - run.ahrs_lumped_rad()) * kDeg;
+          day.dvl_yaw_sigma_deg = est.calibration.dvl_yaw_sigma_rad() * kDeg;
+          day.ahrs_offset_sigma_deg = est.calibration.ahrs_heading_offset_sigma_rad() * kDeg;
+          autonomy::apply_sensor_alignment(est.calibration, &acfg->nav);
+        } catch (const cal::CalibrationError& e) {
+          day.heading_refused = e.what();
+        }
+      }
+    }
   }
   if (!stereo)
     return day;
@@ -861,8 +890,8 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
 
   autonomy::AutonomyConfig acfg = vehicle_config(root, sim, spec.seed);
   if (spec.calibrated) {
-    r.calibration =
-        calibrate_vehicle(root, scfg, spec.seed, false, &acfg, spec.calibrated_dynamics);
+    r.calibration = calibrate_vehicle(root, scfg, spec.seed, false, &acfg, spec.calibrated_dynamics,
+                                      spec.calibrated_heading);
     if (!r.calibration->failure.empty()) {
       r.failure = "calibration: " + r.calibration->failure;
       return r;

@@ -101,6 +101,15 @@ struct CalibrationDay {
   // Why the run or the fit was refused ("" when made); the vehicle then keeps the drawing's
   // model.
   std::string dynamics_refused;
+  // The DVL yaw and AHRS heading offset (with --calibrated-heading; fly_heading_run, the
+  // estimate), estimate - truth, deg: the DVL's yaw about z_B; the AHRS offset against its
+  // constant part (bias and mount) and against the offset with the magnetic deviation and the
+  // wander where it was measured (HeadingRun::ahrs_lumped_rad). The estimate's own sigmas, deg.
+  bool heading = false;
+  double dvl_yaw_err_deg = 0, ahrs_offset_err_deg = 0, ahrs_lumped_err_deg = 0;
+  double dvl_yaw_sigma_deg = 0, ahrs_offset_sigma_deg = 0;
+  // Why the run or the estimate was refused ("" when made); the vehicle then keeps 0.
+  std::string heading_refused;
 };
 
 // The tank's dynamics run: the vehicle flies config/calibration/dynamics_run.pbtxt with its
@@ -145,6 +154,9 @@ struct TrialSpec {
   // With calibrated: it identifies its dynamics too (fly_dynamics_run, the fit) and its
   // controller uses them.
   bool calibrated_dynamics = false;
+  // With calibrated: it calibrates its DVL yaw and AHRS heading offset too (fly_heading_run,
+  // with its calibrated front camera) and its navigation uses them.
+  bool calibrated_heading = false;
 };
 
 struct Sample {
@@ -276,10 +288,13 @@ ManipTrialResult run_manipulation_trial(
 // world's true cameras and water, calibrated from the images alone as triton-calibrate does,
 // and the results set as the vehicle's front camera (and stereo pair, when `stereo`); with
 // `dynamics`, the dynamics run flown and fitted first and set as the vehicle's control model
-// and thrusters. The errors against the world's truth are for the report only.
+// and thrusters; with `heading`, the heading run flown before the tank's panel with the
+// calibrated front camera and its DVL yaw and AHRS heading offset set as the vehicle's
+// navigation's sensor alignment. The errors against the world's truth are for the report only.
 CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::SimConfig& scfg,
                                  std::uint64_t seed, bool stereo,
-                                 triton::autonomy::AutonomyConfig* acfg, bool dynamics = false);
+                                 triton::autonomy::AutonomyConfig* acfg, bool dynamics = false,
+                                 bool heading = false);
 
 // One lock-step exchange between the vehicle's pipeline and the simulator: the pipeline's
 // actuator outputs (thrusters, arm joint velocities when filled, the gripper when it

@@ -246,6 +246,14 @@ std::string calibration_json(const std::optional<tc::CalibrationDay>& c) {
       << ", \"w_minus_b_rel\": " << c->dyn_buoyancy_rel << ", \"thrust_rel\": " << c->dyn_thrust_rel
       << ", \"reverse_rel\": " << c->dyn_reverse_rel << ", \"fit_ratio\": " << c->dyn_fit_ratio
       << "}";
+  if (!c->heading_refused.empty())
+    o << ", \"heading_refused\": " << jstr(c->heading_refused);
+  if (c->heading)
+    o << ", \"heading\": {\"dvl_yaw_err_deg\": " << c->dvl_yaw_err_deg
+      << ", \"ahrs_offset_err_deg\": " << c->ahrs_offset_err_deg
+      << ", \"ahrs_lumped_err_deg\": " << c->ahrs_lumped_err_deg
+      << ", \"dvl_yaw_sigma_deg\": " << c->dvl_yaw_sigma_deg
+      << ", \"ahrs_offset_sigma_deg\": " << c->ahrs_offset_sigma_deg << "}";
   o << "}";
   return o.str();
 }
@@ -291,6 +299,24 @@ void print_calibration(const std::vector<R>& results, bool calibrated) {
         "dynamics: identified on %d worlds (%d fits refused: the drawing's model kept): mass "
         "error max %.1f %%, damping term error max %.0f %%, thrust share error max %.2f %%\n",
         nd, failed, 100 * dm, 100 * dd, 100 * dt);
+  double hd = 0, ho = 0, hl = 0;
+  int nh = 0, hfailed = 0;
+  for (const auto& r : results) {
+    if (r.calibration && !r.calibration->heading_refused.empty())
+      ++hfailed;
+    if (!r.calibration || !r.calibration->heading)
+      continue;
+    ++nh;
+    hd = std::max(hd, std::abs(r.calibration->dvl_yaw_err_deg));
+    ho = std::max(ho, std::abs(r.calibration->ahrs_offset_err_deg));
+    hl = std::max(hl, std::abs(r.calibration->ahrs_lumped_err_deg));
+  }
+  if (nh > 0 || hfailed > 0)
+    std::printf(
+        "heading: calibrated on %d worlds (%d refused: 0 kept): DVL yaw error max %.3f deg, "
+        "AHRS heading offset error max %.3f deg against its constant part, %.3f deg against "
+        "the offset where it was measured (with the magnetic deviation)\n",
+        nh, hfailed, hd, ho, hl);
 }
 
 std::string trial_json(const tc::TrialResult& r) {
@@ -732,7 +758,7 @@ int usage() {
                "paper-tank|paper-sea|paper-manipulation) [--trials N] [--scenarios A,B,..] "
                "[--world as-built|nominal] [--seed K] [--jobs J] [--report out.json] "
                "[--plots DIR] [--min-successes M] [--root SRC] [--latency none|measured|MS] "
-               "[--latency-scale S] [--calibrated] [--calibrated-dynamics]\n"
+               "[--latency-scale S] [--calibrated] [--calibrated-dynamics] [--calibrated-heading]\n"
                "  --world: as-built (default) draws each trial's world around the drawings; "
                "nominal is the world exactly as the vehicle's files describe it\n"
                "  --seed: default the protocol's reporting seeds (500001 on; docs/campaigns.md)\n"
@@ -746,7 +772,9 @@ int usage() {
                "trial's world (the simulated tank day, docs/calibration.md) instead of believing "
                "the drawings' files\n"
                "  --calibrated-dynamics: --calibrated, and the vehicle identifies its dynamics "
-               "in the tank first (docking protocols)\n");
+               "in the tank first (docking protocols)\n"
+               "  --calibrated-heading: --calibrated, and the vehicle calibrates its DVL yaw and "
+               "AHRS heading offset before the tank's panel (docking protocols)\n");
   return 2;
 }
 
@@ -761,7 +789,7 @@ int main(int argc, char** argv) {
   triton::config::SimWorld world = triton::config::WORLD_AS_BUILT;
   std::vector<std::string> scenarios;
   std::string latency_value, latency_scale = "1";  // empty: the default of the run's kind
-  bool calibrated = false, calibrated_dynamics = false;
+  bool calibrated = false, calibrated_dynamics = false, calibrated_heading = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -798,6 +826,8 @@ int main(int argc, char** argv) {
         calibrated = true;
       else if (a == "--calibrated-dynamics")
         calibrated = calibrated_dynamics = true;
+      else if (a == "--calibrated-heading")
+        calibrated = calibrated_heading = true;
       else if (a == "--world") {
         const std::string w = next();
         if (w != "as-built" && w != "nominal") {
@@ -844,10 +874,10 @@ int main(int argc, char** argv) {
     run.min_successes = min_successes;
     run.latency = latency;
     run.calibrated = calibrated;
-    if (calibrated_dynamics) {
+    if (calibrated_dynamics || calibrated_heading) {
       std::fprintf(stderr,
-                   "triton-campaign: --calibrated-dynamics is for the docking protocols "
-                   "and scenarios; manipulation trials calibrate cameras only\n");
+                   "triton-campaign: --calibrated-dynamics and --calibrated-heading are for the "
+                   "docking protocols and scenarios; manipulation trials calibrate cameras only\n");
       return 2;
     }
     return run_manipulation(root, run);
@@ -901,6 +931,7 @@ int main(int argc, char** argv) {
     s.latency = latency;
     s.calibrated = calibrated;
     s.calibrated_dynamics = calibrated_dynamics;
+    s.calibrated_heading = calibrated_heading;
   }
   const std::string title = protocol.empty() ? "campaign " + scenario : protocol;
   std::printf("%s, %s world, %s\n", title.c_str(), world_name(world),
