@@ -390,11 +390,10 @@ HeadingEstimate HeadingCalibrator::estimate(const HeadingRecording& rec) const {
                            " steps between panel detections within " +
                            number(c.track_max_range_m()) + " m, 10 needed");
   // Unknowns [a s b'x b'y]: M = [[a, -s], [s, a]].
-  constexpr int n_par = 4;
   std::vector<bool> keep(steps.size(), true);
   Eigen::Vector4d x = Eigen::Vector4d::Zero();
   Eigen::Matrix4d cov_x = Eigen::Matrix4d::Identity();
-  double chi2_dof = 1, rms_m = 0;
+  double rms_m = 0;
   std::size_t used_steps = 0;
   auto row = [](const Step& st) {
     Eigen::Matrix<double, 2, 4> a;
@@ -452,19 +451,15 @@ HeadingEstimate HeadingCalibrator::estimate(const HeadingRecording& rec) const {
       cov_x = jk * (static_cast<double>(xs.size()) - 1) / static_cast<double>(xs.size());
     }
     std::vector<double> rw(steps.size(), 0.0), kept_abs;
-    double chi2 = 0, sq = 0;
+    double sq = 0;
     for (std::size_t i = 0; i < steps.size(); ++i) {
       const Vector2d r = steps[i].q - row(steps[i]) * x;
       rw[i] = (steps[i].w * r).norm();
       if (keep[i]) {
-        chi2 += rw[i] * rw[i];
         sq += r.squaredNorm();
         kept_abs.push_back(rw[i]);
       }
     }
-    const double dof = std::max<double>(1.0, 2.0 * static_cast<double>(used_steps) - n_par);
-    chi2_dof = chi2 / dof;
-    (void)chi2_dof;
     rms_m = std::sqrt(sq / static_cast<double>(std::max<std::size_t>(used_steps, 1)));
     // The norm of a 2-D unit Gaussian has median sqrt(2 ln 2) = 1.177.
     const double robust = median(kept_abs) / 1.177;
