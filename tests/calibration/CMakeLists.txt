@@ -6,10 +6,14 @@ triton_add_gtest(test_dynamics LABELS unit SOURCES test_dynamics.cpp
                  LIBS triton_calibration triton_autonomy triton_shared)
 triton_add_gtest(test_hand_eye LABELS unit SOURCES test_hand_eye.cpp
                  LIBS triton_calibration triton_shared)
+triton_add_gtest(test_heading LABELS unit SOURCES test_heading.cpp
+                 LIBS triton_calibration triton_nav triton_shared)
 if(TARGET triton_campaign)
   triton_add_gtest(test_dynamics_sim LABELS unit SOURCES test_dynamics_sim.cpp
                    LIBS triton_campaign triton_calibration triton_shared)
   triton_add_gtest(test_hand_eye_sim LABELS integration SOURCES test_hand_eye_sim.cpp
+                   LIBS triton_campaign triton_calibration triton_shared)
+  triton_add_gtest(test_heading_sim LABELS integration SOURCES test_heading_sim.cpp
                    LIBS triton_campaign triton_calibration triton_shared)
 endif()
 if(TARGET triton_sim)
@@ -20,5 +24,10 @@ if(TARGET triton_sim)
   add_dependencies(test_calibrate_tool triton-calibrate triton-sim-calibration-views)
   if(TARGET triton-sim-dynamics-run)
     add_dependencies(test_calibrate_tool triton-sim-dynamics-run triton-sim-hand-eye-run)
+  endif()
+  if(TARGET triton-sim-heading-run)
+    triton_add_gtest(test_heading_tool LABELS integration SOURCES test_heading_tool.cpp
+                     LIBS triton_calibration triton_autonomy triton_mcap triton_shared)
+    add_dependencies(test_heading_tool triton-calibrate triton-sim-heading-run)
   endif()
 endif()

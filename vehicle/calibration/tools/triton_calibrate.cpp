@@ -9,6 +9,8 @@
 //                    --out config/vehicle/dynamics.pbtxt
 //   triton-calibrate hand-eye --config hand_eye.pbtxt --root DIR --recording R.mcap
 //                    --out config/vehicle/hand_eye.pbtxt
+//   triton-calibrate heading --config heading.pbtxt --nav nav/ekf.pbtxt [--mount M.pbtxt]
+//                    --recording R.mcap --out config/vehicle/sensor_alignment.pbtxt
 //   triton-calibrate compare --calibration A.yaml|A.pbtxt --against B.yaml|B.pbtxt
 //   triton-calibrate check --root DIR
 // Exit status: 0 done, 1 check found warnings, 2 bad input or a calibration that cannot be made.
@@ -23,6 +25,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "calibrate_heading.hpp"
 #include "triton/calibration/calibration_files.hpp"
 #include "triton/calibration/camera_calibration.hpp"
 #include "triton/calibration/dynamics.hpp"
@@ -670,6 +673,8 @@ int main(int argc, char** argv) {
   he->add_option("--out", out, "HandEyeCalibration pbtxt to write")->required();
   he->add_option("--date", date, "calibration date, YYYY-MM-DD (default today)");
   he->add_flag("--json", json, "print one JSON object");
+  triton::calibrate_tool::HeadingOptions heading;
+  triton::calibrate_tool::add_heading_subcommand(app, &heading);
   std::string against;
   auto* cp = app.add_subcommand("compare", "a calibration file against another (or the truth)");
   cp->add_option("--calibration", out,
@@ -700,6 +705,8 @@ int main(int argc, char** argv) {
       return run_dynamics(config, control, recording, out, date, json);
     if (verb == "hand-eye")
       return run_hand_eye(config, root, recording, out, date, json);
+    if (verb == "heading")
+      return triton::calibrate_tool::run_heading(heading);
     if (verb == "compare")
       return run_compare(out, against, root);
     return run_check(root, today);
