@@ -20,7 +20,7 @@ TEST(DynamicsRunSim, FitsTheAsBuiltVehicleAgainstTheDrawnTruth) {
   const auto scfg =
       triton::campaign::load_trial_scenario(root, "tank", triton::config::WORLD_AS_BUILT);
   const auto run = triton::campaign::fly_dynamics_run(root, scfg, 500001, control);
-  EXPECT_EQ(run.collisions, 0u);
+  EXPECT_TRUE(run.contacts.empty()) << run.contacts.refusal();
   const tc::DynamicsRecording rec = triton::campaign::recording_of(run);
   const auto fit_cfg = triton::config::load<triton::config::DynamicsIdentificationConfig>(
       root + "/config/calibration/dynamics.pbtxt");

@@ -37,7 +37,7 @@ TEST(HeadingRunSim, EstimatesTheAsBuiltOffsetsAgainstTheDrawnTruth) {
   const auto run = triton::campaign::fly_heading_run(root, scfg, seed, acfg.control, acfg,
                                                      hcfg.heading_max_range_m());
   const auto t1 = std::chrono::steady_clock::now();
-  EXPECT_EQ(run.collisions, 0u);
+  EXPECT_TRUE(run.contacts.empty()) << run.contacts.refusal();
   // The run's sensors are the trial's: the same drawn offsets as the trial's simulator.
   {
     const triton::sim::Simulator trial(scfg, triton::sim::load_assets(scfg, root), seed);

@@ -333,6 +333,34 @@ bool true_target(const std::string& name, const triton::sim::Simulator& sim,
   return true;
 }
 
+void HullContacts::update(triton::sim::Simulator& sim) {
+  auto at = [&](const std::string& what) {
+    char t[32];
+    std::snprintf(t, sizeof t, " at %.1f s", sim.time_s());
+    seen_.push_back(what + t);
+  };
+  const auto truth = sim.truth();
+  for (const auto& c : truth.recent_contacts())
+    if (c.what() == "panel" || c.what() == "structure" || c.what() == "shelf" ||
+        c.what() == "seabed" || c.what() == "wall")
+      at(c.what());
+  const bool surface = sim.body().p_w.z() <= 0.0;
+  if (surface && !at_surface_)
+    at("surface");
+  at_surface_ = surface;
+}
+
+std::string HullContacts::refusal() const {
+  if (seen_.empty())
+    return "";
+  std::string list;
+  for (std::size_t i = 0; i < seen_.size() && i < 4; ++i)
+    list += (i ? ", " : "") + seen_[i];
+  if (seen_.size() > 4)
+    list += ", ...";
+  return "the hull touched the tank " + std::to_string(seen_.size()) + " times (" + list + ")";
+}
+
 DynamicsRun fly_dynamics_run(const std::string& root, const triton::config::SimConfig& scfg,
                              std::uint64_t seed, const triton::config::ControlConfig& control) {
   using triton::config::load;
@@ -374,12 +402,8 @@ DynamicsRun fly_dynamics_run(const std::string& root, const triton::config::SimC
     run.dvl.insert(run.dvl.end(), so.dvl.begin(), so.dvl.end());
     run.ahrs.insert(run.ahrs.end(), so.ahrs.begin(), so.ahrs.end());
     run.depth.insert(run.depth.end(), so.depth.begin(), so.depth.end());
-    // The hull against the panel, the tank's walls or floor: the motion was not free.
-    const auto truth = sim.truth();
-    for (const auto& c : truth.recent_contacts())
-      if (c.what() == "panel" || c.what() == "structure" || c.what() == "shelf" ||
-          c.what() == "seabed" || c.what() == "wall")
-        ++run.collisions;
+    // The hull against the panel, the tank's walls, floor or surface: the motion was not free.
+    run.contacts.update(sim);
   }
   run.duration_s = sim.time_s();
   return run;
@@ -504,9 +528,8 @@ CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::
   if (dynamics) {
     const DynamicsRun run = fly_dynamics_run(root, scfg, seed, acfg->control);
     // A refused run or fit leaves the drawing's model, as triton-calibrate leaves the old file.
-    if (run.collisions > 0) {
-      day.dynamics_refused =
-          "the hull touched the tank " + std::to_string(run.collisions) + " times";
+    if (!run.contacts.empty()) {
+      day.dynamics_refused = run.contacts.refusal();
     } else {
       try {
         const auto d = cal::DynamicsIdentifier(load<triton::config::DynamicsIdentificationConfig>(
@@ -579,9 +602,8 @@ CalibrationDay calibrate_vehicle(const std::string& root, const triton::config::
           load<triton::config::HeadingCalibrationConfig>(c + "calibration/heading.pbtxt");
       const HeadingRun run =
           fly_heading_run(root, scfg, seed, acfg->control, *acfg, hcfg.heading_max_range_m());
-      if (run.collisions > 0) {
-        day.heading_refused =
-            "the hull touched the tank " + std::to_string(run.collisions) + " times";
+      if (!run.contacts.empty()) {
+        day.heading_refused = run.contacts.refusal();
       } else {
         try {
           const auto est = cal::HeadingCalibrator(hcfg, acfg->nav.camera(), m.rotation_sigma_rad)

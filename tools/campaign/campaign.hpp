@@ -113,6 +113,23 @@ struct CalibrationDay {
   std::string heading_refused;
 };
 
+// The hull's contacts that make a calibration run not free motion: with the
+// panel, its structure or shelf, the seabed or a wall, and reaching the surface (the sim holds
+// the vehicle there, as it does at a wall).
+class HullContacts {
+ public:
+  // After each step of the run's simulator.
+  void update(triton::sim::Simulator& sim);
+  bool empty() const { return seen_.empty(); }
+  const std::vector<std::string>& seen() const { return seen_; }  // "wall at 312.4 s"
+  // "" when free; else "the hull touched the tank 2 times (wall at 312.4 s, surface at 400.0 s)".
+  std::string refusal() const;
+
+ private:
+  std::vector<std::string> seen_;
+  bool at_surface_ = false;
+};
+
 // The tank's dynamics run: the vehicle flies config/calibration/dynamics_run.pbtxt with its
 // ManoeuvreProgram in the calibration tank (config/scenarios/tank.pbtxt) with the trial's
 // as-built vehicle (its plant, thrusters and sensors); the messages its hardware interface
@@ -122,7 +139,7 @@ struct DynamicsRun {
   std::vector<triton::hw::AhrsAttitude> ahrs;
   std::vector<triton::hw::Depth> depth;
   std::vector<triton::hw::ThrusterSetpoints> thrusters;
-  std::uint32_t collisions = 0;             // hull contacts (walls, seabed, panel) during the run
+  HullContacts contacts;                    // during the run
   double min_depth_m = 0, max_depth_m = 0;  // the vehicle's true depth range during the run
   double duration_s = 0;
   triton::config::SimConfig world;  // the tank with the trial's vehicle (truth; scoring only)

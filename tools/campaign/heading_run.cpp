@@ -84,11 +84,7 @@ HeadingRun fly_heading_run(const std::string& root, const triton::config::SimCon
         ++run.near_detections;
       }
     }
-    const auto truth = sim.truth();
-    for (const auto& c : truth.recent_contacts())
-      if (c.what() == "panel" || c.what() == "structure" || c.what() == "shelf" ||
-          c.what() == "seabed" || c.what() == "wall")
-        ++run.collisions;
+    run.contacts.update(sim);
   }
   run.duration_s = sim.time_s();
   if (run.near_detections > 0) {

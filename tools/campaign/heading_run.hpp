@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "campaign.hpp"
 #include "triton/autonomy/autonomy.hpp"
 #include "triton/calibration/heading.hpp"
 #include "triton/config/sim.pb.h"
@@ -22,7 +23,7 @@ struct HeadingRun {
   std::vector<triton::hw::AhrsAttitude> ahrs;
   std::vector<triton::hw::Depth> depth;
   std::vector<triton::telemetry::DetectionReport> detections;  // every front frame's
-  std::uint32_t collisions = 0;                                // hull contacts during the run
+  HullContacts contacts;                                       // during the run
   std::uint32_t frames = 0;                                    // front camera frames
   double duration_s = 0;
   // Truth (scoring only): the DVL's drawn misalignment about z_B, rad; the AHRS's constant

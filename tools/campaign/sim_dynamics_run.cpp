@@ -61,9 +61,8 @@ int main(int argc, char** argv) {
     const auto control =
         triton::config::load<triton::config::ControlConfig>(root + "/config/vehicle/control.pbtxt");
     const DynamicsRun run = fly_dynamics_run(root, scfg, seed, control);
-    if (run.collisions > 0)
-      throw std::runtime_error("the hull touched the tank " + std::to_string(run.collisions) +
-                               " times: the run is not free motion");
+    if (!run.contacts.empty())
+      throw std::runtime_error(run.contacts.refusal() + ": the run is not free motion");
     {
       triton::mcap::Writer w(out);
       const auto dvl = channel(w, topics::kDvl), ahrs = channel(w, topics::kAhrs),

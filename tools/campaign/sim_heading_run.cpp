@@ -72,9 +72,8 @@ int main(int argc, char** argv) {
         root + "/config/calibration/heading.pbtxt");
     const HeadingRun run = fly_heading_run(root, scfg, seed, vehicle.control, vehicle,
                                            hcfg.heading_max_range_m(), program);
-    if (run.collisions > 0)
-      throw std::runtime_error("the hull touched the tank " + std::to_string(run.collisions) +
-                               " times: the run is not free motion");
+    if (!run.contacts.empty())
+      throw std::runtime_error(run.contacts.refusal() + ": the run is not free motion");
     {
       triton::mcap::Writer w(out);
       const auto dvl = channel(w, topics::kDvl), ahrs = channel(w, topics::kAhrs),
