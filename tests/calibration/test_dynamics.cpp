@@ -1,6 +1,6 @@
 // The dynamics fit on recordings of a known plant (simulated here, decoupled as eqs. 8-11, with
-// exact sensors), its errors on recordings that lack what it needs, the manoeuvre program's
-// config checks, and the control config it writes into.
+// a constant force on each axis and exact sensors), its errors on recordings that lack what it
+// needs, the manoeuvre program's config checks, and the control config it writes into.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -23,10 +23,13 @@ triton::config::ControlConfig drawing() {
 }
 
 struct Plant {
-  double m[4] = {230, 400, 700, 70};               // mu mv mw Ir
-  double d1[4] = {-50, -90, -50, -25};             // linear damping
-  double d2[4] = {-110, -420, -300, -55};          // quadratic damping
-  double wb = -30;                                 // W - B, N
+  double m[4] = {230, 400, 700, 70};       // mu mv mw Ir
+  double d1[4] = {-50, -90, -50, -25};     // linear damping
+  double d2[4] = {-110, -420, -300, -55};  // quadratic damping
+  double wb = -30;                         // W - B, N
+  // Constant surge and sway force (N) and yaw moment (N m) beside the thrusters: the net
+  // weight's share through the trim's pitch and roll (heave's is wb).
+  double offset[4] = {0.8, -0.6, 0.0, 0.3};
   double gain[5] = {0.9, 1.1, 1.0, 1.0, 1.05};     // true / drawn forward thrust
   double reverse[5] = {0.85, 0.9, 1.0, 1.0, 0.8};  // reverse ratios
 };
@@ -97,9 +100,9 @@ tc::DynamicsRecording record(const Plant& p, int skip_axis = -1) {
           double tau = 0;
           for (int i2 = 0; i2 < 5; ++i2)
             tau += B(a, i2) * force[static_cast<std::size_t>(i2)];
-          const double acc =
-              (tau + p.d1[a] * v[a] + p.d2[a] * std::abs(v[a]) * v[a] + (a == 2 ? p.wb : 0.0)) /
-              p.m[a];
+          const double acc = (tau + p.d1[a] * v[a] + p.d2[a] * std::abs(v[a]) * v[a] +
+                              (a == 2 ? p.wb : p.offset[a])) /
+                             p.m[a];
           v[a] += acc * h;
         }
         t += h;
@@ -131,6 +134,13 @@ TEST(DynamicsFit, RecoversAKnownPlantFromExactSensors) {
     EXPECT_NEAR(est_d2[a] / (p.d2[a] / g[a]), 1.0, 0.03);
   }
   EXPECT_NEAR(m.w_minus_b_n() / p.wb, 1.0, 0.01);
+  ASSERT_EQ(d.fit_size(), 4);
+  for (int a : {0, 1, 3}) {
+    SCOPED_TRACE(a);
+    ASSERT_TRUE(d.fit(a).has_offset());
+    EXPECT_NEAR(d.fit(a).offset(), p.offset[a] / g[a], 0.03);
+  }
+  EXPECT_FALSE(d.fit(2).has_offset());  // heave's is the model's w_minus_b_n
   ASSERT_EQ(d.thruster_size(), 5);
   EXPECT_NEAR(d.thruster(0).max_thrust_n() / 30.0, 0.9, 0.005);
   EXPECT_NEAR(d.thruster(1).max_thrust_n() / 30.0, 1.1, 0.005);

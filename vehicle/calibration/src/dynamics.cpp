@@ -555,16 +555,18 @@ triton::config::DynamicsCalibration DynamicsIdentifier::identify(
         gunits.push_back(u);
     if (gunits.empty())
       throw CalibrationError(std::string("no thruster drives ") + axis_label(axes[0]));
-    // Parameters: per axis m, d1, d2 (+ W - B on heave); per unit a reverse gain where its
-    // reverse was exercised; the forward gains' departures from the drawing, summing to zero.
-    std::map<int, int> col_m, col_d1, col_d2;
-    int col_wb = -1, cols = 0;
+    // Parameters: per axis m, d1, d2 and a constant force (W - B on heave; on the others the
+    // net weight's share through the trim's pitch and roll, or a tether's pull: left out, a
+    // fraction of a newton against the few newtons of drag at the slowest steps went into the
+    // damping); per unit a reverse gain where its reverse was exercised; the forward gains'
+    // departures from the drawing, summing to zero.
+    std::map<int, int> col_m, col_d1, col_d2, col_offset;
+    int cols = 0;
     for (int a : axes) {
       col_m[a] = cols++;
       col_d1[a] = cols++;
       col_d2[a] = cols++;
-      if (a == kZ)
-        col_wb = cols++;
+      col_offset[a] = cols++;
     }
     std::map<std::size_t, int> col_rev;
     for (auto u : gunits)
@@ -590,7 +592,7 @@ triton::config::DynamicsCalibration DynamicsIdentifier::identify(
       for (int a : axes) {
         const auto& d = series[static_cast<std::size_t>(a)];
         for (const auto& w : d.windows) {
-          // m dv - d1 int v - d2 int |v|v - (W-B) dt - sum b (gain F+ + rev F-) = 0, averaged
+          // m dv - d1 int v - d2 int |v|v - f0 dt - sum b (gain F+ + rev F-) = 0, averaged
           // over the window's shifted copies.
           const auto J = static_cast<long>(d.shift);
           const double nshift = static_cast<double>(2 * J + 1);
@@ -615,8 +617,7 @@ triton::config::DynamicsCalibration DynamicsIdentifier::identify(
           A(r, col_m[a]) = dv;
           A(r, col_d1[a]) = -iv;
           A(r, col_d2[a]) = -ivv;
-          if (a == kZ)
-            A(r, col_wb) = -dt;
+          A(r, col_offset[a]) = -dt;
           double rhs = 0.0;
           for (int j = 0; j < k; ++j) {
             const auto u = gunits[static_cast<std::size_t>(j)];
@@ -776,7 +777,7 @@ triton::config::DynamicsCalibration DynamicsIdentifier::identify(
           const auto& d = data[static_cast<std::size_t>(a)];
           const Grid& gr = grid[a];
           const double m = th(col_m[a]), d1 = th(col_d1[a]), d2 = th(col_d2[a]);
-          const double wb = a == kZ ? th(col_wb) : 0.0;
+          const double f0 = th(col_offset[a]);
           sim_v->assign(d.v.size(), 0.0);
           double v = d.v.empty() ? 0.0 : d.v[0];
           (*sim_v)[0] = v;
@@ -790,7 +791,7 @@ triton::config::DynamicsCalibration DynamicsIdentifier::identify(
                 if (!gr.basis[static_cast<std::size_t>(c)].empty())
                   f += th(c) * gr.basis[static_cast<std::size_t>(c)][q];
               const double h = gr.h[q];
-              v = (m * v + f + wb * h) / (m - (d1 + d2 * std::abs(v)) * h);
+              v = (m * v + f + f0 * h) / (m - (d1 + d2 * std::abs(v)) * h);
             }
             (*sim_v)[kk] = v;
           }
@@ -918,7 +919,7 @@ triton::config::DynamicsCalibration DynamicsIdentifier::identify(
           break;
         case kZ:
           model->set_mw_kg(m), model->set_zw(d1), model->set_zww(d2);
-          model->set_w_minus_b_n(theta(col_wb));
+          model->set_w_minus_b_n(theta(col_offset[a]));
           break;
         default:
           model->set_ir_kgm2(m), model->set_nr(d1), model->set_nrr(d2);
@@ -945,6 +946,8 @@ triton::config::DynamicsCalibration DynamicsIdentifier::identify(
       f.set_mass_sigma_rel(sigma(col_m[a]) / m);
       f.set_linear_sigma_rel(d1 < 0 ? sigma(col_d1[a]) / -d1 : 0.0);
       f.set_quadratic_sigma_rel(d2 < 0 ? sigma(col_d2[a]) / -d2 : 0.0);
+      if (a != kZ)
+        f.set_offset(theta(col_offset[a]));
     }
     double last = 1.0, last_var = 0.0;
     for (int j = 0; j < k - 1; ++j) {

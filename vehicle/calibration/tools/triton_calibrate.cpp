@@ -397,12 +397,16 @@ int run_dynamics(const std::string& config, const std::string& control,
     return 0;
   }
   std::printf("recording %s: %.0f s\n", recording.c_str(), d.duration_s());
-  for (const auto& f : d.fit())
+  for (const auto& f : d.fit()) {
     std::printf(
         "  %-5s %4u windows, residual %.4f (fit ratio %.3f); sigma mass %.1f %%, "
-        "linear %.1f %%, quadratic %.1f %%\n",
+        "linear %.1f %%, quadratic %.1f %%",
         f.axis().c_str(), f.windows(), f.residual_rms(), f.fit_ratio(), 100 * f.mass_sigma_rel(),
         100 * f.linear_sigma_rel(), 100 * f.quadratic_sigma_rel());
+    if (f.has_offset())
+      std::printf("; offset %+.2f %s", f.offset(), f.axis() == "yaw" ? "N m" : "N");
+    std::printf("\n");
+  }
   for (const auto& [name, v] : model_terms(d.model()))
     std::printf("  %-12s %10.3f  (drawing %10.3f)\n", name, v, [&, n = std::string(name)] {
       for (const auto& [n2, v2] : model_terms(ccfg.model()))
