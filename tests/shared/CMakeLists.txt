@@ -6,4 +6,4 @@ triton_add_gtest(test_curve LABELS unit
   LIBS triton_shared)
 triton_add_gtest(test_mcap LABELS unit
   SOURCES test_mcap.cpp
-  LIBS triton_mcap triton_proto)
+  LIBS triton_mcap triton_shared triton_proto)

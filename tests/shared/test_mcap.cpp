@@ -1,7 +1,7 @@
 // MCAP writer -> reader round trip: every message back in order with its
 // channel, times and bytes; schemas are FileDescriptorSets; a file cut
 // anywhere (a crash) reads back as a prefix up to the last flushed chunk;
-// CRCs are checked.
+// CRCs are checked; typed topics write and read back through the typed helpers.
 #include <google/protobuf/descriptor.pb.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -10,7 +10,10 @@
 #include <random>
 #include <sstream>
 
+#include "triton/hw.pb.h"
 #include "triton/mcap/mcap.hpp"
+#include "triton/mcap/typed.hpp"
+#include "triton/msg/topics.hpp"
 #include "triton/telemetry.pb.h"
 
 using namespace triton;
@@ -188,4 +191,74 @@ TEST(Mcap, CorruptChunkDetectedByCrc) {
   std::string error;
   EXPECT_TRUE(read_all(path, nullptr, &error).empty());
   EXPECT_EQ(error, "chunk CRC mismatch");
+}
+
+TEST(McapTyped, TopicsRoundTripAtTheirStampsAndOthersAreSkipped) {
+  namespace topics = triton::msg::topics;
+  const std::string path = temp_path("typed.mcap");
+  std::vector<hw::DvlVelocity> dvl(3);
+  std::vector<hw::AhrsAttitude> ahrs(2);
+  for (std::size_t i = 0; i < dvl.size(); ++i) {
+    dvl[i].mutable_header()->set_stamp_s(0.2 * static_cast<double>(i));
+    dvl[i].mutable_v_b_mps()->set_x(0.1 * static_cast<double>(i));
+  }
+  for (std::size_t i = 0; i < ahrs.size(); ++i)
+    ahrs[i].mutable_header()->set_stamp_s(1.0 + static_cast<double>(i));
+  {
+    mcap::Writer w(path);
+    mcap::write_stamped(w, mcap::add_topic(w, topics::kDvl), dvl);
+    mcap::write_stamped(w, mcap::add_topic(w, topics::kAhrs), ahrs);
+    w.close();
+    ASSERT_TRUE(w.ok());
+  }
+  // The channels carry their topic and the message's schema; each record its stamp.
+  mcap::Reader r(path);
+  mcap::Message m;
+  ASSERT_TRUE(r.next(&m));
+  EXPECT_EQ(r.topic(m), topics::kDvl.name);
+  EXPECT_EQ(r.schemas().at(r.channels().at(m.channel_id).schema_id).name, "triton.hw.DvlVelocity");
+  EXPECT_EQ(m.log_time_ns, mcap::to_ns(0.0));
+  ASSERT_TRUE(r.next(&m));
+  EXPECT_EQ(m.log_time_ns, mcap::to_ns(0.2));
+  EXPECT_EQ(m.publish_time_ns, m.log_time_ns);
+  std::vector<double> v_x;
+  mcap::read_topics(path, mcap::on(topics::kDvl, [&](const hw::DvlVelocity& d) {
+                      v_x.push_back(d.v_b_mps().x());
+                    }));
+  EXPECT_EQ(v_x, (std::vector<double>{0.0, 0.1, 0.2}));
+  int n_ahrs = 0;
+  double last_stamp_s = 0;
+  mcap::read_topics(
+      path,
+      mcap::on(topics::kAhrs,
+               [&](const hw::AhrsAttitude& a) {
+                 ++n_ahrs;
+                 last_stamp_s = a.header().stamp_s();
+               }),
+      mcap::on(topics::kDepth, [&](const hw::Depth&) { ADD_FAILURE() << "no depth written"; }));
+  EXPECT_EQ(n_ahrs, 2);
+  EXPECT_DOUBLE_EQ(last_stamp_s, 2.0);
+}
+
+TEST(McapTyped, AMessageThatDoesNotParseNamesTheFileTopicAndType) {
+  namespace topics = triton::msg::topics;
+  const std::string path = temp_path("typed-bad.mcap");
+  {
+    mcap::Writer w(path);
+    w.write(mcap::add_topic(w, topics::kDvl), 1, 1, std::string("\xff\xff\xff", 3));
+  }
+  try {
+    mcap::read_topics(path, mcap::on(topics::kDvl, [](const hw::DvlVelocity&) {}));
+    ADD_FAILURE() << "no throw";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    EXPECT_NE(
+        std::string(e.what()).find("a hw.dvl message does not parse as triton.hw.DvlVelocity"),
+        std::string::npos)
+        << e.what();
+  }
+  // Not a recording at all.
+  spit(path, "not mcap");
+  EXPECT_THROW(mcap::read_topics(path, mcap::on(topics::kDvl, [](const hw::DvlVelocity&) {})),
+               std::runtime_error);
 }

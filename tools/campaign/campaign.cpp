@@ -22,7 +22,7 @@
 #include "triton/calibration/mounting.hpp"
 #include "triton/config.hpp"
 #include "triton/control/allocation.hpp"
-#include "triton/mcap/mcap.hpp"
+#include "triton/mcap/typed.hpp"
 #include "triton/msg/topics.hpp"
 #include "triton/perception/marker_detector.hpp"
 #include "triton/perception/valve_detector.hpp"
@@ -763,12 +763,9 @@ HandEyeRun fly_hand_eye_run(const std::string& root, const std::string& scenario
 std::size_t write_hand_eye_recording(const std::string& path, const HandEyeRun& run) {
   namespace topics = triton::msg::topics;
   triton::mcap::Writer w(path);
-  auto channel = [&](const auto& topic, const google::protobuf::Descriptor* d) {
-    return w.add_channel(std::string(topic.name), w.add_schema(d));
-  };
-  const auto joints = channel(topics::kArmJoints, triton::hw::ArmJointState::descriptor()),
-             currents = channel(topics::kArmCurrents, triton::hw::ArmMotorCurrents::descriptor()),
-             images = channel(topics::kCameraImage, triton::hw::CameraImage::descriptor());
+  const auto joints = triton::mcap::add_topic(w, topics::kArmJoints),
+             currents = triton::mcap::add_topic(w, topics::kArmCurrents),
+             images = triton::mcap::add_topic(w, topics::kCameraImage);
   std::size_t bytes = 0;
   for (const auto& m : run.messages) {
     const auto ch = m.topic == topics::kArmJoints.name     ? joints

@@ -12,28 +12,11 @@
 
 #include "campaign.hpp"
 #include "triton/config.hpp"
-#include "triton/mcap/mcap.hpp"
+#include "triton/mcap/typed.hpp"
 #include "triton/msg/topics.hpp"
-
-namespace {
 
 namespace topics = triton::msg::topics;
 using namespace triton::campaign;
-
-template <class T>
-void write_all(triton::mcap::Writer& w, std::uint16_t channel, const std::vector<T>& msgs) {
-  for (const auto& m : msgs) {
-    const auto ns = triton::mcap::to_ns(m.header().stamp_s());
-    w.write(channel, ns, ns, m.SerializeAsString());
-  }
-}
-
-template <class T>
-std::uint16_t channel(triton::mcap::Writer& w, const triton::msg::Topic<T>& topic) {
-  return w.add_channel(std::string(topic.name), w.add_schema(T::descriptor()));
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"triton-sim-dynamics-run: the simulated tank day's dynamics run"};
@@ -65,12 +48,14 @@ int main(int argc, char** argv) {
       throw std::runtime_error(run.contacts.refusal() + ": the run is not free motion");
     {
       triton::mcap::Writer w(out);
-      const auto dvl = channel(w, topics::kDvl), ahrs = channel(w, topics::kAhrs),
-                 depth = channel(w, topics::kDepth), thr = channel(w, topics::kThrusters);
-      write_all(w, dvl, run.dvl);
-      write_all(w, ahrs, run.ahrs);
-      write_all(w, depth, run.depth);
-      write_all(w, thr, run.thrusters);
+      const auto dvl = triton::mcap::add_topic(w, topics::kDvl),
+                 ahrs = triton::mcap::add_topic(w, topics::kAhrs),
+                 depth = triton::mcap::add_topic(w, topics::kDepth),
+                 thr = triton::mcap::add_topic(w, topics::kThrusters);
+      triton::mcap::write_stamped(w, dvl, run.dvl);
+      triton::mcap::write_stamped(w, ahrs, run.ahrs);
+      triton::mcap::write_stamped(w, depth, run.depth);
+      triton::mcap::write_stamped(w, thr, run.thrusters);
       w.close();
       if (!w.ok())
         throw std::runtime_error(out + ": cannot write");

@@ -15,28 +15,11 @@
 #include "campaign.hpp"
 #include "heading_run.hpp"
 #include "triton/config.hpp"
-#include "triton/mcap/mcap.hpp"
+#include "triton/mcap/typed.hpp"
 #include "triton/msg/topics.hpp"
-
-namespace {
 
 namespace topics = triton::msg::topics;
 using namespace triton::campaign;
-
-template <class T>
-void write_all(triton::mcap::Writer& w, std::uint16_t channel, const std::vector<T>& msgs) {
-  for (const auto& m : msgs) {
-    const auto ns = triton::mcap::to_ns(m.header().stamp_s());
-    w.write(channel, ns, ns, m.SerializeAsString());
-  }
-}
-
-template <class T>
-std::uint16_t channel(triton::mcap::Writer& w, const triton::msg::Topic<T>& topic) {
-  return w.add_channel(std::string(topic.name), w.add_schema(T::descriptor()));
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"triton-sim-heading-run: the simulated tank day's heading run"};
@@ -76,12 +59,14 @@ int main(int argc, char** argv) {
       throw std::runtime_error(run.contacts.refusal() + ": the run is not free motion");
     {
       triton::mcap::Writer w(out);
-      const auto dvl = channel(w, topics::kDvl), ahrs = channel(w, topics::kAhrs),
-                 depth = channel(w, topics::kDepth), det = channel(w, topics::kDetection);
-      write_all(w, dvl, run.dvl);
-      write_all(w, ahrs, run.ahrs);
-      write_all(w, depth, run.depth);
-      write_all(w, det, run.detections);
+      const auto dvl = triton::mcap::add_topic(w, topics::kDvl),
+                 ahrs = triton::mcap::add_topic(w, topics::kAhrs),
+                 depth = triton::mcap::add_topic(w, topics::kDepth),
+                 det = triton::mcap::add_topic(w, topics::kDetection);
+      triton::mcap::write_stamped(w, dvl, run.dvl);
+      triton::mcap::write_stamped(w, ahrs, run.ahrs);
+      triton::mcap::write_stamped(w, depth, run.depth);
+      triton::mcap::write_stamped(w, det, run.detections);
       w.close();
       if (!w.ok())
         throw std::runtime_error(out + ": cannot write");

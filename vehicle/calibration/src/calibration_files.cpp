@@ -12,7 +12,7 @@
 
 #include "triton/calibration/heading_files.hpp"
 #include "triton/config.hpp"
-#include "triton/mcap/mcap.hpp"
+#include "triton/mcap/typed.hpp"
 #include "triton/msg/topics.hpp"
 
 namespace triton::calibration {
@@ -147,29 +147,10 @@ void write_dynamics_pbtxt(const std::string& path, triton::config::DynamicsCalib
 DynamicsRecording read_dynamics_recording(const std::string& path) {
   namespace topics = triton::msg::topics;
   DynamicsRecording rec;
-  triton::mcap::Reader reader(path);
-  triton::mcap::Message m;
-  auto parse = [&](auto* msg, const std::string& topic) {
-    if (!msg->ParseFromString(m.data))
-      throw std::runtime_error("recording '" + path + "': a " + topic +
-                               " message does not parse as " + msg->GetTypeName());
-    rec.add(*msg);
-  };
-  while (reader.next(&m)) {
-    const std::string& topic = reader.topic(m);
-    if (topic == topics::kDvl.name) {
-      triton::hw::DvlVelocity msg;
-      parse(&msg, topic);
-    } else if (topic == topics::kAhrs.name) {
-      triton::hw::AhrsAttitude msg;
-      parse(&msg, topic);
-    } else if (topic == topics::kThrusters.name) {
-      triton::hw::ThrusterSetpoints msg;
-      parse(&msg, topic);
-    }
-  }
-  if (!reader.error().empty())
-    throw std::runtime_error("recording '" + path + "': " + reader.error());
+  auto add = [&](const auto& msg) { rec.add(msg); };
+  triton::mcap::read_topics(path, triton::mcap::on(topics::kDvl, add),
+                            triton::mcap::on(topics::kAhrs, add),
+                            triton::mcap::on(topics::kThrusters, add));
   return rec;
 }
 
@@ -200,52 +181,41 @@ cv::Mat image_of(const triton::hw::CameraImage& im) {
 HandEyeRecordingSummary read_hand_eye_recording(const std::string& path, HandEyeCalibrator* cal) {
   namespace topics = triton::msg::topics;
   HandEyeRecordingSummary sum;
-  triton::mcap::Reader reader(path);
-  triton::mcap::Message m;
-  auto parse = [&](auto* msg, const std::string& topic) {
-    if (!msg->ParseFromString(m.data))
-      throw std::runtime_error("recording '" + path + "': a " + topic +
-                               " message does not parse as " + msg->GetTypeName());
-  };
   // The stereo pair: a left image waits for the right one with its stamp.
   std::optional<triton::hw::CameraImage> left;
-  while (reader.next(&m)) {
-    const std::string& topic = reader.topic(m);
-    if (topic == topics::kArmJoints.name) {
-      triton::hw::ArmJointState msg;
-      parse(&msg, topic);
-      cal->add(msg);
-      ++sum.joint_states;
-    } else if (topic == topics::kArmCurrents.name) {
-      triton::hw::ArmMotorCurrents msg;
-      parse(&msg, topic);
-      cal->add(msg);
-      ++sum.currents;
-    } else if (topic == topics::kCameraImage.name) {
-      triton::hw::CameraImage msg;
-      parse(&msg, topic);
-      if (msg.camera_id() == triton::common::CAMERA_STEREO_LEFT) {
-        left = std::move(msg);
-      } else if (msg.camera_id() == triton::common::CAMERA_STEREO_RIGHT && left &&
-                 std::abs(msg.header().stamp_s() - left->header().stamp_s()) <=
-                     cal->pair_skew_s()) {
-        ++sum.stereo_pairs;
-        const double t = left->header().stamp_s();
-        if (cal->wants_pair(t)) {
-          const cv::Mat l = image_of(*left), r = image_of(msg);
-          if (l.empty() || r.empty())
-            throw std::runtime_error("recording '" + path + "': a stereo image at " +
-                                     std::to_string(t) + " s does not decode (encoding " +
-                                     std::to_string(static_cast<int>(left->encoding())) + ")");
-          cal->add_pair(t, l, r);
-          ++sum.pairs_decoded;
-        }
-        left.reset();
-      }
+  auto image = [&](triton::hw::CameraImage msg) {
+    if (msg.camera_id() == triton::common::CAMERA_STEREO_LEFT) {
+      left = std::move(msg);
+      return;
     }
-  }
-  if (!reader.error().empty())
-    throw std::runtime_error("recording '" + path + "': " + reader.error());
+    if (msg.camera_id() != triton::common::CAMERA_STEREO_RIGHT || !left ||
+        std::abs(msg.header().stamp_s() - left->header().stamp_s()) > cal->pair_skew_s())
+      return;
+    ++sum.stereo_pairs;
+    const double t = left->header().stamp_s();
+    if (cal->wants_pair(t)) {
+      const cv::Mat l = image_of(*left), r = image_of(msg);
+      if (l.empty() || r.empty())
+        throw std::runtime_error("recording '" + path + "': a stereo image at " +
+                                 std::to_string(t) + " s does not decode (encoding " +
+                                 std::to_string(static_cast<int>(left->encoding())) + ")");
+      cal->add_pair(t, l, r);
+      ++sum.pairs_decoded;
+    }
+    left.reset();
+  };
+  triton::mcap::read_topics(path,
+                            triton::mcap::on(topics::kArmJoints,
+                                             [&](const triton::hw::ArmJointState& msg) {
+                                               cal->add(msg);
+                                               ++sum.joint_states;
+                                             }),
+                            triton::mcap::on(topics::kArmCurrents,
+                                             [&](const triton::hw::ArmMotorCurrents& msg) {
+                                               cal->add(msg);
+                                               ++sum.currents;
+                                             }),
+                            triton::mcap::on(topics::kCameraImage, image));
   return sum;
 }
 

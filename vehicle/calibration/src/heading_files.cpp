@@ -7,7 +7,7 @@
 #include <stdexcept>
 
 #include "triton/config.hpp"
-#include "triton/mcap/mcap.hpp"
+#include "triton/mcap/typed.hpp"
 #include "triton/msg/topics.hpp"
 
 namespace triton::calibration {
@@ -15,29 +15,10 @@ namespace triton::calibration {
 HeadingRecording read_heading_recording(const std::string& path) {
   namespace topics = triton::msg::topics;
   HeadingRecording rec;
-  triton::mcap::Reader reader(path);
-  triton::mcap::Message m;
-  auto parse = [&](auto* msg, const std::string& topic) {
-    if (!msg->ParseFromString(m.data))
-      throw std::runtime_error("recording '" + path + "': a " + topic +
-                               " message does not parse as " + msg->GetTypeName());
-    rec.add(*msg);
-  };
-  while (reader.next(&m)) {
-    const std::string& topic = reader.topic(m);
-    if (topic == topics::kDvl.name) {
-      triton::hw::DvlVelocity msg;
-      parse(&msg, topic);
-    } else if (topic == topics::kAhrs.name) {
-      triton::hw::AhrsAttitude msg;
-      parse(&msg, topic);
-    } else if (topic == topics::kDetection.name) {
-      triton::telemetry::DetectionReport msg;
-      parse(&msg, topic);
-    }
-  }
-  if (!reader.error().empty())
-    throw std::runtime_error("recording '" + path + "': " + reader.error());
+  auto add = [&](const auto& msg) { rec.add(msg); };
+  triton::mcap::read_topics(path, triton::mcap::on(topics::kDvl, add),
+                            triton::mcap::on(topics::kAhrs, add),
+                            triton::mcap::on(topics::kDetection, add));
   return rec;
 }
 
