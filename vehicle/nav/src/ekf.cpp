@@ -452,9 +452,7 @@ UpdateStatus Ekf::add_ahrs(const triton::hw::AhrsAttitude& m) {
     return UpdateStatus::kInvalid;
   }
   // The calibrated heading offset (reported - true heading of B) comes off the heading.
-  e.rot = ahrs_offset_rad_ != 0
-              ? rot_from_rpy(m.roll_rad(), m.pitch_rad(), m.yaw_rad() - ahrs_offset_rad_)
-              : rot_from_rpy(m.roll_rad(), m.pitch_rad(), m.yaw_rad());
+  e.rot = rot_from_rpy(m.roll_rad(), m.pitch_rad(), m.yaw_rad() - ahrs_offset_rad_);
   return offer(e, kAhrs);
 }
 
