@@ -361,22 +361,28 @@ std::string HullContacts::refusal() const {
   return "the hull touched the tank " + std::to_string(seen_.size()) + " times (" + list + ")";
 }
 
+triton::config::SimConfig calibration_tank(const std::string& root,
+                                           const triton::config::SimConfig& trial) {
+  auto tank = triton::sim::load_scenario(root + "/config/scenarios/tank.pbtxt");
+  *tank.mutable_vehicle() = trial.vehicle();
+  *tank.mutable_thruster() = trial.thruster();
+  *tank.mutable_dvl() = trial.dvl();
+  *tank.mutable_ahrs() = trial.ahrs();
+  *tank.mutable_depth() = trial.depth();
+  // The trial's sensors keep their drawn errors; the tank itself is as drawn.
+  tank.set_world(triton::config::WORLD_NOMINAL);
+  tank.clear_as_built();
+  return tank;
+}
+
 DynamicsRun fly_dynamics_run(const std::string& root, const triton::config::SimConfig& scfg,
                              std::uint64_t seed, const triton::config::ControlConfig& control) {
   using triton::config::load;
   const auto drawn = triton::sim::trial_world(scfg, triton::sim::load_assets(scfg, root), seed);
-  // The calibration tank with the trial's vehicle: its plant, thrusters and sensors.
-  auto tank = triton::sim::load_scenario(root + "/config/scenarios/tank.pbtxt");
-  *tank.mutable_vehicle() = drawn.cfg.vehicle();
-  *tank.mutable_thruster() = drawn.cfg.thruster();
-  *tank.mutable_dvl() = drawn.cfg.dvl();
-  *tank.mutable_ahrs() = drawn.cfg.ahrs();
-  *tank.mutable_depth() = drawn.cfg.depth();
+  auto tank = calibration_tank(root, drawn.cfg);
   // Mid-tank, 7.5 m from the panel and 7 m from the back wall: open loop, the vehicle's true
   // drag and reverse thrust are not the drawing's, and it drifts metres along the steps.
   tank.mutable_initial_pose_w()->set_x(-1.0);
-  tank.set_world(triton::config::WORLD_NOMINAL);
-  tank.clear_as_built();
   DynamicsRun run;
   run.world = tank;
   triton::sim::Simulator sim(tank, triton::sim::load_assets(tank, root), seed);

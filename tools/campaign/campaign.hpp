@@ -130,6 +130,11 @@ class HullContacts {
   bool at_surface_ = false;
 };
 
+// The calibration tank (config/scenarios/tank.pbtxt) with a trial's as-built vehicle: its plant,
+// thrusters, DVL, AHRS and depth sensor (`trial` is the trial's drawn world).
+triton::config::SimConfig calibration_tank(const std::string& root,
+                                           const triton::config::SimConfig& trial);
+
 // The tank's dynamics run: the vehicle flies config/calibration/dynamics_run.pbtxt with its
 // ManoeuvreProgram in the calibration tank (config/scenarios/tank.pbtxt) with the trial's
 // as-built vehicle (its plant, thrusters and sensors); the messages its hardware interface

@@ -18,14 +18,9 @@ HeadingRun fly_heading_run(const std::string& root, const triton::config::SimCon
                            double heading_max_range_m, const std::string& program_path) {
   using triton::config::load;
   const auto drawn = triton::sim::trial_world(scfg, triton::sim::load_assets(scfg, root), seed);
-  // The calibration tank with the trial's vehicle: its plant, thrusters, sensors and front
-  // camera (its true mount and, in the assets, its true intrinsics).
-  auto tank = triton::sim::load_scenario(root + "/config/scenarios/tank.pbtxt");
-  *tank.mutable_vehicle() = drawn.cfg.vehicle();
-  *tank.mutable_thruster() = drawn.cfg.thruster();
-  *tank.mutable_dvl() = drawn.cfg.dvl();
-  *tank.mutable_ahrs() = drawn.cfg.ahrs();
-  *tank.mutable_depth() = drawn.cfg.depth();
+  // The trial's vehicle in the calibration tank, with its front camera (its true mount and, in
+  // the assets, its true intrinsics).
+  auto tank = calibration_tank(root, drawn.cfg);
   *tank.mutable_front_camera() = drawn.cfg.front_camera();
   tank.mutable_stereo_camera()->set_enabled(false);
   // Facing the panel, the camera kHeadingRunStandoffM from its face and level with its centre.
@@ -41,8 +36,6 @@ HeadingRun fly_heading_run(const std::string& root, const triton::config::SimCon
   start->set_roll(0);
   start->set_pitch(0);
   start->set_yaw(triton::sim::euler_zyx(T_w_p.linear())(2) + M_PI);
-  tank.set_world(triton::config::WORLD_NOMINAL);
-  tank.clear_as_built();
   triton::sim::Simulator sim(tank, drawn.assets, seed);
   const triton::perception::PanelDetector detector(vehicle.detector, vehicle.panel_template,
                                                    vehicle.front_camera);
