@@ -53,6 +53,15 @@ void validate(const triton::config::ArmConfig& cfg) {
   }
 }
 
+Kinematics with_lengths(triton::config::ArmConfig cfg, const Eigen::Vector3d& dl_m,
+                        double dtool_m) {
+  cfg.set_shoulder_offset_m(cfg.shoulder_offset_m() + dl_m(0));
+  cfg.set_upper_arm_m(cfg.upper_arm_m() + dl_m(1));
+  cfg.set_forearm_m(cfg.forearm_m() + dl_m(2));
+  cfg.set_tool_m(cfg.tool_m() + dtool_m);
+  return Kinematics(cfg);
+}
+
 Kinematics::Kinematics(const triton::config::ArmConfig& cfg)
     : T_b_a_(pose_of(cfg.t_b_a())),
       a1_(cfg.shoulder_offset_m()),

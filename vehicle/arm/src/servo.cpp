@@ -7,17 +7,6 @@ namespace triton::arm {
 
 namespace {
 
-// The arm with its link lengths corrected by dl (shoulder offset, upper arm, forearm + tool)
-// and its tool beyond the gripper marker by dtool.
-Kinematics with_lengths(triton::config::ArmConfig cfg, const Eigen::Vector3d& dl,
-                        double dtool = 0) {
-  cfg.set_shoulder_offset_m(cfg.shoulder_offset_m() + dl(0));
-  cfg.set_upper_arm_m(cfg.upper_arm_m() + dl(1));
-  cfg.set_forearm_m(cfg.forearm_m() + dl(2));
-  cfg.set_tool_m(cfg.tool_m() + dtool);
-  return Kinematics(cfg);
-}
-
 Eigen::Matrix3d rotvec(const Eigen::Vector3d& w) {
   return w.norm() > 0 ? Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix()
                       : Eigen::Matrix3d::Identity();

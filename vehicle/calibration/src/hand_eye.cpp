@@ -178,15 +178,8 @@ HandEyeResult HandEyeCalibrator::calibrate() const {
 
 HandEyeAgreement hand_eye_agreement(const HandEyeResult& a, const HandEyeResult& b,
                                     const triton::config::ArmConfig& arm) {
-  auto kinematics = [&](const Eigen::Vector3d& dl) {
-    triton::config::ArmConfig c = arm;
-    c.set_shoulder_offset_m(c.shoulder_offset_m() + dl(0));
-    c.set_upper_arm_m(c.upper_arm_m() + dl(1));
-    c.set_forearm_m(c.forearm_m() + dl(2));
-    return arm::Kinematics(c);
-  };
-  const arm::Kinematics ka = kinematics(a.length_correction_m),
-                        kb = kinematics(b.length_correction_m);
+  const arm::Kinematics ka = arm::with_lengths(arm, a.length_correction_m),
+                        kb = arm::with_lengths(arm, b.length_correction_m);
   const Eigen::Vector3d p_e_m = arm::pose_of(arm.t_e_m()).translation();
   HandEyeAgreement g;
   double sum = 0;

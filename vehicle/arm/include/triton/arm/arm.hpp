@@ -49,6 +49,11 @@ class Kinematics {
   std::array<double, kJoints> lo_{}, hi_{};
 };
 
+// The arm with its link lengths corrected by dl_m (shoulder offset, upper arm, forearm + tool,
+// as VisualServo::length_corrections_m) and its tool beyond the gripper marker by dtool_m.
+Kinematics with_lengths(triton::config::ArmConfig cfg, const Eigen::Vector3d& dl_m,
+                        double dtool_m = 0);
+
 // Homing: every joint is driven towards its homing limit until its motor
 // current stays above the threshold (debounced); that reading then is the
 // nominal limit angle: zero = limit - reading, q = reading + zero.
