@@ -337,6 +337,69 @@ TEST(NavEkfDelay, FixesOlderThanTheHistoryAreDroppedAndCounted) {
   EXPECT_TRUE(ekf.state().allFinite());
 }
 
+// A fix stamped 20 days ahead used to become the vehicle transponder's newest stamp, and every
+// genuine fix after it was refused as out of order; a DVL sample stamped an hour ahead moved
+// the filter's time there.
+TEST(NavEkfDelay, MeasurementsFromTheFutureAreRefusedAndCounted) {
+  NavConfig c = base_config();
+  c.set_panel_yaw_prior_rad(M_PI);
+  tn::Ekf ekf(c);
+  TruthParams p;
+  TruthGen gen(p, 12);
+  Tick last;
+  for (int i = 0; i < 20 * 40; ++i) {
+    last = gen.step();
+    ekf.update(last.in, last.t_s);
+  }
+  ASSERT_TRUE(ekf.initialised());
+  triton::hw::UsblFix f;
+  f.set_role(triton::hw::TRANSPONDER_VEHICLE);
+  f.mutable_header()->set_stamp_s(last.t_s + 20 * 86400.0);
+  f.set_received_s(last.t_s);
+  f.set_sigma_m(1.0);
+  f.mutable_p_w_m()->set_x(last.truth(tn::kP));
+  f.mutable_p_w_m()->set_y(last.truth(tn::kP + 1));
+  f.mutable_p_w_m()->set_z(last.truth(tn::kP + 2));
+  EXPECT_EQ(ekf.add_usbl(f, last.t_s), tn::UpdateStatus::kFuture);
+  EXPECT_EQ(ekf.counters(tn::kUsblVehicle).future(), 1u);
+  // The genuine fixes after it are used.
+  const auto accepted0 = ekf.counters(tn::kUsblVehicle).accepted();
+  for (int i = 0; i < 20 * 30; ++i) {
+    last = gen.step();
+    ekf.update(last.in, last.t_s);
+  }
+  EXPECT_GE(ekf.counters(tn::kUsblVehicle).accepted(), accepted0 + 5);
+  EXPECT_EQ(ekf.counters(tn::kUsblVehicle).out_of_order(), 0u);
+  // A DVL sample an hour ahead of the update's time: refused, the filter stays at that time.
+  tn::NavInputs in;
+  triton::hw::DvlVelocity d;
+  d.mutable_header()->set_stamp_s(last.t_s + 3600);
+  d.set_bottom_lock(true);
+  d.mutable_v_b_mps()->set_x(0.1);
+  in.dvl.push_back(d);
+  const double t = last.t_s + 0.05;
+  const auto out = ekf.update(in, t);
+  EXPECT_EQ(ekf.counters(tn::kDvl).future(), 1u);
+  EXPECT_DOUBLE_EQ(ekf.time_s(), t);
+  EXPECT_EQ(out.health.sensors(tn::kDvl).future(), 1u);
+  // The genuine samples after it are used.
+  const auto dvl0 = ekf.counters(tn::kDvl).accepted();
+  for (int i = 0; i < 20; ++i) {
+    last = gen.step();
+    ekf.update(last.in, last.t_s);
+  }
+  EXPECT_GE(ekf.counters(tn::kDvl).accepted(), dvl0 + 3);
+  EXPECT_EQ(ekf.counters(tn::kDvl).out_of_order(), 0u);
+  // Within max_future_s of its reception a fix is not from the future.
+  f.mutable_header()->set_stamp_s(last.t_s + 0.5 * c.max_future_s());
+  f.set_received_s(last.t_s);
+  EXPECT_NE(ekf.add_usbl(f, last.t_s), tn::UpdateStatus::kFuture);
+  EXPECT_EQ(ekf.counters(tn::kUsblVehicle).future(), 1u);
+  // The bound is validated.
+  c.set_max_future_s(-1);
+  EXPECT_THROW(tn::Ekf{c}, std::invalid_argument);
+}
+
 TEST(NavEkfGate, TenMetreUsblJumpsRejectedNominalAccepted) {
   int outliers = 0, outliers_rejected = 0, nominal = 0, nominal_accepted = 0;
   uint64_t rejected_before = 0;

@@ -107,6 +107,8 @@ const char* status_name(UpdateStatus s) {
       return "initialised";
     case UpdateStatus::kReseeded:
       return "reseeded";
+    case UpdateStatus::kFuture:
+      return "future";
   }
   return "?";
 }
@@ -115,6 +117,7 @@ Ekf::Ekf(const triton::config::NavConfig& config) : cfg_(config) {
   require(cfg_.history_s() > 0, "history_s", cfg_.history_s(), "must be > 0 s");
   require(cfg_.accel_noise() > 0, "accel_noise", cfg_.accel_noise(), "must be > 0");
   require(cfg_.max_lag_s() >= 0, "max_lag_s", cfg_.max_lag_s(), "must be >= 0 s");
+  require(cfg_.max_future_s() >= 0, "max_future_s", cfg_.max_future_s(), "must be >= 0 s");
   require(cfg_.panel_pos_noise() >= 0, "panel_pos_noise", cfg_.panel_pos_noise(), "must be >= 0");
   require(cfg_.panel_ang_noise() >= 0, "panel_ang_noise", cfg_.panel_ang_noise(), "must be >= 0");
   const auto& g = cfg_.gate();
@@ -201,6 +204,9 @@ void Ekf::record(Sensor s, UpdateStatus st) {
     case UpdateStatus::kReseeded:
       c.set_rejected_gate(c.rejected_gate() + 1);
       c.set_reseeded(c.reseeded() + 1);
+      break;
+    case UpdateStatus::kFuture:
+      c.set_future(c.future() + 1);
       break;
     case UpdateStatus::kNotInitialised:
       break;
@@ -408,6 +414,10 @@ UpdateStatus Ekf::offer(Event e, Sensor s) {
     record(s, UpdateStatus::kInvalid);
     return UpdateStatus::kInvalid;
   }
+  if (e.stamp_s > horizon_s_) {
+    record(s, UpdateStatus::kFuture);
+    return UpdateStatus::kFuture;
+  }
   if (e.stamp_s <= last_stamp_[s]) {
     record(s, UpdateStatus::kOutOfOrder);
     return UpdateStatus::kOutOfOrder;
@@ -613,6 +623,10 @@ UpdateStatus Ekf::add_usbl(const triton::hw::UsblFix& m, std::optional<double> n
     now = t_s_;
   predict_to(now);
   now = std::max(now, t_s_);
+  if (stamp > now + cfg_.max_future_s()) {
+    record(s, UpdateStatus::kFuture);
+    return UpdateStatus::kFuture;
+  }
   if (veh && stamp < now - cfg_.history_s()) {
     record(s, UpdateStatus::kStale);
     return UpdateStatus::kStale;
@@ -736,6 +750,7 @@ NavOutputs Ekf::update(const NavInputs& in, double t_s) {
     int type;
     size_t i;
   };
+  horizon_s_ = t_s + cfg_.max_future_s();
   std::vector<Item> items;
   items.reserve(in.ahrs.size() + in.dvl.size() + in.depth.size() + in.usbl.size() +
                 in.vision.size());
@@ -772,6 +787,7 @@ NavOutputs Ekf::update(const NavInputs& in, double t_s) {
         break;
     }
   }
+  horizon_s_ = std::numeric_limits<double>::infinity();
   predict_to(t_s);
   return NavOutputs{nav_state(), panel_estimate(), health()};
 }

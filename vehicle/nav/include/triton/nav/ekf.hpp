@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -58,6 +59,7 @@ enum class UpdateStatus {
   kNotInitialised,  // held for initialisation (or dropped) before the filter starts
   kInitialised,     // this measurement completed the initialisation
   kReseeded,        // rejected, the last of a consistent run: the panel was placed from it
+  kFuture,          // stamped beyond max_future_s after the update's time: dropped
 };
 const char* status_name(UpdateStatus s);
 
@@ -176,6 +178,10 @@ class Ekf {
   bool initialised_ = false;
   bool have_attitude_ = false;
   double t_s_ = 0;
+  // Within update(): its time plus max_future_s, the latest stamp a measurement may carry
+  // (the add_* calls on their own have no time to hold it against; a USBL fix has its
+  // reception time).
+  double horizon_s_ = std::numeric_limits<double>::infinity();
   State x_ = State::Zero();
   Cov p_ = Cov::Zero();
   // Panel origins in W implied by the vision detections rejected in a row (first
