@@ -6,6 +6,7 @@ namespace triton::msg {
 
 void apply_common_options(zmq::socket_t& s, int linger_ms) {
   s.set(zmq::sockopt::linger, linger_ms);
+  s.set(zmq::sockopt::maxmsgsize, kMaxMessageBytes);
 }
 
 bool read_frames(zmq::socket_t& s, zmq::message_t first, std::size_t n,

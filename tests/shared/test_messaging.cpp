@@ -262,6 +262,43 @@ TEST(Command, MalformedRequestsAreCountedAndSkipped) {
   EXPECT_EQ(server.malformed(), 3u);
 }
 
+// A peer that sends a message over kMaxMessageBytes is cut off before the message is taken in;
+// the server goes on serving the others.
+TEST(Command, AnOversizedRequestDropsItsSenderAndTheServerServesTheNext) {
+  zmq::context_t ctx;
+  const auto ep = tcp();
+  msg::CommandServer server(ctx, ep);
+  auto wait_request = [&](int tries) {
+    std::optional<msg::CommandServer::Request> got;
+    for (int i = 0; i < tries && !got; ++i) {
+      zmq::pollitem_t it{server.socket().handle(), 0, ZMQ_POLLIN, 0};
+      zmq::poll(&it, 1, 10ms);
+      got = server.receive();
+    }
+    return got;
+  };
+  zmq::socket_t big(ctx, zmq::socket_type::dealer);
+  big.connect(ep);
+  cmd::Command c;
+  c.set_command_id("big-1");
+  c.mutable_ping();
+  std::string payload = c.SerializeAsString();
+  // Without the bound it would arrive and be counted as malformed.
+  payload.resize(static_cast<std::size_t>(msg::kMaxMessageBytes) + 1, '\0');
+  big.send(zmq::str_buffer("cmd"), zmq::send_flags::sndmore);
+  big.send(zmq::buffer(payload));
+  EXPECT_FALSE(wait_request(50).has_value());
+  zmq::socket_t ok(ctx, zmq::socket_type::dealer);
+  ok.connect(ep);
+  c.set_command_id("ok-1");
+  ok.send(zmq::str_buffer("cmd"), zmq::send_flags::sndmore);
+  ok.send(zmq::buffer(c.SerializeAsString()));
+  const auto got = wait_request(200);
+  ASSERT_TRUE(got.has_value());
+  EXPECT_EQ(got->command.command_id(), "ok-1");
+  EXPECT_EQ(server.malformed(), 0u);
+}
+
 TEST(Names, ResultsAndActions) {
   EXPECT_EQ(msg::result_name(cmd::RESULT_TEMPORARILY_REJECTED), "TEMPORARILY_REJECTED");
   cmd::Command c;

@@ -20,8 +20,14 @@ namespace triton::msg {
 
 enum class Mode { kBind, kConnect };
 
+// The largest message a socket takes from a peer, bytes: the biggest we send is a raw camera
+// frame (640 x 480 BGR, 0.9 MB; a 1280 x 960 one would be 3.7 MB). A peer sending more is
+// disconnected by ZeroMQ before the message is allocated, so no peer can make a node buffer
+// gigabytes.
+inline constexpr std::int64_t kMaxMessageBytes = std::int64_t{16} << 20;
+
 // Socket options shared by our sockets: bounded linger so shutdown flushes
-// what was accepted, then gives up.
+// what was accepted, then gives up; messages from a peer bounded by kMaxMessageBytes.
 void apply_common_options(zmq::socket_t& s, int linger_ms = 1000);
 
 // Receive the rest of the multipart message whose first frame is `first`.
