@@ -290,9 +290,13 @@ int run(const triton::NodeArgs& args) {
       }
       if (!tether_up() && acoustic_ready()) {
         // Tether down: the acoustic link carries the command (its own acks, retries, TTL).
+        // A resend of a command the link carries is answered, not sent again.
         std::string why;
-        if (!alink->submit(req->identity, req->command, clock.now_s(), &why))
+        std::optional<gateway::SurfaceAcousticLink::Ack> repeat;
+        if (!alink->submit(req->identity, req->command, clock.now_s(), &why, &repeat))
           send_reply(relay.forward_failed(req->identity, req->command, why, now));
+        else if (repeat)
+          clients_cmd.reply(repeat->client, repeat->ack);
         else
           acoustic_command_s = clock.now_s();
         continue;

@@ -18,8 +18,30 @@ AcousticState SurfaceAcousticLink::state() const {
   return {signer_.next_counter(), next_sequence_};
 }
 
+SurfaceAcousticLink::Ack SurfaceAcousticLink::to_client(Pending& p, cmd::Ack a) {
+  Ack r;
+  r.client = p.client;
+  r.ack = std::move(a);
+  r.ack.set_command_id(p.original.command_id());
+  r.ack.set_sequence(p.original.sequence());
+  r.ack.set_issuer(p.original.issuer());
+  p.last_ack = r.ack;
+  return r;
+}
+
 bool SurfaceAcousticLink::submit(const std::string& client, const cmd::Command& c, double now_s,
-                                 std::string* why) {
+                                 std::string* why, std::optional<Ack>* repeat) {
+  if (auto known = by_id_.find({c.issuer(), c.command_id()}); known != by_id_.end()) {
+    Pending& p = pending_.at(known->second);
+    ++resends_;
+    p.client = client;
+    if (p.final && p.last_ack && repeat != nullptr) {
+      Ack r{client, *p.last_ack};
+      r.ack.set_duplicate(true);
+      *repeat = std::move(r);
+    }
+    return true;
+  }
   const std::uint32_t seq = next_sequence_ % 4096;
   if (pending_.count(seq) != 0 && !pending_.at(seq).final) {
     *why = "acoustic link: 4096 commands in flight";
@@ -44,6 +66,9 @@ bool SurfaceAcousticLink::submit(const std::string& client, const cmd::Command& 
   }
   ++next_sequence_;
   retry_.submit(seq, now_s);
+  if (auto old = pending_.find(seq); old != pending_.end())  // a finished one, 4096 back
+    by_id_.erase({old->second.original.issuer(), old->second.original.command_id()});
+  by_id_[{c.issuer(), c.command_id()}] = seq;
   pending_[seq] = std::move(p);
   return true;
 }
@@ -87,16 +112,10 @@ void SurfaceAcousticLink::on_frame(const acoustic::Bytes& frame, double now_s, O
       }
       p.final = true;
       p.last_result = a.result();
-      Ack r;
-      r.client = p.client;
-      r.ack = a;
-      r.ack.set_command_id(p.original.command_id());
-      r.ack.set_sequence(p.original.sequence());
-      r.ack.set_issuer(p.original.issuer());
-      r.ack.set_round_trip_s(now_s - p.first_s);
+      a.set_round_trip_s(now_s - p.first_s);
       // The client sent it once: the resends were the gateway's, not the client's.
-      r.ack.set_duplicate(false);
-      out->acks.push_back(std::move(r));
+      a.set_duplicate(false);
+      out->acks.push_back(to_client(p, std::move(a)));
       return;
     }
     default:
@@ -113,15 +132,11 @@ std::optional<acoustic::Bytes> SurfaceAcousticLink::next_frame(double now_s, Out
       continue;
     ++failed_;
     it->second.final = true;
-    Ack r;
-    r.client = it->second.client;
-    r.ack.set_command_id(it->second.original.command_id());
-    r.ack.set_sequence(it->second.original.sequence());
-    r.ack.set_issuer(it->second.original.issuer());
-    r.ack.set_result(cmd::RESULT_FAILED);
-    r.ack.set_reason("no acoustic ack within the command TTL");
-    r.ack.mutable_header()->set_stamp_s(now_s);
-    out->acks.push_back(std::move(r));
+    cmd::Ack a;
+    a.set_result(cmd::RESULT_FAILED);
+    a.set_reason("no acoustic ack within the command TTL");
+    a.mutable_header()->set_stamp_s(now_s);
+    out->acks.push_back(to_client(it->second, std::move(a)));
   }
   for (const auto seq : due.send) {
     auto it = pending_.find(seq);
@@ -136,7 +151,12 @@ std::optional<acoustic::Bytes> SurfaceAcousticLink::next_frame(double now_s, Out
                 now_s, cfg_.link().retry_interval_s());
   }
   for (auto it = pending_.begin(); it != pending_.end();) {
-    it = it->second.final && now_s > it->second.forget_s ? pending_.erase(it) : std::next(it);
+    if (it->second.final && now_s > it->second.forget_s) {
+      by_id_.erase({it->second.original.issuer(), it->second.original.command_id()});
+      it = pending_.erase(it);
+    } else {
+      ++it;
+    }
   }
   auto f = queue_.pop(now_s);
   if (!f)

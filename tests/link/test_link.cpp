@@ -1,9 +1,8 @@
-// The two ends of the acoustic link as components, through the modem emulator
-// in simulated time: gateway::SurfaceAcousticLink (surface) and
-// link::AcousticEndpoint (vehicle). Commands delivered exactly once within TTL
-// at 30 % frame loss; status and USBL fixes cross; a replayed frame is
-// rejected; a gateway restarted with its saved state is neither a replayer nor
-// a duplicate; the link-loss failsafe table.
+// The two ends of the acoustic link as components, through the modem emulator in simulated
+// time: gateway::SurfaceAcousticLink (surface) and link::AcousticEndpoint (vehicle). Commands
+// delivered exactly once within TTL at 30 % frame loss, and a client's resends of one command
+// run it once; status and USBL fixes cross; a replayed frame is rejected; a gateway restarted
+// with its saved state is neither a replayer nor a duplicate; the link-loss failsafe table.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -137,6 +136,66 @@ TEST(AcousticLinkEnds, CommandsExactlyOnceWithinTtlAt30PercentLoss) {
   EXPECT_GT(ch.surface.transmissions(), static_cast<std::uint64_t>(kCommands));
   EXPECT_GT(ch.modem.counts().frames_lost, 0U);
   EXPECT_EQ(ch.surface.failed(), 0U);
+}
+
+// triton-ctl and the console resend a command with the same id after 2 s without an ack. Each
+// resend used to become a new acoustic command, and the vehicle ran it again.
+TEST(AcousticLinkEnds, AClientsResendsOfOneCommandRunItOnce) {
+  Channel ch(link_config(0.3));
+  ch.range_m = 1500;  // 1 s of sound each way: the answer takes longer than a client waits
+  const auto c = client_command("alice", 1, false);
+  std::string why;
+  double t = 0;
+  int resends = 0;
+  for (int step = 0; step < 40000 && ch.acks.empty(); ++step, t += 0.05) {
+    if (step % 10 == 0) {  // every 0.5 s until the answer, from a new connection each time
+      std::optional<gateway::SurfaceAcousticLink::Ack> repeat;
+      ASSERT_TRUE(ch.surface.submit("client-" + std::to_string(step), c, t, &why, &repeat)) << why;
+      EXPECT_FALSE(repeat.has_value());  // nothing final yet
+      resends += step > 0 ? 1 : 0;
+    }
+    ch.step(t);
+  }
+  // The vehicle names commands by their acoustic sequence: one name, run once.
+  auto runs = [&] {
+    int n = 0;
+    for (const auto& [id, k] : ch.executed)
+      n += k;
+    return n;
+  };
+  ASSERT_EQ(ch.acks.size(), 1u);
+  EXPECT_GT(resends, 1);
+  EXPECT_EQ(ch.surface.resends(), static_cast<std::uint64_t>(resends));
+  EXPECT_EQ(ch.executed.size(), 1u);
+  EXPECT_EQ(runs(), 1);
+  EXPECT_EQ(ch.acks[0].ack.result(), cmd::RESULT_DONE);
+  EXPECT_FALSE(ch.acks[0].ack.duplicate());
+  // The answer goes to whoever asked last; a resend after it gets the same answer again,
+  // marked duplicate, and nothing is sent.
+  const std::string last_client = ch.acks[0].client;
+  EXPECT_NE(last_client, "client-0");
+  const auto tx = ch.surface.transmissions();
+  std::optional<gateway::SurfaceAcousticLink::Ack> repeat;
+  ASSERT_TRUE(ch.surface.submit("client-late", c, t, &why, &repeat));
+  ASSERT_TRUE(repeat.has_value());
+  EXPECT_EQ(repeat->client, "client-late");
+  EXPECT_EQ(repeat->ack.command_id(), c.command_id());
+  EXPECT_EQ(repeat->ack.result(), cmd::RESULT_DONE);
+  EXPECT_TRUE(repeat->ack.duplicate());
+  for (int i = 0; i < 400; ++i, t += 0.05)
+    ch.step(t);
+  EXPECT_EQ(ch.surface.transmissions(), tx);
+  EXPECT_EQ(runs(), 1);
+  EXPECT_EQ(ch.acks.size(), 1u);
+  // A new id from the same client is a new command.
+  const auto c2 = client_command("alice", 2, false);
+  ASSERT_TRUE(ch.surface.submit("client-late", c2, t, &why));
+  for (int i = 0; i < 4000 && ch.acks.size() < 2; ++i, t += 0.05)
+    ch.step(t);
+  ASSERT_EQ(ch.acks.size(), 2u);
+  EXPECT_EQ(ch.acks[1].ack.command_id(), c2.command_id());
+  EXPECT_EQ(ch.executed.size(), 2u);
+  EXPECT_EQ(runs(), 2);
 }
 
 TEST(AcousticLinkEnds, StatusAndUsblCrossAndCommandsFailAtTtlWhenTheWaterIsDead) {

@@ -14,6 +14,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "triton/acoustic/auth.hpp"
@@ -44,8 +45,13 @@ class SurfaceAcousticLink {
     std::vector<acoustic::VehicleStatus> status;
   };
 
-  // Send a command over the link. False (and why) if it cannot be carried.
-  bool submit(const std::string& client, const cmd::Command& c, double now_s, std::string* why);
+  // Send a command over the link. False (and why) if it cannot be carried. A client's resend
+  // of a command the link already carries (same issuer and command id, until the entry is
+  // forgotten) is not a second acoustic command: whoever sent it last gets the answers, and
+  // when the final one was already passed on, *repeat (if given) gets a copy of it, marked
+  // duplicate, to answer the resend with.
+  bool submit(const std::string& client, const cmd::Command& c, double now_s, std::string* why,
+              std::optional<Ack>* repeat = nullptr);
   bool submit_usbl(const hw::UsblFix& f, double now_s);
   // A frame the surface modem received. The frames' modular stamps are unwrapped
   // against `vehicle_time_s` (the vehicle's clock as best known: it may run on the
@@ -67,6 +73,8 @@ class SurfaceAcousticLink {
   std::uint64_t failed() const { return failed_; }
   std::uint64_t bad_frames() const { return bad_frames_; }
   std::uint64_t transmissions() const { return retry_.transmissions(); }
+  // Client resends taken as the command already carried, count.
+  std::uint64_t resends() const { return resends_; }
 
  private:
   struct Pending {
@@ -77,7 +85,10 @@ class SurfaceAcousticLink {
     double forget_s = 0;  // drop the entry after this (late DONE/FAILED acks map until then)
     bool final = false;
     cmd::Result last_result = cmd::RESULT_UNSPECIFIED;  // last result passed on to the client
+    std::optional<cmd::Ack> last_ack;                   // the last ack passed on, as passed
   };
+  // An ack for the client of `p` (its own id, sequence and issuer restored), kept as p's last.
+  Ack to_client(Pending& p, cmd::Ack a);
 
   config::AcousticConfig cfg_;
   acoustic::IssuerTable issuers_;
@@ -86,11 +97,13 @@ class SurfaceAcousticLink {
   acoustic::CommandRetry retry_;
   std::uint32_t next_sequence_;
   std::map<std::uint32_t, Pending> pending_;  // by acoustic sequence mod 4096
+  std::map<std::pair<std::string, std::string>, std::uint32_t> by_id_;  // (issuer, id) -> seq
   double last_heard_s_ = 0;
   double last_round_trip_s_ = 0;
   std::uint64_t delivered_ = 0;
   std::uint64_t failed_ = 0;
   std::uint64_t bad_frames_ = 0;
+  std::uint64_t resends_ = 0;
 };
 
 // The state file: "counter sequence\n". load: nullopt if missing/unreadable;
