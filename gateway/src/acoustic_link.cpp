@@ -133,8 +133,9 @@ std::optional<acoustic::Bytes> SurfaceAcousticLink::next_frame(double now_s, Out
     ++failed_;
     it->second.final = true;
     cmd::Ack a;
-    a.set_result(cmd::RESULT_FAILED);
-    a.set_reason("no acoustic ack within the command TTL");
+    // The frame may have arrived and only its ack been lost: not known to have failed.
+    a.set_result(cmd::RESULT_UNKNOWN);
+    a.set_reason("no acoustic ack within the command TTL: it may or may not have run");
     a.mutable_header()->set_stamp_s(now_s);
     out->acks.push_back(to_client(it->second, std::move(a)));
   }

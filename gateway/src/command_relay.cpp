@@ -81,11 +81,11 @@ std::vector<CommandRelay::Reply> CommandRelay::expire(double now_s) {
     }
     if (!e.acked) {
       ++failed_;
-      out.push_back(
-          {e.client, make_gateway_ack(e.command, cmd::RESULT_FAILED,
-                                      "gateway: no ack from the vehicle within " +
-                                          std::to_string(config_.command_timeout_s) + " s",
-                                      now_s)});
+      out.push_back({e.client, make_gateway_ack(e.command, cmd::RESULT_UNKNOWN,
+                                                "gateway: no ack from the vehicle within " +
+                                                    std::to_string(config_.command_timeout_s) +
+                                                    " s: it may or may not have run",
+                                                now_s)});
     }
     it = pending_.erase(it);
   }

@@ -34,13 +34,15 @@ options:
                             --set gateway_command_connect=tcp://127.0.0.1:5701
 
 exit status: 0 accepted/done, 1 rejected/denied/unsupported/failed,
-             2 bad usage or config, 3 no answer (timeout after retries)
+             2 bad usage or config, 3 no answer (timeout after retries),
+             4 outcome unknown (the gateway lost track: it may or may not have run)
 )";
 
 constexpr int kExitOk = 0;
 constexpr int kExitRejected = 1;
 constexpr int kExitUsage = 2;
 constexpr int kExitNoAnswer = 3;
+constexpr int kExitUnknown = 4;
 
 std::string to_json(const google::protobuf::Message& m) {
   std::string out;
@@ -221,6 +223,8 @@ int command(const triton::config::CtlConfig& cfg, const std::vector<std::string>
     case cmd::RESULT_IN_PROGRESS:
     case cmd::RESULT_DONE:
       return kExitOk;
+    case cmd::RESULT_UNKNOWN:
+      return kExitUnknown;
     default:
       return kExitRejected;
   }

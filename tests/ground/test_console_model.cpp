@@ -166,6 +166,24 @@ TEST(ConsoleModel, AckStatesAndLatencyOfMyCommands) {
   EXPECT_EQ(m.command("console-2")->state, AckState::kRejected);
   EXPECT_EQ(m.command("console-2")->reason, "step not allowed: step mode is off");
 
+  // The gateway lost track of one: outcome unknown, until the vehicle's own result comes.
+  cmd::Command u;
+  u.set_command_id("console-4");
+  u.mutable_step();
+  m.command_sent(u, 102.5);
+  cmd::Ack unk;
+  unk.set_command_id("console-4");
+  unk.set_result(cmd::RESULT_UNKNOWN);
+  m.ack_received(unk, 112.5);
+  EXPECT_EQ(m.command("console-4")->state, AckState::kUnknown);
+  EXPECT_STREQ(ack_state_name(AckState::kUnknown), "outcome unknown");
+  unk.set_result(cmd::RESULT_DONE);
+  m.ack_received(unk, 113.0);
+  EXPECT_EQ(m.command("console-4")->state, AckState::kDone);
+  unk.set_result(cmd::RESULT_UNKNOWN);
+  m.ack_received(unk, 114.0);
+  EXPECT_EQ(m.command("console-4")->state, AckState::kDone);
+
   cmd::Command q;
   q.set_command_id("console-3");
   q.mutable_ping();

@@ -228,14 +228,15 @@ TEST(AcousticLinkEnds, StatusAndUsblCrossAndCommandsFailAtTtlWhenTheWaterIsDead)
   EXPECT_GT(ch.fixes[0].received_s(), 10.0);
   EXPECT_GT(ch.surface.last_heard_s(), 10.0);
 
-  // All frames lost: the command is given up at its TTL with FAILED, once.
+  // All frames lost: the command is given up at its TTL, once, with UNKNOWN (from the surface
+  // a lost command and a lost ack look the same).
   Channel dead(link_config(1.0));
   std::string why;
   ASSERT_TRUE(dead.surface.submit("c", client_command("alice", 1, false), 0, &why));
   for (double t = 0; t < 70; t += 0.05)
     dead.step(t);
   ASSERT_EQ(dead.acks.size(), 1U);
-  EXPECT_EQ(dead.acks[0].ack.result(), cmd::RESULT_FAILED);
+  EXPECT_EQ(dead.acks[0].ack.result(), cmd::RESULT_UNKNOWN);
   EXPECT_EQ(dead.acks[0].ack.command_id(), "alice-run1");
   EXPECT_TRUE(dead.executed.empty());
 }

@@ -75,6 +75,7 @@ TEST(Golden, EnumNumbersAreFrozen) {
   EXPECT_EQ(triton::telemetry::PHASE_ABORT, 16);
   EXPECT_EQ(triton::cmd::RESULT_ACCEPTED, 1);
   EXPECT_EQ(triton::cmd::RESULT_DONE, 7);
+  EXPECT_EQ(triton::cmd::RESULT_UNKNOWN, 8);
 }
 
 TEST(Golden, TopicFrameLayout) {

@@ -127,14 +127,16 @@ TEST(CommandRelay, RoutesAcksBackWithRoundTripAndForgetsFinalOnes) {
   EXPECT_EQ(r.delivered(), 1u);
 }
 
-TEST(CommandRelay, UnansweredCommandsFailAfterTheTimeout) {
+TEST(CommandRelay, UnansweredCommandsAreUnknownAfterTheTimeout) {
   gateway::CommandRelay r({2.0, 4});
   auto c = make("1", start);
   r.forwarded("a", c, 0.0);
   EXPECT_TRUE(r.expire(1.9).empty());
   auto failed = r.expire(2.1);
   ASSERT_EQ(failed.size(), 1u);
-  EXPECT_EQ(failed[0].ack.result(), cmd::RESULT_FAILED);
+  // It may have run and its ack been lost: not FAILED but UNKNOWN.
+  EXPECT_EQ(failed[0].ack.result(), cmd::RESULT_UNKNOWN);
+  EXPECT_NE(failed[0].ack.reason().find("may or may not have run"), std::string::npos);
   EXPECT_EQ(failed[0].client, "a");
   EXPECT_EQ(r.pending(), 0u);
   EXPECT_EQ(r.failed(), 1u);

@@ -64,6 +64,8 @@ const char* ack_state_name(AckState s) {
       return "done";
     case AckState::kNoAnswer:
       return "no answer";
+    case AckState::kUnknown:
+      return "outcome unknown";
   }
   return "?";
 }
@@ -679,10 +681,12 @@ void ConsoleModel::ack_received(const cmd::Ack& a, double now_s) {
   if (a.round_trip_s() > 0)
     r->round_trip_s = a.round_trip_s();
   // A later final result overrides an earlier one only moving forward
-  // (ACCEPTED -> DONE/FAILED), never back from DONE.
+  // (ACCEPTED -> DONE/FAILED; the gateway's UNKNOWN -> the vehicle's late DONE/FAILED), never
+  // back from DONE.
   if (r->state == AckState::kDone || r->state == AckState::kFailed ||
       r->state == AckState::kRejected)
-    if (a.result() == cmd::RESULT_ACCEPTED || a.result() == cmd::RESULT_IN_PROGRESS)
+    if (a.result() == cmd::RESULT_ACCEPTED || a.result() == cmd::RESULT_IN_PROGRESS ||
+        a.result() == cmd::RESULT_UNKNOWN)
       return;
   r->result = a.result();
   r->reason = a.reason();
@@ -699,6 +703,9 @@ void ConsoleModel::ack_received(const cmd::Ack& a, double now_s) {
       break;
     case cmd::RESULT_FAILED:
       r->state = AckState::kFailed;
+      break;
+    case cmd::RESULT_UNKNOWN:
+      r->state = AckState::kUnknown;
       break;
     default:
       r->state = AckState::kRejected;

@@ -79,6 +79,7 @@ QColor state_color(AckState s) {
     case AckState::kRejected:
     case AckState::kFailed:
     case AckState::kNoAnswer:
+    case AckState::kUnknown:
       return kRowAlarm;
   }
   return {};

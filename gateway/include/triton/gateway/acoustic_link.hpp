@@ -61,7 +61,7 @@ class SurfaceAcousticLink {
     on_frame(frame, now_s, out, now_s);
   }
   // The next frame for the modem (call when it is free); runs retries and TTLs
-  // (a command given up gets a FAILED ack in out).
+  // (a command given up gets an UNKNOWN ack in out: it may have run, its ack lost).
   std::optional<acoustic::Bytes> next_frame(double now_s, Output* out);
 
   AcousticState state() const;

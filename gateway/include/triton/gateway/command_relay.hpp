@@ -15,7 +15,7 @@
 namespace triton::gateway {
 
 struct CommandRelayConfig {
-  double command_timeout_s = 10;   // no ack at all within this -> FAILED to the client, s
+  double command_timeout_s = 10;   // no ack at all within this -> UNKNOWN to the client, s
   std::size_t max_pending = 1024;  // commands in flight at once, count
 };
 
@@ -45,7 +45,8 @@ class CommandRelay {
   // or nullopt if no client is waiting for it (e.g. sent before a restart).
   std::optional<Reply> on_ack(const cmd::Ack& ack, double now_s);
 
-  // Commands with no ack within command_timeout_s get a FAILED reply; entries
+  // Commands with no ack within command_timeout_s get an UNKNOWN reply (the vehicle may have
+  // run it and its ack been lost); entries
   // that already had an ack are forgotten after the same time without more.
   std::vector<Reply> expire(double now_s);
 

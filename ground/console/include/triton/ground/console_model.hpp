@@ -27,7 +27,17 @@
 namespace triton::ground {
 
 // What happened to one command, as the operator sees it.
-enum class AckState { kSent, kAccepted, kInProgress, kRejected, kFailed, kDone, kNoAnswer };
+// kUnknown: the gateway lost track of it (RESULT_UNKNOWN): it may or may not have run.
+enum class AckState {
+  kSent,
+  kAccepted,
+  kInProgress,
+  kRejected,
+  kFailed,
+  kDone,
+  kNoAnswer,
+  kUnknown
+};
 const char* ack_state_name(AckState s);
 
 struct CommandRecord {
