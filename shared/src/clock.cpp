@@ -9,6 +9,10 @@ double WallClock::now_s() const {
   return duration<double>(system_clock::now().time_since_epoch()).count();
 }
 
+double WallClock::pace_s() const {
+  return monotonic_s();
+}
+
 bool SteppedClock::set(double t_s) {
   double cur = t_s_.load(std::memory_order_acquire);
   while (t_s >= cur) {

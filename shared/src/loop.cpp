@@ -21,11 +21,11 @@ void Loop::every_wall(double period_s, std::function<void(double)> fn) {
 }
 
 void Loop::run_once(std::chrono::milliseconds max_wait) {
-  const double now = clock_.now_s();
+  const double pace0 = clock_.pace_s();
   const double mono = monotonic_s();
   double wait_s = static_cast<double>(max_wait.count()) / 1000.0;
   for (const auto& t : timers_) {
-    wait_s = std::min(wait_s, std::max(0.0, t.next_s - (t.wall ? mono : now)));
+    wait_s = std::min(wait_s, std::max(0.0, t.next_s - (t.wall ? mono : pace0)));
   }
   const auto wait = std::chrono::milliseconds(static_cast<long>(wait_s * 1000.0));
   try {
@@ -44,9 +44,10 @@ void Loop::run_once(std::chrono::milliseconds max_wait) {
       handlers_[i]();
   }
   const double t = clock_.now_s();
+  const double pace = clock_.pace_s();
   const double tm = monotonic_s();
   for (auto& timer : timers_) {
-    const double base = timer.wall ? tm : t;
+    const double base = timer.wall ? tm : pace;
     if (base >= timer.next_s) {
       // Catch up without bursts after a long gap.
       timer.next_s = std::isinf(timer.next_s) || base - timer.next_s > timer.period_s

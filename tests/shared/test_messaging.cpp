@@ -358,6 +358,36 @@ TEST(Loop, TimersFollowASteppedClock) {
   EXPECT_NEAR(clock.now_s(), fired[0] + 2.5, 1e-9);
 }
 
+// A wall clock stepped back an hour (NTP, an operator's `date`) while the monotonic clock runs
+// on: timers keep their pace, handlers get the stepped time. On the system clock itself the
+// control loop stopped for the length of the step.
+TEST(Loop, TimersKeepTheirPaceWhenTheWallClockStepsBack) {
+  struct SteppableWall final : Clock {
+    double wall_s = 1.0e9, mono_s = 100.0;
+    double now_s() const override { return wall_s; }
+    double pace_s() const override { return mono_s; }
+  } clock;
+  msg::Loop loop(clock);
+  std::vector<double> fired;
+  loop.every(1.0, [&](double now) { fired.push_back(now); });
+  for (int i = 0; i < 50; ++i) {
+    loop.run_once(0ms);
+    clock.mono_s += 0.1;
+    clock.wall_s += i == 25 ? 0.1 - 3600.0 : 0.1;  // half-way between two ticks
+  }
+  // 5 s of monotonic time: a tick each second, across the step.
+  ASSERT_EQ(fired.size(), 5u);
+  EXPECT_NEAR(fired[1] - fired[0], 1.0, 0.11);
+  EXPECT_NEAR(fired[2] - fired[1], 1.0, 0.11);
+  EXPECT_NEAR(fired[3] - fired[2], 1.0 - 3600.0, 0.11);  // the handler sees the wall step
+  EXPECT_NEAR(fired[4] - fired[3], 1.0, 0.11);
+  // The system clock paces by the monotonic one.
+  const WallClock wall;
+  const double m0 = monotonic_s(), p = wall.pace_s(), m1 = monotonic_s();
+  EXPECT_GE(p, m0);
+  EXPECT_LE(p, m1);
+}
+
 TEST(Loop, WallTimersRunWhileSimulatedTimeStandsStill) {
   SteppedClock clock(0.0);  // the simulator has not started
   msg::Loop loop(clock);

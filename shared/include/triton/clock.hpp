@@ -10,12 +10,17 @@ class Clock {
   virtual ~Clock() = default;
   // Current time, s. Wall clock: since the Unix epoch. Sim: simulated time.
   virtual double now_s() const = 0;
+  // The time that paces timers and timeouts, s: it never steps back. A simulated clock's own
+  // time; the wall clock's is the monotonic clock, so a step of the system clock (NTP, an
+  // operator's `date`) moves the stamps but not the timers.
+  virtual double pace_s() const { return now_s(); }
 };
 
 // The system clock.
 class WallClock final : public Clock {
  public:
   double now_s() const override;
+  double pace_s() const override;
 };
 
 // Time set from outside: by the simulator's clock topic in a node, or by a

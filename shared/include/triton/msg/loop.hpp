@@ -18,7 +18,9 @@ class Loop {
   // Call on_readable whenever `s` has input.
   void add(zmq::socket_t& s, std::function<void()> on_readable);
   // Call fn(now_s) every period_s of the loop's clock (wall or simulated),
-  // first at the next turn; now_s is the loop clock's time.
+  // first at the next turn; now_s is the loop clock's time. Paced by the clock's pace_s():
+  // on the wall clock the monotonic clock, so a backward step of the system clock does not
+  // hold the timers back.
   void every(double period_s, std::function<void(double now_s)> fn);
   // Same, but paced by the monotonic wall clock whatever the loop's clock
   // (liveness: heartbeats promise wall-clock periods). fn still gets the
