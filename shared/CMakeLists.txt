@@ -12,6 +12,7 @@ add_library(triton_shared STATIC
   src/process.cpp
   src/pubsub.cpp
   src/shutdown.cpp
+  src/state_file.cpp
   src/tcp.cpp
 )
 target_include_directories(triton_shared PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

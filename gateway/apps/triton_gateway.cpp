@@ -429,9 +429,10 @@ int run(const triton::NodeArgs& args) {
             driver.reset();
         } else if (auto frame = alink->next_frame(now, &out)) {
           // Keep the counter before the frame leaves: a restart never reuses it.
+          std::string why;
           if (!cfg.acoustic_state_path().empty() &&
-              !gateway::save_acoustic_state(cfg.acoustic_state_path(), alink->state())) {
-            std::cerr << "triton-gateway: cannot write " << cfg.acoustic_state_path() << std::endl;
+              !gateway::save_acoustic_state(cfg.acoustic_state_path(), alink->state(), &why)) {
+            std::cerr << "triton-gateway: " << why << std::endl;
           }
           if (!modem->write(driver.send(*frame, true)))
             driver.reset();

@@ -1,7 +1,9 @@
 #include "triton/gateway/acoustic_link.hpp"
 
-#include <cstdio>
-#include <fstream>
+#include <cstdint>
+#include <stdexcept>
+
+#include "triton/state_file.hpp"
 
 namespace triton::gateway {
 
@@ -166,22 +168,18 @@ std::optional<acoustic::Bytes> SurfaceAcousticLink::next_frame(double now_s, Out
 }
 
 std::optional<AcousticState> load_acoustic_state(const std::string& path) {
-  std::ifstream in(path);
-  AcousticState s;
-  if (!(in >> s.next_counter >> s.next_sequence))
+  const auto n = read_state_numbers(path, 2);
+  if (!n)
     return std::nullopt;
-  return s;
+  for (const auto v : *n)
+    if (v > UINT32_MAX)
+      throw std::runtime_error(path + ": acoustic state " + std::to_string(v) +
+                               " does not fit the link's 32-bit counter");
+  return AcousticState{static_cast<std::uint32_t>((*n)[0]), static_cast<std::uint32_t>((*n)[1])};
 }
 
-bool save_acoustic_state(const std::string& path, const AcousticState& s) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << s.next_counter << " " << s.next_sequence << "\n";
-    if (!out.flush())
-      return false;
-  }
-  return std::rename(tmp.c_str(), path.c_str()) == 0;
+bool save_acoustic_state(const std::string& path, const AcousticState& s, std::string* why) {
+  return write_state_numbers(path, {s.next_counter, s.next_sequence}, why);
 }
 
 }  // namespace triton::gateway

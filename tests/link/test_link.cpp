@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <fstream>
 #include <map>
 
 #include "triton/acoustic/modem.hpp"
@@ -324,12 +325,26 @@ TEST(AcousticLinkEnds, RestartedGatewayWithSavedStateIsNeitherReplayNorDuplicate
   EXPECT_EQ(executed, 3);
   EXPECT_EQ(replayed, 0);
 
-  // Without the state a restarted gateway's frames are replays: never executed, then FAILED.
+  // Without the state a restarted gateway's frames are replays: never executed, then UNKNOWN.
   gateway::SurfaceAcousticLink amnesiac(cfg, kKey, {});
   run(amnesiac, client_command("alice", 9, false), 30);
   EXPECT_EQ(executed, 3);
   EXPECT_GT(replayed, 0);
   EXPECT_FALSE(gateway::load_acoustic_state(state_path + ".missing").has_value());
+  // A state file that is there but unreadable stops the start instead of restarting at 0.
+  { std::ofstream(state_path) << "12 x\n"; }
+  try {
+    (void)gateway::load_acoustic_state(state_path);
+    ADD_FAILURE() << "a corrupt state file was taken";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(state_path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("'x' is not an unsigned integer"), std::string::npos)
+        << e.what();
+  }
+  {
+    std::ofstream(state_path) << "4294967296 1\n";  // 2^32: beyond the link's counter
+  }
+  EXPECT_THROW((void)gateway::load_acoustic_state(state_path), std::runtime_error);
 }
 
 TEST(LinkLossFailsafe, TablePerPhaseTriggersOnceAndRecovers) {

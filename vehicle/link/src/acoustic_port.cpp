@@ -1,32 +1,28 @@
 #include "triton/link/acoustic_port.hpp"
 
-#include <cstdio>
-#include <fstream>
+#include <cstdint>
+#include <stdexcept>
 
 #include "triton/acoustic/auth.hpp"
 #include "triton/clock.hpp"
+#include "triton/state_file.hpp"
 #include "triton/tcp.hpp"
 
 namespace triton::link {
 namespace {
 
+// The verifier's last accepted counter (0 without a file). A file that is there but does not
+// hold one 32-bit number stops the start: starting at 0 would take recorded frames again.
 std::uint32_t load_counter(const std::string& path) {
-  std::uint32_t c = 0;
-  if (!path.empty()) {
-    std::ifstream in(path);
-    in >> c;
-  }
-  return c;
-}
-void save_counter(const std::string& path, std::uint32_t c) {
   if (path.empty())
-    return;
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << c << "\n";
-  }
-  std::rename(tmp.c_str(), path.c_str());
+    return 0;
+  const auto n = read_state_numbers(path, 1);
+  if (!n)
+    return 0;
+  if ((*n)[0] > UINT32_MAX)
+    throw std::runtime_error(path + ": acoustic counter " + std::to_string((*n)[0]) +
+                             " does not fit 32 bits");
+  return static_cast<std::uint32_t>((*n)[0]);
 }
 
 }  // namespace
@@ -70,8 +66,9 @@ void VehicleAcousticPort::poll(double now_s, double wall_s, const OnCommand& on_
     last_heard_s_ = now_s;
     const std::uint32_t before = endpoint_.last_counter();
     auto r = endpoint_.on_frame(e.payload, now_s, wall_s);
-    if (endpoint_.last_counter() != before)
-      save_counter(cfg_.state_path(), endpoint_.last_counter());
+    if (endpoint_.last_counter() != before && !cfg_.state_path().empty() &&
+        !write_state_numbers(cfg_.state_path(), {endpoint_.last_counter()}))
+      ++state_write_failures_;
     if (r.usbl && on_usbl)
       on_usbl(*r.usbl);
     if (r.command && on_command)

@@ -106,9 +106,11 @@ class SurfaceAcousticLink {
   std::uint64_t resends_ = 0;
 };
 
-// The state file: "counter sequence\n". load: nullopt if missing/unreadable;
-// save writes a temporary file and renames it (atomic).
+// The state file: "counter sequence\n" (triton/state_file.hpp: synced to the disk and renamed
+// into place). load: nullopt if there is none; throws std::runtime_error naming the file when it
+// is there but unreadable or not two 32-bit numbers (a restart at 0 would replay counters).
 std::optional<AcousticState> load_acoustic_state(const std::string& path);
-bool save_acoustic_state(const std::string& path, const AcousticState& s);
+bool save_acoustic_state(const std::string& path, const AcousticState& s,
+                         std::string* why = nullptr);
 
 }  // namespace triton::gateway

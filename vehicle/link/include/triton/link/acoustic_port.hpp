@@ -10,6 +10,7 @@
 //   failsafe: port.last_heard_s() with the tether's last-heard time.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <string>
 
@@ -21,7 +22,8 @@ namespace triton::link {
 
 class VehicleAcousticPort {
  public:
-  // Loads the key (acoustic.auth.key_file) and the counter (state_path). Throws on a bad key.
+  // Loads the key (acoustic.auth.key_file) and the counter (state_path). Throws on a bad key
+  // or a state file that is there but unreadable (it names the file).
   explicit VehicleAcousticPort(const config::VehicleLinkConfig& cfg);
   ~VehicleAcousticPort();
   VehicleAcousticPort(const VehicleAcousticPort&) = delete;
@@ -38,6 +40,8 @@ class VehicleAcousticPort {
 
   bool connected() const { return connected_; }
   double last_heard_s() const { return last_heard_s_; }  // any frame from the surface
+  // Writes of state_path that failed (the counter then survives no restart), count.
+  std::uint64_t state_write_failures() const { return state_write_failures_; }
   const AcousticEndpoint& endpoint() const { return endpoint_; }
   const acoustic::ModemDriver& driver() const { return driver_; }
 
@@ -49,6 +53,7 @@ class VehicleAcousticPort {
   bool connected_ = false;
   double next_try_s_ = 0;
   double last_heard_s_ = 0;
+  std::uint64_t state_write_failures_ = 0;
   std::string in_;
 };
 
