@@ -204,13 +204,7 @@ TEST(McapTyped, TopicsRoundTripAtTheirStampsAndOthersAreSkipped) {
   }
   for (std::size_t i = 0; i < ahrs.size(); ++i)
     ahrs[i].mutable_header()->set_stamp_s(1.0 + static_cast<double>(i));
-  {
-    mcap::Writer w(path);
-    mcap::write_stamped(w, mcap::add_topic(w, topics::kDvl), dvl);
-    mcap::write_stamped(w, mcap::add_topic(w, topics::kAhrs), ahrs);
-    w.close();
-    ASSERT_TRUE(w.ok());
-  }
+  mcap::write_topics(path, mcap::stamped(topics::kDvl, dvl), mcap::stamped(topics::kAhrs, ahrs));
   // The channels carry their topic and the message's schema; each record its stamp.
   mcap::Reader r(path);
   mcap::Message m;
@@ -257,6 +251,8 @@ TEST(McapTyped, AMessageThatDoesNotParseNamesTheFileTopicAndType) {
         std::string::npos)
         << e.what();
   }
+  EXPECT_THROW(mcap::write_topics("/nonexistent-dir/x.mcap", mcap::stamped(topics::kDvl, {})),
+               std::runtime_error);
   // Not a recording at all.
   spit(path, "not mcap");
   EXPECT_THROW(mcap::read_topics(path, mcap::on(topics::kDvl, [](const hw::DvlVelocity&) {})),

@@ -46,20 +46,10 @@ int main(int argc, char** argv) {
     const DynamicsRun run = fly_dynamics_run(root, scfg, seed, control);
     if (!run.contacts.empty())
       throw std::runtime_error(run.contacts.refusal() + ": the run is not free motion");
-    {
-      triton::mcap::Writer w(out);
-      const auto dvl = triton::mcap::add_topic(w, topics::kDvl),
-                 ahrs = triton::mcap::add_topic(w, topics::kAhrs),
-                 depth = triton::mcap::add_topic(w, topics::kDepth),
-                 thr = triton::mcap::add_topic(w, topics::kThrusters);
-      triton::mcap::write_stamped(w, dvl, run.dvl);
-      triton::mcap::write_stamped(w, ahrs, run.ahrs);
-      triton::mcap::write_stamped(w, depth, run.depth);
-      triton::mcap::write_stamped(w, thr, run.thrusters);
-      w.close();
-      if (!w.ok())
-        throw std::runtime_error(out + ": cannot write");
-    }
+    using triton::mcap::stamped;
+    triton::mcap::write_topics(out, stamped(topics::kDvl, run.dvl),
+                               stamped(topics::kAhrs, run.ahrs), stamped(topics::kDepth, run.depth),
+                               stamped(topics::kThrusters, run.thrusters));
     if (!truth.empty()) {
       std::string text;
       google::protobuf::TextFormat::PrintToString(dynamics_truth(run.world, control), &text);

@@ -57,20 +57,10 @@ int main(int argc, char** argv) {
                                            hcfg.heading_max_range_m(), program);
     if (!run.contacts.empty())
       throw std::runtime_error(run.contacts.refusal() + ": the run is not free motion");
-    {
-      triton::mcap::Writer w(out);
-      const auto dvl = triton::mcap::add_topic(w, topics::kDvl),
-                 ahrs = triton::mcap::add_topic(w, topics::kAhrs),
-                 depth = triton::mcap::add_topic(w, topics::kDepth),
-                 det = triton::mcap::add_topic(w, topics::kDetection);
-      triton::mcap::write_stamped(w, dvl, run.dvl);
-      triton::mcap::write_stamped(w, ahrs, run.ahrs);
-      triton::mcap::write_stamped(w, depth, run.depth);
-      triton::mcap::write_stamped(w, det, run.detections);
-      w.close();
-      if (!w.ok())
-        throw std::runtime_error(out + ": cannot write");
-    }
+    using triton::mcap::stamped;
+    triton::mcap::write_topics(out, stamped(topics::kDvl, run.dvl),
+                               stamped(topics::kAhrs, run.ahrs), stamped(topics::kDepth, run.depth),
+                               stamped(topics::kDetection, run.detections));
     char buf[600];
     std::snprintf(buf, sizeof buf,
                   "# The simulated vehicle's true sensor alignment (truth, not the vehicle's "

@@ -28,6 +28,28 @@ void write_stamped(Writer& w, std::uint16_t channel, const std::vector<T>& msgs)
   }
 }
 
+// One topic's messages for write_topics.
+template <class TopicT>
+struct Stamped {
+  const TopicT& topic;
+  const std::vector<typename TopicT::Message>& msgs;
+};
+template <class TopicT>
+Stamped<TopicT> stamped(const TopicT& topic, const std::vector<typename TopicT::Message>& msgs) {
+  return {topic, msgs};
+}
+
+// A recording of each topic's messages at their stamps, one channel per topic, closed.
+// Throws std::runtime_error naming the file when it cannot be written.
+template <class... Streams>
+void write_topics(const std::string& path, const Streams&... streams) {
+  Writer w(path);
+  (write_stamped(w, add_topic(w, streams.topic), streams.msgs), ...);
+  w.close();
+  if (!w.ok())
+    throw std::runtime_error(path + ": cannot write");
+}
+
 // What read_topics does with one topic's messages: parse them as the topic's type and pass each
 // to `handle`.
 template <class T, class F>
