@@ -423,9 +423,10 @@ int run(const triton::NodeArgs& args) {
             alink->on_frame(e.payload, now, &out, now + vehicle_clock_offset_s);
         }
       }
-      if (modem->connected() && !driver.busy()) {
+      const double mono = monotonic_s();
+      if (modem->connected() && !driver.busy(mono)) {
         if (auto again = driver.take_refused()) {
-          if (!modem->write(driver.send(*again, true)))
+          if (!modem->write(driver.send(*again, true, mono)))
             driver.reset();
         } else if (auto frame = alink->next_frame(now, &out)) {
           // Keep the counter before the frame leaves: a restart never reuses it.
@@ -434,7 +435,7 @@ int run(const triton::NodeArgs& args) {
               !gateway::save_acoustic_state(cfg.acoustic_state_path(), alink->state(), &why)) {
             std::cerr << "triton-gateway: " << why << std::endl;
           }
-          if (!modem->write(driver.send(*frame, true)))
+          if (!modem->write(driver.send(*frame, true, mono)))
             driver.reset();
         }
       }

@@ -1,6 +1,9 @@
 #include "triton/acoustic/at_driver.hpp"
 
+#include <algorithm>
 #include <cstdlib>
+#include <stdexcept>
+#include <string>
 
 namespace triton::acoustic {
 namespace {
@@ -79,12 +82,34 @@ std::optional<std::string> AtFramer::next() {
   return std::nullopt;
 }
 
-ModemDriver::ModemDriver(std::uint32_t peer_address) : peer_(peer_address) {}
+ModemDriver::ModemDriver(std::uint32_t peer_address, Options options)
+    : peer_(peer_address), opt_(options), backoff_s_(options.refused_backoff_s) {
+  auto positive = [](double v, const char* name) {
+    if (!(v > 0))
+      throw std::invalid_argument(std::string("ModemDriver: ") + name + " must be > 0, got " +
+                                  std::to_string(v));
+  };
+  positive(opt_.answer_timeout_s, "answer_timeout_s");
+  positive(opt_.refused_backoff_s, "refused_backoff_s");
+  if (!(opt_.refused_backoff_max_s >= opt_.refused_backoff_s))
+    throw std::invalid_argument("ModemDriver: refused_backoff_max_s " +
+                                std::to_string(opt_.refused_backoff_max_s) +
+                                " is below refused_backoff_s");
+}
 
-std::string ModemDriver::send(const Bytes& payload, bool ack) {
-  if (outstanding_ || payload.empty() || payload.size() > 64)
+bool ModemDriver::busy(double now_s) {
+  if (outstanding_ && now_s - sent_s_ > opt_.answer_timeout_s) {
+    outstanding_ = false;  // a hung modem: the link's own retries take over
+    ++counts_.timed_out;
+  }
+  return outstanding_ || (refused_ && now_s < retry_at_s_);
+}
+
+std::string ModemDriver::send(const Bytes& payload, bool ack, double now_s) {
+  if (busy(now_s) || payload.empty() || payload.size() > 64)
     return {};
   outstanding_ = true;
+  sent_s_ = now_s;
   want_ack_ = ack;
   last_payload_ = payload;
   ++counts_.sent;
@@ -116,21 +141,29 @@ std::vector<ModemDriver::Event> ModemDriver::feed(const char* data, std::size_t 
       e.kind = Event::Kind::kDelivered;
       e.peer = *d;
       outstanding_ = false;
+      backoff_s_ = opt_.refused_backoff_s;
       ++counts_.delivered;
     } else if (auto f = parse_failedim(*line)) {
       e.kind = Event::Kind::kFailed;
       e.peer = *f;
       outstanding_ = false;
+      backoff_s_ = opt_.refused_backoff_s;
       ++counts_.failed;
     } else if (*line == "OK") {
-      if (!want_ack_)
+      if (!want_ack_) {
         outstanding_ = false;  // without ack the modem is done once it took the message
+        backoff_s_ = opt_.refused_backoff_s;
+      }
       continue;
     } else if (line->rfind("ERROR", 0) == 0 || line->rfind("BUSY", 0) == 0) {
       e.kind = Event::Kind::kRefused;
       e.peer = peer_;
-      if (outstanding_)
+      if (outstanding_) {
         refused_ = last_payload_;
+        // Not at once: a busy modem answers a resend at once with ERROR again.
+        retry_at_s_ = sent_s_ + backoff_s_;
+        backoff_s_ = std::min(2 * backoff_s_, opt_.refused_backoff_max_s);
+      }
       outstanding_ = false;
       ++counts_.refused;
     } else {

@@ -81,12 +81,12 @@ void VehicleAcousticPort::poll(double now_s, double wall_s, const OnCommand& on_
     driver_.reset();
     return;
   }
-  if (!driver_.busy()) {
+  if (!driver_.busy(mono)) {
     auto f = driver_.take_refused();
     if (!f)
       f = endpoint_.next_frame(now_s);
     if (f) {
-      if (!tcp::write_all(fd_, driver_.send(*f, true), 200))
+      if (!tcp::write_all(fd_, driver_.send(*f, true, mono), 200))
         driver_.reset();
     }
   }

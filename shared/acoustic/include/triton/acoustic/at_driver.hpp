@@ -40,6 +40,19 @@ struct ModemDriverCounts {
   std::uint64_t failed = 0;     // FAILEDIM
   std::uint64_t received = 0;   // RECVIM (duplicates a lost ack causes included)
   std::uint64_t malformed = 0;  // lines that are none of the above nor OK
+  std::uint64_t timed_out = 0;  // sends the modem never answered within answer_timeout_s
+};
+
+// The driver's timing (ModemDriver::Options).
+struct ModemDriverOptions {
+  // A send the modem has not answered (OK, DELIVEREDIM, FAILEDIM, ERROR) within this is
+  // given up (a hung modem), s; well beyond a 64-byte message's air time, propagation and the
+  // modem's own retries at 1 kbit/s.
+  double answer_timeout_s = 30;
+  // After an ERROR/BUSY the refused payload waits this long before it is resent, doubling
+  // with each refusal in a row up to refused_backoff_max_s, s.
+  double refused_backoff_s = 0.5;
+  double refused_backoff_max_s = 8;
 };
 
 class ModemDriver {
@@ -52,16 +65,21 @@ class ModemDriver {
     std::string line;
   };
 
-  // `peer_address`: the modem at the other end (AT*SENDIM destination).
-  explicit ModemDriver(std::uint32_t peer_address);
+  using Options = ModemDriverOptions;
 
-  // The bytes to write to send one instant message (<= 64 bytes). With ack the
+  // `peer_address`: the modem at the other end (AT*SENDIM destination). Throws
+  // std::invalid_argument naming the option when one is not > 0 (or the max below the start).
+  explicit ModemDriver(std::uint32_t peer_address, Options options = {});
+
+  // The bytes to write to send one instant message (<= 64 bytes) at now_s. With ack the
   // driver is busy until DELIVEREDIM/FAILEDIM (or an ERROR answer); without ack
   // until the modem's OK. Returns "" if busy or the payload is empty/too long.
-  std::string send(const Bytes& payload, bool ack);
-  bool busy() const { return outstanding_; }
-  // The payload of the last send the modem refused (ERROR ...), once: resend it
-  // before anything new so a refusal loses nothing.
+  std::string send(const Bytes& payload, bool ack, double now_s);
+  // A send is outstanding (and not yet given up at answer_timeout_s), or a refused payload
+  // waits for its backoff: send nothing now.
+  bool busy(double now_s);
+  // The payload of the last send the modem refused (ERROR ...), once, when its backoff is
+  // over (busy() false): resend it before anything new so a refusal loses nothing.
   std::optional<Bytes> take_refused();
   // Bytes read from the modem -> events.
   std::vector<Event> feed(const char* data, std::size_t n);
@@ -71,8 +89,10 @@ class ModemDriver {
 
  private:
   std::uint32_t peer_;
+  Options opt_;
   AtFramer framer_;
   bool outstanding_ = false;
+  double sent_s_ = 0, retry_at_s_ = 0, backoff_s_ = 0;
   bool want_ack_ = false;
   Bytes last_payload_;
   std::optional<Bytes> refused_;
