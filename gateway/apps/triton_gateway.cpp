@@ -275,6 +275,7 @@ int run(const triton::NodeArgs& args) {
     while (auto req = receive_client()) {
       const double now = monotonic_s();
       const unsigned long changes = authority.changes();
+      const unsigned long emergency = authority.emergency_aborts();
       if (auto answer = authority.check(req->user, req->command, clock.now_s())) {
         clients_cmd.reply(req->identity, *answer);
         emit(msg::topics::kAck.name, *answer);
@@ -284,6 +285,8 @@ int run(const triton::NodeArgs& args) {
         }
         continue;
       }
+      if (authority.emergency_aborts() != emergency)
+        log_authority("emergency abort from '" + authority.last_abort_by() + "', forwarded");
       if (auto reject = relay.admit(req->identity, req->command, now)) {
         send_reply(*reject);
         continue;

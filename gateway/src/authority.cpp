@@ -48,6 +48,13 @@ std::optional<cmd::Ack> Authority::check(const std::string& who, const cmd::Comm
       return make_gateway_ack(c, cmd::RESULT_DONE, "", now_s);
     case cmd::Command::kPing:
       return std::nullopt;  // a link check: anyone may ping
+    case cmd::Command::kAbort:
+      // An emergency stop: any station may send it at any time, in control or not.
+      if (!holds) {
+        ++emergency_aborts_;
+        last_abort_by_ = who;
+      }
+      return std::nullopt;
     default:
       break;
   }

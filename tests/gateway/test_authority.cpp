@@ -1,5 +1,5 @@
 // Command authority at the gateway (component): one operator in control, the
-// others watch; denials carry a reason; control lapses; ping is free.
+// others watch; denials carry a reason; control lapses; ping and abort are free.
 #include <gtest/gtest.h>
 
 #include "triton/gateway/authority.hpp"
@@ -97,4 +97,31 @@ TEST(Authority, ControlLapsesAfterSilenceOfTheHolder) {
   ASSERT_EQ(b.check("alice", request("alice", 1), 0)->result(), cmd::RESULT_DONE);
   EXPECT_FALSE(b.check("bob", start("bob", 1), 10.5).has_value());
   EXPECT_THROW(Authority({false, -1}), std::invalid_argument);
+}
+
+// A watcher used to be denied an abort ("'bob' is watching"): a supervisor who sees the
+// vehicle head for the structure could not stop it while another console held control.
+TEST(Authority, AnyStationMayAbortAtAnyTimeAndIsNamed) {
+  for (const bool required : {false, true}) {
+    SCOPED_TRACE(required);
+    Authority a({required, 0});
+    auto abort = make("bob", 1);
+    abort.mutable_abort();
+    // Nobody in control (required or not): forwarded, an emergency abort by bob.
+    EXPECT_FALSE(a.check("bob", abort, 0).has_value());
+    EXPECT_EQ(a.emergency_aborts(), 1U);
+    EXPECT_EQ(a.last_abort_by(), "bob");
+    ASSERT_EQ(a.check("alice", request("alice", 1), 1)->result(), cmd::RESULT_DONE);
+    // Alice in control: bob's abort is forwarded and named, his start is still denied.
+    abort.set_command_id("bob-2");
+    EXPECT_FALSE(a.check("bob", abort, 2).has_value());
+    EXPECT_EQ(a.emergency_aborts(), 2U);
+    EXPECT_EQ(a.check("bob", start("bob", 3), 3)->result(), cmd::RESULT_DENIED);
+    // The holder's own abort is an ordinary command.
+    auto own = make("alice", 2);
+    own.mutable_abort();
+    EXPECT_FALSE(a.check("alice", own, 4).has_value());
+    EXPECT_EQ(a.emergency_aborts(), 2U);
+    EXPECT_EQ(a.holder(), "alice");  // an abort does not take control
+  }
 }

@@ -274,6 +274,9 @@ TEST(GatewayAuthority, OneOperatorInControlOthersWatchOverCurve) {
   EXPECT_EQ(ctl("bob", "bob", {"control", "request"}, &out), 1) << out;
   EXPECT_NE(out.find("DENIED - control is held by 'alice'"), std::string::npos) << out;
   EXPECT_EQ(ctl("bob", "bob", {"control", "release"}, &out), 1) << out;
+  // An abort is free: Bob's passes authority and reaches the relay (no vehicle here).
+  EXPECT_EQ(ctl("bob", "bob", {"abort"}, &out), 1) << out;
+  EXPECT_NE(out.find("vehicle not reachable"), std::string::npos) << out;
   // Alice's command passes authority and reaches the relay (no vehicle here).
   EXPECT_EQ(ctl("alice", "alice", {"start"}, &out), 1) << out;
   EXPECT_NE(out.find("vehicle not reachable"), std::string::npos) << out;

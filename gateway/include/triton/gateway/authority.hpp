@@ -25,7 +25,8 @@ class Authority {
 
   // A command from operator `who`. Returns the ack the gateway answers with
   // itself (request/release control, or a denial with its reason), or nullopt:
-  // forward the command to the vehicle.
+  // forward the command to the vehicle. Ping and Abort are forwarded from anyone: an abort
+  // from someone not in control is an emergency abort, counted with who sent it.
   std::optional<cmd::Ack> check(const std::string& who, const cmd::Command& c, double now_s);
   // Lapse control after lapse_s of silence. True if the holder changed.
   bool update(double now_s);
@@ -34,6 +35,10 @@ class Authority {
   // Changes of holder since start (request, release, lapse).
   unsigned long changes() const { return changes_; }
   unsigned long denied() const { return denied_; }
+  // Aborts from operators not in control (watchers, or nobody in control), and the last one's
+  // sender.
+  unsigned long emergency_aborts() const { return emergency_aborts_; }
+  const std::string& last_abort_by() const { return last_abort_by_; }
   // The state for tlm.authority (header left for the publisher).
   cmd::ControlState state() const;
 
@@ -44,6 +49,8 @@ class Authority {
   double last_heard_s_ = 0;
   unsigned long changes_ = 0;
   unsigned long denied_ = 0;
+  unsigned long emergency_aborts_ = 0;
+  std::string last_abort_by_;
 };
 
 }  // namespace triton::gateway
