@@ -11,6 +11,7 @@
 #include <iostream>
 
 #include "campaign.hpp"
+#include "triton/cli.hpp"
 #include "triton/config.hpp"
 #include "triton/mcap/typed.hpp"
 #include "triton/msg/topics.hpp"
@@ -29,14 +30,8 @@ int main(int argc, char** argv) {
   app.add_option("--out", out, "MCAP recording to write")->required();
   app.add_option("--truth", truth, "the world's DynamicsCalibration to write (truth)");
   app.add_option("--root", root, "folder holding config/ (default .)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;
-  }
+  if (const auto status = triton::parse_command_line(app, argc, argv))
+    return *status;
   try {
     const auto scfg = load_trial_scenario(
         root, scenario,

@@ -12,6 +12,7 @@
 
 #include "campaign.hpp"
 #include "triton/calibration/calibration_files.hpp"
+#include "triton/cli.hpp"
 
 namespace {
 
@@ -47,14 +48,8 @@ int main(int argc, char** argv) {
                  "the stereo frames' JPEG quality (0: PNG, lossless and ~4x larger)")
       ->check(CLI::Range(0, 100));
   app.add_option("--root", root, "folder holding config/ (default .)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;
-  }
+  if (const auto status = triton::parse_command_line(app, argc, argv))
+    return *status;
   try {
     const HandEyeRun run = fly_hand_eye_run(
         root, scenario,

@@ -14,6 +14,7 @@
 
 #include "campaign.hpp"
 #include "heading_run.hpp"
+#include "triton/cli.hpp"
 #include "triton/config.hpp"
 #include "triton/mcap/typed.hpp"
 #include "triton/msg/topics.hpp"
@@ -36,14 +37,8 @@ int main(int argc, char** argv) {
                  "config root of the vehicle's beliefs its detector runs with (default --root)");
   app.add_option("--program", program,
                  "DynamicsRunConfig to fly (default config/calibration/heading_run.pbtxt)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;
-  }
+  if (const auto status = triton::parse_command_line(app, argc, argv))
+    return *status;
   try {
     if (vehicle_root.empty())
       vehicle_root = root;

@@ -31,6 +31,7 @@
 #include "triton/calibration/dynamics.hpp"
 #include "triton/calibration/hand_eye.hpp"
 #include "triton/calibration/mounting.hpp"
+#include "triton/cli.hpp"
 #include "triton/config.hpp"
 #include "triton/config/arm.pb.h"
 #include "triton/json.hpp"
@@ -689,14 +690,8 @@ int main(int argc, char** argv) {
   auto* ck = app.add_subcommand("check", "the vehicle's start-up check of its calibration files");
   ck->add_option("--root", root, "folder holding config/vehicle (default .)");
   ck->add_option("--today", today, "date to check against, YYYY-MM-DD (default today)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;
-  }
+  if (const auto status = triton::parse_command_line(app, argc, argv))
+    return *status;
   const std::string verb = app.get_subcommands().front()->get_name();
   try {
     if (verb == "intrinsics")

@@ -16,6 +16,7 @@
 #include <opencv2/core/persistence.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "triton/cli.hpp"
 #include "triton/config.hpp"
 #include "triton/sim/as_built.hpp"
 #include "triton/sim/assets.hpp"
@@ -94,14 +95,8 @@ int main(int argc, char** argv) {
   app.add_option("--front-views", front_views, "CalibrationViewsConfig, front camera");
   app.add_option("--stereo-views", stereo_views, "CalibrationViewsConfig, stereo pair");
   app.add_option("--jig", jig, "CalibrationJig: the front board's mounting jig");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;
-  }
+  if (const auto status = triton::parse_command_line(app, argc, argv))
+    return *status;
   try {
     auto rel = [&](const std::string& p) { return p.rfind('/', 0) == 0 ? p : root + "/" + p; };
     const std::string scen_file =
