@@ -143,13 +143,27 @@ int run(const triton::NodeArgs& args) {
   msg::CommandServer& clients_cmd = *clients_cmd_ptr;
   std::unique_ptr<gateway::Recorder> recorder;
   if (!cfg.record_path().empty()) {
-    recorder = std::make_unique<gateway::Recorder>(cfg.record_path());
+    gateway::RecorderConfig rc;
+    rc.path = cfg.record_path();
+    rc.split_bytes = static_cast<std::uint64_t>(cfg.record_split_mib() * 1024 * 1024);
+    rc.keep_bytes = static_cast<std::uint64_t>(cfg.record_keep_mib() * 1024 * 1024);
+    recorder = std::make_unique<gateway::Recorder>(rc);
     std::cerr << "triton-gateway: recording to " << recorder->path() << std::endl;
   }
+  // A recording that stops (a full disk) is said once, when it happens.
+  bool recording_failure_said = false;
+  auto say_recording_failure = [&] {
+    if (recorder && recorder->failed() && !recording_failure_said) {
+      recording_failure_said = true;
+      std::cerr << "triton-gateway: recording stopped: " << recorder->error() << std::endl;
+    }
+  };
   auto record = [&](std::string_view topic, std::string_view payload, const char* direction,
                     const char* link = "") {
-    if (recorder)
+    if (recorder) {
       recorder->record(topic, payload, clock.now_s(), direction, link);
+      say_recording_failure();
+    }
   };
   // The gateway's own messages to the clients, recorded as sent.
   std::string emit_buffer;
@@ -480,7 +494,10 @@ int run(const triton::NodeArgs& args) {
   auto heartbeat = [&](double now, telemetry::Heartbeat::State state) {
     auto hb = make_heartbeat(clients_pub, "triton-gateway", state, cfg.heartbeat().period_s(),
                              monotonic_s() - started, now);
-    if (!liveness.alive(kVehicleProcess))
+    if (recorder && recorder->failed()) {
+      hb.set_state(telemetry::Heartbeat::STATE_DEGRADED);
+      hb.set_detail("recording stopped: " + recorder->error());
+    } else if (!liveness.alive(kVehicleProcess))
       hb.set_detail("vehicle not heard on the tether");
     else if (!vehicle_cmd.connected())
       hb.set_detail("vehicle heard, but its command port is not connected");
@@ -511,9 +528,13 @@ int run(const triton::NodeArgs& args) {
     });
   }
   if (recorder) {
-    loop.every_wall(cfg.record_flush_s(), [&](double) {
-      if (!recorder->flush())
-        std::cerr << "triton-gateway: recording write error on " << recorder->path() << std::endl;
+    loop.every_wall(cfg.record_flush_s(), [&, shown = recorder->path()](double) mutable {
+      recorder->flush();
+      say_recording_failure();
+      if (recorder->path() != shown) {
+        shown = recorder->path();
+        std::cerr << "triton-gateway: recording goes on in " << shown << std::endl;
+      }
     });
   }
   loop.run();
@@ -539,7 +560,13 @@ int run(const triton::NodeArgs& args) {
   if (recorder) {
     recorder->close();
     std::cerr << "triton-gateway: recorded " << recorder->messages() << " messages to "
-              << recorder->path() << std::endl;
+              << recorder->files().size() << " file(s), the last " << recorder->path();
+    if (recorder->deleted_files() > 0)
+      std::cerr << " (" << recorder->deleted_files() << " oldest deleted for record_keep_mib)";
+    if (recorder->failed())
+      std::cerr << "; stopped early: " << recorder->error() << ", " << recorder->dropped()
+                << " messages not recorded";
+    std::cerr << std::endl;
   }
   return 0;
 }

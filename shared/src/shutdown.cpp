@@ -18,6 +18,9 @@ void install_shutdown_handlers() {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
   std::signal(SIGPIPE, SIG_IGN);
+  // A file over the size limit (RLIMIT_FSIZE) fails its write with EFBIG, as a full disk
+  // fails with ENOSPC, and the writer handles it, instead of the process being killed.
+  std::signal(SIGXFSZ, SIG_IGN);
 }
 
 bool shutdown_requested() {

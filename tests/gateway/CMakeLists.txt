@@ -12,6 +12,10 @@ add_dependencies(test_gateway_process triton-gateway triton-keygen triton-ctl tr
 triton_add_gtest(test_gateway LABELS unit
   SOURCES test_authority.cpp
   LIBS triton_gateway)
+# The gateway's recording (files in the test's temporary directory).
+triton_add_gtest(test_gateway_record LABELS unit
+  SOURCES test_recorder.cpp
+  LIBS triton_gateway_record)
 # The USBL relay: the simulator's USBLLONG TCP output read by the gateway's parser.
 if(TARGET triton_sim_usbllong)
   triton_add_gtest(test_usbllong_relay LABELS unit

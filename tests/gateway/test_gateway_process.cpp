@@ -7,6 +7,7 @@
 
 #include <csignal>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -610,6 +611,81 @@ TEST(GatewayRecording, KilledGatewayLosesAtMostTheLastSecond) {
   }
   EXPECT_FALSE(complete);  // no summary: it was killed
   EXPECT_EQ(on_disk, sent);
+}
+
+// A full disk (here the kernel's file size limit on the gateway process, which fails a write
+// as a full disk does) stops the recording cleanly: the gateway keeps bridging, says so in its
+// heartbeat (DEGRADED, with the reason) and its log, and the file ends readable and complete
+// with the messages that reached the disk whole.
+TEST(GatewayRecording, FullDiskStopsTheRecordingCleanlyAndRaisesTheHeartbeat) {
+  const std::string dir = make_dir();
+  ASSERT_FALSE(dir.empty());
+  TetherVehicle v;
+  const std::string tlm = tcp_port();
+  const std::string path = dir + "/full.mcap";
+  constexpr std::size_t kLimit = 200000;
+  auto args = gateway_args(v, tlm, tcp_port());
+  // Flushed often, so that many chunks reach the disk before it is full.
+  args.insert(args.end(), {"--record", path, "--set", "record_flush_s=0.05"});
+  args.insert(args.begin(), {"/usr/bin/prlimit", "--fsize=" + std::to_string(kLimit), "--"});
+  Subprocess gw(args, dir + "/gateway.log");
+  zmq::context_t ctx(1);
+  msg::Subscriber sub(ctx);
+  int vehicle_hb = 0;
+  std::string alarm;
+  int frames_relayed = 0;
+  sub.on(msg::topics::kHeartbeat, [&](const telemetry::Heartbeat& h) {
+    vehicle_hb += h.process() == "triton-vehicle" ? 1 : 0;
+    if (h.process() == "triton-gateway" && h.state() == telemetry::Heartbeat::STATE_DEGRADED)
+      alarm = h.detail();
+  });
+  sub.on(msg::topics::kCameraFrame, [&](const telemetry::CameraFrame&) { ++frames_relayed; });
+  sub.connect(tlm);
+  ASSERT_TRUE(wait_bridged(v, sub, &vehicle_hb));
+  std::vector<std::string> sent;
+  const double deadline = monotonic_s() + 20;
+  while (alarm.empty() && monotonic_s() < deadline) {
+    telemetry::CameraFrame f;
+    f.mutable_header()->set_seq(static_cast<unsigned>(sent.size()));
+    f.set_jpeg(std::string(10000, static_cast<char>(sent.size() % 251)));
+    sent.push_back(f.SerializeAsString());
+    v.pub.publish(msg::topics::kCameraFrame, f);
+    v.heartbeat();
+    // About one frame per flush (record_flush_s 0.05 s), so they reach the disk chunk by chunk.
+    const double next = monotonic_s() + 0.06;
+    while (monotonic_s() < next && alarm.empty())
+      sub.poll(std::chrono::milliseconds(10));
+  }
+  EXPECT_NE(alarm.find("recording stopped"), std::string::npos) << alarm;
+  EXPECT_NE(alarm.find("File too large"), std::string::npos) << alarm;
+  // Still bridging after the recording stopped.
+  const int relayed_at_alarm = frames_relayed;
+  for (int i = 0; i < 20; ++i) {
+    telemetry::CameraFrame f;
+    f.mutable_header()->set_seq(900000 + static_cast<unsigned>(i));
+    v.pub.publish(msg::topics::kCameraFrame, f);
+    v.heartbeat();
+    sub.poll(std::chrono::milliseconds(20));
+  }
+  EXPECT_GT(frames_relayed, relayed_at_alarm);
+  EXPECT_EQ(gw.stop(), 0);
+
+  bool complete = false;
+  std::size_t kept = 0;
+  for (const auto& r : read_recording(path, &complete)) {
+    if (r.topic != "tlm.camera")
+      continue;
+    ASSERT_LT(kept, sent.size());
+    EXPECT_EQ(r.data, sent[kept]) << "frame " << kept;
+    ++kept;
+  }
+  EXPECT_TRUE(complete);
+  EXPECT_GT(kept, 5U);
+  EXPECT_LT(kept, sent.size());
+  EXPECT_LE(std::filesystem::file_size(path), kLimit);
+  const std::string log = slurp(dir + "/gateway.log");
+  EXPECT_NE(log.find("triton-gateway: recording stopped: '" + path), std::string::npos) << log;
+  EXPECT_NE(log.find("messages not recorded"), std::string::npos) << log;
 }
 
 // ---------------------------------------------------------------------------

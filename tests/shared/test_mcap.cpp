@@ -1,13 +1,19 @@
 // MCAP writer -> reader round trip: every message back in order with its
 // channel, times and bytes; schemas are FileDescriptorSets; a file cut
 // anywhere (a crash) reads back as a prefix up to the last flushed chunk;
-// CRCs are checked; typed topics write and read back through the typed helpers.
+// CRCs are checked; a full disk ends the file readable; a message's location
+// reads it again; typed topics write and read back through the typed helpers.
 #include <google/protobuf/descriptor.pb.h>
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <csignal>
 #include <fstream>
 #include <random>
+#include <set>
 #include <sstream>
 
 #include "triton/hw.pb.h"
@@ -174,6 +180,115 @@ TEST(Mcap, CrashLosesOnlyTheUnflushedChunkAndCutFilesReadAsPrefix) {
   EXPECT_EQ(last, 50U);
   spit(path + ".cut", full.substr(0, 4));
   EXPECT_THROW(mcap::Reader(path + ".cut"), std::runtime_error);
+}
+
+// A disk that fills up (here the kernel's file size limit, which fails a write with EFBIG as a
+// full disk fails it with ENOSPC) stops the writer: the file is cut back to the last chunk
+// that reached it whole and ended with a data end and footer, so it reads complete, with
+// every message kept, and the writer counts the rest as dropped.
+TEST(Mcap, FullDiskEndsTheFileReadableAtTheLastWholeChunk) {
+  const std::string path = temp_path("full.mcap");
+  constexpr rlim_t kLimit = 40000;
+  constexpr int kAttempted = 1000;
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::close(fds[0]);
+    rlimit lim{kLimit, kLimit};
+    ::setrlimit(RLIMIT_FSIZE, &lim);
+    std::signal(SIGXFSZ, SIG_IGN);
+    std::string report;
+    {
+      mcap::Writer::Options o;
+      o.chunk_size = 2048;
+      mcap::Writer w(path, o);
+      const auto ch = w.add_channel("t", w.add_schema(telemetry::NavState::descriptor()));
+      for (int i = 0; i < kAttempted; ++i) {
+        w.write(ch, static_cast<std::uint64_t>(i + 1), 0,
+                "message " + std::to_string(i) + std::string(200, 'x'));
+        if (i % 5 == 4)
+          w.flush();
+      }
+      w.close();
+      report = std::to_string(w.messages_kept()) + " " + std::to_string(w.dropped()) + " " +
+               (w.ok() ? "ok " : "failed ") + w.error();
+    }
+    const auto n = ::write(fds[1], report.data(), report.size());
+    ::_exit(n == static_cast<ssize_t>(report.size()) ? 0 : 1);
+  }
+  ::close(fds[1]);
+  std::string report;
+  char buf[512];
+  for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;)
+    report.append(buf, static_cast<std::size_t>(n));
+  ::close(fds[0]);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << report;
+  std::istringstream in(report);
+  std::uint64_t kept = 0, dropped = 0;
+  std::string state;
+  in >> kept >> dropped >> state;
+  EXPECT_EQ(state, "failed") << report;
+  EXPECT_NE(report.find("File too large"), std::string::npos) << report;
+  EXPECT_GT(kept, 0U);
+  EXPECT_EQ(kept + dropped, static_cast<std::uint64_t>(kAttempted));
+  EXPECT_LE(slurp(path).size(), kLimit);
+
+  bool complete = false;
+  std::string error;
+  const auto got = read_all(path, &complete, &error);
+  EXPECT_TRUE(complete);
+  EXPECT_EQ(error, "");
+  ASSERT_EQ(got.size(), kept);
+  for (std::size_t i = 0; i < got.size(); ++i)
+    ASSERT_EQ(got[i].data, "message " + std::to_string(i) + std::string(200, 'x'));
+}
+
+// Each message's location reads it again, in any order and from any chunk; a location that
+// is not a message's is refused with a reason.
+TEST(Mcap, LocationsReadEachMessageAgainInAnyOrder) {
+  const std::string path = temp_path("locations.mcap");
+  {
+    mcap::Writer::Options o;
+    o.chunk_size = 1024;
+    mcap::Writer w(path, o);
+    const auto a = w.add_channel("a", 0);
+    const auto b = w.add_channel("b", 0);
+    for (int i = 0; i < 300; ++i)
+      w.write(i % 3 == 0 ? a : b, static_cast<std::uint64_t>(i), 7, "payload " + std::to_string(i));
+  }
+  mcap::Reader r(path);
+  std::vector<std::pair<mcap::Message, mcap::Location>> seen;
+  mcap::Message m;
+  mcap::Location at;
+  std::set<std::uint64_t> chunks;
+  while (r.next(&m, &at)) {
+    seen.emplace_back(m, at);
+    chunks.insert(at.chunk_offset);
+  }
+  ASSERT_TRUE(r.complete());
+  ASSERT_EQ(seen.size(), 300U);
+  EXPECT_GT(chunks.size(), 10U);
+  EXPECT_EQ(chunks.count(mcap::Location::kNoChunk), 0U);
+  std::mt19937 rng(3);
+  std::shuffle(seen.begin(), seen.end(), rng);
+  for (const auto& [want, loc] : seen) {
+    ASSERT_TRUE(r.read(loc, &m)) << r.error();
+    EXPECT_EQ(m.data, want.data);
+    EXPECT_EQ(m.channel_id, want.channel_id);
+    EXPECT_EQ(m.log_time_ns, want.log_time_ns);
+    EXPECT_EQ(m.sequence, want.sequence);
+  }
+  mcap::Location bad = seen.front().second;
+  bad.record_offset += 1;
+  EXPECT_FALSE(r.read(bad, &m));
+  EXPECT_NE(r.error().find("no message record"), std::string::npos) << r.error();
+  bad.chunk_offset = 3;
+  EXPECT_FALSE(r.read(bad, &m));
+  EXPECT_NE(r.error().find("no chunk at offset 3"), std::string::npos) << r.error();
 }
 
 TEST(Mcap, CorruptChunkDetectedByCrc) {

@@ -11,19 +11,18 @@
 namespace triton::ground {
 
 Replay::Replay(const std::string& path, ConsoleModel& model, QObject* parent)
-    : QObject(parent), path_(path), model_(model) {
-  mcap::Reader reader(path);
+    : QObject(parent), path_(path), model_(model), reader_(std::make_unique<mcap::Reader>(path)) {
   mcap::Message m;
-  while (reader.next(&m)) {
-    messages_.push_back({static_cast<double>(m.log_time_ns) * 1e-9, reader.topic(m), m.data});
-  }
-  complete_ = reader.complete();
+  mcap::Location at;
+  while (reader_->next(&m, &at))
+    index_.push_back({static_cast<double>(m.log_time_ns) * 1e-9, m.channel_id, at});
+  complete_ = reader_->complete();
   // File order is close to time order; make it exact.
-  std::stable_sort(messages_.begin(), messages_.end(),
+  std::stable_sort(index_.begin(), index_.end(),
                    [](const Item& a, const Item& b) { return a.t_s < b.t_s; });
-  if (!messages_.empty()) {
-    start_s_ = messages_.front().t_s;
-    end_s_ = messages_.back().t_s;
+  if (!index_.empty()) {
+    start_s_ = index_.front().t_s;
+    end_s_ = index_.back().t_s;
   }
   position_s_ = start_s_;
   model_.set_read_only("replay of " + path + ": commands are not sent");
@@ -37,9 +36,16 @@ Replay::Replay(const std::string& path, ConsoleModel& model, QObject* parent)
 }
 
 void Replay::advance_to(double t_s) {
-  while (next_ < messages_.size() && messages_[next_].t_s <= t_s) {
-    const auto& it = messages_[next_];
-    model_.ingest(it.topic, it.data, it.t_s);
+  mcap::Message m;
+  while (next_ < index_.size() && index_[next_].t_s <= t_s) {
+    const auto& it = index_[next_];
+    // The file was read once already: a message that no longer reads (the file changed
+    // under the replay) is skipped, as a cut file's tail is.
+    if (reader_->read(it.at, &m)) {
+      auto ch = reader_->channels().find(it.channel_id);
+      if (ch != reader_->channels().end())
+        model_.ingest(ch->second.topic, m.data, it.t_s);
+    }
     ++next_;
   }
   position_s_ = std::max(position_s_, t_s);

@@ -3,7 +3,7 @@
 
 namespace triton {
 
-// Install handlers for SIGINT and SIGTERM (idempotent). SIGPIPE is ignored.
+// Install handlers for SIGINT and SIGTERM (idempotent). SIGPIPE and SIGXFSZ are ignored.
 void install_shutdown_handlers();
 // True once SIGINT or SIGTERM arrived (or request_shutdown was called).
 bool shutdown_requested();

@@ -7,11 +7,12 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <functional>
 #include <set>
-#include <sstream>
 #include <stdexcept>
+
+#include <fcntl.h>
+#include <unistd.h>
 
 namespace triton::mcap {
 namespace {
@@ -164,8 +165,8 @@ Writer::Writer(const std::string& path) : Writer(path, Options{}) {}
 
 Writer::Writer(const std::string& path, Options options)
     : path_(path), options_(std::move(options)) {
-  file_ = std::fopen(path.c_str(), "wb");
-  if (file_ == nullptr)
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0)
     throw std::runtime_error("MCAP: cannot open '" + path +
                              "' for writing: " + std::strerror(errno));
   put(std::string(kMagic));
@@ -173,7 +174,10 @@ Writer::Writer(const std::string& path, Options options)
   str(&h, "");  // profile: none (protobuf messages as they are)
   str(&h, options_.library);
   put(record(kHeader, h));
-  std::fflush(file_);
+  if (!drain()) {
+    const std::string why = error_;
+    throw std::runtime_error("MCAP: " + why);
+  }
 }
 
 Writer::~Writer() {
@@ -181,12 +185,88 @@ Writer::~Writer() {
 }
 
 void Writer::put(const std::string& bytes) {
-  if (file_ == nullptr)
-    return;
-  if (std::fwrite(bytes.data(), 1, bytes.size(), file_) != bytes.size())
-    ok_ = false;
+  out_ += bytes;
   data_crc_ = crc32_update(data_crc_, bytes);
   offset_ += bytes.size();
+}
+
+bool Writer::drain() {
+  if (fd_ < 0)
+    return ok_;
+  std::size_t done = 0;
+  while (done < out_.size()) {
+    const auto n = ::pwrite(fd_, out_.data() + done, out_.size() - done,
+                            static_cast<off_t>(written_offset_ + done));
+    if (n < 0 && errno == EINTR)
+      continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : ENOSPC;
+      fail("writing " + std::to_string(out_.size() - done) + " bytes at offset " +
+               std::to_string(written_offset_ + done),
+           err, written_offset_, written_crc_, written_messages_);
+      return false;
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  out_.clear();
+  written_offset_ = offset_;
+  written_crc_ = data_crc_;
+  written_messages_ = put_messages_;
+  return true;
+}
+
+bool Writer::sync() {
+  if (fd_ < 0)
+    return ok_;
+  if (options_.sync && ::fsync(fd_) != 0) {
+    // What reached the disk since the last good fsync is unknown: keep only what was synced.
+    fail("fsync", errno, synced_offset_, synced_crc_, synced_messages_);
+    return false;
+  }
+  synced_offset_ = written_offset_;
+  synced_crc_ = written_crc_;
+  synced_messages_ = written_messages_;
+  return true;
+}
+
+void Writer::fail(const std::string& what, int err, std::uint64_t keep_offset,
+                  std::uint32_t keep_crc, std::uint64_t keep_messages) {
+  ok_ = false;
+  closed_ = true;
+  error_ = "'" + path_ + "': " + what + " failed: " + std::strerror(err) + "; the file ends at " +
+           std::to_string(keep_offset) + " bytes with " + std::to_string(keep_messages) +
+           " messages";
+  out_.clear();
+  chunk_.clear();
+  chunk_index_.clear();
+  dropped_ += message_count_ - keep_messages;
+  message_count_ = keep_messages;
+  written_messages_ = keep_messages;
+  // Cut what may be torn (freeing its space), then end the file there: data end and a
+  // footer without summary. If even those do not fit, the file stays cut at a record
+  // boundary, which the reader reads up to as it would a crash's file.
+  if (::ftruncate(fd_, static_cast<off_t>(keep_offset)) == 0) {
+    std::string tail;
+    std::string de;
+    le<std::uint32_t>(&de, keep_crc);
+    tail += record(kDataEnd, de);
+    u8(&tail, kFooter);
+    le<std::uint64_t>(&tail, 20);
+    le<std::uint64_t>(&tail, 0);  // summary start: none
+    le<std::uint64_t>(&tail, 0);  // summary offset start: none
+    le<std::uint32_t>(&tail, 0);  // summary CRC: not computed
+    tail += kMagic;
+    const auto n = ::pwrite(fd_, tail.data(), tail.size(), static_cast<off_t>(keep_offset));
+    if (n != static_cast<ssize_t>(tail.size()) || (options_.sync && ::fsync(fd_) != 0)) {
+      if (::ftruncate(fd_, static_cast<off_t>(keep_offset)) != 0) {
+        // Nothing more can be done: the reader stops at the torn record.
+      }
+    }
+  }
+  ::close(fd_);
+  fd_ = -1;
+  offset_ = keep_offset;
+  written_offset_ = keep_offset;
 }
 
 std::uint16_t Writer::add_schema(const google::protobuf::Descriptor* d) {
@@ -199,6 +279,7 @@ std::uint16_t Writer::add_schema(const google::protobuf::Descriptor* d) {
   s.encoding = "protobuf";
   s.data = file_descriptor_set(d);
   put(schema_record(s));
+  drain();
   schema_ids_[s.name] = s.id;
   schemas_.push_back(s);
   return s.id;
@@ -213,6 +294,7 @@ std::uint16_t Writer::add_channel(const std::string& topic, std::uint16_t schema
   c.message_encoding = "protobuf";
   c.metadata = metadata;
   put(channel_record(c));
+  drain();
   channels_.push_back(c);
   channel_counts_[c.id] = 0;
   return c.id;
@@ -220,8 +302,11 @@ std::uint16_t Writer::add_channel(const std::string& topic, std::uint16_t schema
 
 void Writer::write(std::uint16_t channel_id, std::uint64_t log_time_ns,
                    std::uint64_t publish_time_ns, std::string_view data) {
-  if (closed_)
+  if (closed_) {
+    if (!ok_)
+      ++dropped_;
     return;
+  }
   std::string b;
   b.reserve(22 + data.size());
   le<std::uint16_t>(&b, channel_id);
@@ -242,6 +327,7 @@ void Writer::write(std::uint16_t channel_id, std::uint64_t log_time_ns,
   if (message_count_ == 0 || log_time_ns > end_ns_)
     end_ns_ = log_time_ns;
   ++message_count_;
+  ++chunk_messages_;
   ++channel_counts_[channel_id];
   if (chunk_.size() >= options_.chunk_size)
     close_chunk();
@@ -283,21 +369,24 @@ void Writer::close_chunk() {
   chunk_indexes_.push_back(std::move(ci));
   chunk_.clear();
   chunk_index_.clear();
+  put_messages_ += chunk_messages_;
+  chunk_messages_ = 0;
+  drain();
 }
 
 bool Writer::flush() {
-  if (file_ == nullptr)
+  if (fd_ < 0)
     return ok_;
   close_chunk();
-  if (std::fflush(file_) != 0)
-    ok_ = false;
-  return ok_;
+  return ok_ && sync();
 }
 
 void Writer::close() {
-  if (closed_ || file_ == nullptr)
+  if (closed_ || fd_ < 0)
     return;
   close_chunk();
+  if (!ok_)
+    return;
   closed_ = true;
   std::string de;
   le<std::uint32_t>(&de, data_crc_);
@@ -387,24 +476,60 @@ void Writer::close() {
   le<std::uint32_t>(&footer, summary_crc);
   put(footer);
   put(std::string(kMagic));
-  if (std::fflush(file_) != 0)
-    ok_ = false;
-  std::fclose(file_);
-  file_ = nullptr;
+  // A summary that does not fit (a full disk) fails here, and fail() ends the file after
+  // its data without one.
+  if (drain() && sync()) {
+    ::close(fd_);
+    fd_ = -1;
+  }
 }
 
-Reader::Reader(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in)
-    throw std::runtime_error("MCAP: cannot open '" + path + "'");
-  std::ostringstream os;
-  os << in.rdbuf();
-  file_ = os.str();
-  if (file_.size() < kMagic.size() || std::string_view(file_).substr(0, 8) != kMagic)
+Reader::Reader(const std::string& path) : path_(path) {
+  file_ = std::fopen(path.c_str(), "rb");
+  if (file_ == nullptr)
+    throw std::runtime_error("MCAP: cannot open '" + path + "': " + std::strerror(errno));
+  if (std::fseek(file_, 0, SEEK_END) == 0) {
+    const long end = std::ftell(file_);
+    size_ = end > 0 ? static_cast<std::uint64_t>(end) : 0;
+  }
+  std::string magic(kMagic.size(), '\0');
+  if (std::fseek(file_, 0, SEEK_SET) != 0 || size_ < kMagic.size() ||
+      std::fread(magic.data(), 1, magic.size(), file_) != magic.size() || magic != kMagic) {
+    std::fclose(file_);
     throw std::runtime_error("MCAP: '" + path + "' does not start with the MCAP magic");
+  }
   pos_ = kMagic.size();
-  if (file_.size() < pos_ + 9 || static_cast<std::uint8_t>(file_[pos_]) != kHeader)
+  char op = 0;
+  if (std::fread(&op, 1, 1, file_) != 1 || static_cast<std::uint8_t>(op) != kHeader) {
+    std::fclose(file_);
     throw std::runtime_error("MCAP: '" + path + "' has no header record");
+  }
+  // The header itself is not needed; a file cut inside it (a crash at once) reads as empty.
+  std::uint8_t header_op = 0;
+  if (read_record(pos_, &header_op, &body_))
+    pos_ += 9 + body_.size();
+  else
+    done_ = true;
+}
+
+Reader::~Reader() {
+  std::fclose(file_);
+}
+
+bool Reader::read_record(std::uint64_t at, std::uint8_t* op, std::string* body) {
+  if (at > size_ || size_ - at < 9 || std::fseek(file_, static_cast<long>(at), SEEK_SET) != 0)
+    return false;
+  std::array<char, 9> head{};
+  if (std::fread(head.data(), 1, head.size(), file_) != head.size())
+    return false;
+  *op = static_cast<std::uint8_t>(head[0]);
+  Cursor lc(std::string_view(head.data() + 1, 8));
+  std::uint64_t len = 0;
+  lc.le(&len);
+  if (len > size_ - at - 9)
+    return false;
+  body->resize(len);
+  return std::fread(body->data(), 1, len, file_) == len;
 }
 
 const std::string& Reader::topic(const Message& m) const {
@@ -412,6 +537,55 @@ const std::string& Reader::topic(const Message& m) const {
   auto it = channels_.find(m.channel_id);
   return it != channels_.end() ? it->second.topic : none;
 }
+
+bool Reader::chunk_records(std::string_view body, std::string* records) {
+  Cursor c(body);
+  std::uint64_t start = 0;
+  std::uint64_t end = 0;
+  std::uint64_t size = 0;
+  std::uint32_t crc = 0;
+  std::string compression;
+  std::uint64_t n = 0;
+  std::string_view recs;
+  if (!c.le(&start) || !c.le(&end) || !c.le(&size) || !c.le(&crc) || !c.str(&compression) ||
+      !c.le(&n) || !c.bytes(n, &recs))
+    return false;
+  if (!compression.empty()) {
+    error_ = "chunk compression '" + compression + "' is not supported";
+    return false;
+  }
+  if (crc != 0 && crc32_update(0, recs) != crc) {
+    error_ = "chunk CRC mismatch";
+    return false;
+  }
+  records->assign(recs);
+  return true;
+}
+
+namespace {
+bool parse_message(std::string_view body, Message* m) {
+  Cursor c(body);
+  if (!c.le(&m->channel_id) || !c.le(&m->sequence) || !c.le(&m->log_time_ns) ||
+      !c.le(&m->publish_time_ns))
+    return false;
+  m->data = std::string(c.rest());
+  return true;
+}
+
+// The record at `at` in a chunk's records: opcode and body; false if cut.
+bool record_in(std::string_view records, std::size_t at, std::uint8_t* op, std::string_view* body) {
+  if (at > records.size() || records.size() - at < 9)
+    return false;
+  *op = static_cast<std::uint8_t>(records[at]);
+  Cursor lc(records.substr(at + 1, 8));
+  std::uint64_t len = 0;
+  lc.le(&len);
+  if (len > records.size() - at - 9)
+    return false;
+  *body = records.substr(at + 9, len);
+  return true;
+}
+}  // namespace
 
 bool Reader::parse_record(std::uint8_t op, std::string_view body, Message* m, bool* got) {
   Cursor c(body);
@@ -441,62 +615,32 @@ bool Reader::parse_record(std::uint8_t op, std::string_view body, Message* m, bo
       channels_[ch.id] = std::move(ch);
       return true;
     }
-    case kMessage: {
-      if (!c.le(&m->channel_id) || !c.le(&m->sequence) || !c.le(&m->log_time_ns) ||
-          !c.le(&m->publish_time_ns))
+    case kMessage:
+      *got = parse_message(body, m);
+      return *got;
+    case kChunk:
+      if (!chunk_records(body, &chunk_))
         return false;
-      m->data = std::string(c.rest());
-      *got = true;
-      return true;
-    }
-    case kChunk: {
-      std::uint64_t start = 0;
-      std::uint64_t end = 0;
-      std::uint64_t size = 0;
-      std::uint32_t crc = 0;
-      std::string compression;
-      std::uint64_t n = 0;
-      std::string_view records;
-      if (!c.le(&start) || !c.le(&end) || !c.le(&size) || !c.le(&crc) || !c.str(&compression) ||
-          !c.le(&n) || !c.bytes(n, &records))
-        return false;
-      if (!compression.empty()) {
-        error_ = "chunk compression '" + compression + "' is not supported";
-        return false;
-      }
-      if (crc != 0 && crc32_update(0, records) != crc) {
-        error_ = "chunk CRC mismatch";
-        return false;
-      }
-      chunk_ = std::string(records);
       chunk_pos_ = 0;
       return true;
-    }
     default:
       return true;  // indexes, statistics, data end, summary offsets: not needed to iterate
   }
 }
 
-bool Reader::next(Message* m) {
+bool Reader::next(Message* m, Location* where) {
   while (!done_) {
     // Inside a chunk first.
     while (chunk_pos_ < chunk_.size()) {
-      if (chunk_.size() - chunk_pos_ < 9) {
+      std::uint8_t op = 0;
+      std::string_view body;
+      if (!record_in(chunk_, chunk_pos_, &op, &body)) {
         error_ = "truncated record inside a chunk";
         done_ = true;
         return false;
       }
-      const auto op = static_cast<std::uint8_t>(chunk_[chunk_pos_]);
-      Cursor lc(std::string_view(chunk_).substr(chunk_pos_ + 1, 8));
-      std::uint64_t len = 0;
-      lc.le(&len);
-      if (len > chunk_.size() - chunk_pos_ - 9) {
-        error_ = "truncated record inside a chunk";
-        done_ = true;
-        return false;
-      }
-      const std::string_view body = std::string_view(chunk_).substr(chunk_pos_ + 9, len);
-      chunk_pos_ += 9 + len;
+      const std::size_t at = chunk_pos_;
+      chunk_pos_ += 9 + body.size();
       bool got = false;
       if (!parse_record(op, body, m, &got)) {
         if (error_.empty())
@@ -504,42 +648,82 @@ bool Reader::next(Message* m) {
         done_ = true;
         return false;
       }
-      if (got)
+      if (got) {
+        if (where != nullptr)
+          *where = Location{chunk_offset_, at};
         return true;
+      }
     }
-    if (file_.size() - pos_ < 9) {
-      done_ = true;  // cut between records (a crash); complete_ stays false
+    chunk_.clear();
+    chunk_pos_ = 0;
+    std::uint8_t op = 0;
+    const std::uint64_t at = pos_;
+    if (!read_record(at, &op, &body_)) {
+      done_ = true;  // cut between records or inside the last one (a crash); complete_ false
       return false;
     }
-    const auto op = static_cast<std::uint8_t>(file_[pos_]);
-    Cursor lc(std::string_view(file_).substr(pos_ + 1, 8));
-    std::uint64_t len = 0;
-    lc.le(&len);
-    if (len > file_.size() - pos_ - 9) {
-      done_ = true;  // the last record was cut
-      return false;
-    }
-    const std::string_view body = std::string_view(file_).substr(pos_ + 9, len);
-    pos_ += 9 + len;
+    pos_ = at + 9 + body_.size();
     if (op == kFooter) {
-      complete_ =
-          file_.size() - pos_ == kMagic.size() && std::string_view(file_).substr(pos_) == kMagic;
+      std::string magic(kMagic.size(), '\0');
+      complete_ = size_ - pos_ == kMagic.size() &&
+                  std::fread(magic.data(), 1, magic.size(), file_) == magic.size() &&
+                  magic == kMagic;
       if (!complete_)
         error_ = "no closing magic after the footer";
       done_ = true;
       return false;
     }
+    chunk_offset_ = op == kChunk ? at : Location::kNoChunk;
     bool got = false;
-    if (!parse_record(op, body, m, &got)) {
+    if (!parse_record(op, body_, m, &got)) {
       if (error_.empty())
         error_ = "malformed record (opcode " + std::to_string(op) + ")";
       done_ = true;
       return false;
     }
-    if (got)
+    if (got) {
+      if (where != nullptr)
+        *where = Location{Location::kNoChunk, at};
       return true;
+    }
   }
   return false;
+}
+
+bool Reader::read(const Location& at, Message* m) {
+  std::uint8_t op = 0;
+  std::string_view body;
+  if (at.chunk_offset == Location::kNoChunk) {
+    if (!read_record(at.record_offset, &op, &body_) || op != kMessage) {
+      error_ = "no message record at offset " + std::to_string(at.record_offset);
+      return false;
+    }
+    body = body_;
+  } else {
+    const std::string* records = &cache_;
+    if (at.chunk_offset == chunk_offset_ && !chunk_.empty()) {
+      records = &chunk_;
+    } else if (at.chunk_offset != cache_offset_) {
+      cache_offset_ = Location::kNoChunk;
+      std::string chunk;
+      if (!read_record(at.chunk_offset, &op, &chunk) || op != kChunk ||
+          !chunk_records(chunk, &cache_)) {
+        error_ = "no chunk at offset " + std::to_string(at.chunk_offset);
+        return false;
+      }
+      cache_offset_ = at.chunk_offset;
+    }
+    if (!record_in(*records, at.record_offset, &op, &body) || op != kMessage) {
+      error_ = "no message record at offset " + std::to_string(at.record_offset) +
+               " of the chunk at " + std::to_string(at.chunk_offset);
+      return false;
+    }
+  }
+  if (!parse_message(body, m)) {
+    error_ = "malformed message record";
+    return false;
+  }
+  return true;
 }
 
 }  // namespace triton::mcap

@@ -11,8 +11,11 @@
 #include <QTimer>
 #include <QWidget>
 
+#include <memory>
 #include <string>
 #include <vector>
+
+#include "triton/mcap/mcap.hpp"
 
 #include "triton/ground/console_model.hpp"
 
@@ -21,8 +24,9 @@ namespace triton::ground {
 class Replay : public QObject {
   Q_OBJECT
  public:
-  // Reads the whole file (throws std::runtime_error naming the path if it is
-  // not MCAP). A file cut by a crash is read up to its last complete chunk.
+  // Indexes the file (each message's time, topic and place; the payloads stay on disk and are
+  // read a chunk at a time as the replay reaches them). Throws std::runtime_error naming the
+  // path if it is not MCAP. A file cut by a crash is read up to its last complete chunk.
   Replay(const std::string& path, ConsoleModel& model, QObject* parent = nullptr);
 
   double start_s() const { return start_s_; }
@@ -30,7 +34,7 @@ class Replay : public QObject {
   double position_s() const { return position_s_; }
   double speed() const { return speed_; }
   bool playing() const { return timer_.isActive(); }
-  std::size_t messages() const { return messages_.size(); }
+  std::size_t messages() const { return index_.size(); }
   bool complete() const { return complete_; }
   const std::string& path() const { return path_; }
 
@@ -48,14 +52,15 @@ class Replay : public QObject {
  private:
   struct Item {
     double t_s;
-    std::string topic;
-    std::string data;
+    std::uint16_t channel_id;
+    mcap::Location at;
   };
   void advance_to(double t_s);
 
   std::string path_;
   ConsoleModel& model_;
-  std::vector<Item> messages_;
+  std::unique_ptr<mcap::Reader> reader_;
+  std::vector<Item> index_;
   std::size_t next_ = 0;
   double start_s_ = 0, end_s_ = 0, position_s_ = 0;
   double speed_ = 1;

@@ -11,8 +11,9 @@
 // its last complete chunk). CRC-32 of every chunk, the data section and the
 // summary is written.
 //
-// Reader: reads the data section in file order (it does not need the summary),
-// so it also reads the file of a process that crashed.
+// Reader: reads the data section in file order from disk (it does not need the
+// summary), so it also reads the file of a process that crashed; a message's
+// location can be kept and the message read again (a replay's index).
 #pragma once
 
 #include <google/protobuf/descriptor.h>
@@ -61,6 +62,7 @@ class Writer {
   struct Options {
     std::size_t chunk_size = 1 << 20;  // close a chunk once its records reach this, bytes
     std::string library = "triton-mcap";
+    bool sync = true;  // fsync at every flush() and close(): a power loss loses one flush period
   };
 
   // Opens (truncates) path and writes the magic and header. Throws
@@ -79,15 +81,26 @@ class Writer {
   // Append a message to the open chunk. Sequence is per channel, +1 per message.
   void write(std::uint16_t channel_id, std::uint64_t log_time_ns, std::uint64_t publish_time_ns,
              std::string_view data);
-  // Close the open chunk (if any) and flush it to the OS. Returns false on a write error.
+  // Close the open chunk (if any), write it and fsync the file (Options::sync). Returns false
+  // once a write or sync has failed: see error().
   bool flush();
   // Flush, write data end, summary and footer; the file is complete. Idempotent.
   void close();
 
   const std::string& path() const { return path_; }
+  // Messages accepted by write() (those after a failure are counted in dropped() instead).
   std::uint64_t messages() const { return message_count_; }
+  // Bytes of the file so far, including those still buffered (the open chunk excluded).
   std::uint64_t bytes_written() const { return offset_; }
   bool ok() const { return ok_; }
+  // After a failed write or sync (a full disk, an I/O error, the file size limit): what failed.
+  // The writer then stops: it cuts the file back to the last record that reached the disk
+  // whole, ends it there with a data end and a footer (no summary) if those still fit, and
+  // closes it, so the file reads to that point. Later messages are counted, not written.
+  const std::string& error() const { return error_; }
+  std::uint64_t dropped() const { return dropped_; }
+  // Messages in the file as kept (after a failure: those before the cut).
+  std::uint64_t messages_kept() const { return written_messages_; }
 
  private:
   struct ChunkIndex {
@@ -95,16 +108,30 @@ class Writer {
     std::map<std::uint16_t, std::uint64_t> index_offsets;
     std::uint64_t index_length, size;
   };
-  void put(const std::string& bytes);  // to the file, updating the data CRC and offset
+  void put(const std::string& bytes);  // to the output buffer, updating the data CRC and offset
+  bool drain();                        // the output buffer to the file; false on failure
+  bool sync();                         // fsync (Options::sync); false on failure
+  void fail(const std::string& what, int err, std::uint64_t keep_offset, std::uint32_t keep_crc,
+            std::uint64_t keep_messages);
   void close_chunk();
 
   std::string path_;
   Options options_;
-  std::FILE* file_ = nullptr;
+  int fd_ = -1;
   bool ok_ = true;
   bool closed_ = false;
-  std::uint64_t offset_ = 0;
+  std::string error_;
+  std::uint64_t dropped_ = 0;
+  std::uint64_t offset_ = 0;    // file offset after everything put so far
   std::uint32_t data_crc_ = 0;  // running CRC-32 state of the data section
+  std::string out_;             // put but not yet written
+  // The last point where the file ended on a whole record on disk, and the data CRC and
+  // message count there: after a successful write, and after a successful fsync.
+  std::uint64_t written_offset_ = 0, synced_offset_ = 0;
+  std::uint32_t written_crc_ = 0, synced_crc_ = 0;
+  std::uint64_t written_messages_ = 0, synced_messages_ = 0;
+  std::uint64_t chunk_messages_ = 0;  // messages in the open chunk
+  std::uint64_t put_messages_ = 0;    // messages in chunks put so far
   std::map<std::string, std::uint16_t> schema_ids_;
   std::vector<Schema> schemas_;
   std::vector<Channel> channels_;
@@ -121,15 +148,28 @@ class Writer {
   std::uint64_t end_ns_ = 0;
 };
 
+// Where a message lies in its file, to read it again later (Reader::read).
+struct Location {
+  static constexpr std::uint64_t kNoChunk = ~std::uint64_t{0};
+  std::uint64_t chunk_offset = kNoChunk;  // file offset of its chunk record; kNoChunk: none
+  std::uint64_t record_offset = 0;        // offset of its record in the chunk's records (or file)
+};
+
 class Reader {
  public:
-  // Reads the whole file. Throws std::runtime_error if it does not start with
-  // the MCAP magic and header.
+  // Opens the file and reads its magic and header; the rest is read from disk as next() and
+  // read() need it (one chunk in memory at a time). Throws std::runtime_error naming the
+  // path if it cannot be opened or does not start with the MCAP magic and header.
   explicit Reader(const std::string& path);
+  ~Reader();
+  Reader(const Reader&) = delete;
+  Reader& operator=(const Reader&) = delete;
 
   // Next message in file order, false at the end (or at a truncated or
-  // corrupt record: see complete()/error()).
-  bool next(Message* m);
+  // corrupt record: see complete()/error()). `where`, if given, receives its location.
+  bool next(Message* m, Location* where = nullptr);
+  // The message at a location next() gave; false (and error()) if it is not one.
+  bool read(const Location& at, Message* m);
   // Topic of a message's channel ("" if unknown).
   const std::string& topic(const Message& m) const;
 
@@ -142,12 +182,22 @@ class Reader {
   const std::string& error() const { return error_; }
 
  private:
+  // The record at file offset `at`: its opcode and body; false if the file ends inside it.
+  bool read_record(std::uint64_t at, std::uint8_t* op, std::string* body);
+  // A chunk record's records (CRC checked) into *records; false and error_ if bad.
+  bool chunk_records(std::string_view body, std::string* records);
   bool parse_record(std::uint8_t op, std::string_view body, Message* m, bool* got);
 
-  std::string file_;
-  std::size_t pos_ = 0;
-  std::string chunk_;  // records of the chunk being read
+  std::string path_;
+  std::FILE* file_ = nullptr;
+  std::uint64_t size_ = 0;  // file size at open, bytes
+  std::uint64_t pos_ = 0;   // file offset of the next record outside chunks
+  std::string body_;        // the record being read
+  std::string chunk_;       // records of the chunk being read
   std::size_t chunk_pos_ = 0;
+  std::uint64_t chunk_offset_ = Location::kNoChunk;
+  std::string cache_;  // records of the chunk read() used last
+  std::uint64_t cache_offset_ = Location::kNoChunk;
   std::map<std::uint16_t, Schema> schemas_;
   std::map<std::uint16_t, Channel> channels_;
   bool complete_ = false;
