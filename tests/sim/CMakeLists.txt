@@ -2,7 +2,8 @@
 triton_add_gtest(test_sim_dynamics LABELS unit SOURCES test_dynamics.cpp LIBS triton_sim)
 triton_add_gtest(test_sim_sensors LABELS unit SOURCES test_sensors.cpp LIBS triton_sim)
 triton_add_gtest(test_sim_camera LABELS unit SOURCES test_camera.cpp LIBS triton_sim)
-triton_add_gtest(test_sim_world LABELS unit SOURCES test_world.cpp LIBS triton_sim)
+triton_add_gtest(test_sim_world LABELS unit SOURCES test_world.cpp test_actuator_watchdog.cpp
+                 LIBS triton_sim)
 triton_add_gtest(test_sim_scenarios LABELS unit SOURCES test_scenarios.cpp LIBS triton_sim)
 triton_add_gtest(test_sim_as_built LABELS unit SOURCES test_as_built.cpp LIBS triton_sim)
 foreach(t test_sim_dynamics test_sim_sensors test_sim_camera test_sim_world test_sim_scenarios

@@ -1,10 +1,15 @@
 // The triton-sim process: sensors and the clock on the hardware-interface
-// socket, actuator set-points accepted, ground truth only on its own socket.
+// socket, actuator set-points accepted, ground truth only on its own socket;
+// the drivers' watchdog stops thrusters and arm when the set-points stop.
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -106,4 +111,100 @@ TEST(SimProcess, LockStepWaitsForTheConsumersSetpointEveryTick) {
   EXPECT_EQ(gaps, 0u);
   EXPECT_GT(clocks.size(), 250u);  // 300 ticks of 10 ms; the first few may precede the connection
   EXPECT_EQ(proc.wait(10).value_or(-1), 0);
+}
+
+// The drivers' watchdog, through the process: a consumer that answers every tick with surge
+// thrust and a shoulder velocity, then goes silent at t = 1 s (a crashed vehicle process),
+// leaves the thrusters pushing and the arm moving for the watchdog's 0.5 s only; then both stop
+// and the simulator's log says so.
+TEST(SimProcess, WatchdogStopsThrustersAndArmHalfASecondAfterTheLastSetpoint) {
+  const char* env = std::getenv("TRITON_BIN_DIR");
+  const std::string bin = env ? env : TRITON_BIN_DIR_DEFAULT;
+  const int hw = triton::free_tcp_port(), act = triton::free_tcp_port(),
+            tr = triton::free_tcp_port(), su = triton::free_tcp_port();
+  const std::string log = testing::TempDir() + "/sim-watchdog-" + std::to_string(hw) + ".log";
+  std::remove(log.c_str());
+  zmq::context_t ctx(1);
+  triton::msg::Subscriber hw_sub(ctx), truth_sub(ctx);
+  triton::msg::Publisher cmd(ctx, ep(act), triton::msg::Mode::kConnect);
+  constexpr double kSilentFrom = 1.0;
+  double clock_s = 0;
+  hw_sub.on(triton::msg::topics::kClock, [&](const triton::hw::SimClock& c) {
+    clock_s = c.sim_time_s();
+    if (clock_s >= kSilentFrom - 1e-9)
+      return;
+    triton::hw::ThrusterSetpoints sp;
+    sp.mutable_header()->set_stamp_s(clock_s);
+    for (double s : {0.6, 0.6, 0.0, 0.0, 0.0})
+      sp.add_setpoint(s);
+    cmd.publish(triton::msg::topics::kThrusters, sp);
+    triton::hw::ArmJointVelocityCommand q;
+    for (double v : {0.0, 0.1, 0.0, 0.0})
+      q.add_qdot_radps(v);
+    cmd.publish(triton::msg::topics::kArmVelocity, q);
+  });
+  hw_sub.connect(ep(hw));
+  std::vector<triton::sim::GroundTruth> truths;
+  truth_sub.on(triton::sim::topics::kGroundTruth,
+               [&](const triton::sim::GroundTruth& g) { truths.push_back(g); });
+  truth_sub.connect(ep(tr));
+  triton::Subprocess proc({bin + "/triton-sim",
+                           "--root",
+                           triton::sim::testing::source_dir(),
+                           "--rate",
+                           "0",
+                           "--duration",
+                           "3",
+                           "--set",
+                           "lockstep=true",
+                           "--set",
+                           "lockstep_timeout_s=0.05",
+                           "--set",
+                           "truth_rate_hz=100",
+                           "--set",
+                           "hw_bind=" + ep(hw),
+                           "--set",
+                           "actuator_bind=" + ep(act),
+                           "--set",
+                           "truth_bind=" + ep(tr),
+                           "--set",
+                           "surface_bind=" + ep(su)},
+                          log);
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60) && clock_s < 3.0 - 1e-9) {
+    hw_sub.poll(std::chrono::milliseconds(5));
+    truth_sub.poll(std::chrono::milliseconds(0));
+  }
+  EXPECT_EQ(proc.wait(20).value_or(-1), 0);
+  truth_sub.poll(std::chrono::milliseconds(50));
+  auto at = [&](double t) -> const triton::sim::GroundTruth* {
+    for (const auto& g : truths) {
+      if (g.header().stamp_s() >= t - 1e-9)
+        return &g;
+    }
+    return nullptr;
+  };
+  const auto* pushing = at(kSilentFrom + 0.4);  // the last set-point still held
+  const auto* stopped = at(kSilentFrom + 1.5);  // zeroed at +0.5 s, thrust decayed since
+  const auto* later = at(2.9);
+  ASSERT_TRUE(pushing && stopped && later) << truths.size() << " truths";
+  ASSERT_EQ(pushing->thrust_n_size(), 5);
+  EXPECT_GT(pushing->thrust_n(0), 5.0);
+  EXPECT_LT(std::abs(stopped->thrust_n(0)), 0.5);
+  EXPECT_LT(std::abs(later->thrust_n(0)), 0.5);
+  // The shoulder moved on while held, and stands still once zeroed.
+  const auto* before = at(kSilentFrom);
+  ASSERT_TRUE(before != nullptr);
+  EXPECT_GT(pushing->arm_q_rad(1) - before->arm_q_rad(1), 0.03);
+  EXPECT_NEAR(later->arm_q_rad(1), stopped->arm_q_rad(1), 1e-6);
+  std::ifstream in(log);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
+  EXPECT_NE(text.find("thrusters zeroed: no set-point for 0.5"), std::string::npos) << text;
+  EXPECT_NE(text.find("arm joint velocities zeroed: no command for 0.5"), std::string::npos)
+      << text;
+  EXPECT_NE(text.find("watchdog zeroed the thrusters 1 time(s), the arm 1 time(s)"),
+            std::string::npos)
+      << text;
 }

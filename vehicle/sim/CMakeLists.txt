@@ -10,6 +10,7 @@ add_library(triton_sim STATIC
   src/assets.cpp
   src/as_built.cpp
   src/calibration_views.cpp
+  src/actuator_watchdog.cpp
 )
 target_include_directories(triton_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(triton_sim PUBLIC triton_proto triton_shared triton_board Eigen3::Eigen

@@ -13,6 +13,7 @@
 #include "triton/msg/pubsub.hpp"
 #include "triton/node.hpp"
 #include "triton/shutdown.hpp"
+#include "triton/sim/actuator_watchdog.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/topics.hpp"
 #include "usbllong_server.hpp"
@@ -81,15 +82,20 @@ int run(const triton::NodeArgs& args) {
   msg::Subscriber act(ctx);
   act.bind(cfg.actuator_bind());
   double last_setpoint_stamp_s = -1;
+  sim::ActuatorWatchdog watchdog({cfg.thruster_watchdog_s(), cfg.arm_watchdog_s()});
   act.on(msg::topics::kThrusters, [&](const hw::ThrusterSetpoints& m) {
     last_setpoint_stamp_s = std::max(last_setpoint_stamp_s, m.header().stamp_s());
     if (!world.set_thrusters(m)) {
       std::cerr << "triton-sim: thruster set-point with " << m.setpoint_size()
                 << " values ignored (need " << world.thrusters().size() << ")" << std::endl;
+      return;
     }
+    watchdog.thrusters_set(m, world.time_s());
   });
-  act.on(msg::topics::kArmVelocity,
-         [&](const hw::ArmJointVelocityCommand& m) { world.set_arm_velocity(m); });
+  act.on(msg::topics::kArmVelocity, [&](const hw::ArmJointVelocityCommand& m) {
+    world.set_arm_velocity(m);
+    watchdog.arm_set(m, world.time_s());
+  });
   act.on(msg::topics::kGripper, [&](const hw::GripperCommand& m) { world.set_gripper(m); });
   std::cerr << "triton-sim: scenario " << scenario.name() << " seed " << seed << " world "
             << (world.as_built().as_built() ? "as built" : "nominal") << " rate " << cfg.rate()
@@ -102,6 +108,16 @@ int run(const triton::NodeArgs& args) {
   uint64_t lockstep_timeouts = 0;
   while (!shutdown_requested()) {
     act.dispatch_pending();
+    const auto wd = watchdog.update(world.time_s());
+    if (wd.zero_thrusters) {
+      hw::ThrusterSetpoints zero;
+      zero.mutable_setpoint()->Resize(static_cast<int>(world.thrusters().size()), 0.0);
+      world.set_thrusters(zero);
+    }
+    if (wd.zero_arm)
+      world.set_arm_velocity(hw::ArmJointVelocityCommand());
+    for (const auto& e : wd.events)
+      std::cerr << "triton-sim: t = " << world.time_s() << " s: " << e << std::endl;
     const auto out = world.step(cfg.step_s());
     const double t = world.time_s();
     for (const auto& m : out.dvl)
@@ -154,7 +170,8 @@ int run(const triton::NodeArgs& args) {
             << " physics steps, " << world.collisions() << " collision(s)"
             << (cfg.lockstep() ? ", " + std::to_string(lockstep_timeouts) + " lock-step timeout(s)"
                                : std::string())
-            << std::endl;
+            << ", watchdog zeroed the thrusters " << watchdog.thruster_trips()
+            << " time(s), the arm " << watchdog.arm_trips() << " time(s)" << std::endl;
   return 0;
 }
 
