@@ -201,15 +201,31 @@ TEST(Autonomy, AbortInEachDockingPhaseBacksOffWithoutCollision) {
     r.step();
     ASSERT_EQ(r.phase(), telemetry::PHASE_ABORT) << r.log;
     EXPECT_EQ(r.last.acks.at(0).result(), cmd::RESULT_ACCEPTED);
+    // ABORT is final but its back-off runs on: a start now is refused, not undone.
+    EXPECT_EQ(r.last.mission.settling(), "abort back-off") << phase_name(abort_in);
+    r.command().mutable_start();
+    r.step();
+    ASSERT_EQ(r.last.acks.size(), 1u);
+    EXPECT_EQ(r.last.acks[0].result(), cmd::RESULT_TEMPORARILY_REJECTED);
+    EXPECT_EQ(r.last.acks[0].reason(),
+              "start not allowed in phase ABORT: the abort back-off is still under way");
+    EXPECT_EQ(r.phase(), telemetry::PHASE_ABORT);
     ASSERT_TRUE(
         r.run_until([&] { return r.a.manoeuvre().step() == docking::Step::kAborted; }, 120.0))
         << phase_name(abort_in) << "\n"
         << r.log;
     r.run_until([] { return false; }, 5.0);  // holding
     EXPECT_EQ(r.phase(), telemetry::PHASE_ABORT);
+    EXPECT_EQ(r.last.mission.settling(), "");
     EXPECT_EQ(r.sim.collisions(), 0u) << phase_name(abort_in) << "\n" << r.log;
     EXPECT_FALSE(r.sim.docked()) << phase_name(abort_in);
     EXPECT_GT(r.x_p(), x0 + 0.7) << phase_name(abort_in) << ": backed off\n" << r.log;
+    // Settled: a start is accepted and stays started.
+    r.command().mutable_start();
+    r.step();
+    EXPECT_EQ(r.last.acks.at(0).result(), cmd::RESULT_ACCEPTED) << r.last.acks.at(0).reason();
+    r.run_until([] { return false; }, 2.0);
+    EXPECT_NE(r.phase(), telemetry::PHASE_ABORT) << phase_name(abort_in) << "\n" << r.log;
   }
 }
 

@@ -92,27 +92,33 @@ TEST(CommandLegality, MatchesTheExecutiveInEveryPhaseAndState) {
       for (bool paused : {false, true}) {
         if (paused && !phase_active(phase))
           continue;  // pause is refused there; that state cannot be reached
-        for (const auto& [name, fill] : actions) {
-          mission::Executive e = executive_in(phase, step_mode, paused);
-          const telemetry::MissionStatus s = e.update(3.0);
-          ASSERT_EQ(s.phase(), phase);
-          ASSERT_EQ(s.paused(), paused);
-          cmd::Command c;
-          c.set_issuer("table");
-          c.set_command_id("probe");
-          fill(c);
-          const Legality l = command_legality(c.action_case(), s);
-          const cmd::Ack a = e.handle(c, 4.0);
-          const bool took = a.result() == cmd::RESULT_ACCEPTED || a.result() == cmd::RESULT_DONE;
-          EXPECT_EQ(l.legal, took)
-              << name << " in " << phase_name(phase) << " step_mode " << step_mode << " waiting "
-              << s.waiting_for_step() << " paused " << paused << ": vehicle says "
-              << msg::result_name(a.result()) << " " << a.reason() << "; table says " << l.why;
-          if (!l.legal) {
-            EXPECT_FALSE(l.why.empty());
+        for (bool settling : {false, true}) {
+          if (settling && phase != telemetry::PHASE_ABORT)
+            continue;  // only ABORT has a manoeuvre that runs on in a final phase
+          for (const auto& [name, fill] : actions) {
+            mission::Executive e = executive_in(phase, step_mode, paused);
+            e.set_settling(settling ? "abort back-off" : "");
+            const telemetry::MissionStatus s = e.update(3.0);
+            ASSERT_EQ(s.phase(), phase);
+            ASSERT_EQ(s.paused(), paused);
+            cmd::Command c;
+            c.set_issuer("table");
+            c.set_command_id("probe");
+            fill(c);
+            const Legality l = command_legality(c.action_case(), s);
+            const cmd::Ack a = e.handle(c, 4.0);
+            const bool took = a.result() == cmd::RESULT_ACCEPTED || a.result() == cmd::RESULT_DONE;
+            EXPECT_EQ(l.legal, took)
+                << name << " in " << phase_name(phase) << " step_mode " << step_mode << " waiting "
+                << s.waiting_for_step() << " paused " << paused << " settling " << settling
+                << ": vehicle says " << msg::result_name(a.result()) << " " << a.reason()
+                << "; table says " << l.why;
+            if (!l.legal) {
+              EXPECT_FALSE(l.why.empty());
+            }
+            ++checked;
+            legal += l.legal ? 1 : 0;
           }
-          ++checked;
-          legal += l.legal ? 1 : 0;
         }
       }
     }

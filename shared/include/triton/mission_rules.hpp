@@ -31,7 +31,11 @@ inline Legality command_legality(cmd::Command::ActionCase action,
     case cmd::Command::kStart:
       if (s.phase() == telemetry::PHASE_UNSPECIFIED)
         return {false, "phase unknown"};
-      return active ? Legality{false, "start is legal in IDLE, DONE or ABORT"} : Legality{true, ""};
+      if (active)
+        return {false, "start is legal in IDLE, DONE or ABORT"};
+      if (!s.settling().empty())
+        return {false, "the " + s.settling() + " is still under way"};
+      return {true, ""};
     case cmd::Command::kAbort:
       return active ? Legality{true, ""} : Legality{false, "nothing is running to abort"};
     case cmd::Command::kPause:

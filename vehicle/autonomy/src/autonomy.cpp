@@ -404,6 +404,17 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
     for (int j = 0; j < arm::kJoints; ++j)
       out.arm_qdot.add_qdot_radps(0.0);
   }
+  // ABORT is final, but its manoeuvre may still run: a start now would be undone by it.
+  std::string settling;
+  if (exec_.phase() == telemetry::PHASE_ABORT) {
+    const Step st = manoeuvre_.step();
+    if (st == Step::kAbortReverse || st == Step::kAbortBackoff)
+      settling = "abort back-off";
+    else if (manip_ && manip_started_ &&
+             (manip_->stage() == ManipStage::kAbortArm || abort_after_arm_))
+      settling = "arm's abort parking";
+  }
+  exec_.set_settling(settling);
   out.mission = exec_.update(t_s);
   out.mission.set_failsafe(
       failsafe_action_ == link::FailsafeAction::kNone ? "" : link::to_string(failsafe_action_));

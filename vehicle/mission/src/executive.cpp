@@ -91,6 +91,7 @@ cmd::Ack Executive::execute(const cmd::Command& c, double t_s) {
     state.set_paused(paused_);
     state.set_step_mode(step_mode_);
     state.set_waiting_for_step(waiting_for_step_);
+    state.set_settling(settling_);
     const Legality rule = command_legality(c.action_case(), state);
     if (!rule.legal) {
       return reject(cmd::RESULT_TEMPORARILY_REJECTED,
@@ -174,6 +175,7 @@ telemetry::MissionStatus Executive::update(double t_s) {
   s.set_mission_time_s(started_ ? now_s_ - mission_start_s_ : 0.0);
   s.set_last_event(last_event_);
   s.set_phase_attempt(phase_attempt_);
+  s.set_settling(settling_);
   return s;
 }
 

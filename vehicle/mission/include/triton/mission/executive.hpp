@@ -6,6 +6,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 
 #include "triton/command.pb.h"
 #include "triton/command_ledger.hpp"
@@ -48,6 +49,10 @@ class Executive {
   // Record an event without a phase change (shown as MissionStatus.last_event).
   void note(const std::string& event) { last_event_ = event; }
   void set_phase_attempt(unsigned a) { phase_attempt_ = a; }
+  // The owner's manoeuvre that the phase still runs (e.g. "abort back-off"); "" = settled.
+  // While set, a Start is rejected with it (MissionStatus.settling, triton/mission_rules.hpp).
+  void set_settling(std::string what) { settling_ = std::move(what); }
+  const std::string& settling() const { return settling_; }
 
   telemetry::Phase phase() const { return phase_; }
   bool waiting_for_step() const { return waiting_for_step_; }
@@ -76,6 +81,7 @@ class Executive {
   bool step_mode_ = false;
   bool waiting_for_step_ = false;
   bool paused_ = false;
+  std::string settling_;
   bool have_heading_prior_ = false;
   double heading_prior_rad_ = 0;
   double heading_prior_sigma_rad_ = 0;
