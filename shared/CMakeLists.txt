@@ -3,6 +3,7 @@ add_library(triton_shared STATIC
   src/clock.cpp
   src/command.cpp
   src/command_ledger.cpp
+  src/connections.cpp
   src/config.cpp
   src/failsafe_action.cpp
   src/curve.cpp

@@ -15,6 +15,7 @@
 #include "triton/gateway/recorder.hpp"
 #include "triton/liveness.hpp"
 #include "triton/msg/command.hpp"
+#include "triton/msg/connections.hpp"
 #include "triton/msg/curve.hpp"
 #include "triton/msg/loop.hpp"
 #include "triton/msg/pubsub.hpp"
@@ -136,7 +137,8 @@ int run(const triton::NodeArgs& args) {
                                  static_cast<int>(cfg.client_send_hwm()), &sec_log);
   std::cerr << "triton-gateway: " << sec_log << std::endl;
   msg::Publisher& clients_pub = *clients_pub_ptr;
-  clients_pub.set_source("triton-gateway");
+  clients_pub.set_source(gateway::kGatewaySource);
+  msg::ConnectionCount watchers(ctx, clients_pub.socket());
   auto clients_cmd_ptr =
       msg::curve::make_command_server(ctx, cfg.client_command_bind(), security, &sec_log);
   std::cerr << "triton-gateway: " << sec_log << std::endl;
@@ -183,10 +185,19 @@ int run(const triton::NodeArgs& args) {
   double last_heard_s = 0;
   std::uint64_t forwarded_tlm = 0;
 
-  // Everything from the vehicle goes to the clients unchanged; heartbeats
-  // also feed the tether liveness.
+  // Everything from the vehicle goes to the clients unchanged, but for the mission status,
+  // which gets the operator in control (authority is held here, not on the vehicle);
+  // heartbeats also feed the tether liveness.
+  telemetry::MissionStatus relayed_status;
+  std::string relayed_buffer;
   vehicle_tlm.on_any([&](std::string_view topic, std::string_view payload) {
     last_heard_s = clock.now_s();
+    if (topic == msg::topics::kMissionStatus.name &&
+        relayed_status.ParseFromArray(payload.data(), static_cast<int>(payload.size()))) {
+      relayed_status.set_controller(authority.holder());
+      relayed_status.SerializeToString(&relayed_buffer);
+      payload = relayed_buffer;
+    }
     clients_pub.send_raw(topic, payload);
     record(topic, payload, gateway::Recorder::kVehicleToSurface, kTether);
     ++forwarded_tlm;
@@ -240,9 +251,17 @@ int run(const triton::NodeArgs& args) {
   auto acoustic_ready = [&] { return alink && modem->connected(); };
   double acoustic_command_s = clock.now_s();  // the last command given to the acoustic link
 
-  auto send_reply = [&](const gateway::CommandRelay::Reply& r) {
-    clients_cmd.reply(r.client, r.ack);
+  // Every answer goes back to its client and, for watchers (other consoles, recorders), onto
+  // tlm.ack. The gateway's own answers are stamped as its other messages are: wall time,
+  // its sequence on tlm.ack, source triton-gateway.
+  auto answer = [&](const std::string& client, cmd::Ack ack) {
+    if (ack.header().source() == gateway::kGatewaySource)
+      *ack.mutable_header() = clients_pub.header(msg::topics::kAck.name, clock.now_s());
+    if (!client.empty())
+      clients_cmd.reply(client, ack);
+    emit(msg::topics::kAck.name, ack);
   };
+  auto send_reply = [&](const gateway::CommandRelay::Reply& r) { answer(r.client, r.ack); };
   auto publish_authority = [&](double now) {
     auto st = authority.state();
     *st.mutable_header() = clients_pub.header(msg::topics::kAuthority.name, now);
@@ -265,19 +284,20 @@ int run(const triton::NodeArgs& args) {
     zmq::message_t first;
     std::vector<zmq::message_t> f;
     while (clients_cmd.socket().recv(first, zmq::recv_flags::dontwait)) {
-      if (!msg::read_frames(clients_cmd.socket(), std::move(first), 3, &f) ||
-          f[1].to_string_view() != msg::kinds::kCommand) {
-        ++malformed_cmd;
-        continue;
-      }
+      std::size_t count = 0;
+      msg::read_frames(clients_cmd.socket(), std::move(first), 3, &f, &count);
       ClientRequest r;
       r.identity = f[0].to_string();
-      r.user = msg::curve::peer_user_id(f[1]);
-      r.payload = f[2].to_string();
-      if (!r.command.ParseFromString(r.payload) || r.command.command_id().empty()) {
+      const std::string why = msg::check_command_frames(f, count, &r.command);
+      if (!why.empty()) {
         ++malformed_cmd;
+        std::cerr << "triton-gateway: malformed command from a client: " << why << std::endl;
+        answer(r.identity,
+               msg::malformed_command_ack(r.command, why, clock.now_s(), gateway::kGatewaySource));
         continue;
       }
+      r.user = msg::curve::peer_user_id(f[1]);
+      r.payload = f[2].to_string();
       if (r.user.empty())
         r.user = r.command.issuer();
       record(gateway::Recorder::kCommandTopic, r.payload, gateway::Recorder::kSurfaceToVehicle);
@@ -290,9 +310,8 @@ int run(const triton::NodeArgs& args) {
       const double now = monotonic_s();
       const unsigned long changes = authority.changes();
       const unsigned long emergency = authority.emergency_aborts();
-      if (auto answer = authority.check(req->user, req->command, clock.now_s())) {
-        clients_cmd.reply(req->identity, *answer);
-        emit(msg::topics::kAck.name, *answer);
+      if (auto refusal = authority.check(req->user, req->command, clock.now_s())) {
+        answer(req->identity, *refusal);
         if (authority.changes() != changes) {
           log_authority(msg::action_name(req->command) + " from '" + req->user + "'");
           publish_authority(clock.now_s());
@@ -313,7 +332,7 @@ int run(const triton::NodeArgs& args) {
         if (!alink->submit(req->identity, req->command, clock.now_s(), &why, &repeat))
           send_reply(relay.forward_failed(req->identity, req->command, why, now));
         else if (repeat)
-          clients_cmd.reply(repeat->client, repeat->ack);
+          answer(repeat->client, repeat->ack);
         else
           acoustic_command_s = clock.now_s();
         continue;
@@ -361,12 +380,10 @@ int run(const triton::NodeArgs& args) {
           link_ping_rtt_s = monotonic_s() - link_ping_sent_s;
         continue;  // the gateway's own link check: not a client's business
       }
-      if (auto r = relay.on_ack(*ack, monotonic_s())) {
+      if (auto r = relay.on_ack(*ack, monotonic_s()))
         send_reply(*r);
-        emit(msg::topics::kAck.name, r->ack);
-      } else {
-        emit(msg::topics::kAck.name, *ack);
-      }
+      else
+        answer("", *ack);
     }
   };
   auto publish_links = [&](double now) {
@@ -400,6 +417,7 @@ int run(const triton::NodeArgs& args) {
       a->set_delivered(alink->delivered());
       a->set_failed(alink->failed());
     }
+    ls.set_clients(static_cast<unsigned>(watchers.count()));
     emit(msg::topics::kLinkStatus.name, ls);
   };
   // The acoustic pump: modem bytes in, link outputs out, one frame to the modem when free.
@@ -409,6 +427,7 @@ int run(const triton::NodeArgs& args) {
          {st.mission.mutable_header(), st.nav.mutable_header(), st.panel.mutable_header()}) {
       h->set_source("acoustic");
     }
+    st.mission.set_controller(authority.holder());
     if (tether_up()) {
       // The tether carries the full-rate telemetry: keep the acoustic status in the record only.
       record(msg::topics::kMissionStatus.name, st.mission.SerializeAsString(),
@@ -460,8 +479,7 @@ int run(const triton::NodeArgs& args) {
     for (const auto& a : out.acks) {
       if (a.client.empty())
         continue;  // the gateway's own keep-alive ping
-      clients_cmd.reply(a.client, a.ack);
-      emit(msg::topics::kAck.name, a.ack);
+      answer(a.client, a.ack);
     }
     for (auto& st : out.status)
       publish_acoustic_status(st);

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <stdexcept>
 
+#include "triton/gateway/command_relay.hpp"
 #include "triton/state_file.hpp"
 
 namespace triton::gateway {
@@ -139,6 +140,7 @@ std::optional<acoustic::Bytes> SurfaceAcousticLink::next_frame(double now_s, Out
     a.set_result(cmd::RESULT_UNKNOWN);
     a.set_reason("no acoustic ack within the command TTL: it may or may not have run");
     a.mutable_header()->set_stamp_s(now_s);
+    a.mutable_header()->set_source(kGatewaySource);
     out->acks.push_back(to_client(it->second, std::move(a)));
   }
   for (const auto seq : due.send) {

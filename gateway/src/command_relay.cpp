@@ -18,7 +18,7 @@ CommandRelay::CommandRelay(CommandRelayConfig config) : config_(config) {
 
 cmd::Ack make_gateway_ack(const cmd::Command& c, cmd::Result r, const std::string& why,
                           double now_s) {
-  return msg::ack_for(c, r, why, now_s, "triton-gateway");
+  return msg::ack_for(c, r, why, now_s, kGatewaySource);
 }
 
 std::optional<CommandRelay::Reply> CommandRelay::admit(const std::string& client,

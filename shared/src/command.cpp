@@ -52,8 +52,32 @@ std::string action_name(const cmd::Command& c) {
   return f != nullptr ? f->name() : "unknown";
 }
 
-CommandServer::CommandServer(zmq::context_t& ctx, const std::string& endpoint)
-    : socket_(ctx, zmq::socket_type::router) {
+std::string check_command_frames(const std::vector<zmq::message_t>& f, std::size_t count,
+                                 cmd::Command* c) {
+  c->Clear();
+  if (count != 3)
+    return "a command is 2 frames (kind \"cmd\", payload), got " + std::to_string(count - 1);
+  if (view(f[1]) != kinds::kCommand) {
+    std::string kind(view(f[1]).substr(0, 32));
+    for (char& ch : kind)
+      ch = (ch >= 0x20 && ch < 0x7f) ? ch : '?';
+    return "frame kind \"" + kind + "\" is not \"cmd\"";
+  }
+  if (!c->ParseFromArray(f[2].data(), static_cast<int>(f[2].size())))
+    return "payload (" + std::to_string(f[2].size()) + " bytes) is not a triton.cmd.Command";
+  if (c->command_id().empty())
+    return "command_id is empty";
+  return "";
+}
+
+cmd::Ack malformed_command_ack(const cmd::Command& parsed, const std::string& why, double stamp_s,
+                               std::string_view source) {
+  return ack_for(parsed, cmd::RESULT_DENIED, "malformed command: " + why, stamp_s, source);
+}
+
+CommandServer::CommandServer(zmq::context_t& ctx, const std::string& endpoint,
+                             std::string responder)
+    : socket_(ctx, zmq::socket_type::router), responder_(std::move(responder)) {
   apply_common_options(socket_);
   socket_.set(zmq::sockopt::router_mandatory, true);
   socket_.bind(endpoint);
@@ -63,17 +87,18 @@ std::optional<CommandServer::Request> CommandServer::receive() {
   zmq::message_t first;
   std::vector<zmq::message_t> f;  // [identity][kind][payload]
   while (socket_.recv(first, zmq::recv_flags::dontwait)) {
-    if (!read_frames(socket_, std::move(first), 3, &f) || view(f[1]) != kinds::kCommand) {
-      ++malformed_;
-      continue;
-    }
+    std::size_t count = 0;
+    read_frames(socket_, std::move(first), 3, &f, &count);
     Request r;
     r.identity = std::string(view(f[0]));
-    r.payload = std::string(view(f[2]));
-    if (!r.command.ParseFromString(r.payload) || r.command.command_id().empty()) {
+    const std::string why = check_command_frames(f, count, &r.command);
+    if (!why.empty()) {
       ++malformed_;
+      // The sender learns at once what was wrong instead of waiting for its own timeout.
+      reply(r.identity, malformed_command_ack(r.command, why, WallClock().now_s(), responder_));
       continue;
     }
+    r.payload = std::string(view(f[2]));
     return r;
   }
   return std::nullopt;

@@ -10,7 +10,7 @@ void apply_common_options(zmq::socket_t& s, int linger_ms) {
 }
 
 bool read_frames(zmq::socket_t& s, zmq::message_t first, std::size_t n,
-                 std::vector<zmq::message_t>* frames) {
+                 std::vector<zmq::message_t>* frames, std::size_t* count_out) {
   frames->clear();
   bool more = first.more();
   frames->push_back(std::move(first));
@@ -22,6 +22,8 @@ bool read_frames(zmq::socket_t& s, zmq::message_t first, std::size_t n,
     if (++count <= n)
       frames->push_back(std::move(m));
   }
+  if (count_out != nullptr)
+    *count_out = count;
   return count == n;
 }
 

@@ -895,6 +895,141 @@ TEST(GatewayTether, VehicleHeardButItsCommandPortUnconnectedIsNotUp) {
   EXPECT_EQ(done->result(), cmd::RESULT_DONE);
 }
 
+// The gateway's answers as another language's client sees them: a malformed frame is answered
+// at once with what is wrong; every answer of the gateway's own (malformed, not reachable,
+// authority) is also on tlm.ack, stamped with wall time, source triton-gateway and a sequence
+// that counts up; LinkStatus.clients counts the connected watchers; the vehicle's mission
+// status carries the operator in control, and the vehicle's own acks pass unchanged.
+TEST(GatewayProtocol, EveryAnswerOnTlmAckStampedMalformedFramesAnsweredControllerShown) {
+  const std::string dir = make_dir();
+  ASSERT_FALSE(dir.empty());
+  TetherVehicle v;
+  const std::string tlm = tcp_port();
+  const std::string cmd_ep = tcp_port();
+  Subprocess gw(gateway_args(v, tlm, cmd_ep), dir + "/gateway.log");
+  zmq::context_t ctx(1);
+  msg::Subscriber sub(ctx), second(ctx);
+  std::vector<cmd::Ack> on_tlm;
+  std::optional<telemetry::LinkStatus> links;
+  std::optional<telemetry::MissionStatus> mission;
+  int vehicle_hb = 0;
+  sub.on(msg::topics::kAck, [&](const cmd::Ack& a) { on_tlm.push_back(a); });
+  sub.on(msg::topics::kLinkStatus, [&](const telemetry::LinkStatus& l) { links = l; });
+  sub.on(msg::topics::kMissionStatus, [&](const telemetry::MissionStatus& m) { mission = m; });
+  sub.on(msg::topics::kHeartbeat, [&](const telemetry::Heartbeat& h) {
+    vehicle_hb += h.process() == "triton-vehicle" ? 1 : 0;
+  });
+  sub.connect(tlm);
+  second.connect(tlm);
+  // cond() is called once per round (it may consume what it waits for).
+  auto poll_until = [&](const std::function<bool()>& cond, double timeout_s, bool beat) {
+    const double deadline = monotonic_s() + timeout_s;
+    while (monotonic_s() < deadline) {
+      if (cond())
+        return true;
+      if (beat)
+        v.heartbeat();
+      v.answer();
+      sub.poll(std::chrono::milliseconds(20));
+      second.poll(std::chrono::milliseconds(0));
+    }
+    return false;
+  };
+  EXPECT_TRUE(poll_until([&] { return links && links->clients() == 2; }, 10, false))
+      << (links ? links->clients() : 0) << " clients";
+
+  // A raw DEALER, as a client in another language would be.
+  zmq::socket_t dealer(ctx, zmq::socket_type::dealer);
+  dealer.connect(cmd_ep);
+  auto read_answer = [&](int tries = 300) -> std::optional<cmd::Ack> {
+    for (int i = 0; i < tries; ++i) {
+      zmq::pollitem_t it{dealer.handle(), 0, ZMQ_POLLIN, 0};
+      zmq::poll(&it, 1, std::chrono::milliseconds(10));
+      zmq::message_t kind, payload;
+      if (!dealer.recv(kind, zmq::recv_flags::dontwait))
+        continue;
+      if (!kind.more() || !dealer.recv(payload))
+        return std::nullopt;
+      cmd::Ack a;
+      if (kind.to_string() != "ack" || !a.ParseFromString(payload.to_string()))
+        return std::nullopt;
+      return a;
+    }
+    return std::nullopt;
+  };
+  auto send_command = [&](const cmd::Command& c) {
+    dealer.send(zmq::str_buffer("cmd"), zmq::send_flags::sndmore);
+    dealer.send(zmq::buffer(c.SerializeAsString()));
+  };
+  const double t0 = WallClock().now_s();
+  dealer.send(zmq::str_buffer("junk"));  // one frame
+  auto malformed = read_answer();
+  ASSERT_TRUE(malformed.has_value()) << "no answer to a malformed frame";
+  EXPECT_EQ(malformed->result(), cmd::RESULT_DENIED);
+  EXPECT_EQ(malformed->reason(),
+            "malformed command: a command is 2 frames (kind \"cmd\", payload), got 1");
+  cmd::Command start;
+  start.set_command_id("p-1");
+  start.set_issuer("alice");
+  start.set_sequence(1);
+  start.mutable_start();
+  send_command(start);  // the vehicle is not up on the tether yet
+  auto unreachable = read_answer();
+  ASSERT_TRUE(unreachable.has_value());
+  EXPECT_EQ(unreachable->result(), cmd::RESULT_TEMPORARILY_REJECTED);
+  EXPECT_NE(unreachable->reason().find("vehicle not reachable"), std::string::npos);
+  for (const auto* a : {&*malformed, &*unreachable}) {
+    EXPECT_EQ(a->header().source(), "triton-gateway");
+    EXPECT_GE(a->header().stamp_s(), t0 - 1);
+    EXPECT_LE(a->header().stamp_s(), WallClock().now_s() + 1);
+  }
+  EXPECT_GT(unreachable->header().seq(), malformed->header().seq());
+  EXPECT_GT(malformed->header().seq(), 0U);
+  ASSERT_TRUE(poll_until([&] { return on_tlm.size() >= 2; }, 5, false));
+  EXPECT_EQ(on_tlm[0].reason(), malformed->reason());
+  EXPECT_EQ(on_tlm[1].command_id(), "p-1");
+  EXPECT_EQ(on_tlm[1].header().seq(), unreachable->header().seq());
+
+  // Control taken (plain loopback: the issuer names the operator), then the vehicle up.
+  cmd::Command take;
+  take.set_command_id("p-2");
+  take.set_issuer("alice");
+  take.mutable_request_control();
+  send_command(take);
+  auto took = read_answer();
+  ASSERT_TRUE(took.has_value());
+  EXPECT_EQ(took->result(), cmd::RESULT_DONE);
+  ASSERT_TRUE(wait_bridged(v, sub, &vehicle_hb));
+  telemetry::MissionStatus st;
+  st.set_phase(telemetry::PHASE_IDLE);
+  mission.reset();
+  ASSERT_TRUE(poll_until(
+      [&] {
+        v.pub.publish(msg::topics::kMissionStatus, st);
+        return mission.has_value();
+      },
+      5, true));
+  EXPECT_EQ(mission->controller(), "alice");
+  EXPECT_EQ(mission->phase(), telemetry::PHASE_IDLE);
+  // A command the vehicle answers: its ack passes as the vehicle stamped it.
+  start.set_command_id("p-3");
+  send_command(start);
+  std::optional<cmd::Ack> done;
+  ASSERT_TRUE(poll_until(
+      [&] {
+        done = read_answer(2);
+        return done.has_value();
+      },
+      10, true));
+  EXPECT_EQ(done->result(), cmd::RESULT_DONE);
+  EXPECT_EQ(done->header().source(), "test-vehicle");
+  ASSERT_TRUE(
+      poll_until([&] { return !on_tlm.empty() && on_tlm.back().command_id() == "p-3"; }, 5, true));
+  EXPECT_EQ(on_tlm.back().header().source(), "test-vehicle");
+  EXPECT_EQ(gw.stop(), 0);
+  EXPECT_NE(slurp(dir + "/gateway.log").find("malformed command from a client"), std::string::npos);
+}
+
 // Tether up -> tether cut (the acoustic link carries commands and status, at
 // 30 % frame loss; the gateway is SIGKILLed and restarted in the middle) ->
 // tether back. Every command is acknowledged DONE once and executed once.

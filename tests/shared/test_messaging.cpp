@@ -235,10 +235,10 @@ TEST(Command, OrdinaryClientIsAlwaysConnected) {
   EXPECT_TRUE(client.connected());  // it queues until a peer comes: nothing to watch
 }
 
-TEST(Command, MalformedRequestsAreCountedAndSkipped) {
+TEST(Command, MalformedRequestsAreCountedSkippedAndAnsweredWithTheReason) {
   zmq::context_t ctx;
   const auto ep = tcp();
-  msg::CommandServer server(ctx, ep);
+  msg::CommandServer server(ctx, ep, "test-server");
   zmq::socket_t dealer(ctx, zmq::socket_type::dealer);
   dealer.connect(ep);
   dealer.send(zmq::str_buffer("cmd"), zmq::send_flags::sndmore);
@@ -246,6 +246,11 @@ TEST(Command, MalformedRequestsAreCountedAndSkipped) {
   dealer.send(zmq::str_buffer("nonsense"));      // one frame
   dealer.send(zmq::str_buffer("xyz"), zmq::send_flags::sndmore);
   dealer.send(zmq::str_buffer("payload"));  // unknown kind
+  cmd::Command no_id;
+  no_id.set_issuer("no-id");
+  no_id.mutable_ping();
+  dealer.send(zmq::str_buffer("cmd"), zmq::send_flags::sndmore);
+  dealer.send(zmq::buffer(no_id.SerializeAsString()));  // no command id
   cmd::Command c;
   c.set_command_id("ok-1");
   c.mutable_ping();
@@ -259,7 +264,36 @@ TEST(Command, MalformedRequestsAreCountedAndSkipped) {
   }
   ASSERT_TRUE(got.has_value());
   EXPECT_EQ(got->command.command_id(), "ok-1");
-  EXPECT_EQ(server.malformed(), 3u);
+  EXPECT_EQ(server.malformed(), 4u);
+  // Each malformed request was answered DENIED with what was wrong, at once.
+  std::vector<cmd::Ack> answers;
+  for (int i = 0; i < 200 && answers.size() < 4; ++i) {
+    zmq::pollitem_t it{dealer.handle(), 0, ZMQ_POLLIN, 0};
+    zmq::poll(&it, 1, 10ms);
+    zmq::message_t kind, payload;
+    if (!dealer.recv(kind, zmq::recv_flags::dontwait))
+      continue;
+    ASSERT_TRUE(kind.more());
+    ASSERT_TRUE(dealer.recv(payload));
+    EXPECT_EQ(kind.to_string(), "ack");
+    cmd::Ack a;
+    ASSERT_TRUE(a.ParseFromString(payload.to_string()));
+    answers.push_back(a);
+  }
+  ASSERT_EQ(answers.size(), 4u);
+  const std::vector<std::string> why = {
+      "malformed command: payload (3 bytes) is not a triton.cmd.Command",
+      "malformed command: a command is 2 frames (kind \"cmd\", payload), got 1",
+      "malformed command: frame kind \"xyz\" is not \"cmd\"",
+      "malformed command: command_id is empty",
+  };
+  for (std::size_t i = 0; i < answers.size(); ++i) {
+    EXPECT_EQ(answers[i].result(), cmd::RESULT_DENIED);
+    EXPECT_EQ(answers[i].reason(), why[i]);
+    EXPECT_EQ(answers[i].header().source(), "test-server");
+    EXPECT_GT(answers[i].header().stamp_s(), 1.7e9);
+  }
+  EXPECT_EQ(answers[3].issuer(), "no-id");  // as far as the payload parsed
 }
 
 // A peer that sends a message over kMaxMessageBytes is cut off before the message is taken in;

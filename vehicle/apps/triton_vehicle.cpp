@@ -138,7 +138,7 @@ int run(const triton::NodeArgs& args) {
   tlm.set_source("triton-vehicle");
   msg::Publisher act(ctx, cfg.actuator_connect(), msg::Mode::kConnect);
   act.set_source("triton-vehicle");
-  msg::CommandServer commands(ctx, cfg.command_bind());
+  msg::CommandServer commands(ctx, cfg.command_bind(), "triton-vehicle");
   msg::Subscriber hw(ctx);
   std::unique_ptr<link::VehicleAcousticPort> acoustic_port;
   if (!acoustic_file.empty()) {
@@ -236,6 +236,12 @@ int run(const triton::NodeArgs& args) {
     *next_s = *next_s < now - period_s ? now + period_s : *next_s + period_s;
     return true;
   };
+  // Acks carry the node's header, as its telemetry does: source triton-vehicle and a
+  // sequence of their own (tlm.ack, the topic the gateway publishes them on).
+  auto stamped = [&](cmd::Ack ack) {
+    *ack.mutable_header() = tlm.header(msg::topics::kAck.name, ack.header().stamp_s());
+    return ack;
+  };
   auto send_setpoints = [&](double now) {
     *setpoints.mutable_header() = act.header(msg::topics::kThrusters.name, now);
     act.publish(msg::topics::kThrusters, setpoints);
@@ -248,6 +254,8 @@ int run(const triton::NodeArgs& args) {
     for (const auto& c : acoustic_cmds)
       pending.commands.push_back(c);
     autonomy::Outputs o = pipeline.update(pending, now);
+    for (auto& ack : o.acks)
+      ack = stamped(std::move(ack));
     // Acks of acoustic commands go back over the acoustic link.
     for (std::size_t j = 0; j < acoustic_cmds.size() && reqs.size() + j < o.acks.size(); ++j) {
       acoustic_port->ack(o.acks[reqs.size() + j], now);
@@ -343,8 +351,8 @@ int run(const triton::NodeArgs& args) {
         // The gateway's tether link check: the surface is there. Answered here, outside the
         // mission (no update, no log line), for the gateway's latency figure.
         pending.surface_heard = true;
-        commands.reply(req->identity, msg::ack_for(req->command, cmd::RESULT_DONE, "link ping",
-                                                   clock.now_s(), cfg.name()));
+        commands.reply(req->identity, stamped(msg::ack_for(req->command, cmd::RESULT_DONE,
+                                                           "link ping", clock.now_s(), "")));
         continue;
       }
       reqs.push_back(std::move(*req));

@@ -19,6 +19,9 @@ struct CommandRelayConfig {
   std::size_t max_pending = 1024;  // commands in flight at once, count
 };
 
+// header.source of the gateway's messages and of the answers it gives itself.
+inline constexpr const char* kGatewaySource = "triton-gateway";
+
 // An ack the gateway gives itself (refusals, authority answers, failures at the timeout):
 // the command's id, sequence and issuer, stamped now_s, source "triton-gateway".
 cmd::Ack make_gateway_ack(const cmd::Command& c, cmd::Result r, const std::string& why,

@@ -10,6 +10,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 #include <zmq.hpp>
 
 #include "triton/command.pb.h"
@@ -28,6 +29,15 @@ std::string action_name(const cmd::Command& c);
 cmd::Ack ack_for(const cmd::Command& c, cmd::Result result, const std::string& reason,
                  double stamp_s, std::string_view source);
 
+// A message [identity][kind][payload] as a ROUTER received it (`frames`, `count` frames in
+// all): "" and *c filled when it is a command, else why it is not, for the sender's answer.
+std::string check_command_frames(const std::vector<zmq::message_t>& frames, std::size_t count,
+                                 cmd::Command* c);
+// The answer to a message that is not a command: DENIED with the reason, carrying the
+// command's id, sequence and issuer as far as its payload parsed.
+cmd::Ack malformed_command_ack(const cmd::Command& parsed, const std::string& why, double stamp_s,
+                               std::string_view source);
+
 // Server side: a ROUTER that receives commands and replies to their sender.
 class CommandServer {
  public:
@@ -37,10 +47,12 @@ class CommandServer {
     std::string payload;  // the command as received (for forwarding)
   };
 
-  CommandServer(zmq::context_t& ctx, const std::string& endpoint);
+  // `responder` signs the answers the server gives itself (malformed requests).
+  CommandServer(zmq::context_t& ctx, const std::string& endpoint,
+                std::string responder = "command-server");
 
   // Next well-formed request waiting, without blocking; malformed ones are
-  // counted and skipped.
+  // counted, answered DENIED with the reason (malformed_command_ack) and skipped.
   std::optional<Request> receive();
   // Send an ack to a sender. Returns false if the peer is gone.
   bool reply(const std::string& identity, const cmd::Ack& ack);
@@ -51,6 +63,7 @@ class CommandServer {
 
  private:
   zmq::socket_t socket_;
+  std::string responder_;
   std::uint64_t malformed_ = 0;
 };
 

@@ -32,9 +32,10 @@ void apply_common_options(zmq::socket_t& s, int linger_ms = 1000);
 
 // Receive the rest of the multipart message whose first frame is `first`.
 // True when it has exactly `n` frames (then in `frames`); a message of
-// another length is read to its end and false is returned.
+// another length is read to its end (its first `n` frames kept) and false is
+// returned. `count`, if given, receives the number of frames.
 bool read_frames(zmq::socket_t& s, zmq::message_t first, std::size_t n,
-                 std::vector<zmq::message_t>* frames);
+                 std::vector<zmq::message_t>* frames, std::size_t* count = nullptr);
 
 class Publisher {
  public:
