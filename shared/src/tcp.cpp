@@ -24,6 +24,19 @@ void nodelay(int fd) {
   int one = 1;
   ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
 }
+// A peer that vanishes without closing (a cable cut, a modem that lost power) is found by the
+// kernel's keepalive probes on an idle connection and by the user timeout on unacknowledged
+// writes; reads then fail, the node closes the socket and reconnects.
+void keepalive(int fd) {
+  int one = 1;
+  int idle = kKeepaliveIdleS, interval = kKeepaliveIntervalS, count = kKeepaliveProbes;
+  unsigned user_timeout_ms = 1000U * kDeadPeerS;
+  ::setsockopt(fd, SOL_SOCKET, SO_KEEPALIVE, &one, sizeof one);
+  ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPIDLE, &idle, sizeof idle);
+  ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPINTVL, &interval, sizeof interval);
+  ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPCNT, &count, sizeof count);
+  ::setsockopt(fd, IPPROTO_TCP, TCP_USER_TIMEOUT, &user_timeout_ms, sizeof user_timeout_ms);
+}
 bool resolve(const std::string& host, int port, sockaddr_in* addr) {
   std::memset(addr, 0, sizeof *addr);
   addr->sin_family = AF_INET;
@@ -76,6 +89,7 @@ int accept(int listen_fd) {
     return -1;
   nonblocking(fd);
   nodelay(fd);
+  keepalive(fd);
   return fd;
 }
 
@@ -91,6 +105,7 @@ int connect(const std::string& endpoint) {
     return -1;
   nonblocking(fd);
   nodelay(fd);
+  keepalive(fd);
   if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 && errno != EINPROGRESS) {
     ::close(fd);
     return -1;

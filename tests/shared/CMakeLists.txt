@@ -1,5 +1,5 @@
 triton_add_gtest(test_shared LABELS unit
-  SOURCES test_config.cpp test_messaging.cpp test_components.cpp test_state_file.cpp
+  SOURCES test_config.cpp test_messaging.cpp test_components.cpp test_state_file.cpp test_tcp.cpp
   LIBS triton_shared triton_mission triton_gateway)
 triton_add_gtest(test_curve LABELS unit
   SOURCES test_curve.cpp

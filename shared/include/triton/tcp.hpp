@@ -7,6 +7,15 @@
 
 namespace triton::tcp {
 
+// Connected and accepted sockets probe an idle peer after kKeepaliveIdleS, every
+// kKeepaliveIntervalS, kKeepaliveProbes times (TCP keepalive), and give up on unacknowledged
+// data after kDeadPeerS (TCP_USER_TIMEOUT): a peer gone without closing is found within
+// kDeadPeerS and the socket's reads fail, as for a closed one.
+inline constexpr int kKeepaliveIdleS = 10;
+inline constexpr int kKeepaliveIntervalS = 5;
+inline constexpr int kKeepaliveProbes = 3;
+inline constexpr int kDeadPeerS = kKeepaliveIdleS + kKeepaliveIntervalS * kKeepaliveProbes;
+
 // Split "tcp://HOST:PORT" (or "HOST:PORT"); throws std::invalid_argument.
 void parse_endpoint(const std::string& endpoint, std::string* host, int* port);
 
