@@ -181,6 +181,7 @@ int run(const triton::NodeArgs& args) {
   gateway::CommandRelay relay({cfg.command_timeout_s(), cfg.max_pending_commands()});
   gateway::Authority authority({cfg.require_control(), cfg.control_lapse_s()});
   std::uint64_t malformed_cmd = 0;
+  std::uint64_t cross_link_repeats = 0;  // resends answered from memory, not sent again
   Liveness liveness({cfg.heartbeat().missed_before_lost()});
   double last_heard_s = 0;
   std::uint64_t forwarded_tlm = 0;
@@ -320,13 +321,18 @@ int run(const triton::NodeArgs& args) {
       }
       if (authority.emergency_aborts() != emergency)
         log_authority("emergency abort from '" + authority.last_abort_by() + "', forwarded");
-      if (auto reject = relay.admit(req->identity, req->command, now)) {
-        send_reply(*reject);
+      // Exactly once across links: a command answered before is answered again, one the
+      // acoustic link carries stays on it, and one in flight on the tether is not sent over
+      // the acoustic link when the tether drops (its answer comes when the tether is back, or
+      // UNKNOWN at the timeout).
+      if (auto again = relay.repeat(req->identity, req->command)) {
+        ++cross_link_repeats;
+        send_reply(*again);
         continue;
       }
-      if (!tether_up() && acoustic_ready()) {
-        // Tether down: the acoustic link carries the command (its own acks, retries, TTL).
-        // A resend of a command the link carries is answered, not sent again.
+      // The acoustic link carries the command (its own acks, retries, TTL). A resend of a
+      // command the link carries is answered, not sent again.
+      auto via_acoustic = [&] {
         std::string why;
         std::optional<gateway::SurfaceAcousticLink::Ack> repeat;
         if (!alink->submit(req->identity, req->command, clock.now_s(), &why, &repeat))
@@ -335,6 +341,21 @@ int run(const triton::NodeArgs& args) {
           answer(repeat->client, repeat->ack);
         else
           acoustic_command_s = clock.now_s();
+      };
+      if (alink && alink->carries(req->command)) {
+        via_acoustic();
+        continue;
+      }
+      if (relay.in_flight(req->command) && !tether_up()) {
+        relay.forwarded(req->identity, req->command, now);
+        continue;
+      }
+      if (auto reject = relay.admit(req->identity, req->command, now)) {
+        send_reply(*reject);
+        continue;
+      }
+      if (!tether_up() && acoustic_ready()) {
+        via_acoustic();  // the tether is down
         continue;
       }
       if (!tether_up() || !vehicle_cmd.send_payload(req->payload)) {
@@ -479,6 +500,8 @@ int run(const triton::NodeArgs& args) {
     for (const auto& a : out.acks) {
       if (a.client.empty())
         continue;  // the gateway's own keep-alive ping
+      if (msg::is_final(a.ack.result()))
+        relay.remember(a.ack, monotonic_s());
       answer(a.client, a.ack);
     }
     for (auto& st : out.status)
@@ -564,7 +587,8 @@ int run(const triton::NodeArgs& args) {
   }
   heartbeat(clock.now_s(), telemetry::Heartbeat::STATE_STOPPING);
   std::cerr << "triton-gateway: stopping on signal " << shutdown_signal() << " after relaying "
-            << forwarded_tlm << " telemetry messages" << std::endl;
+            << forwarded_tlm << " telemetry messages; " << cross_link_repeats
+            << " resends answered from memory, not sent again" << std::endl;
   if (alink) {
     std::cerr << "triton-gateway: acoustic link: " << alink->delivered() << " commands delivered, "
               << alink->failed() << " failed, " << alink->transmissions()

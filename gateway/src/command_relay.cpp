@@ -14,6 +14,38 @@ CommandRelay::CommandRelay(CommandRelayConfig config) : config_(config) {
   if (config_.max_pending == 0) {
     throw std::invalid_argument("CommandRelay: max_pending must be > 0");
   }
+  if (!(config_.answered_memory_s >= 0)) {
+    throw std::invalid_argument("CommandRelay: answered_memory_s must be >= 0, got " +
+                                std::to_string(config_.answered_memory_s));
+  }
+}
+
+std::optional<CommandRelay::Reply> CommandRelay::repeat(const std::string& client,
+                                                        const cmd::Command& c) const {
+  auto it = answered_.find({c.issuer(), c.command_id()});
+  if (it == answered_.end())
+    return std::nullopt;
+  Reply r{client, it->second.first};
+  r.ack.set_duplicate(true);
+  return r;
+}
+
+void CommandRelay::remember(const cmd::Ack& final_ack, double now_s) {
+  if (config_.answered_max == 0 || config_.answered_memory_s <= 0)
+    return;
+  const Key key{final_ack.issuer(), final_ack.command_id()};
+  if (answered_.count(key) == 0) {
+    answered_order_.push_back(key);
+    while (answered_order_.size() > config_.answered_max) {
+      answered_.erase(answered_order_.front());
+      answered_order_.pop_front();
+    }
+  }
+  answered_[key] = {final_ack, now_s};
+}
+
+bool CommandRelay::in_flight(const cmd::Command& c) const {
+  return pending_.count({c.issuer(), c.command_id()}) != 0;
 }
 
 cmd::Ack make_gateway_ack(const cmd::Command& c, cmd::Result r, const std::string& why,
@@ -55,8 +87,13 @@ CommandRelay::Reply CommandRelay::forward_failed(const std::string& client, cons
 
 std::optional<CommandRelay::Reply> CommandRelay::on_ack(const cmd::Ack& ack, double now_s) {
   auto it = pending_.find({ack.issuer(), ack.command_id()});
-  if (it == pending_.end())
+  if (it == pending_.end()) {
+    // A later result of an answered command (DONE after ACCEPTED): what a resend now gets.
+    auto a = answered_.find({ack.issuer(), ack.command_id()});
+    if (a != answered_.end())
+      a->second.first = ack;
     return std::nullopt;
+  }
   Entry& e = it->second;
   Reply r{e.client, ack};
   r.ack.set_round_trip_s(now_s - e.forwarded_s);
@@ -66,8 +103,10 @@ std::optional<CommandRelay::Reply> CommandRelay::on_ack(const cmd::Ack& ack, dou
   }
   e.acked = true;
   e.last_ack_s = now_s;
-  if (msg::is_final(ack.result()))
+  if (msg::is_final(ack.result())) {
+    remember(r.ack, now_s);
     pending_.erase(it);
+  }
   return r;
 }
 
@@ -86,8 +125,17 @@ std::vector<CommandRelay::Reply> CommandRelay::expire(double now_s) {
                                                     std::to_string(config_.command_timeout_s) +
                                                     " s: it may or may not have run",
                                                 now_s)});
+      remember(out.back().ack, now_s);
     }
     it = pending_.erase(it);
+  }
+  while (!answered_order_.empty()) {
+    auto a = answered_.find(answered_order_.front());
+    if (a != answered_.end() && now_s - a->second.second <= config_.answered_memory_s)
+      break;
+    if (a != answered_.end())
+      answered_.erase(a);
+    answered_order_.pop_front();
   }
   return out;
 }

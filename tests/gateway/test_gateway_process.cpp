@@ -5,6 +5,7 @@
 #include <unistd.h>
 #include <zmq.h>
 
+#include <cmath>
 #include <csignal>
 #include <cstring>
 #include <filesystem>
@@ -698,6 +699,12 @@ namespace {
 struct VehicleSide {
   // Shared with the test thread.
   std::atomic<bool> tether{true};  // heartbeats and tether answers on/off
+  // With the tether cut: commands already on their way still run, their acks are lost (the
+  // cut came between delivery and answer); false: they are lost before reaching the vehicle.
+  std::atomic<bool> cut_loses_acks_only{false};
+  // Heading-prior commands executed, by the command's index (its yaw in 2 pi / 4096 steps),
+  // over both links: a command run twice, once per link, shows here.
+  std::map<long, int> executed_by_index;
   std::atomic<bool> stop{false};
   std::mutex mu;
   std::map<std::string, int> tether_executed;    // by client command id
@@ -709,6 +716,29 @@ struct VehicleSide {
   link::EndpointCounts counts;
   std::atomic<bool> modem_connected{false};
 };
+
+constexpr double kPriorStep = 2 * M_PI / 4096;  // the acoustic frame's heading quantum
+long prior_index(const cmd::Command& c) {
+  return std::lround(c.set_panel_heading_prior().yaw_w_p_rad() / kPriorStep);
+}
+
+// A command on the tether, run as the vehicle runs it: once per (issuer, id); a resend gets
+// the first answer again, marked duplicate.
+cmd::Ack tether_execute(VehicleSide* vs, const cmd::Command& c, double now) {
+  std::lock_guard<std::mutex> l(vs->mu);
+  cmd::Ack a = msg::ack_for(c, cmd::RESULT_DONE, "", now, "test-vehicle");
+  if (c.issuer() == msg::kLinkPingIssuer) {
+    ++vs->link_pings;
+    return a;
+  }
+  if (vs->tether_executed[c.command_id()]++ > 0 && c.has_set_panel_heading_prior()) {
+    a.set_duplicate(true);
+    return a;
+  }
+  if (c.has_set_panel_heading_prior())
+    ++vs->executed_by_index[prior_index(c)];
+  return a;
+}
 
 void run_vehicle(VehicleSide* vs, TetherVehicle* v, const config::VehicleLinkConfig& lcfg) {
   // The vehicle node's acoustic side: the helper the vehicle shell uses.
@@ -722,17 +752,11 @@ void run_vehicle(VehicleSide* vs, TetherVehicle* v, const config::VehicleLinkCon
         v->heartbeat();
         next_hb = monotonic_s() + 0.1;
       }
-      while (auto r = v->cmd.receive()) {
-        {
-          std::lock_guard<std::mutex> l(vs->mu);
-          if (r->command.issuer() == msg::kLinkPingIssuer)
-            ++vs->link_pings;
-          else
-            ++vs->tether_executed[r->command.command_id()];
-        }
-        v->cmd.reply(r->identity,
-                     msg::ack_for(r->command, cmd::RESULT_DONE, "", now, "test-vehicle"));
-      }
+      while (auto r = v->cmd.receive())
+        v->cmd.reply(r->identity, tether_execute(vs, r->command, now));
+    } else if (vs->cut_loses_acks_only) {
+      while (auto r = v->cmd.receive())
+        tether_execute(vs, r->command, now);  // runs; its answer is lost with the cable
     } else {
       // Cable cut: whatever reaches the tether socket is lost.
       while (v->cmd.receive()) {
@@ -744,6 +768,8 @@ void run_vehicle(VehicleSide* vs, TetherVehicle* v, const config::VehicleLinkCon
           {
             std::lock_guard<std::mutex> l(vs->mu);
             ++vs->acoustic_executed[c.command_id()];
+            if (c.has_set_panel_heading_prior())
+              ++vs->executed_by_index[prior_index(c)];
           }
           cmd::Ack a;
           a.set_command_id(c.command_id());
@@ -1146,6 +1172,128 @@ TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothing
   EXPECT_NE(log2.find("acoustic state restored"), std::string::npos) << log2;
   EXPECT_NE(slurp(dir + "/emu.log").find("frames sent"), std::string::npos)
       << slurp(dir + "/emu.log");
+}
+
+// The tether flaps: cut for 3 s, back for 3 s, for about 40 s, the cut falling between a
+// command's delivery and its answer (it ran, its ack is lost). A client sends one command
+// after another, resending each (same id) every 2 s until it has a final answer, as
+// triton-ctl and the console do. No command is lost (each gets a final answer) and none runs
+// twice, on one link or across the two: a resend of a command in flight on the cut tether is
+// held for the tether's answer, one the acoustic link carries stays on it, and one already
+// answered is answered again from the gateway's memory.
+TEST(GatewayAcoustic, TetherFlappingForFortySecondsNoCommandRunsTwiceOrIsLost) {
+  const std::string dir = make_dir();
+  ASSERT_FALSE(dir.empty());
+  const std::string key_path = dir + "/acoustic.key";
+  ASSERT_TRUE(make_acoustic_key(key_path));
+  const std::string modem_s = tcp_port();
+  const std::string modem_v = tcp_port();
+  Subprocess emu({bin("triton-modem-emu"), "--set", "surface_listen=" + modem_s, "--set",
+                  "vehicle_listen=" + modem_v, "--set", "range_m=100", "--set",
+                  "emulator.bit_rate_bps=4000", "--set", "emulator.base_loss=0.1", "--set",
+                  "emulator.loss_per_km=0", "--set", "emulator.modem_retries=1"},
+                 dir + "/emu.log");
+  auto acfg = triton::config::parse<config::AcousticConfig>(
+      "emulator { bit_rate_bps: 4000 base_loss: 0.1 loss_per_km: 0 modem_retries: 1 seed: 7 }"
+      " link { retry_interval_s: 1.0 command_ttl_s: 60 }",
+      "test");
+  TetherVehicle v;
+  VehicleSide vs;
+  vs.cut_loses_acks_only = true;
+  const std::string tlm = tcp_port();
+  const std::string cmd = tcp_port();
+  auto args = gateway_args(v, tlm, cmd);
+  args.insert(args.end(),
+              {"--set", "acoustic_modem_connect=" + modem_s, "--set",
+               "acoustic.auth.key_file=" + key_path, "--set", "acoustic.link.retry_interval_s=1.0",
+               "--set", "acoustic_state_path=" + dir + "/acoustic.state", "--set",
+               "acoustic_keepalive_s=0", "--set", "command_timeout_s=10"});
+  Subprocess gw(args, dir + "/gateway.log");
+  std::thread vehicle(run_vehicle, &vs, &v,
+                      vehicle_link(modem_v, acfg, key_path, dir + "/vehicle.state"));
+  zmq::context_t ctx(1);
+  msg::Subscriber sub(ctx);
+  std::optional<telemetry::LinkStatus> links;
+  sub.on(msg::topics::kLinkStatus, [&](const telemetry::LinkStatus& l) { links = l; });
+  sub.connect(tlm);
+  auto link_up = [&](const std::string& name) {
+    if (!links)
+      return false;
+    for (const auto& l : links->links()) {
+      if (l.name() == name)
+        return l.up();
+    }
+    return false;
+  };
+  ASSERT_TRUE(poll_until(
+      sub, [&] { return link_up("tether") && link_up("acoustic"); }, 20))
+      << slurp(dir + "/gateway.log");
+  // The flapper.
+  std::atomic<bool> done{false};
+  std::atomic<int> flaps{0};
+  std::thread flapper([&] {
+    while (!done) {
+      const double until = monotonic_s() + 3.0;
+      while (!done && monotonic_s() < until)
+        tcp::wait_readable(-1, 20);
+      if (done)
+        break;
+      vs.tether = !vs.tether;
+      ++flaps;
+    }
+    vs.tether = true;
+  });
+  msg::CommandClient client(ctx, cmd, "alice");
+  msg::CommandClient::Options opt;
+  opt.ack_timeout_s = 2;
+  opt.retries = 40;
+  opt.done_timeout_s = 10;
+  std::map<long, cmd::Result> answered;
+  std::map<cmd::Result, int> results;
+  int lost = 0;
+  const double t_end = monotonic_s() + 40;
+  long index = 0;
+  while (monotonic_s() < t_end) {
+    ++index;
+    auto c = client.make(WallClock().now_s());
+    c.mutable_set_panel_heading_prior()->set_yaw_w_p_rad(static_cast<double>(index) * kPriorStep);
+    c.mutable_set_panel_heading_prior()->set_sigma_rad(0.1);
+    const auto ack = client.request(c, opt);
+    if (!ack || !msg::is_final(ack->result())) {
+      ++lost;
+      continue;
+    }
+    answered[index] = ack->result();
+    ++results[ack->result()];
+  }
+  done = true;
+  flapper.join();
+  // Let late frames settle before counting.
+  poll_until(
+      sub, [&] { return link_up("tether"); }, 10);
+  EXPECT_EQ(gw.stop(), 0);
+  vs.stop = true;
+  vehicle.join();
+  EXPECT_EQ(emu.stop(), 0);
+  std::lock_guard<std::mutex> l(vs.mu);
+  int twice = 0, done_not_run = 0;
+  for (const auto& [i, r] : answered) {
+    const int runs = vs.executed_by_index.count(i) ? vs.executed_by_index.at(i) : 0;
+    twice += runs > 1 ? 1 : 0;
+    done_not_run += (r == cmd::RESULT_DONE && runs != 1) ? 1 : 0;
+  }
+  std::ostringstream figures;
+  figures << index << " commands over " << flaps << " tether flaps: " << lost << " lost, " << twice
+          << " run twice, " << done_not_run << " answered DONE but not run once;";
+  for (const auto& [r, n] : results)
+    figures << " " << msg::result_name(r) << " " << n;
+  std::cout << "link-flap soak: " << figures.str() << std::endl;
+  EXPECT_GE(flaps, 10) << figures.str();
+  EXPECT_GE(index, 20) << figures.str();
+  EXPECT_EQ(lost, 0) << figures.str();
+  EXPECT_EQ(twice, 0) << figures.str();
+  EXPECT_EQ(done_not_run, 0) << figures.str();
+  EXPECT_GT(results[cmd::RESULT_DONE], index / 2) << figures.str();
 }
 
 // The gateway's link checks, which the vehicle's link-loss failsafe relies on: a Ping on the

@@ -4,6 +4,7 @@
 
 #include "triton/gateway/command_relay.hpp"
 #include "triton/mission/executive.hpp"
+#include "triton/msg/command.hpp"
 
 using namespace triton;
 
@@ -140,6 +141,48 @@ TEST(CommandRelay, UnansweredCommandsAreUnknownAfterTheTimeout) {
   EXPECT_EQ(failed[0].client, "a");
   EXPECT_EQ(r.pending(), 0u);
   EXPECT_EQ(r.failed(), 1u);
+}
+
+// Exactly once across links and resends: a command answered (on the tether, over the acoustic
+// link, or UNKNOWN at the timeout) is answered again from memory, marked duplicate; the memory
+// follows a later result and is bounded in time and count.
+TEST(CommandRelay, AnsweredCommandsAreRepeatedFromMemoryNotSentAgain) {
+  gateway::CommandRelayConfig cfg;
+  cfg.command_timeout_s = 2;
+  cfg.answered_memory_s = 60;
+  cfg.answered_max = 2;
+  gateway::CommandRelay r(cfg);
+  auto c1 = make("1", start);
+  EXPECT_FALSE(r.repeat("a", c1).has_value());
+  r.forwarded("a", c1, 0.0);
+  EXPECT_TRUE(r.in_flight(c1));
+  cmd::Ack ack = msg::ack_for(c1, cmd::RESULT_ACCEPTED, "", 0.1, "vehicle");
+  ASSERT_TRUE(r.on_ack(ack, 0.1).has_value());
+  EXPECT_FALSE(r.in_flight(c1));
+  auto again = r.repeat("b", c1);
+  ASSERT_TRUE(again.has_value());
+  EXPECT_EQ(again->client, "b");
+  EXPECT_EQ(again->ack.result(), cmd::RESULT_ACCEPTED);
+  EXPECT_TRUE(again->ack.duplicate());
+  // The later DONE (on tlm.ack only: nobody waits) is what a resend now gets.
+  ack.set_result(cmd::RESULT_DONE);
+  EXPECT_FALSE(r.on_ack(ack, 5.0).has_value());
+  EXPECT_EQ(r.repeat("b", c1)->ack.result(), cmd::RESULT_DONE);
+  // UNKNOWN at the timeout is remembered too: a resend does not run it a second time.
+  auto c2 = make("2", start);
+  r.forwarded("a", c2, 10.0);
+  ASSERT_EQ(r.expire(12.5).size(), 1u);
+  EXPECT_EQ(r.repeat("a", c2)->ack.result(), cmd::RESULT_UNKNOWN);
+  // Answers given on another path (the acoustic link's).
+  auto c3 = make("3", start);
+  r.remember(msg::ack_for(c3, cmd::RESULT_DONE, "", 13, "acoustic"), 13.0);
+  EXPECT_TRUE(r.repeat("a", c3).has_value());
+  EXPECT_EQ(r.answered(), 2u);  // at most answered_max: the oldest (c1) forgotten
+  EXPECT_FALSE(r.repeat("a", c1).has_value());
+  r.expire(13.0 + 61);
+  EXPECT_EQ(r.answered(), 0u);  // and not beyond answered_memory_s
+  cfg.answered_memory_s = -1;
+  EXPECT_THROW(gateway::CommandRelay{cfg}, std::invalid_argument);
 }
 
 TEST(CommandRelay, BoundedInFlight) {

@@ -53,6 +53,10 @@ class SurfaceAcousticLink {
   bool submit(const std::string& client, const cmd::Command& c, double now_s, std::string* why,
               std::optional<Ack>* repeat = nullptr);
   bool submit_usbl(const hw::UsblFix& f, double now_s);
+  // The link carries (or recently carried) this client command (issuer, command id).
+  bool carries(const cmd::Command& c) const {
+    return by_id_.count({c.issuer(), c.command_id()}) != 0;
+  }
   // A frame the surface modem received. The frames' modular stamps are unwrapped
   // against `vehicle_time_s` (the vehicle's clock as best known: it may run on the
   // simulator's clock); the 3-argument form uses now_s.

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstddef>
+#include <deque>
 #include <map>
 #include <optional>
 #include <string>
@@ -17,6 +18,10 @@ namespace triton::gateway {
 struct CommandRelayConfig {
   double command_timeout_s = 10;   // no ack at all within this -> UNKNOWN to the client, s
   std::size_t max_pending = 1024;  // commands in flight at once, count
+  // Final answers kept to answer a client's resend (on any link) without sending the command
+  // again: for this long, s, and at most this many.
+  double answered_memory_s = 300;
+  std::size_t answered_max = 4096;
 };
 
 // header.source of the gateway's messages and of the answers it gives itself.
@@ -53,6 +58,16 @@ class CommandRelay {
   // that already had an ack are forgotten after the same time without more.
   std::vector<Reply> expire(double now_s);
 
+  // Exactly-once across links and resends: a command whose final answer was given (on the
+  // tether, over the acoustic link via remember(), or UNKNOWN at the timeout) is answered
+  // again from memory, marked duplicate, instead of being sent again.
+  std::optional<Reply> repeat(const std::string& client, const cmd::Command& c) const;
+  // A final answer given on another path (the acoustic link's), for repeat().
+  void remember(const cmd::Ack& final_ack, double now_s);
+  // Forwarded on the tether and not answered yet.
+  bool in_flight(const cmd::Command& c) const;
+  std::size_t answered() const { return answered_.size(); }
+
   std::size_t pending() const { return pending_.size(); }
   double last_round_trip_s() const { return last_round_trip_s_; }
   unsigned long delivered() const { return delivered_; }
@@ -70,6 +85,8 @@ class CommandRelay {
 
   CommandRelayConfig config_;
   std::map<Key, Entry> pending_;
+  std::map<Key, std::pair<cmd::Ack, double>> answered_;  // final ack, when given
+  std::deque<Key> answered_order_;
   double last_round_trip_s_ = 0;
   unsigned long delivered_ = 0;
   unsigned long failed_ = 0;
