@@ -118,18 +118,19 @@ int run(const triton::NodeArgs& args) {
 
   // Client sockets: CURVE with a ZAP handler admitting only the allowed keys,
   // or plain TCP on loopback endpoints only.
-  msg::curve::Security security;
-  std::unique_ptr<msg::curve::ZapAuthenticator> zap;
-  if (!cfg.curve_secret_key_file().empty()) {
-    if (cfg.curve_allowed_keys_file().empty())
-      throw config::ConfigError("curve_allowed_keys_file: required with curve_secret_key_file");
-    security.own = msg::curve::load_secret_key_file(cfg.curve_secret_key_file());
-    auto allowed = msg::curve::load_allowed_keys(cfg.curve_allowed_keys_file());
-    std::cerr << "triton-gateway: CURVE on, " << allowed.size() << " allowed client key(s) from "
-              << cfg.curve_allowed_keys_file() << std::endl;
-    zap = std::make_unique<msg::curve::ZapAuthenticator>(
-        ctx, std::move(allowed),
-        [](const std::string& line) { std::cerr << "triton-gateway: " << line << std::endl; });
+  const auto server = msg::curve::server_security(ctx, cfg.curve_secret_key_file(),
+                                                  cfg.curve_allowed_keys_file(), "triton-gateway");
+  const msg::curve::Security& security = server.security;
+  // The vehicle's tether sockets: CURVE to the vehicle's public key, as the client whose key is
+  // the gateway's own (the vehicle allows it), or plain on loopback only.
+  msg::curve::Security to_vehicle;
+  if (!cfg.vehicle_public_key_file().empty()) {
+    if (!security.own)
+      throw config::ConfigError(
+          "vehicle_public_key_file: needs curve_secret_key_file (the gateway's key, which the "
+          "vehicle's curve_allowed_keys_file lists)");
+    to_vehicle.own = security.own;
+    to_vehicle.server_public_z85 = msg::curve::load_public_key_file(cfg.vehicle_public_key_file());
   }
   std::string sec_log;
   auto clients_pub_ptr =
@@ -176,8 +177,11 @@ int run(const triton::NodeArgs& args) {
     record(topic, emit_buffer, gateway::Recorder::kGateway);
   };
   msg::Subscriber vehicle_tlm(ctx);
-  msg::CommandClient vehicle_cmd(ctx, cfg.vehicle_command_connect(), "triton-gateway",
-                                 /*immediate=*/true);
+  auto vehicle_cmd_ptr =
+      msg::curve::make_command_client(ctx, cfg.vehicle_command_connect(), "triton-gateway",
+                                      to_vehicle, /*immediate=*/true, &sec_log);
+  std::cerr << "triton-gateway: vehicle " << sec_log << std::endl;
+  msg::CommandClient& vehicle_cmd = *vehicle_cmd_ptr;
   gateway::CommandRelay relay({cfg.command_timeout_s(), cfg.max_pending_commands()});
   gateway::Authority authority({cfg.require_control(), cfg.control_lapse_s()});
   std::uint64_t malformed_cmd = 0;
@@ -214,7 +218,9 @@ int run(const triton::NodeArgs& args) {
                 << " on the tether" << std::endl;
     }
   });
-  vehicle_tlm.connect(cfg.vehicle_telemetry_connect());
+  msg::curve::connect_subscriber(vehicle_tlm, cfg.vehicle_telemetry_connect(), to_vehicle,
+                                 &sec_log);
+  std::cerr << "triton-gateway: vehicle " << sec_log << std::endl;
 
   std::cerr << "triton-gateway: vehicle " << cfg.vehicle_telemetry_connect() << " / "
             << cfg.vehicle_command_connect() << "; clients " << clients_pub.endpoint() << " / "

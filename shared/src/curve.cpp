@@ -7,10 +7,13 @@
 #include <cerrno>
 #include <cstring>
 #include <fstream>
+#include <iostream>
 #include <regex>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
+
+#include "triton/config.hpp"
 
 namespace triton::msg::curve {
 namespace {
@@ -203,9 +206,10 @@ std::unique_ptr<Publisher> make_publisher(zmq::context_t& ctx, const std::string
 }
 
 std::unique_ptr<CommandServer> make_command_server(zmq::context_t& ctx, const std::string& endpoint,
-                                                   const Security& sec, std::string* log) {
+                                                   const Security& sec, std::string* log,
+                                                   const std::string& responder) {
   const std::string tmp = placeholder_endpoint();
-  auto s = std::make_unique<CommandServer>(ctx, tmp);
+  auto s = std::make_unique<CommandServer>(ctx, tmp, responder);
   s->socket().unbind(tmp);
   const std::string line = secure_server(s->socket(), endpoint, sec);
   s->socket().bind(endpoint);
@@ -309,6 +313,23 @@ void ZapAuthenticator::run() {
                    i + 1 < reply.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
     }
   }
+}
+
+ServerSecurity server_security(zmq::context_t& ctx, const std::string& secret_key_file,
+                               const std::string& allowed_keys_file, const std::string& node) {
+  ServerSecurity out;
+  if (secret_key_file.empty())
+    return out;
+  if (allowed_keys_file.empty())
+    throw config::ConfigError("curve_allowed_keys_file: required with curve_secret_key_file");
+  out.security.own = load_secret_key_file(secret_key_file);
+  auto allowed = load_allowed_keys(allowed_keys_file);
+  std::cerr << node << ": CURVE on, " << allowed.size() << " allowed client key(s) from "
+            << allowed_keys_file << std::endl;
+  out.zap = std::make_unique<ZapAuthenticator>(
+      ctx, std::move(allowed),
+      [node](const std::string& line) { std::cerr << node << ": " << line << std::endl; });
+  return out;
 }
 
 }  // namespace triton::msg::curve

@@ -1,7 +1,8 @@
 triton_add_gtest(test_system LABELS integration
   SOURCES test_three_processes.cpp test_sim_clock.cpp
   LIBS triton_shared)
-add_dependencies(test_system triton-vehicle triton-gateway triton-ctl triton-sim triton-demo)
+add_dependencies(test_system triton-vehicle triton-gateway triton-ctl triton-sim triton-demo
+                 triton-keygen)
 
 # The demo itself is tested: ./triton demo runs exactly this, here as fast as the processes
 # go (lock-step), with the report checked by tests/system/check_demo.py.

@@ -14,7 +14,9 @@
 
 #include "triton/clock.hpp"
 #include "triton/msg/command.hpp"
+#include "triton/msg/curve.hpp"
 #include "triton/msg/pubsub.hpp"
+#include "triton/msg/topics.hpp"
 #include "triton/process.hpp"
 #include "triton_test_paths.hpp"
 
@@ -214,4 +216,111 @@ TEST(Processes, NoGatewayMeansCtlReportsNoAnswer) {
                          "0.3", "status"},
                         &out),
             3);
+}
+
+// The tether with CURVE: the vehicle's telemetry and command sockets admit only the gateway's
+// key. Through the gateway, commands are answered; a client that connects to the vehicle
+// itself, plain or with a key of its own, gets no answer and no telemetry, and the vehicle
+// logs the refusal. (Before, anyone on the tether network could command the vehicle, bypass
+// the gateway's authority and reset the link-loss timer with a forged link ping.)
+TEST(TetherCurve, OnlyTheGatewaysKeyReachesTheVehicle) {
+  std::string tmpl = testing::TempDir() + "/triton-curve-XXXXXX";
+  ASSERT_NE(::mkdtemp(tmpl.data()), nullptr);
+  const std::string dir = tmpl;
+  std::string out;
+  std::string gateway_allowed, console_allowed;
+  ASSERT_EQ(run_capture({bin("triton-keygen"), dir + "/vehicle"}, &out), 0) << out;
+  out.clear();
+  ASSERT_EQ(run_capture({bin("triton-keygen"), "--name", "gateway", dir + "/gateway"}, &out), 0);
+  gateway_allowed = out;
+  out.clear();
+  ASSERT_EQ(run_capture({bin("triton-keygen"), "--name", "alice", dir + "/alice"}, &out), 0);
+  console_allowed = out;
+  std::ofstream(dir + "/vehicle_allowed") << gateway_allowed;
+  std::ofstream(dir + "/gateway_allowed") << console_allowed;
+  Ports p;
+  Subprocess vehicle({bin("triton-vehicle"), "--set", "telemetry_bind=" + p.v_tlm, "--set",
+                      "command_bind=" + p.v_cmd, "--set", "heartbeat.period_s=0.1", "--set",
+                      "curve_secret_key_file=" + dir + "/vehicle.key", "--set",
+                      "curve_allowed_keys_file=" + dir + "/vehicle_allowed"},
+                     dir + "/vehicle.log");
+  Subprocess gateway(
+      {bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + p.v_tlm, "--set",
+       "vehicle_command_connect=" + p.v_cmd, "--set", "client_telemetry_bind=" + p.g_tlm, "--set",
+       "client_command_bind=" + p.g_cmd, "--set", "heartbeat.period_s=0.1", "--set",
+       "curve_secret_key_file=" + dir + "/gateway.key", "--set",
+       "curve_allowed_keys_file=" + dir + "/gateway_allowed", "--set",
+       "vehicle_public_key_file=" + dir + "/vehicle.pub"},
+      dir + "/gateway.log");
+  auto ctl = [&](std::vector<std::string> words, std::string* o) {
+    std::vector<std::string> a{bin("triton-ctl"),
+                               "--set",
+                               "gateway_telemetry_connect=" + p.g_tlm,
+                               "--set",
+                               "gateway_command_connect=" + p.g_cmd,
+                               "--set",
+                               "curve_key_file=" + dir + "/alice.key",
+                               "--set",
+                               "gateway_public_key_file=" + dir + "/gateway.pub",
+                               "--set",
+                               "issuer=alice",
+                               "--set",
+                               "ack_timeout_s=0.5"};
+    a.insert(a.end(), words.begin(), words.end());
+    o->clear();
+    return run_capture(a, o, 30);
+  };
+  bool up = false;
+  for (int i = 0; i < 50 && !up; ++i)
+    up = ctl({"status"}, &out) == 0 && out.find("link tether: UP") != std::string::npos;
+  ASSERT_TRUE(up) << out << "\n"
+                  << [&] {
+                       std::ifstream in(dir + "/gateway.log");
+                       std::stringstream ss;
+                       ss << in.rdbuf();
+                       return ss.str();
+                     }();
+  EXPECT_EQ(ctl({"ping"}, &out), 0) << out;
+  EXPECT_NE(out.find("DONE"), std::string::npos) << out;
+
+  // Straight to the vehicle: plain, and with a key the vehicle does not list.
+  zmq::context_t ctx(1);
+  msg::curve::Security rogue;
+  rogue.own = msg::curve::generate();
+  rogue.server_public_z85 = msg::curve::load_public_key_file(dir + "/vehicle.pub");
+  for (const bool with_key : {false, true}) {
+    auto client = msg::curve::make_command_client(ctx, p.v_cmd, "triton-gateway/link",
+                                                  with_key ? rogue : msg::curve::Security{});
+    msg::CommandClient::Options opt;
+    opt.ack_timeout_s = 1.0;
+    opt.retries = 1;
+    auto c = client->make(WallClock().now_s());
+    c.mutable_ping();  // a link ping would reset the vehicle's link-loss timer
+    EXPECT_FALSE(client->request(c, opt).has_value()) << (with_key ? "a foreign key" : "plain");
+    auto abort = client->make(WallClock().now_s());
+    abort.mutable_abort();
+    EXPECT_FALSE(client->request(abort, opt).has_value()) << (with_key ? "a foreign key" : "plain");
+  }
+  msg::Subscriber sub(ctx);
+  int heard = 0;
+  sub.on(msg::topics::kHeartbeat, [&](const telemetry::Heartbeat&) { ++heard; });
+  msg::curve::connect_subscriber(sub, p.v_tlm, rogue);
+  const double until = monotonic_s() + 1.5;
+  while (monotonic_s() < until)
+    sub.poll(std::chrono::milliseconds(50));
+  EXPECT_EQ(heard, 0) << "telemetry reached a foreign key";
+  // The gateway still gets through.
+  EXPECT_EQ(ctl({"ping"}, &out), 0) << out;
+  EXPECT_EQ(gateway.stop(), 0);
+  EXPECT_EQ(vehicle.stop(), 0);
+  std::ifstream in(dir + "/vehicle.log");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string vlog = ss.str();
+  EXPECT_NE(vlog.find("triton-vehicle: CURVE on, 1 allowed client key(s)"), std::string::npos)
+      << vlog;
+  EXPECT_NE(vlog.find("refused"), std::string::npos) << vlog;
+  EXPECT_EQ(vlog.find("abort from triton-gateway/link"), std::string::npos)
+      << "an abort reached the vehicle:\n"
+      << vlog;
 }

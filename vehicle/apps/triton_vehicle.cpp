@@ -20,6 +20,7 @@
 #include "triton/config/vehicle.pb.h"
 #include "triton/link/acoustic_port.hpp"
 #include "triton/msg/command.hpp"
+#include "triton/msg/curve.hpp"
 #include "triton/msg/loop.hpp"
 #include "triton/msg/pubsub.hpp"
 #include "triton/node.hpp"
@@ -134,11 +135,22 @@ int run(const triton::NodeArgs& args) {
   unsigned long ticks = 0;
   const double started_wall = monotonic_s();
 
-  msg::Publisher tlm(ctx, cfg.telemetry_bind());
+  // Tether sockets: CURVE with a ZAP handler admitting only the allowed keys (the gateway's),
+  // or plain TCP on loopback endpoints only.
+  const auto tether = msg::curve::server_security(ctx, cfg.curve_secret_key_file(),
+                                                  cfg.curve_allowed_keys_file(), "triton-vehicle");
+  std::string sec_log;
+  auto tlm_ptr =
+      msg::curve::make_publisher(ctx, cfg.telemetry_bind(), tether.security, 10000, &sec_log);
+  std::cerr << "triton-vehicle: " << sec_log << std::endl;
+  msg::Publisher& tlm = *tlm_ptr;
   tlm.set_source("triton-vehicle");
   msg::Publisher act(ctx, cfg.actuator_connect(), msg::Mode::kConnect);
   act.set_source("triton-vehicle");
-  msg::CommandServer commands(ctx, cfg.command_bind(), "triton-vehicle");
+  auto commands_ptr = msg::curve::make_command_server(ctx, cfg.command_bind(), tether.security,
+                                                      &sec_log, "triton-vehicle");
+  std::cerr << "triton-vehicle: " << sec_log << std::endl;
+  msg::CommandServer& commands = *commands_ptr;
   msg::Subscriber hw(ctx);
   std::unique_ptr<link::VehicleAcousticPort> acoustic_port;
   if (!acoustic_file.empty()) {

@@ -77,7 +77,8 @@ std::unique_ptr<Publisher> make_publisher(zmq::context_t& ctx, const std::string
                                           const Security& sec, int send_hwm = 10000,
                                           std::string* log = nullptr);
 std::unique_ptr<CommandServer> make_command_server(zmq::context_t& ctx, const std::string& endpoint,
-                                                   const Security& sec, std::string* log = nullptr);
+                                                   const Security& sec, std::string* log = nullptr,
+                                                   const std::string& responder = "command-server");
 std::unique_ptr<CommandClient> make_command_client(zmq::context_t& ctx, const std::string& endpoint,
                                                    std::string issuer, const Security& sec,
                                                    bool immediate = false,
@@ -119,5 +120,16 @@ class ZapAuthenticator {
   std::atomic<std::uint64_t> refused_{0};
   std::thread thread_;
 };
+
+// A node's bound sockets secured from its config fields: with `secret_key_file`, CURVE and a
+// ZAP handler admitting only the keys of `allowed_keys_file` (required then; its absence is a
+// config::ConfigError naming both fields); without, plain (loopback only, as secure_server
+// checks). `node` prefixes the log lines (e.g. "triton-vehicle").
+struct ServerSecurity {
+  Security security;
+  std::unique_ptr<ZapAuthenticator> zap;
+};
+ServerSecurity server_security(zmq::context_t& ctx, const std::string& secret_key_file,
+                               const std::string& allowed_keys_file, const std::string& node);
 
 }  // namespace triton::msg::curve
