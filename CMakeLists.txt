@@ -17,6 +17,15 @@ if(TRITON_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+option(TRITON_LIBFUZZER "With clang: instrument everything for libFuzzer, ASan and UBSan, and build the fuzz-* programs (./triton fuzz)" OFF)
+if(TRITON_LIBFUZZER)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "TRITON_LIBFUZZER needs clang (CMAKE_CXX_COMPILER=clang++), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(Triton)
 

@@ -22,12 +22,12 @@ target_link_libraries(bench-acoustic PRIVATE triton_acoustic)
 triton_strict(bench-acoustic)
 
 # fuzz-acoustic: libFuzzer target over every decoder/parser; needs clang (-fsanitize=fuzzer).
-# Configure with CMAKE_CXX_COMPILER=clang++ to get it; the default suite uses the seeded
-# random-mutation tests in tests/gateway instead.
-if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+# Built in the TRITON_LIBFUZZER configuration (./triton fuzz); the default suite uses the
+# seeded random-mutation tests in tests/gateway instead.
+if(TRITON_LIBFUZZER)
   add_executable(fuzz-acoustic fuzz/fuzz_acoustic.cpp)
-  target_compile_options(fuzz-acoustic PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_options(fuzz-acoustic PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_compile_options(fuzz-acoustic PRIVATE -fsanitize=fuzzer)
+  target_link_options(fuzz-acoustic PRIVATE -fsanitize=fuzzer)
   target_link_libraries(fuzz-acoustic PRIVATE triton_acoustic)
   triton_strict(fuzz-acoustic)
 endif()

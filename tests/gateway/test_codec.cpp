@@ -147,7 +147,10 @@ TEST(AcousticCodec, StatusRoundTripAtTheEdges) {
     EXPECT_EQ(d.nav.header().seq(), 300u % 256u);
     EXPECT_NEAR(std::sqrt(d.nav.covariance(0)), 0.2, 0.025 + 1e-9);
     EXPECT_NEAR(std::sqrt(d.panel.covariance(0)), 0.1, 0.025 + 1e-9);
-    EXPECT_EQ(d.health_bits, 0xA2);  // 0xA0 | kStopAndHold
+    EXPECT_EQ(d.health_bits, 0xA0);  // the flags; the code (kStopAndHold) is mission.failsafe
+    Bytes again;
+    EXPECT_EQ(encode_status(d, &again), CodecStatus::kOk);  // what decodes encodes again
+    EXPECT_EQ(again, b);
     EXPECT_EQ(d.mission.failsafe(), "stop and hold station");
   }
 }

@@ -204,10 +204,13 @@ CodecStatus decode_status(const Bytes& frame, double reference_s, VehicleStatus*
   pp->set_z(kPosZSat.value(r.read(kPosZSat.bits)));
   v.panel.set_yaw_rad(k_to_angle(r.read(kYawBits), kYawBits));
   set_position_sigma(kSigmaSat.value(r.read(kSigmaSat.bits)), v.panel.mutable_covariance());
-  v.health_bits = static_cast<std::uint8_t>(r.read(8));
+  const auto health = static_cast<std::uint8_t>(r.read(8));
   if (!r.ok())
     return CodecStatus::kTooShort;
-  const int failsafe = v.health_bits & kFailsafeMask;
+  // The failsafe's bits become mission.failsafe; health_bits keeps the application's, so that
+  // what decodes encodes again.
+  v.health_bits = static_cast<std::uint8_t>(health & ~kFailsafeMask);
+  const int failsafe = health & kFailsafeMask;
   if (failsafe >= kFailsafeActionCount)
     return CodecStatus::kBadValue;
   if (failsafe != 0)

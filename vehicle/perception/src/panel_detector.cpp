@@ -577,24 +577,50 @@ CameraModel load_camera_yaml(const std::string& path) {
   }
   CameraModel cam;
   cv::Mat k, d;
-  for (const char* name : {"camera_matrix", "K", "M1", "cameraMatrix"}) {
-    if (!fs[name].empty()) {
-      fs[name] >> k;
-      break;
+  // OpenCV throws its own exception for nodes it cannot read as a matrix or a number (e.g. a
+  // negative size): say which file, as for every other problem of the file.
+  auto read = [&](const char* what, const auto& fn) {
+    try {
+      fn();
+    } catch (const cv::Exception& e) {
+      throw std::runtime_error("camera file '" + path + "': cannot read " + what + " (" + e.err +
+                               ")");
     }
-  }
-  for (const char* name : {"distortion_coefficients", "D", "D1", "distCoeffs"}) {
-    if (!fs[name].empty()) {
-      fs[name] >> d;
-      break;
+  };
+  // A matrix node's declared size is checked before OpenCV allocates it: a corrupt "cols"
+  // would otherwise ask for gigabytes.
+  auto check_size = [&](const cv::FileNode& node, const char* name) {
+    if (!node.isMap())
+      return;
+    const double rows = node["rows"].real(), cols = node["cols"].real();
+    if (!(rows >= 1 && cols >= 1 && rows * cols <= 16))
+      throw std::runtime_error("camera file '" + path + "': " + name + " declares " +
+                               std::to_string(rows) + " x " + std::to_string(cols) +
+                               " numbers (at most 16 expected)");
+  };
+  read("camera_matrix", [&] {
+    for (const char* name : {"camera_matrix", "K", "M1", "cameraMatrix"}) {
+      if (!fs[name].empty()) {
+        check_size(fs[name], name);
+        fs[name] >> k;
+        break;
+      }
     }
-  }
+  });
+  read("distortion_coefficients", [&] {
+    for (const char* name : {"distortion_coefficients", "D", "D1", "distCoeffs"}) {
+      if (!fs[name].empty()) {
+        check_size(fs[name], name);
+        fs[name] >> d;
+        break;
+      }
+    }
+  });
   if (k.empty() || k.rows != 3 || k.cols != 3)
     throw std::runtime_error("camera file '" + path + "': no 3x3 camera_matrix");
   k.convertTo(k, CV_64F);
   cam.k = cv::Matx33d(k);
-  if (!(cam.k(0, 0) > 0 && cam.k(1, 1) > 0 && std::isfinite(cam.k(0, 2)) &&
-        std::isfinite(cam.k(1, 2)) && cam.k(2, 2) == 1.0))
+  if (!(cam.k(0, 0) > 0 && cam.k(1, 1) > 0 && cv::checkRange(cv::Mat(cam.k)) && cam.k(2, 2) == 1.0))
     throw std::runtime_error("camera file '" + path +
                              "': camera_matrix is not a valid intrinsic matrix");
   if (!d.empty()) {
@@ -607,10 +633,16 @@ CameraModel load_camera_yaml(const std::string& path) {
           "': distortion_coefficients must be 4, 5, 8, 12 or 14 finite numbers");
     cam.dist = d;
   }
-  if (!fs["image_width"].empty())
-    fs["image_width"] >> cam.width_px;
-  if (!fs["image_height"].empty())
-    fs["image_height"] >> cam.height_px;
+  read("image_width / image_height", [&] {
+    if (!fs["image_width"].empty())
+      fs["image_width"] >> cam.width_px;
+    if (!fs["image_height"].empty())
+      fs["image_height"] >> cam.height_px;
+  });
+  if (cam.width_px < 0 || cam.height_px < 0)
+    throw std::runtime_error("camera file '" + path + "': image_width and image_height must be " +
+                             ">= 0 (0 = any), got " + std::to_string(cam.width_px) + " x " +
+                             std::to_string(cam.height_px));
   return cam;
 }
 

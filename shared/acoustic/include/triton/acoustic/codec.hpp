@@ -47,8 +47,9 @@ struct VehicleStatus {
   telemetry::PanelEstimate panel;
   // The frame's health byte: bits 3-7 application-defined flags, carried as is; bits 0-2
   // (kFailsafeMask) are the code of mission.failsafe (triton::FailsafeAction), written by
-  // encode_status from mission.failsafe and must be 0 here. decode_status returns the whole
-  // byte and sets mission.failsafe to the code's name (docs/acoustic.md).
+  // encode_status from mission.failsafe and must be 0 here. decode_status sets mission.failsafe
+  // to the code's name and returns bits 3-7 only, so a decoded status encodes again
+  // (docs/acoustic.md).
   std::uint8_t health_bits = 0;
 };
 inline constexpr std::uint8_t kFailsafeMask = 0x07;
