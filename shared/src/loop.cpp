@@ -39,22 +39,31 @@ void Loop::run_once(std::chrono::milliseconds max_wait) {
       throw;
     return;  // a signal: let the caller look at the shutdown flag
   }
-  for (std::size_t i = 0; i < items_.size(); ++i) {
-    if ((items_[i].revents & ZMQ_POLLIN) != 0)
-      handlers_[i]();
-  }
-  const double t = clock_.now_s();
-  const double pace = clock_.pace_s();
-  const double tm = monotonic_s();
-  for (auto& timer : timers_) {
-    const double base = timer.wall ? tm : pace;
-    if (base >= timer.next_s) {
-      // Catch up without bursts after a long gap.
-      timer.next_s = std::isinf(timer.next_s) || base - timer.next_s > timer.period_s
-                         ? base + timer.period_s
-                         : timer.next_s + timer.period_s;
-      timer.fn(t);
+  // A signal (SIGTERM, SIGINT) can interrupt any ZeroMQ call in a handler, even a
+  // non-blocking one, which cppzmq throws as EINTR: that is the shutdown arriving, not a
+  // failure; the caller looks at the shutdown flag (a readable socket is read next round).
+  try {
+    for (std::size_t i = 0; i < items_.size(); ++i) {
+      if ((items_[i].revents & ZMQ_POLLIN) != 0)
+        handlers_[i]();
     }
+    const double t = clock_.now_s();
+    const double pace = clock_.pace_s();
+    const double tm = monotonic_s();
+    for (auto& timer : timers_) {
+      const double base = timer.wall ? tm : pace;
+      if (base >= timer.next_s) {
+        // Catch up without bursts after a long gap.
+        timer.next_s = std::isinf(timer.next_s) || base - timer.next_s > timer.period_s
+                           ? base + timer.period_s
+                           : timer.next_s + timer.period_s;
+        timer.fn(t);
+      }
+    }
+  } catch (const zmq::error_t& e) {
+    if (e.num() != EINTR)
+      throw;
+    ++interrupted_;
   }
 }
 

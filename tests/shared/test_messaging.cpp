@@ -1,6 +1,7 @@
 // The messaging layer over real ZeroMQ sockets on loopback / inproc.
 #include <gtest/gtest.h>
 
+#include <cerrno>
 #include <thread>
 
 #include "triton/clock.hpp"
@@ -390,6 +391,33 @@ TEST(Loop, TimersFollowASteppedClock) {
   EXPECT_NEAR(fired[2] - fired[1], 1.0, 0.11);
   EXPECT_FALSE(clock.set(50.0));  // never backwards
   EXPECT_NEAR(clock.now_s(), fired[0] + 2.5, 1e-9);
+}
+
+// A signal arriving during a handler's ZeroMQ call (cppzmq throws it as EINTR) is the
+// shutdown, not a failure: the round ends, the error does not escape (before, the gateway
+// exited "fatal: Interrupted system call" on a SIGTERM at the wrong moment); others do.
+TEST(Loop, ASignalInterruptingAHandlerEndsTheRoundAndOthersErrorsEscape) {
+  SteppedClock clock(0.0);
+  msg::Loop loop(clock);
+  int calls = 0;
+  int throw_errno = EINTR;
+  loop.every(1.0, [&](double) {
+    ++calls;
+    if (throw_errno != 0) {
+      errno = throw_errno;  // cppzmq's error_t takes the errno ZeroMQ leaves
+      throw zmq::error_t();
+    }
+  });
+  EXPECT_NO_THROW(loop.run_once(0ms));
+  EXPECT_EQ(calls, 1);
+  EXPECT_EQ(loop.interrupted(), 1u);
+  throw_errno = EFAULT;
+  clock.advance(1.0);
+  EXPECT_THROW(loop.run_once(0ms), zmq::error_t);
+  throw_errno = 0;
+  clock.advance(1.0);
+  EXPECT_NO_THROW(loop.run_once(0ms));
+  EXPECT_EQ(calls, 3);
 }
 
 // A wall clock stepped back an hour (NTP, an operator's `date`) while the monotonic clock runs

@@ -32,6 +32,8 @@ class Loop {
   // Turn until stop() or a shutdown signal.
   void run(std::chrono::milliseconds max_wait = std::chrono::milliseconds(20));
   void stop() { stopped_ = true; }
+  // Rounds whose handlers a signal interrupted (a ZeroMQ call threw EINTR), count.
+  unsigned long interrupted() const { return interrupted_; }
 
  private:
   struct Timer {
@@ -45,6 +47,7 @@ class Loop {
   std::vector<std::function<void()>> handlers_;
   std::vector<Timer> timers_;
   bool stopped_ = false;
+  unsigned long interrupted_ = 0;
 };
 
 }  // namespace triton::msg
