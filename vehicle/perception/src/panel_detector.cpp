@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <initializer_list>
 #include <limits>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -598,24 +599,20 @@ CameraModel load_camera_yaml(const std::string& path) {
                                std::to_string(rows) + " x " + std::to_string(cols) +
                                " numbers (at most 16 expected)");
   };
-  read("camera_matrix", [&] {
-    for (const char* name : {"camera_matrix", "K", "M1", "cameraMatrix"}) {
-      if (!fs[name].empty()) {
-        check_size(fs[name], name);
-        fs[name] >> k;
-        break;
+  // The first of the names the tools write a matrix under (OpenCV's samples, ROS, ours).
+  auto read_matrix = [&](std::initializer_list<const char*> names, cv::Mat* m) {
+    read(*names.begin(), [&] {
+      for (const char* name : names) {
+        if (!fs[name].empty()) {
+          check_size(fs[name], name);
+          fs[name] >> *m;
+          break;
+        }
       }
-    }
-  });
-  read("distortion_coefficients", [&] {
-    for (const char* name : {"distortion_coefficients", "D", "D1", "distCoeffs"}) {
-      if (!fs[name].empty()) {
-        check_size(fs[name], name);
-        fs[name] >> d;
-        break;
-      }
-    }
-  });
+    });
+  };
+  read_matrix({"camera_matrix", "K", "M1", "cameraMatrix"}, &k);
+  read_matrix({"distortion_coefficients", "D", "D1", "distCoeffs"}, &d);
   if (k.empty() || k.rows != 3 || k.cols != 3)
     throw std::runtime_error("camera file '" + path + "': no 3x3 camera_matrix");
   k.convertTo(k, CV_64F);
