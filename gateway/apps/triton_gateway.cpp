@@ -315,6 +315,17 @@ int run(const triton::NodeArgs& args) {
   auto from_clients = [&] {
     while (auto req = receive_client()) {
       const double now = monotonic_s();
+      if (server.zap && !server.zap->allows_user(req->user)) {
+        // A session opened before its key was taken out of the allowed-keys file.
+        std::cerr << "triton-gateway: " << msg::action_name(req->command) << " from '" << req->user
+                  << "' refused: its key was revoked" << std::endl;
+        answer(req->identity, gateway::make_gateway_ack(req->command, cmd::RESULT_DENIED,
+                                                        "gateway: the key of '" + req->user +
+                                                            "' was revoked (no longer in " +
+                                                            cfg.curve_allowed_keys_file() + ")",
+                                                        clock.now_s()));
+        continue;
+      }
       const unsigned long changes = authority.changes();
       const unsigned long emergency = authority.emergency_aborts();
       if (auto refusal = authority.check(req->user, req->command, clock.now_s())) {

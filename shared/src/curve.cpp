@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "triton/clock.hpp"
 #include "triton/config.hpp"
 
 namespace triton::msg::curve {
@@ -244,12 +245,26 @@ std::string peer_user_id(zmq::message_t& m) {
   return v != nullptr ? std::string(v) : std::string();
 }
 
+namespace {
+// "mtime size" of a file, "" if it cannot be read: what tells a changed file.
+std::string file_stamp(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0)
+    return "";
+  return std::to_string(st.st_mtim.tv_sec) + "." + std::to_string(st.st_mtim.tv_nsec) + " " +
+         std::to_string(st.st_size);
+}
+}  // namespace
+
 ZapAuthenticator::ZapAuthenticator(zmq::context_t& ctx, std::map<std::string, std::string> allowed,
-                                   Log log, bool allow_null)
+                                   Log log, bool allow_null, std::string reload_path)
     : socket_(ctx, zmq::socket_type::rep),
       allowed_(std::move(allowed)),
+      reload_path_(std::move(reload_path)),
       log_(std::move(log)),
       allow_null_(allow_null) {
+  if (!reload_path_.empty())
+    file_stamp_ = file_stamp(reload_path_);
   socket_.set(zmq::sockopt::linger, 0);
   socket_.bind("inproc://zeromq.zap.01");
   thread_ = std::thread([this] { run(); });
@@ -261,9 +276,54 @@ ZapAuthenticator::~ZapAuthenticator() {
     thread_.join();
 }
 
+bool ZapAuthenticator::allows_user(const std::string& name) const {
+  std::lock_guard<std::mutex> l(mu_);
+  for (const auto& [key, user] : allowed_) {
+    if (user == name)
+      return true;
+  }
+  return false;
+}
+
+void ZapAuthenticator::reload_if_changed() {
+  if (reload_path_.empty() || monotonic_s() < next_check_s_)
+    return;
+  next_check_s_ = monotonic_s() + kReloadPeriodS;
+  const std::string stamp = file_stamp(reload_path_);
+  if (stamp == file_stamp_)
+    return;
+  file_stamp_ = stamp;
+  std::map<std::string, std::string> fresh;
+  try {
+    fresh = load_allowed_keys(reload_path_);
+  } catch (const std::exception& e) {
+    if (log_) {
+      std::lock_guard<std::mutex> l(mu_);
+      log_("allowed-keys file changed but does not load (" + std::string(e.what()) +
+           "): keeping the " + std::to_string(allowed_.size()) + " key(s) in use");
+    }
+    return;
+  }
+  std::size_t added = 0, removed = 0;
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    for (const auto& [key, name] : fresh)
+      added += allowed_.count(key) == 0 ? 1 : 0;
+    for (const auto& [key, name] : allowed_)
+      removed += fresh.count(key) == 0 ? 1 : 0;
+    allowed_ = std::move(fresh);
+  }
+  ++reloads_;
+  if (log_) {
+    log_("allowed keys reloaded from " + reload_path_ + ": " + std::to_string(added) + " added, " +
+         std::to_string(removed) + " revoked");
+  }
+}
+
 void ZapAuthenticator::run() {
   std::vector<zmq::message_t> f;
   while (!stop_) {
+    reload_if_changed();
     zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};
     zmq::poll(&item, 1, std::chrono::milliseconds(50));
     if ((item.revents & ZMQ_POLLIN) == 0)
@@ -291,11 +351,18 @@ void ZapAuthenticator::run() {
     } else if (mechanism == "CURVE" && f.size() >= 7 && f[6].size() == 32) {
       std::array<char, kKeyChars + 1> z85{};
       zmq_z85_encode(z85.data(), static_cast<const std::uint8_t*>(f[6].data()), 32);
-      auto it = allowed_.find(z85.data());
-      if (it != allowed_.end()) {
+      bool known = false;
+      {
+        std::lock_guard<std::mutex> l(mu_);
+        auto it = allowed_.find(z85.data());
+        if (it != allowed_.end()) {
+          known = true;
+          user = it->second;
+        }
+      }
+      if (known) {
         code = "200";
         status = "OK";
-        user = it->second;
       } else if (log_) {
         log_("refused CURVE client " + std::string(z85.data()) + " from " + address +
              ": key not in the allowed-keys file");
@@ -328,7 +395,8 @@ ServerSecurity server_security(zmq::context_t& ctx, const std::string& secret_ke
             << allowed_keys_file << std::endl;
   out.zap = std::make_unique<ZapAuthenticator>(
       ctx, std::move(allowed),
-      [node](const std::string& line) { std::cerr << node << ": " << line << std::endl; });
+      [node](const std::string& line) { std::cerr << node << ": " << line << std::endl; },
+      /*allow_null=*/false, allowed_keys_file);
   return out;
 }
 

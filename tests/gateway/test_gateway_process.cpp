@@ -92,6 +92,29 @@ int handshake_event(zmq::context_t& ctx, zmq::socket_t& s, const std::string& na
 
 }  // namespace
 
+namespace {
+// The gateway with CURVE on its client sockets (dir/gateway.key, dir/allowed_keys) and no
+// vehicle behind it.
+std::vector<std::string> curve_gateway_args(const std::string& dir, const std::string& tlm,
+                                            const std::string& cmd) {
+  return {bin("triton-gateway"),
+          "--set",
+          "vehicle_telemetry_connect=" + tcp_port(),
+          "--set",
+          "vehicle_command_connect=" + tcp_port(),
+          "--set",
+          "client_telemetry_bind=" + tlm,
+          "--set",
+          "client_command_bind=" + cmd,
+          "--set",
+          "heartbeat.period_s=0.1",
+          "--set",
+          "curve_secret_key_file=" + dir + "/gateway.key",
+          "--set",
+          "curve_allowed_keys_file=" + dir + "/allowed_keys"};
+}
+}  // namespace
+
 TEST(GatewayCurve, AllowedConsoleServedWrongKeyRefusedAtHandshake) {
   const std::string dir = make_dir();
   ASSERT_FALSE(dir.empty());
@@ -105,12 +128,7 @@ TEST(GatewayCurve, AllowedConsoleServedWrongKeyRefusedAtHandshake) {
   }
   const std::string tlm = tcp_port();
   const std::string cmd = tcp_port();
-  Subprocess gw({bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + tcp_port(), "--set",
-                 "vehicle_command_connect=" + tcp_port(), "--set", "client_telemetry_bind=" + tlm,
-                 "--set", "client_command_bind=" + cmd, "--set", "heartbeat.period_s=0.1", "--set",
-                 "curve_secret_key_file=" + dir + "/gateway.key", "--set",
-                 "curve_allowed_keys_file=" + dir + "/allowed_keys"},
-                dir + "/gateway.log");
+  Subprocess gw(curve_gateway_args(dir, tlm, cmd), dir + "/gateway.log");
 
   zmq::context_t ctx(1);
   const std::string server_pub = curve::load_public_key_file(dir + "/gateway.pub");
@@ -162,6 +180,74 @@ TEST(GatewayCurve, AllowedConsoleServedWrongKeyRefusedAtHandshake) {
   const std::string log = slurp(dir + "/gateway.log");
   EXPECT_NE(log.find("CURVE on, 1 allowed client key(s)"), std::string::npos) << log;
   EXPECT_NE(log.find("refused CURVE client " + mallory.own->public_z85), std::string::npos) << log;
+}
+
+// A key taken out of the allowed-keys file is revoked without a restart: the gateway reads
+// the file again when it changes; a new handshake with the key is refused, and a session
+// opened before gets DENIED for its commands; the other operators go on as before. A file
+// that no longer loads keeps the keys in use.
+TEST(GatewayCurve, RevokedKeyRefusedWithoutARestart) {
+  const std::string dir = make_dir();
+  ASSERT_FALSE(dir.empty());
+  std::string out, alice_line, bob_line;
+  ASSERT_EQ(run_capture({bin("triton-keygen"), dir + "/gateway"}, &out), 0);
+  ASSERT_EQ(run_capture({bin("triton-keygen"), "--name", "alice", dir + "/alice"}, &alice_line), 0);
+  ASSERT_EQ(run_capture({bin("triton-keygen"), "--name", "bob", dir + "/bob"}, &bob_line), 0);
+  std::ofstream(dir + "/allowed_keys") << alice_line << bob_line;
+  const std::string tlm = tcp_port();
+  const std::string cmd = tcp_port();
+  Subprocess gw(curve_gateway_args(dir, tlm, cmd), dir + "/gateway.log");
+  zmq::context_t ctx(1);
+  const std::string server_pub = curve::load_public_key_file(dir + "/gateway.pub");
+  auto security = [&](const std::string& who) {
+    curve::Security s;
+    s.own = curve::load_secret_key_file(dir + "/" + who + ".key");
+    s.server_public_z85 = server_pub;
+    return s;
+  };
+  msg::CommandClient::Options opt;
+  opt.ack_timeout_s = 1;
+  opt.retries = 5;
+  auto ping = [&](msg::CommandClient& c) {
+    auto p = c.make(0);
+    p.mutable_ping();
+    return c.request(p, opt);
+  };
+  auto alice = curve::make_command_client(ctx, cmd, "alice", security("alice"));
+  auto bob = curve::make_command_client(ctx, cmd, "bob", security("bob"));
+  auto a0 = ping(*alice), b0 = ping(*bob);
+  ASSERT_TRUE(a0 && b0);
+  EXPECT_EQ(b0->result(), cmd::RESULT_TEMPORARILY_REJECTED);  // no vehicle: the relay answers
+
+  auto wait_log = [&](const std::string& what) {
+    const double deadline = monotonic_s() + 10;
+    while (slurp(dir + "/gateway.log").find(what) == std::string::npos && monotonic_s() < deadline)
+      tcp::wait_readable(-1, 50);
+    return slurp(dir + "/gateway.log").find(what) != std::string::npos;
+  };
+  // A broken edit keeps the keys in use.
+  std::ofstream(dir + "/allowed_keys") << "not a key\n";
+  ASSERT_TRUE(wait_log("allowed-keys file changed but does not load"))
+      << slurp(dir + "/gateway.log");
+  auto b1 = ping(*bob);
+  ASSERT_TRUE(b1.has_value());
+  EXPECT_EQ(b1->result(), cmd::RESULT_TEMPORARILY_REJECTED);
+  // Bob taken out.
+  std::ofstream(dir + "/allowed_keys") << alice_line;
+  ASSERT_TRUE(wait_log("0 added, 1 revoked")) << slurp(dir + "/gateway.log");
+  auto b2 = ping(*bob);
+  ASSERT_TRUE(b2.has_value());
+  EXPECT_EQ(b2->result(), cmd::RESULT_DENIED);
+  EXPECT_NE(b2->reason().find("the key of 'bob' was revoked"), std::string::npos) << b2->reason();
+  auto bob_again = curve::make_command_client(ctx, cmd, "bob", security("bob"));
+  EXPECT_EQ(handshake_event(ctx, bob_again->socket(), "bob-again", 10),
+            ZMQ_EVENT_HANDSHAKE_FAILED_AUTH);
+  auto a2 = ping(*alice);
+  ASSERT_TRUE(a2.has_value());
+  EXPECT_EQ(a2->result(), cmd::RESULT_TEMPORARILY_REJECTED);
+  EXPECT_EQ(gw.stop(), 0);
+  EXPECT_NE(slurp(dir + "/gateway.log").find("ping from 'bob' refused: its key was revoked"),
+            std::string::npos);
 }
 
 TEST(GatewayCurve, PlainTcpOnlyOnLoopbackAndLogged) {
@@ -222,12 +308,7 @@ TEST(GatewayAuthority, OneOperatorInControlOthersWatchOverCurve) {
   }
   const std::string tlm = tcp_port();
   const std::string cmd = tcp_port();
-  Subprocess gw({bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + tcp_port(), "--set",
-                 "vehicle_command_connect=" + tcp_port(), "--set", "client_telemetry_bind=" + tlm,
-                 "--set", "client_command_bind=" + cmd, "--set", "heartbeat.period_s=0.1", "--set",
-                 "curve_secret_key_file=" + dir + "/gateway.key", "--set",
-                 "curve_allowed_keys_file=" + dir + "/allowed_keys"},
-                dir + "/gateway.log");
+  Subprocess gw(curve_gateway_args(dir, tlm, cmd), dir + "/gateway.log");
   // triton-ctl as `key` with the issuer field `issuer`.
   auto ctl = [&](const std::string& key, const std::string& issuer, std::vector<std::string> words,
                  std::string* o) {

@@ -19,6 +19,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
@@ -99,8 +100,15 @@ std::string peer_user_id(zmq::message_t& m);
 class ZapAuthenticator {
  public:
   using Log = std::function<void(const std::string&)>;
+  // `reload_path`: the allowed-keys file, read again when it changes (checked every
+  // kReloadPeriodS): keys taken out are refused from the next handshake on, keys added
+  // admitted; a file that does not load keeps the keys in use (logged). "" = never.
   ZapAuthenticator(zmq::context_t& ctx, std::map<std::string, std::string> allowed, Log log = {},
-                   bool allow_null = false);
+                   bool allow_null = false, std::string reload_path = "");
+  static constexpr double kReloadPeriodS = 1.0;
+  // The name is still one of an allowed key (for sessions opened before a revocation).
+  bool allows_user(const std::string& name) const;
+  std::uint64_t reloads() const { return reloads_.load(); }
   ~ZapAuthenticator();
   ZapAuthenticator(const ZapAuthenticator&) = delete;
   ZapAuthenticator& operator=(const ZapAuthenticator&) = delete;
@@ -110,9 +118,15 @@ class ZapAuthenticator {
 
  private:
   void run();
+  void reload_if_changed();
 
   zmq::socket_t socket_;
+  mutable std::mutex mu_;  // allowed_, read by allows_user from the node's thread
   std::map<std::string, std::string> allowed_;
+  std::string reload_path_;
+  std::string file_stamp_;  // mtime and size last seen
+  double next_check_s_ = 0;
+  std::atomic<std::uint64_t> reloads_{0};
   Log log_;
   bool allow_null_;
   std::atomic<bool> stop_{false};
