@@ -367,6 +367,30 @@ TEST(Autonomy, LinkLossWhileDockedStaysDockedAndPushing) {
   EXPECT_EQ(r.sim.collisions(), 0u);
 }
 
+// Docked and nobody comes back: after link_loss_escalate_s of holding the vehicle takes the
+// mission's safe abort by itself (undocks, backs off, holds), without a collision.
+TEST(Autonomy, LinkLossHoldWithNobodyThereEscalatesToTheSafeAbort) {
+  Rig r("tank", 1, [](AutonomyConfig& c) {
+    c.link_loss_s = 10;
+    c.link_loss_escalate_s = 20;
+  });
+  r.command().mutable_start();
+  ASSERT_TRUE(r.run_until([&] { return r.a.manoeuvre().step() == docking::Step::kDocked; }, 300.0))
+      << r.log;
+  r.surface = false;
+  const double lost_s = r.sim.time_s();
+  ASSERT_TRUE(r.run_until([&] { return !r.last.mission.failsafe().empty(); }, 15.0)) << r.log;
+  EXPECT_EQ(r.last.mission.failsafe(), "stay docked and hold");
+  EXPECT_TRUE(r.seated_for(15.0)) << "held docked until the escalation\n" << r.log;
+  ASSERT_TRUE(r.run_until([&] { return r.phase() == telemetry::PHASE_ABORT; }, 10.0)) << r.log;
+  EXPECT_NEAR(r.sim.time_s() - lost_s, 30.0, 0.25);
+  EXPECT_NE(r.log.find("after stay docked and hold for 20"), std::string::npos) << r.log;
+  ASSERT_TRUE(r.run_until([&] { return r.a.manoeuvre().step() == docking::Step::kAborted; }, 120.0))
+      << r.log;
+  EXPECT_FALSE(r.sim.docked());
+  EXPECT_EQ(r.sim.collisions(), 0u) << r.log;
+}
+
 // Silent from the start at sea (NAV_INIT waits for USBL fixes there): the mission does not
 // begin blind (NAV_INIT -> ABORT), and a configuration error names the field.
 TEST(Autonomy, LinkLossInNavInitAbortsAndTheLimitIsValidated) {

@@ -362,7 +362,7 @@ TEST(LinkLossFailsafe, TablePerPhaseTriggersOnceAndRecovers) {
   EXPECT_EQ(link::failsafe_for(telemetry::PHASE_DONE), FailsafeAction::kNone);
   EXPECT_EQ(link::failsafe_for(telemetry::PHASE_ABORT), FailsafeAction::kNone);
 
-  link::LinkLossFailsafe fs({30});
+  link::LinkLossFailsafe fs({30, 0});
   auto o = fs.update(29.9, telemetry::PHASE_VALVE_TURN, 0);
   EXPECT_FALSE(o.lost);
   o = fs.update(30.0, telemetry::PHASE_VALVE_TURN, 0);
@@ -378,7 +378,43 @@ TEST(LinkLossFailsafe, TablePerPhaseTriggersOnceAndRecovers) {
   o = fs.update(41.0, telemetry::PHASE_ARM_PARK, 40.5);  // a frame arrived
   EXPECT_FALSE(o.lost);
   EXPECT_TRUE(o.recovered);
-  EXPECT_THROW(link::LinkLossFailsafe({0}), std::invalid_argument);
+  EXPECT_THROW(link::LinkLossFailsafe({0, 0}), std::invalid_argument);
+  EXPECT_THROW(link::LinkLossFailsafe({30, -1}), std::invalid_argument);
+}
+
+// A hold with still no surface escalates, once, to the mission's safe abort after
+// escalate_after_s; a link back before that ends the loss, and the next loss holds again.
+TEST(LinkLossFailsafe, AHoldWithNobodyThereEscalatesToTheSafeAbort) {
+  using link::FailsafeAction;
+  link::LinkLossFailsafe fs({30, 100});
+  auto o = fs.update(30, telemetry::PHASE_DOCK_PUSH, 0);
+  ASSERT_TRUE(o.triggered);
+  EXPECT_EQ(o.action, FailsafeAction::kStayDockedHold);
+  o = fs.update(129.9, telemetry::PHASE_DOCK_PUSH, 0);
+  EXPECT_FALSE(o.escalated);
+  EXPECT_EQ(o.action, FailsafeAction::kStayDockedHold);
+  o = fs.update(130, telemetry::PHASE_DOCK_PUSH, 0);
+  EXPECT_TRUE(o.escalated);
+  EXPECT_EQ(o.action, FailsafeAction::kAbort);
+  EXPECT_NE(o.reason.find("after stay docked and hold for 100"), std::string::npos) << o.reason;
+  o = fs.update(200, telemetry::PHASE_ABORT, 0);
+  EXPECT_FALSE(o.escalated);  // once
+  EXPECT_EQ(o.action, FailsafeAction::kAbort);
+  // Heard again before the escalation: no abort; the next loss starts over.
+  o = fs.update(201, telemetry::PHASE_CENTER, 200.5);
+  EXPECT_TRUE(o.recovered);
+  o = fs.update(231, telemetry::PHASE_CENTER, 200.5);
+  ASSERT_TRUE(o.triggered);
+  EXPECT_EQ(o.action, FailsafeAction::kStopAndHold);
+  o = fs.update(300, telemetry::PHASE_CENTER, 299);
+  EXPECT_FALSE(o.escalated);
+  // An abort (NAV_INIT) is already the end: nothing to escalate; 0 = never.
+  link::LinkLossFailsafe early({30, 10});
+  early.update(30, telemetry::PHASE_NAV_INIT, 0);
+  EXPECT_FALSE(early.update(1000, telemetry::PHASE_ABORT, 0).escalated);
+  link::LinkLossFailsafe never({30, 0});
+  never.update(30, telemetry::PHASE_DOCK_PUSH, 0);
+  EXPECT_FALSE(never.update(1e6, telemetry::PHASE_DOCK_PUSH, 0).escalated);
 }
 
 TEST(AcousticLinkEnds, ShippedConfigsLoad) {
@@ -392,8 +428,9 @@ TEST(AcousticLinkEnds, ShippedConfigsLoad) {
   EXPECT_EQ(v.modem_connect(), emu.vehicle_listen());
   const auto vc = triton::config::load<config::VehicleConfig>(root + "/config/vehicle.pbtxt");
   EXPECT_DOUBLE_EQ(vc.link_loss_s(), 60);
+  EXPECT_DOUBLE_EQ(vc.link_loss_escalate_s(), 600);
   EXPECT_TRUE(vc.manipulation()) << "the shipped vehicle runs the whole intervention";
-  link::LinkLossFailsafe fs({vc.link_loss_s()});  // valid for the component
+  link::LinkLossFailsafe fs({vc.link_loss_s(), vc.link_loss_escalate_s()});  // valid for it
   (void)fs;
 }
 

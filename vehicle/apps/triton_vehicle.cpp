@@ -69,6 +69,7 @@ triton::autonomy::AutonomyConfig autonomy_config(const triton::config::VehicleCo
   a.nav_init_timeout_s = cfg.nav_init_timeout_s();
   a.docked_hold_s = cfg.docked_hold_s();
   a.link_loss_s = cfg.link_loss_s();
+  a.link_loss_escalate_s = cfg.link_loss_escalate_s();
   return a;
 }
 

@@ -26,6 +26,8 @@ AutonomyConfig checked(AutonomyConfig c) {
     bad("seat_sigma_rad", c.seat_sigma_rad);
   if (!(c.link_loss_s >= 0) || c.link_loss_s > 86400)
     bad("link_loss_s", c.link_loss_s);
+  if (!(c.link_loss_escalate_s >= 0) || c.link_loss_escalate_s > 86400)
+    bad("link_loss_escalate_s", c.link_loss_escalate_s);
   if (c.panel_template.empty())
     throw std::invalid_argument("AutonomyConfig.panel_template is empty");
   c.executive.phases_driven = true;
@@ -72,7 +74,7 @@ Autonomy::Autonomy(AutonomyConfig cfg)
   if (cfg_.manipulation.enabled)
     manip_.emplace(cfg_.manipulation);
   if (cfg_.link_loss_s > 0)
-    link_loss_.emplace(link::FailsafeConfig{cfg_.link_loss_s});
+    link_loss_.emplace(link::FailsafeConfig{cfg_.link_loss_s, cfg_.link_loss_escalate_s});
 }
 
 void Autonomy::begin_abort(double t_s, const std::string& why, Outputs* out) {
@@ -107,6 +109,17 @@ void Autonomy::link_failsafe(const Inputs& in, double t_s, Outputs* out) {
   if (f.recovered && failsafe_action_ != link::FailsafeAction::kNone) {
     out->events.push_back(std::string("link-loss failsafe: the surface is heard again; still ") +
                           link::to_string(failsafe_action_) + " until a resume or an abort");
+  }
+  if (f.escalated && failsafe_action_ != link::FailsafeAction::kNone) {
+    // Held long enough with nobody there: the safe abort, as the operator's would be.
+    const std::string why = "link-loss failsafe: " + f.reason;
+    out->events.push_back(why);
+    const Phase before = exec_.phase();
+    if (exec_.abort(t_s, why)) {
+      out->events.push_back(phase_name(before) + " -> ABORT: " + why);
+      begin_abort(t_s, why, out);
+    }
+    return;
   }
   if (!f.triggered)
     return;

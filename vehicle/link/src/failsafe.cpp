@@ -36,6 +36,9 @@ LinkLossFailsafe::LinkLossFailsafe(FailsafeConfig cfg) : cfg_(cfg) {
   if (!std::isfinite(cfg_.link_loss_s) || cfg_.link_loss_s <= 0)
     throw std::invalid_argument("failsafe link_loss_s must be > 0, got " +
                                 std::to_string(cfg_.link_loss_s));
+  if (!std::isfinite(cfg_.escalate_after_s) || cfg_.escalate_after_s < 0)
+    throw std::invalid_argument("failsafe escalate_after_s must be >= 0 (0 = never), got " +
+                                std::to_string(cfg_.escalate_after_s));
 }
 
 LinkLossFailsafe::Output LinkLossFailsafe::update(double now_s, telemetry::Phase phase,
@@ -45,6 +48,7 @@ LinkLossFailsafe::Output LinkLossFailsafe::update(double now_s, telemetry::Phase
   if (silent_s < cfg_.link_loss_s) {
     o.recovered = lost_;
     lost_ = false;
+    escalated_ = false;
     action_ = FailsafeAction::kNone;
     return o;
   }
@@ -55,9 +59,22 @@ LinkLossFailsafe::Output LinkLossFailsafe::update(double now_s, telemetry::Phase
     o.triggered = true;
     action_ = failsafe_for(phase);
   }
+  const bool holding = action_ == FailsafeAction::kStayDockedHold ||
+                       action_ == FailsafeAction::kStopAndHold ||
+                       action_ == FailsafeAction::kFinishSafePark;
+  std::string held;
+  if (holding && cfg_.escalate_after_s > 0 && !escalated_ &&
+      silent_s >= cfg_.link_loss_s + cfg_.escalate_after_s) {
+    escalated_ = true;
+    o.escalated = true;
+    held = std::string(" after ") + to_string(action_) + " for " +
+           std::to_string(silent_s - cfg_.link_loss_s) + " s (escalate_after_s " +
+           std::to_string(cfg_.escalate_after_s) + " s)";
+    action_ = FailsafeAction::kAbort;
+  }
   o.action = action_;
   o.reason = "no surface message on any link for " + std::to_string(silent_s) + " s (limit " +
-             std::to_string(cfg_.link_loss_s) + " s): " + to_string(action_);
+             std::to_string(cfg_.link_loss_s) + " s): " + to_string(action_) + held;
   return o;
 }
 

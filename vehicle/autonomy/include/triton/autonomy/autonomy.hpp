@@ -57,6 +57,9 @@ struct AutonomyConfig {
   // stay docked and hold (docked), or finish the arm's safe step, park it and hold docked
   // (manipulating). It holds until a Resume or an Abort; s, 0 = off.
   double link_loss_s = 0;
+  // A failsafe hold with still no surface for this much longer becomes the mission's safe
+  // abort (release, reverse, back off, hold), s; 0 = hold until a Resume or an Abort.
+  double link_loss_escalate_s = 0;
 };
 
 struct Inputs {

@@ -20,6 +20,9 @@ FailsafeAction failsafe_for(telemetry::Phase phase);
 
 struct FailsafeConfig {
   double link_loss_s = 60;  // no surface message on any link for this long -> failsafe, s
+  // A hold (stay docked, stop and hold station, finish and park) with still no surface for
+  // this much longer becomes the mission's safe abort, s; 0 = hold until the surface is back.
+  double escalate_after_s = 0;
 };
 
 class LinkLossFailsafe {
@@ -30,6 +33,7 @@ class LinkLossFailsafe {
     bool lost = false;       // all links lost for link_loss_s
     bool triggered = false;  // this update is the one that crossed the threshold
     bool recovered = false;  // a link came back after a loss
+    bool escalated = false;  // this update turned the hold into the safe abort
     FailsafeAction action = FailsafeAction::kNone;
     std::string reason;
   };
@@ -39,6 +43,7 @@ class LinkLossFailsafe {
  private:
   FailsafeConfig cfg_;
   bool lost_ = false;
+  bool escalated_ = false;
   FailsafeAction action_ = FailsafeAction::kNone;
 };
 
