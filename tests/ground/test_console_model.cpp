@@ -128,6 +128,37 @@ TEST(CommandLegality, MatchesTheExecutiveInEveryPhaseAndState) {
   EXPECT_LT(legal, checked);
 }
 
+// A shift of commands does not grow the list for ever: beyond kMaxCommands the oldest answered
+// ones go; one still waiting for its answer stays, and so do the newest.
+TEST(ConsoleModel, CommandListIsBoundedKeepingTheOnesStillWaiting) {
+  ConsoleModel m(ground_config(), 0.0);
+  cmd::Command waiting;
+  waiting.set_command_id("console-waiting");
+  waiting.set_issuer("console");
+  waiting.mutable_start();
+  m.command_sent(waiting, 0.0);
+  const std::size_t n = ConsoleModel::kMaxCommands + 500;
+  for (std::size_t i = 0; i < n; ++i) {
+    cmd::Command c;
+    c.set_command_id("console-" + std::to_string(i));
+    c.set_issuer("console");
+    c.mutable_ping();
+    m.command_sent(c, 1.0 + static_cast<double>(i));
+    cmd::Ack a;
+    a.set_command_id(c.command_id());
+    a.set_issuer("console");
+    a.set_result(cmd::RESULT_DONE);
+    m.ack_received(a, 1.5 + static_cast<double>(i));
+  }
+  EXPECT_EQ(m.commands().size(), ConsoleModel::kMaxCommands);
+  ASSERT_NE(m.command("console-waiting"), nullptr);
+  EXPECT_EQ(m.command("console-waiting")->state, AckState::kSent);
+  EXPECT_EQ(m.command("console-0"), nullptr);
+  ASSERT_NE(m.command("console-" + std::to_string(n - 1)), nullptr);
+  EXPECT_EQ(m.command("console-" + std::to_string(n - 1))->state, AckState::kDone);
+  EXPECT_EQ(m.commands().back().command_id, "console-" + std::to_string(n - 1));
+}
+
 TEST(ConsoleModel, AckStatesAndLatencyOfMyCommands) {
   ConsoleModel m(ground_config(), 100.0);
   cmd::Command c;

@@ -207,7 +207,7 @@ bool ConsoleModel::ingest(std::string_view topic, std::string_view payload, doub
       r.mine = false;
       r.sent_s = now_s;
       r.sends = 1;
-      commands_.push_back(r);
+      add_command(std::move(r));
       emit commandsChanged();
     }
   } else if (topic == kSurfaceUsblTopic) {
@@ -603,6 +603,19 @@ std::optional<std::array<double, 3>> ConsoleModel::setpoint_p_m() const {
   return std::array<double, 3>{sp_p.x(), sp_p.y(), sp_p.z()};
 }
 
+CommandRecord* ConsoleModel::add_command(CommandRecord r) {
+  commands_.push_back(std::move(r));
+  // Bounded: a shift of commands must not grow the list (and each lookup) for ever. The oldest
+  // answered ones go first; one still waiting for its answer stays.
+  for (auto it = commands_.begin(); commands_.size() > kMaxCommands && it != commands_.end() - 1;) {
+    if (it->state == AckState::kSent || it->state == AckState::kInProgress)
+      ++it;
+    else
+      it = commands_.erase(it);
+  }
+  return &commands_.back();
+}
+
 CommandRecord* ConsoleModel::find(const std::string& id) {
   for (auto it = commands_.rbegin(); it != commands_.rend(); ++it)
     if (it->command_id == id)
@@ -633,9 +646,9 @@ void ConsoleModel::command_sent(const cmd::Command& c, double now_s, bool queued
   r.mine = true;
   r.sent_s = now_s;
   r.sends = queued ? 1 : 0;
-  commands_.push_back(r);
   add_event("command", r.action + (queued ? " sent (" : " not sent yet (") + r.command_id + ")",
             now_s);
+  add_command(std::move(r));
   emit commandsChanged();
 }
 
@@ -669,8 +682,7 @@ void ConsoleModel::ack_received(const cmd::Ack& a, double now_s) {
     o.action = "(" + a.issuer() + ")";
     o.mine = false;
     o.sent_s = now_s;
-    commands_.push_back(o);
-    r = &commands_.back();
+    r = add_command(std::move(o));
   }
   // The same ack arrives twice for my commands (socket + tlm.ack): keep the first.
   const bool repeat = r->result == a.result() && r->latency_s >= 0;

@@ -213,7 +213,9 @@ class ConsoleModel : public QObject {
   // the filter ("usbl_vehicle", "usbl_panel", "vision_panel"); -1 if never.
   double last_update_s(const std::string& sensor) const;
 
+  // The commands seen, oldest first: at most kMaxCommands (the oldest answered ones dropped).
   const std::vector<CommandRecord>& commands() const { return commands_; }
+  static constexpr std::size_t kMaxCommands = 1000;
   const CommandRecord* command(const std::string& id) const;
   const std::deque<Event>& events() const { return events_; }
   unsigned long events_total() const { return events_total_; }
@@ -285,6 +287,7 @@ class ConsoleModel : public QObject {
   std::deque<ArmSample> arm_history_;
   std::deque<ArmWaypoint> arm_waypoints_;
   std::vector<CommandRecord> commands_;
+  CommandRecord* add_command(CommandRecord r);
   std::deque<Event> events_;
   unsigned long events_total_ = 0;
 
