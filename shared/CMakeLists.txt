@@ -6,6 +6,7 @@ add_library(triton_shared STATIC
   src/connections.cpp
   src/config.cpp
   src/failsafe_action.cpp
+  src/ledger_file.cpp
   src/curve.cpp
   src/liveness.cpp
   src/loop.cpp

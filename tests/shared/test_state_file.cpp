@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "triton/ledger_file.hpp"
 #include "triton/state_file.hpp"
 
 namespace {
@@ -70,4 +71,72 @@ TEST(StateFile, AWriteThatCannotHappenSaysWhyAndLeavesTheOldFile) {
   EXPECT_NE(why.find(path), std::string::npos) << why;
   EXPECT_NE(why.find("cannot create"), std::string::npos) << why;
   EXPECT_EQ(triton::read_state_numbers(path, 1)->at(0), 5u);
+}
+
+// The vehicle's command ledger on disk: acks read back in order after a restart, a torn last
+// record (a power loss during an append) cut off, a record that is not an ack refused with the
+// file's name, and the file compacted to the newest `capacity` acks.
+namespace {
+triton::cmd::Ack ack_of(int i) {
+  triton::cmd::Ack a;
+  a.set_issuer("alice");
+  a.set_command_id("alice-" + std::to_string(i));
+  a.set_result(triton::cmd::RESULT_ACCEPTED);
+  return a;
+}
+}  // namespace
+
+TEST(LedgerFile, AcksSurviveARestartATornEndIsCutAndTheFileStaysBounded) {
+  const std::string dir = temp_dir("ledger");
+  const std::string path = dir + "/vehicle/ledger.bin";
+  {
+    triton::LedgerFile f(path, 4);
+    EXPECT_TRUE(f.loaded().empty());
+    for (int i = 0; i < 3; ++i)
+      ASSERT_TRUE(f.append(ack_of(i)));
+  }
+  {
+    triton::LedgerFile f(path, 4);
+    ASSERT_EQ(f.loaded().size(), 3U);
+    EXPECT_EQ(f.loaded()[0].command_id(), "alice-0");
+    EXPECT_EQ(f.loaded()[2].command_id(), "alice-2");
+    EXPECT_FALSE(f.torn());
+  }
+  // A power loss in the middle of an append: half a record at the end.
+  const auto whole = std::filesystem::file_size(path);
+  {
+    std::ofstream out(path, std::ios::app | std::ios::binary);
+    const std::string r = ack_of(3).SerializeAsString();
+    out << static_cast<char>(r.size()) << r.substr(0, r.size() / 2);
+  }
+  {
+    triton::LedgerFile f(path, 4);
+    EXPECT_TRUE(f.torn());
+    EXPECT_EQ(f.loaded().size(), 3U);
+    EXPECT_EQ(std::filesystem::file_size(path), whole);
+    // Appends go on after the cut.
+    for (int i = 3; i < 20; ++i)
+      ASSERT_TRUE(f.append(ack_of(i)));
+    EXPECT_LE(f.records(), 8U);  // compacted at twice the capacity
+  }
+  {
+    triton::LedgerFile f(path, 4);
+    ASSERT_EQ(f.loaded().size(), 4U);
+    EXPECT_EQ(f.loaded().front().command_id(), "alice-16");
+    EXPECT_EQ(f.loaded().back().command_id(), "alice-19");
+    EXPECT_LE(f.records(), 8U);
+  }
+  // Not a ledger: refused with the file and where.
+  {
+    std::ofstream out(dir + "/bad.bin", std::ios::binary);
+    out << '\x03' << "\xff\xff\xff";
+  }
+  try {
+    triton::LedgerFile f(dir + "/bad.bin", 4);
+    ADD_FAILURE() << "a file of garbage was taken as a ledger";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.bin': record at byte 0 is not a triton.cmd.Ack"),
+              std::string::npos)
+        << e.what();
+  }
 }

@@ -9,6 +9,7 @@
 #include <csignal>
 #include <cstdlib>
 #include <fstream>
+#include <optional>
 #include <regex>
 #include <sstream>
 
@@ -323,4 +324,65 @@ TEST(TetherCurve, OnlyTheGatewaysKeyReachesTheVehicle) {
   EXPECT_EQ(vlog.find("abort from triton-gateway/link"), std::string::npos)
       << "an abort reached the vehicle:\n"
       << vlog;
+}
+
+// The vehicle's ledger survives a restart: a start answered before a SIGKILL, sent again with
+// the same id to the restarted vehicle (a retry that crossed the restart), is answered from the
+// ledger, marked duplicate, and the mission does not start again; a new start does.
+TEST(Processes, ACommandResentAfterAVehicleRestartIsAnsweredNotRunAgain) {
+  std::string tmpl = testing::TempDir() + "/triton-ledger-XXXXXX";
+  ASSERT_NE(::mkdtemp(tmpl.data()), nullptr);
+  const std::string dir = tmpl;
+  Ports p;
+  auto start_vehicle = [&](const std::string& log) {
+    return std::make_unique<Subprocess>(
+        std::vector<std::string>{bin("triton-vehicle"), "--set", "telemetry_bind=" + p.v_tlm,
+                                 "--set", "command_bind=" + p.v_cmd, "--set",
+                                 "heartbeat.period_s=0.1", "--set", "status_rate_hz=10", "--set",
+                                 "command_ledger_path=" + dir + "/ledger.bin"},
+        dir + "/" + log);
+  };
+  zmq::context_t ctx(1);
+  msg::CommandClient client(ctx, p.v_cmd, "alice");
+  msg::CommandClient::Options opt;
+  opt.ack_timeout_s = 1;
+  opt.retries = 20;
+  auto vehicle = start_vehicle("vehicle.log");
+  auto start = client.make(WallClock().now_s());
+  start.mutable_start();
+  const auto first = client.request(start, opt);
+  ASSERT_TRUE(first.has_value());
+  EXPECT_EQ(first->result(), cmd::RESULT_ACCEPTED) << first->reason();
+  EXPECT_FALSE(first->duplicate());
+  vehicle->signal(SIGKILL);
+  ASSERT_TRUE(vehicle->wait(5).has_value());
+
+  vehicle = start_vehicle("vehicle2.log");
+  const auto again = client.request(start, opt);  // the same id
+  ASSERT_TRUE(again.has_value());
+  EXPECT_TRUE(again->duplicate());
+  EXPECT_EQ(again->result(), cmd::RESULT_ACCEPTED);
+  // Still IDLE: the resend did not start a mission.
+  msg::Subscriber sub(ctx);
+  std::optional<telemetry::MissionStatus> status;
+  sub.on(msg::topics::kMissionStatus, [&](const telemetry::MissionStatus& m) { status = m; });
+  sub.connect(p.v_tlm);
+  const double deadline = monotonic_s() + 10;
+  while (!status && monotonic_s() < deadline)
+    sub.poll(std::chrono::milliseconds(50));
+  ASSERT_TRUE(status.has_value());
+  EXPECT_EQ(status->phase(), telemetry::PHASE_IDLE);
+  auto fresh = client.make(WallClock().now_s());
+  fresh.mutable_start();
+  const auto started = client.request(fresh, opt);
+  ASSERT_TRUE(started.has_value());
+  EXPECT_EQ(started->result(), cmd::RESULT_ACCEPTED);
+  EXPECT_FALSE(started->duplicate());
+  EXPECT_EQ(vehicle->stop(), 0);
+  std::ifstream in(dir + "/vehicle2.log");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string log2 = ss.str();
+  EXPECT_NE(log2.find("1 answered command(s) restored"), std::string::npos) << log2;
+  EXPECT_NE(log2.find("(duplicate, not executed again)"), std::string::npos) << log2;
 }

@@ -18,6 +18,7 @@
 #include "triton/calibration/calibration_files.hpp"
 #include "triton/config/acoustic.pb.h"
 #include "triton/config/vehicle.pb.h"
+#include "triton/ledger_file.hpp"
 #include "triton/link/acoustic_port.hpp"
 #include "triton/msg/command.hpp"
 #include "triton/msg/curve.hpp"
@@ -129,6 +130,17 @@ int run(const triton::NodeArgs& args) {
   }
 
   install_shutdown_handlers();
+  // The commands answered before a restart: a resend is answered from them, not run again.
+  std::unique_ptr<LedgerFile> ledger;
+  if (!cfg.command_ledger_path().empty()) {
+    ledger = std::make_unique<LedgerFile>(cfg.command_ledger_path(), cfg.command_memory());
+    pipeline.restore_ledger(ledger->loaded());
+    std::cerr << "triton-vehicle: command ledger " << ledger->path() << ": "
+              << ledger->loaded().size() << " answered command(s) restored"
+              << (ledger->torn() ? " (its torn last record, from a power loss, cut off)" : "")
+              << std::endl;
+  }
+  unsigned long ledger_write_failures = 0;
   zmq::context_t ctx(1);
   WallClock wall;
   SteppedClock stepped;
@@ -267,8 +279,12 @@ int run(const triton::NodeArgs& args) {
     for (const auto& c : acoustic_cmds)
       pending.commands.push_back(c);
     autonomy::Outputs o = pipeline.update(pending, now);
-    for (auto& ack : o.acks)
+    for (auto& ack : o.acks) {
       ack = stamped(std::move(ack));
+      std::string why;
+      if (ledger && !ack.duplicate() && !ledger->append(ack, &why) && ledger_write_failures++ == 0)
+        std::cerr << "triton-vehicle: " << why << " (a restart would run it again)" << std::endl;
+    }
     // Acks of acoustic commands go back over the acoustic link.
     for (std::size_t j = 0; j < acoustic_cmds.size() && reqs.size() + j < o.acks.size(); ++j) {
       acoustic_port->ack(o.acks[reqs.size() + j], now);
@@ -381,6 +397,11 @@ int run(const triton::NodeArgs& args) {
     else
       hb.set_detail("phase " + phase_name(pipeline.phase()) + ", " + std::to_string(updates) +
                     " updates, " + std::to_string(hw.malformed()) + " malformed hw messages");
+    if (ledger_write_failures > 0) {
+      hb.set_state(telemetry::Heartbeat::STATE_DEGRADED);
+      hb.set_detail(hb.detail() + "; " + std::to_string(ledger_write_failures) +
+                    " command(s) not written to the ledger " + ledger->path());
+    }
     tlm.publish(msg::topics::kHeartbeat, hb);
   };
 

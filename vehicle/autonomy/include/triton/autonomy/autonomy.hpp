@@ -105,6 +105,8 @@ class Autonomy {
 
   triton::telemetry::Phase phase() const { return exec_.phase(); }
   const triton::mission::Executive& executive() const { return exec_; }
+  // The acks of the commands handled before a restart (Executive::restore).
+  void restore_ledger(const std::vector<cmd::Ack>& acks) { exec_.restore(acks); }
   const triton::docking::DockingManoeuvre& manoeuvre() const { return manoeuvre_; }
   const triton::nav::Ekf& ekf() const { return ekf_; }
   const AutonomyConfig& config() const { return cfg_; }

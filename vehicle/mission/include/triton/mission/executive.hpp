@@ -7,6 +7,7 @@
 
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "triton/command.pb.h"
 #include "triton/command_ledger.hpp"
@@ -31,6 +32,13 @@ class Executive {
   // Apply a command received at t_s. A command seen before (same issuer and
   // id) is not executed again: its earlier ack is returned, marked duplicate.
   cmd::Ack handle(const cmd::Command& command, double t_s);
+
+  // The acks given before a restart (the node's ledger file), oldest first: those commands
+  // are answered from them, marked duplicate, if they come again; nothing is executed.
+  void restore(const std::vector<cmd::Ack>& acks) {
+    for (const auto& a : acks)
+      ledger_.record(a);
+  }
 
   // Advance to t_s and return the status to publish.
   telemetry::MissionStatus update(double t_s);
