@@ -884,6 +884,17 @@ void run_vehicle(VehicleSide* vs, TetherVehicle* v, const config::VehicleLinkCon
   }
 }
 
+// The link `name` is up in the last LinkStatus seen (false before any).
+bool is_up(const std::optional<telemetry::LinkStatus>& links, const std::string& name) {
+  if (!links)
+    return false;
+  for (const auto& l : links->links()) {
+    if (l.name() == name)
+      return l.up();
+  }
+  return false;
+}
+
 // Poll sub until cond() or timeout_s (wall clock); cond() at the end.
 bool poll_until(msg::Subscriber& sub, const std::function<bool()>& cond, double timeout_s) {
   const double deadline = monotonic_s() + timeout_s;
@@ -1182,15 +1193,7 @@ TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothing
   });
   sub.on(msg::topics::kLinkStatus, [&](const telemetry::LinkStatus& l) { links = l; });
   sub.connect(tlm);
-  auto link_up = [&](const std::string& name) {
-    if (!links)
-      return false;
-    for (const auto& l : links->links()) {
-      if (l.name() == name)
-        return l.up();
-    }
-    return false;
-  };
+  auto link_up = [&](const std::string& name) { return is_up(links, name); };
   auto wait_for = [&](const std::function<bool()>& cond, double timeout_s) {
     return poll_until(sub, cond, timeout_s);
   };
@@ -1297,15 +1300,7 @@ TEST(GatewayAcoustic, TetherFlappingForFortySecondsNoCommandRunsTwiceOrIsLost) {
   std::optional<telemetry::LinkStatus> links;
   sub.on(msg::topics::kLinkStatus, [&](const telemetry::LinkStatus& l) { links = l; });
   sub.connect(tlm);
-  auto link_up = [&](const std::string& name) {
-    if (!links)
-      return false;
-    for (const auto& l : links->links()) {
-      if (l.name() == name)
-        return l.up();
-    }
-    return false;
-  };
+  auto link_up = [&](const std::string& name) { return is_up(links, name); };
   ASSERT_TRUE(poll_until(
       sub, [&] { return link_up("tether") && link_up("acoustic"); }, 20))
       << slurp(dir + "/gateway.log");
