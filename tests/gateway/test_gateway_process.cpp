@@ -1013,6 +1013,53 @@ TEST(GatewayTether, VehicleHeardButItsCommandPortUnconnectedIsNotUp) {
   EXPECT_EQ(done->result(), cmd::RESULT_DONE);
 }
 
+// A command the vehicle receives but never answers (it ran, or not: the answer is lost) is
+// reported by the gateway as UNKNOWN at command_timeout_s, not FAILED; triton-ctl says
+// "outcome unknown" and exits 4, distinct from a refusal (1) and from no answer at all (3).
+TEST(GatewayTether, AnUnansweredCommandIsOutcomeUnknownAndCtlExits4) {
+  const std::string dir = make_dir();
+  ASSERT_FALSE(dir.empty());
+  TetherVehicle v;
+  const std::string tlm = tcp_port();
+  const std::string cmd_ep = tcp_port();
+  auto args = gateway_args(v, tlm, cmd_ep);
+  args.insert(args.end(), {"--set", "command_timeout_s=0.5"});
+  Subprocess gw(args, dir + "/gateway.log");
+  std::atomic<bool> stop{false};
+  std::atomic<int> received{0};
+  std::thread vehicle([&] {  // heartbeats on; commands taken in and never answered
+    while (!stop) {
+      v.heartbeat();
+      while (auto r = v.cmd.receive()) {
+        if (r->command.issuer() != msg::kLinkPingIssuer)
+          ++received;
+      }
+      tcp::wait_readable(-1, 50);
+    }
+  });
+  zmq::context_t ctx(1);
+  msg::Subscriber sub(ctx);
+  int vehicle_hb = 0;
+  sub.on(msg::topics::kHeartbeat, [&](const telemetry::Heartbeat& h) {
+    vehicle_hb += h.process() == "triton-vehicle" ? 1 : 0;
+  });
+  sub.connect(tlm);
+  ASSERT_TRUE(poll_until(
+      sub, [&] { return vehicle_hb >= 3; }, 15));
+  std::string out;
+  const int rc =
+      run_capture({bin("triton-ctl"), "--set", "gateway_telemetry_connect=" + tlm, "--set",
+                   "gateway_command_connect=" + cmd_ep, "--set", "ack_timeout_s=3", "ping"},
+                  &out, 30);
+  stop = true;
+  vehicle.join();
+  EXPECT_EQ(rc, 4) << out;
+  EXPECT_NE(out.find("UNKNOWN"), std::string::npos) << out;
+  EXPECT_NE(out.find("may or may not have run"), std::string::npos) << out;
+  EXPECT_EQ(received, 1);  // sent once: the gateway did not resend it
+  EXPECT_EQ(gw.stop(), 0);
+}
+
 // The gateway's answers as another language's client sees them: a malformed frame is answered
 // at once with what is wrong; every answer of the gateway's own (malformed, not reachable,
 // authority) is also on tlm.ack, stamped with wall time, source triton-gateway and a sequence
