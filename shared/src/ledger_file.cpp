@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "triton/state_file.hpp"
+
 namespace triton {
 namespace {
 
@@ -131,36 +133,19 @@ bool LedgerFile::append(const cmd::Ack& ack, std::string* why) {
 }
 
 bool LedgerFile::compact(std::string* why) {
-  const std::string tmp = path_ + ".tmp";
-  auto fail = [&](const std::string& what) {
-    if (why != nullptr)
-      *why = "command ledger '" + path_ + "': " + what + ": " + error_text(errno);
-    return false;
-  };
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0)
-    return fail("cannot write " + tmp);
   std::string bytes;
   for (const auto& a : recent_)
     bytes += record_of(a);
-  if (!write_all(fd, bytes) || ::fsync(fd) != 0) {
-    ::close(fd);
-    return fail("cannot write " + tmp);
-  }
-  ::close(fd);
-  if (::rename(tmp.c_str(), path_.c_str()) != 0)
-    return fail("cannot rename " + tmp);
-  const auto parent = std::filesystem::path(path_).parent_path();
-  const int dfd = ::open(parent.empty() ? "." : parent.c_str(), O_RDONLY | O_DIRECTORY);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
+  if (!write_file_durably(path_, bytes, why))
+    return false;
   if (fd_ >= 0)
     ::close(fd_);
   fd_ = ::open(path_.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
-  if (fd_ < 0)
-    return fail("cannot reopen");
+  if (fd_ < 0) {
+    if (why != nullptr)
+      *why = "command ledger '" + path_ + "': cannot reopen: " + error_text(errno);
+    return false;
+  }
   records_ = recent_.size();
   return true;
 }

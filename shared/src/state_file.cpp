@@ -47,6 +47,14 @@ std::optional<std::vector<std::uint64_t>> read_state_numbers(const std::string& 
 
 bool write_state_numbers(const std::string& path, const std::vector<std::uint64_t>& numbers,
                          std::string* why) {
+  std::string text;
+  for (std::size_t i = 0; i < numbers.size(); ++i)
+    text += (i ? " " : "") + std::to_string(numbers[i]);
+  text += "\n";
+  return write_file_durably(path, text, why);
+}
+
+bool write_file_durably(const std::string& path, const std::string& text, std::string* why) {
   auto fail = [&](const std::string& what) {
     if (why != nullptr)
       *why = path + ": " + what + ": " + std::strerror(errno);
@@ -56,10 +64,6 @@ bool write_state_numbers(const std::string& path, const std::vector<std::uint64_
   const std::filesystem::path dir = p.has_parent_path() ? p.parent_path() : ".";
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  std::string text;
-  for (std::size_t i = 0; i < numbers.size(); ++i)
-    text += (i ? " " : "") + std::to_string(numbers[i]);
-  text += "\n";
   const std::string tmp = path + ".tmp";
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0)

@@ -22,4 +22,9 @@ std::optional<std::vector<std::uint64_t>> read_state_numbers(const std::string& 
 bool write_state_numbers(const std::string& path, const std::vector<std::uint64_t>& numbers,
                          std::string* why = nullptr);
 
+// Replaces PATH's content with `bytes` the same durable way (PATH.tmp, fsync, rename, folder
+// fsync). False, with *why set, when a step fails; PATH then still holds what it held.
+bool write_file_durably(const std::string& path, const std::string& bytes,
+                        std::string* why = nullptr);
+
 }  // namespace triton
