@@ -2,12 +2,11 @@
 
 #include <unistd.h>
 
-#include <atomic>
 #include <chrono>
-#include <cstring>
 #include <sstream>
 
 #include "triton/clock.hpp"
+#include "triton/msg/connections.hpp"
 #include "triton/msg/pubsub.hpp"
 #include "triton/msg/topics.hpp"
 
@@ -129,14 +128,8 @@ CommandClient::CommandClient(zmq::context_t& ctx, const std::string& endpoint, s
   apply_common_options(socket_);
   if (immediate) {
     socket_.set(zmq::sockopt::immediate, true);
-    static std::atomic<unsigned> monitors{0};
-    const std::string addr = "inproc://triton-command-client-monitor-" +
-                             std::to_string(::getpid()) + "-" + std::to_string(++monitors);
-    if (zmq_socket_monitor(socket_.handle(), addr.c_str(),
-                           ZMQ_EVENT_HANDSHAKE_SUCCEEDED | ZMQ_EVENT_DISCONNECTED) != 0)
-      throw zmq::error_t();
-    monitor_ = std::make_unique<zmq::socket_t>(ctx, zmq::socket_type::pair);
-    monitor_->connect(addr);
+    monitor_ = std::make_unique<SocketMonitor>(
+        ctx, socket_, ZMQ_EVENT_HANDSHAKE_SUCCEEDED | ZMQ_EVENT_DISCONNECTED);
   }
   socket_.connect(endpoint);
   std::ostringstream os;
@@ -149,30 +142,17 @@ CommandClient::CommandClient(zmq::context_t& ctx, const std::string& endpoint, s
 
 CommandClient::~CommandClient() {
   socket_.set(zmq::sockopt::linger, 0);
-  if (monitor_) {
-    zmq_socket_monitor(socket_.handle(), nullptr, 0);
-    monitor_->set(zmq::sockopt::linger, 0);
-  }
 }
 
 bool CommandClient::connected() {
   if (!monitor_)
     return true;
-  // Each event is [uint16 event, uint32 value][endpoint].
-  zmq::message_t event;
-  while (monitor_->recv(event, zmq::recv_flags::dontwait)) {
-    std::uint16_t id = 0;
-    if (event.size() >= sizeof id)
-      std::memcpy(&id, event.data(), sizeof id);
-    while (monitor_->get(zmq::sockopt::rcvmore)) {
-      zmq::message_t rest;
-      (void)monitor_->recv(rest, zmq::recv_flags::none);
-    }
+  monitor_->drain([this](std::uint16_t id, std::uint32_t) {
     if (id == ZMQ_EVENT_HANDSHAKE_SUCCEEDED)
       ++peers_;
     else if (id == ZMQ_EVENT_DISCONNECTED && peers_ > 0)
       --peers_;
-  }
+  });
   return peers_ > 0;
 }
 
@@ -182,7 +162,7 @@ bool CommandClient::await_connected(bool want, std::chrono::milliseconds timeout
     const double left_ms = (deadline - monotonic_s()) * 1000.0;
     if (left_ms <= 0 || !monitor_)
       return false;
-    zmq::pollitem_t item{monitor_->handle(), 0, ZMQ_POLLIN, 0};
+    zmq::pollitem_t item{monitor_->events_socket().handle(), 0, ZMQ_POLLIN, 0};
     zmq::poll(&item, 1, std::chrono::milliseconds(static_cast<long>(left_ms) + 1));
   }
   return true;

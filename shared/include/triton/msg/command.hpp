@@ -17,6 +17,8 @@
 
 namespace triton::msg {
 
+class SocketMonitor;
+
 // True for every result but IN_PROGRESS: the request/ack exchange is over.
 // (A long action that was ACCEPTED may later report DONE or FAILED on the
 // tlm.ack telemetry topic.)
@@ -123,7 +125,7 @@ class CommandClient {
  private:
   zmq::socket_t socket_;
   // ZMQ socket monitor of socket_ (immediate clients): handshakes minus disconnects.
-  std::unique_ptr<zmq::socket_t> monitor_;
+  std::unique_ptr<SocketMonitor> monitor_;
   int peers_ = 0;
   std::string issuer_;
   std::string id_prefix_;
