@@ -228,6 +228,7 @@ int run(const triton::NodeArgs& args) {
 
   // Acoustic link: the modem driver over TCP and the link component.
   std::unique_ptr<gateway::SurfaceAcousticLink> alink;
+  gateway::AcousticState acoustic_saved;  // what acoustic_state_path holds
   std::unique_ptr<TcpStream> modem;
   acoustic::ModemDriver driver(cfg.acoustic().emulator().vehicle_address());
   if (!cfg.acoustic_modem_connect().empty()) {
@@ -236,12 +237,14 @@ int run(const triton::NodeArgs& args) {
       if (auto st = gateway::load_acoustic_state(cfg.acoustic_state_path())) {
         state = *st;
         std::cerr << "triton-gateway: acoustic state restored from " << cfg.acoustic_state_path()
-                  << " (counter " << state.next_counter << ", sequence " << state.next_sequence
-                  << ")" << std::endl;
+                  << " (counter reservation " << state.counter_reserved << ", sequence "
+                  << state.next_sequence << ")" << std::endl;
       }
     }
     alink = std::make_unique<gateway::SurfaceAcousticLink>(
-        cfg.acoustic(), acoustic::load_key_file(cfg.acoustic().auth().key_file()), state);
+        cfg.acoustic(), acoustic::load_key_file(cfg.acoustic().auth().surface_key_file()),
+        acoustic::load_key_file(cfg.acoustic().auth().vehicle_key_file()), state);
+    acoustic_saved = state;
     modem = std::make_unique<TcpStream>(cfg.acoustic_modem_connect(), "acoustic modem");
     std::cerr << "triton-gateway: acoustic link via modem " << cfg.acoustic_modem_connect()
               << " (vehicle modem address " << cfg.acoustic().emulator().vehicle_address() << ")"
@@ -482,6 +485,7 @@ int run(const triton::NodeArgs& args) {
       record(topic, b, gateway::Recorder::kVehicleToSurface, kAcoustic);
     }
   };
+  double refusal_log_s = 0;
   auto pump_acoustic = [&] {
     const double now = clock.now_s();
     gateway::SurfaceAcousticLink::Output out;
@@ -493,8 +497,18 @@ int run(const triton::NodeArgs& args) {
         driver.reset();
       if (!modem_in.empty()) {
         for (const auto& e : driver.feed(modem_in.data(), modem_in.size())) {
-          if (e.kind == acoustic::ModemDriver::Event::Kind::kReceived)
-            alink->on_frame(e.payload, now, &out, now + vehicle_clock_offset_s);
+          if (e.kind != acoustic::ModemDriver::Event::Kind::kReceived)
+            continue;
+          const auto opened =
+              alink->on_frame(e.payload, e.peer, now, &out, now + vehicle_clock_offset_s);
+          // Every refusal counts; the log names one a second at most (a flood stays readable).
+          if (opened != acoustic::VerifyResult::kAccepted &&
+              opened != acoustic::VerifyResult::kRepeat && monotonic_s() >= refusal_log_s) {
+            refusal_log_s = monotonic_s() + 1.0;
+            std::cerr << "triton-gateway: acoustic frame refused (" << acoustic::to_string(opened)
+                      << ", modem address " << e.peer
+                      << "); so far: " << acoustic::describe(alink->opener_counts()) << std::endl;
+          }
         }
       }
       const double mono = monotonic_s();
@@ -503,11 +517,14 @@ int run(const triton::NodeArgs& args) {
           if (!modem->write(driver.send(*again, true, mono)))
             driver.reset();
         } else if (auto frame = alink->next_frame(now, &out)) {
-          // Keep the counter before the frame leaves: a restart never reuses it.
+          // Keep the reservation and the sequence before the frame leaves: a restart never
+          // reuses a counter nor a sequence.
           std::string why;
-          if (!cfg.acoustic_state_path().empty() &&
-              !gateway::save_acoustic_state(cfg.acoustic_state_path(), alink->state(), &why)) {
-            std::cerr << "triton-gateway: " << why << std::endl;
+          if (!cfg.acoustic_state_path().empty() && alink->state() != acoustic_saved) {
+            if (gateway::save_acoustic_state(cfg.acoustic_state_path(), alink->state(), &why))
+              acoustic_saved = alink->state();
+            else
+              std::cerr << "triton-gateway: " << why << std::endl;
           }
           if (!modem->write(driver.send(*frame, true, mono)))
             driver.reset();
@@ -531,7 +548,7 @@ int run(const triton::NodeArgs& args) {
         const std::string line = usbl_buffer.substr(0, eol);
         usbl_buffer.erase(0, eol + 1);
         hw::UsblFix fix;
-        const auto err = usbl_parser.parse(line, &fix);
+        const auto err = usbl_parser.parse(line, &fix, clock.now_s());
         if (err != acoustic::UsblLineError::kNone) {
           const auto n = usbl_parser.counts().rejected;
           if (n <= 3 || n % 100 == 0) {
@@ -610,7 +627,9 @@ int run(const triton::NodeArgs& args) {
     std::cerr << "triton-gateway: acoustic link: " << alink->delivered() << " commands delivered, "
               << alink->failed() << " failed, " << alink->transmissions()
               << " transmissions; modem " << driver.counts().sent << " sent, "
-              << driver.counts().received << " received" << std::endl;
+              << driver.counts().received
+              << " received; frames in: " << acoustic::describe(alink->opener_counts())
+              << std::endl;
   }
   if (usbl_head) {
     std::cerr << "triton-gateway: USBL lines: " << usbl_parser.counts().accepted << " accepted, "

@@ -8,17 +8,22 @@
 
 namespace triton::gateway {
 
-SurfaceAcousticLink::SurfaceAcousticLink(const config::AcousticConfig& cfg, acoustic::Bytes key,
+SurfaceAcousticLink::SurfaceAcousticLink(const config::AcousticConfig& cfg,
+                                         acoustic::Bytes surface_key, acoustic::Bytes vehicle_key,
                                          AcousticState state)
     : cfg_(cfg),
       issuers_{kAcousticIssuer},
-      signer_(std::move(key), issuers_, state.next_counter),
+      sealer_(std::move(surface_key), cfg.emulator().surface_address(),
+              cfg.emulator().vehicle_address(), state.counter_reserved,
+              cfg.auth().counter_reserve_s()),
+      opener_(cfg.auth(), std::move(vehicle_key), cfg.emulator().vehicle_address(),
+              cfg.emulator().surface_address()),
       queue_(cfg.link()),
       retry_(cfg.link()),
       next_sequence_(state.next_sequence) {}
 
 AcousticState SurfaceAcousticLink::state() const {
-  return {signer_.next_counter(), next_sequence_};
+  return {sealer_.reserved(), next_sequence_};
 }
 
 SurfaceAcousticLink::Ack SurfaceAcousticLink::to_client(Pending& p, cmd::Ack a) {
@@ -61,8 +66,7 @@ bool SurfaceAcousticLink::submit(const std::string& client, const cmd::Command& 
   p.forget_s = now_s + 2 * cfg_.link().command_ttl_s();
   // Check it can be encoded before taking it (e.g. a parameter out of range).
   acoustic::Bytes probe;
-  acoustic::CommandSigner probe_signer(acoustic::Bytes(16, 0), issuers_);
-  const auto st = probe_signer.sign(p.wire, &probe);
+  const auto st = acoustic::encode_command(p.wire, issuers_, &probe);
   if (st != acoustic::CodecStatus::kOk) {
     *why = std::string("cannot be sent over the acoustic link: ") + acoustic::to_string(st);
     return false;
@@ -83,8 +87,19 @@ bool SurfaceAcousticLink::submit_usbl(const hw::UsblFix& f, double now_s) {
   return queue_.push(acoustic::Priority::kUsbl, std::move(out), now_s);
 }
 
-void SurfaceAcousticLink::on_frame(const acoustic::Bytes& frame, double now_s, Output* out,
-                                   double vehicle_time_s) {
+acoustic::VerifyResult SurfaceAcousticLink::on_frame(const acoustic::Bytes& sealed,
+                                                     std::uint32_t source, double now_s,
+                                                     Output* out, double vehicle_time_s) {
+  acoustic::Bytes frame;
+  const auto opened = opener_.open(sealed, source, now_s, &frame);
+  if (opened != acoustic::VerifyResult::kAccepted)
+    return opened;
+  on_body(frame, now_s, out, vehicle_time_s);
+  return opened;
+}
+
+void SurfaceAcousticLink::on_body(const acoustic::Bytes& frame, double now_s, Output* out,
+                                  double vehicle_time_s) {
   switch (static_cast<acoustic::FrameType>(acoustic::frame_type(frame))) {
     case acoustic::FrameType::kStatus: {
       acoustic::VehicleStatus s;
@@ -148,7 +163,7 @@ std::optional<acoustic::Bytes> SurfaceAcousticLink::next_frame(double now_s, Out
     if (it == pending_.end())
       continue;
     acoustic::Bytes frame;
-    if (signer_.sign(it->second.wire, &frame) != acoustic::CodecStatus::kOk)
+    if (acoustic::encode_command(it->second.wire, issuers_, &frame) != acoustic::CodecStatus::kOk)
       continue;
     const bool abort = it->second.wire.action_case() == cmd::Command::kAbort;
     // One retry interval in the queue at most: the next resend replaces it.
@@ -163,25 +178,28 @@ std::optional<acoustic::Bytes> SurfaceAcousticLink::next_frame(double now_s, Out
       ++it;
     }
   }
+  // Sealed as it leaves: counters then grow in the order the vehicle hears them.
   auto f = queue_.pop(now_s);
   if (!f)
     return std::nullopt;
-  return std::move(f->bytes);
+  return sealer_.seal(f->bytes, now_s);
 }
 
 std::optional<AcousticState> load_acoustic_state(const std::string& path) {
   const auto n = read_state_numbers(path, 2);
   if (!n)
     return std::nullopt;
-  for (const auto v : *n)
-    if (v > UINT32_MAX)
-      throw std::runtime_error(path + ": acoustic state " + std::to_string(v) +
-                               " does not fit the link's 32-bit counter");
-  return AcousticState{static_cast<std::uint32_t>((*n)[0]), static_cast<std::uint32_t>((*n)[1])};
+  if ((*n)[0] > acoustic::kCounterMax)
+    throw std::runtime_error(path + ": acoustic counter reservation " + std::to_string((*n)[0]) +
+                             " does not fit 48 bits");
+  if ((*n)[1] > UINT32_MAX)
+    throw std::runtime_error(path + ": acoustic sequence " + std::to_string((*n)[1]) +
+                             " does not fit 32 bits");
+  return AcousticState{(*n)[0], static_cast<std::uint32_t>((*n)[1])};
 }
 
 bool save_acoustic_state(const std::string& path, const AcousticState& s, std::string* why) {
-  return write_state_numbers(path, {s.next_counter, s.next_sequence}, why);
+  return write_state_numbers(path, {s.counter_reserved, s.next_sequence}, why);
 }
 
 }  // namespace triton::gateway

@@ -6,7 +6,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "triton/acoustic/auth.hpp"
 #include "triton_test_hex.hpp"
@@ -71,79 +73,171 @@ TEST(AcousticAuth, PrecomputedHmacMatchesOneShotAndRfc4231LongKey) {
   }
 }
 
-TEST(AcousticAuth, VerifierAcceptsOnceAndCountsReplayForgeryAndStaleness) {
+namespace {
+
+// A frame's counter, read back from its seal.
+std::uint64_t counter_of(const Bytes& frame) {
+  std::uint64_t c = 0;
+  for (std::size_t i = frame.size() - kSealBytes; i < frame.size() - kTagBytes; ++i)
+    c = (c << 8) | frame[i];
+  return c;
+}
+
+constexpr std::uint32_t kSurface = 1, kVehicle = 2;
+constexpr double kWall = 1.8e9;  // 2027-01-15, a wall clock as the nodes read it
+
+}  // namespace
+
+TEST(AcousticAuth, OpenerAcceptsOnceAndCountsEachKindOfRefusal) {
   config::AcousticAuthConfig cfg;
   cfg.set_max_age_s(60);
-  CommandVerifier v(cfg, kKey, kIssuers);
-  CommandSigner s(kKey, kIssuers, 10);
-  Bytes f1;
-  ASSERT_EQ(s.sign(abort_at(100.0, 1), &f1), CodecStatus::kOk);
-  cmd::Command out;
-  EXPECT_EQ(v.verify(f1, 101.0, &out), VerifyResult::kAccepted);
-  EXPECT_TRUE(out.has_abort());
-  EXPECT_EQ(v.last_counter(), 10u);
-  EXPECT_EQ(v.verify(f1, 101.5, &out), VerifyResult::kReplayed);  // same frame again
-  // A retry of the same command is re-signed with a fresh counter and passes the verifier
-  // (duplicate execution is prevented one level up, by sequence number).
-  Bytes f2;
-  ASSERT_EQ(s.sign(abort_at(100.0, 1), &f2), CodecStatus::kOk);
-  EXPECT_EQ(v.verify(f2, 102.0, &out), VerifyResult::kAccepted);
-  // Forged: signed with another key, or altered in transit.
-  CommandSigner mallory(Bytes(32, 0x43), kIssuers, 1000);
-  Bytes f3;
-  ASSERT_EQ(mallory.sign(abort_at(102.0, 2), &f3), CodecStatus::kOk);
-  EXPECT_EQ(v.verify(f3, 102.0, &out), VerifyResult::kForged);
-  Bytes f4;
-  ASSERT_EQ(s.sign(abort_at(102.0, 2), &f4), CodecStatus::kOk);
-  f4[5] ^= 0x10;
-  EXPECT_EQ(v.verify(f4, 102.0, &out), VerifyResult::kForged);
-  // Stale: issued long before the verifier's clock (or too far in its future).
-  Bytes f5;
-  ASSERT_EQ(s.sign(abort_at(20.0, 3), &f5), CodecStatus::kOk);
-  EXPECT_EQ(v.verify(f5, 102.0, &out), VerifyResult::kStale);
-  Bytes f6;
-  ASSERT_EQ(s.sign(abort_at(300.0, 4), &f6), CodecStatus::kOk);
-  EXPECT_EQ(v.verify(f6, 102.0, &out), VerifyResult::kStale);
+  cfg.set_counter_reserve_s(30);
+  FrameOpener v(cfg, kKey, kSurface, kVehicle);
+  FrameSealer s(kKey, kSurface, kVehicle);
+  Bytes body;
+  ASSERT_EQ(encode_command(abort_at(kWall, 1), kIssuers, &body), CodecStatus::kOk);
+  const Bytes f1 = *s.seal(body, kWall);
+  ASSERT_EQ(f1.size(), body.size() + 12);
+  EXPECT_EQ(counter_of(f1), static_cast<std::uint64_t>(kWall * 1000));
+  Bytes out;
+  EXPECT_EQ(v.open(f1, kSurface, kWall + 1, &out), VerifyResult::kAccepted);
+  EXPECT_EQ(out, body);
+  // The same frame again: the modem repeating a frame whose ack it lost.
+  EXPECT_EQ(v.open(f1, kSurface, kWall + 1.5, &out), VerifyResult::kRepeat);
+  // A resend is sealed again with a fresh counter and opens (running a command twice is
+  // prevented one level up, by sequence number).
+  const Bytes f2 = *s.seal(body, kWall + 2);
+  EXPECT_EQ(v.open(f2, kSurface, kWall + 2, &out), VerifyResult::kAccepted);
+  EXPECT_EQ(v.open(f1, kSurface, kWall + 2, &out), VerifyResult::kReplayed);  // older
+  // Forged: another key; any byte of body, counter or tag changed; sealed for another
+  // receiver; the same key but claiming another sender (the tag covers both addresses).
+  FrameSealer mallory(Bytes(32, 0x43), kSurface, kVehicle);
+  EXPECT_EQ(v.open(*mallory.seal(body, kWall + 3), kSurface, kWall + 3, &out),
+            VerifyResult::kForged);
+  const Bytes f3 = *s.seal(body, kWall + 3);
+  for (std::size_t i = 0; i < f3.size(); ++i) {
+    Bytes m = f3;
+    m[i] ^= 0x10;
+    EXPECT_EQ(v.open(m, kSurface, kWall + 3, &out), VerifyResult::kForged) << i;
+  }
+  FrameSealer other_receiver(kKey, kSurface, 7);
+  EXPECT_EQ(v.open(*other_receiver.seal(body, kWall + 3), kSurface, kWall + 3, &out),
+            VerifyResult::kForged);
+  FrameSealer reflected(kKey, kVehicle, kSurface);  // the vehicle's own frame sent back
+  EXPECT_EQ(v.open(*reflected.seal(body, kWall + 3), kSurface, kWall + 3, &out),
+            VerifyResult::kForged);
+  // The modem says the frame came from another address: refused before the tag.
+  EXPECT_EQ(v.open(f3, 9, kWall + 3, &out), VerifyResult::kForeignSource);
+  EXPECT_EQ(v.open(f3, kSurface, kWall + 3, &out), VerifyResult::kAccepted);
+  // Stale: sealed long before the receiver's clock, or too far in its future (a frame stamped
+  // 20 days ahead never opens, so it cannot push the counter out of reach of genuine ones).
+  FrameSealer early(kKey, kSurface, kVehicle);
+  const Bytes f4 = *early.seal(body, kWall + 10);
+  EXPECT_EQ(v.open(f4, kSurface, kWall + 100, &out), VerifyResult::kStale);
+  FrameSealer ahead(kKey, kSurface, kVehicle);
+  EXPECT_EQ(v.open(*ahead.seal(body, kWall + 20 * 86400.0), kSurface, kWall + 5, &out),
+            VerifyResult::kStale);
+  EXPECT_EQ(v.open(*s.seal(body, kWall + 6), kSurface, kWall + 6, &out), VerifyResult::kAccepted);
   // An older counter after a newer one is a replay even if never seen.
-  CommandSigner old(kKey, kIssuers, 5);
-  Bytes f7;
-  ASSERT_EQ(old.sign(abort_at(102.0, 5), &f7), CodecStatus::kOk);
-  EXPECT_EQ(v.verify(f7, 102.0, &out), VerifyResult::kReplayed);
-  EXPECT_EQ(v.verify(Bytes{0x31, 0x00}, 102.0, &out), VerifyResult::kMalformed);
+  FrameSealer behind(kKey, kSurface, kVehicle);
+  EXPECT_EQ(v.open(*behind.seal(body, kWall + 5), kSurface, kWall + 6, &out),
+            VerifyResult::kReplayed);
+  EXPECT_EQ(v.open(Bytes(kSealBytes, 0x31), kSurface, kWall + 6, &out), VerifyResult::kMalformed);
   const auto& c = v.counts();
-  EXPECT_EQ(c.accepted, 2u);
+  EXPECT_EQ(c.accepted, 4u);
+  EXPECT_EQ(c.repeats, 1u);
   EXPECT_EQ(c.replayed, 2u);
-  EXPECT_EQ(c.forged, 2u);
+  EXPECT_EQ(c.forged, 1u + f3.size() + 2u);
+  EXPECT_EQ(c.foreign, 1u);
   EXPECT_EQ(c.stale, 2u);
   EXPECT_EQ(c.malformed, 1u);
+  EXPECT_EQ(refused(c), 2u + 1u + f3.size() + 2u + 1u + 2u + 1u);
+  const std::string d = describe(c);
+  EXPECT_EQ(d.find("4 accepted (and 1 modem repeats); refused: 1 malformed, 1 from a foreign "
+                   "address, "),
+            0u)
+      << d;
+  EXPECT_NE(d.find("2 stale"), std::string::npos) << d;
+}
+
+// Counters grow with the wall clock, and by one per frame when it stands still or steps back;
+// the reservation is written once per reserve_s of sending, and a sealer restarted from it
+// never seals a counter it sealed before, even with a clock set back by a day.
+TEST(AcousticAuth, SealerReservationIsWrittenOncePerMinuteAndARestartNeverReusesACounter) {
+  FrameSealer s(kKey, kSurface, kVehicle, 0, 60);
+  std::vector<std::uint64_t> used;
+  int writes = 0;
+  std::optional<std::uint64_t> persisted;
+  for (int i = 0; i < 600; ++i) {  // one frame a second for 10 minutes, the clock stalls twice
+    double wall = kWall + i;
+    if (i >= 200 && i < 220)
+      wall = kWall + 200;  // stands still
+    if (i >= 400 && i < 410)
+      wall = kWall - 3600;  // steps back by an hour
+    std::optional<std::uint64_t> persist;
+    const Bytes f = *s.seal(Bytes{0x11}, wall, &persist);
+    used.push_back(counter_of(f));
+    if (persist) {
+      ++writes;
+      persisted = persist;
+    }
+    ASSERT_TRUE(persisted);
+    EXPECT_LT(used.back(), *persisted);  // every counter is below what is on the disk
+    if (used.size() > 1) {
+      EXPECT_GT(used.back(), used[used.size() - 2]) << i;
+    }
+  }
+  EXPECT_GE(writes, 9);
+  EXPECT_LE(writes, 11);
+  // Restarted from the file, with the clock a day behind: above everything sealed before.
+  FrameSealer restarted(kKey, kSurface, kVehicle, *persisted, 60);
+  const Bytes f = *restarted.seal(Bytes{0x11}, kWall - 86400);
+  EXPECT_GT(counter_of(f), *std::max_element(used.begin(), used.end()));
+  // And with a good clock it follows the clock again.
+  FrameSealer restarted_ok(kKey, kSurface, kVehicle, *persisted, 60);
+  EXPECT_EQ(counter_of(*restarted_ok.seal(Bytes{0x11}, kWall + 7200)),
+            static_cast<std::uint64_t>((kWall + 7200) * 1000));
 }
 
 TEST(AcousticAuth, RestoredCounterKeepsOldFramesReplayedAfterARestart) {
   config::AcousticAuthConfig cfg;
-  CommandSigner s(kKey, kIssuers, 100);
-  Bytes old_frame;
-  ASSERT_EQ(s.sign(abort_at(10.0, 1), &old_frame), CodecStatus::kOk);
-  Bytes newer;
-  ASSERT_EQ(s.sign(abort_at(10.0, 2), &newer), CodecStatus::kOk);
-  CommandVerifier before(cfg, kKey, kIssuers);
-  ASSERT_EQ(before.verify(old_frame, 11.0, nullptr), VerifyResult::kAccepted);
-  ASSERT_EQ(before.verify(newer, 11.0, nullptr), VerifyResult::kAccepted);
-  // A fresh verifier would take the recorded frame again; a restored one does not.
-  CommandVerifier fresh(cfg, kKey, kIssuers);
-  EXPECT_EQ(fresh.verify(old_frame, 12.0, nullptr), VerifyResult::kAccepted);
-  CommandVerifier restored(cfg, kKey, kIssuers, before.last_counter());
-  EXPECT_EQ(restored.verify(old_frame, 12.0, nullptr), VerifyResult::kReplayed);
-  EXPECT_EQ(restored.verify(newer, 12.0, nullptr), VerifyResult::kReplayed);
-  Bytes next;
-  ASSERT_EQ(s.sign(abort_at(12.0, 3), &next), CodecStatus::kOk);
-  EXPECT_EQ(restored.verify(next, 12.0, nullptr), VerifyResult::kAccepted);
+  FrameSealer s(kKey, kSurface, kVehicle);
+  const Bytes old_frame = *s.seal(Bytes{0x31, 0x01}, kWall);
+  const Bytes newer = *s.seal(Bytes{0x31, 0x02}, kWall + 1);
+  FrameOpener before(cfg, kKey, kSurface, kVehicle);
+  ASSERT_EQ(before.open(old_frame, kSurface, kWall + 2, nullptr), VerifyResult::kAccepted);
+  ASSERT_EQ(before.open(newer, kSurface, kWall + 2, nullptr), VerifyResult::kAccepted);
+  // A fresh opener takes the recorded frame again within max_age_s; a restored one does not.
+  FrameOpener fresh(cfg, kKey, kSurface, kVehicle);
+  EXPECT_EQ(fresh.open(old_frame, kSurface, kWall + 100, nullptr), VerifyResult::kAccepted);
+  FrameOpener restored(cfg, kKey, kSurface, kVehicle, before.last_counter());
+  EXPECT_EQ(restored.open(old_frame, kSurface, kWall + 100, nullptr), VerifyResult::kReplayed);
+  // The last frame accepted before the restart: dropped as a repeat, not run again.
+  EXPECT_EQ(restored.open(newer, kSurface, kWall + 100, nullptr), VerifyResult::kRepeat);
+  EXPECT_EQ(restored.open(*s.seal(Bytes{0x31, 0x03}, kWall + 100), kSurface, kWall + 100, nullptr),
+            VerifyResult::kAccepted);
+  // And however long the vehicle was off, a recording older than max_age_s is stale.
+  FrameOpener much_later(cfg, kKey, kSurface, kVehicle);
+  EXPECT_EQ(much_later.open(old_frame, kSurface, kWall + 19.4 * 86400, nullptr),
+            VerifyResult::kStale);
 }
 
-TEST(AcousticAuth, VerifierConfigIsValidated) {
+TEST(AcousticAuth, SealerAndOpenerConfigIsValidated) {
   config::AcousticAuthConfig cfg;
-  EXPECT_THROW(CommandVerifier(cfg, Bytes(8, 1), kIssuers), std::invalid_argument);
-  EXPECT_THROW(CommandVerifier(cfg, kKey, IssuerTable{}), std::invalid_argument);
-  EXPECT_THROW(CommandSigner(Bytes(4, 1), kIssuers), std::invalid_argument);
+  EXPECT_THROW(FrameOpener(cfg, Bytes(8, 1), kSurface, kVehicle), std::invalid_argument);
+  EXPECT_THROW(FrameOpener(cfg, kKey, 255, kVehicle), std::invalid_argument);
+  config::AcousticAuthConfig short_age;
+  short_age.set_max_age_s(30);  // below the 60 s reservation
+  EXPECT_THROW(FrameOpener(short_age, kKey, kSurface, kVehicle), std::invalid_argument);
+  EXPECT_THROW(FrameSealer(Bytes(4, 1), kSurface, kVehicle), std::invalid_argument);
+  EXPECT_THROW(FrameSealer(kKey, kSurface, 300), std::invalid_argument);
+  EXPECT_THROW(FrameSealer(kKey, kSurface, kVehicle, 0, 0.5), std::invalid_argument);
+  try {
+    FrameSealer(kKey, 999, kVehicle);
+    ADD_FAILURE() << "address 999 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("999"), std::string::npos) << e.what();
+  }
 }
 
 TEST(AcousticAuth, KeyFileLoaderRefusesGroupOrOtherAccess) {

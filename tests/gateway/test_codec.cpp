@@ -18,7 +18,6 @@ namespace {
 using triton::test::hex;
 
 const IssuerTable kIssuers{"gateway", "operator"};
-const Bytes kKey(32, 0x0b);
 
 VehicleStatus sample_status() {
   VehicleStatus s;
@@ -87,26 +86,28 @@ TEST(AcousticCodec, GoldenBytes) {
   Bytes b;
   ASSERT_EQ(encode_status(sample_status(), &b), CodecStatus::kOk);
   // Health byte 0xA2 (flags 0xA0, failsafe code 2: "stop and hold station") and 2 pad bits.
-  EXPECT_EQ(hex(b), "11000f433a2c2f080a8134a01f47fdf84382510480c81ff60113005c0a88");
+  EXPECT_EQ(hex(b), "12000f433a2c2f080a8134a01f47fdf84382510480c81ff60113005c0a88");
   ASSERT_EQ(encode_usbl_fix(sample_fix(), &b), CodecStatus::kOk);
-  EXPECT_EQ(hex(b), "21001e84fd03a0fa07e0c0514028");
-  ASSERT_EQ(encode_command(sample_command(), kIssuers, 5, kKey, &b), CodecStatus::kOk);
-  EXPECT_EQ(hex(b), "3100000500717a8c14001388581469ed");
+  EXPECT_EQ(hex(b), "22001e84fd03a0fa07e0c0514028");
+  // Sequence 7, issuer 1, action 7 (heading prior: yaw 0xa8c, sigma 0x14), issued 500.0 s.
+  ASSERT_EQ(encode_command(sample_command(), kIssuers, &b), CodecStatus::kOk);
+  EXPECT_EQ(hex(b), "3200717a8c14001388");
   ASSERT_EQ(encode_ack(sample_ack(), kIssuers, &b), CodecStatus::kOk);
-  EXPECT_EQ(hex(b), "4100714800027240");
+  EXPECT_EQ(hex(b), "4200714800027240");
 }
 
+// Bodies; on the air each is followed by its 12-byte seal (auth.hpp).
 TEST(AcousticCodec, FrameSizesWithinTheLinkBudget) {
   EXPECT_LE(kStatusBytes, 32u);
   EXPECT_LE(kUsblFixBytes, 16u);
-  EXPECT_LE(kCommandBytes, 16u);
+  EXPECT_LE(kCommandBytes, 9u);
   EXPECT_LE(kAckBytes, 8u);
   Bytes b;
   ASSERT_EQ(encode_status(sample_status(), &b), CodecStatus::kOk);
   EXPECT_EQ(b.size(), kStatusBytes);
   ASSERT_EQ(encode_usbl_fix(sample_fix(), &b), CodecStatus::kOk);
   EXPECT_EQ(b.size(), kUsblFixBytes);
-  ASSERT_EQ(encode_command(sample_command(), kIssuers, 1, kKey, &b), CodecStatus::kOk);
+  ASSERT_EQ(encode_command(sample_command(), kIssuers, &b), CodecStatus::kOk);
   EXPECT_EQ(b.size(), kCommandBytes);
   ASSERT_EQ(encode_ack(sample_ack(), kIssuers, &b), CodecStatus::kOk);
   EXPECT_EQ(b.size(), kAckBytes);
@@ -266,12 +267,9 @@ TEST(AcousticCodec, CommandRoundTripForEveryAction) {
     c.set_sequence(static_cast<std::uint32_t>(i == 8 ? 4095 : i));
     c.set_issued_s(1e6 + 0.1 * static_cast<double>(i));
     Bytes b;
-    const std::uint32_t counter = i == 8 ? (1u << 24) - 1 : static_cast<std::uint32_t>(i);
-    ASSERT_EQ(encode_command(c, kIssuers, counter, kKey, &b), CodecStatus::kOk) << i;
+    ASSERT_EQ(encode_command(c, kIssuers, &b), CodecStatus::kOk) << i;
     cmd::Command d;
-    std::uint32_t got = 0;
-    ASSERT_EQ(decode_command(b, kIssuers, kKey, 1e6, &d, &got), CodecStatus::kOk) << i;
-    EXPECT_EQ(got, counter);
+    ASSERT_EQ(decode_command(b, kIssuers, 1e6, &d), CodecStatus::kOk) << i;
     EXPECT_EQ(d.action_case(), c.action_case());
     EXPECT_EQ(d.issuer(), c.issuer());
     EXPECT_EQ(d.sequence(), c.sequence());
@@ -286,28 +284,25 @@ TEST(AcousticCodec, CommandRoundTripForEveryAction) {
   }
   cmd::Command c = sample_command();
   Bytes b;
-  EXPECT_EQ(encode_command(c, kIssuers, 1u << 24, kKey, &b), CodecStatus::kOutOfRange);
+  c.set_issued_s(std::nan(""));
+  EXPECT_EQ(encode_command(c, kIssuers, &b), CodecStatus::kOutOfRange);
+  c = sample_command();
   c.set_issuer("stranger");
-  EXPECT_EQ(encode_command(c, kIssuers, 1, kKey, &b), CodecStatus::kUnknownIssuer);
+  EXPECT_EQ(encode_command(c, kIssuers, &b), CodecStatus::kUnknownIssuer);
   c = sample_command();
   c.mutable_set_panel_heading_prior()->set_sigma_rad(2.0);
-  EXPECT_EQ(encode_command(c, kIssuers, 1, kKey, &b), CodecStatus::kOutOfRange);
+  EXPECT_EQ(encode_command(c, kIssuers, &b), CodecStatus::kOutOfRange);
   c.clear_action();
-  EXPECT_EQ(encode_command(c, kIssuers, 1, kKey, &b), CodecStatus::kOutOfRange);
-}
-
-TEST(AcousticCodec, CommandWithAnyFlippedBitFailsItsTag) {
-  Bytes b;
-  ASSERT_EQ(encode_command(sample_command(), kIssuers, 9, kKey, &b), CodecStatus::kOk);
-  for (std::size_t bit = 8; bit < b.size() * 8; ++bit) {  // the type byte is checked first
-    Bytes m = b;
-    m[bit / 8] = static_cast<std::uint8_t>(m[bit / 8] ^ (0x80u >> (bit % 8)));
-    cmd::Command d;
-    EXPECT_EQ(decode_command(m, kIssuers, kKey, 500.0, &d, nullptr), CodecStatus::kBadTag) << bit;
-  }
+  EXPECT_EQ(encode_command(c, kIssuers, &b), CodecStatus::kOutOfRange);
+  // Parameters where the action has none, and an action code no command has.
+  ASSERT_EQ(encode_command(sample_command(), kIssuers, &b), CodecStatus::kOk);
+  Bytes pause_with_params = b;
+  pause_with_params[3] = static_cast<std::uint8_t>((pause_with_params[3] & 0x0F) | 0x30);
   cmd::Command d;
-  const Bytes other_key(32, 0x0c);
-  EXPECT_EQ(decode_command(b, kIssuers, other_key, 500.0, &d, nullptr), CodecStatus::kBadTag);
+  EXPECT_EQ(decode_command(pause_with_params, kIssuers, 500.0, &d), CodecStatus::kBadValue);
+  Bytes unknown_action = b;
+  unknown_action[3] = static_cast<std::uint8_t>((unknown_action[3] & 0x0F) | 0xF0);
+  EXPECT_EQ(decode_command(unknown_action, kIssuers, 500.0, &d), CodecStatus::kBadValue);
 }
 
 TEST(AcousticCodec, AckRoundTripAtTheEdges) {
@@ -341,7 +336,7 @@ TEST(AcousticCodec, DecodersRejectWrongLengthTypeAndVersion) {
   longer.push_back(0);
   EXPECT_EQ(decode_usbl_fix(longer, 0, &f), CodecStatus::kTooLong);
   Bytes wrong_version = b;
-  wrong_version[0] = static_cast<std::uint8_t>((wrong_version[0] & 0xF0) | 2);
+  wrong_version[0] = static_cast<std::uint8_t>((wrong_version[0] & 0xF0) | 1);  // the old one
   EXPECT_EQ(decode_usbl_fix(wrong_version, 0, &f), CodecStatus::kBadVersion);
   VehicleStatus s;
   EXPECT_EQ(decode_status(b, 0, &s), CodecStatus::kBadType);
@@ -360,7 +355,7 @@ TEST(AcousticCodec, DecodersSurviveRandomMutation) {
   Bytes frames[4];
   ASSERT_EQ(encode_status(sample_status(), &frames[0]), CodecStatus::kOk);
   ASSERT_EQ(encode_usbl_fix(sample_fix(), &frames[1]), CodecStatus::kOk);
-  ASSERT_EQ(encode_command(sample_command(), kIssuers, 3, kKey, &frames[2]), CodecStatus::kOk);
+  ASSERT_EQ(encode_command(sample_command(), kIssuers, &frames[2]), CodecStatus::kOk);
   ASSERT_EQ(encode_ack(sample_ack(), kIssuers, &frames[3]), CodecStatus::kOk);
   int ok = 0;
   int rejected = 0;
@@ -387,12 +382,12 @@ TEST(AcousticCodec, DecodersSurviveRandomMutation) {
     cmd::Command c;
     cmd::Ack a;
     const CodecStatus st[4] = {decode_status(m, 0, &s), decode_usbl_fix(m, 0, &f),
-                               decode_command(m, kIssuers, kKey, 0, &c, nullptr),
-                               decode_ack(m, kIssuers, 0, &a)};
+                               decode_command(m, kIssuers, 0, &c), decode_ack(m, kIssuers, 0, &a)};
     for (auto x : st)
       (x == CodecStatus::kOk ? ok : rejected)++;
   }
-  // Most mutations are caught (type/length/domain/tag); surviving ones are valid frames.
+  // Most mutations are caught (type/length/domain); surviving ones are valid frames (the
+  // seal, not the codec, refuses a changed byte: AcousticAuth.*).
   EXPECT_GT(rejected, 300000);
   EXPECT_GT(ok, 100);
 }

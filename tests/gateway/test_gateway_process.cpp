@@ -903,10 +903,12 @@ bool poll_until(msg::Subscriber& sub, const std::function<bool()>& cond, double 
   return cond();
 }
 
-// A fresh acoustic HMAC key from the real triton-keygen.
-bool make_acoustic_key(const std::string& path) {
+// Fresh acoustic HMAC keys, one per node, from the real triton-keygen: BASE_surface.key and
+// BASE_vehicle.key.
+bool make_acoustic_key(const std::string& base) {
   std::string out;
-  return run_capture({bin("triton-keygen"), "--acoustic", path}, &out) == 0;
+  return run_capture({bin("triton-keygen"), "--acoustic", base + "_surface.key"}, &out) == 0 &&
+         run_capture({bin("triton-keygen"), "--acoustic", base + "_vehicle.key"}, &out) == 0;
 }
 
 config::VehicleLinkConfig vehicle_link(const std::string& modem_ep,
@@ -915,7 +917,8 @@ config::VehicleLinkConfig vehicle_link(const std::string& modem_ep,
   config::VehicleLinkConfig c;
   c.set_modem_connect(modem_ep);
   *c.mutable_acoustic() = acfg;
-  c.mutable_acoustic()->mutable_auth()->set_key_file(key_path);
+  c.mutable_acoustic()->mutable_auth()->set_surface_key_file(key_path + "_surface.key");
+  c.mutable_acoustic()->mutable_auth()->set_vehicle_key_file(key_path + "_vehicle.key");
   c.set_state_path(state);
   return c;
 }
@@ -1201,7 +1204,7 @@ TEST(GatewayProtocol, EveryAnswerOnTlmAckStampedMalformedFramesAnsweredControlle
 TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothingLost) {
   const std::string dir = make_dir();
   ASSERT_FALSE(dir.empty());
-  const std::string key_path = dir + "/acoustic.key";
+  const std::string key_path = dir + "/acoustic";
   ASSERT_TRUE(make_acoustic_key(key_path));
   const std::string modem_s = tcp_port();
   const std::string modem_v = tcp_port();
@@ -1220,13 +1223,14 @@ TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothing
   const std::string tlm = tcp_port();
   const std::string cmd = tcp_port();
   auto args = gateway_args(v, tlm, cmd);
-  args.insert(
-      args.end(),
-      {"--set", "acoustic_modem_connect=" + modem_s, "--set", "acoustic.auth.key_file=" + key_path,
-       "--set", "acoustic.link.retry_interval_s=1.5", "--set",
-       "acoustic_state_path=" + dir + "/acoustic.state", "--record", dir + "/surface.mcap",
-       // No keep-alive pings: every acoustic command here is the client's.
-       "--set", "acoustic_keepalive_s=0"});
+  args.insert(args.end(),
+              {"--set", "acoustic_modem_connect=" + modem_s, "--set",
+               "acoustic.auth.surface_key_file=" + key_path + "_surface.key", "--set",
+               "acoustic.auth.vehicle_key_file=" + key_path + "_vehicle.key", "--set",
+               "acoustic.link.retry_interval_s=1.5", "--set",
+               "acoustic_state_path=" + dir + "/acoustic.state", "--record", dir + "/surface.mcap",
+               // No keep-alive pings: every acoustic command here is the client's.
+               "--set", "acoustic_keepalive_s=0"});
   auto gw = std::make_unique<Subprocess>(args, dir + "/gateway.log");
   std::thread vehicle(run_vehicle, &vs, &v,
                       vehicle_link(modem_v, acfg, key_path, dir + "/vehicle.state"));
@@ -1315,7 +1319,7 @@ TEST(GatewayAcoustic, TetherDropFallsBackToAcousticThroughARestartAndBackNothing
 TEST(GatewayAcoustic, TetherFlappingForFortySecondsNoCommandRunsTwiceOrIsLost) {
   const std::string dir = make_dir();
   ASSERT_FALSE(dir.empty());
-  const std::string key_path = dir + "/acoustic.key";
+  const std::string key_path = dir + "/acoustic";
   ASSERT_TRUE(make_acoustic_key(key_path));
   const std::string modem_s = tcp_port();
   const std::string modem_v = tcp_port();
@@ -1334,11 +1338,12 @@ TEST(GatewayAcoustic, TetherFlappingForFortySecondsNoCommandRunsTwiceOrIsLost) {
   const std::string tlm = tcp_port();
   const std::string cmd = tcp_port();
   auto args = gateway_args(v, tlm, cmd);
-  args.insert(args.end(),
-              {"--set", "acoustic_modem_connect=" + modem_s, "--set",
-               "acoustic.auth.key_file=" + key_path, "--set", "acoustic.link.retry_interval_s=1.0",
-               "--set", "acoustic_state_path=" + dir + "/acoustic.state", "--set",
-               "acoustic_keepalive_s=0", "--set", "command_timeout_s=10"});
+  args.insert(args.end(), {"--set", "acoustic_modem_connect=" + modem_s, "--set",
+                           "acoustic.auth.surface_key_file=" + key_path + "_surface.key", "--set",
+                           "acoustic.auth.vehicle_key_file=" + key_path + "_vehicle.key", "--set",
+                           "acoustic.link.retry_interval_s=1.0", "--set",
+                           "acoustic_state_path=" + dir + "/acoustic.state", "--set",
+                           "acoustic_keepalive_s=0", "--set", "command_timeout_s=10"});
   Subprocess gw(args, dir + "/gateway.log");
   std::thread vehicle(run_vehicle, &vs, &v,
                       vehicle_link(modem_v, acfg, key_path, dir + "/vehicle.state"));
@@ -1426,7 +1431,7 @@ TEST(GatewayAcoustic, TetherFlappingForFortySecondsNoCommandRunsTwiceOrIsLost) {
 TEST(GatewayAcoustic, LinkPingsOnTheTetherAndKeepAlivesOverAcousticWhenItIsCut) {
   const std::string dir = make_dir();
   ASSERT_FALSE(dir.empty());
-  const std::string key_path = dir + "/acoustic.key";
+  const std::string key_path = dir + "/acoustic";
   ASSERT_TRUE(make_acoustic_key(key_path));
   const std::string modem_s = tcp_port();
   const std::string modem_v = tcp_port();
@@ -1441,8 +1446,9 @@ TEST(GatewayAcoustic, LinkPingsOnTheTetherAndKeepAlivesOverAcousticWhenItIsCut) 
   const std::string cmd = tcp_port();
   auto args = gateway_args(v, tlm, cmd);
   args.insert(args.end(), {"--set", "acoustic_modem_connect=" + modem_s, "--set",
-                           "acoustic.auth.key_file=" + key_path, "--set", "link_ping_period_s=0.2",
-                           "--set", "acoustic_keepalive_s=1"});
+                           "acoustic.auth.surface_key_file=" + key_path + "_surface.key", "--set",
+                           "acoustic.auth.vehicle_key_file=" + key_path + "_vehicle.key", "--set",
+                           "link_ping_period_s=0.2", "--set", "acoustic_keepalive_s=1"});
   Subprocess gw(args, dir + "/gateway.log");
   std::thread vehicle(run_vehicle, &vs, &v,
                       vehicle_link(modem_v, acfg, key_path, dir + "/vehicle.state"));
@@ -1498,12 +1504,15 @@ TEST(GatewayAcoustic, LinkPingsOnTheTetherAndKeepAlivesOverAcousticWhenItIsCut) 
 TEST(GatewayAcoustic, UsblFixesRelayedToTheVehicle) {
   const std::string dir = make_dir();
   ASSERT_FALSE(dir.empty());
-  const std::string key_path = dir + "/acoustic.key";
-  {
-    std::ofstream k(key_path);
-    k << "0f1e2d3c4b5a69788796a5b4c3d2e1f00f1e2d3c4b5a69788796a5b4c3d2e1f0\n";
+  const std::string key_path = dir + "/acoustic";
+  for (const std::string node : {"_surface.key", "_vehicle.key"}) {
+    {
+      std::ofstream k(key_path + node);
+      k << "0f1e2d3c4b5a69788796a5b4c3d2e1f00f1e2d3c4b5a69788796a5b4c3d2e1f"
+        << (node == "_surface.key" ? "0" : "1") << "\n";
+    }
+    ::chmod((key_path + node).c_str(), 0600);
   }
-  ::chmod(key_path.c_str(), 0600);
   const std::string modem_s = tcp_port();
   const std::string modem_v = tcp_port();
   Subprocess emu(
@@ -1525,10 +1534,16 @@ TEST(GatewayAcoustic, UsblFixesRelayedToTheVehicle) {
   auto args = gateway_args(v, tcp_port(), tcp_port());
   args.insert(
       args.end(),
-      {"--set", "acoustic_modem_connect=" + modem_s, "--set", "acoustic.auth.key_file=" + key_path,
-       "--set", "acoustic.usbl.vehicle_address=1", "--set", "acoustic.usbl.panel_address=2",
-       "--set", "acoustic.usbl.head_n_m=-10", "--set", "acoustic.usbl.head_e_m=5", "--set",
-       "acoustic.usbl.head_d_m=0.5", "--set", "usbl_connect=" + usbl_ep});
+      {"--set", "acoustic_modem_connect=" + modem_s,
+       "--set", "acoustic.auth.surface_key_file=" + key_path + "_surface.key",
+       "--set", "acoustic.auth.vehicle_key_file=" + key_path + "_vehicle.key",
+       "--set", "acoustic.usbl.vehicle_address=1",
+       "--set", "acoustic.usbl.panel_address=2",
+       "--set", "acoustic.usbl.head_n_m=-10",
+       "--set", "acoustic.usbl.head_e_m=5",
+       "--set", "acoustic.usbl.head_d_m=0.5",
+       "--set", "usbl_connect=" + usbl_ep,
+       "--set", "acoustic.usbl.max_clock_offset_s=0"});  // the simulator's head: simulated time
   Subprocess gw(args, dir + "/gateway.log");
   std::thread vehicle(run_vehicle, &vs, &v, vehicle_link(modem_v, acfg, key_path, ""));
   // Wait for the gateway to connect to the head, then emit fixes at the sim's measurement times.
@@ -1593,9 +1608,9 @@ TEST(GatewayAcoustic, UsblFixesRelayedToTheVehicle) {
 TEST(GatewayAcoustic, RealVehicleCommandedOverTheAcousticLinkOnly) {
   const std::string dir = make_dir();
   ASSERT_FALSE(dir.empty());
-  const std::string key_path = dir + "/acoustic.key";
+  const std::string key_path = dir + "/acoustic";
   std::string out;
-  ASSERT_EQ(run_capture({bin("triton-keygen"), "--acoustic", key_path}, &out), 0);
+  ASSERT_TRUE(make_acoustic_key(key_path));
   const std::string modem_s = tcp_port();
   const std::string modem_v = tcp_port();
   Subprocess emu(
@@ -1605,7 +1620,8 @@ TEST(GatewayAcoustic, RealVehicleCommandedOverTheAcousticLinkOnly) {
   {
     std::ofstream f(dir + "/vehicle_link.pbtxt");
     f << "modem_connect: \"" << modem_v << "\"\n"
-      << "acoustic { auth { key_file: \"" << key_path << "\" } }\n"
+      << "acoustic { auth { surface_key_file: \"" << key_path << "_surface.key\" "
+      << "vehicle_key_file: \"" << key_path << "_vehicle.key\" } }\n"
       << "state_path: \"" << dir << "/vehicle_acoustic.state\"\n"
       << "status_period_s: 1\n";
   }
@@ -1616,12 +1632,13 @@ TEST(GatewayAcoustic, RealVehicleCommandedOverTheAcousticLinkOnly) {
   const std::string tlm = tcp_port();
   const std::string cmd = tcp_port();
   // The gateway's tether endpoints lead nowhere: the acoustic link is all there is.
-  Subprocess gw(
-      {bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + tcp_port(), "--set",
-       "vehicle_command_connect=" + tcp_port(), "--set", "client_telemetry_bind=" + tlm, "--set",
-       "client_command_bind=" + cmd, "--set", "heartbeat.period_s=0.1", "--set",
-       "acoustic_modem_connect=" + modem_s, "--set", "acoustic.auth.key_file=" + key_path},
-      dir + "/gateway.log");
+  Subprocess gw({bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + tcp_port(), "--set",
+                 "vehicle_command_connect=" + tcp_port(), "--set", "client_telemetry_bind=" + tlm,
+                 "--set", "client_command_bind=" + cmd, "--set", "heartbeat.period_s=0.1", "--set",
+                 "acoustic_modem_connect=" + modem_s, "--set",
+                 "acoustic.auth.surface_key_file=" + key_path + "_surface.key", "--set",
+                 "acoustic.auth.vehicle_key_file=" + key_path + "_vehicle.key"},
+                dir + "/gateway.log");
   auto ctl = [&](std::vector<std::string> words, std::string* o) {
     std::vector<std::string> a{bin("triton-ctl"),
                                "--set",

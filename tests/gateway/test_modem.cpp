@@ -187,7 +187,8 @@ TEST(AcousticAt, RecvImDeliveredFailedRoundTrip) {
 
 // The acceptance test: commands over a link losing 30 % of its frames (data and acks)
 // are each executed exactly once on the vehicle and acknowledged within their TTL, using the
-// signer/verifier, the queues, the retry component, the duplicate filter and the emulator.
+// sealers/openers (both directions), the queues, the retry component, the duplicate filter and
+// the emulator.
 TEST(AcousticLinkEndToEnd, CommandsDeliveredExactlyOnceWithinTtlAt30PercentLoss) {
   auto mcfg = lossless();
   mcfg.set_base_loss(0.3);
@@ -197,13 +198,16 @@ TEST(AcousticLinkEndToEnd, CommandsDeliveredExactlyOnceWithinTtlAt30PercentLoss)
       "command_ttl_s: 60 retry_interval_s: 4", "test");
   config::AcousticAuthConfig acfg;
   const IssuerTable issuers{"gateway"};
-  const Bytes key(32, 0x5a);
+  const Bytes surface_key(32, 0x5a), vehicle_key(32, 0x5b);
+  const std::uint32_t surface = mcfg.surface_address(), vehicle = mcfg.vehicle_address();
 
   ModemEmulator modem(mcfg);
-  CommandSigner signer(key, issuers);
+  FrameSealer surface_seal(surface_key, surface, vehicle);
+  FrameOpener surface_open(acfg, vehicle_key, vehicle, surface);
   CommandRetry retry(lcfg);
   LinkQueue surface_q(lcfg);
-  CommandVerifier verifier(acfg, key, issuers);
+  FrameOpener verifier(acfg, surface_key, surface, vehicle);
+  FrameSealer vehicle_seal(vehicle_key, vehicle, surface);
   DuplicateFilter dedup(lcfg);
   LinkQueue vehicle_q(lcfg);
 
@@ -215,7 +219,8 @@ TEST(AcousticLinkEndToEnd, CommandsDeliveredExactlyOnceWithinTtlAt30PercentLoss)
   const double range_m = 500.0;
   double t = 0;
   for (int step = 0; step < 20 * 2600; ++step, t += 0.05) {
-    // Surface: a new command every 15 s; sign every (re)transmission with a fresh counter.
+    // Surface: a new command every 15 s; every (re)transmission is sealed with a fresh counter
+    // as it leaves the queue.
     if (step % 300 == 0 && commands.size() < kCommands) {
       const auto seq = static_cast<std::uint32_t>(commands.size() + 1);
       cmd::Command c;
@@ -233,25 +238,27 @@ TEST(AcousticLinkEndToEnd, CommandsDeliveredExactlyOnceWithinTtlAt30PercentLoss)
     const auto due = retry.update(t);
     for (auto seq : due.send) {
       Bytes frame;
-      ASSERT_EQ(signer.sign(commands[seq], &frame), CodecStatus::kOk);
+      ASSERT_EQ(encode_command(commands[seq], issuers, &frame), CodecStatus::kOk);
       surface_q.push(commands[seq].has_abort() ? Priority::kAbort : Priority::kCommand, frame, t);
     }
     failed.insert(failed.end(), due.failed.begin(), due.failed.end());
     if (!modem.busy(ModemNode::kSurface))
       if (auto f = surface_q.pop(t))
-        modem.send(ModemNode::kSurface, f->bytes, true, t);
+        modem.send(ModemNode::kSurface, *surface_seal.seal(f->bytes, t), true, t);
     if (!modem.busy(ModemNode::kVehicle))
       if (auto f = vehicle_q.pop(t))
-        modem.send(ModemNode::kVehicle, f->bytes, true, t);
+        modem.send(ModemNode::kVehicle, *vehicle_seal.seal(f->bytes, t), true, t);
     for (const auto& e : modem.update(t, range_m)) {
       if (e.kind != ModemEvent::Kind::kReceived)
         continue;
       if (e.node == ModemNode::kVehicle) {
-        cmd::Command c;
-        const auto v = verifier.verify(e.payload, e.time_s, &c);
-        if (v == VerifyResult::kReplayed)
+        Bytes body;
+        const auto v = verifier.open(e.payload, e.peer, e.time_s, &body);
+        if (v == VerifyResult::kRepeat)
           continue;  // a modem-level duplicate of one frame
         ASSERT_EQ(v, VerifyResult::kAccepted) << to_string(v);
+        cmd::Command c;
+        ASSERT_EQ(decode_command(body, issuers, e.time_s, &c), CodecStatus::kOk);
         cmd::Ack ack;
         ack.set_issuer(c.issuer());
         ack.set_sequence(c.sequence());
@@ -269,8 +276,13 @@ TEST(AcousticLinkEndToEnd, CommandsDeliveredExactlyOnceWithinTtlAt30PercentLoss)
         ASSERT_EQ(encode_ack(ack, issuers, &frame), CodecStatus::kOk);
         vehicle_q.push(Priority::kAck, frame, e.time_s);
       } else {
+        Bytes body;
+        const auto v = surface_open.open(e.payload, e.peer, e.time_s, &body);
+        if (v == VerifyResult::kRepeat)
+          continue;
+        ASSERT_EQ(v, VerifyResult::kAccepted) << to_string(v);
         cmd::Ack ack;
-        ASSERT_EQ(decode_ack(e.payload, issuers, e.time_s, &ack), CodecStatus::kOk);
+        ASSERT_EQ(decode_ack(body, issuers, e.time_s, &ack), CodecStatus::kOk);
         if (auto rt = retry.on_ack(ack.sequence(), e.time_s))
           acked_after[ack.sequence()] = *rt;
       }
@@ -288,6 +300,9 @@ TEST(AcousticLinkEndToEnd, CommandsDeliveredExactlyOnceWithinTtlAt30PercentLoss)
   // The link really was lossy and the duplicate paths were exercised.
   EXPECT_GT(modem.counts().frames_lost, 10u);
   EXPECT_GT(retry.transmissions(), static_cast<std::uint64_t>(kCommands));
-  EXPECT_GT(dedup.duplicates() + verifier.counts().replayed, 0u);
+  EXPECT_GT(dedup.duplicates(), 0u);
+  EXPECT_GT(verifier.counts().repeats, 0u);
+  EXPECT_EQ(verifier.counts().replayed, 0u);
   EXPECT_EQ(verifier.counts().forged, 0u);
+  EXPECT_EQ(surface_open.counts().forged, 0u);
 }

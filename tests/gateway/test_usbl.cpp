@@ -80,6 +80,31 @@ TEST(AcousticUsbl, RejectsMalformedLinesWithAReasonAndCountsThem) {
   EXPECT_STRNE(to_string(UsblLineError::kBadTime), "?");
 }
 
+// A line whose own clock is 20 days ahead of the gateway's (both its current and its measurement
+// time, so it passes the line's own checks) is refused against the gateway's clock; a head on
+// another time base is not checked when max_clock_offset_s is 0.
+TEST(AcousticUsbl, LinesFarFromTheGatewaysClockAreRefused) {
+  const double gateway_s = 1.8e9;
+  const auto line_at = [](double t) {
+    return "USBLLONG," + std::to_string(t) + "," + std::to_string(t - 0.1) +
+           ",2,0,0,0,1,2,-10,0,0,0,0.0067,-50,200,0.05";
+  };
+  auto cfg = head_config();
+  ASSERT_DOUBLE_EQ(cfg.max_clock_offset_s(), 10.0);  // the default
+  UsblParser p(cfg);
+  hw::UsblFix f;
+  EXPECT_EQ(p.parse(line_at(gateway_s + 2), &f, gateway_s), UsblLineError::kNone);
+  EXPECT_EQ(p.parse(line_at(gateway_s + 20 * 86400.0), &f, gateway_s), UsblLineError::kClockOffset);
+  EXPECT_EQ(p.parse(line_at(gateway_s - 60), &f, gateway_s), UsblLineError::kClockOffset);
+  EXPECT_EQ(p.counts().clock_offset, 2U);
+  EXPECT_EQ(p.counts().accepted, 1U);
+  EXPECT_STREQ(to_string(UsblLineError::kClockOffset),
+               "current time too far from the gateway's clock");
+  cfg.set_max_clock_offset_s(0);
+  UsblParser sim_head(cfg);
+  EXPECT_EQ(sim_head.parse(line_at(100.0), &f, gateway_s), UsblLineError::kNone);
+}
+
 TEST(AcousticUsbl, WriterAndParserRoundTrip) {
   const auto cfg = head_config();
   UsblParser p(cfg);

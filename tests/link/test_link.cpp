@@ -9,6 +9,7 @@
 #include <fstream>
 #include <map>
 
+#include "triton/acoustic/auth.hpp"
 #include "triton/acoustic/modem.hpp"
 #include "triton/config.hpp"
 #include "triton/config/vehicle.pb.h"
@@ -31,12 +32,17 @@ config::AcousticConfig link_config(double loss) {
   return c;
 }
 
-const Bytes kKey(32, 0x5a);
+const Bytes kSurfaceKey(32, 0x5a);
+const Bytes kVehicleKey(32, 0x5b);
+constexpr std::uint32_t kFromSurface = 1;  // emulator.surface_address (default)
 
 // The water between the two ends, stepped in simulated time.
 struct Channel {
   explicit Channel(const config::AcousticConfig& c, gateway::AcousticState st = {})
-      : cfg(c), modem(c.emulator()), surface(c, kKey, st), vehicle(c, kKey, {"gateway"}) {}
+      : cfg(c),
+        modem(c.emulator()),
+        surface(c, kSurfaceKey, kVehicleKey, st),
+        vehicle(c, kVehicleKey, kSurfaceKey, {"gateway"}) {}
   config::AcousticConfig cfg;
   acoustic::ModemEmulator modem;
   gateway::SurfaceAcousticLink surface;
@@ -62,10 +68,10 @@ struct Channel {
       if (e.kind != acoustic::ModemEvent::Kind::kReceived)
         continue;
       if (e.node == ModemNode::kSurface) {
-        surface.on_frame(e.payload, t, &out);
+        surface.on_frame(e.payload, e.peer, t, &out);
       } else {
         vehicle_received.push_back(e.payload);
-        auto r = vehicle.on_frame(e.payload, t);
+        auto r = vehicle.on_frame(e.payload, e.peer, t);
         if (r.command) {
           ++executed[r.command->command_id()];
           cmd::Ack a;
@@ -219,10 +225,22 @@ TEST(AcousticLinkEnds, StatusAndUsblCrossAndCommandsFailAtTtlWhenTheWaterIsDead)
   EXPECT_EQ(ch.status[0].mission.phase(), telemetry::PHASE_APPROACH);
   EXPECT_NEAR(ch.status[0].nav.p_w_b_m().x(), 12.5, 0.025);
   ASSERT_EQ(ch.fixes.size(), 1U);
-  // The same frame again (a lost modem ack makes the modem repeat it) is not fused twice.
+  // The same frame again (a lost modem ack makes the modem repeat it) is a repeat to the seal;
+  // the same fix sealed again (relayed twice) is dropped by its stamp: never fused twice.
   Bytes fix_frame;
-  ASSERT_EQ(acoustic::encode_usbl_fix(f, &fix_frame), acoustic::CodecStatus::kOk);
-  EXPECT_FALSE(ch.vehicle.on_frame(fix_frame, 20.0).usbl.has_value());
+  for (const auto& fr : ch.vehicle_received) {
+    if (acoustic::frame_type(fr) == static_cast<std::uint8_t>(acoustic::FrameType::kUsblFix))
+      fix_frame = fr;
+  }
+  ASSERT_FALSE(fix_frame.empty());
+  const auto again = ch.vehicle.on_frame(fix_frame, kFromSurface, 20.0);
+  EXPECT_EQ(again.verify, acoustic::VerifyResult::kRepeat);
+  EXPECT_FALSE(again.usbl.has_value());
+  EXPECT_EQ(acoustic::refused(ch.vehicle.verifier_counts()), 0U);  // benign, not a refusal
+  ASSERT_TRUE(ch.surface.submit_usbl(f, 20.0));
+  for (double t = 20.0; t < 22.0; t += 0.05)
+    ch.step(t);
+  EXPECT_EQ(ch.fixes.size(), 1U);
   EXPECT_EQ(ch.vehicle.counts().usbl_duplicates, 1U);
   EXPECT_NEAR(ch.fixes[0].p_w_m().x(), 3.0, 0.025);
   EXPECT_NEAR(ch.fixes[0].header().stamp_s(), 10.0, 1e-3);  // measurement time kept
@@ -255,22 +273,95 @@ TEST(AcousticLinkEnds, ReplayedFrameRejectedAndCounted) {
       command_frame = f;
   }
   ASSERT_FALSE(command_frame.empty());
-  // An attacker records the abort and plays it again later.
-  auto r = ch.vehicle.on_frame(command_frame, 20.0);
+  // An attacker records the abort and plays it again later, after newer frames.
+  hw::UsblFix f;
+  f.mutable_header()->set_stamp_s(11.0);
+  f.set_transponder_id(2);
+  f.set_role(hw::TRANSPONDER_VEHICLE);
+  f.set_sigma_m(1.0);
+  ASSERT_TRUE(ch.surface.submit_usbl(f, 11.0));
+  for (double t = 11; t < 14; t += 0.05)
+    ch.step(t);
+  ASSERT_EQ(ch.fixes.size(), 1U);
+  auto r = ch.vehicle.on_frame(command_frame, kFromSurface, 20.0);
   EXPECT_EQ(r.verify, acoustic::VerifyResult::kReplayed);
   EXPECT_FALSE(r.command.has_value());
   EXPECT_EQ(ch.vehicle.verifier_counts().replayed, 1U);
   // A forged one (a flipped bit) is not executed either.
   command_frame[5] ^= 0x01;
-  r = ch.vehicle.on_frame(command_frame, 20.0);
+  r = ch.vehicle.on_frame(command_frame, kFromSurface, 20.0);
   EXPECT_EQ(r.verify, acoustic::VerifyResult::kForged);
+  // Nor one the modem says came from another address.
+  r = ch.vehicle.on_frame(command_frame, 7, 20.0);
+  EXPECT_EQ(r.verify, acoustic::VerifyResult::kForeignSource);
   EXPECT_EQ(ch.executed.size(), 1U);
+  EXPECT_EQ(ch.vehicle.counts().rejected, 3U);
+}
+
+// What an attacker with a modem of their own could inject: a bare 8-byte ack (it once made a
+// client see DONE and stop retrying an abort), a frame reflected back at its sender, a bare
+// status, a bare USBL fix (it once reached the EKF), one sealed with a key of their own. Each is
+// refused and counted; the real abort still runs, once, and its real DONE reaches the client.
+TEST(AcousticLinkEnds, ForgedAcksStatusAndFixesAreRefusedAndTheRealCommandStillRuns) {
+  Channel ch(link_config(0.0));
+  std::string why;
+  ASSERT_TRUE(ch.surface.submit("c", client_command("alice", 1, true), 0, &why));
+  gateway::SurfaceAcousticLink::Output out;
+  const auto first = ch.surface.next_frame(0.0, &out);  // the abort, sealed; kept off the water
+  ASSERT_TRUE(first);
+  cmd::Ack fake;
+  fake.set_issuer("gateway");
+  fake.set_sequence(1);
+  fake.set_result(cmd::RESULT_DONE);
+  fake.mutable_header()->set_stamp_s(0.5);
+  Bytes bare_ack;
+  ASSERT_EQ(acoustic::encode_ack(fake, {"gateway"}, &bare_ack), acoustic::CodecStatus::kOk);
+  constexpr std::uint32_t kFromVehicle = 2;
+  EXPECT_EQ(ch.surface.on_frame(bare_ack, kFromVehicle, 0.5, &out),
+            acoustic::VerifyResult::kMalformed);
+  acoustic::FrameSealer mallory(Bytes(32, 0x77), kFromVehicle, kFromSurface);
+  EXPECT_EQ(ch.surface.on_frame(*mallory.seal(bare_ack, 0.5), kFromVehicle, 0.5, &out),
+            acoustic::VerifyResult::kForged);
+  EXPECT_EQ(ch.surface.on_frame(*first, kFromVehicle, 0.5, &out),  // reflected
+            acoustic::VerifyResult::kForged);
+  acoustic::VehicleStatus st;
+  st.mission.set_phase(telemetry::PHASE_DONE);
+  Bytes bare_status;
+  ASSERT_EQ(acoustic::encode_status(st, &bare_status), acoustic::CodecStatus::kOk);
+  EXPECT_EQ(ch.surface.on_frame(*mallory.seal(bare_status, 0.5), kFromVehicle, 0.5, &out),
+            acoustic::VerifyResult::kForged);
+  EXPECT_TRUE(out.acks.empty());
+  EXPECT_TRUE(out.status.empty());
+  EXPECT_EQ(ch.surface.last_heard_s(), 0.0);  // nothing authentic heard yet
+  EXPECT_EQ(acoustic::refused(ch.surface.opener_counts()), 4U);
+
+  hw::UsblFix f;
+  f.mutable_header()->set_stamp_s(0.5);
+  f.set_transponder_id(2);
+  f.set_role(hw::TRANSPONDER_VEHICLE);
+  f.mutable_p_w_m()->set_x(400.0);  // far from the truth
+  f.set_sigma_m(0.1);
+  Bytes bare_fix;
+  ASSERT_EQ(acoustic::encode_usbl_fix(f, &bare_fix), acoustic::CodecStatus::kOk);
+  EXPECT_FALSE(ch.vehicle.on_frame(bare_fix, kFromSurface, 0.5).usbl.has_value());
+  acoustic::FrameSealer mallory_surface(Bytes(32, 0x77), kFromSurface, kFromVehicle);
+  EXPECT_FALSE(ch.vehicle.on_frame(*mallory_surface.seal(bare_fix, 0.5), kFromSurface, 0.5)
+                   .usbl.has_value());
+  EXPECT_EQ(ch.vehicle.counts().rejected, 2U);
+  EXPECT_TRUE(ch.fixes.empty());
+
+  for (double t = 1.0; t < 15.0; t += 0.05)  // the abort's resend crosses at 4 s
+    ch.step(t);
+  EXPECT_EQ(ch.executed["gateway#1"], 1);
+  ASSERT_EQ(ch.acks.size(), 1U);
+  EXPECT_EQ(ch.acks[0].ack.result(), cmd::RESULT_DONE);
+  EXPECT_EQ(ch.acks[0].ack.command_id(), "alice-run1");
 }
 
 TEST(AcousticLinkEnds, RestartedGatewayWithSavedStateIsNeitherReplayNorDuplicate) {
   const auto cfg = link_config(0.0);
   acoustic::ModemEmulator modem(cfg.emulator());
-  link::AcousticEndpoint vehicle(cfg, kKey, {"gateway"});
+  link::AcousticEndpoint vehicle(cfg, kVehicleKey, kSurfaceKey, {"gateway"});
   int executed = 0;
   int replayed = 0;
   auto run = [&](gateway::SurfaceAcousticLink& surface, const cmd::Command& c, double t0) {
@@ -291,10 +382,10 @@ TEST(AcousticLinkEnds, RestartedGatewayWithSavedStateIsNeitherReplayNorDuplicate
         if (e.kind != acoustic::ModemEvent::Kind::kReceived)
           continue;
         if (e.node == ModemNode::kSurface) {
-          surface.on_frame(e.payload, t, &out);
+          surface.on_frame(e.payload, e.peer, t, &out);
           continue;
         }
-        auto r = vehicle.on_frame(e.payload, t);
+        auto r = vehicle.on_frame(e.payload, e.peer, t);
         replayed += r.verify == acoustic::VerifyResult::kReplayed ? 1 : 0;
         if (r.command) {
           ++executed;
@@ -312,7 +403,7 @@ TEST(AcousticLinkEnds, RestartedGatewayWithSavedStateIsNeitherReplayNorDuplicate
   const std::string state_path =
       testing::TempDir() + "/acoustic-state-" + std::to_string(::getpid());
   {
-    gateway::SurfaceAcousticLink first(cfg, kKey, {});
+    gateway::SurfaceAcousticLink first(cfg, kSurfaceKey, kVehicleKey, {});
     EXPECT_EQ(run(first, client_command("alice", 1, false), 0), 1);
     EXPECT_EQ(run(first, client_command("alice", 2, false), 10), 1);
     ASSERT_TRUE(gateway::save_acoustic_state(state_path, first.state()));
@@ -320,16 +411,26 @@ TEST(AcousticLinkEnds, RestartedGatewayWithSavedStateIsNeitherReplayNorDuplicate
   const auto restored = gateway::load_acoustic_state(state_path);
   ASSERT_TRUE(restored.has_value());
   EXPECT_EQ(restored->next_sequence, 3U);
-  gateway::SurfaceAcousticLink second(cfg, kKey, *restored);
+  EXPECT_GT(restored->counter_reserved, 10000U);  // above every counter sealed (ms at t <= 20 s)
+  gateway::SurfaceAcousticLink second(cfg, kSurfaceKey, kVehicleKey, *restored);
   EXPECT_EQ(run(second, client_command("alice", 1, false), 20), 1);  // a new ctl run: seq 1 again
   EXPECT_EQ(executed, 3);
   EXPECT_EQ(replayed, 0);
 
-  // Without the state a restarted gateway's frames are replays: never executed, then UNKNOWN.
-  gateway::SurfaceAcousticLink amnesiac(cfg, kKey, {});
+  // Without the state, restarted within a reservation (60 s) of the last one, a gateway's
+  // counters follow its clock, which is behind the reservation: replays, never run.
+  gateway::SurfaceAcousticLink amnesiac(cfg, kSurfaceKey, kVehicleKey, {});
   run(amnesiac, client_command("alice", 9, false), 30);
   EXPECT_EQ(executed, 3);
   EXPECT_GT(replayed, 0);
+  // Later, once its clock has passed the reservation, its frames open, but its sequence starts
+  // again at 1: its new command is taken for a resend of the first one and not run.
+  gateway::SurfaceAcousticLink later(cfg, kSurfaceKey, kVehicleKey, {});
+  const int replayed_before = replayed;
+  run(later, client_command("alice", 10, false), 100);
+  EXPECT_EQ(executed, 3);
+  EXPECT_EQ(replayed, replayed_before);
+  EXPECT_EQ(vehicle.counts().duplicates, 1U);
   EXPECT_FALSE(gateway::load_acoustic_state(state_path + ".missing").has_value());
   // A state file that is there but unreadable stops the start instead of restarting at 0.
   { std::ofstream(state_path) << "12 x\n"; }
@@ -342,7 +443,11 @@ TEST(AcousticLinkEnds, RestartedGatewayWithSavedStateIsNeitherReplayNorDuplicate
         << e.what();
   }
   {
-    std::ofstream(state_path) << "4294967296 1\n";  // 2^32: beyond the link's counter
+    std::ofstream(state_path) << "281474976710656 1\n";  // 2^48: beyond the link's counter
+  }
+  EXPECT_THROW((void)gateway::load_acoustic_state(state_path), std::runtime_error);
+  {
+    std::ofstream(state_path) << "12 4294967296\n";  // 2^32: beyond the sequence
   }
   EXPECT_THROW((void)gateway::load_acoustic_state(state_path), std::runtime_error);
 }
@@ -436,8 +541,8 @@ TEST(AcousticLinkEnds, ShippedConfigsLoad) {
 
 TEST(AcousticLinkEnds, SimulatedVehicleClockForFixesWallClockForCommandAge) {
   const auto cfg = link_config(0.0);
-  link::AcousticEndpoint vehicle(cfg, kKey, {"gateway"});
-  gateway::SurfaceAcousticLink surface(cfg, kKey, {});
+  link::AcousticEndpoint vehicle(cfg, kVehicleKey, kSurfaceKey, {"gateway"});
+  gateway::SurfaceAcousticLink surface(cfg, kSurfaceKey, kVehicleKey, {});
   const double wall = 1.797e9;  // the gateway's clock
   const double sim = 105.0;     // the vehicle's simulated clock
   hw::UsblFix f;
@@ -451,7 +556,7 @@ TEST(AcousticLinkEnds, SimulatedVehicleClockForFixesWallClockForCommandAge) {
   gateway::SurfaceAcousticLink::Output out;
   int commands = 0;
   while (auto frame = surface.next_frame(wall, &out)) {
-    auto r = vehicle.on_frame(*frame, sim, wall + 1.0);
+    auto r = vehicle.on_frame(*frame, kFromSurface, sim, wall + 1.0);
     if (r.usbl) {
       EXPECT_NEAR(r.usbl->header().stamp_s(), 100.0, 1e-3);
       EXPECT_DOUBLE_EQ(r.usbl->received_s(), sim);
@@ -460,26 +565,29 @@ TEST(AcousticLinkEnds, SimulatedVehicleClockForFixesWallClockForCommandAge) {
   }
   EXPECT_EQ(commands, 1);  // accepted: its age is checked against the wall clock
   // Checked against the simulated clock instead, the same command would be stale.
-  link::AcousticEndpoint confused(cfg, kKey, {"gateway"});
-  gateway::SurfaceAcousticLink s2(cfg, kKey, {});
+  link::AcousticEndpoint confused(cfg, kVehicleKey, kSurfaceKey, {"gateway"});
+  gateway::SurfaceAcousticLink s2(cfg, kSurfaceKey, kVehicleKey, {});
   ASSERT_TRUE(s2.submit("c", client_command("alice", 1, false), wall, &why));
   auto frame = s2.next_frame(wall, &out);
   ASSERT_TRUE(frame);
-  EXPECT_EQ(confused.on_frame(*frame, sim).verify, acoustic::VerifyResult::kStale);
+  EXPECT_EQ(confused.on_frame(*frame, kFromSurface, sim).verify, acoustic::VerifyResult::kStale);
 }
 
 TEST(AcousticLinkEnds, GatewayUnwrapsStatusStampsOnTheVehicleClock) {
   const auto cfg = link_config(0.0);
-  link::AcousticEndpoint vehicle(cfg, kKey, {"gateway"});
-  gateway::SurfaceAcousticLink surface(cfg, kKey, {});
+  link::AcousticEndpoint vehicle(cfg, kVehicleKey, kSurfaceKey, {"gateway"});
+  gateway::SurfaceAcousticLink surface(cfg, kSurfaceKey, kVehicleKey, {});
   acoustic::VehicleStatus s;
   s.mission.set_phase(telemetry::PHASE_CENTER);
   s.nav.mutable_header()->set_stamp_s(100.0);  // the vehicle's simulated clock
   ASSERT_TRUE(vehicle.status(s, 100.0));
-  auto frame = vehicle.next_frame(100.0);
+  auto frame = vehicle.next_frame(100.0, 1.797e9 - 0.5);  // sealed on the vehicle's wall clock
   ASSERT_TRUE(frame);
   gateway::SurfaceAcousticLink::Output out;
-  surface.on_frame(*frame, 1.797e9, &out, 101.0);  // gateway wall clock, vehicle clock ~101 s
+  constexpr std::uint32_t kFromVehicle = 2;
+  // Gateway wall clock, vehicle clock ~101 s.
+  EXPECT_EQ(surface.on_frame(*frame, kFromVehicle, 1.797e9, &out, 101.0),
+            acoustic::VerifyResult::kAccepted);
   ASSERT_EQ(out.status.size(), 1U);
   EXPECT_NEAR(out.status[0].nav.header().stamp_s(), 100.0, 1e-3);
   EXPECT_DOUBLE_EQ(surface.last_heard_s(), 1.797e9);

@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "triton/acoustic/auth.hpp"
 #include "triton/acoustic/modem.hpp"
 #include "triton/clock.hpp"
 #include "triton/config.hpp"
@@ -45,10 +46,10 @@ struct Latency {
 Latency acoustic_latency(double range_m, std::uint64_t seed) {
   auto cfg = triton::config::parse<config::AcousticConfig>("", "bench");
   cfg.mutable_emulator()->set_seed(seed);
-  const acoustic::Bytes key(32, 0x42);
+  const acoustic::Bytes surface_key(32, 0x42), vehicle_key(32, 0x43);
   acoustic::ModemEmulator modem(cfg.emulator());
-  gateway::SurfaceAcousticLink surface(cfg, key, {});
-  link::AcousticEndpoint vehicle(cfg, key, {gateway::kAcousticIssuer});
+  gateway::SurfaceAcousticLink surface(cfg, surface_key, vehicle_key, {});
+  link::AcousticEndpoint vehicle(cfg, vehicle_key, surface_key, {gateway::kAcousticIssuer});
   Latency out;
   std::mt19937_64 rng(seed);
   const double dt = 0.005;
@@ -67,7 +68,9 @@ Latency acoustic_latency(double range_m, std::uint64_t seed) {
     }
     if (t >= next_abort && abort_sent < 0) {
       cmd::Command c;
-      c.set_command_id("abort");
+      // A new id each time: the link carries one (issuer, id) once, and answers a reuse of an
+      // id from memory.
+      c.set_command_id("abort-" + std::to_string(out.abort_ack_s.size() + 1));
       c.set_issuer("operator");
       c.mutable_abort();
       std::string why;
@@ -86,9 +89,9 @@ Latency acoustic_latency(double range_m, std::uint64_t seed) {
       if (e.kind != acoustic::ModemEvent::Kind::kReceived)
         continue;
       if (e.node == ModemNode::kSurface) {
-        surface.on_frame(e.payload, t, &o);
+        surface.on_frame(e.payload, e.peer, t, &o);
       } else {
-        auto r = vehicle.on_frame(e.payload, t);
+        auto r = vehicle.on_frame(e.payload, e.peer, t);
         if (r.command) {
           out.abort_exec_s.push_back(t - abort_sent);
           cmd::Ack a;
@@ -235,9 +238,13 @@ int main(int argc, char** argv) {
   for (double range : {100.0, 500.0}) {
     const auto l = acoustic_latency(range, 11);
     const double prop = range / cfg.emulator().sound_speed_mps();
-    const double status_min = probe.frame_duration_s(acoustic::kStatusBytes) + prop;
-    const double cmd_min = probe.frame_duration_s(acoustic::kCommandBytes) + prop;
-    const double ack_min = cmd_min + probe.frame_duration_s(acoustic::kAckBytes) + prop;
+    // Every frame on the air carries its 12-byte seal.
+    const double status_min =
+        probe.frame_duration_s(acoustic::kStatusBytes + acoustic::kSealBytes) + prop;
+    const double cmd_min =
+        probe.frame_duration_s(acoustic::kCommandBytes + acoustic::kSealBytes) + prop;
+    const double ack_min =
+        cmd_min + probe.frame_duration_s(acoustic::kAckBytes + acoustic::kSealBytes) + prop;
     auto row = [&](const char* what, const std::vector<double>& v, double minimum) {
       std::printf("%-8.0f %-22s %9.3f %9.3f %9.3f %9.2f   (n=%zu, physical minimum %.3f s)\n",
                   range, what, pct(v, 0.5), pct(v, 0.9), minimum, pct(v, 0.5) / minimum, v.size(),

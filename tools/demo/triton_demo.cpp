@@ -296,17 +296,22 @@ int main(int argc, char** argv) {
             << (opt.rate > 0 ? std::to_string(opt.rate).substr(0, 5) + "x" : "as fast as possible")
             << "; logs in " << log_dir << std::endl;
 
-  // The acoustic link: an HMAC key shared by the gateway and the vehicle, the modem
-  // emulator between them, the vehicle's link config written next to the logs.
+  // The acoustic link: an HMAC key per node (the surface's seals what the gateway sends, the
+  // vehicle's what the vehicle sends; both ends hold both), the modem emulator between them,
+  // the vehicle's link config written next to the logs.
   const bool sea_usbl = opt.acoustic && scfg.usbl().enabled() && !tank;
   const std::string m_surf = port(), m_veh = port(), usbl_listen = port();
-  const std::string key = log_dir + "/acoustic.key", link_file = log_dir + "/vehicle_link.pbtxt";
+  const std::string surface_key = log_dir + "/acoustic_surface.key",
+                    vehicle_key = log_dir + "/acoustic_vehicle.key",
+                    link_file = log_dir + "/vehicle_link.pbtxt";
   std::unique_ptr<Subprocess> modem;
   if (opt.acoustic) {
     std::string out;
-    if (run_capture({opt.bin_dir + "/triton-keygen", "--acoustic", key}, &out) != 0) {
-      std::cerr << "triton-demo: triton-keygen --acoustic failed: " << out << std::endl;
-      return 1;
+    for (const auto& key : {surface_key, vehicle_key}) {
+      if (run_capture({opt.bin_dir + "/triton-keygen", "--acoustic", key}, &out) != 0) {
+        std::cerr << "triton-demo: triton-keygen --acoustic failed: " << out << std::endl;
+        return 1;
+      }
     }
     config::VehicleLinkConfig link;
     try {
@@ -316,7 +321,9 @@ int main(int argc, char** argv) {
       return 2;
     }
     link.set_modem_connect(m_veh);
-    link.mutable_acoustic()->mutable_auth()->set_key_file(key);
+    link.mutable_acoustic()->mutable_auth()->set_surface_key_file(surface_key);
+    link.mutable_acoustic()->mutable_auth()->set_vehicle_key_file(vehicle_key);
+    link.set_state_path(log_dir + "/vehicle_acoustic.state");
     std::string text;
     google::protobuf::TextFormat::PrintToString(link, &text);
     std::ofstream(link_file) << "# written by triton-demo from config/acoustic/vehicle_link.pbtxt\n"
@@ -378,7 +385,8 @@ int main(int argc, char** argv) {
   if (opt.acoustic) {
     const auto& u = scfg.usbl();
     gargs.insert(gargs.end(), {"--set", "acoustic_modem_connect=" + m_surf, "--set",
-                               "acoustic.auth.key_file=" + key, "--set",
+                               "acoustic.auth.surface_key_file=" + surface_key, "--set",
+                               "acoustic.auth.vehicle_key_file=" + vehicle_key, "--set",
                                "acoustic_state_path=" + log_dir + "/gateway_acoustic.state"});
     if (sea_usbl) {
       gargs.insert(gargs.end(),
@@ -387,7 +395,10 @@ int main(int argc, char** argv) {
                     "acoustic.usbl.panel_address=" + std::to_string(u.panel_id()), "--set",
                     "acoustic.usbl.head_n_m=" + std::to_string(u.head_w_m().x()), "--set",
                     "acoustic.usbl.head_e_m=" + std::to_string(u.head_w_m().y()), "--set",
-                    "acoustic.usbl.head_d_m=" + std::to_string(u.head_w_m().z())});
+                    "acoustic.usbl.head_d_m=" + std::to_string(u.head_w_m().z()),
+                    // The simulator's head stamps simulated time, the gateway's clock is the
+                    // wall's: nothing to compare.
+                    "--set", "acoustic.usbl.max_clock_offset_s=0"});
     }
   }
   if (!opt.no_record) {

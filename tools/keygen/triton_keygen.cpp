@@ -4,8 +4,9 @@
 // prints the allowed-keys line "<public key> NAME" for the gateway's
 // curve_allowed_keys_file.
 //   triton-keygen --acoustic PATH
-// writes a fresh 32-byte acoustic HMAC key as hex (mode 0600) for
-// AcousticAuthConfig.key_file (the same file on the gateway and the vehicle).
+// writes a fresh 32-byte acoustic HMAC key as hex (mode 0600): one per node, for
+// AcousticAuthConfig.surface_key_file or vehicle_key_file (each file on both the gateway
+// and the vehicle: its node seals with it, the other end opens with it).
 #include <sys/stat.h>
 
 #include <cstdio>

@@ -418,6 +418,8 @@ int run(const triton::NodeArgs& args) {
     heartbeat(now, sim_clock && ticks == 0 ? telemetry::Heartbeat::STATE_STARTING
                                            : telemetry::Heartbeat::STATE_OK);
   });
+  std::uint64_t refused_logged = 0;
+  double refusal_log_s = 0;
   if (acoustic_port) {
     loop.every_wall(0.01, [&](double now) {
       std::vector<cmd::Command> cmds;
@@ -429,6 +431,14 @@ int run(const triton::NodeArgs& args) {
           });
       if (!cmds.empty())
         update(now, {}, cmds);  // answered now, not at the next tick
+      // Refused frames are counted by kind; the log names them once a second at most.
+      const auto& vc = acoustic_port->endpoint().verifier_counts();
+      if (acoustic::refused(vc) != refused_logged && monotonic_s() >= refusal_log_s) {
+        refused_logged = acoustic::refused(vc);
+        refusal_log_s = monotonic_s() + 1.0;
+        std::cerr << "triton-vehicle: acoustic frames from the surface: " << acoustic::describe(vc)
+                  << std::endl;
+      }
     });
     loop.every_wall(link_cfg.status_period_s(), [&](double now) {
       if (acoustic_port->connected())
@@ -444,6 +454,11 @@ int run(const triton::NodeArgs& args) {
   std::cerr << "triton-vehicle: stopping on signal " << shutdown_signal()
             << " at t = " << clock.now_s() << " s in phase " << phase_name(pipeline.phase()) << ", "
             << updates << " updates" << std::endl;
+  if (acoustic_port) {
+    std::cerr << "triton-vehicle: acoustic frames from the surface: "
+              << acoustic::describe(acoustic_port->endpoint().verifier_counts()) << "; "
+              << acoustic_port->endpoint().counts().commands << " commands run" << std::endl;
+  }
   return 0;
 }
 

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "triton/acoustic/auth.hpp"
 #include "triton/acoustic/codec.hpp"
@@ -146,7 +147,6 @@ int main(int argc, char** argv) {
   const int n = 20000;
   const IssuerTable issuers{"gateway", "operator"};
   const Bytes key(32, 0x42);
-  const HmacSha256 mac(key);  // the signer and verifier keep the key schedule like this
   std::printf("bench-acoustic (best of 5 x %d calls; baseline = protobuf of the same message)\n",
               n);
 
@@ -207,15 +207,12 @@ int main(int argc, char** argv) {
   c.mutable_set_panel_heading_prior()->set_yaw_w_p_rad(1.0);
   c.mutable_set_panel_heading_prior()->set_sigma_rad(0.1);
   print_row(measure(
-      "command", c, [&](Bytes* b) { encode_command(c, issuers, 5, mac, b); },
+      "command", c, [&](Bytes* b) { encode_command(c, issuers, b); },
       [&](const Bytes& b) {
         cmd::Command d;
-        decode_command(b, issuers, mac, 500.0, &d, nullptr);
+        decode_command(b, issuers, 500.0, &d);
       },
       n));
-  std::printf(
-      "             (command includes HMAC-SHA256 of 12 bytes on encode and decode, key schedule "
-      "precomputed)\n");
 
   cmd::Ack a;
   a.set_command_id("operator#7");
@@ -230,6 +227,36 @@ int main(int argc, char** argv) {
         decode_ack(b, issuers, 501.0, &d);
       },
       n));
+
+  {  // the seal every frame carries on the air: 48-bit counter + 48-bit HMAC-SHA256 tag
+    Bytes body;
+    encode_command(c, issuers, &body);
+    FrameSealer sealer(key, 1, 2);
+    double wall = 1.8e9;
+    const double seal_ns = ns_per_call(
+        [&](int) {
+          wall += 0.001;
+          g_sink = g_sink + sealer.seal(body, wall)->size();
+        },
+        n);
+    std::vector<Bytes> sealed;
+    FrameSealer sealer2(key, 1, 2);
+    for (int i = 0; i < 5 * n + 1; ++i)
+      sealed.push_back(*sealer2.seal(body, 1.8e9 + 0.001 * i));
+    FrameOpener opener(config::AcousticAuthConfig{}, key, 1, 2);
+    std::size_t next = 0;
+    Bytes out;
+    const double open_ns = ns_per_call(
+        [&](int) {
+          g_sink = g_sink + static_cast<int>(opener.open(sealed[next++ % sealed.size()], 1,
+                                                         1.8e9 + 0.001 * n, &out));
+        },
+        n);
+    std::printf(
+        "  seal       %7.1f ns per frame, open %7.1f ns (HMAC-SHA256, key schedule precomputed; "
+        "+%zu B per frame)\n",
+        seal_ns, open_ns, kSealBytes);
+  }
 
   std::printf(
       "acoustic goodput, emulator in simulated time (1000 bit/s, 64-bit frame overhead, "

@@ -1,8 +1,9 @@
 // libFuzzer target for every acoustic decoder and parser. Built only when the compiler is clang
 // (CMake: fuzz-acoustic). Run: fuzz-acoustic -max_total_time=60
-// The input goes, whole, through each frame decoder, the USBLLONG parser and the AT parsers;
-// a decoded frame is re-encoded and must decode to the same bytes' meaning (no crash, no
-// out-of-bounds read; ASan/UBSan report the rest).
+// The input goes, whole, through the frame opener, each frame decoder, the USBLLONG parser and
+// the AT parsers; a decoded frame is re-encoded and must decode to the same bytes' meaning, and
+// a frame that opens must have carried this key's seal (no crash, no out-of-bounds read;
+// ASan/UBSan report the rest).
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -20,6 +21,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static const Bytes key(32, 0x42);
   static UsblParser parser{config::UsblParserConfig{}};
   const Bytes b(data, data + size);
+  // The opener must refuse whatever does not carry this key's seal, and never read past the end.
+  FrameOpener opener(config::AcousticAuthConfig{}, key, 1, 2);
+  Bytes body;
+  if (opener.open(b, 1, 1.8e9, &body) == VerifyResult::kAccepted &&
+      body.size() + kSealBytes != size)
+    __builtin_trap();
   VehicleStatus s;
   if (decode_status(b, 0, &s) == CodecStatus::kOk) {
     Bytes again;
@@ -33,7 +40,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       __builtin_trap();
   }
   cmd::Command c;
-  decode_command(b, issuers, key, 0, &c, nullptr);
+  if (decode_command(b, issuers, 0, &c) == CodecStatus::kOk) {
+    Bytes again;
+    if (encode_command(c, issuers, &again) != CodecStatus::kOk)
+      __builtin_trap();
+  }
   cmd::Ack a;
   if (decode_ack(b, issuers, 0, &a) == CodecStatus::kOk) {
     Bytes again;

@@ -1,9 +1,11 @@
 #include "triton/acoustic/auth.hpp"
 
+#include <openssl/crypto.h>
 #include <openssl/evp.h>
 #include <openssl/hmac.h>
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -121,8 +123,12 @@ const char* to_string(VerifyResult r) {
   switch (r) {
     case VerifyResult::kAccepted:
       return "accepted";
+    case VerifyResult::kRepeat:
+      return "repeat";
     case VerifyResult::kMalformed:
       return "malformed";
+    case VerifyResult::kForeignSource:
+      return "foreign source";
     case VerifyResult::kForged:
       return "forged";
     case VerifyResult::kReplayed:
@@ -133,67 +139,154 @@ const char* to_string(VerifyResult r) {
   return "?";
 }
 
-CommandVerifier::CommandVerifier(const config::AcousticAuthConfig& cfg, Bytes key,
-                                 IssuerTable issuers)
-    : max_age_s_(cfg.max_age_s()), mac_(key), issuers_(std::move(issuers)) {
+std::string describe(const VerifierCounts& c) {
+  std::string s = std::to_string(c.accepted) + " accepted";
+  if (c.repeats > 0)
+    s += " (and " + std::to_string(c.repeats) + " modem repeats)";
+  const std::pair<std::uint64_t, const char*> refused[] = {{c.malformed, "malformed"},
+                                                           {c.foreign, "from a foreign address"},
+                                                           {c.forged, "forged"},
+                                                           {c.replayed, "replayed"},
+                                                           {c.stale, "stale"}};
+  const char* sep = "; refused: ";
+  for (const auto& [n, what] : refused) {
+    if (n == 0)
+      continue;
+    s += sep + std::to_string(n) + " " + what;
+    sep = ", ";
+  }
+  return s;
+}
+
+std::uint64_t counter_of_wall(double wall_s) {
+  if (!(wall_s > 0))
+    return 0;
+  const double ms = std::floor(wall_s * 1000.0);
+  return ms >= static_cast<double>(kCounterMax) ? kCounterMax : static_cast<std::uint64_t>(ms);
+}
+
+double wall_of_counter(std::uint64_t counter) {
+  return static_cast<double>(counter) / 1000.0;
+}
+
+namespace {
+
+std::uint8_t address_byte(std::uint32_t a, const char* what) {
+  if (a > 254)
+    throw std::invalid_argument(std::string(what) + " modem address must be 0..254, got " +
+                                std::to_string(a));
+  return static_cast<std::uint8_t>(a);
+}
+
+void check_key(const Bytes& key, const char* who) {
+  if (key.size() < 16)
+    throw std::invalid_argument(std::string(who) + ": key must be >= 16 bytes, got " +
+                                std::to_string(key.size()));
+}
+
+// The tag's input: source and destination addresses, then body || counter.
+Bytes tag_of(const HmacSha256& mac, std::uint8_t source, std::uint8_t destination,
+             const std::uint8_t* signed_bytes, std::size_t n) {
+  Bytes in;
+  in.reserve(n + 2);
+  in.push_back(source);
+  in.push_back(destination);
+  in.insert(in.end(), signed_bytes, signed_bytes + n);
+  Bytes t = mac.mac(in.data(), in.size());
+  t.resize(kTagBytes);
+  return t;
+}
+
+}  // namespace
+
+FrameSealer::FrameSealer(Bytes key, std::uint32_t source, std::uint32_t destination,
+                         std::uint64_t reserved, double reserve_s)
+    : mac_((check_key(key, "FrameSealer"), key)),
+      source_(address_byte(source, "FrameSealer: source")),
+      destination_(address_byte(destination, "FrameSealer: destination")),
+      reserve_ms_(0),
+      reserved_(std::min(reserved, kCounterMax)),
+      last_(reserved_ > 0 ? reserved_ - 1 : 0) {
+  if (!(reserve_s >= 1 && reserve_s <= 3600))
+    throw std::invalid_argument("FrameSealer: reserve_s must be in [1, 3600] s, got " +
+                                std::to_string(reserve_s));
+  reserve_ms_ = static_cast<std::uint64_t>(reserve_s * 1000.0);
+}
+
+std::optional<Bytes> FrameSealer::seal(const Bytes& body, double wall_s,
+                                       std::optional<std::uint64_t>* persist) {
+  if (last_ >= kCounterMax)
+    return std::nullopt;
+  const std::uint64_t c = std::max(last_ + 1, counter_of_wall(wall_s));
+  if (c >= reserved_) {
+    reserved_ = std::min(kCounterMax, c + reserve_ms_);
+    if (persist)
+      *persist = reserved_;
+  }
+  last_ = c;
+  Bytes frame = body;
+  for (int i = static_cast<int>(kCounterBytes) - 1; i >= 0; --i)
+    frame.push_back(static_cast<std::uint8_t>(c >> (8 * i)));
+  const Bytes t = tag_of(mac_, source_, destination_, frame.data(), frame.size());
+  frame.insert(frame.end(), t.begin(), t.end());
+  return frame;
+}
+
+FrameOpener::FrameOpener(const config::AcousticAuthConfig& cfg, Bytes peer_key, std::uint32_t peer,
+                         std::uint32_t own, std::uint64_t last_accepted)
+    : max_age_s_(cfg.max_age_s()),
+      mac_((check_key(peer_key, "FrameOpener"), peer_key)),
+      peer_(address_byte(peer, "FrameOpener: peer")),
+      own_(address_byte(own, "FrameOpener: own")),
+      last_(last_accepted) {
   if (!(max_age_s_ > 0))
     throw std::invalid_argument("AcousticAuthConfig.max_age_s must be > 0, got " +
                                 std::to_string(max_age_s_));
-  if (key.size() < 16)
-    throw std::invalid_argument("CommandVerifier: key must be >= 16 bytes, got " +
-                                std::to_string(key.size()));
-  if (issuers_.empty() || issuers_.size() > 16)
-    throw std::invalid_argument("CommandVerifier: issuer table must hold 1..16 names, got " +
-                                std::to_string(issuers_.size()));
+  // A node restarted from its state seals up to counter_reserve_s ahead of its clock.
+  if (!(cfg.counter_reserve_s() < max_age_s_))
+    throw std::invalid_argument("AcousticAuthConfig.counter_reserve_s (" +
+                                std::to_string(cfg.counter_reserve_s()) +
+                                " s) must be below max_age_s (" + std::to_string(max_age_s_) +
+                                " s): a node restarted from its state would send stale frames");
 }
 
-CommandVerifier::CommandVerifier(const config::AcousticAuthConfig& cfg, Bytes key,
-                                 IssuerTable issuers, std::uint32_t last_accepted_counter)
-    : CommandVerifier(cfg, std::move(key), std::move(issuers)) {
-  last_counter_ = last_accepted_counter;
-  have_counter_ = true;
-}
-
-VerifyResult CommandVerifier::verify(const Bytes& frame, double now_s, cmd::Command* out) {
-  cmd::Command c;
-  std::uint32_t counter = 0;
-  const CodecStatus st = decode_command(frame, issuers_, mac_, now_s, &c, &counter);
-  if (st == CodecStatus::kBadTag) {
-    ++counts_.forged;
-    return VerifyResult::kForged;
+VerifyResult FrameOpener::open(const Bytes& frame, std::uint32_t source, double wall_s,
+                               Bytes* body) {
+  if (source != peer_) {
+    ++counts_.foreign;
+    return VerifyResult::kForeignSource;
   }
-  if (st != CodecStatus::kOk) {
+  if (frame.size() <= kSealBytes) {
     ++counts_.malformed;
     return VerifyResult::kMalformed;
   }
-  if (have_counter_ && counter <= last_counter_) {
+  const std::size_t signed_n = frame.size() - kTagBytes;
+  const Bytes t = tag_of(mac_, peer_, own_, frame.data(), signed_n);
+  if (CRYPTO_memcmp(t.data(), frame.data() + signed_n, kTagBytes) != 0) {
+    ++counts_.forged;
+    return VerifyResult::kForged;
+  }
+  std::uint64_t c = 0;
+  for (std::size_t i = signed_n - kCounterBytes; i < signed_n; ++i)
+    c = (c << 8) | frame[i];
+  if (c == last_ && last_ != 0) {
+    ++counts_.repeats;
+    return VerifyResult::kRepeat;
+  }
+  if (c <= last_) {
     ++counts_.replayed;
     return VerifyResult::kReplayed;
   }
-  if (std::abs(now_s - c.issued_s()) > max_age_s_) {
+  if (std::abs(wall_of_counter(c) - wall_s) > max_age_s_) {
     ++counts_.stale;
     return VerifyResult::kStale;
   }
-  last_counter_ = counter;
-  have_counter_ = true;
+  last_ = c;
   ++counts_.accepted;
-  if (out)
-    *out = std::move(c);
+  if (body)
+    body->assign(frame.begin(),
+                 frame.begin() + static_cast<std::ptrdiff_t>(signed_n - kCounterBytes));
   return VerifyResult::kAccepted;
-}
-
-CommandSigner::CommandSigner(Bytes key, IssuerTable issuers, std::uint32_t first_counter)
-    : mac_(key), issuers_(std::move(issuers)), next_(first_counter) {
-  if (key.size() < 16)
-    throw std::invalid_argument("CommandSigner: key must be >= 16 bytes, got " +
-                                std::to_string(key.size()));
-}
-
-CodecStatus CommandSigner::sign(const cmd::Command& c, Bytes* out) {
-  const CodecStatus st = encode_command(c, issuers_, next_, mac_, out);
-  if (st == CodecStatus::kOk)
-    ++next_;
-  return st;
 }
 
 }  // namespace triton::acoustic

@@ -1,11 +1,8 @@
 #include "triton/acoustic/codec.hpp"
 
-#include <openssl/crypto.h>
-
 #include <algorithm>
 #include <cmath>
 
-#include "triton/acoustic/auth.hpp"
 #include "triton/failsafe_action.hpp"
 
 namespace triton::acoustic {
@@ -29,7 +26,6 @@ const Field kProgress{0.0, 1.0 / 127.0, 7, OutOfRange::kSaturate};
 const Field kPriorSigma{0.0, 0.005, 8, OutOfRange::kReject};
 constexpr int kYawBits = 10;
 constexpr int kPriorYawBits = 12;
-constexpr std::size_t kCommandSignedBytes = kCommandBytes - kCommandTagBytes;
 
 std::uint8_t header_byte(FrameType t) {
   return static_cast<std::uint8_t>((static_cast<unsigned>(t) << 4) | kFormatVersion);
@@ -113,8 +109,6 @@ const char* to_string(CodecStatus s) {
       return "bad format version";
     case CodecStatus::kBadValue:
       return "bad field value";
-    case CodecStatus::kBadTag:
-      return "bad authentication tag";
     case CodecStatus::kOutOfRange:
       return "value out of range";
     case CodecStatus::kUnknownIssuer:
@@ -267,24 +261,11 @@ CodecStatus decode_usbl_fix(const Bytes& frame, double reference_s, hw::UsblFix*
 }
 
 // ---------------------------------------------------------------- command
-CodecStatus encode_command(const cmd::Command& c, const IssuerTable& issuers, std::uint32_t counter,
-                           const Bytes& key, Bytes* out) {
-  const HmacSha256 mac(key);
-  return encode_command(c, issuers, counter, mac, out);
-}
-
-CodecStatus decode_command(const Bytes& frame, const IssuerTable& issuers, const Bytes& key,
-                           double reference_s, cmd::Command* c, std::uint32_t* counter) {
-  const HmacSha256 mac(key);
-  return decode_command(frame, issuers, mac, reference_s, c, counter);
-}
-
-CodecStatus encode_command(const cmd::Command& c, const IssuerTable& issuers, std::uint32_t counter,
-                           const HmacSha256& mac, Bytes* out) {
+CodecStatus encode_command(const cmd::Command& c, const IssuerTable& issuers, Bytes* out) {
   const int issuer = issuer_index(issuers, c.issuer());
   if (issuer < 0)
     return CodecStatus::kUnknownIssuer;
-  if (counter >= (1u << 24) || !std::isfinite(c.issued_s()))
+  if (!std::isfinite(c.issued_s()))
     return CodecStatus::kOutOfRange;
   std::uint64_t action = 0;
   std::uint64_t params = 0;
@@ -328,30 +309,22 @@ CodecStatus encode_command(const cmd::Command& c, const IssuerTable& issuers, st
   }
   BitWriter w;
   w.write(header_byte(FrameType::kCommand), 8);
-  w.write(counter, 24);
   w.write(c.sequence() & 0xFFFu, 12);
   w.write(static_cast<std::uint64_t>(issuer), 4);
   w.write(action, 4);
   w.write(params, 20);
   w.write(kCoarseStamp.encode(c.issued_s()), kCoarseStamp.bits);
-  Bytes frame = w.bytes();
-  const Bytes tag = mac.mac(frame.data(), frame.size());
-  frame.insert(frame.end(), tag.begin(), tag.begin() + kCommandTagBytes);
-  *out = std::move(frame);
+  *out = w.bytes();
   return CodecStatus::kOk;
 }
 
-CodecStatus decode_command(const Bytes& frame, const IssuerTable& issuers, const HmacSha256& mac,
-                           double reference_s, cmd::Command* c, std::uint32_t* counter) {
+CodecStatus decode_command(const Bytes& frame, const IssuerTable& issuers, double reference_s,
+                           cmd::Command* c) {
   if (auto st = check_frame(frame, FrameType::kCommand, kCommandBytes); st != CodecStatus::kOk)
     return st;
-  const Bytes tag = mac.mac(frame.data(), kCommandSignedBytes);
-  if (CRYPTO_memcmp(tag.data(), frame.data() + kCommandSignedBytes, kCommandTagBytes) != 0)
-    return CodecStatus::kBadTag;
-  BitReader r(frame.data(), kCommandSignedBytes);
+  BitReader r(frame);
   r.read(8);
   cmd::Command v;
-  const auto ctr = static_cast<std::uint32_t>(r.read(24));
   const auto seq = static_cast<std::uint32_t>(r.read(12));
   const auto issuer = r.read(4);
   const auto action = r.read(4);
@@ -402,8 +375,6 @@ CodecStatus decode_command(const Bytes& frame, const IssuerTable& issuers, const
   v.set_command_id(issuers[issuer] + "#" + std::to_string(seq));
   v.set_issued_s(issued);
   *c = std::move(v);
-  if (counter)
-    *counter = ctr;
   return CodecStatus::kOk;
 }
 

@@ -43,6 +43,8 @@ const char* to_string(UsblLineError e) {
       return "remote address is neither vehicle nor panel";
     case UsblLineError::kBadTime:
       return "measurement time in the future or too old";
+    case UsblLineError::kClockOffset:
+      return "current time too far from the gateway's clock";
     case UsblLineError::kOutOfRange:
       return "value outside its physical range";
   }
@@ -58,7 +60,7 @@ UsblParser::UsblParser(const config::UsblParserConfig& cfg) : cfg_(cfg) {
                                 std::to_string(cfg_.min_sigma_m()));
 }
 
-UsblLineError UsblParser::parse(const std::string& raw, hw::UsblFix* fix) {
+UsblLineError UsblParser::parse(const std::string& raw, hw::UsblFix* fix, double clock_s) {
   auto reject = [this](UsblLineError e) {
     ++counts_.rejected;
     switch (e) {
@@ -79,6 +81,9 @@ UsblLineError UsblParser::parse(const std::string& raw, hw::UsblFix* fix) {
         break;
       case UsblLineError::kBadTime:
         ++counts_.bad_time;
+        break;
+      case UsblLineError::kClockOffset:
+        ++counts_.clock_offset;
         break;
       case UsblLineError::kOutOfRange:
         ++counts_.out_of_range;
@@ -125,6 +130,9 @@ UsblLineError UsblParser::parse(const std::string& raw, hw::UsblFix* fix) {
   if (current_s < 0 || measured_s < 0 || measured_s > current_s + cfg_.max_future_s() ||
       current_s - measured_s > cfg_.max_age_s())
     return reject(UsblLineError::kBadTime);
+  if (cfg_.max_clock_offset_s() > 0 && std::isfinite(clock_s) &&
+      std::abs(current_s - clock_s) > cfg_.max_clock_offset_s())
+    return reject(UsblLineError::kClockOffset);
   constexpr double kMaxRange = 20000;  // m, beyond any acoustic USBL
   for (int i = 4; i <= 9; ++i)
     if (std::abs(v[i]) > kMaxRange)

@@ -5,23 +5,41 @@
 
 namespace triton::link {
 
-AcousticEndpoint::AcousticEndpoint(const config::AcousticConfig& cfg, acoustic::Bytes key,
-                                   acoustic::IssuerTable issuers,
-                                   std::uint32_t last_accepted_counter)
-    : issuers_(issuers),
-      verifier_(cfg.auth(), std::move(key), std::move(issuers), last_accepted_counter),
+AcousticEndpoint::AcousticEndpoint(const config::AcousticConfig& cfg, acoustic::Bytes vehicle_key,
+                                   acoustic::Bytes surface_key, acoustic::IssuerTable issuers,
+                                   EndpointState state)
+    : max_age_s_(cfg.auth().max_age_s()),
+      issuers_(std::move(issuers)),
+      opener_(cfg.auth(), std::move(surface_key), cfg.emulator().surface_address(),
+              cfg.emulator().vehicle_address(), state.last_accepted),
+      sealer_(std::move(vehicle_key), cfg.emulator().vehicle_address(),
+              cfg.emulator().surface_address(), state.counter_reserved,
+              cfg.auth().counter_reserve_s()),
       dedup_(cfg.link()),
       queue_(cfg.link()) {}
 
-AcousticEndpoint::Received AcousticEndpoint::on_frame(const acoustic::Bytes& frame, double now_s,
-                                                      double command_clock_s) {
+AcousticEndpoint::Received AcousticEndpoint::on_frame(const acoustic::Bytes& sealed,
+                                                      std::uint32_t source, double now_s,
+                                                      double wall_s) {
   ++counts_.frames;
   Received r;
+  acoustic::Bytes frame;
+  r.verify = opener_.open(sealed, source, wall_s, &frame);
+  if (r.verify != acoustic::VerifyResult::kAccepted) {
+    if (r.verify != acoustic::VerifyResult::kRepeat)  // a modem repeat is not a refusal
+      ++counts_.rejected;
+    return r;
+  }
   switch (static_cast<acoustic::FrameType>(acoustic::frame_type(frame))) {
     case acoustic::FrameType::kCommand: {
       cmd::Command c;
-      r.verify = verifier_.verify(frame, command_clock_s, &c);
-      if (r.verify != acoustic::VerifyResult::kAccepted) {
+      if (acoustic::decode_command(frame, issuers_, wall_s, &c) != acoustic::CodecStatus::kOk) {
+        ++counts_.bad_frames;
+        return r;
+      }
+      // Sealed just now but issued long ago: held back somewhere, not to run now.
+      if (std::abs(wall_s - c.issued_s()) > max_age_s_) {
+        r.verify = acoustic::VerifyResult::kStale;
         ++counts_.rejected;
         return r;
       }
@@ -88,11 +106,11 @@ bool AcousticEndpoint::status(const acoustic::VehicleStatus& s, double now_s) {
   return queue_.push(acoustic::Priority::kStatus, std::move(out), now_s);
 }
 
-std::optional<acoustic::Bytes> AcousticEndpoint::next_frame(double now_s) {
+std::optional<acoustic::Bytes> AcousticEndpoint::next_frame(double now_s, double wall_s) {
   auto f = queue_.pop(now_s);
   if (!f)
     return std::nullopt;
-  return std::move(f->bytes);
+  return sealer_.seal(f->bytes, wall_s);
 }
 
 }  // namespace triton::link

@@ -11,27 +11,40 @@
 namespace triton::link {
 namespace {
 
-// The verifier's last accepted counter (0 without a file). A file that is there but does not
-// hold one 32-bit number stops the start: starting at 0 would take recorded frames again.
-std::uint32_t load_counter(const std::string& path) {
+// "accepted reserved" (zeros without a file). A file that is there but does not hold two
+// 48-bit numbers stops the start: starting at 0 would take recorded frames again.
+EndpointState load_state(const std::string& path) {
   if (path.empty())
-    return 0;
-  const auto n = read_state_numbers(path, 1);
+    return {};
+  const auto n = read_state_numbers(path, 2);
   if (!n)
-    return 0;
-  if ((*n)[0] > UINT32_MAX)
-    throw std::runtime_error(path + ": acoustic counter " + std::to_string((*n)[0]) +
-                             " does not fit 32 bits");
-  return static_cast<std::uint32_t>((*n)[0]);
+    return {};
+  for (const auto v : *n)
+    if (v > acoustic::kCounterMax)
+      throw std::runtime_error(path + ": acoustic counter " + std::to_string(v) +
+                               " does not fit 48 bits");
+  return {(*n)[0], (*n)[1]};
 }
 
 }  // namespace
 
 VehicleAcousticPort::VehicleAcousticPort(const config::VehicleLinkConfig& cfg)
     : cfg_(cfg),
-      endpoint_(cfg.acoustic(), acoustic::load_key_file(cfg.acoustic().auth().key_file()),
-                {"gateway"}, load_counter(cfg.state_path())),
-      driver_(cfg.acoustic().emulator().surface_address()) {}
+      endpoint_(cfg.acoustic(), acoustic::load_key_file(cfg.acoustic().auth().vehicle_key_file()),
+                acoustic::load_key_file(cfg.acoustic().auth().surface_key_file()), {"gateway"},
+                load_state(cfg.state_path())),
+      driver_(cfg.acoustic().emulator().surface_address()),
+      saved_(endpoint_.state()) {}
+
+void VehicleAcousticPort::save_state() {
+  const EndpointState now = endpoint_.state();
+  if (cfg_.state_path().empty() || now == saved_)
+    return;
+  if (write_state_numbers(cfg_.state_path(), {now.last_accepted, now.counter_reserved}))
+    saved_ = now;
+  else
+    ++state_write_failures_;
+}
 
 VehicleAcousticPort::~VehicleAcousticPort() {
   tcp::close(fd_);
@@ -63,12 +76,11 @@ void VehicleAcousticPort::poll(double now_s, double wall_s, const OnCommand& on_
   for (const auto& e : driver_.feed(in_.data(), in_.size())) {
     if (e.kind != acoustic::ModemDriver::Event::Kind::kReceived)
       continue;
+    auto r = endpoint_.on_frame(e.payload, e.peer, now_s, wall_s);
+    if (r.verify != acoustic::VerifyResult::kAccepted)
+      continue;  // counted by the endpoint; a forged frame is not the surface being heard
     last_heard_s_ = now_s;
-    const std::uint32_t before = endpoint_.last_counter();
-    auto r = endpoint_.on_frame(e.payload, now_s, wall_s);
-    if (endpoint_.last_counter() != before && !cfg_.state_path().empty() &&
-        !write_state_numbers(cfg_.state_path(), {endpoint_.last_counter()}))
-      ++state_write_failures_;
+    save_state();
     if (r.usbl && on_usbl)
       on_usbl(*r.usbl);
     if (r.command && on_command)
@@ -83,8 +95,10 @@ void VehicleAcousticPort::poll(double now_s, double wall_s, const OnCommand& on_
   }
   if (!driver_.busy(mono)) {
     auto f = driver_.take_refused();
-    if (!f)
-      f = endpoint_.next_frame(now_s);
+    if (!f) {
+      f = endpoint_.next_frame(now_s, wall_s);
+      save_state();  // a moved reservation is on the disk before the frame leaves
+    }
     if (f) {
       if (!tcp::write_all(fd_, driver_.send(*f, true, mono), 200))
         driver_.reset();

@@ -1,13 +1,16 @@
 // The gateway's end of the acoustic link (a component: no I/O, time passed in).
 // Commands from surface clients (when the tether is down) are renumbered with
 // the gateway's own acoustic sequence (clients' sequences collide: every
-// triton-ctl run starts at 1), signed with a fresh counter on every
-// transmission, queued by priority (abort first) and retried until their
-// application ack or their TTL; acks come back with the client's command id
-// restored; status frames are decoded for the console; USBL fixes are queued
-// for the vehicle. The counter and the sequence are the state a restart must
-// keep (state()/the constructor), so the vehicle neither takes the restarted
-// gateway's frames for replays nor its new commands for duplicates.
+// triton-ctl run starts at 1), queued by priority (abort first) and retried
+// until their application ack or their TTL; acks come back with the client's
+// command id restored; status frames are decoded for the console; USBL fixes
+// are queued for the vehicle. Every frame out is sealed as it leaves the queue
+// (the surface key, a fresh counter: auth.hpp); every frame in is opened with
+// the vehicle's key and its modem source address checked, and refused frames
+// are counted by kind. The counter reservation and the sequence are the state
+// a restart must keep (state()/the constructor), so the vehicle neither takes
+// the restarted gateway's frames for replays nor its new commands for
+// duplicates.
 #pragma once
 
 #include <cstdint>
@@ -28,13 +31,20 @@ namespace triton::gateway {
 inline constexpr const char* kAcousticIssuer = "gateway";
 
 struct AcousticState {
-  std::uint32_t next_counter = 1;   // next authentication counter
-  std::uint32_t next_sequence = 1;  // next acoustic command sequence
+  std::uint64_t counter_reserved = 0;  // every counter sealed so far is below this
+  std::uint32_t next_sequence = 1;     // next acoustic command sequence
+  bool operator==(const AcousticState& o) const {
+    return counter_reserved == o.counter_reserved && next_sequence == o.next_sequence;
+  }
+  bool operator!=(const AcousticState& o) const { return !(*this == o); }
 };
 
 class SurfaceAcousticLink {
  public:
-  SurfaceAcousticLink(const config::AcousticConfig& cfg, acoustic::Bytes key, AcousticState state);
+  // `surface_key`: this node's own key (seals); `vehicle_key`: the vehicle's (opens). The
+  // modem addresses are cfg.emulator()'s surface_address and vehicle_address.
+  SurfaceAcousticLink(const config::AcousticConfig& cfg, acoustic::Bytes surface_key,
+                      acoustic::Bytes vehicle_key, AcousticState state);
 
   struct Ack {
     std::string client;  // routing id of the client that sent the command
@@ -57,15 +67,20 @@ class SurfaceAcousticLink {
   bool carries(const cmd::Command& c) const {
     return by_id_.count({c.issuer(), c.command_id()}) != 0;
   }
-  // A frame the surface modem received. The frames' modular stamps are unwrapped
-  // against `vehicle_time_s` (the vehicle's clock as best known: it may run on the
-  // simulator's clock); the 3-argument form uses now_s.
-  void on_frame(const acoustic::Bytes& frame, double now_s, Output* out, double vehicle_time_s);
-  void on_frame(const acoustic::Bytes& frame, double now_s, Output* out) {
-    on_frame(frame, now_s, out, now_s);
+  // A frame the surface modem received from modem address `source`. `now_s` is the gateway's
+  // wall clock (the seal's freshness is checked against it). The frames' modular stamps are
+  // unwrapped against `vehicle_time_s` (the vehicle's clock as best known: it may run on the
+  // simulator's clock); the 4-argument form uses now_s. Returns whether the seal opened
+  // (refusals are counted by kind in opener_counts()).
+  acoustic::VerifyResult on_frame(const acoustic::Bytes& frame, std::uint32_t source, double now_s,
+                                  Output* out, double vehicle_time_s);
+  acoustic::VerifyResult on_frame(const acoustic::Bytes& frame, std::uint32_t source, double now_s,
+                                  Output* out) {
+    return on_frame(frame, source, now_s, out, now_s);
   }
-  // The next frame for the modem (call when it is free); runs retries and TTLs
-  // (a command given up gets an UNKNOWN ack in out: it may have run, its ack lost).
+  // The next frame for the modem (call when it is free), sealed; runs retries and TTLs
+  // (a command given up gets an UNKNOWN ack in out: it may have run, its ack lost). When
+  // state() changed, persist it before the frame leaves.
   std::optional<acoustic::Bytes> next_frame(double now_s, Output* out);
 
   AcousticState state() const;
@@ -75,7 +90,9 @@ class SurfaceAcousticLink {
   double last_round_trip_s() const { return last_round_trip_s_; }
   std::uint64_t delivered() const { return delivered_; }
   std::uint64_t failed() const { return failed_; }
+  // Frames that opened but did not decode, count.
   std::uint64_t bad_frames() const { return bad_frames_; }
+  const acoustic::VerifierCounts& opener_counts() const { return opener_.counts(); }
   std::uint64_t transmissions() const { return retry_.transmissions(); }
   // Client resends taken as the command already carried, count.
   std::uint64_t resends() const { return resends_; }
@@ -91,12 +108,14 @@ class SurfaceAcousticLink {
     cmd::Result last_result = cmd::RESULT_UNSPECIFIED;  // last result passed on to the client
     std::optional<cmd::Ack> last_ack;                   // the last ack passed on, as passed
   };
+  void on_body(const acoustic::Bytes& frame, double now_s, Output* out, double vehicle_time_s);
   // An ack for the client of `p` (its own id, sequence and issuer restored), kept as p's last.
   Ack to_client(Pending& p, cmd::Ack a);
 
   config::AcousticConfig cfg_;
   acoustic::IssuerTable issuers_;
-  acoustic::CommandSigner signer_;
+  acoustic::FrameSealer sealer_;
+  acoustic::FrameOpener opener_;
   acoustic::LinkQueue queue_;
   acoustic::CommandRetry retry_;
   std::uint32_t next_sequence_;
@@ -110,9 +129,10 @@ class SurfaceAcousticLink {
   std::uint64_t resends_ = 0;
 };
 
-// The state file: "counter sequence\n" (triton/state_file.hpp: synced to the disk and renamed
+// The state file: "reserved sequence\n" (triton/state_file.hpp: synced to the disk and renamed
 // into place). load: nullopt if there is none; throws std::runtime_error naming the file when it
-// is there but unreadable or not two 32-bit numbers (a restart at 0 would replay counters).
+// is there but unreadable, or not a 48-bit and a 32-bit number (a restart at 0 could reuse
+// counters).
 std::optional<AcousticState> load_acoustic_state(const std::string& path);
 bool save_acoustic_state(const std::string& path, const AcousticState& s,
                          std::string* why = nullptr);

@@ -1,6 +1,8 @@
-// The acoustic link's bit-packed frames (field table: docs/acoustic.md). Every frame starts
-// with one byte: frame type (high 4 bits) and format version (low 4 bits). Decoders validate
-// length, type, version and every field and return a status; they never read past the end.
+// The acoustic link's bit-packed frame bodies (field table: docs/acoustic.md). Every body
+// starts with one byte: frame type (high 4 bits) and format version (low 4 bits). On the air
+// each body is followed by its seal (auth.hpp: counter and tag); these functions see the body
+// only. Decoders validate length, type, version and every field and return a status; they
+// never read past the end.
 #pragma once
 
 #include <cstdint>
@@ -14,7 +16,7 @@
 
 namespace triton::acoustic {
 
-inline constexpr std::uint8_t kFormatVersion = 1;
+inline constexpr std::uint8_t kFormatVersion = 2;
 
 enum class FrameType : std::uint8_t { kStatus = 1, kUsblFix = 2, kCommand = 3, kAck = 4 };
 
@@ -25,7 +27,6 @@ enum class CodecStatus {
   kBadType,       // type nibble unknown or not the one expected
   kBadVersion,    // version nibble not kFormatVersion
   kBadValue,      // a field holds a value outside its domain (enum, reserved bits)
-  kBadTag,        // command authentication tag does not match
   kOutOfRange,    // encode: a rejecting field got a value outside its range (or NaN)
   kUnknownIssuer  // encode: issuer not in the issuer table
 };
@@ -33,8 +34,7 @@ const char* to_string(CodecStatus s);
 
 inline constexpr std::size_t kStatusBytes = 30;
 inline constexpr std::size_t kUsblFixBytes = 14;
-inline constexpr std::size_t kCommandBytes = 16;
-inline constexpr std::size_t kCommandTagBytes = 4;
+inline constexpr std::size_t kCommandBytes = 9;
 inline constexpr std::size_t kAckBytes = 8;
 
 // Frame type of a frame (first byte), or 0 if empty.
@@ -65,21 +65,11 @@ CodecStatus decode_usbl_fix(const Bytes& frame, double reference_s, hw::UsblFix*
 // Issuers are carried as a 4-bit index into a table both ends share (config).
 using IssuerTable = std::vector<std::string>;
 
-// A command frame carries a 24-bit authentication counter (monotonic per key) and a 32-bit
-// truncated HMAC-SHA256 over the first 12 bytes. `sequence` crosses modulo 4096; the decoded
-// command_id is "<issuer>#<sequence mod 4096>".
-CodecStatus encode_command(const cmd::Command& c, const IssuerTable& issuers, std::uint32_t counter,
-                           const Bytes& key, Bytes* out);
-// Checks the tag first (kBadTag), then the fields. `counter` receives the frame's counter.
-CodecStatus decode_command(const Bytes& frame, const IssuerTable& issuers, const Bytes& key,
-                           double reference_s, cmd::Command* c, std::uint32_t* counter);
-
-// The same with a precomputed key schedule (auth.hpp); the signer and verifier use these.
-class HmacSha256;
-CodecStatus encode_command(const cmd::Command& c, const IssuerTable& issuers, std::uint32_t counter,
-                           const HmacSha256& mac, Bytes* out);
-CodecStatus decode_command(const Bytes& frame, const IssuerTable& issuers, const HmacSha256& mac,
-                           double reference_s, cmd::Command* c, std::uint32_t* counter);
+// A command body; `sequence` crosses modulo 4096; the decoded command_id is
+// "<issuer>#<sequence mod 4096>".
+CodecStatus encode_command(const cmd::Command& c, const IssuerTable& issuers, Bytes* out);
+CodecStatus decode_command(const Bytes& frame, const IssuerTable& issuers, double reference_s,
+                           cmd::Command* c);
 
 CodecStatus encode_ack(const cmd::Ack& a, const IssuerTable& issuers, Bytes* out);
 CodecStatus decode_ack(const Bytes& frame, const IssuerTable& issuers, double reference_s,

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 
 #include "triton/config/acoustic.pb.h"
@@ -22,6 +23,7 @@ enum class UsblLineError {
   kBadAddress,      // remote address not an integer in 0..254
   kUnknownAddress,  // neither the vehicle's nor the panel's transponder
   kBadTime,         // measurement after current time (+max_future_s) or older than max_age_s
+  kClockOffset,     // current time farther than max_clock_offset_s from the receiver's clock
   kOutOfRange       // a value outside its physical range (position, accuracy, angles)
 };
 const char* to_string(UsblLineError e);
@@ -35,6 +37,7 @@ struct UsblParserCounts {
   std::uint64_t bad_address = 0;
   std::uint64_t unknown_address = 0;
   std::uint64_t bad_time = 0;
+  std::uint64_t clock_offset = 0;
   std::uint64_t out_of_range = 0;
 };
 
@@ -42,7 +45,13 @@ class UsblParser {
  public:
   explicit UsblParser(const config::UsblParserConfig& cfg);
   // Parses one line (a trailing "\r\n" is ignored). kNone and `fix` filled, or the reason.
-  UsblLineError parse(const std::string& line, hw::UsblFix* fix);
+  // `clock_s`: the receiver's clock on the head's time base; with max_clock_offset_s > 0 a
+  // line whose current time is farther from it is refused (a head, or someone on its cable,
+  // stamping days ahead). NaN: not checked.
+  UsblLineError parse(const std::string& line, hw::UsblFix* fix, double clock_s);
+  UsblLineError parse(const std::string& line, hw::UsblFix* fix) {
+    return parse(line, fix, std::numeric_limits<double>::quiet_NaN());
+  }
   const UsblParserCounts& counts() const { return counts_; }
 
  private:

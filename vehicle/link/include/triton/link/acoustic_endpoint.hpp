@@ -1,13 +1,16 @@
 // The vehicle's end of the acoustic link (a component: frames in, frames and
 // messages out, time passed in; the node owns the modem connection).
-//  - command frames: HMAC + counter + age verified (forged, replayed, stale,
-//    malformed rejected and counted), then the duplicate filter: a resend of a
-//    command already executed is answered with the same result and not executed;
+//  - every frame in is opened with the surface's key (auth.hpp: modem source
+//    address, tag, counter, freshness; each refusal counted by kind);
+//  - command frames: also refused when issued too long ago, then the duplicate
+//    filter: a resend of a command already executed is answered with the same
+//    result and not executed;
 //  - USBL fix frames -> hw::UsblFix (received_s = now) for the EKF, the same
 //    hardware-interface message the tether/simulator delivers on hw.usbl; the
 //    same fix twice (a modem-level duplicate) is dropped, never fused twice;
 //  - status and acks out through a priority queue with TTL (acks first, status
-//    newest-first, stale status dropped).
+//    newest-first, stale status dropped), sealed with the vehicle's own key as
+//    they leave the queue.
 #pragma once
 
 #include <cstdint>
@@ -27,48 +30,66 @@ struct EndpointCounts {
   std::uint64_t frames = 0;           // frames received
   std::uint64_t commands = 0;         // new commands handed to the executive
   std::uint64_t duplicates = 0;       // resends answered from the duplicate filter
-  std::uint64_t rejected = 0;         // forged + replayed + stale + malformed commands
+  std::uint64_t rejected = 0;         // frames refused by the seal + commands issued too long ago
   std::uint64_t usbl = 0;             // fixes decoded and handed on
   std::uint64_t usbl_duplicates = 0;  // the same fix again (a lost modem ack): dropped
   std::uint64_t bad_frames = 0;       // undecodable non-command frames
   std::uint64_t status_sent = 0;      // status frames queued
 };
 
+// What a restart must keep (the node's state file).
+struct EndpointState {
+  std::uint64_t last_accepted = 0;     // last counter accepted from the surface
+  std::uint64_t counter_reserved = 0;  // every counter this node sealed is below this
+  bool operator==(const EndpointState& o) const {
+    return last_accepted == o.last_accepted && counter_reserved == o.counter_reserved;
+  }
+  bool operator!=(const EndpointState& o) const { return !(*this == o); }
+};
+
 class AcousticEndpoint {
  public:
-  // `last_accepted_counter`: restored from the node's persisted state (0 = none).
-  AcousticEndpoint(const config::AcousticConfig& cfg, acoustic::Bytes key,
-                   acoustic::IssuerTable issuers, std::uint32_t last_accepted_counter = 0);
+  // `vehicle_key`: this node's own key (seals); `surface_key`: the surface's (opens). The modem
+  // addresses are cfg.emulator()'s vehicle_address and surface_address.
+  AcousticEndpoint(const config::AcousticConfig& cfg, acoustic::Bytes vehicle_key,
+                   acoustic::Bytes surface_key, acoustic::IssuerTable issuers,
+                   EndpointState state = {});
 
   struct Received {
     std::optional<cmd::Command> command;  // new: execute it, then pass its ack to ack()
     std::optional<hw::UsblFix> usbl;      // for the EKF
-    acoustic::VerifyResult verify = acoustic::VerifyResult::kAccepted;  // command frames
+    acoustic::VerifyResult verify = acoustic::VerifyResult::kAccepted;  // the seal, or kStale
     bool duplicate = false;  // a resend: its ack was queued again, nothing to execute
   };
-  // `now_s`: the vehicle's clock (USBL stamps unwrap against it, received_s is set from it);
-  // `command_clock_s`: the gateway's time base (wall clock) for the commands' age check. The
-  // two differ when the vehicle runs on the simulator's clock.
-  Received on_frame(const acoustic::Bytes& frame, double now_s, double command_clock_s);
-  Received on_frame(const acoustic::Bytes& frame, double now_s) {
-    return on_frame(frame, now_s, now_s);
+  // A frame from modem address `source`. `now_s`: the vehicle's clock (USBL stamps unwrap
+  // against it, received_s is set from it); `wall_s`: the wall clock, the surface's time base
+  // for the seal's freshness and the commands' age. The two differ when the vehicle runs on
+  // the simulator's clock.
+  Received on_frame(const acoustic::Bytes& frame, std::uint32_t source, double now_s,
+                    double wall_s);
+  Received on_frame(const acoustic::Bytes& frame, std::uint32_t source, double now_s) {
+    return on_frame(frame, source, now_s, now_s);
   }
   // The executive's (final) ack of a command from on_frame: remembered for
   // duplicates and queued. False if it cannot be encoded.
   bool ack(const cmd::Ack& a, double now_s);
   // Queue a status frame (superseding older queued ones). False if it cannot be encoded.
   bool status(const acoustic::VehicleStatus& s, double now_s);
-  // The next frame to hand to the modem when it is free.
-  std::optional<acoustic::Bytes> next_frame(double now_s);
+  // The next frame to hand to the modem when it is free, sealed at `wall_s`. When state()
+  // changed, persist it before the frame leaves.
+  std::optional<acoustic::Bytes> next_frame(double now_s, double wall_s);
+  std::optional<acoustic::Bytes> next_frame(double now_s) { return next_frame(now_s, now_s); }
 
-  std::uint32_t last_counter() const { return verifier_.last_counter(); }
-  const acoustic::VerifierCounts& verifier_counts() const { return verifier_.counts(); }
+  EndpointState state() const { return {opener_.last_counter(), sealer_.reserved()}; }
+  const acoustic::VerifierCounts& verifier_counts() const { return opener_.counts(); }
   const EndpointCounts& counts() const { return counts_; }
   std::size_t queued() const { return queue_.size(); }
 
  private:
+  double max_age_s_;
   acoustic::IssuerTable issuers_;
-  acoustic::CommandVerifier verifier_;
+  acoustic::FrameOpener opener_;
+  acoustic::FrameSealer sealer_;
   acoustic::DuplicateFilter dedup_;
   acoustic::LinkQueue queue_;
   EndpointCounts counts_;

@@ -22,8 +22,9 @@ namespace triton::link {
 
 class VehicleAcousticPort {
  public:
-  // Loads the key (acoustic.auth.key_file) and the counter (state_path). Throws on a bad key
-  // or a state file that is there but unreadable (it names the file).
+  // Loads the keys (acoustic.auth.vehicle_key_file, surface_key_file) and the counters
+  // (state_path). Throws on a bad key or a state file that is there but unreadable (it names
+  // the file).
   explicit VehicleAcousticPort(const config::VehicleLinkConfig& cfg);
   ~VehicleAcousticPort();
   VehicleAcousticPort(const VehicleAcousticPort&) = delete;
@@ -39,7 +40,7 @@ class VehicleAcousticPort {
   bool status(const acoustic::VehicleStatus& s, double now_s) { return endpoint_.status(s, now_s); }
 
   bool connected() const { return connected_; }
-  double last_heard_s() const { return last_heard_s_; }  // any frame from the surface
+  double last_heard_s() const { return last_heard_s_; }  // any authentic frame from the surface
   // Writes of state_path that failed (the counter then survives no restart), count.
   std::uint64_t state_write_failures() const { return state_write_failures_; }
   const AcousticEndpoint& endpoint() const { return endpoint_; }
@@ -54,7 +55,10 @@ class VehicleAcousticPort {
   double next_try_s_ = 0;
   double last_heard_s_ = 0;
   std::uint64_t state_write_failures_ = 0;
+  EndpointState saved_;  // what state_path holds
   std::string in_;
+
+  void save_state();
 };
 
 }  // namespace triton::link
