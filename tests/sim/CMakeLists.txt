@@ -6,8 +6,9 @@ triton_add_gtest(test_sim_world LABELS unit SOURCES test_world.cpp test_actuator
                  LIBS triton_sim)
 triton_add_gtest(test_sim_scenarios LABELS unit SOURCES test_scenarios.cpp LIBS triton_sim)
 triton_add_gtest(test_sim_as_built LABELS unit SOURCES test_as_built.cpp LIBS triton_sim)
+triton_add_gtest(test_sim_faults LABELS unit SOURCES test_sensor_faults.cpp LIBS triton_sim)
 foreach(t test_sim_dynamics test_sim_sensors test_sim_camera test_sim_world test_sim_scenarios
-          test_sim_as_built)
+          test_sim_as_built test_sim_faults)
   target_compile_definitions(${t} PRIVATE TRITON_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
 

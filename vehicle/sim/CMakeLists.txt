@@ -4,6 +4,7 @@ add_library(triton_sim STATIC
   src/geometry.cpp
   src/dynamics.cpp
   src/sensors.cpp
+  src/sensor_faults.cpp
   src/world.cpp
   src/camera.cpp
   src/simulator.cpp

@@ -23,14 +23,19 @@ namespace {
 constexpr const char* kUsage =
     R"(usage: triton-sim [--config FILE] [--set FIELD=VALUE]... [--scenario FILE] [--seed N]
                   [--rate N] [--duration S] [--root DIR] [--world nominal|as-built]
+                  [--fault SENSOR:MODE[=VALUE]@START[+DURATION]]...
 
 The simulator process. Config schema: proto/triton/config/sim.proto
 (triton.config.SimNodeConfig), e.g. config/sim/node.pbtxt. --rate N runs at
 N x real time (0 = as fast as possible); --seed N overrides the scenario seed;
 --world as-built draws the vehicle, cameras and panel around their drawings from the
 seed (docs/simulator.md "The as-built world"; default nominal: exactly as drawn).
+--fault injects a sensor fault (repeatable; docs/simulator.md "Sensor faults"), e.g.
+dvl:off@120, ahrs:stuck@60+30, depth:biased=0.5@100, front_camera:delayed=2@40; sensors dvl,
+ahrs, depth, usbl, front_camera, stereo_camera; modes off, stuck, garbage, delayed,
+intermittent, biased.
 Sockets: hw_bind (sensors + hw.clock), actuator_bind (hw.thrusters, hw.arm_qdot,
-hw.gripper), truth_bind (sim.truth), surface_bind (surface.usbl).
+hw.gripper, sim.fault), truth_bind (sim.truth), surface_bind (surface.usbl).
 )";
 
 int run(const triton::NodeArgs& args) {
@@ -57,7 +62,7 @@ int run(const triton::NodeArgs& args) {
   for (const auto& f : args.flags) {
     const std::string name = f.substr(0, f.find('='));
     if (name != "--scenario" && name != "--seed" && name != "--rate" && name != "--duration" &&
-        name != "--root" && name != "--world") {
+        name != "--root" && name != "--world" && name != "--fault") {
       throw config::ConfigError("unexpected argument '" + f + "' (see --help)");
     }
   }
@@ -68,6 +73,15 @@ int run(const triton::NodeArgs& args) {
       cfg.scenario()[0] == '/' ? cfg.scenario() : cfg.root_dir() + "/" + cfg.scenario();
   auto scenario = sim::load_scenario(scen);
   scenario.set_world(cfg.world());
+  for (const auto& f : args.flags) {
+    if (f.rfind("--fault=", 0) != 0)
+      continue;
+    try {
+      *scenario.add_fault() = sim::parse_fault(f.substr(8));
+    } catch (const std::invalid_argument& e) {
+      throw config::ConfigError(std::string("--fault: ") + e.what());
+    }
+  }
   const uint64_t seed = cfg.seed() != 0 ? cfg.seed() : scenario.seed();
   sim::Simulator world(scenario, sim::load_assets(scenario, cfg.root_dir()), seed);
 
@@ -97,6 +111,18 @@ int run(const triton::NodeArgs& args) {
     watchdog.arm_set(m, world.time_s());
   });
   act.on(msg::topics::kGripper, [&](const hw::GripperCommand& m) { world.set_gripper(m); });
+  act.on(sim::topics::kFault, [&](const config::SimFault& f) {
+    try {
+      world.add_fault(f);
+      std::cerr << "triton-sim: t = " << world.time_s() << " s: fault " << sim::fault_name(f)
+                << " taken from " << sim::topics::kFault.name << std::endl;
+    } catch (const std::invalid_argument& e) {
+      std::cerr << "triton-sim: " << sim::topics::kFault.name << " refused: " << e.what()
+                << std::endl;
+    }
+  });
+  for (const auto& f : world.faults().faults())
+    std::cerr << "triton-sim: fault " << sim::fault_name(f) << " scheduled" << std::endl;
   std::cerr << "triton-sim: scenario " << scenario.name() << " seed " << seed << " world "
             << (world.as_built().as_built() ? "as built" : "nominal") << " rate " << cfg.rate()
             << "x; hw " << hw.endpoint() << ", actuators " << cfg.actuator_bind() << ", truth "
@@ -120,6 +146,8 @@ int run(const triton::NodeArgs& args) {
       std::cerr << "triton-sim: t = " << world.time_s() << " s: " << e << std::endl;
     const auto out = world.step(cfg.step_s());
     const double t = world.time_s();
+    for (const auto& e : out.fault_events)
+      std::cerr << "triton-sim: " << e << std::endl;
     for (const auto& m : out.dvl)
       hw.publish(msg::topics::kDvl, m);
     for (const auto& m : out.ahrs)
@@ -180,7 +208,8 @@ int run(const triton::NodeArgs& args) {
 int main(int argc, char** argv) {
   try {
     const auto args = triton::parse_node_args(
-        argc, argv, {"--scenario", "--seed", "--rate", "--duration", "--root", "--world"});
+        argc, argv,
+        {"--scenario", "--seed", "--rate", "--duration", "--root", "--world", "--fault"});
     if (args.help) {
       std::cout << kUsage;
       return 0;

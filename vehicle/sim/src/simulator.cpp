@@ -201,7 +201,8 @@ Simulator::Simulator(const triton::config::SimConfig& cfg, const SimAssets& asse
       stereo_sched_(cfg.stereo_camera().rate_hz()),
       stereo_(assets.stereo),
       T_b_front_(to_pose(cfg.front_camera().pose_b())),
-      T_b_left_(to_pose(cfg.stereo_camera().pose_b())) {
+      T_b_left_(to_pose(cfg.stereo_camera().pose_b())),
+      faults_({cfg.fault().begin(), cfg.fault().end()}) {
   if (assets.panel_template.empty()) {
     throw std::invalid_argument("assets.panel_template: empty image");
   }
@@ -663,6 +664,7 @@ SensorOutputs Simulator::step(double dt_s) {
       }
     }
   }
+  out.fault_events = faults_.apply(&out, t_s_);
   return out;
 }
 

@@ -14,6 +14,7 @@
 #include "triton/sim.pb.h"
 #include "triton/sim/camera.hpp"
 #include "triton/sim/dynamics.hpp"
+#include "triton/sim/sensor_faults.hpp"
 #include "triton/sim/sensors.hpp"
 #include "triton/sim/world.hpp"
 
@@ -43,6 +44,8 @@ struct SensorOutputs {
   std::vector<triton::hw::UsblFix> usbl_surface;
   // Fixes delivered to the vehicle by the delay stand-in (received_s set).
   std::vector<triton::hw::UsblFix> usbl_delivered;
+  // Injected sensor faults that began or ended in this step ("fault dvl:off@120 begins ...").
+  std::vector<std::string> fault_events;
 };
 
 struct DrawnWorld;
@@ -65,6 +68,10 @@ class Simulator {
   void set_arm_velocity(const triton::hw::ArmJointVelocityCommand& cmd);
   void set_gripper(const triton::hw::GripperCommand& cmd);
   void set_cameras_enabled(bool on) { cameras_on_ = on; }
+  // Sensor faults (the scenario's SimConfig.fault, and these): applied to every step's outputs.
+  // Throws std::invalid_argument on a bad fault.
+  void add_fault(const triton::config::SimFault& f) { faults_.add(f); }
+  const SensorFaults& faults() const { return faults_; }
 
   double time_s() const { return t_s_; }
   // The world it runs (as built: the drawn one) and what was drawn.
@@ -153,6 +160,7 @@ class Simulator {
   StereoModel stereo_;
   Pose T_b_front_, T_b_left_;
   bool cameras_on_ = true;
+  SensorFaults faults_;
   bool docked_ = false, in_contact_ = false, valve_engaged_ = false, on_seabed_ = false,
        at_wall_ = false, tool_in_contact_ = false, arm_in_contact_ = false;
   double grip_stop_ = -1;
