@@ -208,3 +208,68 @@ TEST(SimProcess, WatchdogStopsThrustersAndArmHalfASecondAfterTheLastSetpoint) {
             std::string::npos)
       << text;
 }
+
+// Faults over the process boundary: --fault silences the DVL from 2 s of simulated time, and a
+// fault published on sim.fault (the actuator socket) freezes the depth sensor while it runs; a
+// bad --fault is refused at start with the spec and the reason.
+TEST(SimProcess, FaultsFromTheCommandLineAndTheWire) {
+  const char* env = std::getenv("TRITON_BIN_DIR");
+  const std::string bin = env ? env : TRITON_BIN_DIR_DEFAULT;
+  {
+    std::string out;
+    // run_capture keeps stdout: the shell brings the error line over.
+    EXPECT_NE(triton::run_capture(
+                  {"/bin/sh", "-c",
+                   "'" + bin + "/triton-sim' --root '" + triton::sim::testing::source_dir() +
+                       "' --fault dvl:melted@1 2>&1"},
+                  &out),
+              0);
+    EXPECT_NE(out.find("--fault: fault 'dvl:melted@1': unknown mode 'melted'"), std::string::npos)
+        << out;
+  }
+  const int hw = triton::free_tcp_port(), act = triton::free_tcp_port(),
+            tr = triton::free_tcp_port(), su = triton::free_tcp_port();
+  triton::Subprocess proc({bin + "/triton-sim", "--root", triton::sim::testing::source_dir(),
+                           "--rate", "4", "--duration", "10", "--fault", "dvl:off@2", "--set",
+                           "hw_bind=" + ep(hw), "--set", "actuator_bind=" + ep(act), "--set",
+                           "truth_bind=" + ep(tr), "--set", "surface_bind=" + ep(su)});
+  zmq::context_t ctx(1);
+  triton::msg::Subscriber hw_sub(ctx);
+  double clock_s = 0, last_dvl_s = -1;
+  std::vector<std::pair<double, double>> depth;  // (stamp, value)
+  hw_sub.on(triton::msg::topics::kClock,
+            [&](const triton::hw::SimClock& c) { clock_s = c.sim_time_s(); });
+  hw_sub.on(triton::msg::topics::kDvl,
+            [&](const triton::hw::DvlVelocity& m) { last_dvl_s = m.header().stamp_s(); });
+  hw_sub.on(triton::msg::topics::kDepth, [&](const triton::hw::Depth& m) {
+    depth.emplace_back(m.header().stamp_s(), m.depth_m());
+  });
+  hw_sub.connect(ep(hw));
+  triton::msg::Publisher cmd(ctx, ep(act), triton::msg::Mode::kConnect);
+  triton::config::SimFault stuck;
+  stuck.set_sensor(triton::config::SimFault::DEPTH);
+  stuck.set_mode(triton::config::SimFault::STUCK);
+  stuck.set_start_s(0);  // in the past when it arrives: begins at once
+  bool sent = false;
+  double sent_at = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(8) && clock_s < 9.5) {
+    hw_sub.poll(std::chrono::milliseconds(20));
+    if (!sent && clock_s > 4.0) {
+      cmd.publish(triton::sim::topics::kFault, stuck);
+      sent = true;
+      sent_at = clock_s;
+    }
+  }
+  EXPECT_GT(clock_s, 8.0);
+  EXPECT_GT(last_dvl_s, 1.0);
+  EXPECT_LT(last_dvl_s, 2.05);  // nothing after 2 s
+  std::vector<double> after;
+  for (const auto& [stamp, v] : depth)
+    if (stamp > sent_at + 1.0)
+      after.push_back(v);
+  ASSERT_GT(after.size(), 10u);
+  for (double v : after)
+    EXPECT_EQ(v, after.front());
+  EXPECT_EQ(proc.wait(10).value_or(-1), 0);
+}
