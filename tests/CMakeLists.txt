@@ -1,5 +1,5 @@
 # Test suites. Labels: unit, integration, slow (slow is outside the default run).
-foreach(sub shared proto format vehicle gateway ground system sim nav perception calibration control arm autonomy link fuzz)
+foreach(sub shared proto format vehicle gateway ground system sim nav health perception calibration control arm autonomy link fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
   endif()

@@ -260,9 +260,15 @@ TEST(Autonomy, NavInitTimesOutWithoutAPanelDetection) {
 }
 
 TEST(Autonomy, PanelLostWhileCentringBacksOffRetriesThenAborts) {
-  // The camera goes dark once CENTER begins: the centre step times out, the recovery
-  // backs off and retries a bounded number of times, then the mission aborts.
-  Rig r("tank", 6, [](AutonomyConfig& c) { c.docking.set_center_timeout_s(8); });
+  // No detection once CENTER begins: the centre step times out, the recovery backs off and
+  // retries a bounded number of times, then the mission aborts. (The camera is switched off
+  // to lose the panel; that the camera itself is gone is the sensor-health monitor's, which
+  // aborts at once: ACameraLostWhileCentringAbortsAtOnce. Its camera timeout is out of the
+  // way here.)
+  Rig r("tank", 6, [](AutonomyConfig& c) {
+    c.docking.set_center_timeout_s(8);
+    c.nav.mutable_health()->set_camera_timeout_s(600);
+  });
   r.command().mutable_start();
   ASSERT_TRUE(r.run_until([&] { return r.phase() == telemetry::PHASE_CENTER; }, 200.0)) << r.log;
   r.sim.set_cameras_enabled(false);
@@ -272,6 +278,50 @@ TEST(Autonomy, PanelLostWhileCentringBacksOffRetriesThenAborts) {
   EXPECT_TRUE(r.last.docking.failed) << r.log;
   EXPECT_GT(r.last.mission.phase_attempt(), 1u) << r.log;
   EXPECT_NE(r.log.find("centre timeout"), std::string::npos) << r.log;
+  EXPECT_EQ(r.sim.collisions(), 0u);
+}
+
+// The front camera stops delivering frames while centring: the sensor-health monitor names it
+// lost after camera_timeout_s and the table backs off (abort), with no collision; NavHealth
+// carries the fault.
+TEST(Autonomy, ACameraLostWhileCentringAbortsAtOnce) {
+  Rig r("tank", 6);
+  r.command().mutable_start();
+  ASSERT_TRUE(r.run_until([&] { return r.phase() == telemetry::PHASE_CENTER; }, 200.0)) << r.log;
+  const double lost_at = r.sim.time_s();
+  r.sim.set_cameras_enabled(false);
+  ASSERT_TRUE(r.run_until([&] { return r.a.manoeuvre().step() == docking::Step::kAborted; }, 60.0))
+      << r.log;
+  EXPECT_NE(r.log.find("CENTER -> ABORT: sensor fault: front camera lost (no usable sample for"),
+            std::string::npos)
+      << r.log;
+  EXPECT_EQ(r.last.mission.phase_attempt(), 1u) << r.log;  // no retry on a lost camera
+  EXPECT_LT(r.sim.time_s() - lost_at, 20.0);
+  ASSERT_EQ(r.last.nav_health.faults_size(), 1);
+  EXPECT_NE(r.last.nav_health.faults(0).find("front camera lost"), std::string::npos);
+  EXPECT_EQ(r.sim.collisions(), 0u);
+}
+
+// A DVL that stops while the vehicle approaches: stop and hold station, held until a resume
+// (the hold is the executive's pause; the fault stays in NavHealth).
+TEST(Autonomy, ADvlLostOnTheApproachStopsAndHolds) {
+  Rig r("sea", 3);
+  r.command().mutable_start();
+  ASSERT_TRUE(r.run_until([&] { return r.phase() == telemetry::PHASE_APPROACH; }, 300.0)) << r.log;
+  config::SimFault f;
+  f.set_sensor(config::SimFault::DVL);
+  f.set_mode(config::SimFault::OFF);
+  f.set_start_s(r.sim.time_s());
+  r.sim.add_fault(f);
+  ASSERT_TRUE(r.run_until([&] { return r.a.failsafe() != link::FailsafeAction::kNone; }, 30.0))
+      << r.log;
+  EXPECT_EQ(r.a.failsafe(), link::FailsafeAction::kStopAndHold);
+  EXPECT_EQ(r.phase(), telemetry::PHASE_APPROACH);
+  EXPECT_TRUE(r.last.mission.paused()) << r.log;
+  EXPECT_EQ(r.last.mission.failsafe(), "stop and hold station");
+  EXPECT_NE(r.log.find("sensor failsafe: stop and hold station: sensor fault: DVL lost"),
+            std::string::npos)
+      << r.log;
   EXPECT_EQ(r.sim.collisions(), 0u);
 }
 

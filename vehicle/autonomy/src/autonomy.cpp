@@ -1,5 +1,6 @@
 #include "triton/autonomy/autonomy.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -70,7 +71,8 @@ Autonomy::Autonomy(AutonomyConfig cfg)
       detector_(cfg_.detector, cfg_.panel_template, cfg_.front_camera),
       manoeuvre_(cfg_.docking),
       controller_(cfg_.control),
-      exec_(cfg_.executive) {
+      exec_(cfg_.executive),
+      health_(cfg_.nav.health()) {
   if (cfg_.manipulation.enabled)
     manip_.emplace(cfg_.manipulation);
   if (cfg_.link_loss_s > 0)
@@ -126,27 +128,65 @@ void Autonomy::link_failsafe(const Inputs& in, double t_s, Outputs* out) {
   const std::string why = "link-loss failsafe: " + f.reason;
   out->events.push_back(why);
   exec_.note(why);
-  switch (f.action) {
+  apply_failsafe(f.action, why, t_s, out);
+}
+
+bool Autonomy::apply_failsafe(link::FailsafeAction action, const std::string& why, double t_s,
+                              Outputs* out) {
+  switch (action) {
     case link::FailsafeAction::kNone:
-      return;
+      return false;
     case link::FailsafeAction::kAbort: {
       const Phase before = exec_.phase();
-      if (exec_.abort(t_s, why)) {
-        out->events.push_back(phase_name(before) + " -> ABORT: " + why);
-        begin_abort(t_s, why, out);
-      }
-      return;
+      if (!exec_.abort(t_s, why))
+        return false;
+      out->events.push_back(phase_name(before) + " -> ABORT: " + why);
+      begin_abort(t_s, why, out);
+      return true;
     }
     case link::FailsafeAction::kStopAndHold:
     case link::FailsafeAction::kStayDockedHold:
     case link::FailsafeAction::kFinishSafePark:
       // Held as by a pause: a pose hold where it is, or the docked push when seated; the arm
-      // meanwhile finishes its safe step and parks.
+      // meanwhile finishes its safe step and parks. One hold at a time.
+      if (failsafe_action_ != link::FailsafeAction::kNone)
+        return false;
       exec_.hold(t_s, why);
-      failsafe_action_ = f.action;
-      if (f.action == link::FailsafeAction::kFinishSafePark && manip_ && manip_started_)
+      failsafe_action_ = action;
+      if (action == link::FailsafeAction::kFinishSafePark && manip_ && manip_started_)
         manip_->safe_park(t_s, why);
-      return;
+      return true;
+  }
+  return false;
+}
+
+void Autonomy::sensor_failsafe(const health::SensorHealthMonitor::Output& h, double t_s,
+                               Outputs* out) {
+  for (const auto& e : h.events)
+    out->events.push_back(e);
+  // A sensor turning faulty, and every sensor still faulty when the phase changes (what was
+  // harmless in the last phase may not be in this one: a frozen camera met on the approach
+  // matters when centring begins).
+  std::vector<health::Sensor> react = h.new_faults;
+  if (exec_.phase() != health_phase_) {
+    health_phase_ = exec_.phase();
+    for (int i = 0; i < health::kNumSensors; ++i) {
+      const auto s = static_cast<health::Sensor>(i);
+      if (health_.status(s).fault != health::Fault::kNone &&
+          std::find(react.begin(), react.end(), s) == react.end())
+        react.push_back(s);
+    }
+  }
+  for (const health::Sensor s : react) {
+    const link::FailsafeAction action = health::sensor_failsafe_for(
+        s, exec_.phase(), manoeuvre_.step() == Step::kDocked || docked_request_valid_);
+    const auto& st = health_.status(s);
+    const std::string why = std::string("sensor fault: ") + health::sensor_name(s) + " " +
+                            health::fault_name(st.fault) + " (" + st.detail + ")";
+    exec_.note(why);
+    if (apply_failsafe(action, why, t_s, out) && action != link::FailsafeAction::kAbort)
+      out->events.push_back(std::string("sensor failsafe: ") + link::to_string(action) + ": " +
+                            why);
   }
 }
 
@@ -209,21 +249,35 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
     ekf_.set_panel_heading(exec_.heading_prior_rad(), exec_.heading_prior_sigma_rad());
   }
 
-  // 2. Perception: the detector on front frames, at most every detect_period_s.
+  // 2. Sensor health: samples that cannot be right stay out of the filter and the detectors;
+  // a sensor turning faulty gets the reaction of its table.
+  health::FilterView fv;
+  fv.initialised = ekf_.initialised();
+  fv.position_sigma_m = last_position_sigma_m_;
+  fv.dvl_accepted = ekf_.counters(nav::kDvl).accepted();
+  fv.dvl_rejected_gate = ekf_.counters(nav::kDvl).rejected_gate();
+  fv.depth_accepted = ekf_.counters(nav::kDepth).accepted();
+  fv.depth_rejected_gate = ekf_.counters(nav::kDepth).rejected_gate();
+  health::SensorHealthMonitor::Output hm =
+      health_.update({in.dvl, in.ahrs, in.depth, in.images}, fv, t_s);
+  sensor_failsafe(hm, t_s, &out);
+  const health::Readings& usable = hm.usable;
+
+  // 3. Perception: the detector on front frames, at most every detect_period_s.
   nav::NavInputs ni;
-  ni.ahrs = in.ahrs;
-  ni.dvl = in.dvl;
-  ni.depth = in.depth;
+  ni.ahrs = usable.ahrs;
+  ni.dvl = usable.dvl;
+  ni.depth = usable.depth;
   ni.usbl = in.usbl;
   arm_in_ = in.arm_state;
   currents_in_ = in.arm_currents;
   stereo_in_.clear();
-  for (const auto& img : in.images)
+  for (const auto& img : usable.images)
     if (img.camera_id() == common::CAMERA_STEREO_LEFT ||
         img.camera_id() == common::CAMERA_STEREO_RIGHT)
       stereo_in_.push_back(img);
   const bool docked_now = manoeuvre_.step() == Step::kDocked;
-  for (const auto& img : in.images) {
+  for (const auto& img : usable.images) {
     if (img.camera_id() != common::CAMERA_FRONT || img.encoding() != hw::ENCODING_BGR8)
       continue;
     const double stamp = img.header().stamp_s();
@@ -270,16 +324,22 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
                                                                   cfg_.seat_sigma_rad);
     ni.vision.push_back(v);
   }
-  if (!in.ahrs.empty()) {
-    yaw_rate_radps_ = in.ahrs.back().omega_b_radps().z();
-    pitch_rate_radps_ = in.ahrs.back().omega_b_radps().y();
+  if (!usable.ahrs.empty()) {
+    yaw_rate_radps_ = usable.ahrs.back().omega_b_radps().z();
+    pitch_rate_radps_ = usable.ahrs.back().omega_b_radps().y();
   }
 
-  // 3. Navigation.
+  // 4. Navigation.
   const nav::NavOutputs no = ekf_.update(ni, t_s);
   out.nav = no.nav;
   out.panel = no.panel;
   out.nav_health = no.health;
+  for (const auto& f : health_.faults())
+    out.nav_health.add_faults(f);
+  if (no.nav.covariance_size() >= 36) {
+    const double v = std::max(no.nav.covariance(0), no.nav.covariance(7));
+    last_position_sigma_m_ = v >= 0 ? std::sqrt(v) : 0;
+  }
   const control::VehicleState v =
       control::vehicle_state_from(no.nav, yaw_rate_radps_, pitch_rate_radps_);
   docking::Inputs din;
@@ -291,7 +351,7 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
     last_detection_s_ = t_s;
   vision_seen_ = vc.accepted();
 
-  // 4. Mission phases.
+  // 5. Mission phases.
   const bool paused_or_waiting = exec_.paused() || exec_.waiting_for_step();
   if (paused_or_waiting && !frozen_) {
     frozen_ = true;

@@ -22,6 +22,7 @@
 #include "triton/config/perception.pb.h"
 #include "triton/control/cascade.hpp"
 #include "triton/docking/docking.hpp"
+#include "triton/health/sensor_health.hpp"
 #include "triton/hw.pb.h"
 #include "triton/link/failsafe.hpp"
 #include "triton/mission/executive.hpp"
@@ -112,7 +113,9 @@ class Autonomy {
   const AutonomyConfig& config() const { return cfg_; }
   // The docked intervention (nullptr when manipulation is disabled).
   const Manipulation* manipulation() const { return manip_ ? &*manip_ : nullptr; }
-  // The link-loss failsafe in force (kNone when none), and s since the surface was heard.
+  // The sensor-health monitor (its faults also go out in NavHealth.faults).
+  const health::SensorHealthMonitor& sensor_health() const { return health_; }
+  // The failsafe in force, link loss or sensor fault (kNone when none).
   triton::link::FailsafeAction failsafe() const { return failsafe_action_; }
   // The phase the mission is in for a docking step.
   static triton::telemetry::Phase phase_of(triton::docking::Step s);
@@ -124,6 +127,12 @@ class Autonomy {
   void begin_abort(double t_s, const std::string& why, Outputs* out);
   // Link-loss failsafe: track the surface, apply the table's action once per loss.
   void link_failsafe(const Inputs& in, double t_s, Outputs* out);
+  // A failsafe's action (link loss or sensor fault): the mission's safe abort, or a hold until a
+  // resume or an abort (not taken while another hold is in force). True when taken.
+  bool apply_failsafe(triton::link::FailsafeAction action, const std::string& why, double t_s,
+                      Outputs* out);
+  // Sensor failsafe: the reaction of the table to each sensor that turned faulty.
+  void sensor_failsafe(const health::SensorHealthMonitor::Output& h, double t_s, Outputs* out);
   // One step of the manipulation: its outputs into out; returns its stage before the step.
   ManipStage step_arm(double t_s, Outputs* out);
   // The docked intervention's step: runs the manipulation, undocks / redocks for it and
@@ -137,6 +146,9 @@ class Autonomy {
   triton::docking::DockingManoeuvre manoeuvre_;
   control::CascadeController controller_;
   triton::mission::Executive exec_;
+  health::SensorHealthMonitor health_;
+  double last_position_sigma_m_ = 0;  // the filter's horizontal 1-sigma after the last update
+  triton::telemetry::Phase health_phase_ = triton::telemetry::PHASE_UNSPECIFIED;
 
   double yaw_rate_radps_ = 0;
   double pitch_rate_radps_ = 0;

@@ -1,0 +1,1 @@
+triton_add_gtest(test_health LABELS unit SOURCES test_sensor_health.cpp LIBS triton_health)
