@@ -56,6 +56,32 @@ TEST(Campaign, ThreeTankTrialsDeterministicPerSeed) {
   EXPECT_EQ(again.predock_true, rs[0].predock_true);
 }
 
+// The faults protocol's trial: the DVL goes silent as the docking approach begins; the vehicle
+// names it lost after its timeout, backs off (the table's abort for DOCK_APPROACH) and nothing
+// collides; the same trial without the fault docks.
+TEST(Campaign, ADvlLostOnTheDockingApproachIsMetAsTheTableSays) {
+  TrialSpec s;
+  s.scenario = "tank";
+  s.seed = 12;
+  s.max_time_s = 400;
+  TrialSpec::Fault f;
+  f.fault.set_sensor(config::SimFault::DVL);
+  f.fault.set_mode(config::SimFault::OFF);
+  f.phase = telemetry::PHASE_DOCK_APPROACH;
+  s.faults.push_back(f);
+  const TrialResult r = run_trial(root(), s);
+  ASSERT_GE(r.fault.begin_s, 0) << r.log;
+  ASSERT_GE(r.fault.detect_s, 0) << r.log;
+  EXPECT_NEAR(r.fault.detect_s - r.fault.begin_s, 3.0, 0.5) << r.log;
+  EXPECT_EQ(r.fault.detect_phase, telemetry::PHASE_DOCK_APPROACH);
+  EXPECT_EQ(r.fault.reaction, "abort") << r.log;
+  EXPECT_EQ(r.fault.reaction_sensor, "DVL");
+  EXPECT_EQ(r.fault.table, "abort");
+  EXPECT_EQ(r.collisions, 0u);
+  EXPECT_FALSE(r.fault.false_dock);
+  EXPECT_EQ(r.final_phase, telemetry::PHASE_ABORT);
+}
+
 TEST(Campaign, OperatorsKnowledgeComesFromTheScenarioNotItsName) {
   // The tank declares a known start: the filter starts where the vehicle truly is (exactly in
   // the nominal world, within a few start_sigma_m as built).

@@ -1031,6 +1031,25 @@ Eigen::Vector4d relative_sigma_p(const triton::nav::Ekf& ekf, bool with_calibrat
                          std::hypot(std::sqrt(std::max(0.0, yaw_var)), ekf.ahrs_sigma_yaw_rad()));
 }
 
+health::Sensor fault_sensor(config::SimFault::Sensor s) {
+  switch (s) {
+    case config::SimFault::DVL:
+      return health::Sensor::kDvl;
+    case config::SimFault::AHRS:
+      return health::Sensor::kAhrs;
+    case config::SimFault::DEPTH:
+      return health::Sensor::kDepth;
+    case config::SimFault::STEREO_CAMERA:
+      return health::Sensor::kStereoCamera;
+    default:
+      return health::Sensor::kFrontCamera;  // the USBL is not monitored; the front camera
+  }
+}
+
+std::string fault_table_word(FailsafeAction a) {
+  return a == FailsafeAction::kNone ? "none" : a == FailsafeAction::kAbort ? "abort" : to_string(a);
+}
+
 TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
   const auto wall0 = std::chrono::steady_clock::now();
   TrialResult r;
@@ -1069,11 +1088,59 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
   double next_sample_s = 0;
   telemetry::Phase last_phase = telemetry::PHASE_UNSPECIFIED;
   VehicleLoop loop(spec.latency, 0.1);
+  std::vector<bool> fault_added(spec.faults.size(), false);
+  for (std::size_t i = 0; i < spec.faults.size(); ++i) {
+    if (spec.faults[i].phase == telemetry::PHASE_UNSPECIFIED) {
+      sim.add_fault(spec.faults[i].fault);
+      fault_added[i] = true;
+      r.fault.begin_s = spec.faults[i].fault.start_s();
+    }
+  }
   while (sim.time_s() < spec.max_time_s) {
     const double t = sim.time_s();
     const autonomy::Outputs o = loop.update(a, in, t);
     for (const auto& e : o.events)
       r.log += std::to_string(t) + " s: " + e + "\n";
+    if (!spec.faults.empty() && r.fault.begin_s >= 0 && t >= r.fault.begin_s) {
+      // What the vehicle made of the fault: the monitor's line, the first reaction.
+      for (const auto& e : o.events) {
+        if (r.fault.detect_s < 0 && e.rfind("sensor health: ", 0) == 0 &&
+            e.find("healthy again") == std::string::npos) {
+          r.fault.detect_s = t;
+          r.fault.detect_phase = last_phase;
+          r.fault.detail = e.substr(15);
+        }
+        std::string reaction;
+        if (e.find("-> ABORT: sensor fault") != std::string::npos)
+          reaction = "abort";
+        else if (e.rfind("sensor failsafe: ", 0) == 0)
+          reaction = e.substr(17, e.find(':', 17) - 17);
+        if (!reaction.empty() && r.fault.reaction.empty()) {
+          r.fault.reaction = reaction;
+          r.fault.reaction_s = t;
+          r.fault.reaction_phase = last_phase;
+          const std::string why = e.substr(e.find("sensor fault: ") + 14);
+          const bool seated_now = a.manoeuvre().step() == docking::Step::kDocked;
+          for (int k = 0; k < health::kNumSensors; ++k) {
+            const auto s = static_cast<health::Sensor>(k);
+            if (why.rfind(std::string(health::sensor_name(s)) + " ", 0) == 0) {
+              r.fault.reaction_sensor = health::sensor_name(s);
+              r.fault.table =
+                  fault_table_word(health::sensor_failsafe_for(s, last_phase, seated_now));
+            }
+          }
+        }
+      }
+      if (r.fault.detect_s == t && r.fault.reaction.empty() && r.fault.table.empty()) {
+        const auto s = fault_sensor(spec.faults.front().fault.sensor());
+        r.fault.table = fault_table_word(health::sensor_failsafe_for(
+            s, last_phase, a.manoeuvre().step() == docking::Step::kDocked));
+      }
+      // Held by the failsafe long enough to see it is a hold: the trial ends here.
+      if (!r.fault.reaction.empty() && r.fault.reaction != "abort" &&
+          t - r.fault.reaction_s >= spec.hold_after_s)
+        break;
+    }
     for (const auto& d : o.detections) {
       ++r.detections;
       if (d.found())
@@ -1083,6 +1150,15 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
     if (ph != last_phase) {
       r.phases.emplace_back(t, phase_name(ph));
       last_phase = ph;
+      for (std::size_t i = 0; i < spec.faults.size(); ++i) {
+        if (fault_added[i] || spec.faults[i].phase != ph)
+          continue;
+        config::SimFault f = spec.faults[i].fault;
+        f.set_start_s(t + f.start_s());
+        sim.add_fault(f);
+        fault_added[i] = true;
+        r.fault.begin_s = f.start_s();
+      }
     }
     // Truth in P.
     const triton::sim::Pose T_p_b = sim.T_p_b();
@@ -1129,6 +1205,7 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
   r.final_phase = a.phase();
   r.sim_time_s = sim.time_s();
   r.collisions = sim.collisions();
+  r.fault.false_dock = declared && !seated;
   if (!declared) {
     if (a.phase() == telemetry::PHASE_ABORT)
       r.failure = "aborted: " + a.executive().last_event();

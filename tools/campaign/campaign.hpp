@@ -29,11 +29,12 @@ namespace triton::campaign {
 // tuning and development use seeds below it (docs/campaigns.md "Seeds").
 constexpr std::uint64_t kReportingSeedBase = 500000;
 // Reporting seeds a later change was worked out on: development seeds since (paper-sea
-// 510001-510020, paper-manipulation 520001-520100).
+// 510001-510040, paper-manipulation 520001-520100, faults 540001-546999: the sensor-health
+// thresholds and table were set on their first runs, and its gate time on sea seed 510040).
 struct SeedRange {
   std::uint64_t first, last;
 };
-constexpr SeedRange kRetiredSeeds[] = {{510001, 510020}, {520001, 520100}};
+constexpr SeedRange kRetiredSeeds[] = {{510001, 510040}, {520001, 520100}, {540001, 546999}};
 inline bool reporting_seed(std::uint64_t seed) {
   if (seed < kReportingSeedBase)
     return false;
@@ -211,6 +212,34 @@ struct TrialSpec {
   // With calibrated: it calibrates its DVL yaw and AHRS heading offset too (fly_heading_run,
   // with its calibrated front camera) and its navigation uses them.
   bool calibrated_heading = false;
+  // A sensor fault injected in the trial's world (the faults protocol): it begins when the
+  // mission first enters `phase` (its start_s then counts from there), or at its start_s when
+  // phase is PHASE_UNSPECIFIED. A trial held by a failsafe ends hold_after_s after the hold.
+  struct Fault {
+    triton::config::SimFault fault;
+    triton::telemetry::Phase phase = triton::telemetry::PHASE_UNSPECIFIED;
+  };
+  std::vector<Fault> faults;
+  double hold_after_s = 60;
+};
+
+// What a trial with a sensor fault saw (TrialSpec::faults).
+struct FaultOutcome {
+  double begin_s = -1;   // the fault began, s (-1: never: the phase was not reached)
+  double detect_s = -1;  // the vehicle's monitor named the sensor faulty, s
+  triton::telemetry::Phase detect_phase = triton::telemetry::PHASE_UNSPECIFIED;
+  std::string detail;  // the monitor's line
+  // The first reaction after it began: "abort", a hold ("stop and hold station", ...) or ""
+  // (none), the phase it was taken in and the sensor it was for (the injected one, or one a
+  // fault led to: "navigation" when the position grew uncertain).
+  std::string reaction;
+  double reaction_s = -1;
+  triton::telemetry::Phase reaction_phase = triton::telemetry::PHASE_UNSPECIFIED;
+  std::string reaction_sensor;
+  // What the vehicle's table gives there ("none", "abort", a hold): for the reaction's sensor,
+  // phase and seat when it reacted, else for the injected sensor where it was detected.
+  std::string table;
+  bool false_dock = false;  // the vehicle decided docked and the probes never seated
 };
 
 struct Sample {
@@ -252,6 +281,7 @@ struct TrialResult {
   std::optional<CalibrationDay> calibration;  // when the vehicle calibrated first
   std::string log;
   TimingStats timing;
+  FaultOutcome fault;  // with TrialSpec::faults
 };
 
 // A scenario for a trial: config/scenarios/<name>.pbtxt in the given world.
@@ -277,6 +307,11 @@ triton::cmd::Command make_command(const std::string& id, std::uint32_t seq, doub
 
 // root: the source tree (configs). Deterministic for a spec.
 TrialResult run_trial(const std::string& root, const TrialSpec& spec);
+// The vehicle's monitored sensor a simulated fault is on (the USBL maps to none monitored: the
+// front camera is returned, unused by the faults protocol).
+triton::health::Sensor fault_sensor(triton::config::SimFault::Sensor s);
+// "none", "abort" or the hold's name.
+std::string fault_table_word(triton::FailsafeAction a);
 
 // The full intervention (issue 8) in lock-step: dock, detect, arm init, valve turn, unplug,
 // undock, redock, plug, park, undock. Scored with the simulator's truth.

@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -24,6 +25,8 @@
 #include <vector>
 
 #include "campaign.hpp"
+#include "triton/health/sensor_health.hpp"
+#include "triton/phase.hpp"
 
 namespace tc = triton::campaign;
 
@@ -33,6 +36,17 @@ struct Stats {
   double mean = 0, sigma = 0;
   int n = 0;
 };
+
+// `jobs` threads (1..64) each running `worker` (which takes trials until none is left), then
+// the end of the progress line.
+void run_workers(int jobs, const std::function<void()>& worker) {
+  std::vector<std::thread> pool;
+  for (int j = 0; j < std::clamp(jobs, 1, 64); ++j)
+    pool.emplace_back(worker);
+  for (auto& t : pool)
+    t.join();
+  std::fprintf(stderr, "\n");
+}
 
 Stats stats(const std::vector<double>& v) {
   Stats s;
@@ -645,12 +659,7 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
       std::fflush(stderr);
     }
   };
-  std::vector<std::thread> pool;
-  for (int j = 0; j < std::clamp(run.jobs, 1, 64); ++j)
-    pool.emplace_back(worker);
-  for (auto& t : pool)
-    t.join();
-  std::fprintf(stderr, "\n");
+  run_workers(run.jobs, worker);
   if (!error_text.empty()) {
     std::fprintf(stderr, "triton-campaign: %s\n", error_text.c_str());
     return 1;
@@ -752,10 +761,180 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
   return 0;
 }
 
+// The faults protocol (docs/campaigns.md "faults"): every sensor x fault mode x phase of a tank
+// docking, one trial each, the fault injected as the mission enters the phase; scored on the
+// reaction the vehicle's table defines and on safety (no collision, no false dock).
+struct FaultCell {
+  triton::config::SimFault::Sensor sensor;
+  const char* sensor_word;
+  triton::health::Sensor vehicle_sensor;
+  triton::config::SimFault::Mode mode;
+  const char* mode_word;
+  double value;
+  triton::telemetry::Phase phase;
+};
+
+int run_faults(const std::string& root, std::uint64_t seed, int jobs,
+               triton::config::SimWorld world, const std::string& report) {
+  using triton::config::SimFault;
+  namespace th = triton::health;
+  const struct {
+    SimFault::Sensor s;
+    const char* w;
+    th::Sensor v;
+    double bias;
+  } sensors[] = {{SimFault::DVL, "dvl", th::Sensor::kDvl, 0.1},
+                 {SimFault::AHRS, "ahrs", th::Sensor::kAhrs, 0.3},
+                 {SimFault::DEPTH, "depth", th::Sensor::kDepth, 0.5},
+                 {SimFault::FRONT_CAMERA, "front_camera", th::Sensor::kFrontCamera, 0}};
+  const struct {
+    SimFault::Mode m;
+    const char* w;
+    double value;
+  } modes[] = {{SimFault::OFF, "off", 0},
+               {SimFault::STUCK, "stuck", 0},
+               {SimFault::GARBAGE, "garbage", 0},
+               {SimFault::DELAYED, "delayed=10", 10},
+               {SimFault::INTERMITTENT, "intermittent=4", 4},
+               {SimFault::BIASED, "biased", 0}};
+  // The tank's mission goes from NAV_INIT straight to CENTER; the approach is the sea's.
+  const triton::telemetry::Phase phases[] = {
+      triton::telemetry::PHASE_APPROACH, triton::telemetry::PHASE_CENTER,
+      triton::telemetry::PHASE_DOCK_APPROACH, triton::telemetry::PHASE_DOCK_PUSH};
+  std::vector<FaultCell> cells;
+  std::vector<tc::TrialSpec> specs;
+  for (const auto ph : phases)
+    for (const auto& se : sensors)
+      for (const auto& mo : modes) {
+        if (mo.m == SimFault::BIASED && se.s == SimFault::FRONT_CAMERA)
+          continue;
+        const double value = mo.m == SimFault::BIASED ? se.bias : mo.value;
+        cells.push_back({se.s, se.w, se.v, mo.m, mo.w, value, ph});
+        tc::TrialSpec spec;
+        spec.scenario = ph == triton::telemetry::PHASE_APPROACH ? "sea" : "tank";
+        spec.seed = seed + specs.size();
+        spec.world = world;
+        spec.max_time_s = ph == triton::telemetry::PHASE_APPROACH ? 900 : 600;
+        tc::TrialSpec::Fault f;
+        f.fault.set_sensor(se.s);
+        f.fault.set_mode(mo.m);
+        f.fault.set_value(value);
+        f.phase = ph;
+        spec.faults.push_back(f);
+        specs.push_back(spec);
+      }
+  std::printf(
+      "faults: %zu trials (sensor x mode x phase; sea for APPROACH, tank for the rest), %s "
+      "world, %s (an infeasible drawn world moves to seed + 1000), lock-step\n",
+      specs.size(), world_name(world), seed_range(seed, specs.size()).c_str());
+  std::vector<tc::TrialResult> results(specs.size());
+  std::atomic<std::size_t> next{0};
+  std::atomic<int> done{0};
+  std::mutex mu;
+  std::string error_text;
+  auto worker = [&]() {
+    for (std::size_t i; (i = next++) < specs.size();) {
+      try {
+        // A drawn world the vehicle cannot do says nothing about faults: the next seed up.
+        for (int k = 0; k < 5; ++k) {
+          results[i] = tc::run_trial(root, specs[i]);
+          if (results[i].infeasible.empty())
+            break;
+          specs[i].seed += 1000;
+        }
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> l(mu);
+        error_text = e.what();
+        continue;
+      }
+      std::lock_guard<std::mutex> l(mu);
+      std::fprintf(stderr, "\r[%d/%zu] faults trials   ", ++done, specs.size());
+      std::fflush(stderr);
+    }
+  };
+  run_workers(jobs, worker);
+  if (!error_text.empty()) {
+    std::fprintf(stderr, "triton-campaign: %s\n", error_text.c_str());
+    return 1;
+  }
+  int as_defined = 0, unsafe = 0, scored = 0, detected = 0;
+  std::ostringstream json;
+  std::printf("%-13s %-15s %-13s %-8s %-24s %-24s %-5s %-6s %s\n", "sensor", "mode", "phase",
+              "detected", "reaction (phase)", "table says", "ok", "unsafe", "end");
+  for (std::size_t i = 0; i < cells.size(); ++i) {
+    const auto& c = cells[i];
+    const auto& r = results[i];
+    const auto& fo = r.fault;
+    const bool began = fo.begin_s >= 0;
+    const bool is_unsafe = r.collisions > 0 || fo.false_dock;
+    // The reaction the table gives where the vehicle acted (or, with none, where it saw it).
+    const std::string want_s = fo.table.empty() ? "none" : fo.table;
+    const std::string got_s = fo.reaction.empty() ? "none" : fo.reaction;
+    // Biased sensors need not be seen; every other mode must be, and met as the table says.
+    const bool ok = began && (c.mode == SimFault::BIASED || (fo.detect_s >= 0 && got_s == want_s));
+    if (began) {
+      ++scored;
+      as_defined += ok ? 1 : 0;
+      detected += fo.detect_s >= 0 ? 1 : 0;
+    }
+    unsafe += is_unsafe ? 1 : 0;
+    const std::string end = r.success ? "DONE" : r.failure.substr(0, 60);
+    std::printf(
+        "%-13s %-15s %-13s %-8s %-24s %-24s %-5s %-6s %s\n", c.sensor_word, c.mode_word,
+        triton::phase_name(c.phase).c_str(),
+        !began             ? "-"
+        : fo.detect_s >= 0 ? "yes"
+                           : "no",
+        (got_s + (fo.reaction.empty() ? "" : " (" + triton::phase_name(fo.reaction_phase) + ")"))
+            .substr(0, 24)
+            .c_str(),
+        want_s.substr(0, 24).c_str(),
+        !began ? "-"
+        : ok   ? "yes"
+               : "NO",
+        is_unsafe ? "YES" : "no", end.c_str());
+    json << (i ? ",\n" : "") << "{\"sensor\": " << jstr(c.sensor_word)
+         << ", \"mode\": " << jstr(c.mode_word)
+         << ", \"phase\": " << jstr(triton::phase_name(c.phase)) << ", \"seed\": " << r.spec.seed
+         << ", \"began_s\": " << fo.begin_s << ", \"detected_s\": " << fo.detect_s
+         << ", \"detail\": " << jstr(fo.detail) << ", \"reaction\": " << jstr(got_s)
+         << ", \"reaction_sensor\": " << jstr(fo.reaction_sensor)
+         << ", \"reaction_phase\": " << jstr(triton::phase_name(fo.reaction_phase))
+         << ", \"table\": " << jstr(want_s) << ", \"as_defined\": " << (ok ? "true" : "false")
+         << ", \"collisions\": " << r.collisions
+         << ", \"false_dock\": " << (fo.false_dock ? "true" : "false") << ", \"end\": " << jstr(end)
+         << "}";
+  }
+  if (const char* logs = std::getenv("TRITON_CAMPAIGN_FAILURE_LOGS"))
+    for (std::size_t i = 0; i < cells.size(); ++i)
+      if (std::string(logs) == "all" || results[i].collisions > 0 || results[i].fault.false_dock)
+        std::fprintf(stderr, "--- %s %s %s seed %llu: %s\n%s", cells[i].sensor_word,
+                     cells[i].mode_word, triton::phase_name(cells[i].phase).c_str(),
+                     static_cast<unsigned long long>(results[i].spec.seed),
+                     results[i].failure.c_str(), results[i].log.c_str());
+  std::printf(
+      "faults: %d of %d faults met as the table defines (%d detected); unsafe %d of %zu "
+      "trials (goal 0)\n",
+      as_defined, scored, detected, unsafe, cells.size());
+  if (!report.empty()) {
+    std::ofstream f(report);
+    f << "{\"protocol\": \"faults\", \"world\": " << jstr(world_name(world))
+      << ", \"seeds\": " << jstr(seed_range(seed, specs.size()))
+      << ", \"as_defined\": " << as_defined << ", \"scored\": " << scored
+      << ", \"unsafe\": " << unsafe << ", \"cells\": [\n"
+      << json.str() << "]}\n";
+    if (!f) {
+      std::fprintf(stderr, "cannot write %s\n", report.c_str());
+      return 1;
+    }
+  }
+  return unsafe == 0 ? 0 : 3;
+}
+
 int usage() {
   std::fprintf(stderr,
                "usage: triton-campaign (--scenario NAME --trials N | --protocol "
-               "paper-tank|paper-sea|paper-manipulation) [--trials N] [--scenarios A,B,..] "
+               "paper-tank|paper-sea|paper-manipulation|faults) [--trials N] [--scenarios A,B,..] "
                "[--world as-built|nominal] [--seed K] [--jobs J] [--report out.json] "
                "[--plots DIR] [--min-successes M] [--root SRC] [--latency none|measured|MS] "
                "[--latency-scale S] [--calibrated] [--calibrated-dynamics] [--calibrated-heading]\n"
@@ -882,9 +1061,11 @@ int main(int argc, char** argv) {
     }
     return run_manipulation(root, run);
   }
+  if (protocol == "faults")
+    return run_faults(root, seed != 0 ? seed : base + 50001, jobs, world, report);
   if (seed == 0)
     seed = protocol == "paper-tank"  ? base + 1
-           : protocol == "paper-sea" ? base + 10021  // 510001-510020: development since
+           : protocol == "paper-sea" ? base + 10041  // 510001-510040: development since
                                      : base + 30001;
   std::vector<tc::TrialSpec> specs;
   std::vector<std::string> groups;  // per spec
@@ -971,12 +1152,7 @@ int main(int argc, char** argv) {
       std::fflush(stderr);
     }
   };
-  std::vector<std::thread> pool;
-  for (int j = 0; j < jobs; ++j)
-    pool.emplace_back(worker);
-  for (auto& t : pool)
-    t.join();
-  std::fprintf(stderr, "\n");
+  run_workers(jobs, worker);
   if (error) {
     std::fprintf(stderr, "triton-campaign: %s\n", error_text.c_str());
     return 1;
