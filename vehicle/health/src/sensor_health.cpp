@@ -152,24 +152,32 @@ SensorHealthMonitor::SensorHealthMonitor(const triton::config::SensorHealthConfi
                                   std::to_string(v));
 }
 
-bool SensorHealthMonitor::stepped(Track* tr, double value, double tolerance, bool angle, double t_s,
-                                  const char* unit) {
+bool SensorHealthMonitor::outlier(Track* tr, double value, double stamp_s, double jump,
+                                  double max_rate, bool angle, double t_s, const char* unit) {
+  if (tr->ref_stamp_s <= -1e17)
+    return false;  // nothing to compare with yet
+  const double allowed = jump + max_rate * std::max(0.0, stamp_s - tr->ref_stamp_s);
+  const double from_ref = angle ? wrap(value - tr->ref_value) : value - tr->ref_value;
+  if (std::abs(from_ref) <= allowed)
+    return false;
+  // Beyond the test: an outlier, unless it and the two dropped before it agree (a step).
   const double d = angle ? wrap(value - tr->jump_value) : value - tr->jump_value;
-  if (tr->jump_run > 0 && std::abs(d) <= tolerance) {
+  if (tr->jump_run > 0 && std::abs(d) <= jump / 2) {
     ++tr->jump_run;
   } else {
     tr->jump_value = value;
     tr->jump_run = 1;
   }
-  if (tr->jump_run < 3)
-    return false;
-  const double step = angle ? wrap(value - tr->ref_value) : value - tr->ref_value;
+  if (tr->jump_run < 3) {
+    ++tr->jumps;
+    return true;
+  }
   char b[96];
-  std::snprintf(b, sizeof b, "the reading stepped by %.2f %s at %.1f s", step, unit, t_s);
+  std::snprintf(b, sizeof b, "the reading stepped by %.2f %s at %.1f s", from_ref, unit, t_s);
   tr->jump_detail = b;
   tr->jumped_s = t_s;
   tr->jump_run = 0;
-  return true;
+  return false;
 }
 
 bool SensorHealthMonitor::stuck(Track* tr, const std::string& reading, double stamp_s) {
@@ -241,8 +249,6 @@ SensorHealthMonitor::Output SensorHealthMonitor::update(Readings in, const Filte
     out.usable = std::move(in);
     return out;
   }
-  if (start_s_ < 0)
-    start_s_ = t_s;
   const double max_delay = cfg_.max_delay_s();
   auto arrive = [&](Track* tr, double stamp_s) {
     if (!tr->seen) {
@@ -256,10 +262,7 @@ SensorHealthMonitor::Output SensorHealthMonitor::update(Readings in, const Filte
     }
     return true;
   };
-  auto use = [&](Track* tr, Sensor s) {
-    tr->last_usable_s = t_s;
-    (void)s;
-  };
+
   auto drop = [&](Sensor s) { ++status_[static_cast<int>(s)].dropped; };
 
   // DVL: finite, physical; a ping without bottom lock is the sensor alive without a velocity.
@@ -282,7 +285,7 @@ SensorHealthMonitor::Output SensorHealthMonitor::update(Readings in, const Filte
         drop(Sensor::kDvl);
         continue;
       }
-      use(tr, Sensor::kDvl);
+      tr->last_usable_s = t_s;
       out.usable.dvl.push_back(std::move(m));
     }
   }
@@ -302,15 +305,10 @@ SensorHealthMonitor::Output SensorHealthMonitor::update(Readings in, const Filte
         drop(Sensor::kAhrs);
         continue;
       }
-      if (tr->ref_stamp_s > -1e17) {
-        const double allowed = cfg_.jump_yaw_rad() +
-                               cfg_.max_yaw_rate_radps() * std::max(0.0, stamp - tr->ref_stamp_s);
-        if (std::abs(wrap(m.yaw_rad() - tr->ref_value)) > allowed &&
-            !stepped(tr, m.yaw_rad(), cfg_.jump_yaw_rad() / 2, true, t_s, "rad")) {
-          ++tr->jumps;
-          drop(Sensor::kAhrs);
-          continue;
-        }
+      if (outlier(tr, m.yaw_rad(), stamp, cfg_.jump_yaw_rad(), cfg_.max_yaw_rate_radps(), true, t_s,
+                  "rad")) {
+        drop(Sensor::kAhrs);
+        continue;
       }
       if (stuck(tr, bits({m.roll_rad(), m.pitch_rad(), m.yaw_rad()}), stamp)) {
         drop(Sensor::kAhrs);
@@ -318,7 +316,7 @@ SensorHealthMonitor::Output SensorHealthMonitor::update(Readings in, const Filte
       }
       tr->ref_value = m.yaw_rad();
       tr->ref_stamp_s = stamp;
-      use(tr, Sensor::kAhrs);
+      tr->last_usable_s = t_s;
       out.usable.ahrs.push_back(std::move(m));
     }
   }
@@ -336,15 +334,10 @@ SensorHealthMonitor::Output SensorHealthMonitor::update(Readings in, const Filte
         drop(Sensor::kDepth);
         continue;
       }
-      if (tr->ref_stamp_s > -1e17) {
-        const double allowed = cfg_.jump_depth_m() +
-                               cfg_.max_depth_rate_mps() * std::max(0.0, stamp - tr->ref_stamp_s);
-        if (std::abs(m.depth_m() - tr->ref_value) > allowed &&
-            !stepped(tr, m.depth_m(), cfg_.jump_depth_m() / 2, false, t_s, "m")) {
-          ++tr->jumps;
-          drop(Sensor::kDepth);
-          continue;
-        }
+      if (outlier(tr, m.depth_m(), stamp, cfg_.jump_depth_m(), cfg_.max_depth_rate_mps(), false,
+                  t_s, "m")) {
+        drop(Sensor::kDepth);
+        continue;
       }
       if (stuck(tr, bits({m.depth_m()}), stamp)) {
         drop(Sensor::kDepth);
@@ -352,7 +345,7 @@ SensorHealthMonitor::Output SensorHealthMonitor::update(Readings in, const Filte
       }
       tr->ref_value = m.depth_m();
       tr->ref_stamp_s = stamp;
-      use(tr, Sensor::kDepth);
+      tr->last_usable_s = t_s;
       out.usable.depth.push_back(std::move(m));
     }
   }
@@ -378,7 +371,7 @@ SensorHealthMonitor::Output SensorHealthMonitor::update(Readings in, const Filte
         drop(s);
         continue;
       }
-      use(tr, s);
+      tr->last_usable_s = t_s;
     }
     out.usable.images.push_back(std::move(im));
   }

@@ -95,16 +95,18 @@ class SensorHealthMonitor {
     std::uint64_t not_finite = 0, jumps = 0, late = 0, undecodable = 0;
   };
   bool stuck(Track* tr, const std::string& reading, double stamp_s);
-  // A sample `value` the jump test dropped: true when it and the two before agree, i.e. the
-  // reading stepped; the reference then moves to it.
-  bool stepped(Track* tr, double value, double tolerance, bool angle, double t_s, const char* unit);
+  // The jump test of a heading (angle) or depth `value`: true for an outlier to keep out, beyond
+  // jump + max_rate x the time since the last usable sample. Not one when it and the two
+  // dropped before it agree within jump / 2: the reading stepped and stays, the step is
+  // recorded (kJump) and the sample is used, the reference then moving to it.
+  bool outlier(Track* tr, double value, double stamp_s, double jump, double max_rate, bool angle,
+               double t_s, const char* unit);
   void judge(Sensor s, const Track& tr, double timeout_s, double t_s, Output* out);
   void set(Sensor s, Fault f, const std::string& detail, double t_s, Output* out);
 
   triton::config::SensorHealthConfig cfg_;
   std::array<Track, kNumSensors> track_{};
   std::array<SensorStatus, kNumSensors> status_{};
-  double start_s_ = -1;
   double uncertain_since_s_ = -1;
   double gate_since_s_[2] = {-1, -1};  // DVL, depth: refused with none accepted since
   FilterView last_filter_;
