@@ -41,6 +41,11 @@ const char* mode_word(SimFault::Mode m) {
   return "?";
 }
 
+// Whether t_s falls in the fault's window (duration 0: to the end).
+bool in_window(const SimFault& f, double t_s) {
+  return t_s >= f.start_s() && (f.duration_s() <= 0 || t_s < f.start_s() + f.duration_s());
+}
+
 bool is_camera(SimFault::Sensor s) {
   return s == SimFault::FRONT_CAMERA || s == SimFault::STEREO_CAMERA;
 }
@@ -184,18 +189,10 @@ void SensorFaults::add(const SimFault& f) {
 }
 
 const SimFault* SensorFaults::in_force(SimFault::Sensor sensor, double t_s) const {
-  for (const auto& f : faults_) {
-    if (f.sensor() != sensor || t_s < f.start_s())
-      continue;
-    if (f.duration_s() > 0 && t_s >= f.start_s() + f.duration_s())
-      continue;
-    return &f;
-  }
+  for (const auto& f : faults_)
+    if (f.sensor() == sensor && in_window(f, t_s))
+      return &f;
   return nullptr;
-}
-
-bool SensorFaults::active(SimFault::Sensor sensor, double t_s) const {
-  return in_force(sensor, t_s) != nullptr;
 }
 
 template <class M>
@@ -261,8 +258,7 @@ std::vector<std::string> SensorFaults::apply(SensorOutputs* out, double t_s) {
   std::vector<std::string> events;
   for (std::size_t i = 0; i < faults_.size(); ++i) {
     const SimFault& f = faults_[i];
-    const bool on =
-        t_s >= f.start_s() && (f.duration_s() <= 0 || t_s < f.start_s() + f.duration_s());
+    const bool on = in_window(f, t_s);
     if (on != state_[i].was_active) {
       char buf[48];
       std::snprintf(buf, sizeof buf, " at %.1f s", t_s);

@@ -38,8 +38,6 @@ class SensorFaults {
   // returns the events of faults that began or ended.
   std::vector<std::string> apply(SensorOutputs* out, double t_s);
   const std::vector<triton::config::SimFault>& faults() const { return faults_; }
-  // Whether some fault on `sensor` is in force at t_s.
-  bool active(triton::config::SimFault::Sensor sensor, double t_s) const;
 
  private:
   template <class M>
