@@ -1031,6 +1031,9 @@ Eigen::Vector4d relative_sigma_p(const triton::nav::Ekf& ekf, bool with_calibrat
                          std::hypot(std::sqrt(std::max(0.0, yaw_var)), ekf.ahrs_sigma_yaw_rad()));
 }
 
+namespace {
+
+// The vehicle's monitored sensor a simulated fault is on (the USBL is not monitored).
 health::Sensor fault_sensor(config::SimFault::Sensor s) {
   switch (s) {
     case config::SimFault::DVL:
@@ -1046,9 +1049,12 @@ health::Sensor fault_sensor(config::SimFault::Sensor s) {
   }
 }
 
+// "none", "abort" or the hold's name, as the faults protocol prints them.
 std::string fault_table_word(FailsafeAction a) {
   return a == FailsafeAction::kNone ? "none" : a == FailsafeAction::kAbort ? "abort" : to_string(a);
 }
+
+}  // namespace
 
 TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
   const auto wall0 = std::chrono::steady_clock::now();
@@ -1102,13 +1108,18 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
     for (const auto& e : o.events)
       r.log += std::to_string(t) + " s: " + e + "\n";
     if (!spec.faults.empty() && r.fault.begin_s >= 0 && t >= r.fault.begin_s) {
-      // What the vehicle made of the fault: the monitor's line, the first reaction.
+      // What the vehicle made of the fault: the monitor's line, the first reaction, and what
+      // the vehicle's table gives there (at the detection until a reaction says otherwise).
+      const bool seated_now = a.manoeuvre().step() == docking::Step::kDocked;
       for (const auto& e : o.events) {
         if (r.fault.detect_s < 0 && e.rfind("sensor health: ", 0) == 0 &&
             e.find("healthy again") == std::string::npos) {
           r.fault.detect_s = t;
           r.fault.detect_phase = last_phase;
           r.fault.detail = e.substr(15);
+          if (r.fault.reaction.empty())
+            r.fault.table = fault_table_word(health::sensor_failsafe_for(
+                fault_sensor(spec.faults.front().fault.sensor()), last_phase, seated_now));
         }
         std::string reaction;
         if (e.find("-> ABORT: sensor fault") != std::string::npos)
@@ -1120,7 +1131,6 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
           r.fault.reaction_s = t;
           r.fault.reaction_phase = last_phase;
           const std::string why = e.substr(e.find("sensor fault: ") + 14);
-          const bool seated_now = a.manoeuvre().step() == docking::Step::kDocked;
           for (int k = 0; k < health::kNumSensors; ++k) {
             const auto s = static_cast<health::Sensor>(k);
             if (why.rfind(std::string(health::sensor_name(s)) + " ", 0) == 0) {
@@ -1130,11 +1140,6 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
             }
           }
         }
-      }
-      if (r.fault.detect_s == t && r.fault.reaction.empty() && r.fault.table.empty()) {
-        const auto s = fault_sensor(spec.faults.front().fault.sensor());
-        r.fault.table = fault_table_word(health::sensor_failsafe_for(
-            s, last_phase, a.manoeuvre().step() == docking::Step::kDocked));
       }
       // Held by the failsafe long enough to see it is a hold: the trial ends here.
       if (!r.fault.reaction.empty() && r.fault.reaction != "abort" &&

@@ -307,11 +307,6 @@ triton::cmd::Command make_command(const std::string& id, std::uint32_t seq, doub
 
 // root: the source tree (configs). Deterministic for a spec.
 TrialResult run_trial(const std::string& root, const TrialSpec& spec);
-// The vehicle's monitored sensor a simulated fault is on (the USBL maps to none monitored: the
-// front camera is returned, unused by the faults protocol).
-triton::health::Sensor fault_sensor(triton::config::SimFault::Sensor s);
-// "none", "abort" or the hold's name.
-std::string fault_table_word(triton::FailsafeAction a);
 
 // The full intervention (issue 8) in lock-step: dock, detect, arm init, valve turn, unplug,
 // undock, redock, plug, park, undock. Scored with the simulator's truth.

@@ -25,7 +25,6 @@
 #include <vector>
 
 #include "campaign.hpp"
-#include "triton/health/sensor_health.hpp"
 #include "triton/phase.hpp"
 
 namespace tc = triton::campaign;
@@ -767,7 +766,6 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
 struct FaultCell {
   triton::config::SimFault::Sensor sensor;
   const char* sensor_word;
-  triton::health::Sensor vehicle_sensor;
   triton::config::SimFault::Mode mode;
   const char* mode_word;
   double value;
@@ -777,16 +775,14 @@ struct FaultCell {
 int run_faults(const std::string& root, std::uint64_t seed, int jobs,
                triton::config::SimWorld world, const std::string& report) {
   using triton::config::SimFault;
-  namespace th = triton::health;
   const struct {
     SimFault::Sensor s;
     const char* w;
-    th::Sensor v;
     double bias;
-  } sensors[] = {{SimFault::DVL, "dvl", th::Sensor::kDvl, 0.1},
-                 {SimFault::AHRS, "ahrs", th::Sensor::kAhrs, 0.3},
-                 {SimFault::DEPTH, "depth", th::Sensor::kDepth, 0.5},
-                 {SimFault::FRONT_CAMERA, "front_camera", th::Sensor::kFrontCamera, 0}};
+  } sensors[] = {{SimFault::DVL, "dvl", 0.1},
+                 {SimFault::AHRS, "ahrs", 0.3},
+                 {SimFault::DEPTH, "depth", 0.5},
+                 {SimFault::FRONT_CAMERA, "front_camera", 0}};
   const struct {
     SimFault::Mode m;
     const char* w;
@@ -809,7 +805,7 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
         if (mo.m == SimFault::BIASED && se.s == SimFault::FRONT_CAMERA)
           continue;
         const double value = mo.m == SimFault::BIASED ? se.bias : mo.value;
-        cells.push_back({se.s, se.w, se.v, mo.m, mo.w, value, ph});
+        cells.push_back({se.s, se.w, mo.m, mo.w, value, ph});
         tc::TrialSpec spec;
         spec.scenario = ph == triton::telemetry::PHASE_APPROACH ? "sea" : "tank";
         spec.seed = seed + specs.size();
