@@ -23,6 +23,11 @@ if(TARGET triton_campaign)
   triton_add_gtest(test_manipulation_reports LABELS unit TIMEOUT 120
     SOURCES test_manipulation_reports.cpp
     LIBS triton_campaign)
+  # A restart of the vehicle's process mid-mission: in a tool operation (abort), docked and on
+  # the approach (resume). One docked intervention and two docking runs, ~1 min.
+  triton_add_gtest(test_restart LABELS integration TIMEOUT 600
+    SOURCES test_restart.cpp
+    LIBS triton_campaign)
   triton_add_gtest(test_intervention_abort LABELS slow TIMEOUT 900
     SOURCES test_intervention_abort.cpp
     LIBS triton_campaign)

@@ -9,6 +9,7 @@
 #include <csignal>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <optional>
 #include <regex>
 #include <sstream>
@@ -385,4 +386,112 @@ TEST(Processes, ACommandResentAfterAVehicleRestartIsAnsweredNotRunAgain) {
   const std::string log2 = ss.str();
   EXPECT_NE(log2.find("1 answered command(s) restored"), std::string::npos) << log2;
   EXPECT_NE(log2.find("(duplicate, not executed again)"), std::string::npos) << log2;
+}
+
+namespace {
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace
+
+// The vehicle's mission state survives a SIGKILL: a vehicle killed in NAV_INIT comes up in
+// NAV_INIT held ("stop and hold station") and waits; a Resume continues, an Abort ends it, and
+// a vehicle killed in ABORT comes up in ABORT. A file that is there but cannot be taken up
+// stops the start with its name and the field.
+TEST(Processes, AVehicleKilledMidMissionComesUpHeldInItsPhase) {
+  std::string tmpl = testing::TempDir() + "/triton-mission-XXXXXX";
+  ASSERT_NE(::mkdtemp(tmpl.data()), nullptr);
+  const std::string dir = tmpl;
+  const std::string state = dir + "/var/mission.pbtxt";
+  Ports p;
+  auto start_vehicle = [&](const std::string& log) {
+    return std::make_unique<Subprocess>(
+        std::vector<std::string>{bin("triton-vehicle"), "--set", "telemetry_bind=" + p.v_tlm,
+                                 "--set", "command_bind=" + p.v_cmd, "--set",
+                                 "heartbeat.period_s=0.1", "--set", "status_rate_hz=10", "--set",
+                                 "mission_state_path=" + state},
+        dir + "/" + log);
+  };
+  zmq::context_t ctx(1);
+  msg::CommandClient client(ctx, p.v_cmd, "alice");
+  msg::CommandClient::Options opt;
+  opt.ack_timeout_s = 1;
+  opt.retries = 20;
+  auto send = [&](auto set) {
+    auto c = client.make(WallClock().now_s());
+    set(c);
+    return client.request(c, opt);
+  };
+  msg::Subscriber sub(ctx);
+  std::optional<telemetry::MissionStatus> status;
+  sub.on(msg::topics::kMissionStatus, [&](const telemetry::MissionStatus& m) { status = m; });
+  sub.connect(p.v_tlm);
+  auto status_where = [&](const std::function<bool(const telemetry::MissionStatus&)>& pred) {
+    status.reset();
+    const double deadline = monotonic_s() + 10;
+    while (monotonic_s() < deadline) {
+      sub.poll(std::chrono::milliseconds(50));
+      if (status && pred(*status))
+        return true;
+    }
+    return false;
+  };
+
+  auto vehicle = start_vehicle("vehicle.log");
+  const auto started = send([](cmd::Command& c) { c.mutable_start(); });
+  ASSERT_TRUE(started.has_value());
+  EXPECT_EQ(started->result(), cmd::RESULT_ACCEPTED) << started->reason();
+  ASSERT_TRUE(status_where([](const auto& m) { return m.phase() == telemetry::PHASE_NAV_INIT; }));
+  EXPECT_NE(slurp(state).find("phase: PHASE_NAV_INIT"), std::string::npos) << slurp(state);
+  vehicle->signal(SIGKILL);
+  ASSERT_TRUE(vehicle->wait(5).has_value());
+
+  vehicle = start_vehicle("vehicle2.log");
+  ASSERT_TRUE(status_where([](const auto& m) { return m.phase() != telemetry::PHASE_UNSPECIFIED; }))
+      << slurp(dir + "/vehicle2.log");
+  EXPECT_EQ(status->phase(), telemetry::PHASE_NAV_INIT) << status->DebugString();
+  EXPECT_TRUE(status->paused());
+  EXPECT_EQ(status->failsafe(), "stop and hold station");
+  EXPECT_TRUE(status->resume_blocked().empty());
+  const auto resumed = send([](cmd::Command& c) { c.mutable_resume(); });
+  ASSERT_TRUE(resumed.has_value());
+  EXPECT_EQ(resumed->result(), cmd::RESULT_DONE) << resumed->reason();
+  const auto aborted = send([](cmd::Command& c) { c.mutable_abort(); });
+  ASSERT_TRUE(aborted.has_value());
+  EXPECT_EQ(aborted->result(), cmd::RESULT_ACCEPTED) << aborted->reason();
+  ASSERT_TRUE(status_where([](const auto& m) { return m.phase() == telemetry::PHASE_ABORT; }));
+  vehicle->signal(SIGKILL);
+  ASSERT_TRUE(vehicle->wait(5).has_value());
+  const std::string log2 = slurp(dir + "/vehicle2.log");
+  EXPECT_NE(log2.find("mission state " + state + ": phase NAV_INIT before the restart"),
+            std::string::npos)
+      << log2;
+  EXPECT_NE(log2.find("restarted free-swimming in NAV_INIT"), std::string::npos) << log2;
+
+  vehicle = start_vehicle("vehicle3.log");
+  ASSERT_TRUE(
+      status_where([](const auto& m) { return m.phase() != telemetry::PHASE_UNSPECIFIED; }));
+  EXPECT_EQ(status->phase(), telemetry::PHASE_ABORT);
+  EXPECT_EQ(vehicle->stop(), 0);
+
+  // A record that cannot be taken up: the start stops, naming the file and the field.
+  { std::ofstream(state) << "phase: PHASE_VALVE_TURN\nseated: true\n"; }
+  vehicle = start_vehicle("vehicle4.log");
+  const auto rc = vehicle->wait(10);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_NE(*rc, 0);
+  const std::string log4 = slurp(dir + "/vehicle4.log");
+  EXPECT_NE(log4.find(state + ": MissionRecord.docked_push"), std::string::npos) << log4;
+  { std::ofstream(state) << "phase: 3 seated: maybe\n"; }
+  vehicle = start_vehicle("vehicle5.log");
+  const auto rc5 = vehicle->wait(10);
+  ASSERT_TRUE(rc5.has_value());
+  EXPECT_NE(*rc5, 0);
+  EXPECT_NE(slurp(dir + "/vehicle5.log").find(state), std::string::npos)
+      << slurp(dir + "/vehicle5.log");
 }

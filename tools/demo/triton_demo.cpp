@@ -339,23 +339,15 @@ int main(int argc, char** argv) {
         log_dir + "/modem.log");
   }
 
-  std::vector<std::string> vargs{opt.bin_dir + "/triton-vehicle",
-                                 "--config",
-                                 cfg_dir + "/vehicle.pbtxt",
-                                 "--set",
-                                 "telemetry_bind=" + vt,
-                                 "--set",
-                                 "command_bind=" + vc,
-                                 "--set",
-                                 "hardware_connect=" + s_hw,
-                                 "--set",
-                                 "actuator_connect=" + s_act,
-                                 "--set",
-                                 "clock.source=SIM",
-                                 "--set",
-                                 "clock.sim_connect=" + s_hw,
-                                 "--set",
-                                 "config_root=" + opt.root};
+  std::vector<std::string> vargs{
+      opt.bin_dir + "/triton-vehicle", "--config", cfg_dir + "/vehicle.pbtxt", "--set",
+      "telemetry_bind=" + vt, "--set", "command_bind=" + vc, "--set", "hardware_connect=" + s_hw,
+      "--set", "actuator_connect=" + s_act, "--set", "clock.source=SIM", "--set",
+      "clock.sim_connect=" + s_hw, "--set", "config_root=" + opt.root,
+      // This run's own: a state left by an earlier run is not this
+      // vehicle's (the shipped config keeps them under var/).
+      "--set", "mission_state_path=" + log_dir + "/vehicle_mission.pbtxt", "--set",
+      "command_ledger_path=" + log_dir + "/vehicle_ledger"};
   // The shipped config runs the whole intervention; --docking-only turns it off.
   vargs.insert(vargs.end(),
                {"--set", std::string("manipulation=") + (opt.intervention ? "true" : "false")});

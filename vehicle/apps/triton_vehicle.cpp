@@ -9,13 +9,16 @@
 // tick's time, so the simulator's lock-step mode works at any step size.
 #include <unistd.h>
 
+#include <google/protobuf/text_format.h>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 
 #include "triton/autonomy/autonomy.hpp"
 #include "triton/calibration/calibration_files.hpp"
+#include "triton/config.hpp"
 #include "triton/config/acoustic.pb.h"
 #include "triton/config/vehicle.pb.h"
 #include "triton/ledger_file.hpp"
@@ -28,6 +31,7 @@
 #include "triton/phase.hpp"
 #include "triton/proto_eigen.hpp"
 #include "triton/shutdown.hpp"
+#include "triton/state_file.hpp"
 #include "triton/version.hpp"
 
 namespace {
@@ -141,6 +145,20 @@ int run(const triton::NodeArgs& args) {
               << std::endl;
   }
   unsigned long ledger_write_failures = 0;
+  // The mission as it was before a restart: taken up at the first update (the clock's time).
+  std::optional<state::MissionRecord> saved_mission;
+  if (!cfg.mission_state_path().empty() && std::filesystem::exists(cfg.mission_state_path())) {
+    saved_mission = triton::config::load<state::MissionRecord>(cfg.mission_state_path());
+    try {
+      autonomy::Autonomy::check(*saved_mission);
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(cfg.mission_state_path() + ": " + e.what());
+    }
+    std::cerr << "triton-vehicle: mission state " << cfg.mission_state_path() << ": phase "
+              << phase_name(saved_mission->phase()) << " before the restart" << std::endl;
+  }
+  std::string mission_written;  // the record last written, without its stamp
+  unsigned long mission_write_failures = 0;
   zmq::context_t ctx(1);
   WallClock wall;
   SteppedClock stepped;
@@ -278,7 +296,26 @@ int run(const triton::NodeArgs& args) {
       pending.commands.push_back(r.command);
     for (const auto& c : acoustic_cmds)
       pending.commands.push_back(c);
+    if (saved_mission) {
+      std::cerr << "triton-vehicle: " << pipeline.restore(*saved_mission, now) << std::endl;
+      saved_mission.reset();
+    }
     autonomy::Outputs o = pipeline.update(pending, now);
+    if (!cfg.mission_state_path().empty()) {
+      state::MissionRecord rec = pipeline.record(now);
+      rec.clear_stamp_s();
+      std::string text;
+      google::protobuf::TextFormat::PrintToString(rec, &text);
+      if (text != mission_written) {
+        rec.set_stamp_s(now);
+        std::string out, why;
+        google::protobuf::TextFormat::PrintToString(rec, &out);
+        if (write_file_durably(cfg.mission_state_path(), out, &why))
+          mission_written = text;
+        else if (mission_write_failures++ == 0)
+          std::cerr << "triton-vehicle: mission state not written: " << why << std::endl;
+      }
+    }
     for (auto& ack : o.acks) {
       ack = stamped(std::move(ack));
       std::string why;
@@ -401,6 +438,11 @@ int run(const triton::NodeArgs& args) {
       hb.set_state(telemetry::Heartbeat::STATE_DEGRADED);
       hb.set_detail(hb.detail() + "; " + std::to_string(ledger_write_failures) +
                     " command(s) not written to the ledger " + ledger->path());
+    }
+    if (mission_write_failures > 0) {
+      hb.set_state(telemetry::Heartbeat::STATE_DEGRADED);
+      hb.set_detail(hb.detail() + "; the mission state " + cfg.mission_state_path() +
+                    " not written " + std::to_string(mission_write_failures) + " time(s)");
     }
     tlm.publish(msg::topics::kHeartbeat, hb);
   };

@@ -43,7 +43,11 @@ inline Legality command_legality(cmd::Command::ActionCase action,
         return {false, "pause is legal in a running phase"};
       return s.paused() ? Legality{false, "already paused"} : Legality{true, ""};
     case cmd::Command::kResume:
-      return s.paused() ? Legality{true, ""} : Legality{false, "mission is not paused"};
+      if (!s.paused())
+        return {false, "mission is not paused"};
+      if (!s.resume_blocked().empty())
+        return {false, s.resume_blocked()};
+      return {true, ""};
     case cmd::Command::kStep:
       if (!s.step_mode())
         return {false, "step mode is off"};

@@ -35,6 +35,54 @@ AutonomyConfig checked(AutonomyConfig c) {
   return c;
 }
 
+void to_record(const control::Request& q, state::ControlRequest* r) {
+  for (int a = 0; a < control::kAxes; ++a) {
+    r->add_mode(static_cast<std::uint32_t>(q.mode[a]));
+    r->add_pose(q.pose(a));
+    r->add_twist(q.twist(a));
+    r->add_wrench(q.wrench(a));
+    r->add_wrench_limit(q.wrench_limit(a));
+  }
+  r->set_hold_pitch_trim(q.hold_pitch_trim);
+}
+
+// Throws std::invalid_argument when the record's request is not one this code wrote.
+control::Request from_record(const state::ControlRequest& r) {
+  const int n = control::kAxes;
+  if (r.mode_size() != n || r.pose_size() != n || r.twist_size() != n || r.wrench_size() != n ||
+      r.wrench_limit_size() != n)
+    throw std::invalid_argument("MissionRecord.docked_push: " + std::to_string(n) +
+                                " values per field expected, got mode " +
+                                std::to_string(r.mode_size()));
+  control::Request q;
+  for (int a = 0; a < n; ++a) {
+    if (r.mode(a) > static_cast<std::uint32_t>(control::AxisMode::kWrench))
+      throw std::invalid_argument("MissionRecord.docked_push.mode: value " +
+                                  std::to_string(r.mode(a)) + " is not an axis mode");
+    q.mode[a] = static_cast<control::AxisMode>(r.mode(a));
+    q.pose(a) = r.pose(a);
+    q.twist(a) = r.twist(a);
+    q.wrench(a) = r.wrench(a);
+    q.wrench_limit(a) = r.wrench_limit(a);
+    if (!q.pose.allFinite() || !q.twist.allFinite() || !q.wrench.allFinite() ||
+        !q.wrench_limit.allFinite())
+      throw std::invalid_argument("MissionRecord.docked_push: a value is not finite");
+  }
+  q.hold_pitch_trim = r.hold_pitch_trim();
+  q.manoeuvre = "restarted: docked push";
+  return q;
+}
+
+ManipStage stage_from_name(const std::string& name) {
+  for (int i = 0; i <= static_cast<int>(ManipStage::kHeld); ++i) {
+    const auto st = static_cast<ManipStage>(i);
+    if (name == stage_name(st))
+      return st;
+  }
+  throw std::invalid_argument("MissionRecord.manipulation_stage: '" + name +
+                              "' is not a manipulation stage");
+}
+
 }  // namespace
 
 Phase Autonomy::phase_of(Step s) {
@@ -79,6 +127,109 @@ Autonomy::Autonomy(AutonomyConfig cfg)
     link_loss_.emplace(link::FailsafeConfig{cfg_.link_loss_s, cfg_.link_loss_escalate_s});
 }
 
+state::MissionRecord Autonomy::record(double t_s) const {
+  state::MissionRecord r;
+  r.set_stamp_s(t_s);
+  r.set_phase(exec_.phase());
+  const bool seated = docked_request_valid_ &&
+                      (restart_seated_ || manoeuvre_.step() == Step::kDocked ||
+                       (manip_ && manip_started_ && (manip_->arm_active() || abort_after_arm_)));
+  r.set_seated(seated);
+  if (seated)
+    to_record(docked_request_, r.mutable_docked_push());
+  if (manip_ && manip_started_) {
+    const ManipSnapshot m = manip_->snapshot();
+    r.set_manipulation_started(true);
+    r.set_manipulation_stage(stage_name(m.stage));
+    r.set_arm_moved(m.stage != ManipStage::kIdle && m.stage != ManipStage::kDetect);
+    r.set_homed(m.homed);
+    for (int j = 0; j < arm::kJoints; ++j)
+      r.add_joint_zero_rad(m.zero(j));
+    r.set_gripper_closed(m.gripper_closed);
+    r.set_holding_free_stab(m.holding_free_stab);
+  }
+  return r;
+}
+
+void Autonomy::check(const state::MissionRecord& r) {
+  if (r.seated())
+    (void)from_record(r.docked_push());
+  if (r.manipulation_started() && r.arm_moved()) {
+    (void)stage_from_name(r.manipulation_stage());
+    if (r.homed() && r.joint_zero_rad_size() != arm::kJoints)
+      throw std::invalid_argument("MissionRecord.joint_zero_rad: " + std::to_string(arm::kJoints) +
+                                  " joints expected, got " +
+                                  std::to_string(r.joint_zero_rad_size()));
+  }
+}
+
+std::string Autonomy::restore(const state::MissionRecord& r, double t_s) {
+  check(r);
+  const Phase p = r.phase();
+  if (p == telemetry::PHASE_UNSPECIFIED || p == telemetry::PHASE_IDLE ||
+      p == telemetry::PHASE_DONE || p == telemetry::PHASE_RUNNING)
+    return "the last mission had ended (" + phase_name(p) + "): IDLE";
+  const bool arm_moved = manip_ && r.manipulation_started() && r.arm_moved();
+  if (r.seated()) {
+    docked_request_ = from_record(r.docked_push());
+    docked_request_valid_ = true;
+    restart_seated_ = true;
+  } else {
+    restart_free_ = true;
+  }
+  if (arm_moved) {
+    ManipSnapshot m;
+    m.stage = stage_from_name(r.manipulation_stage());
+    m.homed = r.homed();
+    for (int j = 0; j < arm::kJoints && m.homed; ++j)
+      m.zero(j) = r.joint_zero_rad(j);
+    m.gripper_closed = r.gripper_closed();
+    m.holding_free_stab = r.holding_free_stab();
+    manip_->restore_held(m, t_s);
+    manip_started_ = true;
+  }
+  const std::string where = std::string(r.seated() ? "seated" : "free-swimming") + " in " +
+                            phase_name(p) +
+                            (arm_moved ? " (arm in " + r.manipulation_stage() + ")" : "");
+  std::string did;
+  if (p == telemetry::PHASE_ABORT) {
+    exec_.restore_phase(p, t_s, "restarted " + where + ": the abort goes on");
+    abort_reason_ = "restarted in ABORT";
+    if (arm_moved && r.seated()) {
+      manip_->abort(t_s, abort_reason_);
+      abort_after_arm_ = true;
+      did = "the arm's abort parking goes on, then the vehicle reverses out";
+    } else {
+      did = r.seated() ? "the abort reverses out once the panel estimate is back"
+                       : "holding station once the filter is initialised";
+    }
+  } else {
+    Phase shown = p;
+    if (!arm_moved)
+      shown = r.seated() ? telemetry::PHASE_DOCK_PUSH : telemetry::PHASE_NAV_INIT;
+    if (shown == telemetry::PHASE_NAV_INIT)
+      restart_free_ = false;  // NAV_INIT holds by itself
+    exec_.restore_phase(shown, t_s, "restarted " + where);
+    failsafe_action_ =
+        r.seated() ? link::FailsafeAction::kStayDockedHold : link::FailsafeAction::kStopAndHold;
+    exec_.hold(t_s, "restarted " + where + ": held, waiting for the operator");
+    if (arm_moved) {
+      exec_.set_resume_blocked("restarted " + where +
+                               ": the stage's progress is lost, only an abort can follow (the "
+                               "arm releases where safe and parks, then the vehicle leaves)");
+      did = std::string(r.seated() ? "docked push kept" : "holding station") +
+            ", arm stopped, jaws as they were; resume refused, abort to leave";
+    } else {
+      did = std::string(r.seated() ? "docked push kept" : "holding station") +
+            "; resume continues from " + phase_name(shown) + ", abort leaves";
+    }
+  }
+  const std::string what = "restarted " + where + ": " + did;
+  pending_events_.push_back(what);
+  exec_.note(what);
+  return what;
+}
+
 void Autonomy::begin_abort(double t_s, const std::string& why, Outputs* out) {
   if (frozen_) {
     frozen_total_s_ += t_s - frozen_since_s_;
@@ -86,11 +237,13 @@ void Autonomy::begin_abort(double t_s, const std::string& why, Outputs* out) {
   }
   hold_set_ = false;
   failsafe_action_ = link::FailsafeAction::kNone;
+  restart_free_ = false;
+  abort_reason_ = why;
   if (manip_ && manip_started_) {
     manip_->abort(t_s, why);
     out->events.push_back("manipulation: abort: " + why);
   }
-  if (manip_ && manip_started_ && manoeuvre_.step() == Step::kDocked) {
+  if (manip_ && manip_started_ && (manoeuvre_.step() == Step::kDocked || restart_seated_)) {
     // Docked with the arm out: release where safe and park first, then undock.
     abort_after_arm_ = true;
     abort_reason_ = why;
@@ -208,6 +361,9 @@ control::Request Autonomy::hold_request(const control::VehicleState& v, const st
 
 Outputs Autonomy::update(const Inputs& in, double t_s) {
   Outputs out;
+  for (auto& e : pending_events_)
+    out.events.push_back(std::move(e));
+  pending_events_.clear();
   // 1. Commands.
   for (const auto& c : in.commands) {
     const Phase before = exec_.phase();
@@ -226,7 +382,7 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
       if (manip_)
         manip_.emplace(cfg_.manipulation);
       manip_started_ = redock_undock_sent_ = redocking_ = abort_after_arm_ = false;
-      docked_request_valid_ = false;
+      docked_request_valid_ = restart_seated_ = restart_free_ = false;
       failsafe_action_ = link::FailsafeAction::kNone;
       out.events.push_back(phase_name(before) + " -> " + phase_name(exec_.phase()) + ": start");
     }
@@ -241,6 +397,8 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
       if (manip_ && manip_started_)
         manip_->resume(t_s);  // the arm parked by the failsafe (a no-op otherwise)
     }
+    if (ran && c.has_resume() && exec_.phase() == telemetry::PHASE_NAV_INIT)
+      nav_init_start_s_ = t_s;  // its timeout does not run while held
     out.acks.push_back(std::move(ack));
   }
   link_failsafe(in, t_s, &out);
@@ -302,9 +460,10 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
     }
   }
   // Seated (docked, or held seated while the arm is out): the seat as a panel observation.
-  const bool on_seat = docked_now || (manip_ && manip_started_ && docked_request_valid_ &&
-                                      exec_.phase() != telemetry::PHASE_UNDOCK &&
-                                      exec_.phase() != telemetry::PHASE_REDOCK);
+  const bool on_seat =
+      docked_now || restart_seated_ ||
+      (manip_ && manip_started_ && docked_request_valid_ &&
+       exec_.phase() != telemetry::PHASE_UNDOCK && exec_.phase() != telemetry::PHASE_REDOCK);
   if (on_seat && cfg_.seat_sigma_m > 0 && cfg_.seat_sigma_rad > 0 &&
       t_s - last_seat_s_ >= cfg_.detect_period_s - 1e-9) {
     last_seat_s_ = t_s;
@@ -375,7 +534,7 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
       hold_set_ = false;
       manoeuvre_.start(tm);
       manoeuvre_started_ = true;
-    } else if (t_s - nav_init_start_s_ > cfg_.nav_init_timeout_s) {
+    } else if (!exec_.paused() && t_s - nav_init_start_s_ > cfg_.nav_init_timeout_s) {
       set_phase(telemetry::PHASE_ABORT, t_s,
                 std::string("nav init timeout: ") +
                     (no.nav.initialised() ? "no panel estimate" : "filter not initialised"),
@@ -386,7 +545,37 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
       manoeuvre_name = req.manoeuvre;
     }
   }
-  if (manoeuvre_started_) {
+  if (restart_seated_) {
+    // Restarted seated: keep the push until the seat's observations give the panel back,
+    // then take the docking manoeuvre up as docked.
+    if (no.nav.initialised() && din.panel.valid) {
+      restart_seated_ = false;
+      manoeuvre_.restore_docked(tm);
+      manoeuvre_started_ = true;
+      if (exec_.phase() == telemetry::PHASE_ABORT && !abort_after_arm_)
+        manoeuvre_.abort(tm, abort_reason_);
+      out.events.push_back("restart: the panel estimate is back, the manoeuvre taken up docked");
+    } else {
+      req = docked_request_;
+      if (!no.nav.initialised()) {
+        // No estimate to hold a pose or a twist on: the push's wrench alone.
+        for (auto& m : req.mode)
+          if (m != control::AxisMode::kWrench)
+            m = control::AxisMode::kOff;
+      }
+      req.manoeuvre = "restarted: docked push";
+      thrust = true;
+      manoeuvre_name = req.manoeuvre;
+    }
+  } else if (restart_free_ && !manoeuvre_started_ && no.nav.initialised()) {
+    req = hold_request(v, "restarted: hold");
+    thrust = true;
+    manoeuvre_name = req.manoeuvre;
+  }
+  // Restarted with the arm out and no manoeuvre to step it: held, or its abort parking.
+  if (manip_ && manip_started_ && !manoeuvre_started_)
+    step_arm(t_s, &out);
+  if (manoeuvre_started_ && !thrust) {
     if (frozen_ && exec_.phase() != telemetry::PHASE_ABORT) {
       // Held by the operator. Seated, the hold is the docked push: a pose hold would track
       // the filter's drift while docked and could pull the probes out of the funnels.
@@ -451,7 +640,7 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
       thrust = true;
       manoeuvre_name = req.manoeuvre;
     }
-  } else if (exec_.phase() == telemetry::PHASE_ABORT && no.nav.initialised()) {
+  } else if (!thrust && exec_.phase() == telemetry::PHASE_ABORT && no.nav.initialised()) {
     req = hold_request(v, "abort hold");  // aborted before the manoeuvre began: hold
     thrust = true;
     manoeuvre_name = req.manoeuvre;
@@ -486,6 +675,8 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
     else if (manip_ && manip_started_ &&
              (manip_->stage() == ManipStage::kAbortArm || abort_after_arm_))
       settling = "arm's abort parking";
+    else if (restart_seated_)
+      settling = "abort from the seat after a restart (waiting for the panel estimate)";
   }
   exec_.set_settling(settling);
   out.mission = exec_.update(t_s);

@@ -127,6 +127,23 @@ telemetry::DetectionReport marker_report(telemetry::DetectionTarget target,
   return r;
 }
 
+// kSafePark's steps (sub_).
+enum SafeStep : int {
+  kSafeTurn = 1,    // finish the valve turn (end stop)
+  kSafeValvePost,   // lift to valve_post
+  kSafeGraspCheck,  // jaws closing on the handle: holding?
+  kSafePull,        // pull the stab out to connector_unplug, grip kept
+  kSafeInsertPre,   // holding the free stab: to connector_plug_pre
+  kSafeInsert,      // down to connector_plug
+  kSafeRelease,     // open on the seated stab
+  kSafePlugPost,    // up to connector_post
+  kSafeOpen,        // open (only without a free stab), then lift
+  kSafeLift,        // lift clear (transition), then park
+  kSafeParkMove,    // joint move to park_pose_rad
+};
+
+}  // namespace
+
 const char* stage_name(ManipStage s) {
   switch (s) {
     case ManipStage::kIdle:
@@ -158,23 +175,6 @@ const char* stage_name(ManipStage s) {
   }
   return "?";
 }
-
-// kSafePark's steps (sub_).
-enum SafeStep : int {
-  kSafeTurn = 1,    // finish the valve turn (end stop)
-  kSafeValvePost,   // lift to valve_post
-  kSafeGraspCheck,  // jaws closing on the handle: holding?
-  kSafePull,        // pull the stab out to connector_unplug, grip kept
-  kSafeInsertPre,   // holding the free stab: to connector_plug_pre
-  kSafeInsert,      // down to connector_plug
-  kSafeRelease,     // open on the seated stab
-  kSafePlugPost,    // up to connector_post
-  kSafeOpen,        // open (only without a free stab), then lift
-  kSafeLift,        // lift clear (transition), then park
-  kSafeParkMove,    // joint move to park_pose_rad
-};
-
-}  // namespace
 
 telemetry::Phase phase_of(ManipStage s) {
   switch (s) {
@@ -279,6 +279,30 @@ void Manipulation::abort(double t_s, const std::string& why) {
   // Without homing the joint angles are unknown: stop the arm where it is.
   const bool can_move = homing_.state() == arm::Homing::State::kDone;
   enter(can_move ? ManipStage::kAbortArm : ManipStage::kAbortDone, t_s, "abort: " + why, nullptr);
+}
+
+ManipSnapshot Manipulation::snapshot() const {
+  ManipSnapshot m;
+  m.stage = stage_;
+  m.homed = homing_.state() == arm::Homing::State::kDone;
+  m.zero = zero_;
+  m.gripper_closed = grip_action_ == GripperCommand::ACTION_CLOSE;
+  m.holding_free_stab = holding_free_stab_;
+  return m;
+}
+
+void Manipulation::restore_held(const ManipSnapshot& m, double t_s) {
+  if (m.homed) {
+    homing_.restore(m.zero);
+    zero_ = m.zero;
+    report_.homed = true;
+  }
+  grip_action_ = m.gripper_closed ? GripperCommand::ACTION_CLOSE : GripperCommand::ACTION_OPEN;
+  holding_free_stab_ = m.holding_free_stab;
+  restored_ = true;
+  enter(ManipStage::kHeld, t_s,
+        std::string("restarted in ") + stage_name(m.stage) + ": the arm stopped where it is",
+        nullptr);
 }
 
 void Manipulation::fail_or_retry(double t_s, const std::string& why, ManipOutputs* out) {
@@ -1092,6 +1116,8 @@ ManipStage Manipulation::resume_stage() const {
 void Manipulation::resume(double t_s) {
   if (stage_ != ManipStage::kHeld && stage_ != ManipStage::kSafePark)
     return;
+  if (restored_)
+    return;  // the stage's own progress went with the restart: only an abort is left
   if (stage_ == ManipStage::kSafePark && finishing_) {
     if (!resume_pending_)
       pending_events_.push_back("manipulation: resume: finishing the safe step first");
@@ -1683,6 +1709,8 @@ ManipOutputs Manipulation::update(const ManipInputs& in, double t_s) {
     }
 
     case ManipStage::kAbortArm: {
+      if (sub_ == 0 && !have_state_)
+        break;  // restarted: no joint reading yet to plan the lift from
       if (sub_ == 0) {
         // Open only where it is safe: never with a free hot stab in the jaws.
         if (!holding_free_stab_ && grip_action_ == GripperCommand::ACTION_CLOSE) {

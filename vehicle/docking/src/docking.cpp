@@ -145,6 +145,18 @@ bool DockingManoeuvre::start(double t_s) {
   return true;
 }
 
+bool DockingManoeuvre::restore_docked(double t_s) {
+  if (is_active(step_))
+    return false;
+  attempt_ = 1;
+  failed_ = false;
+  failure_.clear();
+  center_standoff_m_ = cfg_.approach_standoff_m();
+  look_ = 0;
+  enter(Step::kDocked, t_s, "restarted seated");
+  return true;
+}
+
 bool DockingManoeuvre::undock(double t_s) {
   if (step_ != Step::kDocked && step_ != Step::kPush)
     return false;

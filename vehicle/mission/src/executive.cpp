@@ -60,11 +60,24 @@ bool Executive::hold(double t_s, const std::string& why) {
   return true;
 }
 
+void Executive::restore_phase(Phase p, double t_s, const std::string& why) {
+  observe_time(t_s);
+  started_ = p != telemetry::PHASE_IDLE;
+  mission_start_s_ = t_s;
+  paused_ = false;
+  phase_attempt_ = 1;
+  const bool step_mode = step_mode_;
+  step_mode_ = false;
+  enter(p, t_s, why);
+  step_mode_ = step_mode;
+}
+
 bool Executive::abort(double t_s, const std::string& why) {
   observe_time(t_s);
   if (!active())
     return false;
   paused_ = false;
+  resume_blocked_.clear();
   enter(telemetry::PHASE_ABORT, t_s, why);
   return true;
 }
@@ -92,6 +105,7 @@ cmd::Ack Executive::execute(const cmd::Command& c, double t_s) {
     state.set_step_mode(step_mode_);
     state.set_waiting_for_step(waiting_for_step_);
     state.set_settling(settling_);
+    state.set_resume_blocked(resume_blocked_);
     const Legality rule = command_legality(c.action_case(), state);
     if (!rule.legal) {
       return reject(cmd::RESULT_TEMPORARILY_REJECTED,
@@ -104,6 +118,7 @@ cmd::Ack Executive::execute(const cmd::Command& c, double t_s) {
       started_ = true;
       mission_start_s_ = t_s;
       paused_ = false;
+      resume_blocked_.clear();
       phase_attempt_ = 1;
       enter(config_.phases_driven ? telemetry::PHASE_NAV_INIT : telemetry::PHASE_RUNNING, t_s,
             "start by " + c.issuer());
@@ -176,6 +191,7 @@ telemetry::MissionStatus Executive::update(double t_s) {
   s.set_last_event(last_event_);
   s.set_phase_attempt(phase_attempt_);
   s.set_settling(settling_);
+  s.set_resume_blocked(resume_blocked_);
   return s;
 }
 

@@ -70,6 +70,12 @@ class Homing {
   Output update(const JointVec& reading_rad, const JointVec& current_a, double t_s);
   State state() const { return state_; }
   const JointVec& zero() const { return zero_; }
+  // Homed before (the zeros kept across a restart of the vehicle's process while the arm's
+  // driver, and so its relative encoders, kept running): done, with these zeros.
+  void restore(const JointVec& zero) {
+    zero_ = zero;
+    state_ = State::kDone;
+  }
 
  private:
   triton::config::ArmConfig cfg_;

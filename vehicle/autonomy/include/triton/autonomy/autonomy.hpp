@@ -28,6 +28,7 @@
 #include "triton/mission/executive.hpp"
 #include "triton/nav/ekf.hpp"
 #include "triton/perception/panel_detector.hpp"
+#include "triton/state.pb.h"
 #include "triton/telemetry.pb.h"
 
 namespace triton::autonomy {
@@ -108,6 +109,27 @@ class Autonomy {
   const triton::mission::Executive& executive() const { return exec_; }
   // The acks of the commands handled before a restart (Executive::restore).
   void restore_ledger(const std::vector<cmd::Ack>& acks) { exec_.restore(acks); }
+  // What a restart needs to come up safely (the node writes it when it changes, apart from
+  // its stamp): the phase, the seat and its push, the arm's stage, homing zeros and jaws.
+  triton::state::MissionRecord record(double t_s) const;
+  // Before the first update, in a fresh component: the mission as the record left it. A
+  // mission that had ended (IDLE, DONE) leaves the component IDLE. Otherwise it comes up
+  // held, and an operator decides:
+  // - seated: the docked push is kept (on the wrench axis alone until the filter is
+  //   initialised), the arm stays stopped where it is, the jaws as they were; the docking
+  //   manoeuvre is restored docked once the panel estimate is back (the seat's observations);
+  // - free-swimming: thrusters off until the filter is initialised, then a hold station.
+  // Before the arm moved (free-swimming before the intervention, or seated before ARM_INIT)
+  // a Resume continues: the approach again from NAV_INIT, or the docked mission from
+  // DOCK_PUSH (the intervention afresh from DETECT). After the arm moved (a tool operation,
+  // the arm's abort parking, the redock with a stab in the jaws) the stage's progress is
+  // gone: a Resume is refused (MissionStatus.resume_blocked) and an Abort releases where
+  // safe, lifts and parks the arm, then reverses out. A record in ABORT goes on aborting.
+  // Returns what it did, for the node's log; the same goes out in the first update's events.
+  std::string restore(const triton::state::MissionRecord& r, double t_s);
+  // Throws std::invalid_argument naming the field when restore() could not take the record
+  // up (a request that is not four axes, an unknown stage, zeros not one per joint).
+  static void check(const triton::state::MissionRecord& r);
   const triton::docking::DockingManoeuvre& manoeuvre() const { return manoeuvre_; }
   const triton::nav::Ekf& ekf() const { return ekf_; }
   const AutonomyConfig& config() const { return cfg_; }
@@ -183,6 +205,11 @@ class Autonomy {
   double surface_heard_s_ = 0;
   bool surface_seen_ = false;  // surface_heard_s_ set (from the first update)
   triton::link::FailsafeAction failsafe_action_ = triton::link::FailsafeAction::kNone;
+  // Restarted (restore): seated with the manoeuvre not yet restored docked; free-swimming
+  // outside NAV_INIT and ABORT, holding station.
+  bool restart_seated_ = false;
+  bool restart_free_ = false;
+  std::vector<std::string> pending_events_;  // restore's, for the first update
 };
 
 // Node/tool-side helper (file I/O, not used by the component): the vehicle's own beliefs

@@ -78,6 +78,17 @@ enum class ManipStage {
   kHeld,       // link-loss failsafe: arm parked (or stopped), holding until resume()
 };
 triton::telemetry::Phase phase_of(ManipStage s);
+const char* stage_name(ManipStage s);  // e.g. "valve turn"
+
+// What a restarted vehicle process needs to move the arm safely again: its stage, homing's
+// zeros (the relative encoders keep counting in the arm's driver) and the jaws.
+struct ManipSnapshot {
+  ManipStage stage = ManipStage::kIdle;
+  bool homed = false;
+  arm::JointVec zero = arm::JointVec::Zero();  // angle = reading + zero, rad
+  bool gripper_closed = false;
+  bool holding_free_stab = false;  // a hot stab out of its socket in the jaws: never open
+};
 
 struct ManipInputs {
   std::vector<triton::hw::ArmJointState> arm_state;
@@ -142,6 +153,13 @@ class Manipulation {
   void redocked(double t_s);
   // Abort: release where safe, lift, park (then kAbortDone).
   void abort(double t_s, const std::string& why);
+  ManipSnapshot snapshot() const;
+  // A fresh component after a restart of the vehicle's process in a tool operation: the arm
+  // stopped where it is (kHeld), homed with the kept zeros, the jaws as they were. resume()
+  // does nothing then (the stage's progress is gone); abort() releases where safe, lifts
+  // and parks from the homed angles (without the servo's calibration, a few mrad).
+  void restore_held(const ManipSnapshot& m, double t_s);
+  bool restored() const { return restored_; }
   // Link-loss failsafe (issue 6): finish the current safe step, then park the arm and hold
   // (stage kSafePark, then kHeld). Nothing to do in kIdle, kDone, kUndockRequested or the
   // abort stages (an abort already ends parked). Idempotent.
@@ -315,6 +333,7 @@ class Manipulation {
   int sight_accepted_ = 0;              // the servo's accepted sightings on arrival there
   double touch_overtravel_m_ = 0;       // the touch-off's descent below the pad the arm reaches, m
   double valve_angle_rad_ = 0;
+  bool restored_ = false;           // restore_held: a restart in a tool operation
   bool holding_free_stab_ = false;  // grasped and out of the socket: never open
   std::vector<arm::Waypoint> plan_;
   std::optional<arm::Waypoint> target_;  // the waypoint servoed to in this update

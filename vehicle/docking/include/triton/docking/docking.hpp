@@ -86,6 +86,10 @@ class DockingManoeuvre {
   bool start(double t_s);
   // Undock from kDocked (or kPush). False otherwise.
   bool undock(double t_s);
+  // A restarted vehicle that was seated: the manoeuvre as it was when docked (kDocked, first
+  // attempt), so that an undock or an abort reverses out as from a docking of its own. False
+  // when already active.
+  bool restore_docked(double t_s);
   // Abort from any active step: reverse thrust if in contact, back off, hold.
   void abort(double t_s, const std::string& reason);
 

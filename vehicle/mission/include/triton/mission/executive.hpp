@@ -49,6 +49,13 @@ class Executive {
   // The owner's own pause (the link-loss failsafe): as a Pause command, without one; a Resume
   // command releases it. False when nothing is running or already paused.
   bool hold(double t_s, const std::string& why);
+  // A restarted vehicle: the mission as it was before the restart, in phase p (no step wait),
+  // running since t_s; the owner then holds it (hold()) or leaves it in ABORT.
+  void restore_phase(telemetry::Phase p, double t_s, const std::string& why);
+  // While set, a Resume is rejected with it (MissionStatus.resume_blocked): a hold only an
+  // abort can end, e.g. a restart with the arm out. "" = resumable.
+  void set_resume_blocked(std::string why) { resume_blocked_ = std::move(why); }
+  const std::string& resume_blocked() const { return resume_blocked_; }
   // The owner's own abort (the link-loss failsafe): as an Abort command, without one. False
   // when nothing is running.
   bool abort(double t_s, const std::string& why);
@@ -90,6 +97,7 @@ class Executive {
   bool waiting_for_step_ = false;
   bool paused_ = false;
   std::string settling_;
+  std::string resume_blocked_;
   bool have_heading_prior_ = false;
   double heading_prior_rad_ = 0;
   double heading_prior_sigma_rad_ = 0;
