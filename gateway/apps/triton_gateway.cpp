@@ -13,6 +13,7 @@
 #include "triton/gateway/authority.hpp"
 #include "triton/gateway/command_relay.hpp"
 #include "triton/gateway/recorder.hpp"
+#include "triton/ledger_file.hpp"
 #include "triton/liveness.hpp"
 #include "triton/msg/command.hpp"
 #include "triton/msg/connections.hpp"
@@ -183,6 +184,27 @@ int run(const triton::NodeArgs& args) {
   std::cerr << "triton-gateway: vehicle " << sec_log << std::endl;
   msg::CommandClient& vehicle_cmd = *vehicle_cmd_ptr;
   gateway::CommandRelay relay({cfg.command_timeout_s(), cfg.max_pending_commands()});
+  // The answers given before a restart: a client's resend is answered from them.
+  std::unique_ptr<LedgerFile> answered_file;
+  unsigned long answered_write_failures = 0;
+  if (!cfg.answered_path().empty()) {
+    answered_file = std::make_unique<LedgerFile>(cfg.answered_path(), 4096);
+    relay.restore(answered_file->loaded(), monotonic_s());
+    std::cerr << "triton-gateway: answered commands " << answered_file->path() << ": "
+              << answered_file->loaded().size() << " restored"
+              << (answered_file->torn() ? " (its torn last record, from a power loss, cut off)"
+                                        : "")
+              << std::endl;
+  }
+  // What entered the relay's memory goes to the file before the next message is read.
+  auto keep_answers = [&] {
+    for (const auto& a : relay.take_recorded()) {
+      std::string why;
+      if (answered_file && !answered_file->append(a, &why) && answered_write_failures++ == 0)
+        std::cerr << "triton-gateway: " << why << " (a restart would send a resend again)"
+                  << std::endl;
+    }
+  };
   gateway::Authority authority({cfg.require_control(), cfg.control_lapse_s()});
   std::uint64_t malformed_cmd = 0;
   std::uint64_t cross_link_repeats = 0;  // resends answered from memory, not sent again
@@ -426,6 +448,7 @@ int run(const triton::NodeArgs& args) {
       else
         answer("", *ack);
     }
+    keep_answers();
   };
   auto publish_links = [&](double now) {
     if (authority.update(now))
@@ -433,6 +456,7 @@ int run(const triton::NodeArgs& args) {
     publish_authority(now);
     for (const auto& r : relay.expire(monotonic_s()))
       send_reply(r);
+    keep_answers();
     for (const auto& t : liveness.update(monotonic_s())) {
       std::cerr << "triton-gateway: " << t.peer << " lost on the tether (no heartbeat)"
                 << std::endl;
@@ -538,6 +562,7 @@ int run(const triton::NodeArgs& args) {
         relay.remember(a.ack, monotonic_s());
       answer(a.client, a.ack);
     }
+    keep_answers();
     for (auto& st : out.status)
       publish_acoustic_status(st);
     if (usbl_head) {
@@ -576,6 +601,12 @@ int run(const triton::NodeArgs& args) {
       hb.set_detail("vehicle not heard on the tether");
     else if (!vehicle_cmd.connected())
       hb.set_detail("vehicle heard, but its command port is not connected");
+    if (answered_write_failures > 0) {
+      hb.set_state(telemetry::Heartbeat::STATE_DEGRADED);
+      hb.set_detail(hb.detail() + (hb.detail().empty() ? "" : "; ") +
+                    std::to_string(answered_write_failures) + " answer(s) not written to " +
+                    answered_file->path());
+    }
     emit(msg::topics::kHeartbeat.name, hb);
   };
 

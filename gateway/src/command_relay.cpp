@@ -42,6 +42,22 @@ void CommandRelay::remember(const cmd::Ack& final_ack, double now_s) {
     }
   }
   answered_[key] = {final_ack, now_s};
+  recorded_.push_back(final_ack);
+}
+
+std::vector<cmd::Ack> CommandRelay::take_recorded() {
+  std::vector<cmd::Ack> out;
+  out.swap(recorded_);
+  return out;
+}
+
+void CommandRelay::restore(const std::vector<cmd::Ack>& acks, double now_s) {
+  for (const auto& a : acks) {
+    cmd::Ack kept = a;
+    kept.set_duplicate(false);
+    remember(kept, now_s);
+  }
+  recorded_.clear();
 }
 
 bool CommandRelay::in_flight(const cmd::Command& c) const {
@@ -90,8 +106,10 @@ std::optional<CommandRelay::Reply> CommandRelay::on_ack(const cmd::Ack& ack, dou
   if (it == pending_.end()) {
     // A later result of an answered command (DONE after ACCEPTED): what a resend now gets.
     auto a = answered_.find({ack.issuer(), ack.command_id()});
-    if (a != answered_.end())
+    if (a != answered_.end()) {
       a->second.first = ack;
+      recorded_.push_back(ack);
+    }
     return std::nullopt;
   }
   Entry& e = it->second;

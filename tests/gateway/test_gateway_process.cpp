@@ -1063,6 +1063,61 @@ TEST(GatewayTether, AnUnansweredCommandIsOutcomeUnknownAndCtlExits4) {
   EXPECT_EQ(gw.stop(), 0);
 }
 
+// The gateway's answered memory survives a SIGKILL (answered_path): a command answered before
+// the kill, resent with the same id to the restarted gateway, is answered from the file,
+// duplicate, and never reaches the vehicle a second time.
+TEST(GatewayTether, AResendAfterAGatewayRestartIsAnsweredFromItsFileNotSentAgain) {
+  const std::string dir = make_dir();
+  ASSERT_FALSE(dir.empty());
+  TetherVehicle v;
+  const std::string tlm = tcp_port();
+  const std::string cmd_ep = tcp_port();
+  auto args = gateway_args(v, tlm, cmd_ep);
+  args.insert(args.end(), {"--set", "answered_path=" + dir + "/var/answered"});
+  std::atomic<bool> stop{false};
+  std::atomic<int> received{0};
+  std::thread vehicle([&] {
+    while (!stop) {
+      v.heartbeat();
+      received += v.answer();
+      tcp::wait_readable(-1, 20);
+    }
+  });
+  zmq::context_t ctx(1);
+  msg::CommandClient client(ctx, cmd_ep, "alice");
+  msg::CommandClient::Options opt;
+  opt.ack_timeout_s = 1;
+  opt.retries = 20;
+  auto gw = std::make_unique<Subprocess>(args, dir + "/gateway.log");
+  auto c = client.make(WallClock().now_s());
+  c.mutable_set_step_mode()->set_enabled(true);
+  const auto first = client.request(c, opt);
+  ASSERT_TRUE(first.has_value());
+  EXPECT_EQ(first->result(), cmd::RESULT_DONE) << first->reason();
+  EXPECT_FALSE(first->duplicate());
+  EXPECT_EQ(received, 1);
+  gw->signal(SIGKILL);
+  ASSERT_TRUE(gw->wait(5).has_value());
+
+  gw = std::make_unique<Subprocess>(args, dir + "/gateway2.log");
+  const auto again = client.request(c, opt);  // the same id, as a retry across the restart
+  ASSERT_TRUE(again.has_value());
+  EXPECT_EQ(again->result(), cmd::RESULT_DONE);
+  EXPECT_TRUE(again->duplicate());
+  auto fresh = client.make(WallClock().now_s());
+  fresh.mutable_set_step_mode()->set_enabled(false);
+  const auto next = client.request(fresh, opt);
+  ASSERT_TRUE(next.has_value());
+  EXPECT_FALSE(next->duplicate());
+  stop = true;
+  vehicle.join();
+  EXPECT_EQ(received, 2) << "the resend reached the vehicle";
+  EXPECT_EQ(gw->stop(), 0);
+  const std::string log = slurp(dir + "/gateway2.log");
+  EXPECT_NE(log.find("answered commands " + dir + "/var/answered: 1 restored"), std::string::npos)
+      << log;
+}
+
 // The gateway's answers as another language's client sees them: a malformed frame is answered
 // at once with what is wrong; every answer of the gateway's own (malformed, not reachable,
 // authority) is also on tlm.ack, stamped with wall time, source triton-gateway and a sequence

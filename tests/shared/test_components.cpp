@@ -2,7 +2,10 @@
 // rules and the gateway's command relay bookkeeping.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include "triton/gateway/command_relay.hpp"
+#include "triton/ledger_file.hpp"
 #include "triton/mission/executive.hpp"
 #include "triton/msg/command.hpp"
 
@@ -183,6 +186,57 @@ TEST(CommandRelay, AnsweredCommandsAreRepeatedFromMemoryNotSentAgain) {
   EXPECT_EQ(r.answered(), 0u);  // and not beyond answered_memory_s
   cfg.answered_memory_s = -1;
   EXPECT_THROW(gateway::CommandRelay{cfg}, std::invalid_argument);
+}
+
+// A gateway restart: the answers that entered the memory go to the node's file (a real
+// LedgerFile), and a fresh relay restored from it answers the resends, duplicate, for
+// answered_memory_s from the restart.
+TEST(CommandRelay, AnswersKeptInAFileAnswerResendsAfterARestart) {
+  gateway::CommandRelayConfig cfg;
+  cfg.command_timeout_s = 2;
+  cfg.answered_memory_s = 60;
+  std::string dir = ::testing::TempDir() + "/triton-answered-XXXXXX";
+  ASSERT_NE(::mkdtemp(dir.data()), nullptr);
+  const std::string path = dir + "/answered";
+  auto c1 = make("1", start);
+  auto c2 = make("2", start);
+  auto c3 = make("3", start);
+  {
+    gateway::CommandRelay r(cfg);
+    LedgerFile file(path, 4096);
+    r.forwarded("a", c1, 0.0);
+    cmd::Ack ack = msg::ack_for(c1, cmd::RESULT_ACCEPTED, "", 0.1, "vehicle");
+    ASSERT_TRUE(r.on_ack(ack, 0.1).has_value());
+    ack.set_result(cmd::RESULT_DONE);
+    EXPECT_FALSE(r.on_ack(ack, 3.0).has_value());
+    r.forwarded("a", c2, 1.0);
+    ASSERT_EQ(r.expire(3.5).size(), 1u);
+    r.remember(msg::ack_for(c3, cmd::RESULT_DONE, "", 4, "acoustic"), 4.0);
+    const auto rec = r.take_recorded();
+    ASSERT_EQ(rec.size(), 4u);
+    EXPECT_EQ(rec[0].result(), cmd::RESULT_ACCEPTED);
+    EXPECT_EQ(rec[1].result(), cmd::RESULT_DONE);
+    EXPECT_EQ(rec[2].result(), cmd::RESULT_UNKNOWN);
+    EXPECT_EQ(rec[3].command_id(), "3");
+    EXPECT_TRUE(r.take_recorded().empty());
+    for (const auto& a : rec)
+      ASSERT_TRUE(file.append(a));
+  }
+  LedgerFile file(path, 4096);
+  gateway::CommandRelay r(cfg);
+  r.restore(file.loaded(), 1000.0);
+  EXPECT_TRUE(r.take_recorded().empty());
+  EXPECT_EQ(r.answered(), 3u);
+  const auto a1 = r.repeat("b", c1);
+  ASSERT_TRUE(a1.has_value());
+  EXPECT_EQ(a1->ack.result(), cmd::RESULT_DONE);  // the later result replaced the first
+  EXPECT_TRUE(a1->ack.duplicate());
+  EXPECT_EQ(r.repeat("b", c2)->ack.result(), cmd::RESULT_UNKNOWN);
+  EXPECT_EQ(r.repeat("b", c3)->ack.result(), cmd::RESULT_DONE);
+  r.expire(1000.0 + 59);
+  EXPECT_EQ(r.answered(), 3u);
+  r.expire(1000.0 + 61);
+  EXPECT_EQ(r.answered(), 0u);
 }
 
 TEST(CommandRelay, BoundedInFlight) {

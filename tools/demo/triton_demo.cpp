@@ -373,7 +373,8 @@ int main(int argc, char** argv) {
       "client_telemetry_bind=" + gt, "--set", "client_command_bind=" + gc,
       // The gateway pings on the wall clock, the vehicle counts silence on the simulated one:
       // at --rate 0 (up to ~70x) a 1 s ping period would read as 70 s of silence.
-      "--set", "link_ping_period_s=0.05"};
+      "--set", "link_ping_period_s=0.05", "--set",
+      "answered_path=" + log_dir + "/gateway_answered"};
   if (opt.acoustic) {
     const auto& u = scfg.usbl();
     gargs.insert(gargs.end(), {"--set", "acoustic_modem_connect=" + m_surf, "--set",

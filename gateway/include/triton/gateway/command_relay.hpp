@@ -64,6 +64,13 @@ class CommandRelay {
   std::optional<Reply> repeat(const std::string& client, const cmd::Command& c) const;
   // A final answer given on another path (the acoustic link's), for repeat().
   void remember(const cmd::Ack& final_ack, double now_s);
+  // The answers that entered the memory, or replaced one in it (a DONE after an ACCEPTED),
+  // since the last call, oldest first: for the node to keep on disk (answered_path).
+  std::vector<cmd::Ack> take_recorded();
+  // The answers kept before a restart, oldest first (a later one for the same command
+  // replaces an earlier): remembered as of now_s, so they are kept answered_memory_s from the
+  // restart. Not handed back by take_recorded().
+  void restore(const std::vector<cmd::Ack>& acks, double now_s);
   // Forwarded on the tether and not answered yet.
   bool in_flight(const cmd::Command& c) const;
   std::size_t answered() const { return answered_.size(); }
@@ -87,6 +94,7 @@ class CommandRelay {
   std::map<Key, Entry> pending_;
   std::map<Key, std::pair<cmd::Ack, double>> answered_;  // final ack, when given
   std::deque<Key> answered_order_;
+  std::vector<cmd::Ack> recorded_;  // for take_recorded()
   double last_round_trip_s_ = 0;
   unsigned long delivered_ = 0;
   unsigned long failed_ = 0;
