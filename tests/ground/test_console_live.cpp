@@ -415,6 +415,53 @@ class ConsoleLive : public QObject {
     QCOMPARE(gw.stop(5), 0);
   }
 
+  // A gateway that requires control and lets it lapse after 1.5 s without a command: a console
+  // holding control keeps it while it runs (its keep-alive pings, no operator action), and the
+  // control lapses once that console is gone (a crashed holder does not keep it).
+  void controlKeptWhileTheConsoleRunsAndLapsedWhenItIsGone() {
+    const std::string dir = logs_.path().toStdString();
+    const std::string tlm = endpoint(), cmdp = endpoint();
+    Subprocess gw(
+        {test::bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + v_tlm_, "--set",
+         "vehicle_command_connect=" + v_cmd_, "--set", "client_telemetry_bind=" + tlm, "--set",
+         "client_command_bind=" + cmdp, "--set", "heartbeat.period_s=0.1", "--set",
+         "require_control=true", "--set", "control_lapse_s=1.5"},
+        dir + "/gateway-lapse.log");
+    auto make = [&](const std::string& who) {
+      config::GroundConfig cfg;
+      cfg.set_gateway_telemetry_connect(tlm);
+      cfg.set_gateway_command_connect(cmdp);
+      cfg.set_issuer(who);
+      return std::make_unique<ground::Console>(cfg);
+    };
+    auto alice = make("alice");
+    auto bob = make("bob");
+    QTRY_VERIFY_WITH_TIMEOUT(alice->model().authority().has_value(), 10000);
+    QVERIFY(alice->model().authority()->required());
+    QCOMPARE(alice->model().authority()->lapse_s(), 1.5);
+    auto* request = alice->window().findChild<QPushButton*>("requestControlButton");
+    QTRY_VERIFY_WITH_TIMEOUT(request->isEnabled(), 10000);
+    request->click();
+    QTRY_VERIFY_WITH_TIMEOUT(alice->model().in_control(), 5000);
+    int lost = 0;  // times alice's console saw itself out of control from here on
+    QObject::connect(&alice->model(), &ground::ConsoleModel::authorityChanged, this,
+                     [&] { lost += alice->model().in_control() ? 0 : 1; });
+    auto pings = [&] {
+      int n = 0;
+      for (const auto& c : alice->model().commands())
+        n += c.mine && c.action == "ping" && c.result == cmd::RESULT_DONE ? 1 : 0;
+      return n;
+    };
+    // Eight keep-alives answered: 4 s, more than two lapses, with nobody pressing anything.
+    QTRY_VERIFY_WITH_TIMEOUT(pings() >= 8, 10000);
+    QCOMPARE(lost, 0);
+    QVERIFY(alice->model().in_control());
+    QTRY_COMPARE(bob->model().authority()->holder(), std::string("alice"));
+    alice.reset();
+    QTRY_VERIFY_WITH_TIMEOUT(bob->model().authority()->holder().empty(), 5000);
+    QCOMPARE(gw.stop(5), 0);
+  }
+
   void cleanupTestCase() {
     console_.reset();
     if (gateway_)

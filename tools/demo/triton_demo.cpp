@@ -552,6 +552,18 @@ int main(int argc, char** argv) {
   };
   const double yaw_w_p =
       std::atan2(iso(truth->t_w_p()).linear()(1, 0), iso(truth->t_w_p()).linear()(0, 0));
+  // The shipped gateway requires control for mission commands (an abort needs none): taken
+  // for them and given back, so that the supervisor at the console can take it.
+  auto authority = [&](bool take) {
+    cmd::Command c = client.make(truth->header().stamp_s());
+    if (take)
+      c.mutable_request_control();
+    else
+      c.mutable_release_control();
+    return command(c, take ? "request control" : "release control");
+  };
+  if (!authority(true))
+    return fail_early("control was refused");
   if (!tank) {
     // The operator's heading prior for the panel from the deployment (about 3 deg error).
     std::mt19937_64 rng(seed * 104729u + 7u);
@@ -568,6 +580,7 @@ int main(int argc, char** argv) {
     if (!command(c, "start"))
       return fail_early("start was refused");
   }
+  authority(false);
 
   // 4. Supervise until DONE, a finished abort, or the time limit.
   std::vector<PhaseRecord> phases;
@@ -770,9 +783,11 @@ int main(int argc, char** argv) {
     if (loss.restarted && !loss.resumed && vehicle_heard && mission &&
         mission->phase() != telemetry::PHASE_ABORT) {
       loss.resumed = true;
+      authority(true);  // the restarted gateway knows no holder
       cmd::Command c = client.make(truth->header().stamp_s());
       c.mutable_resume();
       command(c, "operator resume after the link loss");
+      authority(false);
     }
     const double t_sim = truth ? truth->header().stamp_s() - std::max(t_start, 0.0) : 0;
     if (outcome.empty() && t_sim > opt.max_sim_s)

@@ -503,6 +503,11 @@ bool ConsoleModel::in_control() const {
   return authority_ && !authority_->holder().empty() && authority_->holder() == config_.issuer();
 }
 
+bool ConsoleModel::keepalive_due(double now_s) const {
+  return in_control() && authority_->lapse_s() > 0 &&
+         now_s - last_sent_s_ >= authority_->lapse_s() / 3;
+}
+
 Legality ConsoleModel::legality(cmd::Command::ActionCase a) const {
   if (!read_only_.empty())
     return {false, read_only_};
@@ -549,6 +554,7 @@ void ConsoleModel::reset(double start_s) {
   arm_history_.clear();
   arm_waypoints_.clear();
   commands_.clear();
+  last_sent_s_ = -1e18;
   events_.clear();
   events_total_ = 0;
   liveness_ = Liveness({config_.missed_before_lost()});
@@ -646,6 +652,7 @@ void ConsoleModel::command_sent(const cmd::Command& c, double now_s, bool queued
   r.mine = true;
   r.sent_s = now_s;
   r.sends = queued ? 1 : 0;
+  last_sent_s_ = now_s;
   add_event("command", r.action + (queued ? " sent (" : " not sent yet (") + r.command_id + ")",
             now_s);
   add_command(std::move(r));

@@ -136,6 +136,8 @@ void GatewayConnection::on_timer() {
     }
     ++it;
   }
+  if (model_.keepalive_due(now))
+    send([](cmd::Command& c) { c.mutable_ping(); });  // keeps control from lapsing
   model_.tick(now);
 }
 

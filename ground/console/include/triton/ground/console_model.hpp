@@ -175,6 +175,10 @@ class ConsoleModel : public QObject {
   const std::optional<cmd::ControlState>& authority() const { return authority_; }
   // True when this console's issuer holds control.
   bool in_control() const;
+  // Holding control at a gateway whose control lapses (ControlState.lapse_s > 0) and nothing
+  // sent for a third of the lapse: time for a Ping, so that control lapses only when this
+  // console is gone, not while its operator watches.
+  bool keepalive_due(double now_s) const;
   double links_received_s() const { return links_received_s_; }
   // Last detection per target.
   const std::map<int, telemetry::DetectionReport>& detections() const { return detections_; }
@@ -287,6 +291,7 @@ class ConsoleModel : public QObject {
   std::deque<ArmSample> arm_history_;
   std::deque<ArmWaypoint> arm_waypoints_;
   std::vector<CommandRecord> commands_;
+  double last_sent_s_ = -1e18;  // the last command this console sent, console s
   CommandRecord* add_command(CommandRecord r);
   std::deque<Event> events_;
   unsigned long events_total_ = 0;
