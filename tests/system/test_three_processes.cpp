@@ -327,6 +327,36 @@ TEST(TetherCurve, OnlyTheGatewaysKeyReachesTheVehicle) {
       << vlog;
 }
 
+namespace {
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A triton-vehicle that a test kills and starts again on the same ports and files (`set`: the
+// file it keeps, e.g. "command_ledger_path=..."), logging to dir/log.
+std::unique_ptr<Subprocess> restartable_vehicle(const Ports& p, const std::string& dir,
+                                                const std::string& set, const std::string& log) {
+  return std::make_unique<Subprocess>(
+      std::vector<std::string>{bin("triton-vehicle"), "--set", "telemetry_bind=" + p.v_tlm, "--set",
+                               "command_bind=" + p.v_cmd, "--set", "heartbeat.period_s=0.1",
+                               "--set", "status_rate_hz=10", "--set", set},
+      dir + "/" + log);
+}
+
+// A client that keeps resending for 20 s (a vehicle restarting meanwhile).
+msg::CommandClient::Options patient() {
+  msg::CommandClient::Options opt;
+  opt.ack_timeout_s = 1;
+  opt.retries = 20;
+  return opt;
+}
+
+}  // namespace
+
 // The vehicle's ledger survives a restart: a start answered before a SIGKILL, sent again with
 // the same id to the restarted vehicle (a retry that crossed the restart), is answered from the
 // ledger, marked duplicate, and the mission does not start again; a new start does.
@@ -336,18 +366,11 @@ TEST(Processes, ACommandResentAfterAVehicleRestartIsAnsweredNotRunAgain) {
   const std::string dir = tmpl;
   Ports p;
   auto start_vehicle = [&](const std::string& log) {
-    return std::make_unique<Subprocess>(
-        std::vector<std::string>{bin("triton-vehicle"), "--set", "telemetry_bind=" + p.v_tlm,
-                                 "--set", "command_bind=" + p.v_cmd, "--set",
-                                 "heartbeat.period_s=0.1", "--set", "status_rate_hz=10", "--set",
-                                 "command_ledger_path=" + dir + "/ledger.bin"},
-        dir + "/" + log);
+    return restartable_vehicle(p, dir, "command_ledger_path=" + dir + "/ledger.bin", log);
   };
   zmq::context_t ctx(1);
   msg::CommandClient client(ctx, p.v_cmd, "alice");
-  msg::CommandClient::Options opt;
-  opt.ack_timeout_s = 1;
-  opt.retries = 20;
+  const auto opt = patient();
   auto vehicle = start_vehicle("vehicle.log");
   auto start = client.make(WallClock().now_s());
   start.mutable_start();
@@ -380,24 +403,10 @@ TEST(Processes, ACommandResentAfterAVehicleRestartIsAnsweredNotRunAgain) {
   EXPECT_EQ(started->result(), cmd::RESULT_ACCEPTED);
   EXPECT_FALSE(started->duplicate());
   EXPECT_EQ(vehicle->stop(), 0);
-  std::ifstream in(dir + "/vehicle2.log");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string log2 = ss.str();
+  const std::string log2 = slurp(dir + "/vehicle2.log");
   EXPECT_NE(log2.find("1 answered command(s) restored"), std::string::npos) << log2;
   EXPECT_NE(log2.find("(duplicate, not executed again)"), std::string::npos) << log2;
 }
-
-namespace {
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-}  // namespace
 
 // The vehicle's mission state survives a SIGKILL: a vehicle killed in NAV_INIT comes up in
 // NAV_INIT held ("stop and hold station") and waits; a Resume continues, an Abort ends it, and
@@ -410,18 +419,11 @@ TEST(Processes, AVehicleKilledMidMissionComesUpHeldInItsPhase) {
   const std::string state = dir + "/var/mission.pbtxt";
   Ports p;
   auto start_vehicle = [&](const std::string& log) {
-    return std::make_unique<Subprocess>(
-        std::vector<std::string>{bin("triton-vehicle"), "--set", "telemetry_bind=" + p.v_tlm,
-                                 "--set", "command_bind=" + p.v_cmd, "--set",
-                                 "heartbeat.period_s=0.1", "--set", "status_rate_hz=10", "--set",
-                                 "mission_state_path=" + state},
-        dir + "/" + log);
+    return restartable_vehicle(p, dir, "mission_state_path=" + state, log);
   };
   zmq::context_t ctx(1);
   msg::CommandClient client(ctx, p.v_cmd, "alice");
-  msg::CommandClient::Options opt;
-  opt.ack_timeout_s = 1;
-  opt.retries = 20;
+  const auto opt = patient();
   auto send = [&](auto set) {
     auto c = client.make(WallClock().now_s());
     set(c);

@@ -133,7 +133,7 @@ void DockingManoeuvre::enter(Step s, double t_s, const std::string& why) {
   hold_pose_set_ = false;
 }
 
-bool DockingManoeuvre::start(double t_s) {
+bool DockingManoeuvre::begin(Step s, double t_s, const std::string& why) {
   if (is_active(step_))
     return false;
   attempt_ = 1;
@@ -141,20 +141,16 @@ bool DockingManoeuvre::start(double t_s) {
   failure_.clear();
   center_standoff_m_ = cfg_.approach_standoff_m();
   look_ = 0;
-  enter(Step::kApproach, t_s, "start");
+  enter(s, t_s, why);
   return true;
 }
 
+bool DockingManoeuvre::start(double t_s) {
+  return begin(Step::kApproach, t_s, "start");
+}
+
 bool DockingManoeuvre::restore_docked(double t_s) {
-  if (is_active(step_))
-    return false;
-  attempt_ = 1;
-  failed_ = false;
-  failure_.clear();
-  center_standoff_m_ = cfg_.approach_standoff_m();
-  look_ = 0;
-  enter(Step::kDocked, t_s, "restarted seated");
-  return true;
+  return begin(Step::kDocked, t_s, "restarted seated");
 }
 
 bool DockingManoeuvre::undock(double t_s) {

@@ -107,6 +107,8 @@ class DockingManoeuvre {
 
  private:
   void enter(Step s, double t_s, const std::string& why);
+  // A first attempt from step s (start, restore_docked); false when already active.
+  bool begin(Step s, double t_s, const std::string& why);
   void fail_and_abort(double t_s, const std::string& why);
   void recover(double t_s, const std::string& why, double current_x_p);
   control::Request hold_here(const Inputs& in, const std::string& name) const;
