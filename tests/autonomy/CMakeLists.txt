@@ -5,6 +5,10 @@ triton_add_gtest(test_executive_driven LABELS unit
   SOURCES test_executive.cpp
   LIBS triton_mission)
 
+triton_add_gtest(test_input_buffer LABELS unit
+  SOURCES test_input_buffer.cpp
+  LIBS triton_autonomy)
+
 if(TARGET triton_campaign)
   triton_add_gtest(test_autonomy LABELS integration TIMEOUT 600
     SOURCES test_autonomy.cpp

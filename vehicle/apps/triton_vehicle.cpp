@@ -17,6 +17,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "triton/autonomy/autonomy.hpp"
+#include "triton/autonomy/input_buffer.hpp"
 #include "triton/calibration/calibration_files.hpp"
 #include "triton/config.hpp"
 #include "triton/config/acoustic.pb.h"
@@ -79,15 +80,14 @@ triton::autonomy::AutonomyConfig autonomy_config(const triton::config::VehicleCo
 }
 
 // Sensor messages that arrived since the last update.
-void subscribe_inputs(triton::msg::Subscriber& hw, triton::autonomy::Inputs* in) {
+void subscribe_inputs(triton::msg::Subscriber& hw, triton::autonomy::InputBuffer* in) {
   namespace t = triton::msg::topics;
-  hw.on(t::kAhrs, [in](const triton::hw::AhrsAttitude& m) { in->ahrs.push_back(m); });
-  hw.on(t::kDvl, [in](const triton::hw::DvlVelocity& m) { in->dvl.push_back(m); });
-  hw.on(t::kDepth, [in](const triton::hw::Depth& m) { in->depth.push_back(m); });
-  hw.on(t::kUsbl, [in](const triton::hw::UsblFix& m) { in->usbl.push_back(m); });
-  hw.on(t::kArmJoints, [in](const triton::hw::ArmJointState& m) { in->arm_state.push_back(m); });
-  hw.on(t::kArmCurrents,
-        [in](const triton::hw::ArmMotorCurrents& m) { in->arm_currents.push_back(m); });
+  hw.on(t::kAhrs, [in](const triton::hw::AhrsAttitude& m) { in->add(m); });
+  hw.on(t::kDvl, [in](const triton::hw::DvlVelocity& m) { in->add(m); });
+  hw.on(t::kDepth, [in](const triton::hw::Depth& m) { in->add(m); });
+  hw.on(t::kUsbl, [in](const triton::hw::UsblFix& m) { in->add(m); });
+  hw.on(t::kArmJoints, [in](const triton::hw::ArmJointState& m) { in->add(m); });
+  hw.on(t::kArmCurrents, [in](const triton::hw::ArmMotorCurrents& m) { in->add(m); });
 }
 
 int run(const triton::NodeArgs& args) {
@@ -196,7 +196,9 @@ int run(const triton::NodeArgs& args) {
             << cfg.actuator_connect() << ", clock " << (sim_clock ? "SIM" : "WALL") << ", control "
             << cfg.control_rate_hz() << " Hz" << std::endl;
 
-  autonomy::Inputs pending;
+  // What arrives between two updates, bounded in bytes (frames) and count (samples).
+  autonomy::InputBuffer pending({static_cast<std::size_t>(cfg.max_pending_image_mib() * 1048576.0),
+                                 cfg.max_pending_samples()});
   subscribe_inputs(hw, &pending);
   // Frames: the front camera feeds the panel detector, the down-looking stereo pair the
   // manipulation's detectors (when enabled); every camera is forwarded as JPEG.
@@ -225,7 +227,7 @@ int run(const triton::NodeArgs& args) {
       }
     }
     if (m.camera_id() == common::CAMERA_FRONT || cfg.manipulation())
-      pending.images.push_back(m);
+      pending.add(m);
   });
   double gripper_opening = 1.0;  // the last reading, unitless
   hw.on(msg::topics::kArmJoints,
@@ -293,14 +295,14 @@ int run(const triton::NodeArgs& args) {
   auto update = [&](double now, const std::vector<msg::CommandServer::Request>& reqs,
                     const std::vector<cmd::Command>& acoustic_cmds = {}) {
     for (const auto& r : reqs)
-      pending.commands.push_back(r.command);
+      pending.unbounded().commands.push_back(r.command);
     for (const auto& c : acoustic_cmds)
-      pending.commands.push_back(c);
+      pending.unbounded().commands.push_back(c);
     if (saved_mission) {
       std::cerr << "triton-vehicle: " << pipeline.restore(*saved_mission, now) << std::endl;
       saved_mission.reset();
     }
-    autonomy::Outputs o = pipeline.update(pending, now);
+    autonomy::Outputs o = pipeline.update(pending.take(), now);
     if (!cfg.mission_state_path().empty()) {
       state::MissionRecord rec = pipeline.record(now);
       rec.clear_stamp_s();
@@ -336,7 +338,6 @@ int run(const triton::NodeArgs& args) {
       last_status.panel = o.panel;
       last_status.nav.mutable_header()->set_stamp_s(now);
     }
-    pending = autonomy::Inputs();
     ++updates;
     for (std::size_t i = 0; i < reqs.size() && i < o.acks.size(); ++i) {
       commands.reply(reqs[i].identity, o.acks[i]);
@@ -416,7 +417,7 @@ int run(const triton::NodeArgs& args) {
       if (req->command.issuer() == msg::kLinkPingIssuer && req->command.has_ping()) {
         // The gateway's tether link check: the surface is there. Answered here, outside the
         // mission (no update, no log line), for the gateway's latency figure.
-        pending.surface_heard = true;
+        pending.unbounded().surface_heard = true;
         commands.reply(req->identity, stamped(msg::ack_for(req->command, cmd::RESULT_DONE,
                                                            "link ping", clock.now_s(), "")));
         continue;
@@ -438,6 +439,12 @@ int run(const triton::NodeArgs& args) {
       hb.set_state(telemetry::Heartbeat::STATE_DEGRADED);
       hb.set_detail(hb.detail() + "; " + std::to_string(ledger_write_failures) +
                     " command(s) not written to the ledger " + ledger->path());
+    }
+    if (pending.dropped_images() + pending.dropped_samples() > 0) {
+      // Not a fault by itself: the updates fell behind once and the oldest inputs went.
+      hb.set_detail(hb.detail() + "; inputs dropped while the update was behind: " +
+                    std::to_string(pending.dropped_images()) + " frame(s), " +
+                    std::to_string(pending.dropped_samples()) + " sample(s)");
     }
     if (mission_write_failures > 0) {
       hb.set_state(telemetry::Heartbeat::STATE_DEGRADED);
@@ -468,8 +475,9 @@ int run(const triton::NodeArgs& args) {
       acoustic_port->poll(
           now, wall.now_s(), [&](const cmd::Command& c) { cmds.push_back(c); },
           [&](const hw::UsblFix& f) {
-            pending.usbl.push_back(f);
-            pending.surface_heard = true;  // relayed by the gateway: the surface is there
+            pending.add(f);
+            pending.unbounded().surface_heard =
+                true;  // relayed by the gateway: the surface is there
           });
       if (!cmds.empty())
         update(now, {}, cmds);  // answered now, not at the next tick
