@@ -32,6 +32,10 @@ if(TARGET triton_campaign)
   triton_add_gtest(test_restart LABELS integration TIMEOUT 600
     SOURCES test_restart.cpp
     LIBS triton_campaign)
+  # Water in a housing on the docking approach, the battery's reserve with the arm out (~30 s).
+  triton_add_gtest(test_leak_battery LABELS integration TIMEOUT 600
+    SOURCES test_leak_battery.cpp
+    LIBS triton_campaign)
   triton_add_gtest(test_intervention_abort LABELS slow TIMEOUT 900
     SOURCES test_intervention_abort.cpp
     LIBS triton_campaign)

@@ -35,11 +35,20 @@ struct Rig {
   std::uint32_t seq = 0;
   std::string log;
 
-  Rig(std::uint64_t seed, const std::function<void(AutonomyConfig&)>& tweak = {})
-      : scfg(triton::sim::load_scenario(root() + "/config/scenarios/tank.pbtxt")),
+  // sim_tweak changes the tank world before the simulator is built (a leak, the battery).
+  Rig(std::uint64_t seed, const std::function<void(AutonomyConfig&)>& tweak = {},
+      const std::function<void(triton::config::SimConfig&)>& sim_tweak = {})
+      : scfg(tank(sim_tweak)),
         sim(scfg, triton::sim::load_assets(scfg, root()), seed),
         a(make(sim, seed, tweak)) {}
 
+  static triton::config::SimConfig tank(
+      const std::function<void(triton::config::SimConfig&)>& sim_tweak) {
+    auto c = triton::sim::load_scenario(root() + "/config/scenarios/tank.pbtxt");
+    if (sim_tweak)
+      sim_tweak(c);
+    return c;
+  }
   static AutonomyConfig make(const triton::sim::Simulator& s, std::uint64_t seed,
                              const std::function<void(AutonomyConfig&)>& tweak) {
     AutonomyConfig c = campaign::vehicle_config(root(), s, seed);

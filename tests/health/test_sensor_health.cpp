@@ -310,6 +310,90 @@ TEST(SensorHealth, ReactionTablePerPhase) {
             FailsafeAction::kNone);
 }
 
+// Water in a housing and the battery under its reserve: each seen once, latched, the mission's
+// safe abort in every running phase; the two detectors merely silent: lost, no reaction.
+TEST(SensorHealth, WaterInAHousingAndALowBatteryAreLatchedAndAbortASilentDetectorDoesNot) {
+  SensorHealthMonitor m(defaults());
+  Streams s;
+  auto with = [&](bool water, double soc, bool leak = true, bool battery = true) {
+    Readings r = s.step();
+    if (leak && s.seq % 20 == 0) {  // 1 Hz
+      hw::LeakStatus l;
+      l.mutable_header()->set_stamp_s(s.t);
+      l.set_water_detected(water);
+      if (water)
+        l.add_wet_housings("main");
+      r.leak.push_back(l);
+    }
+    if (battery && s.seq % 20 == 0) {
+      hw::BatteryStatus b;
+      b.mutable_header()->set_stamp_s(s.t);
+      b.set_state_of_charge(soc);
+      b.set_voltage_v(24.5);
+      r.battery.push_back(b);
+    }
+    return m.update(r, {}, s.t);
+  };
+  for (int i = 0; i < 100; ++i)
+    EXPECT_TRUE(with(false, 0.8).new_faults.empty());
+  std::vector<Sensor> seen;
+  for (int i = 0; i < 100; ++i)
+    for (auto f : with(i >= 40, 0.8).new_faults)
+      seen.push_back(f);
+  ASSERT_EQ(seen.size(), 1u);
+  EXPECT_EQ(seen[0], Sensor::kLeak);
+  EXPECT_EQ(m.status(Sensor::kLeak).fault, Fault::kWater);
+  EXPECT_EQ(m.status(Sensor::kLeak).detail, "water in main");
+  for (int i = 0; i < 100; ++i)  // dry again: still latched
+    EXPECT_TRUE(with(false, 0.8).new_faults.empty());
+  EXPECT_EQ(m.status(Sensor::kLeak).fault, Fault::kWater);
+  // A charge out of range is dropped, not believed; under the reserve: low, once.
+  seen.clear();
+  for (int i = 0; i < 100; ++i)
+    for (auto f : with(false, i < 40 ? 1.7 : 0.19).new_faults)
+      seen.push_back(f);
+  ASSERT_EQ(seen.size(), 1u);
+  EXPECT_EQ(seen[0], Sensor::kBattery);
+  EXPECT_EQ(m.status(Sensor::kBattery).fault, Fault::kLow);
+  EXPECT_GT(m.status(Sensor::kBattery).dropped, 0u);
+  EXPECT_NE(m.status(Sensor::kBattery).detail.find("charge 19.00 % under the reserve of 20 %"),
+            std::string::npos)
+      << m.status(Sensor::kBattery).detail;
+  for (const auto ph :
+       {telemetry::PHASE_NAV_INIT, telemetry::PHASE_APPROACH, telemetry::PHASE_DOCK_PUSH,
+        telemetry::PHASE_VALVE_TURN, telemetry::PHASE_REDOCK}) {
+    EXPECT_EQ(sensor_failsafe_for(Sensor::kLeak, ph, true, Fault::kWater), FailsafeAction::kAbort);
+    EXPECT_EQ(sensor_failsafe_for(Sensor::kBattery, ph, true, Fault::kLow), FailsafeAction::kAbort);
+    EXPECT_EQ(sensor_failsafe_for(Sensor::kLeak, ph, true, Fault::kLost), FailsafeAction::kNone);
+  }
+  EXPECT_EQ(sensor_failsafe_for(Sensor::kLeak, telemetry::PHASE_IDLE, true, Fault::kWater),
+            FailsafeAction::kNone);
+  EXPECT_EQ(sensor_failsafe_for(Sensor::kBattery, telemetry::PHASE_ABORT, true, Fault::kLow),
+            FailsafeAction::kNone);
+
+  // A fresh monitor whose leak detector goes silent: lost after leak_timeout_s.
+  SensorHealthMonitor q(defaults());
+  Streams u;
+  auto leak_only = [&](bool on) {
+    Readings r = u.step();
+    if (on && u.seq % 20 == 0) {
+      hw::LeakStatus l;
+      l.mutable_header()->set_stamp_s(u.t);
+      r.leak.push_back(l);
+    }
+    return q.update(r, {}, u.t);
+  };
+  for (int i = 0; i < 100; ++i)
+    leak_only(true);
+  double lost_at = -1;
+  for (int i = 0; i < 200 && lost_at < 0; ++i)
+    for (auto f : leak_only(false).new_faults)
+      if (f == Sensor::kLeak)
+        lost_at = u.t;
+  EXPECT_EQ(q.status(Sensor::kLeak).fault, Fault::kLost);
+  EXPECT_NEAR(lost_at - 5.0, 5.0, 0.1);  // the last sample at 5.0 s, leak_timeout_s 5
+}
+
 TEST(SensorHealth, ConfigIsValidated) {
   auto c = defaults();
   c.set_stuck_s(0);

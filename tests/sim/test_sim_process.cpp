@@ -62,7 +62,7 @@ TEST(SimProcess, PublishesSensorsClockAndTruthOnSeparateSockets) {
   }
   EXPECT_GT(clock_s, 5.0);
   for (const char* t : {"hw.dvl", "hw.ahrs", "hw.depth", "hw.camera", "hw.arm_joints",
-                        "hw.arm_currents", "hw.clock"}) {
+                        "hw.arm_currents", "hw.leak", "hw.battery", "hw.clock"}) {
     EXPECT_TRUE(hw_topics.count(t)) << t;
   }
   EXPECT_FALSE(hw_topics.count("sim.truth")) << "ground truth must not be on the hardware socket";

@@ -81,6 +81,8 @@ void append_inputs(const triton::sim::SensorOutputs& so, autonomy::Inputs* in) {
   append(&in->images, so.images);
   append(&in->arm_state, so.arm_state);
   append(&in->arm_currents, so.arm_currents);
+  append(&in->leak, so.leak);
+  append(&in->battery, so.battery);
 }
 
 // The campaign shell's side of the vehicle's loop: it times each Autonomy::update on the

@@ -88,6 +88,8 @@ void subscribe_inputs(triton::msg::Subscriber& hw, triton::autonomy::InputBuffer
   hw.on(t::kUsbl, [in](const triton::hw::UsblFix& m) { in->add(m); });
   hw.on(t::kArmJoints, [in](const triton::hw::ArmJointState& m) { in->add(m); });
   hw.on(t::kArmCurrents, [in](const triton::hw::ArmMotorCurrents& m) { in->add(m); });
+  hw.on(t::kLeak, [in](const triton::hw::LeakStatus& m) { in->add(m); });
+  hw.on(t::kBattery, [in](const triton::hw::BatteryStatus& m) { in->add(m); });
 }
 
 int run(const triton::NodeArgs& args) {

@@ -331,9 +331,9 @@ void Autonomy::sensor_failsafe(const health::SensorHealthMonitor::Output& h, dou
     }
   }
   for (const health::Sensor s : react) {
-    const link::FailsafeAction action = health::sensor_failsafe_for(
-        s, exec_.phase(), manoeuvre_.step() == Step::kDocked || docked_request_valid_);
     const auto& st = health_.status(s);
+    const link::FailsafeAction action = health::sensor_failsafe_for(
+        s, exec_.phase(), manoeuvre_.step() == Step::kDocked || docked_request_valid_, st.fault);
     const std::string why = std::string("sensor fault: ") + health::sensor_name(s) + " " +
                             health::fault_name(st.fault) + " (" + st.detail + ")";
     exec_.note(why);
@@ -417,7 +417,7 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
   fv.depth_accepted = ekf_.counters(nav::kDepth).accepted();
   fv.depth_rejected_gate = ekf_.counters(nav::kDepth).rejected_gate();
   health::SensorHealthMonitor::Output hm =
-      health_.update({in.dvl, in.ahrs, in.depth, in.images}, fv, t_s);
+      health_.update({in.dvl, in.ahrs, in.depth, in.images, in.leak, in.battery}, fv, t_s);
   sensor_failsafe(hm, t_s, &out);
   const health::Readings& usable = hm.usable;
 

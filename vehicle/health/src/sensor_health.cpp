@@ -1,5 +1,7 @@
 #include "triton/health/sensor_health.hpp"
 
+#include "triton/mission_rules.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -70,6 +72,10 @@ const char* sensor_name(Sensor s) {
       return "stereo camera";
     case Sensor::kNavigation:
       return "navigation";
+    case Sensor::kLeak:
+      return "leak detector";
+    case Sensor::kBattery:
+      return "battery";
   }
   return "?";
 }
@@ -88,11 +94,21 @@ const char* fault_name(Fault f) {
       return "refused by the filter";
     case Fault::kUncertain:
       return "uncertain";
+    case Fault::kWater:
+      return "water detected";
+    case Fault::kLow:
+      return "below its reserve";
   }
   return "?";
 }
 
-FailsafeAction sensor_failsafe_for(Sensor s, Phase phase, bool seated) {
+FailsafeAction sensor_failsafe_for(Sensor s, Phase phase, bool seated, Fault f) {
+  if (s == Sensor::kLeak || s == Sensor::kBattery) {
+    // A flooding housing or a pack near empty: leave the panel while the vehicle still can
+    // (the abort parks the arm first when it is out). Silent detectors only get reported.
+    const bool hazard = f == Fault::kWater || f == Fault::kLow;
+    return hazard && phase_active(phase) ? FailsafeAction::kAbort : FailsafeAction::kNone;
+  }
   const bool nav =
       s == Sensor::kDvl || s == Sensor::kAhrs || s == Sensor::kDepth || s == Sensor::kNavigation;
   // Pushing but not yet seated: still the docking approach.
@@ -145,7 +161,9 @@ SensorHealthMonitor::SensorHealthMonitor(const triton::config::SensorHealthConfi
       {"max_delay_s", cfg.max_delay_s()},
       {"max_position_sigma_m", cfg.max_position_sigma_m()},
       {"covariance_hold_s", cfg.covariance_hold_s()},
-      {"gate_fail_s", cfg.gate_fail_s()}};
+      {"gate_fail_s", cfg.gate_fail_s()},
+      {"leak_timeout_s", cfg.leak_timeout_s()},
+      {"battery_timeout_s", cfg.battery_timeout_s()}};
   for (const auto& [name, v] : positive)
     if (!(v > 0) || !std::isfinite(v))
       throw std::invalid_argument(std::string("SensorHealthConfig.") + name + " must be > 0, got " +
@@ -381,6 +399,50 @@ SensorHealthMonitor::Output SensorHealthMonitor::update(Readings in, const Filte
   judge(Sensor::kDepth, track_[2], cfg_.depth_timeout_s(), t_s, &out);
   judge(Sensor::kFrontCamera, track_[3], cfg_.camera_timeout_s(), t_s, &out);
   judge(Sensor::kStereoCamera, track_[4], cfg_.camera_timeout_s(), t_s, &out);
+
+  // Leak detectors and the battery: lost when silent; water and a charge under the reserve
+  // are latched (water does not leave a housing, a pack does not recharge on a dive).
+  {
+    const int k = static_cast<int>(Sensor::kLeak);
+    Track* tr = &track_[k];
+    for (const auto& m : in.leak) {
+      if (!arrive(tr, m.header().stamp_s()))
+        continue;
+      tr->last_usable_s = t_s;
+      if (m.water_detected() && status_[k].fault != Fault::kWater) {
+        std::string where;
+        for (const auto& h : m.wet_housings())
+          where += (where.empty() ? "" : ", ") + h;
+        set(Sensor::kLeak, Fault::kWater, "water in " + (where.empty() ? "a housing" : where), t_s,
+            &out);
+      }
+    }
+    if (status_[k].fault != Fault::kWater)
+      judge(Sensor::kLeak, *tr, cfg_.leak_timeout_s(), t_s, &out);
+  }
+  {
+    const int k = static_cast<int>(Sensor::kBattery);
+    Track* tr = &track_[k];
+    for (const auto& m : in.battery) {
+      if (!arrive(tr, m.header().stamp_s()))
+        continue;
+      const double soc = m.state_of_charge();
+      if (!std::isfinite(soc) || soc < 0 || soc > 1) {
+        ++tr->not_finite;
+        drop(Sensor::kBattery);
+        continue;
+      }
+      tr->last_usable_s = t_s;
+      if (soc < cfg_.battery_reserve() && status_[k].fault != Fault::kLow) {
+        char b[96];
+        std::snprintf(b, sizeof b, "charge %.2f %% under the reserve of %.0f %% (%.1f V)",
+                      100 * soc, 100 * cfg_.battery_reserve(), m.voltage_v());
+        set(Sensor::kBattery, Fault::kLow, b, t_s, &out);
+      }
+    }
+    if (status_[k].fault != Fault::kLow)
+      judge(Sensor::kBattery, *tr, cfg_.battery_timeout_s(), t_s, &out);
+  }
 
   // The filter's gate: DVL and depth refused with none accepted for gate_fail_s.
   const std::uint64_t acc[2] = {filter.dvl_accepted, filter.depth_accepted};

@@ -158,6 +158,10 @@ int run(const triton::NodeArgs& args) {
       hw.publish(msg::topics::kArmJoints, m);
     for (const auto& m : out.arm_currents)
       hw.publish(msg::topics::kArmCurrents, m);
+    for (const auto& m : out.leak)
+      hw.publish(msg::topics::kLeak, m);
+    for (const auto& m : out.battery)
+      hw.publish(msg::topics::kBattery, m);
     for (const auto& m : out.images)
       hw.publish(msg::topics::kCameraImage, m);
     for (const auto& m : out.usbl_surface)

@@ -59,6 +59,10 @@ const triton::config::SimConfig& checked(const triton::config::SimConfig& cfg) {
   } catch (const triton::config::ConfigError& e) {
     throw std::invalid_argument(e.what());
   }
+  if (!(cfg.battery().empty_v() < cfg.battery().full_v()))
+    throw std::invalid_argument("SimConfig.battery.empty_v " +
+                                std::to_string(cfg.battery().empty_v()) + " must be below full_v " +
+                                std::to_string(cfg.battery().full_v()));
   return cfg;
 }
 
@@ -199,6 +203,7 @@ Simulator::Simulator(const triton::config::SimConfig& cfg, const SimAssets& asse
       arm_sched_(cfg.arm().state_rate_hz()),
       front_sched_(cfg.front_camera().rate_hz()),
       stereo_sched_(cfg.stereo_camera().rate_hz()),
+      power_sched_(cfg.battery().rate_hz()),
       stereo_(assets.stereo),
       T_b_front_(to_pose(cfg.front_camera().pose_b())),
       T_b_left_(to_pose(cfg.stereo_camera().pose_b())),
@@ -612,6 +617,12 @@ void Simulator::contacts() {
   at_wall_ = wall;
 }
 
+double Simulator::state_of_charge() const {
+  const auto& b = cfg_.battery();
+  return std::clamp(b.initial_state_of_charge() - energy_used_j_ / (b.capacity_wh() * 3600.0), 0.0,
+                    1.0);
+}
+
 SensorOutputs Simulator::step(double dt_s) {
   SensorOutputs out;
   if (!(dt_s > 0) || !std::isfinite(dt_s)) {
@@ -641,6 +652,31 @@ SensorOutputs Simulator::step(double dt_s) {
     if (arm_sched_.due(t_s_)) {
       out.arm_state.push_back(arm_.joint_state(t_s_));
       out.arm_currents.push_back(arm_.currents(t_s_));
+    }
+    // The pack: hotel load and each thruster's power (~|u|^1.5 of its set-point).
+    const auto& bat = cfg_.battery();
+    power_w_ = bat.hotel_w();
+    for (double u : thr_.setpoints())
+      power_w_ += bat.thruster_max_w() * std::pow(std::min(std::abs(u), 1.0), 1.5);
+    energy_used_j_ += power_w_ * h;
+    if (power_sched_.due(t_s_)) {
+      const double soc = state_of_charge();
+      const double ocv = bat.empty_v() + (bat.full_v() - bat.empty_v()) * soc;
+      const double current = power_w_ / ocv;
+      triton::hw::BatteryStatus b;
+      b.mutable_header()->set_stamp_s(t_s_);
+      b.mutable_header()->set_frame_id("battery");
+      b.set_voltage_v(ocv - current * bat.internal_ohm());
+      b.set_current_a(current);
+      b.set_state_of_charge(soc);
+      out.battery.push_back(std::move(b));
+      triton::hw::LeakStatus l;
+      l.mutable_header()->set_stamp_s(t_s_);
+      l.mutable_header()->set_frame_id("leak");
+      l.set_water_detected(leaking());
+      if (leaking())
+        l.add_wet_housings("main");
+      out.leak.push_back(std::move(l));
     }
     const bool front_due = front_sched_.due(t_s_);
     const bool stereo_due = stereo_sched_.due(t_s_);

@@ -23,6 +23,8 @@ namespace topics {
 inline constexpr Topic<hw::DvlVelocity> kDvl{"hw.dvl"};
 inline constexpr Topic<hw::AhrsAttitude> kAhrs{"hw.ahrs"};
 inline constexpr Topic<hw::Depth> kDepth{"hw.depth"};
+inline constexpr Topic<hw::LeakStatus> kLeak{"hw.leak"};
+inline constexpr Topic<hw::BatteryStatus> kBattery{"hw.battery"};
 inline constexpr Topic<hw::UsblFix> kUsbl{"hw.usbl"};
 inline constexpr Topic<hw::CameraImage> kCameraImage{"hw.camera"};
 inline constexpr Topic<hw::ArmJointState> kArmJoints{"hw.arm_joints"};

@@ -74,6 +74,8 @@ struct Inputs {
   std::vector<triton::cmd::Command> commands;
   std::vector<triton::hw::ArmJointState> arm_state;        // hw.arm_joints
   std::vector<triton::hw::ArmMotorCurrents> arm_currents;  // hw.arm_currents
+  std::vector<triton::hw::LeakStatus> leak;                // hw.leak
+  std::vector<triton::hw::BatteryStatus> battery;          // hw.battery
   // A message from the surface arrived since the last update on any link (the gateway's
   // tether link ping, an acoustic frame); commands count as heard without it.
   bool surface_heard = false;

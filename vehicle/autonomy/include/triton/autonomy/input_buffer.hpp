@@ -26,6 +26,8 @@ class InputBuffer {
   void add(const hw::UsblFix& m) { push(&in_.usbl, m); }
   void add(const hw::ArmJointState& m) { push(&in_.arm_state, m); }
   void add(const hw::ArmMotorCurrents& m) { push(&in_.arm_currents, m); }
+  void add(const hw::LeakStatus& m) { push(&in_.leak, m); }
+  void add(const hw::BatteryStatus& m) { push(&in_.battery, m); }
   // A frame larger than the whole budget is dropped at once (counted).
   void add(const hw::CameraImage& m);
   // Commands and the surface flag ride along unbounded (they are few and never dropped).

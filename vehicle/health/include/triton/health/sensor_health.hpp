@@ -20,17 +20,30 @@
 
 namespace triton::health {
 
-enum class Sensor : int { kDvl = 0, kAhrs, kDepth, kFrontCamera, kStereoCamera, kNavigation };
-inline constexpr int kNumSensors = 6;
+enum class Sensor : int {
+  kDvl = 0,
+  kAhrs,
+  kDepth,
+  kFrontCamera,
+  kStereoCamera,
+  kNavigation,
+  kLeak,     // the housings' water detectors (hw.leak)
+  kBattery,  // the pack (hw.battery)
+};
+inline constexpr int kNumSensors = 8;
 const char* sensor_name(Sensor s);  // "DVL", "AHRS", "depth", "front camera", ...
 
-enum class Fault { kNone, kLost, kStuck, kJump, kGate, kUncertain };
-// "lost", "stuck", "jumped", "refused by the filter", "uncertain"
+enum class Fault { kNone, kLost, kStuck, kJump, kGate, kUncertain, kWater, kLow };
+// "lost", "stuck", "jumped", "refused by the filter", "uncertain", "water detected",
+// "below its reserve"
 const char* fault_name(Fault f);
 
-// What to do when `s` turns faulty in `phase` (docs/navigation.md has the table); `seated`:
-// the docking manoeuvre has the vehicle docked (in DOCK_PUSH the push begins before it is).
-FailsafeAction sensor_failsafe_for(Sensor s, telemetry::Phase phase, bool seated = true);
+// What to do when `s` turns faulty (fault `f`) in `phase` (docs/navigation.md has the table);
+// `seated`: the docking manoeuvre has the vehicle docked (in DOCK_PUSH the push begins before
+// it is). Water in a housing or the battery below its reserve: the mission's safe abort in
+// every running phase; those two sensors merely silent: reported, no reaction.
+FailsafeAction sensor_failsafe_for(Sensor s, telemetry::Phase phase, bool seated = true,
+                                   Fault f = Fault::kLost);
 
 // The samples of one update, as the hardware interface delivered them.
 struct Readings {
@@ -38,6 +51,8 @@ struct Readings {
   std::vector<hw::AhrsAttitude> ahrs;
   std::vector<hw::Depth> depth;
   std::vector<hw::CameraImage> images;
+  std::vector<hw::LeakStatus> leak;
+  std::vector<hw::BatteryStatus> battery;
 };
 
 // What the filter said after the previous update (Ekf counters and covariance).

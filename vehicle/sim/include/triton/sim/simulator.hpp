@@ -39,6 +39,8 @@ struct SensorOutputs {
   std::vector<triton::hw::Depth> depth;
   std::vector<triton::hw::ArmJointState> arm_state;
   std::vector<triton::hw::ArmMotorCurrents> arm_currents;
+  std::vector<triton::hw::LeakStatus> leak;
+  std::vector<triton::hw::BatteryStatus> battery;
   std::vector<triton::hw::CameraImage> images;
   // Fixes measured by the surface USBL head in this step (stamp = measurement time).
   std::vector<triton::hw::UsblFix> usbl_surface;
@@ -104,6 +106,9 @@ class Simulator {
   // T_p_a; hit_p (optional): the deepest point, P.
   double arm_depth_m(const Pose& T_p_a, const JointVec& q, Vec3* hit_p) const;
   const Thrusters& thrusters() const { return thr_; }
+  // The battery's charge left, 0..1 (SimConfig.battery), and whether water has entered.
+  double state_of_charge() const;
+  bool leaking() const { return cfg_.leak_at_s() > 0 && t_s_ >= cfg_.leak_at_s(); }
   const WaterCurrents& currents() const { return water_; }
   const Panel& panel() const { return panel_; }
   const Valve& valve() const { return valve_; }
@@ -155,7 +160,9 @@ class Simulator {
   Panel panel_;
   Valve valve_;
   HotStab stab_;
-  RateSchedule arm_sched_, front_sched_, stereo_sched_;
+  RateSchedule arm_sched_, front_sched_, stereo_sched_, power_sched_;
+  double energy_used_j_ = 0;  // drawn from the battery since t = 0, J
+  double power_w_ = 0;        // the load of the last physics step, W
   std::unique_ptr<Renderer> front_, left_, right_;
   StereoModel stereo_;
   Pose T_b_front_, T_b_left_;
