@@ -306,6 +306,29 @@ TEST(ConsoleModel, LinkLossFailsafeStaysAlarmedUntilTheVehicleReleasesIt) {
   EXPECT_EQ(link_events.back(), "links OK");
 }
 
+// A vehicle restarted with the arm out holds where a Resume cannot continue: the console says
+// so in its alarm, and offers Abort but not Resume, with the vehicle's reason.
+TEST(ConsoleModel, AHoldOnlyAnAbortCanEndOffersNoResume) {
+  ConsoleModel m(ground_config(), 0.0);
+  m.ingest(msg::topics::kHeartbeat.name, bytes(beat("triton-gateway", 0.5)), 1.0);
+  m.ingest(msg::topics::kHeartbeat.name, bytes(beat("triton-vehicle", 0.5)), 1.0);
+  m.ingest(msg::topics::kLinkStatus.name, bytes(tether(true)), 1.0);
+  telemetry::MissionStatus st;
+  st.set_phase(telemetry::PHASE_VALVE_TURN);
+  st.set_paused(true);
+  st.set_failsafe("stay docked and hold");
+  const std::string why = "restarted seated in VALVE_TURN (arm in valve turn): only an abort";
+  st.set_resume_blocked(why);
+  m.ingest(msg::topics::kMissionStatus.name, bytes(st), 1.1);
+  EXPECT_EQ(m.alarm().level, LinkAlarm::Level::kDegraded);
+  EXPECT_NE(m.alarm().text.find("RESUME NOT POSSIBLE: " + why), std::string::npos)
+      << m.alarm().text;
+  const Legality resume = m.legality(cmd::Command::kResume);
+  EXPECT_FALSE(resume.legal);
+  EXPECT_EQ(resume.why, why);
+  EXPECT_TRUE(m.legality(cmd::Command::kAbort).legal);
+}
+
 TEST(ConsoleModel, CovarianceIsRotatedIntoThePanelFrame) {
   ConsoleModel m(ground_config(), 0.0);
   telemetry::NavState n;

@@ -482,6 +482,11 @@ void ConsoleModel::update_alarm() {
   } else if (!vehicle_alive()) {
     a.level = LinkAlarm::Level::kLost;
     a.text = "VEHICLE HEARTBEAT LOST";
+  } else if (mission_ && !mission_->resume_blocked().empty()) {
+    // Held where a Resume cannot continue (restarted with the arm out): only an abort leaves.
+    a.level = LinkAlarm::Level::kDegraded;
+    a.text =
+        "VEHICLE HELD, RESUME NOT POSSIBLE: " + mission_->resume_blocked() + " - Abort to leave";
   } else if (mission_ && !mission_->failsafe().empty()) {
     // The links are back, but the vehicle holds in its link-loss failsafe until told.
     a.level = LinkAlarm::Level::kDegraded;

@@ -601,7 +601,11 @@ void MissionView::refresh() {
       step_->setText("off");
       step_->setStyleSheet("");
     }
-    if (!m->failsafe().empty()) {
+    if (!m->resume_blocked().empty()) {
+      paused_->setText(QString("HELD, RESUME NOT POSSIBLE: %1 - Abort to leave")
+                           .arg(QString::fromStdString(m->resume_blocked())));
+      paused_->setStyleSheet("background:#cf222e;color:white;font-weight:bold;padding:2px");
+    } else if (!m->failsafe().empty()) {
       paused_->setText(QString("LINK-LOSS FAILSAFE: %1 (the surface was silent %2 s) - Resume "
                                "when ready")
                            .arg(QString::fromStdString(m->failsafe()))
