@@ -183,12 +183,13 @@ int run(const triton::NodeArgs& args) {
                                       to_vehicle, /*immediate=*/true, &sec_log);
   std::cerr << "triton-gateway: vehicle " << sec_log << std::endl;
   msg::CommandClient& vehicle_cmd = *vehicle_cmd_ptr;
-  gateway::CommandRelay relay({cfg.command_timeout_s(), cfg.max_pending_commands()});
+  const gateway::CommandRelayConfig relay_cfg{cfg.command_timeout_s(), cfg.max_pending_commands()};
+  gateway::CommandRelay relay(relay_cfg);
   // The answers given before a restart: a client's resend is answered from them.
   std::unique_ptr<LedgerFile> answered_file;
   unsigned long answered_write_failures = 0;
   if (!cfg.answered_path().empty()) {
-    answered_file = std::make_unique<LedgerFile>(cfg.answered_path(), 4096);
+    answered_file = std::make_unique<LedgerFile>(cfg.answered_path(), relay_cfg.answered_max);
     relay.restore(answered_file->loaded(), monotonic_s());
     std::cerr << "triton-gateway: answered commands " << answered_file->path() << ": "
               << answered_file->loaded().size() << " restored"

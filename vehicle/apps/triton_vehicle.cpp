@@ -159,7 +159,7 @@ int run(const triton::NodeArgs& args) {
     std::cerr << "triton-vehicle: mission state " << cfg.mission_state_path() << ": phase "
               << phase_name(saved_mission->phase()) << " before the restart" << std::endl;
   }
-  std::string mission_written;  // the record last written, without its stamp
+  std::string mission_written;  // the record last written, serialized without its stamp
   unsigned long mission_write_failures = 0;
   zmq::context_t ctx(1);
   WallClock wall;
@@ -306,16 +306,16 @@ int run(const triton::NodeArgs& args) {
     }
     autonomy::Outputs o = pipeline.update(pending.take(), now);
     if (!cfg.mission_state_path().empty()) {
+      // Compared without its stamp (which changes every tick); written, as text, on a change.
       state::MissionRecord rec = pipeline.record(now);
       rec.clear_stamp_s();
-      std::string text;
-      google::protobuf::TextFormat::PrintToString(rec, &text);
-      if (text != mission_written) {
+      const std::string bytes = rec.SerializeAsString();
+      if (bytes != mission_written) {
         rec.set_stamp_s(now);
-        std::string out, why;
-        google::protobuf::TextFormat::PrintToString(rec, &out);
-        if (write_file_durably(cfg.mission_state_path(), out, &why))
-          mission_written = text;
+        std::string text, why;
+        google::protobuf::TextFormat::PrintToString(rec, &text);
+        if (write_file_durably(cfg.mission_state_path(), text, &why))
+          mission_written = bytes;
         else if (mission_write_failures++ == 0)
           std::cerr << "triton-vehicle: mission state not written: " << why << std::endl;
       }

@@ -246,7 +246,6 @@ void Autonomy::begin_abort(double t_s, const std::string& why, Outputs* out) {
   if (manip_ && manip_started_ && (manoeuvre_.step() == Step::kDocked || restart_seated_)) {
     // Docked with the arm out: release where safe and park first, then undock.
     abort_after_arm_ = true;
-    abort_reason_ = why;
     exec_.advance(telemetry::PHASE_ABORT, t_s, why);
   } else if (manoeuvre_started_) {
     manoeuvre_.abort(t_s - frozen_total_s_, why);
@@ -563,8 +562,7 @@ Outputs Autonomy::update(const Inputs& in, double t_s) {
           if (m != control::AxisMode::kWrench)
             m = control::AxisMode::kOff;
       }
-      req.manoeuvre = "restarted: docked push";
-      thrust = true;
+      thrust = true;  // named "restarted: docked push" by from_record
       manoeuvre_name = req.manoeuvre;
     }
   } else if (restart_free_ && !manoeuvre_started_ && no.nav.initialised()) {

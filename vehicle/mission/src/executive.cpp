@@ -66,10 +66,8 @@ void Executive::restore_phase(Phase p, double t_s, const std::string& why) {
   mission_start_s_ = t_s;
   paused_ = false;
   phase_attempt_ = 1;
-  const bool step_mode = step_mode_;
-  step_mode_ = false;
   enter(p, t_s, why);
-  step_mode_ = step_mode;
+  waiting_for_step_ = false;  // taken up as it was, not begun again
 }
 
 bool Executive::abort(double t_s, const std::string& why) {
