@@ -13,6 +13,7 @@
 #include "triton/config.hpp"
 #include "triton/hw.pb.h"
 #include "triton/mcap/mcap.hpp"
+#include "triton_test_files.hpp"
 #include "triton_test_paths.hpp"
 #include "triton_test_process.hpp"
 
@@ -28,12 +29,7 @@ std::string calibrate() {
   return triton::test::bin("triton-calibrate");
 }
 
-std::string slurp(const std::string& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using triton::test::slurp;
 
 // A refused command: exit 2, a message with `says`, and `kept` still holding `text`.
 void expect_refused(const std::string& cmd, const std::string& says, const std::string& kept,

@@ -15,6 +15,7 @@
 #include "triton/config.hpp"
 #include "triton/hw.pb.h"
 #include "triton/mcap/mcap.hpp"
+#include "triton_test_files.hpp"
 #include "triton_test_paths.hpp"
 #include "triton_test_process.hpp"
 
@@ -27,12 +28,7 @@ std::string src(const std::string& rel) {
   return triton::test::source_dir() + "/" + rel;
 }
 
-std::string slurp(const std::string& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using triton::test::slurp;
 
 std::string heading_cmd(const std::string& recording, const std::string& out) {
   return triton::test::bin("triton-calibrate") + " heading --config " +

@@ -35,6 +35,7 @@
 #include "triton/msg/curve.hpp"
 #include "triton/process.hpp"
 #include "triton/tcp.hpp"
+#include "triton_test_files.hpp"
 #include "triton_test_paths.hpp"
 #include "usbllong_server.hpp"
 
@@ -48,12 +49,7 @@ std::string tcp_port() {
   return "tcp://127.0.0.1:" + std::to_string(free_tcp_port());
 }
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
-}
+using triton::test::slurp;
 
 std::string make_dir() {
   std::string tmpl = testing::TempDir() + "/triton-gw-XXXXXX";

@@ -17,6 +17,7 @@
 
 #include "triton/ground/console.hpp"
 #include "triton/process.hpp"
+#include "triton_test_files.hpp"
 #include "triton_test_paths.hpp"
 #include "triton_test_pixels.hpp"
 
@@ -37,12 +38,7 @@ using triton::test::pixels::near;
 using triton::test::pixels::red;
 using triton::test::pixels::yellow;
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using triton::test::slurp;
 
 }  // namespace
 

@@ -21,6 +21,7 @@
 #include "triton/mcap/typed.hpp"
 #include "triton/msg/topics.hpp"
 #include "triton/telemetry.pb.h"
+#include "triton_test_files.hpp"
 
 using namespace triton;
 
@@ -29,12 +30,7 @@ namespace {
 std::string temp_path(const std::string& name) {
   return testing::TempDir() + "/mcap-" + std::to_string(::getpid()) + "-" + name;
 }
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
-}
+using triton::test::slurp;
 void spit(const std::string& path, const std::string& bytes) {
   std::ofstream out(path, std::ios::binary);
   out << bytes;

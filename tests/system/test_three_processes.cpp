@@ -20,6 +20,7 @@
 #include "triton/msg/pubsub.hpp"
 #include "triton/msg/topics.hpp"
 #include "triton/process.hpp"
+#include "triton_test_files.hpp"
 #include "triton_test_paths.hpp"
 
 using namespace triton;
@@ -28,6 +29,7 @@ using namespace std::chrono_literals;
 namespace {
 
 using triton::test::bin;
+using triton::test::slurp;
 
 struct Ports {
   std::string v_tlm = "tcp://127.0.0.1:" + std::to_string(free_tcp_port());
@@ -82,12 +84,7 @@ class ThreeProcesses : public ::testing::Test {
     }
     return false;
   }
-  std::string log(const std::string& name) {
-    std::ifstream in(log_dir_ + "/" + name);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-  }
+  std::string log(const std::string& name) { return slurp(log_dir_ + "/" + name); }
 
   Ports p_;
   std::string log_dir_;
@@ -275,13 +272,7 @@ TEST(TetherCurve, OnlyTheGatewaysKeyReachesTheVehicle) {
   bool up = false;
   for (int i = 0; i < 50 && !up; ++i)
     up = ctl({"status"}, &out) == 0 && out.find("link tether: UP") != std::string::npos;
-  ASSERT_TRUE(up) << out << "\n"
-                  << [&] {
-                       std::ifstream in(dir + "/gateway.log");
-                       std::stringstream ss;
-                       ss << in.rdbuf();
-                       return ss.str();
-                     }();
+  ASSERT_TRUE(up) << out << "\n" << slurp(dir + "/gateway.log");
   EXPECT_EQ(ctl({"ping"}, &out), 0) << out;
   EXPECT_NE(out.find("DONE"), std::string::npos) << out;
 
@@ -315,10 +306,7 @@ TEST(TetherCurve, OnlyTheGatewaysKeyReachesTheVehicle) {
   EXPECT_EQ(ctl({"ping"}, &out), 0) << out;
   EXPECT_EQ(gateway.stop(), 0);
   EXPECT_EQ(vehicle.stop(), 0);
-  std::ifstream in(dir + "/vehicle.log");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string vlog = ss.str();
+  const std::string vlog = slurp(dir + "/vehicle.log");
   EXPECT_NE(vlog.find("triton-vehicle: CURVE on, 1 allowed client key(s)"), std::string::npos)
       << vlog;
   EXPECT_NE(vlog.find("refused"), std::string::npos) << vlog;
@@ -328,13 +316,6 @@ TEST(TetherCurve, OnlyTheGatewaysKeyReachesTheVehicle) {
 }
 
 namespace {
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 // A triton-vehicle that a test kills and starts again on the same ports and files (`set`: the
 // file it keeps, e.g. "command_ledger_path=..."), logging to dir/log.
