@@ -36,6 +36,7 @@
 #include "triton/process.hpp"
 #include "triton/tcp.hpp"
 #include "triton_test_files.hpp"
+#include "triton_test_handshake.hpp"
 #include "triton_test_paths.hpp"
 #include "usbllong_server.hpp"
 
@@ -56,34 +57,6 @@ std::string make_dir() {
   if (::mkdtemp(tmpl.data()) == nullptr)
     return {};
   return tmpl;
-}
-
-// First handshake event of a socket's monitor (0 on timeout).
-int handshake_event(zmq::context_t& ctx, zmq::socket_t& s, const std::string& name,
-                    double timeout_s) {
-  const std::string ep = "inproc://monitor-" + name;
-  zmq_socket_monitor(s.handle(), ep.c_str(), ZMQ_EVENT_ALL);
-  zmq::socket_t mon(ctx, zmq::socket_type::pair);
-  mon.connect(ep);
-  const double deadline = monotonic_s() + timeout_s;
-  int result = 0;
-  while (result == 0 && monotonic_s() < deadline) {
-    zmq::pollitem_t item{mon.handle(), 0, ZMQ_POLLIN, 0};
-    zmq::poll(&item, 1, std::chrono::milliseconds(100));
-    if ((item.revents & ZMQ_POLLIN) == 0)
-      continue;
-    zmq::message_t ev;
-    zmq::message_t addr;
-    (void)mon.recv(ev);
-    (void)mon.recv(addr);
-    std::uint16_t e = 0;
-    std::memcpy(&e, ev.data(), sizeof(e));
-    if (e == ZMQ_EVENT_HANDSHAKE_SUCCEEDED || e == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH ||
-        e == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL || e == ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL)
-      result = e;
-  }
-  zmq_socket_monitor(s.handle(), nullptr, 0);
-  return result;
 }
 
 }  // namespace
@@ -159,18 +132,18 @@ TEST(GatewayCurve, AllowedConsoleServedWrongKeyRefusedAtHandshake) {
   msg::Subscriber bad_sub(ctx);
   int bad_heartbeats = 0;
   bad_sub.on(msg::topics::kHeartbeat, [&](const telemetry::Heartbeat&) { ++bad_heartbeats; });
-  auto bad_client = curve::make_command_client(ctx, cmd, "mallory", mallory);
-  EXPECT_EQ(handshake_event(ctx, bad_client->socket(), "bad-cmd", 10),
-            ZMQ_EVENT_HANDSHAKE_FAILED_AUTH);
+  triton::test::WatchedCurveClient bad_client(ctx, cmd, mallory);
+  EXPECT_EQ(bad_client.wait_handshake(10), ZMQ_EVENT_HANDSHAKE_FAILED_AUTH);
   curve::connect_subscriber(bad_sub, tlm, mallory);
   const double until = monotonic_s() + 1.0;
   while (monotonic_s() < until)
     bad_sub.poll(std::chrono::milliseconds(100));
   EXPECT_EQ(bad_heartbeats, 0);
-  opt.retries = 0;
-  auto bc = bad_client->make(0);
+  cmd::Command bc;
+  bc.set_command_id("mallory-1");
   bc.mutable_ping();
-  EXPECT_FALSE(bad_client->request(bc, opt).has_value());
+  (void)bad_client.send(bc);
+  EXPECT_FALSE(bad_client.hears_anything(1.0));
 
   EXPECT_EQ(gw.stop(), 0);
   const std::string log = slurp(dir + "/gateway.log");
@@ -235,9 +208,8 @@ TEST(GatewayCurve, RevokedKeyRefusedWithoutARestart) {
   ASSERT_TRUE(b2.has_value());
   EXPECT_EQ(b2->result(), cmd::RESULT_DENIED);
   EXPECT_NE(b2->reason().find("the key of 'bob' was revoked"), std::string::npos) << b2->reason();
-  auto bob_again = curve::make_command_client(ctx, cmd, "bob", security("bob"));
-  EXPECT_EQ(handshake_event(ctx, bob_again->socket(), "bob-again", 10),
-            ZMQ_EVENT_HANDSHAKE_FAILED_AUTH);
+  triton::test::WatchedCurveClient bob_again(ctx, cmd, security("bob"));
+  EXPECT_EQ(bob_again.wait_handshake(10), ZMQ_EVENT_HANDSHAKE_FAILED_AUTH);
   auto a2 = ping(*alice);
   ASSERT_TRUE(a2.has_value());
   EXPECT_EQ(a2->result(), cmd::RESULT_TEMPORARILY_REJECTED);

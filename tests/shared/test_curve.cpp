@@ -9,6 +9,7 @@
 #include "triton/clock.hpp"
 #include "triton/msg/curve.hpp"
 #include "triton/process.hpp"
+#include "triton_test_handshake.hpp"
 
 using namespace triton;
 namespace curve = triton::msg::curve;
@@ -17,30 +18,6 @@ namespace {
 
 std::string temp_base(const std::string& name) {
   return testing::TempDir() + "/curve-" + std::to_string(::getpid()) + "-" + name;
-}
-
-// Handshake outcome on a socket: ZMQ_EVENT_HANDSHAKE_* seen by a monitor.
-int wait_handshake_event(zmq::context_t& ctx, const std::string& monitor_ep, double timeout_s) {
-  zmq::socket_t mon(ctx, zmq::socket_type::pair);
-  mon.connect(monitor_ep);
-  const double deadline = monotonic_s() + timeout_s;
-  while (monotonic_s() < deadline) {
-    zmq::message_t ev;
-    zmq::pollitem_t item{mon.handle(), 0, ZMQ_POLLIN, 0};
-    zmq::poll(&item, 1, std::chrono::milliseconds(100));
-    if ((item.revents & ZMQ_POLLIN) == 0)
-      continue;
-    (void)mon.recv(ev);
-    std::uint16_t event = 0;
-    std::memcpy(&event, ev.data(), sizeof(event));
-    zmq::message_t addr;
-    (void)mon.recv(addr);
-    if (event == ZMQ_EVENT_HANDSHAKE_SUCCEEDED || event == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH ||
-        event == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL ||
-        event == ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL)
-      return event;
-  }
-  return 0;
 }
 
 }  // namespace
@@ -140,25 +117,26 @@ TEST(Curve, ZapAdmitsAllowedKeyAndRefusesOthersAtTheHandshake) {
   srv.own = server;
   auto cmd_server = curve::make_command_server(ctx, ep, srv);
 
-  auto client = [&](const curve::KeyPair& k, const std::string& mon) {
+  auto security = [&](const curve::KeyPair& k) {
     curve::Security c;
     c.own = k;
     c.server_public_z85 = server.public_z85;
-    auto cl = curve::make_command_client(ctx, ep, "t", c);
-    zmq_socket_monitor(cl->socket().handle(), mon.c_str(), ZMQ_EVENT_ALL);
-    return cl;
+    return c;
   };
-  auto good = client(alice, "inproc://mon-good");
-  EXPECT_EQ(wait_handshake_event(ctx, "inproc://mon-good", 5), ZMQ_EVENT_HANDSHAKE_SUCCEEDED);
-  auto bad = client(mallory, "inproc://mon-bad");
-  EXPECT_EQ(wait_handshake_event(ctx, "inproc://mon-bad", 5), ZMQ_EVENT_HANDSHAKE_FAILED_AUTH);
+  test::WatchedCurveClient good(ctx, ep, security(alice));
+  EXPECT_EQ(good.wait_handshake(5), ZMQ_EVENT_HANDSHAKE_SUCCEEDED);
+  test::WatchedCurveClient bad(ctx, ep, security(mallory));
+  EXPECT_EQ(bad.wait_handshake(5), ZMQ_EVENT_HANDSHAKE_FAILED_AUTH);
 
   // The good client's command arrives with its ZAP user id; the bad one's never does. After a
   // refused handshake libzmq tears the bad client's session down asynchronously, so its send may
   // be queued or refused at once; either way nothing may reach the server. A command sent just
   // as the good session is attached can be dropped on a loaded machine: the good client resends,
   // as triton-ctl and the console do, until one arrives (at most 5 tries, 2 s apart).
-  (void)bad->send(bad->make(0));
+  cmd::Command cmd;
+  cmd.set_command_id("curve-test-1");
+  cmd.mutable_ping();
+  (void)bad.send(cmd);
   zmq::pollitem_t item{cmd_server->socket().handle(), 0, ZMQ_POLLIN, 0};
   int from_alice = 0, from_others = 0;
   auto drain = [&](int wait_ms) {
@@ -170,9 +148,8 @@ TEST(Curve, ZapAdmitsAllowedKeyAndRefusesOthersAtTheHandshake) {
       ++(curve::peer_user_id(rest[1]) == "alice" ? from_alice : from_others);
     }
   };
-  const auto cmd = good->make(0);
   for (int k = 0; k < 5 && from_alice == 0; ++k) {
-    ASSERT_TRUE(good->send(cmd));
+    ASSERT_TRUE(good.send(cmd));
     drain(2000);
   }
   drain(300);
@@ -180,6 +157,4 @@ TEST(Curve, ZapAdmitsAllowedKeyAndRefusesOthersAtTheHandshake) {
   EXPECT_EQ(from_others, 0);
   EXPECT_EQ(zap.accepted(), 1U);
   EXPECT_GE(zap.refused(), 1U);
-  good.reset();
-  bad.reset();
 }
