@@ -39,6 +39,9 @@ struct TruthParams {
   Vec3 v0 = Vec3(0.05, 0.0, 0.0);           // start velocity, B
   Vec3 l0 = Vec3(0.0, 0.0, 5.2);            // panel origin, W
   double panel_yaw_rad = 3.14159265358979;  // x_P toward -x_W (facing the vehicle)
+  // Station keeping: a critically damped pull back to p0 with this natural frequency, rad/s
+  // (0 = the vehicle drifts freely with the white acceleration).
+  double hold_rad_s = 0.0;
 };
 
 // Detector-like vision noise: grows with range.
@@ -87,6 +90,12 @@ class TruthGen {
     for (int i = 0; i < sub; ++i) {
       const Mat3 r = rot_from_rpy(0, 0, yaw(t_));
       x_.segment<3>(kP) += r * x_.segment<3>(kV) * h;
+      if (p_.hold_rad_s > 0) {
+        const double w = p_.hold_rad_s;
+        const Vec3 a_b =
+            -w * w * (r.transpose() * (x_.segment<3>(kP) - p_.p0)) - 2 * w * x_.segment<3>(kV);
+        x_.segment<3>(kV) += a_b * h;
+      }
       for (int a = 0; a < 3; ++a)
         x_(kV + a) += p_.accel_noise * std::sqrt(h) * n01(rng_);
       t_ += h;

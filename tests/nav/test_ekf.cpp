@@ -112,6 +112,142 @@ TEST(NavEkf, InitialisesFromUsblFixesAndHeadingThenPublishesTelemetry) {
   EXPECT_GE(ekf.health().sensors(tn::kDvl).accepted(), 100u);
 }
 
+namespace {
+
+// A USBL fix of `role` at p_w_m, measured at stamp_s and received at received_s.
+triton::hw::UsblFix usbl_fix(triton::hw::TransponderRole role, const tn::Vec3& p_w_m,
+                             double stamp_s, double received_s) {
+  triton::hw::UsblFix f;
+  f.set_role(role);
+  f.mutable_header()->set_stamp_s(stamp_s);
+  f.set_received_s(received_s);
+  f.set_sigma_m(1.0);
+  f.mutable_p_w_m()->set_x(p_w_m.x());
+  f.mutable_p_w_m()->set_y(p_w_m.y());
+  f.mutable_p_w_m()->set_z(p_w_m.z());
+  return f;
+}
+
+// Horizontal error of the vehicle's position at initialisation (initialised from the
+// generator's fixes, the first vehicle fix moved by first_fix_offset_m), in units of the
+// filter's own 1-sigma of it; and the time it took.
+struct InitOutcome {
+  double error_m = 0, sigma_m = 0, t_init_s = -1;
+};
+InitOutcome initialise_with_first_fix_off(NavConfig c, const tn::Vec3& first_fix_offset_m,
+                                          std::uint64_t seed) {
+  c.set_panel_yaw_prior_rad(M_PI);
+  tn::Ekf ekf(c);
+  TruthParams p;
+  TruthGen gen(p, seed);
+  bool first = true;
+  InitOutcome out;
+  for (int i = 0; i < 20 * 60 && !ekf.initialised(); ++i) {
+    Tick t = gen.step();
+    for (auto& f : t.in.usbl) {
+      if (first && f.role() == triton::hw::TRANSPONDER_VEHICLE) {
+        triton::common::Vector3 moved = f.p_w_m();
+        moved.set_x(moved.x() + first_fix_offset_m.x());
+        moved.set_y(moved.y() + first_fix_offset_m.y());
+        moved.set_z(moved.z() + first_fix_offset_m.z());
+        *f.mutable_p_w_m() = moved;
+        first = false;
+      }
+    }
+    feed(ekf, t);
+    if (ekf.initialised()) {
+      const auto& s = ekf.state();
+      out.error_m = std::hypot(s(tn::kP) - t.truth(tn::kP), s(tn::kP + 1) - t.truth(tn::kP + 1));
+      out.sigma_m = std::sqrt(ekf.covariance()(tn::kP, tn::kP));
+      out.t_init_s = t.t_s;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+// One USBL fix is an outlier now and then (harbour multipath). Taken as the start it puts
+// the vehicle metres off under the covariance of a good fix; the filter starts only from
+// fixes that agree with each other.
+TEST(NavEkfInit, AnOutlierAsTheFirstFixDoesNotStartTheFilter) {
+  const tn::Vec3 off(6.0, -5.0, 0.0);  // 7.8 m, a multipath fix
+  NavConfig single = base_config();
+  single.set_init_confirm_fixes(1);
+  const InitOutcome taken = initialise_with_first_fix_off(single, off, 21);
+  ASSERT_GE(taken.t_init_s, 0);
+  EXPECT_GT(taken.error_m, 5.0);  // the former behaviour: the outlier is the start
+  EXPECT_GT(taken.error_m, 4 * taken.sigma_m);
+  std::printf("first fix taken: error %.2f m, sigma %.2f m, at %.1f s\n", taken.error_m,
+              taken.sigma_m, taken.t_init_s);
+  for (std::uint64_t seed = 21; seed < 29; ++seed) {
+    const InitOutcome o = initialise_with_first_fix_off(base_config(), off, seed);
+    ASSERT_GE(o.t_init_s, 0) << seed;
+    EXPECT_LT(o.error_m, 3 * o.sigma_m) << seed;
+    EXPECT_LT(o.t_init_s, 40.0) << seed;
+    std::printf("seed %lu confirmed: error %.2f m, sigma %.2f m, at %.1f s\n",
+                static_cast<unsigned long>(seed), o.error_m, o.sigma_m, o.t_init_s);
+  }
+}
+
+// Before initialisation a vehicle fix is held against the depth sensor, and a panel fix
+// against the operator's prior of the panel's position when one is set; a panel fix inside
+// that prior starts the filter alone. A prior without a coordinate is refused by name.
+TEST(NavEkfInit, FixesAreGatedByDepthAndThePanelPrior) {
+  NavConfig c = base_config();
+  c.set_panel_yaw_prior_rad(M_PI);
+  c.mutable_panel_position_prior()->set_x_m(1.0);
+  c.mutable_panel_position_prior()->set_y_m(-1.0);
+  c.mutable_panel_position_prior()->set_z_m(5.0);
+  c.mutable_panel_position_prior()->set_sigma_m(2.0);
+  tn::Ekf ekf(c);
+  const tn::Vec3 p_w_b(-4.0, 0.0, 5.0), p_w_panel(0.0, 0.0, 5.2);
+  triton::hw::AhrsAttitude a;
+  a.mutable_header()->set_stamp_s(1.0);
+  a.set_sigma_yaw_rad(0.01);
+  ekf.add_ahrs(a);
+  triton::hw::Depth d;
+  for (int i = 0; i < 10; ++i) {
+    d.mutable_header()->set_stamp_s(1.0 + 0.1 * i);
+    d.set_depth_m(i == 4 ? 9.0 : 5.0);  // one spike: the median holds
+    d.set_sigma_m(0.02);
+    ekf.add_depth(d);
+  }
+  using triton::hw::TRANSPONDER_PANEL;
+  using triton::hw::TRANSPONDER_VEHICLE;
+  // 4 m shallower than the depth sensor says: refused.
+  EXPECT_EQ(ekf.add_usbl(usbl_fix(TRANSPONDER_VEHICLE, p_w_b - tn::Vec3(0, 0, 4), 1.4, 1.9), 1.9),
+            tn::UpdateStatus::kRejectedGate);
+  EXPECT_EQ(ekf.counters(tn::kUsblVehicle).rejected_gate(), 1u);
+  // 20 m from the prior: refused.
+  EXPECT_EQ(ekf.add_usbl(usbl_fix(TRANSPONDER_PANEL, tn::Vec3(20, 5, 5), 1.5, 1.9), 1.9),
+            tn::UpdateStatus::kRejectedGate);
+  // Inside it: the panel's start with no second fix; the vehicle still needs two.
+  EXPECT_EQ(ekf.add_usbl(usbl_fix(TRANSPONDER_PANEL, p_w_panel, 1.6, 1.9), 1.9),
+            tn::UpdateStatus::kNotInitialised);
+  EXPECT_EQ(ekf.add_usbl(usbl_fix(TRANSPONDER_VEHICLE, p_w_b, 1.7, 1.9), 1.9),
+            tn::UpdateStatus::kNotInitialised);
+  EXPECT_EQ(ekf.add_usbl(usbl_fix(TRANSPONDER_VEHICLE, p_w_b + tn::Vec3(0.5, 0, 0), 1.8, 1.9), 1.9),
+            tn::UpdateStatus::kInitialised);
+  ASSERT_TRUE(ekf.initialised());
+  EXPECT_NEAR(ekf.state()(tn::kL), 0.0, 1e-9);
+  EXPECT_NEAR(ekf.state()(tn::kP), -3.5, 0.1);
+
+  NavConfig bad = base_config();
+  bad.mutable_panel_position_prior()->set_x_m(1.0);
+  bad.mutable_panel_position_prior()->set_y_m(1.0);
+  try {
+    tn::Ekf e(bad);
+    FAIL() << "a prior without z_m was accepted";
+  } catch (const std::invalid_argument& ex) {
+    EXPECT_NE(std::string(ex.what()).find("panel_position_prior"), std::string::npos) << ex.what();
+  }
+  bad = base_config();
+  bad.set_init_confirm_fixes(4);
+  bad.set_init_confirm_window(2);
+  EXPECT_THROW(tn::Ekf{bad}, std::invalid_argument);
+}
+
 TEST(NavEkf, TankModeInitialisesFromFirstVisionDetection) {
   NavConfig c = base_config();
   c.set_init_mode(NavConfig::INIT_TANK);
@@ -572,6 +708,7 @@ TEST(NavEkfFigures, RelativeErrorAtDockingWaypointsUsblOnlyVersusVision) {
         TruthParams p;
         p.vision = vision;
         p.accel_noise = 0.005;  // station keeping: small residual motion
+        p.hold_rad_s = 0.3;
         p.v0 = tn::Vec3::Zero();
         p.yaw_amp_rad = 0.05;
         // Waypoints are of the probe tips, 0.8 m ahead of the vehicle origin

@@ -154,6 +154,19 @@ Ekf::Ekf(const triton::config::NavConfig& config) : cfg_(config) {
   dvl_yaw_rad_ = al.dvl_yaw_rad();
   ahrs_offset_rad_ = al.ahrs_heading_offset_rad();
   r_dvl_b_ = Eigen::AngleAxisd(-dvl_yaw_rad_, Vec3::UnitZ()).toRotationMatrix();
+  if (cfg_.has_panel_position_prior()) {
+    const auto& pp = cfg_.panel_position_prior();
+    if (!pp.has_x_m() || !pp.has_y_m() || !pp.has_z_m())
+      throw std::invalid_argument(
+          "NavConfig field 'panel_position_prior': x_m, y_m and z_m must all be set");
+    require(pp.sigma_m() > 0, "panel_position_prior.sigma_m", pp.sigma_m(), "must be > 0 m");
+  }
+  require(cfg_.init_confirm_fixes() >= 1, "init_confirm_fixes", cfg_.init_confirm_fixes(),
+          "must be >= 1");
+  require(cfg_.init_confirm_window() + 1 >= cfg_.init_confirm_fixes(), "init_confirm_window",
+          cfg_.init_confirm_window(), "must be >= init_confirm_fixes - 1");
+  require(cfg_.init_fix_gate_sigma() > 0, "init_fix_gate_sigma", cfg_.init_fix_gate_sigma(),
+          "must be > 0");
   if (cfg_.has_panel_yaw_prior_rad()) {
     heading_prior_rad_ = cfg_.panel_yaw_prior_rad();
     heading_prior_sigma_rad_ = cfg_.panel_yaw_prior_sigma_rad();
@@ -436,8 +449,23 @@ UpdateStatus Ekf::offer(Event e, Sensor s) {
         return UpdateStatus::kInitialised;
       return UpdateStatus::kAccepted;
     }
-    if (e.kind == Kind::kDvl)
+    if (e.kind == Kind::kDvl) {
       last_dvl_v_b_ = e.z.head<3>();
+      const Vec3 v_w = r_w_b_ * e.z.head<3>();
+      Vec3 d_w = Vec3::Zero();
+      if (!init_track_.empty()) {
+        const TrackPoint& last = init_track_.back();
+        d_w = last.d_w_m + 0.5 * (last.v_w_mps + v_w) * (e.stamp_s - last.stamp_s);
+      }
+      init_track_.push_back({e.stamp_s, d_w, v_w});
+      while (init_track_.front().stamp_s < e.stamp_s - cfg_.history_s())
+        init_track_.pop_front();
+    }
+    if (e.kind == Kind::kDepth) {
+      init_depths_.push_back({e.stamp_s, e.z(0), std::sqrt(e.r(0, 0))});
+      while (init_depths_.front().stamp_s < e.stamp_s - cfg_.history_s())
+        init_depths_.pop_front();
+    }
     predict_to(e.stamp_s);
     return UpdateStatus::kNotInitialised;
   }
@@ -587,12 +615,15 @@ bool Ekf::try_initialise() {
   const Vec3 v = last_dvl_v_b_ ? *last_dvl_v_b_ : Vec3::Zero();
   x_.setZero();
   p_.setZero();
-  x_.segment<3>(kP) = to_eigen(fv.p_w_m()) + r_w_b_ * v * age;
+  // The fix moved on to now along the dead-reckoned track.
+  const Vec3 moved = init_track_.empty() ? Vec3(r_w_b_ * v * age)
+                                         : Vec3(track_at(t_s_) - track_at(fv.header().stamp_s()));
+  x_.segment<3>(kP) = to_eigen(fv.p_w_m()) + moved;
   x_.segment<3>(kV) = v;
   x_.segment<3>(kL) = to_eigen(fp.p_w_m());
   x_(kA + 2) = wrap_pi(*heading_prior_rad_);
-  const double sv = fv.sigma_m() > 0 ? fv.sigma_m() : cfg_.default_usbl_sigma_m();
-  const double sp = fp.sigma_m() > 0 ? fp.sigma_m() : cfg_.default_usbl_sigma_m();
+  const double sv = fix_sigma(fv);
+  const double sp = fix_sigma(fp);
   const double sd = cfg_.init_delay_sigma_mps() * age;
   p_.block<3, 3>(kP, kP) = Mat3::Identity() * (sv * sv + sd * sd);
   p_.block<3, 3>(kV, kV) =
@@ -605,7 +636,96 @@ bool Ekf::try_initialise() {
   initialised_ = true;
   history_.clear();
   rejected_run_.clear();
+  init_vehicle_candidates_.clear();
+  init_panel_candidates_.clear();
+  init_depths_.clear();
+  init_track_.clear();
   return true;
+}
+
+double Ekf::fix_sigma(const triton::hw::UsblFix& m) const {
+  return m.sigma_m() > 0 ? m.sigma_m() : cfg_.default_usbl_sigma_m();
+}
+
+Vec3 Ekf::track_at(double t_s) const {
+  if (init_track_.empty())
+    return Vec3::Zero();
+  const TrackPoint& first = init_track_.front();
+  const TrackPoint& last = init_track_.back();
+  if (t_s <= first.stamp_s)
+    return first.d_w_m + first.v_w_mps * (t_s - first.stamp_s);
+  if (t_s >= last.stamp_s)
+    return last.d_w_m + last.v_w_mps * (t_s - last.stamp_s);
+  const auto next = std::lower_bound(init_track_.begin(), init_track_.end(), t_s,
+                                     [](const TrackPoint& a, double t) { return a.stamp_s < t; });
+  const TrackPoint& b = *next;
+  const TrackPoint& a = *(next - 1);
+  const double dt = b.stamp_s - a.stamp_s;
+  const double f = dt > 0 ? (t_s - a.stamp_s) / dt : 1.0;
+  return a.d_w_m + f * (b.d_w_m - a.d_w_m);
+}
+
+bool Ekf::init_fixes_agree(const triton::hw::UsblFix& older, const triton::hw::UsblFix& newer,
+                           bool vehicle) const {
+  const double dt_s = std::max(0.0, newer.header().stamp_s() - older.header().stamp_s());
+  Vec3 moved = Vec3::Zero();
+  double var = fix_sigma(older) * fix_sigma(older) + fix_sigma(newer) * fix_sigma(newer);
+  if (vehicle) {
+    // The vehicle moved along its dead-reckoned track in between; without a DVL reading,
+    // anywhere within the initial velocity sigma.
+    const bool dr = !init_track_.empty();
+    const double sv = dr ? cfg_.init_delay_sigma_mps() : cfg_.init_velocity_sigma_mps();
+    if (dr)
+      moved = track_at(newer.header().stamp_s()) - track_at(older.header().stamp_s());
+    var += sv * dt_s * sv * dt_s;
+  }
+  const Vec3 d = to_eigen(newer.p_w_m()) - to_eigen(older.p_w_m()) - moved;
+  const double gate = cfg_.init_fix_gate_sigma();
+  return d.squaredNorm() <= gate * gate * var;
+}
+
+UpdateStatus Ekf::offer_init_fix(const triton::hw::UsblFix& m, bool veh) {
+  const double gate = cfg_.init_fix_gate_sigma();
+  const double sig = fix_sigma(m);
+  const Vec3 z = to_eigen(m.p_w_m());
+  bool confirmed = false;
+  if (veh) {
+    // The median of the depth readings within a second of the fix's time (a spike in one
+    // reading does not refuse a good fix); no check without such readings.
+    std::vector<DepthReading> near;
+    for (const auto& d : init_depths_)
+      if (std::abs(d.stamp_s - m.header().stamp_s()) <= 1.0)
+        near.push_back(d);
+    if (!near.empty()) {
+      auto mid = near.begin() + static_cast<long>(near.size() / 2);
+      std::nth_element(
+          near.begin(), mid, near.end(),
+          [](const DepthReading& a, const DepthReading& b) { return a.depth_m < b.depth_m; });
+      const double dz = z.z() - mid->depth_m;
+      if (dz * dz > gate * gate * (sig * sig + mid->sigma_m * mid->sigma_m))
+        return UpdateStatus::kRejectedGate;
+    }
+  }
+  if (!veh && cfg_.has_panel_position_prior()) {
+    const auto& pp = cfg_.panel_position_prior();
+    const Vec3 d = z - Vec3(pp.x_m(), pp.y_m(), pp.z_m());
+    if (d.squaredNorm() > gate * gate * (sig * sig + pp.sigma_m() * pp.sigma_m()))
+      return UpdateStatus::kRejectedGate;
+    confirmed = true;  // the operator's prior is the agreeing second source
+  }
+  auto& candidates = veh ? init_vehicle_candidates_ : init_panel_candidates_;
+  std::uint32_t agreeing = 1;
+  for (const auto& c : candidates)
+    if (init_fixes_agree(c, m, veh))
+      ++agreeing;
+  confirmed = confirmed || agreeing >= cfg_.init_confirm_fixes();
+  candidates.push_back(m);
+  while (candidates.size() > cfg_.init_confirm_window())
+    candidates.pop_front();
+  if (!confirmed)
+    return UpdateStatus::kNotInitialised;
+  (veh ? init_vehicle_fix_ : init_panel_fix_) = m;
+  return try_initialise() ? UpdateStatus::kInitialised : UpdateStatus::kNotInitialised;
 }
 
 UpdateStatus Ekf::add_usbl(const triton::hw::UsblFix& m, std::optional<double> now_s) {
@@ -637,14 +757,12 @@ UpdateStatus Ekf::add_usbl(const triton::hw::UsblFix& m, std::optional<double> n
   }
   last_stamp_[s] = stamp;
   if (!initialised_) {
-    (veh ? init_vehicle_fix_ : init_panel_fix_) = m;
-    if (try_initialise()) {
-      record(s, UpdateStatus::kInitialised);
-      return UpdateStatus::kInitialised;
-    }
-    return UpdateStatus::kNotInitialised;
+    const UpdateStatus st = offer_init_fix(m, veh);
+    if (st != UpdateStatus::kNotInitialised)
+      record(s, st);
+    return st;
   }
-  const double sig = m.sigma_m() > 0 ? m.sigma_m() : cfg_.default_usbl_sigma_m();
+  const double sig = fix_sigma(m);
   Event e;
   e.kind = veh ? Kind::kUsblVehicle : Kind::kUsblPanel;
   e.z.head<3>() = z;

@@ -158,6 +158,17 @@ class Ekf {
                              bool replay);
   UpdateStatus delayed_vehicle_fix(Event e, double now_s);
   bool try_initialise();
+  // Before initialisation: a USBL fix checked against the depth sensor and the panel prior,
+  // kept as a candidate, and taken as the role's start once enough candidates agree.
+  UpdateStatus offer_init_fix(const triton::hw::UsblFix& m, bool vehicle);
+  // Whether two fixes of one role (older first) agree within init_fix_gate_sigma.
+  bool init_fixes_agree(const triton::hw::UsblFix& older, const triton::hw::UsblFix& newer,
+                        bool vehicle) const;
+  double fix_sigma(const triton::hw::UsblFix& m) const;
+  // Before initialisation: where the DVL and AHRS dead-reckoning put the vehicle at t_s,
+  // relative to where it started (interpolated; beyond the track's ends, moved on with the
+  // velocity at that end), W.
+  Vec3 track_at(double t_s) const;
   // The panel origin in W that a detection p_c_p implies with the vehicle at p_w_b and the
   // current attitude: p_w_b + R_w_b t_b_c + R_w_c p_c_p.
   Vec3 panel_from_detection(const Vec3& p_w_b, const Vec3& p_c_p) const;
@@ -193,7 +204,21 @@ class Ekf {
   std::array<double, kNumSensors> last_stamp_{};
   std::deque<HistoryEntry> history_;
   // Initialisation inputs.
+  // The role's start fix once confirmed, and its latest candidates (newest last).
   std::optional<triton::hw::UsblFix> init_vehicle_fix_, init_panel_fix_;
+  std::deque<triton::hw::UsblFix> init_vehicle_candidates_, init_panel_candidates_;
+  // Depth readings before initialisation (stamp s, depth m, 1-sigma m), the last history_s.
+  struct DepthReading {
+    double stamp_s, depth_m, sigma_m;
+  };
+  std::deque<DepthReading> init_depths_;
+  // The dead-reckoned track before initialisation: at each DVL sample its time, the
+  // displacement since the first, and the velocity, W (the last history_s).
+  struct TrackPoint {
+    double stamp_s;
+    Vec3 d_w_m, v_w_mps;
+  };
+  std::deque<TrackPoint> init_track_;
   std::optional<double> heading_prior_rad_;
   double heading_prior_sigma_rad_ = 0.1;
   std::optional<Vec3> last_dvl_v_b_;
