@@ -174,6 +174,28 @@ TEST(AcousticCodec, StatusSaturatesBeyondItsRangeAndRejectsNaN) {
   EXPECT_EQ(encode_status(s, &b), CodecStatus::kOutOfRange);
 }
 
+// A console on the acoustic link alone must know that a hold can end only in an abort (a
+// vehicle restarted in a tool operation), as one on the tether does.
+TEST(AcousticCodec, StatusCarriesResumeBlocked) {
+  for (bool blocked : {false, true}) {
+    VehicleStatus s = sample_status();
+    s.mission.set_resume_blocked(blocked ? "restarted in VALVE_TURN with the arm out" : "");
+    Bytes b;
+    ASSERT_EQ(encode_status(s, &b), CodecStatus::kOk);
+    VehicleStatus d;
+    ASSERT_EQ(decode_status(b, 1000.0, &d), CodecStatus::kOk);
+    EXPECT_EQ(d.mission.resume_blocked(), blocked ? kResumeBlockedAcoustic : "");
+    EXPECT_EQ(d.health_bits, 0xA0) << "application flags kept apart";
+    Bytes again;
+    ASSERT_EQ(encode_status(d, &again), CodecStatus::kOk);
+    EXPECT_EQ(again, b);
+  }
+  VehicleStatus s = sample_status();
+  s.health_bits = kResumeBlockedBit;  // an application flag in the mission's bit: refused
+  Bytes b;
+  EXPECT_EQ(encode_status(s, &b), CodecStatus::kBadValue);
+}
+
 // A console on the acoustic link alone must see the failsafe, not only "paused".
 TEST(AcousticCodec, StatusCarriesEveryFailsafeActionAndRejectsUnknownOnes) {
   for (int code = 0; code < kFailsafeActionCount; ++code) {

@@ -126,8 +126,8 @@ CodecStatus encode_status(const VehicleStatus& s, Bytes* out) {
   if (!telemetry::Phase_IsValid(s.mission.phase()) || s.mission.phase() > 31)
     return CodecStatus::kOutOfRange;
   const auto failsafe = failsafe_from_string(s.mission.failsafe());
-  if (!failsafe || (s.health_bits & kFailsafeMask) != 0)
-    return CodecStatus::kBadValue;  // a failsafe without a code, or flags in its bits
+  if (!failsafe || (s.health_bits & (kFailsafeMask | kResumeBlockedBit)) != 0)
+    return CodecStatus::kBadValue;  // a failsafe without a code, or flags in the mission's bits
   BitWriter w;
   w.write(header_byte(FrameType::kStatus), 8);
   w.write(kStamp.encode(s.nav.header().stamp_s()), kStamp.bits);
@@ -156,7 +156,9 @@ CodecStatus encode_status(const VehicleStatus& s, Bytes* out) {
   ok = ok && put(w, kSigmaSat, position_sigma(s.panel.covariance()));
   if (!ok)
     return CodecStatus::kOutOfRange;  // NaN somewhere
-  w.write(s.health_bits | static_cast<std::uint8_t>(*failsafe), 8);
+  w.write(s.health_bits | static_cast<std::uint8_t>(*failsafe) |
+              (s.mission.resume_blocked().empty() ? 0 : kResumeBlockedBit),
+          8);
   *out = w.bytes();
   return CodecStatus::kOk;
 }
@@ -201,9 +203,11 @@ CodecStatus decode_status(const Bytes& frame, double reference_s, VehicleStatus*
   const auto health = static_cast<std::uint8_t>(r.read(8));
   if (!r.ok())
     return CodecStatus::kTooShort;
-  // The failsafe's bits become mission.failsafe; health_bits keeps the application's, so that
-  // what decodes encodes again.
-  v.health_bits = static_cast<std::uint8_t>(health & ~kFailsafeMask);
+  // The failsafe's and resume_blocked's bits go to the mission; health_bits keeps the
+  // application's, so that what decodes encodes again.
+  v.health_bits = static_cast<std::uint8_t>(health & ~(kFailsafeMask | kResumeBlockedBit));
+  if ((health & kResumeBlockedBit) != 0)
+    v.mission.set_resume_blocked(kResumeBlockedAcoustic);
   const int failsafe = health & kFailsafeMask;
   if (failsafe >= kFailsafeActionCount)
     return CodecStatus::kBadValue;

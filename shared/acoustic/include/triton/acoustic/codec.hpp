@@ -45,14 +45,19 @@ struct VehicleStatus {
   telemetry::MissionStatus mission;
   telemetry::NavState nav;
   telemetry::PanelEstimate panel;
-  // The frame's health byte: bits 3-7 application-defined flags, carried as is; bits 0-2
-  // (kFailsafeMask) are the code of mission.failsafe (triton::FailsafeAction), written by
-  // encode_status from mission.failsafe and must be 0 here. decode_status sets mission.failsafe
-  // to the code's name and returns bits 3-7 only, so a decoded status encodes again
-  // (docs/acoustic.md).
+  // The frame's health byte: bits 4-7 application-defined flags, carried as is; bits 0-2
+  // (kFailsafeMask) are the code of mission.failsafe (triton::FailsafeAction) and bit 3
+  // (kResumeBlockedBit) is whether mission.resume_blocked is set, both written by encode_status
+  // from the mission and 0 here. decode_status sets them in the mission and returns bits 4-7 only,
+  // so a decoded status encodes again (docs/acoustic.md).
   std::uint8_t health_bits = 0;
 };
 inline constexpr std::uint8_t kFailsafeMask = 0x07;
+inline constexpr std::uint8_t kResumeBlockedBit = 0x08;
+// mission.resume_blocked of a decoded status with that bit: the frame carries the fact, not
+// the vehicle's reason.
+inline constexpr const char* kResumeBlockedAcoustic =
+    "only an Abort can end this hold (the vehicle's reason is not carried acoustically)";
 
 // Encoders: kOk and the frame in `out`, or an error (out untouched).
 CodecStatus encode_status(const VehicleStatus& s, Bytes* out);
