@@ -282,7 +282,8 @@ int run(const triton::NodeArgs& args) {
   // (after a restart the telemetry can be back before the command connection is).
   auto tether_up = [&] { return liveness.alive(kVehicleProcess) && vehicle_cmd.connected(); };
   auto acoustic_ready = [&] { return alink && modem->connected(); };
-  double acoustic_command_s = clock.now_s();  // the last command given to the acoustic link
+  // The last command given to the acoustic link, monotonic s (the keep-alive's timer).
+  double acoustic_command_s = monotonic_s();
 
   // Every answer goes back to its client and, for watchers (other consoles, recorders), onto
   // tlm.ack. The gateway's own answers are stamped as its other messages are: wall time,
@@ -296,7 +297,7 @@ int run(const triton::NodeArgs& args) {
   };
   auto send_reply = [&](const gateway::CommandRelay::Reply& r) { answer(r.client, r.ack); };
   auto publish_authority = [&](double now) {
-    auto st = authority.state();
+    auto st = authority.state(now - monotonic_s());
     *st.mutable_header() = clients_pub.header(msg::topics::kAuthority.name, now);
     emit(msg::topics::kAuthority.name, st);
   };
@@ -354,7 +355,7 @@ int run(const triton::NodeArgs& args) {
       }
       const unsigned long changes = authority.changes();
       const unsigned long emergency = authority.emergency_aborts();
-      if (auto refusal = authority.check(req->user, req->command, clock.now_s())) {
+      if (auto refusal = authority.check(req->user, req->command, monotonic_s())) {
         answer(req->identity, *refusal);
         if (authority.changes() != changes) {
           log_authority(msg::action_name(req->command) + " from '" + req->user + "'");
@@ -383,7 +384,7 @@ int run(const triton::NodeArgs& args) {
         else if (repeat)
           answer(repeat->client, repeat->ack);
         else
-          acoustic_command_s = clock.now_s();
+          acoustic_command_s = monotonic_s();
       };
       if (alink && alink->carries(req->command)) {
         via_acoustic();
@@ -452,7 +453,7 @@ int run(const triton::NodeArgs& args) {
     keep_answers();
   };
   auto publish_links = [&](double now) {
-    if (authority.update(now))
+    if (authority.update(monotonic_s()))
       log_authority("lapsed: no command from the holder");
     publish_authority(now);
     for (const auto& r : relay.expire(monotonic_s()))
@@ -627,11 +628,12 @@ int run(const triton::NodeArgs& args) {
   if (alink && cfg.acoustic_keepalive_s() > 0) {
     // A quiet operator with the tether down: keep the vehicle hearing the surface.
     loop.every_wall(std::min(1.0, cfg.acoustic_keepalive_s()), [&](double now) {
-      if (tether_up() || !acoustic_ready() || now - acoustic_command_s < cfg.acoustic_keepalive_s())
+      if (tether_up() || !acoustic_ready() ||
+          monotonic_s() - acoustic_command_s < cfg.acoustic_keepalive_s())
         return;
       std::string why;
       if (alink->submit("", link_ping("keepalive-", now), now, &why))
-        acoustic_command_s = now;
+        acoustic_command_s = monotonic_s();
     });
   }
   if (recorder) {

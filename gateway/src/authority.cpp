@@ -82,10 +82,10 @@ bool Authority::update(double now_s) {
   return true;
 }
 
-cmd::ControlState Authority::state() const {
+cmd::ControlState Authority::state(double stamp_offset_s) const {
   cmd::ControlState s;
   s.set_holder(holder_);
-  s.set_since_s(holder_.empty() ? 0 : since_s_);
+  s.set_since_s(holder_.empty() ? 0 : since_s_ + stamp_offset_s);
   s.set_required(config_.require_control);
   s.set_lapse_s(config_.lapse_s);
   return s;

@@ -99,6 +99,21 @@ TEST(Authority, ControlLapsesAfterSilenceOfTheHolder) {
   EXPECT_THROW(Authority({false, -1}), std::invalid_argument);
 }
 
+// The gateway runs authority on its monotonic clock (a step of the wall clock neither lapses
+// control nor holds it); what it publishes is on the wall clock of the other stamps.
+TEST(Authority, SinceIsPublishedOnTheStampsClock) {
+  Authority a({true, 300});
+  ASSERT_EQ(a.check("alice", request("alice", 1), 42.0)->result(), cmd::RESULT_DONE);
+  const double wall_minus_mono = 1.8e9;
+  const auto st = a.state(wall_minus_mono);
+  EXPECT_EQ(st.holder(), "alice");
+  EXPECT_DOUBLE_EQ(st.since_s(), 42.0 + wall_minus_mono);
+  EXPECT_DOUBLE_EQ(a.state().since_s(), 42.0);
+  EXPECT_FALSE(a.update(42.0 + 299));  // monotonic: the lapse counts only real silence
+  EXPECT_TRUE(a.update(42.0 + 301));
+  EXPECT_DOUBLE_EQ(a.state(wall_minus_mono).since_s(), 0.0);  // free: no since
+}
+
 // A watcher used to be denied an abort ("'bob' is watching"): a supervisor who sees the
 // vehicle head for the structure could not stop it while another console held control.
 TEST(Authority, AnyStationMayAbortAtAnyTimeAndIsNamed) {

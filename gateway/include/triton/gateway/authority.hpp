@@ -1,5 +1,6 @@
 // Command authority at the gateway: one operator in control at a time, the
-// others watch. A component: no I/O, time passed in (gateway clock, s).
+// others watch. A component: no I/O, time passed in (the gateway's monotonic clock, s, so that
+// a step of the wall clock neither lapses control at once nor holds it for the step).
 //
 // Operators are named by the gateway, not by themselves: with CURVE the name is
 // the ZAP user id of the client's key (allowed-keys file), on plain loopback
@@ -39,8 +40,9 @@ class Authority {
   // sender.
   unsigned long emergency_aborts() const { return emergency_aborts_; }
   const std::string& last_abort_by() const { return last_abort_by_; }
-  // The state for tlm.authority (header left for the publisher).
-  cmd::ControlState state() const;
+  // The state for tlm.authority (header left for the publisher); since_s is moved by
+  // stamp_offset_s into the clock of the stamps that leave (wall minus monotonic).
+  cmd::ControlState state(double stamp_offset_s = 0) const;
 
  private:
   AuthorityConfig config_;
