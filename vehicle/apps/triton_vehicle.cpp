@@ -184,7 +184,7 @@ int run(const triton::NodeArgs& args) {
                                                       &sec_log, "triton-vehicle");
   std::cerr << "triton-vehicle: " << sec_log << std::endl;
   msg::CommandServer& commands = *commands_ptr;
-  msg::Subscriber hw(ctx);
+  msg::Subscriber hw(ctx, static_cast<int>(cfg.hw_receive_hwm()));
   std::unique_ptr<link::VehicleAcousticPort> acoustic_port;
   if (!acoustic_file.empty()) {
     acoustic_port = std::make_unique<link::VehicleAcousticPort>(link_cfg);
