@@ -392,6 +392,32 @@ TEST(SensorHealth, WaterInAHousingAndALowBatteryAreLatchedAndAbortASilentDetecto
         lost_at = u.t;
   EXPECT_EQ(q.status(Sensor::kLeak).fault, Fault::kLost);
   EXPECT_NEAR(lost_at - 5.0, 5.0, 0.1);  // the last sample at 5.0 s, leak_timeout_s 5
+
+  // A detector that says dry and names a wet housing cannot be read: dropped, then lost; water
+  // with no housing named is water.
+  SensorHealthMonitor g(defaults());
+  Streams w;
+  auto leak_says = [&](bool water, const char* housing) {
+    Readings r = w.step();
+    if (w.seq % 20 == 0) {
+      hw::LeakStatus l;
+      l.mutable_header()->set_stamp_s(w.t);
+      l.set_water_detected(water);
+      if (housing != nullptr)
+        l.add_wet_housings(housing);
+      r.leak.push_back(l);
+    }
+    return g.update(r, {}, w.t);
+  };
+  for (int i = 0; i < 100; ++i)
+    leak_says(false, nullptr);
+  for (int i = 0; i < 200; ++i)
+    leak_says(false, "garbage-3");
+  EXPECT_EQ(g.status(Sensor::kLeak).fault, Fault::kLost);
+  EXPECT_GT(g.status(Sensor::kLeak).dropped, 0u);
+  for (int i = 0; i < 40; ++i)
+    leak_says(true, nullptr);
+  EXPECT_EQ(g.status(Sensor::kLeak).fault, Fault::kWater);
 }
 
 TEST(SensorHealth, ConfigIsValidated) {

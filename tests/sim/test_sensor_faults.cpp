@@ -150,3 +150,52 @@ TEST(SensorFaults, FrozenAndUndecodableCameraFrames) {
     for (const auto& im : s.images)
       EXPECT_EQ(im.data().size(), 64u);
 }
+
+// The leak detectors and the battery monitor take the same modes: biased is the hazard (water
+// in the main housing; the charge moved by the value), garbage a reading that cannot be right.
+TEST(SensorFaults, LeakAndBatteryHazardsAndGarbage) {
+  const SimFault water = parse_fault("leak:biased=1@2");
+  EXPECT_EQ(water.sensor(), SimFault::LEAK);
+  EXPECT_EQ(fault_name(parse_fault("battery:garbage@3+1")), "battery:garbage@3+1");
+  int dry = 0, wet = 0;
+  for (const auto& s : run({"leak:biased=1@2"}, 5))
+    for (const auto& m : s.leak) {
+      if (m.header().stamp_s() < 2.0) {
+        EXPECT_FALSE(m.water_detected());
+        ++dry;
+      } else {
+        EXPECT_TRUE(m.water_detected());
+        ASSERT_EQ(m.wet_housings_size(), 1);
+        EXPECT_EQ(m.wet_housings(0), "main");
+        ++wet;
+      }
+    }
+  EXPECT_GE(dry, 1);
+  EXPECT_GE(wet, 2);  // 1 Hz
+  int garbled = 0;
+  for (const auto& s : run({"leak:garbage@1"}, 3))
+    for (const auto& m : s.leak)
+      if (m.header().stamp_s() >= 1.0) {
+        EXPECT_FALSE(m.water_detected());
+        EXPECT_GT(m.wet_housings_size(), 0);  // dry, with a housing named wet
+        ++garbled;
+      }
+  EXPECT_GE(garbled, 1);
+  const auto low = run({"battery:biased=-0.9@1"}, 3);
+  const auto full = run({}, 3);
+  int compared = 0;
+  for (std::size_t i = 0; i < low.size(); ++i)
+    for (std::size_t k = 0; k < low[i].battery.size() && k < full[i].battery.size(); ++k) {
+      const double t = low[i].battery[k].header().stamp_s();
+      const double d = low[i].battery[k].state_of_charge() - full[i].battery[k].state_of_charge();
+      EXPECT_NEAR(d, t >= 1.0 ? -0.9 : 0.0, 1e-9) << t;
+      ++compared;
+    }
+  EXPECT_GE(compared, 2);
+  for (const auto& s : run({"battery:garbage@1"}, 3))
+    for (const auto& m : s.battery)
+      if (m.header().stamp_s() >= 1.0) {
+        const double soc = m.state_of_charge();
+        EXPECT_TRUE(!std::isfinite(soc) || soc > 1) << soc;
+      }
+}

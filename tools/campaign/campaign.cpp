@@ -1046,9 +1046,25 @@ health::Sensor fault_sensor(config::SimFault::Sensor s) {
       return health::Sensor::kDepth;
     case config::SimFault::STEREO_CAMERA:
       return health::Sensor::kStereoCamera;
+    case config::SimFault::LEAK:
+      return health::Sensor::kLeak;
+    case config::SimFault::BATTERY:
+      return health::Sensor::kBattery;
     default:
       return health::Sensor::kFrontCamera;  // the USBL is not monitored; the front camera
   }
+}
+
+// The fault a monitor line names after its sensor ("leak detector water detected: ..."); kLost
+// when it names none (the table's reaction depends on it for the leak and the battery only).
+health::Fault named_fault(const std::string& line, health::Sensor s) {
+  const std::string head = std::string(health::sensor_name(s)) + " ";
+  for (const auto f :
+       {health::Fault::kLost, health::Fault::kStuck, health::Fault::kJump, health::Fault::kGate,
+        health::Fault::kUncertain, health::Fault::kWater, health::Fault::kLow})
+    if (line.rfind(head + health::fault_name(f), 0) == 0)
+      return f;
+  return health::Fault::kLost;
 }
 
 // "none", "abort" or the hold's name, as the faults protocol prints them.
@@ -1119,9 +1135,11 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
           r.fault.detect_s = t;
           r.fault.detect_phase = last_phase;
           r.fault.detail = e.substr(15);
-          if (r.fault.reaction.empty())
+          if (r.fault.reaction.empty()) {
+            const auto s = fault_sensor(spec.faults.front().fault.sensor());
             r.fault.table = fault_table_word(health::sensor_failsafe_for(
-                fault_sensor(spec.faults.front().fault.sensor()), last_phase, seated_now));
+                s, last_phase, seated_now, named_fault(r.fault.detail, s)));
+          }
         }
         std::string reaction;
         if (e.find("-> ABORT: sensor fault") != std::string::npos)
@@ -1137,8 +1155,8 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
             const auto s = static_cast<health::Sensor>(k);
             if (why.rfind(std::string(health::sensor_name(s)) + " ", 0) == 0) {
               r.fault.reaction_sensor = health::sensor_name(s);
-              r.fault.table =
-                  fault_table_word(health::sensor_failsafe_for(s, last_phase, seated_now));
+              r.fault.table = fault_table_word(
+                  health::sensor_failsafe_for(s, last_phase, seated_now, named_fault(why, s)));
             }
           }
         }

@@ -782,7 +782,10 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
   } sensors[] = {{SimFault::DVL, "dvl", 0.1},
                  {SimFault::AHRS, "ahrs", 0.3},
                  {SimFault::DEPTH, "depth", 0.5},
-                 {SimFault::FRONT_CAMERA, "front_camera", 0}};
+                 {SimFault::FRONT_CAMERA, "front_camera", 0},
+                 // Biased, the two hazards: water in the main housing, the charge down 90 %.
+                 {SimFault::LEAK, "leak", 1},
+                 {SimFault::BATTERY, "battery", -0.9}};
   const struct {
     SimFault::Mode m;
     const char* w;
@@ -804,8 +807,16 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
       for (const auto& mo : modes) {
         if (mo.m == SimFault::BIASED && se.s == SimFault::FRONT_CAMERA)
           continue;
-        const double value = mo.m == SimFault::BIASED ? se.bias : mo.value;
-        cells.push_back({se.s, se.w, mo.m, mo.w, value, ph});
+        const bool slow = se.s == SimFault::LEAK || se.s == SimFault::BATTERY;
+        double value = mo.m == SimFault::BIASED ? se.bias : mo.value;
+        const char* mode_word = mo.w;
+        if (slow && mo.m == SimFault::DELAYED) {
+          value = 20;  // beyond the 5 s and 10 s timeouts of these 1 Hz streams
+          mode_word = "delayed=20";
+        } else if (slow && mo.m == SimFault::BIASED) {
+          mode_word = se.s == SimFault::LEAK ? "biased=water" : "biased=-0.9";
+        }
+        cells.push_back({se.s, se.w, mo.m, mode_word, value, ph});
         tc::TrialSpec spec;
         spec.scenario = ph == triton::telemetry::PHASE_APPROACH ? "sea" : "tank";
         spec.seed = seed + specs.size();
@@ -866,8 +877,16 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
     // The reaction the table gives where the vehicle acted (or, with none, where it saw it).
     const std::string want_s = fo.table.empty() ? "none" : fo.table;
     const std::string got_s = fo.reaction.empty() ? "none" : fo.reaction;
-    // Biased sensors need not be seen; every other mode must be, and met as the table says.
-    const bool ok = began && (c.mode == SimFault::BIASED || (fo.detect_s >= 0 && got_s == want_s));
+    // A biased navigation sensor need not be seen, nor a leak detector or battery monitor that
+    // is stuck (a dry detector, a pack on a short dive read the same for minutes) or silent in
+    // turns shorter than its timeout; every other fault must be, and met as the table says.
+    // (Those two, seen or not, must not be reacted to otherwise than the table says.)
+    const bool slow = c.sensor == SimFault::LEAK || c.sensor == SimFault::BATTERY;
+    const bool met = got_s == want_s;
+    const bool ok = began && (slow ? (c.mode == SimFault::STUCK || c.mode == SimFault::INTERMITTENT
+                                          ? met
+                                          : fo.detect_s >= 0 && met)
+                                   : c.mode == SimFault::BIASED || (fo.detect_s >= 0 && met));
     if (began) {
       ++scored;
       as_defined += ok ? 1 : 0;

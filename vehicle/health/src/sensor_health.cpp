@@ -408,6 +408,13 @@ SensorHealthMonitor::Output SensorHealthMonitor::update(Readings in, const Filte
     for (const auto& m : in.leak) {
       if (!arrive(tr, m.header().stamp_s()))
         continue;
+      if (!m.water_detected() && m.wet_housings_size() > 0) {
+        // Dry, with a housing named wet: a detector that cannot be read. (Water with no
+        // housing named is water.)
+        ++tr->not_finite;
+        drop(Sensor::kLeak);
+        continue;
+      }
       tr->last_usable_s = t_s;
       if (m.water_detected() && status_[k].fault != Fault::kWater) {
         std::string where;

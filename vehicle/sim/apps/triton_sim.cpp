@@ -31,9 +31,9 @@ N x real time (0 = as fast as possible); --seed N overrides the scenario seed;
 --world as-built draws the vehicle, cameras and panel around their drawings from the
 seed (docs/simulator.md "The as-built world"; default nominal: exactly as drawn).
 --fault injects a sensor fault (repeatable; docs/simulator.md "Sensor faults"), e.g.
-dvl:off@120, ahrs:stuck@60+30, depth:biased=0.5@100, front_camera:delayed=2@40; sensors dvl,
-ahrs, depth, usbl, front_camera, stereo_camera; modes off, stuck, garbage, delayed,
-intermittent, biased.
+dvl:off@120, ahrs:stuck@60+30, depth:biased=0.5@100, front_camera:delayed=2@40,
+leak:biased=1@200 (water); sensors dvl, ahrs, depth, usbl, front_camera, stereo_camera, leak,
+battery; modes off, stuck, garbage, delayed, intermittent, biased.
 Sockets: hw_bind (sensors + hw.clock), actuator_bind (hw.thrusters, hw.arm_qdot,
 hw.gripper, sim.fault), truth_bind (sim.truth), surface_bind (surface.usbl).
 )";

@@ -1,5 +1,6 @@
 #include "triton/sim/sensor_faults.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -20,7 +21,9 @@ const std::pair<const char*, SimFault::Sensor> kSensors[] = {
     {"depth", SimFault::DEPTH},
     {"usbl", SimFault::USBL},
     {"front_camera", SimFault::FRONT_CAMERA},
-    {"stereo_camera", SimFault::STEREO_CAMERA}};
+    {"stereo_camera", SimFault::STEREO_CAMERA},
+    {"leak", SimFault::LEAK},
+    {"battery", SimFault::BATTERY}};
 const std::pair<const char*, SimFault::Mode> kModes[] = {{"off", SimFault::OFF},
                                                          {"stuck", SimFault::STUCK},
                                                          {"garbage", SimFault::GARBAGE},
@@ -99,6 +102,26 @@ void alter(triton::hw::UsblFix* m, SimFault::Mode mode, double value, std::uint6
     p->set_x(p->x() + value);
   }
 }
+void alter(triton::hw::LeakStatus* m, SimFault::Mode mode, double value, std::uint64_t n) {
+  if (mode == SimFault::GARBAGE) {
+    // Contradicts itself: dry, and a housing named wet.
+    m->set_water_detected(false);
+    m->clear_wet_housings();
+    m->add_wet_housings("garbage-" + std::to_string(n));
+  } else if (value != 0) {
+    m->set_water_detected(true);
+    m->clear_wet_housings();
+    m->add_wet_housings("main");
+  }
+}
+void alter(triton::hw::BatteryStatus* m, SimFault::Mode mode, double value, std::uint64_t n) {
+  if (mode == SimFault::GARBAGE) {
+    m->set_state_of_charge(n % 2 ? kNaN : 7.5);
+    m->set_voltage_v(n % 2 ? -1e3 : kNaN);
+  } else {
+    m->set_state_of_charge(std::clamp(m->state_of_charge() + value, 0.0, 1.0));
+  }
+}
 void alter(triton::hw::CameraImage* m, SimFault::Mode /*garbage only*/, double, std::uint64_t n) {
   std::string junk(64, '\0');
   for (std::size_t i = 0; i < junk.size(); ++i)
@@ -140,8 +163,9 @@ SimFault parse_fault(const std::string& spec) {
     if (sensor == w)
       f.set_sensor(v);
   if (f.sensor() == SimFault::SENSOR_UNSPECIFIED)
-    throw std::invalid_argument("fault '" + spec + "': unknown sensor '" + sensor +
-                                "' (dvl, ahrs, depth, usbl, front_camera, stereo_camera)");
+    throw std::invalid_argument(
+        "fault '" + spec + "': unknown sensor '" + sensor +
+        "' (dvl, ahrs, depth, usbl, front_camera, stereo_camera, leak, battery)");
   if (const auto eq = mode.find('='); eq != std::string::npos) {
     f.set_value(number(spec, mode.substr(eq + 1), "value"));
     mode = mode.substr(0, eq);
@@ -272,6 +296,8 @@ std::vector<std::string> SensorFaults::apply(SensorOutputs* out, double t_s) {
   run(in_force(SimFault::AHRS, t_s), &out->ahrs, &ahrs_, t_s);
   run(in_force(SimFault::DEPTH, t_s), &out->depth, &depth_, t_s);
   run(in_force(SimFault::USBL, t_s), &out->usbl_delivered, &usbl_, t_s);
+  run(in_force(SimFault::LEAK, t_s), &out->leak, &leak_, t_s);
+  run(in_force(SimFault::BATTERY, t_s), &out->battery, &battery_, t_s);
   // Cameras: split by camera, altered, merged back (front first, then the pair).
   std::vector<triton::hw::CameraImage> front, left, right;
   for (auto& im : out->images) {

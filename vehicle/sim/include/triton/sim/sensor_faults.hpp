@@ -1,7 +1,8 @@
 // Sensor fault injection (a component of the simulator): what the hardware interface carries
 // is altered after the sensors sampled it, per SimFault (off, stuck, garbage, delayed,
 // intermittent, biased) on the DVL, AHRS, depth sensor, the USBL fixes delivered to the
-// vehicle or a camera, for a window of simulated time. The faults come from the scenario
+// vehicle, a camera, the leak detectors or the battery monitor, for a window of simulated
+// time. The faults come from the scenario
 // (SimConfig.fault), `triton-sim --fault SPEC` and the sim.fault topic, and each change is
 // reported once as an event ("fault dvl off from 120.0 s").
 #pragma once
@@ -19,8 +20,9 @@ namespace triton::sim {
 struct SensorOutputs;
 
 // "SENSOR:MODE[=VALUE]@START[+DURATION]", e.g. "dvl:off@120", "ahrs:stuck@60+30",
-// "depth:biased=0.5@100", "front_camera:delayed=2@40". Sensors: dvl, ahrs, depth, usbl,
-// front_camera, stereo_camera; modes: off, stuck, garbage, delayed, intermittent, biased.
+// "depth:biased=0.5@100", "front_camera:delayed=2@40", "leak:biased=1@200" (water),
+// "battery:biased=-0.9@100". Sensors: dvl, ahrs, depth, usbl, front_camera, stereo_camera,
+// leak, battery; modes: off, stuck, garbage, delayed, intermittent, biased.
 // Throws std::invalid_argument naming the spec and what is wrong with it.
 triton::config::SimFault parse_fault(const std::string& spec);
 // The spec back ("dvl:off@120"), for logs.
@@ -62,6 +64,8 @@ class SensorFaults {
   Channel<triton::hw::AhrsAttitude> ahrs_;
   Channel<triton::hw::Depth> depth_;
   Channel<triton::hw::UsblFix> usbl_;
+  Channel<triton::hw::LeakStatus> leak_;
+  Channel<triton::hw::BatteryStatus> battery_;
   Channel<triton::hw::CameraImage> front_, stereo_left_, stereo_right_;
 };
 
