@@ -190,6 +190,53 @@ TEST(NavEkfInit, AnOutlierAsTheFirstFixDoesNotStartTheFilter) {
   }
 }
 
+// An acoustic link that queues fixes behind other traffic delivers them 20 s late and more;
+// before initialisation such fixes are still used (moved on along the dead-reckoned track),
+// where after it the history's 12 s hold.
+TEST(NavEkfInit, FixesLaterThanTheHistoryStillStartTheFilter) {
+  NavConfig c = base_config();
+  c.set_panel_yaw_prior_rad(M_PI);
+  tn::Ekf ekf(c);
+  const tn::Vec3 p_w_b(-4.0, 0.0, 5.0), p_w_panel(0.0, 0.0, 5.2);
+  for (int i = 0; i <= 400; ++i) {  // 40 s at 10 Hz, the vehicle still
+    const double t = 0.1 * i;
+    triton::hw::AhrsAttitude a;
+    a.mutable_header()->set_stamp_s(t);
+    a.set_sigma_yaw_rad(0.01);
+    ekf.add_ahrs(a);
+    triton::hw::DvlVelocity v;
+    v.mutable_header()->set_stamp_s(t);
+    v.set_bottom_lock(true);
+    v.mutable_v_b_mps();
+    ekf.add_dvl(v);
+    triton::hw::Depth d;
+    d.mutable_header()->set_stamp_s(t);
+    d.set_depth_m(5.0);
+    d.set_sigma_m(0.02);
+    ekf.add_depth(d);
+  }
+  using triton::hw::TRANSPONDER_PANEL;
+  using triton::hw::TRANSPONDER_VEHICLE;
+  ASSERT_GT(40.0 - 15.0, c.history_s());
+  EXPECT_EQ(ekf.add_usbl(usbl_fix(TRANSPONDER_PANEL, p_w_panel, 9.0, 40.0), 40.0),
+            tn::UpdateStatus::kNotInitialised);
+  EXPECT_EQ(
+      ekf.add_usbl(usbl_fix(TRANSPONDER_PANEL, p_w_panel + tn::Vec3(0.4, 0, 0), 12.0, 40.0), 40.0),
+      tn::UpdateStatus::kNotInitialised);
+  EXPECT_EQ(ekf.add_usbl(usbl_fix(TRANSPONDER_VEHICLE, p_w_b, 15.0, 40.0), 40.0),
+            tn::UpdateStatus::kNotInitialised);
+  EXPECT_EQ(
+      ekf.add_usbl(usbl_fix(TRANSPONDER_VEHICLE, p_w_b + tn::Vec3(0.3, 0, 0), 18.0, 40.0), 40.0),
+      tn::UpdateStatus::kInitialised);
+  EXPECT_EQ(ekf.counters(tn::kUsblVehicle).stale(), 0u);
+  // Older than init_fix_max_age_s: stale even now.
+  tn::Ekf late(c);
+  EXPECT_EQ(
+      late.add_usbl(usbl_fix(TRANSPONDER_VEHICLE, p_w_b, 1.0, 1.0 + c.init_fix_max_age_s() + 1),
+                    1.0 + c.init_fix_max_age_s() + 1),
+      tn::UpdateStatus::kStale);
+}
+
 // Before initialisation a vehicle fix is held against the depth sensor, and a panel fix
 // against the operator's prior of the panel's position when one is set; a panel fix inside
 // that prior starts the filter alone. A prior without a coordinate is refused by name.

@@ -165,6 +165,8 @@ Ekf::Ekf(const triton::config::NavConfig& config) : cfg_(config) {
           "must be >= 1");
   require(cfg_.init_confirm_window() + 1 >= cfg_.init_confirm_fixes(), "init_confirm_window",
           cfg_.init_confirm_window(), "must be >= init_confirm_fixes - 1");
+  require(cfg_.init_fix_max_age_s() > 0, "init_fix_max_age_s", cfg_.init_fix_max_age_s(),
+          "must be > 0 s");
   require(cfg_.init_fix_gate_sigma() > 0, "init_fix_gate_sigma", cfg_.init_fix_gate_sigma(),
           "must be > 0");
   if (cfg_.has_panel_yaw_prior_rad()) {
@@ -458,12 +460,12 @@ UpdateStatus Ekf::offer(Event e, Sensor s) {
         d_w = last.d_w_m + 0.5 * (last.v_w_mps + v_w) * (e.stamp_s - last.stamp_s);
       }
       init_track_.push_back({e.stamp_s, d_w, v_w});
-      while (init_track_.front().stamp_s < e.stamp_s - cfg_.history_s())
+      while (init_track_.front().stamp_s < e.stamp_s - cfg_.init_fix_max_age_s())
         init_track_.pop_front();
     }
     if (e.kind == Kind::kDepth) {
       init_depths_.push_back({e.stamp_s, e.z(0), std::sqrt(e.r(0, 0))});
-      while (init_depths_.front().stamp_s < e.stamp_s - cfg_.history_s())
+      while (init_depths_.front().stamp_s < e.stamp_s - cfg_.init_fix_max_age_s())
         init_depths_.pop_front();
     }
     predict_to(e.stamp_s);
@@ -747,7 +749,9 @@ UpdateStatus Ekf::add_usbl(const triton::hw::UsblFix& m, std::optional<double> n
     record(s, UpdateStatus::kFuture);
     return UpdateStatus::kFuture;
   }
-  if (veh && stamp < now - cfg_.history_s()) {
+  // Before initialisation a fix needs no history, only the dead-reckoned track: older ones
+  // (an acoustic link that queues them) are still of use.
+  if (veh && stamp < now - (initialised_ ? cfg_.history_s() : cfg_.init_fix_max_age_s())) {
     record(s, UpdateStatus::kStale);
     return UpdateStatus::kStale;
   }

@@ -207,13 +207,14 @@ class Ekf {
   // The role's start fix once confirmed, and its latest candidates (newest last).
   std::optional<triton::hw::UsblFix> init_vehicle_fix_, init_panel_fix_;
   std::deque<triton::hw::UsblFix> init_vehicle_candidates_, init_panel_candidates_;
-  // Depth readings before initialisation (stamp s, depth m, 1-sigma m), the last history_s.
+  // Depth readings before initialisation (stamp s, depth m, 1-sigma m), the last
+  // init_fix_max_age_s.
   struct DepthReading {
     double stamp_s, depth_m, sigma_m;
   };
   std::deque<DepthReading> init_depths_;
   // The dead-reckoned track before initialisation: at each DVL sample its time, the
-  // displacement since the first, and the velocity, W (the last history_s).
+  // displacement since the first, and the velocity, W (the last init_fix_max_age_s).
   struct TrackPoint {
     double stamp_s;
     Vec3 d_w_m, v_w_mps;
