@@ -68,6 +68,8 @@ std::vector<std::string> curve_gateway_args(const std::string& dir, const std::s
                                             const std::string& cmd) {
   return {bin("triton-gateway"),
           "--set",
+          "require_control=false",
+          "--set",
           "vehicle_telemetry_connect=" + tcp_port(),
           "--set",
           "vehicle_command_connect=" + tcp_port(),
@@ -222,7 +224,7 @@ TEST(GatewayCurve, PlainTcpOnlyOnLoopbackAndLogged) {
   const std::string dir = make_dir();
   ASSERT_FALSE(dir.empty());
   {
-    Subprocess gw({bin("triton-gateway"), "--set",
+    Subprocess gw({bin("triton-gateway"), "--set", "require_control=false", "--set",
                    "client_telemetry_bind=tcp://0.0.0.0:" + std::to_string(free_tcp_port()),
                    "--set", "client_command_bind=" + tcp_port()},
                   dir + "/open.log");
@@ -235,11 +237,11 @@ TEST(GatewayCurve, PlainTcpOnlyOnLoopbackAndLogged) {
       << slurp(dir + "/open.log");
   {
     const std::string tlm = tcp_port();
-    Subprocess gw(
-        {bin("triton-gateway"), "--set", "client_telemetry_bind=" + tlm, "--set",
-         "client_command_bind=" + tcp_port(), "--set", "vehicle_telemetry_connect=" + tcp_port(),
-         "--set", "vehicle_command_connect=" + tcp_port(), "--set", "heartbeat.period_s=0.1"},
-        dir + "/loopback.log");
+    Subprocess gw({bin("triton-gateway"), "--set", "require_control=false", "--set",
+                   "client_telemetry_bind=" + tlm, "--set", "client_command_bind=" + tcp_port(),
+                   "--set", "vehicle_telemetry_connect=" + tcp_port(), "--set",
+                   "vehicle_command_connect=" + tcp_port(), "--set", "heartbeat.period_s=0.1"},
+                  dir + "/loopback.log");
     // A plain console on loopback is served.
     zmq::context_t ctx(1);
     msg::Subscriber sub(ctx);
@@ -407,6 +409,8 @@ struct TetherVehicle {
 std::vector<std::string> gateway_args(const TetherVehicle& v, const std::string& tlm,
                                       const std::string& cmd) {
   return {bin("triton-gateway"),
+          "--set",
+          "require_control=false",
           "--set",
           "vehicle_telemetry_connect=" + v.tlm_ep,
           "--set",
@@ -902,9 +906,10 @@ TEST(GatewayTether, VehicleHeardButItsCommandPortUnconnectedIsNotUp) {
   zmq::context_t vctx(1);
   const std::string vtlm = tcp_port(), vcmd = tcp_port(), tlm = tcp_port(), cmd = tcp_port();
   msg::Publisher vehicle_pub(vctx, vtlm);  // the vehicle's telemetry, but no command port yet
-  Subprocess gw({bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + vtlm, "--set",
-                 "vehicle_command_connect=" + vcmd, "--set", "client_telemetry_bind=" + tlm,
-                 "--set", "client_command_bind=" + cmd, "--set", "heartbeat.period_s=0.1"},
+  Subprocess gw({bin("triton-gateway"), "--set", "require_control=false", "--set",
+                 "vehicle_telemetry_connect=" + vtlm, "--set", "vehicle_command_connect=" + vcmd,
+                 "--set", "client_telemetry_bind=" + tlm, "--set", "client_command_bind=" + cmd,
+                 "--set", "heartbeat.period_s=0.1"},
                 dir + "/gateway.log");
   zmq::context_t ctx(1);
   msg::Subscriber sub(ctx);
@@ -1655,13 +1660,14 @@ TEST(GatewayAcoustic, RealVehicleCommandedOverTheAcousticLinkOnly) {
   const std::string tlm = tcp_port();
   const std::string cmd = tcp_port();
   // The gateway's tether endpoints lead nowhere: the acoustic link is all there is.
-  Subprocess gw({bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + tcp_port(), "--set",
-                 "vehicle_command_connect=" + tcp_port(), "--set", "client_telemetry_bind=" + tlm,
-                 "--set", "client_command_bind=" + cmd, "--set", "heartbeat.period_s=0.1", "--set",
-                 "acoustic_modem_connect=" + modem_s, "--set",
-                 "acoustic.auth.surface_key_file=" + key_path + "_surface.key", "--set",
-                 "acoustic.auth.vehicle_key_file=" + key_path + "_vehicle.key"},
-                dir + "/gateway.log");
+  Subprocess gw(
+      {bin("triton-gateway"), "--set", "require_control=false", "--set",
+       "vehicle_telemetry_connect=" + tcp_port(), "--set", "vehicle_command_connect=" + tcp_port(),
+       "--set", "client_telemetry_bind=" + tlm, "--set", "client_command_bind=" + cmd, "--set",
+       "heartbeat.period_s=0.1", "--set", "acoustic_modem_connect=" + modem_s, "--set",
+       "acoustic.auth.surface_key_file=" + key_path + "_surface.key", "--set",
+       "acoustic.auth.vehicle_key_file=" + key_path + "_vehicle.key"},
+      dir + "/gateway.log");
   auto ctl = [&](std::vector<std::string> words, std::string* o) {
     std::vector<std::string> a{bin("triton-ctl"),
                                "--set",

@@ -68,10 +68,10 @@ class ConsoleLive : public QObject {
   void start_gateway() {
     gateway_ = std::make_unique<Subprocess>(
         std::vector<std::string>{
-            test::bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + v_tlm_, "--set",
-            "vehicle_command_connect=" + v_cmd_, "--set", "client_telemetry_bind=" + g_tlm_,
-            "--set", "client_command_bind=" + g_cmd_, "--set",
-            "heartbeat.period_s=" + std::to_string(kHeartbeatPeriodS), "--set",
+            test::bin("triton-gateway"), "--set", "require_control=false", "--set",
+            "vehicle_telemetry_connect=" + v_tlm_, "--set", "vehicle_command_connect=" + v_cmd_,
+            "--set", "client_telemetry_bind=" + g_tlm_, "--set", "client_command_bind=" + g_cmd_,
+            "--set", "heartbeat.period_s=" + std::to_string(kHeartbeatPeriodS), "--set",
             "record_path=" + recording(++gateway_runs_)},
         logs_.path().toStdString() + "/gateway.log");
   }
@@ -376,11 +376,11 @@ class ConsoleLive : public QObject {
     QCOMPARE(run_capture({test::bin("triton-keygen"), dir + "/mallory"}, &out), 0);
     const std::string tlm = endpoint(), cmdp = endpoint();
     Subprocess gw(
-        {test::bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + v_tlm_, "--set",
-         "vehicle_command_connect=" + v_cmd_, "--set", "client_telemetry_bind=" + tlm, "--set",
-         "client_command_bind=" + cmdp, "--set", "heartbeat.period_s=0.1", "--set",
-         "curve_secret_key_file=" + dir + "/gateway.key", "--set",
-         "curve_allowed_keys_file=" + dir + "/allowed_keys"},
+        {test::bin("triton-gateway"), "--set", "require_control=false", "--set",
+         "vehicle_telemetry_connect=" + v_tlm_, "--set", "vehicle_command_connect=" + v_cmd_,
+         "--set", "client_telemetry_bind=" + tlm, "--set", "client_command_bind=" + cmdp, "--set",
+         "heartbeat.period_s=0.1", "--set", "curve_secret_key_file=" + dir + "/gateway.key",
+         "--set", "curve_allowed_keys_file=" + dir + "/allowed_keys"},
         dir + "/gateway-curve.log");
     auto make = [&](const std::string& who) {
       config::GroundConfig cfg;

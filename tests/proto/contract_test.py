@@ -120,6 +120,13 @@ try:
     ack = request(command("py-1", ping=command_pb2.Ping()))
     check(ack is not None and ack.result == command_pb2.RESULT_DONE, f"ping answered DONE (got: {ack})")
     check(ack.round_trip_s > 0, "gateway fills round_trip_s")
+    # Command authority (docs/protocol.md): by default a mission command needs control; the
+    # gateway answers request/release itself and denies the others' commands with a reason.
+    ack = request(command("py-0", start=command_pb2.Start()))
+    check(ack.result == command_pb2.RESULT_DENIED and "request control first" in ack.reason,
+          "a start with nobody in control is DENIED, the reason says to request control")
+    ack = request(command("py-6", request_control=command_pb2.RequestControl()))
+    check(ack.result == command_pb2.RESULT_DONE, "request_control with nobody in control is DONE")
     start = command("py-2", start=command_pb2.Start())
     ack = request(start)
     check(ack.result == command_pb2.RESULT_ACCEPTED, "start in IDLE is ACCEPTED")
@@ -136,10 +143,7 @@ try:
     ack = request(command("py-5", abort=command_pb2.Abort()))
     check(ack.result == command_pb2.RESULT_ACCEPTED, "malformed frames are ignored; abort still works")
 
-    # Command authority (docs/protocol.md): the gateway answers request/release itself and
-    # denies the others' commands with a reason while someone holds control.
-    ack = request(command("py-6", request_control=command_pb2.RequestControl()))
-    check(ack.result == command_pb2.RESULT_DONE, "request_control with nobody in control is DONE")
+    # While someone holds control the others' commands are denied with a reason.
     other = command_pb2.Command(command_id="py-7", sequence=1, issuer="python-watcher",
                                 issued_s=time.time(), pause=command_pb2.Pause())
     ack = request(other)

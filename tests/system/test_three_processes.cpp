@@ -54,9 +54,10 @@ class ThreeProcesses : public ::testing::Test {
   void start_gateway() {
     gateway_ = std::make_unique<Subprocess>(
         std::vector<std::string>{
-            bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + p_.v_tlm, "--set",
-            "vehicle_command_connect=" + p_.v_cmd, "--set", "client_telemetry_bind=" + p_.g_tlm,
-            "--set", "client_command_bind=" + p_.g_cmd, "--set", "heartbeat.period_s=0.1"},
+            bin("triton-gateway"), "--set", "require_control=false", "--set",
+            "vehicle_telemetry_connect=" + p_.v_tlm, "--set", "vehicle_command_connect=" + p_.v_cmd,
+            "--set", "client_telemetry_bind=" + p_.g_tlm, "--set",
+            "client_command_bind=" + p_.g_cmd, "--set", "heartbeat.period_s=0.1"},
         log_dir_ + "/gateway.log");
   }
   std::vector<std::string> ctl(std::vector<std::string> words) {
@@ -244,11 +245,11 @@ TEST(TetherCurve, OnlyTheGatewaysKeyReachesTheVehicle) {
                       "curve_allowed_keys_file=" + dir + "/vehicle_allowed"},
                      dir + "/vehicle.log");
   Subprocess gateway(
-      {bin("triton-gateway"), "--set", "vehicle_telemetry_connect=" + p.v_tlm, "--set",
-       "vehicle_command_connect=" + p.v_cmd, "--set", "client_telemetry_bind=" + p.g_tlm, "--set",
-       "client_command_bind=" + p.g_cmd, "--set", "heartbeat.period_s=0.1", "--set",
-       "curve_secret_key_file=" + dir + "/gateway.key", "--set",
-       "curve_allowed_keys_file=" + dir + "/gateway_allowed", "--set",
+      {bin("triton-gateway"), "--set", "require_control=false", "--set",
+       "vehicle_telemetry_connect=" + p.v_tlm, "--set", "vehicle_command_connect=" + p.v_cmd,
+       "--set", "client_telemetry_bind=" + p.g_tlm, "--set", "client_command_bind=" + p.g_cmd,
+       "--set", "heartbeat.period_s=0.1", "--set", "curve_secret_key_file=" + dir + "/gateway.key",
+       "--set", "curve_allowed_keys_file=" + dir + "/gateway_allowed", "--set",
        "vehicle_public_key_file=" + dir + "/vehicle.pub"},
       dir + "/gateway.log");
   auto ctl = [&](std::vector<std::string> words, std::string* o) {
