@@ -197,7 +197,8 @@ int run(const triton::NodeArgs& args) {
                                         : "")
               << std::endl;
   }
-  // What entered the relay's memory goes to the file before the next message is read.
+  // What entered the relay's memory goes to the file before its answer leaves: a kill just
+  // after a client has its answer must not lose it, or the client's resend runs again.
   auto keep_answers = [&] {
     for (const auto& a : relay.take_recorded()) {
       std::string why;
@@ -445,20 +446,22 @@ int run(const triton::NodeArgs& args) {
           link_ping_rtt_s = monotonic_s() - link_ping_sent_s;
         continue;  // the gateway's own link check: not a client's business
       }
-      if (auto r = relay.on_ack(*ack, monotonic_s()))
+      const auto r = relay.on_ack(*ack, monotonic_s());
+      keep_answers();
+      if (r)
         send_reply(*r);
       else
         answer("", *ack);
     }
-    keep_answers();
   };
   auto publish_links = [&](double now) {
     if (authority.update(monotonic_s()))
       log_authority("lapsed: no command from the holder");
     publish_authority(now);
-    for (const auto& r : relay.expire(monotonic_s()))
-      send_reply(r);
+    const auto expired = relay.expire(monotonic_s());
     keep_answers();
+    for (const auto& r : expired)
+      send_reply(r);
     for (const auto& t : liveness.update(monotonic_s())) {
       std::cerr << "triton-gateway: " << t.peer << " lost on the tether (no heartbeat)"
                 << std::endl;
@@ -560,11 +563,12 @@ int run(const triton::NodeArgs& args) {
     for (const auto& a : out.acks) {
       if (a.client.empty())
         continue;  // the gateway's own keep-alive ping
-      if (msg::is_final(a.ack.result()))
+      if (msg::is_final(a.ack.result())) {
         relay.remember(a.ack, monotonic_s());
+        keep_answers();
+      }
       answer(a.client, a.ack);
     }
-    keep_answers();
     for (auto& st : out.status)
       publish_acoustic_status(st);
     if (usbl_head) {
