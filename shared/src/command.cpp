@@ -182,13 +182,17 @@ bool CommandClient::send(const cmd::Command& c) {
   return send_payload(c.SerializeAsString());
 }
 
-bool CommandClient::send_payload(const std::string& payload) {
-  if (!socket_.send(zmq::buffer(kinds::kCommand.data(), kinds::kCommand.size()),
-                    zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
+bool send_command_frames(zmq::socket_t& dealer, const std::string& payload) {
+  if (!dealer.send(zmq::buffer(kinds::kCommand.data(), kinds::kCommand.size()),
+                   zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
     return false;
   }
-  socket_.send(zmq::buffer(payload), zmq::send_flags::none);
+  dealer.send(zmq::buffer(payload), zmq::send_flags::none);
   return true;
+}
+
+bool CommandClient::send_payload(const std::string& payload) {
+  return send_command_frames(socket_, payload);
 }
 
 std::optional<cmd::Ack> CommandClient::receive(std::chrono::milliseconds timeout) {

@@ -73,6 +73,13 @@ config::GroundConfig ground_config() {
   return c;
 }
 
+// The gateway's and the vehicle's heartbeats and the tether up, at t_s: every link healthy.
+void hear_both_on_the_tether(ConsoleModel& m, double t_s) {
+  m.ingest(msg::topics::kHeartbeat.name, bytes(beat("triton-gateway", 0.5)), t_s);
+  m.ingest(msg::topics::kHeartbeat.name, bytes(beat("triton-vehicle", 0.5)), t_s);
+  m.ingest(msg::topics::kLinkStatus.name, bytes(tether(true)), t_s);
+}
+
 }  // namespace
 
 TEST(CommandLegality, MatchesTheExecutiveInEveryPhaseAndState) {
@@ -279,9 +286,7 @@ TEST(ConsoleModel, LinkAlarmFollowsHeartbeatsAndTheTether) {
 // an alarm up until the vehicle reports it released (the operator's Resume), and logs both.
 TEST(ConsoleModel, LinkLossFailsafeStaysAlarmedUntilTheVehicleReleasesIt) {
   ConsoleModel m(ground_config(), 0.0);
-  m.ingest(msg::topics::kHeartbeat.name, bytes(beat("triton-gateway", 0.5)), 1.0);
-  m.ingest(msg::topics::kHeartbeat.name, bytes(beat("triton-vehicle", 0.5)), 1.0);
-  m.ingest(msg::topics::kLinkStatus.name, bytes(tether(true)), 1.0);
+  hear_both_on_the_tether(m, 1.0);
   telemetry::MissionStatus st;
   st.set_phase(telemetry::PHASE_DOCK_PUSH);
   st.set_paused(true);
@@ -310,9 +315,7 @@ TEST(ConsoleModel, LinkLossFailsafeStaysAlarmedUntilTheVehicleReleasesIt) {
 // so in its alarm, and offers Abort but not Resume, with the vehicle's reason.
 TEST(ConsoleModel, AHoldOnlyAnAbortCanEndOffersNoResume) {
   ConsoleModel m(ground_config(), 0.0);
-  m.ingest(msg::topics::kHeartbeat.name, bytes(beat("triton-gateway", 0.5)), 1.0);
-  m.ingest(msg::topics::kHeartbeat.name, bytes(beat("triton-vehicle", 0.5)), 1.0);
-  m.ingest(msg::topics::kLinkStatus.name, bytes(tether(true)), 1.0);
+  hear_both_on_the_tether(m, 1.0);
   telemetry::MissionStatus st;
   st.set_phase(telemetry::PHASE_VALVE_TURN);
   st.set_paused(true);

@@ -14,9 +14,9 @@
 
 #include "triton/clock.hpp"
 #include "triton/command.pb.h"
+#include "triton/msg/command.hpp"
 #include "triton/msg/connections.hpp"
 #include "triton/msg/curve.hpp"
-#include "triton/msg/topics.hpp"
 
 namespace triton::test {
 
@@ -47,13 +47,9 @@ class WatchedCurveClient {
     return outcome;
   }
 
-  // Sends `c` as a command client would ([kind][payload]); false if it could not be queued.
+  // Sends `c` as a command client does ([kind][payload]); false if it could not be queued.
   bool send(const cmd::Command& c) {
-    const std::string payload = c.SerializeAsString();
-    if (!socket_.send(zmq::buffer(msg::kinds::kCommand.data(), msg::kinds::kCommand.size()),
-                      zmq::send_flags::sndmore | zmq::send_flags::dontwait))
-      return false;
-    return socket_.send(zmq::buffer(payload), zmq::send_flags::dontwait).has_value();
+    return msg::send_command_frames(socket_, c.SerializeAsString());
   }
 
   // True if any message arrives within timeout_s.

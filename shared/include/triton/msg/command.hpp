@@ -31,6 +31,9 @@ std::string action_name(const cmd::Command& c);
 cmd::Ack ack_for(const cmd::Command& c, cmd::Result result, const std::string& reason,
                  double stamp_s, std::string_view source);
 
+// A command's frames [kind "cmd"][payload] from a DEALER; false when it cannot be queued now
+// (nothing sent).
+bool send_command_frames(zmq::socket_t& dealer, const std::string& payload);
 // A message [identity][kind][payload] as a ROUTER received it (`frames`, `count` frames in
 // all): "" and *c filled when it is a command, else why it is not, for the sender's answer.
 std::string check_command_frames(const std::vector<zmq::message_t>& frames, std::size_t count,
