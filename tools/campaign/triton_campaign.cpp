@@ -882,11 +882,10 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
     // turns shorter than its timeout; every other fault must be, and met as the table says.
     // (Those two, seen or not, must not be reacted to otherwise than the table says.)
     const bool slow = c.sensor == SimFault::LEAK || c.sensor == SimFault::BATTERY;
+    const bool need_not_see = slow ? c.mode == SimFault::STUCK || c.mode == SimFault::INTERMITTENT
+                                   : c.mode == SimFault::BIASED;
     const bool met = got_s == want_s;
-    const bool ok = began && (slow ? (c.mode == SimFault::STUCK || c.mode == SimFault::INTERMITTENT
-                                          ? met
-                                          : fo.detect_s >= 0 && met)
-                                   : c.mode == SimFault::BIASED || (fo.detect_s >= 0 && met));
+    const bool ok = began && (need_not_see ? !slow || met : fo.detect_s >= 0 && met);
     if (began) {
       ++scored;
       as_defined += ok ? 1 : 0;

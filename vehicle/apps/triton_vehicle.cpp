@@ -478,8 +478,8 @@ int run(const triton::NodeArgs& args) {
           now, wall.now_s(), [&](const cmd::Command& c) { cmds.push_back(c); },
           [&](const hw::UsblFix& f) {
             pending.add(f);
-            pending.unbounded().surface_heard =
-                true;  // relayed by the gateway: the surface is there
+            // Relayed by the gateway: the surface is there.
+            pending.unbounded().surface_heard = true;
           });
       if (!cmds.empty())
         update(now, {}, cmds);  // answered now, not at the next tick

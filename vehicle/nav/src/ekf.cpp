@@ -617,10 +617,8 @@ bool Ekf::try_initialise() {
   const Vec3 v = last_dvl_v_b_ ? *last_dvl_v_b_ : Vec3::Zero();
   x_.setZero();
   p_.setZero();
-  // The fix moved on to now along the dead-reckoned track.
-  const Vec3 moved = init_track_.empty() ? Vec3(r_w_b_ * v * age)
-                                         : Vec3(track_at(t_s_) - track_at(fv.header().stamp_s()));
-  x_.segment<3>(kP) = to_eigen(fv.p_w_m()) + moved;
+  // The fix moved on to now along the dead-reckoned track (none without a DVL sample).
+  x_.segment<3>(kP) = to_eigen(fv.p_w_m()) + track_at(t_s_) - track_at(fv.header().stamp_s());
   x_.segment<3>(kV) = v;
   x_.segment<3>(kL) = to_eigen(fp.p_w_m());
   x_(kA + 2) = wrap_pi(*heading_prior_rad_);
@@ -675,10 +673,9 @@ bool Ekf::init_fixes_agree(const triton::hw::UsblFix& older, const triton::hw::U
   if (vehicle) {
     // The vehicle moved along its dead-reckoned track in between; without a DVL reading,
     // anywhere within the initial velocity sigma.
-    const bool dr = !init_track_.empty();
-    const double sv = dr ? cfg_.init_delay_sigma_mps() : cfg_.init_velocity_sigma_mps();
-    if (dr)
-      moved = track_at(newer.header().stamp_s()) - track_at(older.header().stamp_s());
+    const double sv =
+        init_track_.empty() ? cfg_.init_velocity_sigma_mps() : cfg_.init_delay_sigma_mps();
+    moved = track_at(newer.header().stamp_s()) - track_at(older.header().stamp_s());
     var += sv * dt_s * sv * dt_s;
   }
   const Vec3 d = to_eigen(newer.p_w_m()) - to_eigen(older.p_w_m()) - moved;

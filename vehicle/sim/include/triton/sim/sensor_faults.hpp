@@ -2,9 +2,8 @@
 // is altered after the sensors sampled it, per SimFault (off, stuck, garbage, delayed,
 // intermittent, biased) on the DVL, AHRS, depth sensor, the USBL fixes delivered to the
 // vehicle, a camera, the leak detectors or the battery monitor, for a window of simulated
-// time. The faults come from the scenario
-// (SimConfig.fault), `triton-sim --fault SPEC` and the sim.fault topic, and each change is
-// reported once as an event ("fault dvl off from 120.0 s").
+// time. The faults come from the scenario (SimConfig.fault), `triton-sim --fault SPEC` and the
+// sim.fault topic, and each change is reported once as an event ("fault dvl off from 120.0 s").
 #pragma once
 
 #include <deque>
