@@ -283,6 +283,9 @@ int run(const triton::NodeArgs& args) {
   // (after a restart the telemetry can be back before the command connection is).
   auto tether_up = [&] { return liveness.alive(kVehicleProcess) && vehicle_cmd.connected(); };
   auto acoustic_ready = [&] { return alink && modem->connected(); };
+  // The acoustic link's clocks: TTLs and retries on the monotonic one, seals and stamps on
+  // the wall clock.
+  auto link_clock = [&] { return acoustic::LinkClock{monotonic_s(), clock.now_s()}; };
   // The last command given to the acoustic link, monotonic s (the keep-alive's timer).
   double acoustic_command_s = monotonic_s();
 
@@ -380,7 +383,7 @@ int run(const triton::NodeArgs& args) {
       auto via_acoustic = [&] {
         std::string why;
         std::optional<gateway::SurfaceAcousticLink::Ack> repeat;
-        if (!alink->submit(req->identity, req->command, clock.now_s(), &why, &repeat))
+        if (!alink->submit(req->identity, req->command, link_clock(), &why, &repeat))
           send_reply(relay.forward_failed(req->identity, req->command, why, now));
         else if (repeat)
           answer(repeat->client, repeat->ack);
@@ -479,9 +482,9 @@ int run(const triton::NodeArgs& args) {
     if (alink) {
       auto* a = ls.add_links();
       a->set_name(kAcoustic);
-      a->set_up(modem->connected() && alink->last_heard_s() > 0 &&
-                now - alink->last_heard_s() < cfg.acoustic_lost_s());
-      a->set_last_heard_s(alink->last_heard_s());
+      a->set_up(modem->connected() && alink->heard() &&
+                monotonic_s() - alink->last_heard().pace_s < cfg.acoustic_lost_s());
+      a->set_last_heard_s(alink->last_heard().wall_s);
       a->set_latency_s(alink->last_round_trip_s());
       a->set_queue_depth(static_cast<unsigned>(alink->queued() + alink->pending()));
       a->set_delivered(alink->delivered());
@@ -516,7 +519,7 @@ int run(const triton::NodeArgs& args) {
   };
   double refusal_log_s = 0;
   auto pump_acoustic = [&] {
-    const double now = clock.now_s();
+    const auto now = link_clock();
     gateway::SurfaceAcousticLink::Output out;
     if (alink) {
       modem_in.clear();
@@ -529,7 +532,7 @@ int run(const triton::NodeArgs& args) {
           if (e.kind != acoustic::ModemDriver::Event::Kind::kReceived)
             continue;
           const auto opened =
-              alink->on_frame(e.payload, e.peer, now, &out, now + vehicle_clock_offset_s);
+              alink->on_frame(e.payload, e.peer, now, &out, now.wall_s + vehicle_clock_offset_s);
           // Every refusal counts; the log names one a second at most (a flood stays readable).
           if (opened != acoustic::VerifyResult::kAccepted &&
               opened != acoustic::VerifyResult::kRepeat && monotonic_s() >= refusal_log_s) {
@@ -540,7 +543,7 @@ int run(const triton::NodeArgs& args) {
           }
         }
       }
-      const double mono = monotonic_s();
+      const double mono = now.pace_s;
       if (modem->connected() && !driver.busy(mono)) {
         if (auto again = driver.take_refused()) {
           if (!modem->write(driver.send(*again, true, mono)))
@@ -590,7 +593,7 @@ int run(const triton::NodeArgs& args) {
         }
         record("surface.usbl", fix.SerializeAsString(), gateway::Recorder::kGateway);
         if (alink)
-          alink->submit_usbl(fix, now);
+          alink->submit_usbl(fix, now.pace_s);
       }
       if (usbl_buffer.size() > 4096)
         usbl_buffer.clear();  // no line end in 4 kB: not a USBLLONG stream
@@ -636,7 +639,7 @@ int run(const triton::NodeArgs& args) {
           monotonic_s() - acoustic_command_s < cfg.acoustic_keepalive_s())
         return;
       std::string why;
-      if (alink->submit("", link_ping("keepalive-", now), now, &why))
+      if (alink->submit("", link_ping("keepalive-", now), link_clock(), &why))
         acoustic_command_s = monotonic_s();
     });
   }

@@ -37,8 +37,9 @@ SurfaceAcousticLink::Ack SurfaceAcousticLink::to_client(Pending& p, cmd::Ack a) 
   return r;
 }
 
-bool SurfaceAcousticLink::submit(const std::string& client, const cmd::Command& c, double now_s,
-                                 std::string* why, std::optional<Ack>* repeat) {
+bool SurfaceAcousticLink::submit(const std::string& client, const cmd::Command& c,
+                                 acoustic::LinkClock t, std::string* why,
+                                 std::optional<Ack>* repeat) {
   if (auto known = by_id_.find({c.issuer(), c.command_id()}); known != by_id_.end()) {
     Pending& p = pending_.at(known->second);
     ++resends_;
@@ -61,9 +62,9 @@ bool SurfaceAcousticLink::submit(const std::string& client, const cmd::Command& 
   p.wire = c;
   p.wire.set_issuer(kAcousticIssuer);
   p.wire.set_sequence(seq);
-  p.wire.set_issued_s(now_s);  // the gateway clock: the vehicle checks its age against it
-  p.first_s = now_s;
-  p.forget_s = now_s + 2 * cfg_.link().command_ttl_s();
+  p.wire.set_issued_s(t.wall_s);  // the vehicle checks its age against its wall clock
+  p.first_s = t.pace_s;
+  p.forget_s = t.pace_s + 2 * cfg_.link().command_ttl_s();
   // Check it can be encoded before taking it (e.g. a parameter out of range).
   acoustic::Bytes probe;
   const auto st = acoustic::encode_command(p.wire, issuers_, &probe);
@@ -72,7 +73,7 @@ bool SurfaceAcousticLink::submit(const std::string& client, const cmd::Command& 
     return false;
   }
   ++next_sequence_;
-  retry_.submit(seq, now_s);
+  retry_.submit(seq, t.pace_s);
   if (auto old = pending_.find(seq); old != pending_.end())  // a finished one, 4096 back
     by_id_.erase({old->second.original.issuer(), old->second.original.command_id()});
   by_id_[{c.issuer(), c.command_id()}] = seq;
@@ -80,25 +81,25 @@ bool SurfaceAcousticLink::submit(const std::string& client, const cmd::Command& 
   return true;
 }
 
-bool SurfaceAcousticLink::submit_usbl(const hw::UsblFix& f, double now_s) {
+bool SurfaceAcousticLink::submit_usbl(const hw::UsblFix& f, double pace_s) {
   acoustic::Bytes out;
   if (acoustic::encode_usbl_fix(f, &out) != acoustic::CodecStatus::kOk)
     return false;
-  return queue_.push(acoustic::Priority::kUsbl, std::move(out), now_s);
+  return queue_.push(acoustic::Priority::kUsbl, std::move(out), pace_s);
 }
 
 acoustic::VerifyResult SurfaceAcousticLink::on_frame(const acoustic::Bytes& sealed,
-                                                     std::uint32_t source, double now_s,
+                                                     std::uint32_t source, acoustic::LinkClock t,
                                                      Output* out, double vehicle_time_s) {
   acoustic::Bytes frame;
-  const auto opened = opener_.open(sealed, source, now_s, &frame);
+  const auto opened = opener_.open(sealed, source, t.wall_s, &frame);
   if (opened != acoustic::VerifyResult::kAccepted)
     return opened;
-  on_body(frame, now_s, out, vehicle_time_s);
+  on_body(frame, t, out, vehicle_time_s);
   return opened;
 }
 
-void SurfaceAcousticLink::on_body(const acoustic::Bytes& frame, double now_s, Output* out,
+void SurfaceAcousticLink::on_body(const acoustic::Bytes& frame, acoustic::LinkClock t, Output* out,
                                   double vehicle_time_s) {
   switch (static_cast<acoustic::FrameType>(acoustic::frame_type(frame))) {
     case acoustic::FrameType::kStatus: {
@@ -107,7 +108,8 @@ void SurfaceAcousticLink::on_body(const acoustic::Bytes& frame, double now_s, Ou
         ++bad_frames_;
         return;
       }
-      last_heard_s_ = now_s;
+      last_heard_ = t;
+      heard_ = true;
       out->status.push_back(std::move(s));
       return;
     }
@@ -117,12 +119,13 @@ void SurfaceAcousticLink::on_body(const acoustic::Bytes& frame, double now_s, Ou
         ++bad_frames_;
         return;
       }
-      last_heard_s_ = now_s;
+      last_heard_ = t;
+      heard_ = true;
       auto it = pending_.find(a.sequence() % 4096);
       if (it == pending_.end())
         return;  // an ack of a command this gateway no longer knows
       Pending& p = it->second;
-      if (auto rt = retry_.on_ack(it->first, now_s)) {
+      if (auto rt = retry_.on_ack(it->first, t.pace_s)) {
         last_round_trip_s_ = *rt;
         ++delivered_;
       } else if (p.final && a.result() == p.last_result) {
@@ -130,7 +133,7 @@ void SurfaceAcousticLink::on_body(const acoustic::Bytes& frame, double now_s, Ou
       }
       p.final = true;
       p.last_result = a.result();
-      a.set_round_trip_s(now_s - p.first_s);
+      a.set_round_trip_s(t.pace_s - p.first_s);
       // The client sent it once: the resends were the gateway's, not the client's.
       a.set_duplicate(false);
       out->acks.push_back(to_client(p, std::move(a)));
@@ -142,8 +145,8 @@ void SurfaceAcousticLink::on_body(const acoustic::Bytes& frame, double now_s, Ou
   }
 }
 
-std::optional<acoustic::Bytes> SurfaceAcousticLink::next_frame(double now_s, Output* out) {
-  const auto due = retry_.update(now_s);
+std::optional<acoustic::Bytes> SurfaceAcousticLink::next_frame(acoustic::LinkClock t, Output* out) {
+  const auto due = retry_.update(t.pace_s);
   for (const auto seq : due.failed) {
     auto it = pending_.find(seq);
     if (it == pending_.end())
@@ -154,7 +157,7 @@ std::optional<acoustic::Bytes> SurfaceAcousticLink::next_frame(double now_s, Out
     // The frame may have arrived and only its ack been lost: not known to have failed.
     a.set_result(cmd::RESULT_UNKNOWN);
     a.set_reason("no acoustic ack within the command TTL: it may or may not have run");
-    a.mutable_header()->set_stamp_s(now_s);
+    a.mutable_header()->set_stamp_s(t.wall_s);
     a.mutable_header()->set_source(kGatewaySource);
     out->acks.push_back(to_client(it->second, std::move(a)));
   }
@@ -168,10 +171,10 @@ std::optional<acoustic::Bytes> SurfaceAcousticLink::next_frame(double now_s, Out
     const bool abort = it->second.wire.action_case() == cmd::Command::kAbort;
     // One retry interval in the queue at most: the next resend replaces it.
     queue_.push(abort ? acoustic::Priority::kAbort : acoustic::Priority::kCommand, std::move(frame),
-                now_s, cfg_.link().retry_interval_s());
+                t.pace_s, cfg_.link().retry_interval_s());
   }
   for (auto it = pending_.begin(); it != pending_.end();) {
-    if (it->second.final && now_s > it->second.forget_s) {
+    if (it->second.final && t.pace_s > it->second.forget_s) {
       by_id_.erase({it->second.original.issuer(), it->second.original.command_id()});
       it = pending_.erase(it);
     } else {
@@ -179,10 +182,10 @@ std::optional<acoustic::Bytes> SurfaceAcousticLink::next_frame(double now_s, Out
     }
   }
   // Sealed as it leaves: counters then grow in the order the vehicle hears them.
-  auto f = queue_.pop(now_s);
+  auto f = queue_.pop(t.pace_s);
   if (!f)
     return std::nullopt;
-  return sealer_.seal(f->bytes, now_s);
+  return sealer_.seal(f->bytes, t.wall_s);
 }
 
 std::optional<AcousticState> load_acoustic_state(const std::string& path) {

@@ -815,8 +815,9 @@ void run_vehicle(VehicleSide* vs, TetherVehicle* v, const config::VehicleLinkCon
       while (v->cmd.receive()) {
       }
     }
+    const acoustic::LinkClock link_clock{monotonic_s(), now};
     port.poll(
-        now, now,
+        now, link_clock,
         [&](const cmd::Command& c) {
           {
             std::lock_guard<std::mutex> l(vs->mu);
@@ -830,7 +831,7 @@ void run_vehicle(VehicleSide* vs, TetherVehicle* v, const config::VehicleLinkCon
           a.set_issuer(c.issuer());
           a.set_result(cmd::RESULT_DONE);
           a.mutable_header()->set_stamp_s(now);
-          port.ack(a, now);
+          port.ack(a, link_clock.pace_s);
         },
         [&](const hw::UsblFix& f) {
           std::lock_guard<std::mutex> l(vs->mu);
@@ -847,7 +848,7 @@ void run_vehicle(VehicleSide* vs, TetherVehicle* v, const config::VehicleLinkCon
       st.mission.set_phase(telemetry::PHASE_APPROACH);
       st.nav.mutable_header()->set_stamp_s(now);
       st.nav.mutable_p_w_b_m()->set_x(42.0);
-      port.status(st, now);
+      port.status(st, link_clock.pace_s);
       next_status = monotonic_s() + 1.0;
       std::lock_guard<std::mutex> l(vs->mu);
       ++vs->status_sent;

@@ -32,6 +32,11 @@ config::AcousticConfig link_config(double loss) {
   return c;
 }
 
+// One time for both of a link end's clocks: the simulated time.
+acoustic::LinkClock at(double t_s) {
+  return acoustic::LinkClock::both(t_s);
+}
+
 const Bytes kSurfaceKey(32, 0x5a);
 const Bytes kVehicleKey(32, 0x5b);
 constexpr std::uint32_t kFromSurface = 1;  // emulator.surface_address (default)
@@ -57,21 +62,21 @@ struct Channel {
   void step(double t) {
     gateway::SurfaceAcousticLink::Output out;
     if (!modem.busy(ModemNode::kSurface)) {
-      if (auto f = surface.next_frame(t, &out))
+      if (auto f = surface.next_frame(at(t), &out))
         modem.send(ModemNode::kSurface, *f, true, t);
     }
     if (!modem.busy(ModemNode::kVehicle)) {
-      if (auto f = vehicle.next_frame(t))
+      if (auto f = vehicle.next_frame(at(t)))
         modem.send(ModemNode::kVehicle, *f, true, t);
     }
     for (const auto& e : modem.update(t, range_m)) {
       if (e.kind != acoustic::ModemEvent::Kind::kReceived)
         continue;
       if (e.node == ModemNode::kSurface) {
-        surface.on_frame(e.payload, e.peer, t, &out);
+        surface.on_frame(e.payload, e.peer, at(t), &out, t);
       } else {
         vehicle_received.push_back(e.payload);
-        auto r = vehicle.on_frame(e.payload, e.peer, t);
+        auto r = vehicle.on_frame(e.payload, e.peer, t, at(t));
         if (r.command) {
           ++executed[r.command->command_id()];
           cmd::Ack a;
@@ -118,7 +123,7 @@ TEST(AcousticLinkEnds, CommandsExactlyOnceWithinTtlAt30PercentLoss) {
       auto c = client_command(n % 2 == 0 ? "alice" : "bob", static_cast<std::uint32_t>(n / 2 + 1),
                               n % 7 == 3);
       std::string why;
-      ASSERT_TRUE(ch.surface.submit("client-" + c.issuer(), c, t, &why)) << why;
+      ASSERT_TRUE(ch.surface.submit("client-" + c.issuer(), c, at(t), &why)) << why;
       submitted[c.command_id()] = t;
     }
     ch.step(t);
@@ -157,7 +162,8 @@ TEST(AcousticLinkEnds, AClientsResendsOfOneCommandRunItOnce) {
   for (int step = 0; step < 40000 && ch.acks.empty(); ++step, t += 0.05) {
     if (step % 10 == 0) {  // every 0.5 s until the answer, from a new connection each time
       std::optional<gateway::SurfaceAcousticLink::Ack> repeat;
-      ASSERT_TRUE(ch.surface.submit("client-" + std::to_string(step), c, t, &why, &repeat)) << why;
+      ASSERT_TRUE(ch.surface.submit("client-" + std::to_string(step), c, at(t), &why, &repeat))
+          << why;
       EXPECT_FALSE(repeat.has_value());  // nothing final yet
       resends += step > 0 ? 1 : 0;
     }
@@ -183,7 +189,7 @@ TEST(AcousticLinkEnds, AClientsResendsOfOneCommandRunItOnce) {
   EXPECT_NE(last_client, "client-0");
   const auto tx = ch.surface.transmissions();
   std::optional<gateway::SurfaceAcousticLink::Ack> repeat;
-  ASSERT_TRUE(ch.surface.submit("client-late", c, t, &why, &repeat));
+  ASSERT_TRUE(ch.surface.submit("client-late", c, at(t), &why, &repeat));
   ASSERT_TRUE(repeat.has_value());
   EXPECT_EQ(repeat->client, "client-late");
   EXPECT_EQ(repeat->ack.command_id(), c.command_id());
@@ -196,7 +202,7 @@ TEST(AcousticLinkEnds, AClientsResendsOfOneCommandRunItOnce) {
   EXPECT_EQ(ch.acks.size(), 1u);
   // A new id from the same client is a new command.
   const auto c2 = client_command("alice", 2, false);
-  ASSERT_TRUE(ch.surface.submit("client-late", c2, t, &why));
+  ASSERT_TRUE(ch.surface.submit("client-late", c2, at(t), &why));
   for (int i = 0; i < 4000 && ch.acks.size() < 2; ++i, t += 0.05)
     ch.step(t);
   ASSERT_EQ(ch.acks.size(), 2u);
@@ -233,7 +239,7 @@ TEST(AcousticLinkEnds, StatusAndUsblCrossAndCommandsFailAtTtlWhenTheWaterIsDead)
       fix_frame = fr;
   }
   ASSERT_FALSE(fix_frame.empty());
-  const auto again = ch.vehicle.on_frame(fix_frame, kFromSurface, 20.0);
+  const auto again = ch.vehicle.on_frame(fix_frame, kFromSurface, 20.0, at(20.0));
   EXPECT_EQ(again.verify, acoustic::VerifyResult::kRepeat);
   EXPECT_FALSE(again.usbl.has_value());
   EXPECT_EQ(acoustic::refused(ch.vehicle.verifier_counts()), 0U);  // benign, not a refusal
@@ -245,13 +251,13 @@ TEST(AcousticLinkEnds, StatusAndUsblCrossAndCommandsFailAtTtlWhenTheWaterIsDead)
   EXPECT_NEAR(ch.fixes[0].p_w_m().x(), 3.0, 0.025);
   EXPECT_NEAR(ch.fixes[0].header().stamp_s(), 10.0, 1e-3);  // measurement time kept
   EXPECT_GT(ch.fixes[0].received_s(), 10.0);
-  EXPECT_GT(ch.surface.last_heard_s(), 10.0);
+  EXPECT_GT(ch.surface.last_heard().pace_s, 10.0);
 
   // All frames lost: the command is given up at its TTL, once, with UNKNOWN (from the surface
   // a lost command and a lost ack look the same).
   Channel dead(link_config(1.0));
   std::string why;
-  ASSERT_TRUE(dead.surface.submit("c", client_command("alice", 1, false), 0, &why));
+  ASSERT_TRUE(dead.surface.submit("c", client_command("alice", 1, false), at(0), &why));
   for (double t = 0; t < 70; t += 0.05)
     dead.step(t);
   ASSERT_EQ(dead.acks.size(), 1U);
@@ -263,7 +269,7 @@ TEST(AcousticLinkEnds, StatusAndUsblCrossAndCommandsFailAtTtlWhenTheWaterIsDead)
 TEST(AcousticLinkEnds, ReplayedFrameRejectedAndCounted) {
   Channel ch(link_config(0.0));
   std::string why;
-  ASSERT_TRUE(ch.surface.submit("c", client_command("alice", 1, true), 0, &why));
+  ASSERT_TRUE(ch.surface.submit("c", client_command("alice", 1, true), at(0), &why));
   for (double t = 0; t < 10; t += 0.05)
     ch.step(t);
   ASSERT_EQ(ch.executed.size(), 1U);
@@ -283,16 +289,16 @@ TEST(AcousticLinkEnds, ReplayedFrameRejectedAndCounted) {
   for (double t = 11; t < 14; t += 0.05)
     ch.step(t);
   ASSERT_EQ(ch.fixes.size(), 1U);
-  auto r = ch.vehicle.on_frame(command_frame, kFromSurface, 20.0);
+  auto r = ch.vehicle.on_frame(command_frame, kFromSurface, 20.0, at(20.0));
   EXPECT_EQ(r.verify, acoustic::VerifyResult::kReplayed);
   EXPECT_FALSE(r.command.has_value());
   EXPECT_EQ(ch.vehicle.verifier_counts().replayed, 1U);
   // A forged one (a flipped bit) is not executed either.
   command_frame[5] ^= 0x01;
-  r = ch.vehicle.on_frame(command_frame, kFromSurface, 20.0);
+  r = ch.vehicle.on_frame(command_frame, kFromSurface, 20.0, at(20.0));
   EXPECT_EQ(r.verify, acoustic::VerifyResult::kForged);
   // Nor one the modem says came from another address.
-  r = ch.vehicle.on_frame(command_frame, 7, 20.0);
+  r = ch.vehicle.on_frame(command_frame, 7, 20.0, at(20.0));
   EXPECT_EQ(r.verify, acoustic::VerifyResult::kForeignSource);
   EXPECT_EQ(ch.executed.size(), 1U);
   EXPECT_EQ(ch.vehicle.counts().rejected, 3U);
@@ -305,9 +311,9 @@ TEST(AcousticLinkEnds, ReplayedFrameRejectedAndCounted) {
 TEST(AcousticLinkEnds, ForgedAcksStatusAndFixesAreRefusedAndTheRealCommandStillRuns) {
   Channel ch(link_config(0.0));
   std::string why;
-  ASSERT_TRUE(ch.surface.submit("c", client_command("alice", 1, true), 0, &why));
+  ASSERT_TRUE(ch.surface.submit("c", client_command("alice", 1, true), at(0), &why));
   gateway::SurfaceAcousticLink::Output out;
-  const auto first = ch.surface.next_frame(0.0, &out);  // the abort, sealed; kept off the water
+  const auto first = ch.surface.next_frame(at(0.0), &out);  // the abort, sealed; kept off the water
   ASSERT_TRUE(first);
   cmd::Ack fake;
   fake.set_issuer("gateway");
@@ -317,22 +323,22 @@ TEST(AcousticLinkEnds, ForgedAcksStatusAndFixesAreRefusedAndTheRealCommandStillR
   Bytes bare_ack;
   ASSERT_EQ(acoustic::encode_ack(fake, {"gateway"}, &bare_ack), acoustic::CodecStatus::kOk);
   constexpr std::uint32_t kFromVehicle = 2;
-  EXPECT_EQ(ch.surface.on_frame(bare_ack, kFromVehicle, 0.5, &out),
+  EXPECT_EQ(ch.surface.on_frame(bare_ack, kFromVehicle, at(0.5), &out, 0.5),
             acoustic::VerifyResult::kMalformed);
   acoustic::FrameSealer mallory(Bytes(32, 0x77), kFromVehicle, kFromSurface);
-  EXPECT_EQ(ch.surface.on_frame(*mallory.seal(bare_ack, 0.5), kFromVehicle, 0.5, &out),
+  EXPECT_EQ(ch.surface.on_frame(*mallory.seal(bare_ack, 0.5), kFromVehicle, at(0.5), &out, 0.5),
             acoustic::VerifyResult::kForged);
-  EXPECT_EQ(ch.surface.on_frame(*first, kFromVehicle, 0.5, &out),  // reflected
+  EXPECT_EQ(ch.surface.on_frame(*first, kFromVehicle, at(0.5), &out, 0.5),  // reflected
             acoustic::VerifyResult::kForged);
   acoustic::VehicleStatus st;
   st.mission.set_phase(telemetry::PHASE_DONE);
   Bytes bare_status;
   ASSERT_EQ(acoustic::encode_status(st, &bare_status), acoustic::CodecStatus::kOk);
-  EXPECT_EQ(ch.surface.on_frame(*mallory.seal(bare_status, 0.5), kFromVehicle, 0.5, &out),
+  EXPECT_EQ(ch.surface.on_frame(*mallory.seal(bare_status, 0.5), kFromVehicle, at(0.5), &out, 0.5),
             acoustic::VerifyResult::kForged);
   EXPECT_TRUE(out.acks.empty());
   EXPECT_TRUE(out.status.empty());
-  EXPECT_EQ(ch.surface.last_heard_s(), 0.0);  // nothing authentic heard yet
+  EXPECT_FALSE(ch.surface.heard());  // nothing authentic heard yet
   EXPECT_EQ(acoustic::refused(ch.surface.opener_counts()), 4U);
 
   hw::UsblFix f;
@@ -343,9 +349,9 @@ TEST(AcousticLinkEnds, ForgedAcksStatusAndFixesAreRefusedAndTheRealCommandStillR
   f.set_sigma_m(0.1);
   Bytes bare_fix;
   ASSERT_EQ(acoustic::encode_usbl_fix(f, &bare_fix), acoustic::CodecStatus::kOk);
-  EXPECT_FALSE(ch.vehicle.on_frame(bare_fix, kFromSurface, 0.5).usbl.has_value());
+  EXPECT_FALSE(ch.vehicle.on_frame(bare_fix, kFromSurface, 0.5, at(0.5)).usbl.has_value());
   acoustic::FrameSealer mallory_surface(Bytes(32, 0x77), kFromSurface, kFromVehicle);
-  EXPECT_FALSE(ch.vehicle.on_frame(*mallory_surface.seal(bare_fix, 0.5), kFromSurface, 0.5)
+  EXPECT_FALSE(ch.vehicle.on_frame(*mallory_surface.seal(bare_fix, 0.5), kFromSurface, 0.5, at(0.5))
                    .usbl.has_value());
   EXPECT_EQ(ch.vehicle.counts().rejected, 2U);
   EXPECT_TRUE(ch.fixes.empty());
@@ -366,26 +372,26 @@ TEST(AcousticLinkEnds, RestartedGatewayWithSavedStateIsNeitherReplayNorDuplicate
   int replayed = 0;
   auto run = [&](gateway::SurfaceAcousticLink& surface, const cmd::Command& c, double t0) {
     std::string why;
-    EXPECT_TRUE(surface.submit("c", c, t0, &why));
+    EXPECT_TRUE(surface.submit("c", c, at(t0), &why));
     int acks = 0;
     for (double t = t0; t < t0 + 10; t += 0.05) {
       gateway::SurfaceAcousticLink::Output out;
       if (!modem.busy(ModemNode::kSurface)) {
-        if (auto f = surface.next_frame(t, &out))
+        if (auto f = surface.next_frame(at(t), &out))
           modem.send(ModemNode::kSurface, *f, true, t);
       }
       if (!modem.busy(ModemNode::kVehicle)) {
-        if (auto f = vehicle.next_frame(t))
+        if (auto f = vehicle.next_frame(at(t)))
           modem.send(ModemNode::kVehicle, *f, true, t);
       }
       for (const auto& e : modem.update(t, 100)) {
         if (e.kind != acoustic::ModemEvent::Kind::kReceived)
           continue;
         if (e.node == ModemNode::kSurface) {
-          surface.on_frame(e.payload, e.peer, t, &out);
+          surface.on_frame(e.payload, e.peer, at(t), &out, t);
           continue;
         }
-        auto r = vehicle.on_frame(e.payload, e.peer, t);
+        auto r = vehicle.on_frame(e.payload, e.peer, t, at(t));
         replayed += r.verify == acoustic::VerifyResult::kReplayed ? 1 : 0;
         if (r.command) {
           ++executed;
@@ -552,11 +558,11 @@ TEST(AcousticLinkEnds, SimulatedVehicleClockForFixesWallClockForCommandAge) {
   f.set_sigma_m(1.0);
   ASSERT_TRUE(surface.submit_usbl(f, wall));
   std::string why;
-  ASSERT_TRUE(surface.submit("c", client_command("alice", 1, false), wall, &why));
+  ASSERT_TRUE(surface.submit("c", client_command("alice", 1, false), at(wall), &why));
   gateway::SurfaceAcousticLink::Output out;
   int commands = 0;
-  while (auto frame = surface.next_frame(wall, &out)) {
-    auto r = vehicle.on_frame(*frame, kFromSurface, sim, wall + 1.0);
+  while (auto frame = surface.next_frame(at(wall), &out)) {
+    auto r = vehicle.on_frame(*frame, kFromSurface, sim, at(wall + 1.0));
     if (r.usbl) {
       EXPECT_NEAR(r.usbl->header().stamp_s(), 100.0, 1e-3);
       EXPECT_DOUBLE_EQ(r.usbl->received_s(), sim);
@@ -567,10 +573,11 @@ TEST(AcousticLinkEnds, SimulatedVehicleClockForFixesWallClockForCommandAge) {
   // Checked against the simulated clock instead, the same command would be stale.
   link::AcousticEndpoint confused(cfg, kVehicleKey, kSurfaceKey, {"gateway"});
   gateway::SurfaceAcousticLink s2(cfg, kSurfaceKey, kVehicleKey, {});
-  ASSERT_TRUE(s2.submit("c", client_command("alice", 1, false), wall, &why));
-  auto frame = s2.next_frame(wall, &out);
+  ASSERT_TRUE(s2.submit("c", client_command("alice", 1, false), at(wall), &why));
+  auto frame = s2.next_frame(at(wall), &out);
   ASSERT_TRUE(frame);
-  EXPECT_EQ(confused.on_frame(*frame, kFromSurface, sim).verify, acoustic::VerifyResult::kStale);
+  EXPECT_EQ(confused.on_frame(*frame, kFromSurface, sim, at(sim)).verify,
+            acoustic::VerifyResult::kStale);
 }
 
 TEST(AcousticLinkEnds, GatewayUnwrapsStatusStampsOnTheVehicleClock) {
@@ -581,14 +588,79 @@ TEST(AcousticLinkEnds, GatewayUnwrapsStatusStampsOnTheVehicleClock) {
   s.mission.set_phase(telemetry::PHASE_CENTER);
   s.nav.mutable_header()->set_stamp_s(100.0);  // the vehicle's simulated clock
   ASSERT_TRUE(vehicle.status(s, 100.0));
-  auto frame = vehicle.next_frame(100.0, 1.797e9 - 0.5);  // sealed on the vehicle's wall clock
+  auto frame = vehicle.next_frame({100.0, 1.797e9 - 0.5});  // sealed on the vehicle's wall clock
   ASSERT_TRUE(frame);
   gateway::SurfaceAcousticLink::Output out;
   constexpr std::uint32_t kFromVehicle = 2;
   // Gateway wall clock, vehicle clock ~101 s.
-  EXPECT_EQ(surface.on_frame(*frame, kFromVehicle, 1.797e9, &out, 101.0),
+  EXPECT_EQ(surface.on_frame(*frame, kFromVehicle, at(1.797e9), &out, 101.0),
             acoustic::VerifyResult::kAccepted);
   ASSERT_EQ(out.status.size(), 1U);
   EXPECT_NEAR(out.status[0].nav.header().stamp_s(), 100.0, 1e-3);
-  EXPECT_DOUBLE_EQ(surface.last_heard_s(), 1.797e9);
+  EXPECT_DOUBLE_EQ(surface.last_heard().wall_s, 1.797e9);
+}
+
+// The gateway's clock steps (NTP, an operator's `date`) while a command waits for its ack in
+// dead water: its retries and its TTL run on the pacing clock, so they keep their times; the
+// give-up's stamp is on the wall clock, where the step shows.
+TEST(AcousticLinkEnds, AWallClockStepMovesTheStampsNotTheRetriesOrTheTtl) {
+  const auto cfg = link_config(0.0);
+  const double wall0 = 1.797e9;
+  struct Run {
+    int transmissions = 0;
+    double gave_up_pace_s = -1;
+    double gave_up_stamp_s = -1;
+  };
+  auto run = [&](double step_s) {
+    gateway::SurfaceAcousticLink surface(cfg, kSurfaceKey, kVehicleKey, {});
+    Run r;
+    std::string why;
+    EXPECT_TRUE(surface.submit("c", client_command("alice", 1, false), {0.0, wall0}, &why));
+    for (double pace = 0; pace < 70; pace += 0.05) {
+      const double wall = wall0 + pace + (pace >= 10 ? step_s : 0.0);
+      gateway::SurfaceAcousticLink::Output out;
+      if (surface.next_frame({pace, wall}, &out))  // sent into water that carries nothing
+        ++r.transmissions;
+      for (const auto& a : out.acks) {
+        EXPECT_EQ(a.ack.result(), cmd::RESULT_UNKNOWN);
+        r.gave_up_pace_s = pace;
+        r.gave_up_stamp_s = a.ack.header().stamp_s();
+      }
+    }
+    return r;
+  };
+  const Run steady = run(0.0);
+  EXPECT_EQ(steady.transmissions, 15);  // at 0, 4, ..., 56 s: retry_interval_s 4, TTL 60 s
+  EXPECT_NEAR(steady.gave_up_pace_s, 60.0, 0.06);
+  for (const double step_s : {-3600.0, 3600.0}) {
+    SCOPED_TRACE(step_s);
+    const Run stepped = run(step_s);
+    EXPECT_EQ(stepped.transmissions, steady.transmissions);
+    EXPECT_DOUBLE_EQ(stepped.gave_up_pace_s, steady.gave_up_pace_s);
+    EXPECT_DOUBLE_EQ(stepped.gave_up_stamp_s, steady.gave_up_stamp_s + step_s);
+  }
+
+  // The vehicle's end: a status queued just before its wall clock steps an hour ahead is
+  // still sent (its 5 s TTL is on the pacing clock), sealed on the stepped wall clock.
+  link::AcousticEndpoint vehicle(cfg, kVehicleKey, kSurfaceKey, {"gateway"});
+  acoustic::VehicleStatus s;
+  s.mission.set_phase(telemetry::PHASE_CENTER);
+  ASSERT_TRUE(vehicle.status(s, 100.0));
+  const auto frame = vehicle.next_frame({101.0, wall0 + 3600.0});
+  ASSERT_TRUE(frame);
+  gateway::SurfaceAcousticLink surface(cfg, kSurfaceKey, kVehicleKey, {});
+  gateway::SurfaceAcousticLink::Output out;
+  constexpr std::uint32_t kFromVehicle = 2;
+  // Its seal carries the stepped time: a surface an hour behind refuses it as stale, one on
+  // the same time takes it.
+  EXPECT_EQ(surface.on_frame(*frame, kFromVehicle, {0.0, wall0}, &out, 101.0),
+            acoustic::VerifyResult::kStale);
+  EXPECT_EQ(surface.on_frame(*frame, kFromVehicle, {0.0, wall0 + 3600.0}, &out, 101.0),
+            acoustic::VerifyResult::kAccepted);
+  ASSERT_EQ(out.status.size(), 1U);
+  EXPECT_EQ(out.status[0].mission.phase(), telemetry::PHASE_CENTER);
+  // Had the queue run on the wall clock, the hour would have dropped it as stale.
+  link::AcousticEndpoint wall_paced(cfg, kVehicleKey, kSurfaceKey, {"gateway"});
+  ASSERT_TRUE(wall_paced.status(s, wall0));
+  EXPECT_FALSE(wall_paced.next_frame(at(wall0 + 3600.0)));
 }

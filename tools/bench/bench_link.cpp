@@ -32,6 +32,11 @@ using acoustic::ModemNode;
 
 namespace {
 
+// The bench runs in simulated time: one time for both of a link end's clocks.
+acoustic::LinkClock at(double t_s) {
+  return acoustic::LinkClock::both(t_s);
+}
+
 double pct(std::vector<double> v, double p) {
   if (v.empty())
     return 0;
@@ -74,24 +79,24 @@ Latency acoustic_latency(double range_m, std::uint64_t seed) {
       c.set_issuer("operator");
       c.mutable_abort();
       std::string why;
-      surface.submit("console", c, t, &why);
+      surface.submit("console", c, at(t), &why);
       abort_sent = t;
     }
     if (!modem.busy(ModemNode::kSurface)) {
-      if (auto f = surface.next_frame(t, &o))
+      if (auto f = surface.next_frame(at(t), &o))
         modem.send(ModemNode::kSurface, *f, true, t);
     }
     if (!modem.busy(ModemNode::kVehicle)) {
-      if (auto f = vehicle.next_frame(t))
+      if (auto f = vehicle.next_frame(at(t)))
         modem.send(ModemNode::kVehicle, *f, true, t);
     }
     for (const auto& e : modem.update(t, range_m)) {
       if (e.kind != acoustic::ModemEvent::Kind::kReceived)
         continue;
       if (e.node == ModemNode::kSurface) {
-        surface.on_frame(e.payload, e.peer, t, &o);
+        surface.on_frame(e.payload, e.peer, at(t), &o, t);
       } else {
-        auto r = vehicle.on_frame(e.payload, e.peer, t);
+        auto r = vehicle.on_frame(e.payload, e.peer, t, at(t));
         if (r.command) {
           out.abort_exec_s.push_back(t - abort_sent);
           cmd::Ack a;

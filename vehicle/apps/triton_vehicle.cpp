@@ -328,7 +328,7 @@ int run(const triton::NodeArgs& args) {
     }
     // Acks of acoustic commands go back over the acoustic link.
     for (std::size_t j = 0; j < acoustic_cmds.size() && reqs.size() + j < o.acks.size(); ++j) {
-      acoustic_port->ack(o.acks[reqs.size() + j], now);
+      acoustic_port->ack(o.acks[reqs.size() + j], clock.pace_s());
       const std::string line = "triton-vehicle: " + msg::action_name(acoustic_cmds[j]) +
                                " (acoustic) -> " +
                                msg::result_name(o.acks[reqs.size() + j].result()) + "\n";
@@ -475,7 +475,7 @@ int run(const triton::NodeArgs& args) {
     loop.every_wall(0.01, [&](double now) {
       std::vector<cmd::Command> cmds;
       acoustic_port->poll(
-          now, wall.now_s(), [&](const cmd::Command& c) { cmds.push_back(c); },
+          now, {clock.pace_s(), wall.now_s()}, [&](const cmd::Command& c) { cmds.push_back(c); },
           [&](const hw::UsblFix& f) {
             pending.add(f);
             // Relayed by the gateway: the surface is there.
@@ -492,9 +492,9 @@ int run(const triton::NodeArgs& args) {
                   << std::endl;
       }
     });
-    loop.every_wall(link_cfg.status_period_s(), [&](double now) {
+    loop.every_wall(link_cfg.status_period_s(), [&](double) {
       if (acoustic_port->connected())
-        acoustic_port->status(last_status, now);
+        acoustic_port->status(last_status, clock.pace_s());
     });
   }
   loop.run();

@@ -19,8 +19,9 @@ AcousticEndpoint::AcousticEndpoint(const config::AcousticConfig& cfg, acoustic::
       queue_(cfg.link()) {}
 
 AcousticEndpoint::Received AcousticEndpoint::on_frame(const acoustic::Bytes& sealed,
-                                                      std::uint32_t source, double now_s,
-                                                      double wall_s) {
+                                                      std::uint32_t source, double vehicle_s,
+                                                      acoustic::LinkClock t) {
+  const double wall_s = t.wall_s;
   ++counts_.frames;
   Received r;
   acoustic::Bytes frame;
@@ -54,10 +55,10 @@ AcousticEndpoint::Received AcousticEndpoint::on_frame(const acoustic::Bytes& sea
         a.set_issuer(c.issuer());
         a.set_result(*result);
         a.set_duplicate(true);
-        a.mutable_header()->set_stamp_s(now_s);
+        a.mutable_header()->set_stamp_s(vehicle_s);
         acoustic::Bytes out;
         if (acoustic::encode_ack(a, issuers_, &out) == acoustic::CodecStatus::kOk)
-          queue_.push(acoustic::Priority::kAck, std::move(out), now_s);
+          queue_.push(acoustic::Priority::kAck, std::move(out), t.pace_s);
         return r;
       }
       ++counts_.commands;
@@ -66,7 +67,7 @@ AcousticEndpoint::Received AcousticEndpoint::on_frame(const acoustic::Bytes& sea
     }
     case acoustic::FrameType::kUsblFix: {
       hw::UsblFix f;
-      if (acoustic::decode_usbl_fix(frame, now_s, &f) != acoustic::CodecStatus::kOk) {
+      if (acoustic::decode_usbl_fix(frame, vehicle_s, &f) != acoustic::CodecStatus::kOk) {
         ++counts_.bad_frames;
         return r;
       }
@@ -79,7 +80,7 @@ AcousticEndpoint::Received AcousticEndpoint::on_frame(const acoustic::Bytes& sea
       recent_fixes_.push_back(key);
       if (recent_fixes_.size() > 64)
         recent_fixes_.pop_front();
-      f.set_received_s(now_s);
+      f.set_received_s(vehicle_s);
       ++counts_.usbl;
       r.usbl = std::move(f);
       return r;
@@ -90,27 +91,27 @@ AcousticEndpoint::Received AcousticEndpoint::on_frame(const acoustic::Bytes& sea
   }
 }
 
-bool AcousticEndpoint::ack(const cmd::Ack& a, double now_s) {
+bool AcousticEndpoint::ack(const cmd::Ack& a, double pace_s) {
   dedup_.record(a.issuer(), a.sequence(), a.result());
   acoustic::Bytes out;
   if (acoustic::encode_ack(a, issuers_, &out) != acoustic::CodecStatus::kOk)
     return false;
-  return queue_.push(acoustic::Priority::kAck, std::move(out), now_s);
+  return queue_.push(acoustic::Priority::kAck, std::move(out), pace_s);
 }
 
-bool AcousticEndpoint::status(const acoustic::VehicleStatus& s, double now_s) {
+bool AcousticEndpoint::status(const acoustic::VehicleStatus& s, double pace_s) {
   acoustic::Bytes out;
   if (acoustic::encode_status(s, &out) != acoustic::CodecStatus::kOk)
     return false;
   ++counts_.status_sent;
-  return queue_.push(acoustic::Priority::kStatus, std::move(out), now_s);
+  return queue_.push(acoustic::Priority::kStatus, std::move(out), pace_s);
 }
 
-std::optional<acoustic::Bytes> AcousticEndpoint::next_frame(double now_s, double wall_s) {
-  auto f = queue_.pop(now_s);
+std::optional<acoustic::Bytes> AcousticEndpoint::next_frame(acoustic::LinkClock t) {
+  auto f = queue_.pop(t.pace_s);
   if (!f)
     return std::nullopt;
-  return sealer_.seal(f->bytes, wall_s);
+  return sealer_.seal(f->bytes, t.wall_s);
 }
 
 }  // namespace triton::link

@@ -50,7 +50,7 @@ VehicleAcousticPort::~VehicleAcousticPort() {
   tcp::close(fd_);
 }
 
-void VehicleAcousticPort::poll(double now_s, double wall_s, const OnCommand& on_command,
+void VehicleAcousticPort::poll(double now_s, acoustic::LinkClock t, const OnCommand& on_command,
                                const OnUsbl& on_usbl) {
   const double mono = monotonic_s();
   if (fd_ < 0) {
@@ -76,7 +76,7 @@ void VehicleAcousticPort::poll(double now_s, double wall_s, const OnCommand& on_
   for (const auto& e : driver_.feed(in_.data(), in_.size())) {
     if (e.kind != acoustic::ModemDriver::Event::Kind::kReceived)
       continue;
-    auto r = endpoint_.on_frame(e.payload, e.peer, now_s, wall_s);
+    auto r = endpoint_.on_frame(e.payload, e.peer, now_s, t);
     if (r.verify != acoustic::VerifyResult::kAccepted)
       continue;  // counted by the endpoint; a forged frame is not the surface being heard
     last_heard_s_ = now_s;
@@ -96,7 +96,7 @@ void VehicleAcousticPort::poll(double now_s, double wall_s, const OnCommand& on_
   if (!driver_.busy(mono)) {
     auto f = driver_.take_refused();
     if (!f) {
-      f = endpoint_.next_frame(now_s, wall_s);
+      f = endpoint_.next_frame(t);
       save_state();  // a moved reservation is on the disk before the frame leaves
     }
     if (f) {

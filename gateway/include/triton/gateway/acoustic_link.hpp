@@ -10,7 +10,8 @@
 // are counted by kind. The counter reservation and the sequence are the state
 // a restart must keep (state()/the constructor), so the vehicle neither takes
 // the restarted gateway's frames for replays nor its new commands for
-// duplicates.
+// duplicates. Its TTLs, retries and the time it last heard the vehicle run on the
+// pacing clock, its seals and the stamps it sends on the wall clock (acoustic::LinkClock).
 #pragma once
 
 #include <cstdint>
@@ -60,33 +61,32 @@ class SurfaceAcousticLink {
   // forgotten) is not a second acoustic command: whoever sent it last gets the answers, and
   // when the final one was already passed on, *repeat (if given) gets a copy of it, marked
   // duplicate, to answer the resend with.
-  bool submit(const std::string& client, const cmd::Command& c, double now_s, std::string* why,
-              std::optional<Ack>* repeat = nullptr);
-  bool submit_usbl(const hw::UsblFix& f, double now_s);
+  // The command's issued_s is t.wall_s (the vehicle checks its age against its wall clock).
+  bool submit(const std::string& client, const cmd::Command& c, acoustic::LinkClock t,
+              std::string* why, std::optional<Ack>* repeat = nullptr);
+  bool submit_usbl(const hw::UsblFix& f, double pace_s);
   // The link carries (or recently carried) this client command (issuer, command id).
   bool carries(const cmd::Command& c) const {
     return by_id_.count({c.issuer(), c.command_id()}) != 0;
   }
-  // A frame the surface modem received from modem address `source`. `now_s` is the gateway's
-  // wall clock (the seal's freshness is checked against it). The frames' modular stamps are
-  // unwrapped against `vehicle_time_s` (the vehicle's clock as best known: it may run on the
-  // simulator's clock); the 4-argument form uses now_s. Returns whether the seal opened
-  // (refusals are counted by kind in opener_counts()).
-  acoustic::VerifyResult on_frame(const acoustic::Bytes& frame, std::uint32_t source, double now_s,
-                                  Output* out, double vehicle_time_s);
-  acoustic::VerifyResult on_frame(const acoustic::Bytes& frame, std::uint32_t source, double now_s,
-                                  Output* out) {
-    return on_frame(frame, source, now_s, out, now_s);
-  }
-  // The next frame for the modem (call when it is free), sealed; runs retries and TTLs
-  // (a command given up gets an UNKNOWN ack in out: it may have run, its ack lost). When
-  // state() changed, persist it before the frame leaves.
-  std::optional<acoustic::Bytes> next_frame(double now_s, Output* out);
+  // A frame the surface modem received from modem address `source`. The seal's freshness is
+  // checked against t.wall_s; round trips and last_heard() run on t.pace_s. The frames' modular
+  // stamps are unwrapped against `vehicle_time_s` (the vehicle's clock as best known: it may
+  // run on the simulator's clock). Returns whether the seal opened (refusals are counted by
+  // kind in opener_counts()).
+  acoustic::VerifyResult on_frame(const acoustic::Bytes& frame, std::uint32_t source,
+                                  acoustic::LinkClock t, Output* out, double vehicle_time_s);
+  // The next frame for the modem (call when it is free), sealed at t.wall_s; runs retries and
+  // TTLs on t.pace_s (a command given up gets an UNKNOWN ack in out, stamped t.wall_s: it may
+  // have run, its ack lost). When state() changed, persist it before the frame leaves.
+  std::optional<acoustic::Bytes> next_frame(acoustic::LinkClock t, Output* out);
 
   AcousticState state() const;
   std::size_t queued() const { return queue_.size(); }
   std::size_t pending() const { return retry_.pending(); }
-  double last_heard_s() const { return last_heard_s_; }
+  // When an authentic status or ack was last heard, on both clocks (zeros: never).
+  const acoustic::LinkClock& last_heard() const { return last_heard_; }
+  bool heard() const { return heard_; }
   double last_round_trip_s() const { return last_round_trip_s_; }
   std::uint64_t delivered() const { return delivered_; }
   std::uint64_t failed() const { return failed_; }
@@ -102,13 +102,14 @@ class SurfaceAcousticLink {
     std::string client;
     cmd::Command original;  // as the client sent it
     cmd::Command wire;      // issuer kAcousticIssuer, acoustic sequence
-    double first_s = 0;
-    double forget_s = 0;  // drop the entry after this (late DONE/FAILED acks map until then)
+    double first_s = 0;     // pacing clock
+    double forget_s = 0;    // drop the entry after this, pacing clock (late acks map until then)
     bool final = false;
     cmd::Result last_result = cmd::RESULT_UNSPECIFIED;  // last result passed on to the client
     std::optional<cmd::Ack> last_ack;                   // the last ack passed on, as passed
   };
-  void on_body(const acoustic::Bytes& frame, double now_s, Output* out, double vehicle_time_s);
+  void on_body(const acoustic::Bytes& frame, acoustic::LinkClock t, Output* out,
+               double vehicle_time_s);
   // An ack for the client of `p` (its own id, sequence and issuer restored), kept as p's last.
   Ack to_client(Pending& p, cmd::Ack a);
 
@@ -121,7 +122,8 @@ class SurfaceAcousticLink {
   std::uint32_t next_sequence_;
   std::map<std::uint32_t, Pending> pending_;  // by acoustic sequence mod 4096
   std::map<std::pair<std::string, std::string>, std::uint32_t> by_id_;  // (issuer, id) -> seq
-  double last_heard_s_ = 0;
+  acoustic::LinkClock last_heard_;
+  bool heard_ = false;
   double last_round_trip_s_ = 0;
   std::uint64_t delivered_ = 0;
   std::uint64_t failed_ = 0;

@@ -1,7 +1,7 @@
 // Application level of the acoustic link: a priority queue with time-to-live, a retry
 // component for commands (sequence numbers, ack, give-up at TTL) and the receiver's duplicate
 // filter so a command resent after a lost ack is executed once. Pure components on a clock
-// the caller passes in.
+// the caller passes in: the pacing clock (LinkClock::pace_s), never the wall clock.
 #pragma once
 
 #include <cstdint>
@@ -16,6 +16,19 @@
 #include "triton/config/acoustic.pb.h"
 
 namespace triton::acoustic {
+
+// The two times an end of the acoustic link reads, s. `pace_s` paces its queue, retries,
+// TTLs and the time since it last heard the other end; it never steps back (Clock::pace_s: the
+// monotonic clock on a real node, the simulated time in a simulation). `wall_s` is the wall
+// clock: the time base of the seals' counters and freshness (auth.hpp) and of every stamp that
+// leaves the process, which the other end compares with its own wall clock. A step of the
+// system clock then moves the stamps, never a TTL. One time for both (a simulation, a test):
+// LinkClock::both(t).
+struct LinkClock {
+  double pace_s = 0;
+  double wall_s = 0;
+  static LinkClock both(double t_s) { return {t_s, t_s}; }
+};
 
 // Lower value goes first.
 enum class Priority : int { kAbort = 0, kCommand = 1, kAck = 2, kUsbl = 3, kStatus = 4 };

@@ -11,6 +11,9 @@
 //  - status and acks out through a priority queue with TTL (acks first, status
 //    newest-first, stale status dropped), sealed with the vehicle's own key as
 //    they leave the queue.
+// Three times: the vehicle's clock (the EKF's: fixes' stamps and received_s), the
+// pacing clock (the queue's TTLs) and the wall clock (seals, the commands' age):
+// acoustic::LinkClock carries the last two.
 #pragma once
 
 #include <cstdint>
@@ -61,24 +64,20 @@ class AcousticEndpoint {
     acoustic::VerifyResult verify = acoustic::VerifyResult::kAccepted;  // the seal, or kStale
     bool duplicate = false;  // a resend: its ack was queued again, nothing to execute
   };
-  // A frame from modem address `source`. `now_s`: the vehicle's clock (USBL stamps unwrap
-  // against it, received_s is set from it); `wall_s`: the wall clock, the surface's time base
-  // for the seal's freshness and the commands' age. The two differ when the vehicle runs on
-  // the simulator's clock.
-  Received on_frame(const acoustic::Bytes& frame, std::uint32_t source, double now_s,
-                    double wall_s);
-  Received on_frame(const acoustic::Bytes& frame, std::uint32_t source, double now_s) {
-    return on_frame(frame, source, now_s, now_s);
-  }
+  // A frame from modem address `source`. `vehicle_s`: the vehicle's clock (USBL stamps unwrap
+  // against it, received_s and a resent ack's stamp are set from it); t.wall_s: the surface's
+  // time base for the seal's freshness and the commands' age; t.pace_s: the queue's. The
+  // vehicle's clock differs from the wall clock when it runs on the simulator's clock.
+  Received on_frame(const acoustic::Bytes& frame, std::uint32_t source, double vehicle_s,
+                    acoustic::LinkClock t);
   // The executive's (final) ack of a command from on_frame: remembered for
   // duplicates and queued. False if it cannot be encoded.
-  bool ack(const cmd::Ack& a, double now_s);
+  bool ack(const cmd::Ack& a, double pace_s);
   // Queue a status frame (superseding older queued ones). False if it cannot be encoded.
-  bool status(const acoustic::VehicleStatus& s, double now_s);
-  // The next frame to hand to the modem when it is free, sealed at `wall_s`. When state()
+  bool status(const acoustic::VehicleStatus& s, double pace_s);
+  // The next frame to hand to the modem when it is free, sealed at t.wall_s. When state()
   // changed, persist it before the frame leaves.
-  std::optional<acoustic::Bytes> next_frame(double now_s, double wall_s);
-  std::optional<acoustic::Bytes> next_frame(double now_s) { return next_frame(now_s, now_s); }
+  std::optional<acoustic::Bytes> next_frame(acoustic::LinkClock t);
 
   EndpointState state() const { return {opener_.last_counter(), sealer_.reserved()}; }
   const acoustic::VerifierCounts& verifier_counts() const { return opener_.counts(); }

@@ -4,9 +4,9 @@
 // The shell calls poll() from its loop and routes what comes out exactly as
 // tether commands and hw.usbl fixes:
 //   VehicleAcousticPort port(cfg);                      // VehicleLinkConfig
-//   loop.every_wall(0.01, [&](double) { port.poll(now, wall_now, on_command, on_usbl); });
-//   on_command(c) -> executive ack -> port.ack(ack, now);
-//   every cfg.status_period_s: port.status({mission, nav, panel, health}, now);
+//   loop.every_wall(0.01, [&](double) { port.poll(now, {pace, wall}, on_command, on_usbl); });
+//   on_command(c) -> executive ack -> port.ack(ack, pace);
+//   every cfg.status_period_s: port.status({mission, nav, panel, health}, pace);
 //   failsafe: port.last_heard_s() with the tether's last-heard time.
 #pragma once
 
@@ -34,10 +34,14 @@ class VehicleAcousticPort {
   using OnUsbl = std::function<void(const hw::UsblFix&)>;
   // Connect (retried every second), read the modem, hand on commands and fixes,
   // send one queued frame when the modem is free. `now_s`: the vehicle's clock
-  // (simulated or wall); `wall_s`: the gateway's time base for the commands' age check.
-  void poll(double now_s, double wall_s, const OnCommand& on_command, const OnUsbl& on_usbl);
-  bool ack(const cmd::Ack& a, double now_s) { return endpoint_.ack(a, now_s); }
-  bool status(const acoustic::VehicleStatus& s, double now_s) { return endpoint_.status(s, now_s); }
+  // (simulated or wall; last_heard_s() is on it); `t`: the queue's pacing clock and the wall
+  // clock, the gateway's time base for the seals and the commands' age check.
+  void poll(double now_s, acoustic::LinkClock t, const OnCommand& on_command,
+            const OnUsbl& on_usbl);
+  bool ack(const cmd::Ack& a, double pace_s) { return endpoint_.ack(a, pace_s); }
+  bool status(const acoustic::VehicleStatus& s, double pace_s) {
+    return endpoint_.status(s, pace_s);
+  }
 
   bool connected() const { return connected_; }
   double last_heard_s() const { return last_heard_s_; }  // any authentic frame from the surface
