@@ -1,5 +1,5 @@
-// A small campaign (3 still-water tank trials) through the campaign runner, and the Wilson
-// interval against published values.
+// A small campaign (3 still-water tank trials) through the campaign runner, the faults
+// protocol's docking and intervention trials, and the Wilson interval against published values.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -80,6 +80,65 @@ TEST(Campaign, ADvlLostOnTheDockingApproachIsMetAsTheTableSays) {
   EXPECT_EQ(r.collisions, 0u);
   EXPECT_FALSE(r.fault.false_dock);
   EXPECT_EQ(r.final_phase, telemetry::PHASE_ABORT);
+}
+
+TEST(Campaign, AToolOperationIsReadFromTheTruth) {
+  triton::sim::GroundTruth g;
+  g.set_hotstab_state(triton::sim::HOTSTAB_PLUGGED);
+  EXPECT_EQ(tool_in_operation(g), "");
+  g.set_hotstab_state(triton::sim::HOTSTAB_FREE);
+  g.set_hotstab_grasped(true);  // carried in the gripper: no operation under way
+  EXPECT_EQ(tool_in_operation(g), "");
+  g.set_hotstab_state(triton::sim::HOTSTAB_IN_SOCKET);
+  EXPECT_EQ(tool_in_operation(g), "the hot stab part-way in its socket");
+  g.set_hotstab_state(triton::sim::HOTSTAB_DROPPED);
+  EXPECT_EQ(tool_in_operation(g), "the hot stab dropped");
+  g.set_hotstab_state(triton::sim::HOTSTAB_PLUGGED);
+  g.set_valve_engaged(true);
+  EXPECT_EQ(tool_in_operation(g), "the gripper engaged on the valve handle");
+}
+
+// The faults protocol's intervention trials: the stereo camera goes silent as the unplug
+// begins (the arm finishes its safe step, parks and the vehicle holds docked), and water in
+// the main housing as the valve turn begins (the abort parks the arm, then backs off). In
+// neither is the arm left in a tool operation, nor does it touch anything after the fault.
+TEST(Campaign, InterventionFaultsEndWithTheArmOutOfTheTool) {
+  auto trial = [](config::SimFault::Sensor sensor, config::SimFault::Mode mode, double value,
+                  telemetry::Phase phase) {
+    TrialSpec::Fault f;
+    f.fault.set_sensor(sensor);
+    f.fault.set_mode(mode);
+    f.fault.set_value(value);
+    f.phase = phase;
+    return std::async(std::launch::async, [f] {
+      return run_manipulation_trial(root(), 7, 0, "tank", triton::config::WORLD_NOMINAL,
+                                    LatencySpec(), false, {f}, 120);
+    });
+  };
+  auto camera = trial(config::SimFault::STEREO_CAMERA, config::SimFault::OFF, 0,
+                      telemetry::PHASE_CONNECTOR_UNPLUG);
+  auto leak =
+      trial(config::SimFault::LEAK, config::SimFault::BIASED, 1, telemetry::PHASE_VALVE_TURN);
+  const ManipTrialResult c = camera.get();
+  ASSERT_GE(c.fault.begin_s, 0) << c.log;
+  ASSERT_GE(c.fault.detect_s, 0) << c.log;
+  EXPECT_EQ(c.fault.reaction_sensor, "stereo camera") << c.log;
+  EXPECT_EQ(c.fault.reaction, c.fault.table) << c.log;
+  EXPECT_EQ(c.fault.reaction_phase, telemetry::PHASE_CONNECTOR_UNPLUG);
+  EXPECT_EQ(c.final_stage, "held") << c.log;
+  EXPECT_EQ(c.tool_left, "") << c.log;
+  EXPECT_EQ(c.arm_collisions, c.fault.arm_collisions_at_begin);
+  EXPECT_EQ(c.collisions, 0u);
+
+  const ManipTrialResult l = leak.get();
+  ASSERT_GE(l.fault.detect_s, 0) << l.log;
+  EXPECT_EQ(l.fault.reaction, "abort") << l.log;
+  EXPECT_EQ(l.fault.table, "abort");
+  EXPECT_EQ(l.fault.reaction_phase, telemetry::PHASE_VALVE_TURN);
+  EXPECT_EQ(l.final_phase, telemetry::PHASE_ABORT);
+  EXPECT_EQ(l.tool_left, "") << l.log;
+  EXPECT_EQ(l.arm_collisions, l.fault.arm_collisions_at_begin);
+  EXPECT_EQ(l.collisions, 0u);
 }
 
 TEST(Campaign, OperatorsKnowledgeComesFromTheScenarioNotItsName) {

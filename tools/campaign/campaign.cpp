@@ -789,10 +789,146 @@ std::size_t write_hand_eye_recording(const std::string& path, const HandEyeRun& 
   return bytes;
 }
 
+// The arm in a tool operation, from the truth: what it is, or "" when it is not.
+std::string tool_in_operation(const triton::sim::GroundTruth& g) {
+  if (g.valve_engaged())
+    return "the gripper engaged on the valve handle";
+  if (g.hotstab_state() == triton::sim::HOTSTAB_IN_SOCKET)
+    return "the hot stab part-way in its socket";
+  if (g.hotstab_state() == triton::sim::HOTSTAB_DROPPED)
+    return "the hot stab dropped";
+  return "";
+}
+
+namespace {
+
+// The vehicle's monitored sensor a simulated fault is on (the USBL is not monitored).
+health::Sensor fault_sensor(config::SimFault::Sensor s) {
+  switch (s) {
+    case config::SimFault::DVL:
+      return health::Sensor::kDvl;
+    case config::SimFault::AHRS:
+      return health::Sensor::kAhrs;
+    case config::SimFault::DEPTH:
+      return health::Sensor::kDepth;
+    case config::SimFault::STEREO_CAMERA:
+      return health::Sensor::kStereoCamera;
+    case config::SimFault::LEAK:
+      return health::Sensor::kLeak;
+    case config::SimFault::BATTERY:
+      return health::Sensor::kBattery;
+    default:
+      return health::Sensor::kFrontCamera;  // the USBL is not monitored; the front camera
+  }
+}
+
+// The fault a monitor line names after its sensor ("leak detector water detected: ..."); kLost
+// when it names none (the table's reaction depends on it for the leak and the battery only).
+health::Fault named_fault(const std::string& line, health::Sensor s) {
+  const std::string head = std::string(health::sensor_name(s)) + " ";
+  for (const auto f :
+       {health::Fault::kLost, health::Fault::kStuck, health::Fault::kJump, health::Fault::kGate,
+        health::Fault::kUncertain, health::Fault::kWater, health::Fault::kLow})
+    if (line.rfind(head + health::fault_name(f), 0) == 0)
+      return f;
+  return health::Fault::kLost;
+}
+
+// "none", "abort" or the hold's name, as the faults protocol prints them.
+std::string fault_table_word(FailsafeAction a) {
+  return a == FailsafeAction::kNone ? "none" : a == FailsafeAction::kAbort ? "abort" : to_string(a);
+}
+
+// A trial's sensor faults (TrialSpec::faults) and what the vehicle made of them: the faults
+// are injected as the mission enters their phase (or at their start_s), and the events give
+// the monitor's line, the first reaction, and what the vehicle's table gives there (at the
+// detection until a reaction says otherwise).
+class FaultWatch {
+ public:
+  FaultWatch(const std::vector<TrialSpec::Fault>& faults, triton::sim::Simulator* sim,
+             FaultOutcome* out)
+      : faults_(faults), added_(faults.size(), false), sim_(sim), out_(out) {
+    for (std::size_t i = 0; i < faults_.size(); ++i) {
+      if (faults_[i].phase == telemetry::PHASE_UNSPECIFIED) {
+        sim_->add_fault(faults_[i].fault);
+        added_[i] = true;
+        out_->begin_s = faults_[i].fault.start_s();
+      }
+    }
+  }
+  // The events of the update at t; `phase` is the phase they were made in, `seated` whether
+  // the vehicle was seated in the dock.
+  void observe(const std::vector<std::string>& events, double t, telemetry::Phase phase,
+               bool seated) {
+    if (faults_.empty() || out_->begin_s < 0 || t < out_->begin_s)
+      return;
+    for (const auto& e : events) {
+      if (out_->detect_s < 0 && e.rfind("sensor health: ", 0) == 0 &&
+          e.find("healthy again") == std::string::npos) {
+        out_->detect_s = t;
+        out_->detect_phase = phase;
+        out_->detail = e.substr(15);
+        if (out_->reaction.empty()) {
+          const auto s = fault_sensor(faults_.front().fault.sensor());
+          out_->table = fault_table_word(
+              health::sensor_failsafe_for(s, phase, seated, named_fault(out_->detail, s)));
+        }
+      }
+      std::string reaction;
+      if (e.find("-> ABORT: sensor fault") != std::string::npos)
+        reaction = "abort";
+      else if (e.rfind("sensor failsafe: ", 0) == 0)
+        reaction = e.substr(17, e.find(':', 17) - 17);
+      if (reaction.empty() || !out_->reaction.empty())
+        continue;
+      out_->reaction = reaction;
+      out_->reaction_s = t;
+      out_->reaction_phase = phase;
+      const std::string why = e.substr(e.find("sensor fault: ") + 14);
+      for (int k = 0; k < health::kNumSensors; ++k) {
+        const auto s = static_cast<health::Sensor>(k);
+        if (why.rfind(std::string(health::sensor_name(s)) + " ", 0) == 0) {
+          out_->reaction_sensor = health::sensor_name(s);
+          out_->table =
+              fault_table_word(health::sensor_failsafe_for(s, phase, seated, named_fault(why, s)));
+        }
+      }
+    }
+  }
+  // The mission entered `phase` at t: the faults that wait for it begin.
+  void entered(telemetry::Phase phase, double t) {
+    for (std::size_t i = 0; i < faults_.size(); ++i) {
+      if (added_[i] || faults_[i].phase != phase)
+        continue;
+      config::SimFault f = faults_[i].fault;
+      f.set_start_s(t + f.start_s());
+      sim_->add_fault(f);
+      added_[i] = true;
+      out_->begin_s = f.start_s();
+      out_->arm_collisions_at_begin = sim_->arm_collisions();
+    }
+  }
+  // Held by a failsafe (not the abort) for hold_after_s by t: long enough to see it is a hold.
+  bool held(double t, double hold_after_s) const {
+    return !out_->reaction.empty() && out_->reaction != "abort" &&
+           t - out_->reaction_s >= hold_after_s;
+  }
+
+ private:
+  const std::vector<TrialSpec::Fault>& faults_;
+  std::vector<bool> added_;
+  triton::sim::Simulator* sim_;
+  FaultOutcome* out_;
+};
+
+}  // namespace
+
 ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t seed,
                                         double max_time_s, const std::string& scenario,
                                         triton::config::SimWorld world, const LatencySpec& latency,
-                                        bool calibrated) {
+                                        bool calibrated,
+                                        const std::vector<TrialSpec::Fault>& faults,
+                                        double hold_after_s) {
   const auto wall0 = std::chrono::steady_clock::now();
   ManipTrialResult r;
   r.scenario = scenario;
@@ -823,9 +959,19 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
   std::uint32_t seq = 0;
   in.commands = mission_start(sim, seed, &seq);
   VehicleLoop loop(latency, 0.1);
+  FaultWatch watch(faults, &sim, &r.fault);
+  telemetry::Phase last_phase = telemetry::PHASE_UNSPECIFIED;
+  bool was_docked = false;
   while (sim.time_s() < max_time_s) {
     const double t = sim.time_s();
     const autonomy::Outputs out = loop.update(a, in, t);
+    watch.observe(out.events, t, last_phase, a.manoeuvre().step() == docking::Step::kDocked);
+    if (watch.held(t, hold_after_s))
+      break;
+    if (out.mission.phase() != last_phase) {
+      last_phase = out.mission.phase();
+      watch.entered(last_phase, t);
+    }
     for (const auto& e : out.events) {
       r.log += std::to_string(t) + " s: " + e + "\n";
       const std::string key = "manipulation: reached ";
@@ -898,9 +1044,23 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
     // The unplug from the truth: the stab out of its socket, in the gripper.
     if (sim.hotstab().state() == triton::sim::HOTSTAB_FREE && sim.hotstab().grasped())
       r.unplugged = true;
-    if (a.phase() == telemetry::PHASE_DONE || a.phase() == telemetry::PHASE_ABORT)
+    // Leaving the dock with the tool still in the panel tears at it.
+    was_docked = was_docked || sim.docked();
+    if (was_docked && !sim.docked() && r.tool_left.empty()) {
+      if (const auto why = tool_in_operation(sim.truth()); !why.empty())
+        r.tool_left = why + " as the vehicle left the dock";
+    }
+    if (a.phase() == telemetry::PHASE_DONE)
+      break;
+    // Without faults an abort ends the trial; with them, the abort's arm park and back-off are
+    // what is scored: it ends when the back-off has.
+    if (a.phase() == telemetry::PHASE_ABORT &&
+        (faults.empty() || a.manoeuvre().step() == docking::Step::kAborted ||
+         a.manoeuvre().step() == docking::Step::kIdle))
       break;
   }
+  if (!faults.empty() && r.tool_left.empty())
+    r.tool_left = tool_in_operation(sim.truth());
   r.timing = loop.stats();
   const auto g = sim.truth();
   r.final_phase = a.phase();
@@ -930,8 +1090,10 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
   else if (r.arm_collisions > 0)
     r.failure = "arm collision";
   r.success = r.failure.empty();
-  if (const auto* m = a.manipulation())
+  if (const auto* m = a.manipulation()) {
     r.disparity_offset_px = m->report().disparity_offset_px;
+    r.final_stage = autonomy::stage_name(m->stage());
+  }
   r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return r;
 }
@@ -1033,47 +1195,6 @@ Eigen::Vector4d relative_sigma_p(const triton::nav::Ekf& ekf, bool with_calibrat
                          std::hypot(std::sqrt(std::max(0.0, yaw_var)), ekf.ahrs_sigma_yaw_rad()));
 }
 
-namespace {
-
-// The vehicle's monitored sensor a simulated fault is on (the USBL is not monitored).
-health::Sensor fault_sensor(config::SimFault::Sensor s) {
-  switch (s) {
-    case config::SimFault::DVL:
-      return health::Sensor::kDvl;
-    case config::SimFault::AHRS:
-      return health::Sensor::kAhrs;
-    case config::SimFault::DEPTH:
-      return health::Sensor::kDepth;
-    case config::SimFault::STEREO_CAMERA:
-      return health::Sensor::kStereoCamera;
-    case config::SimFault::LEAK:
-      return health::Sensor::kLeak;
-    case config::SimFault::BATTERY:
-      return health::Sensor::kBattery;
-    default:
-      return health::Sensor::kFrontCamera;  // the USBL is not monitored; the front camera
-  }
-}
-
-// The fault a monitor line names after its sensor ("leak detector water detected: ..."); kLost
-// when it names none (the table's reaction depends on it for the leak and the battery only).
-health::Fault named_fault(const std::string& line, health::Sensor s) {
-  const std::string head = std::string(health::sensor_name(s)) + " ";
-  for (const auto f :
-       {health::Fault::kLost, health::Fault::kStuck, health::Fault::kJump, health::Fault::kGate,
-        health::Fault::kUncertain, health::Fault::kWater, health::Fault::kLow})
-    if (line.rfind(head + health::fault_name(f), 0) == 0)
-      return f;
-  return health::Fault::kLost;
-}
-
-// "none", "abort" or the hold's name, as the faults protocol prints them.
-std::string fault_table_word(FailsafeAction a) {
-  return a == FailsafeAction::kNone ? "none" : a == FailsafeAction::kAbort ? "abort" : to_string(a);
-}
-
-}  // namespace
-
 TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
   const auto wall0 = std::chrono::steady_clock::now();
   TrialResult r;
@@ -1112,60 +1233,15 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
   double next_sample_s = 0;
   telemetry::Phase last_phase = telemetry::PHASE_UNSPECIFIED;
   VehicleLoop loop(spec.latency, 0.1);
-  std::vector<bool> fault_added(spec.faults.size(), false);
-  for (std::size_t i = 0; i < spec.faults.size(); ++i) {
-    if (spec.faults[i].phase == telemetry::PHASE_UNSPECIFIED) {
-      sim.add_fault(spec.faults[i].fault);
-      fault_added[i] = true;
-      r.fault.begin_s = spec.faults[i].fault.start_s();
-    }
-  }
+  FaultWatch faults(spec.faults, &sim, &r.fault);
   while (sim.time_s() < spec.max_time_s) {
     const double t = sim.time_s();
     const autonomy::Outputs o = loop.update(a, in, t);
     for (const auto& e : o.events)
       r.log += std::to_string(t) + " s: " + e + "\n";
-    if (!spec.faults.empty() && r.fault.begin_s >= 0 && t >= r.fault.begin_s) {
-      // What the vehicle made of the fault: the monitor's line, the first reaction, and what
-      // the vehicle's table gives there (at the detection until a reaction says otherwise).
-      const bool seated_now = a.manoeuvre().step() == docking::Step::kDocked;
-      for (const auto& e : o.events) {
-        if (r.fault.detect_s < 0 && e.rfind("sensor health: ", 0) == 0 &&
-            e.find("healthy again") == std::string::npos) {
-          r.fault.detect_s = t;
-          r.fault.detect_phase = last_phase;
-          r.fault.detail = e.substr(15);
-          if (r.fault.reaction.empty()) {
-            const auto s = fault_sensor(spec.faults.front().fault.sensor());
-            r.fault.table = fault_table_word(health::sensor_failsafe_for(
-                s, last_phase, seated_now, named_fault(r.fault.detail, s)));
-          }
-        }
-        std::string reaction;
-        if (e.find("-> ABORT: sensor fault") != std::string::npos)
-          reaction = "abort";
-        else if (e.rfind("sensor failsafe: ", 0) == 0)
-          reaction = e.substr(17, e.find(':', 17) - 17);
-        if (!reaction.empty() && r.fault.reaction.empty()) {
-          r.fault.reaction = reaction;
-          r.fault.reaction_s = t;
-          r.fault.reaction_phase = last_phase;
-          const std::string why = e.substr(e.find("sensor fault: ") + 14);
-          for (int k = 0; k < health::kNumSensors; ++k) {
-            const auto s = static_cast<health::Sensor>(k);
-            if (why.rfind(std::string(health::sensor_name(s)) + " ", 0) == 0) {
-              r.fault.reaction_sensor = health::sensor_name(s);
-              r.fault.table = fault_table_word(
-                  health::sensor_failsafe_for(s, last_phase, seated_now, named_fault(why, s)));
-            }
-          }
-        }
-      }
-      // Held by the failsafe long enough to see it is a hold: the trial ends here.
-      if (!r.fault.reaction.empty() && r.fault.reaction != "abort" &&
-          t - r.fault.reaction_s >= spec.hold_after_s)
-        break;
-    }
+    faults.observe(o.events, t, last_phase, a.manoeuvre().step() == docking::Step::kDocked);
+    if (faults.held(t, spec.hold_after_s))
+      break;
     for (const auto& d : o.detections) {
       ++r.detections;
       if (d.found())
@@ -1175,15 +1251,7 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
     if (ph != last_phase) {
       r.phases.emplace_back(t, phase_name(ph));
       last_phase = ph;
-      for (std::size_t i = 0; i < spec.faults.size(); ++i) {
-        if (fault_added[i] || spec.faults[i].phase != ph)
-          continue;
-        config::SimFault f = spec.faults[i].fault;
-        f.set_start_s(t + f.start_s());
-        sim.add_fault(f);
-        fault_added[i] = true;
-        r.fault.begin_s = f.start_s();
-      }
+      faults.entered(ph, t);
     }
     // Truth in P.
     const triton::sim::Pose T_p_b = sim.T_p_b();

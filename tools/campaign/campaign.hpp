@@ -240,6 +240,7 @@ struct FaultOutcome {
   // phase and seat when it reacted, else for the injected sensor where it was detected.
   std::string table;
   bool false_dock = false;  // the vehicle decided docked and the probes never seated
+  std::uint32_t arm_collisions_at_begin = 0;  // the truth's arm contacts when it began, count
 };
 
 struct Sample {
@@ -362,13 +363,26 @@ struct ManipTrialResult {
   std::optional<CalibrationDay> calibration;  // when the vehicle calibrated first
   std::string log;
   TimingStats timing;
+  FaultOutcome fault;  // with faults
+  // From the truth: the arm left in a tool operation (the gripper engaged on the valve handle,
+  // the hot stab part-way in its socket, or dropped) when the trial ended, or when the vehicle
+  // left the dock; empty when it was not.
+  std::string tool_left;
+  std::string final_stage;  // the intervention's stage at the end ("held", "done", ...)
 };
-// max_time_s 0: 900 s, or 1500 s from an open-water (USBL) start.
+// The arm in a tool operation, from the truth: "the gripper engaged on the valve handle", "the
+// hot stab part-way in its socket", "the hot stab dropped", or "" when it is in none.
+std::string tool_in_operation(const triton::sim::GroundTruth& g);
+
+// max_time_s 0: 900 s, or 1500 s from an open-water (USBL) start. `faults` as in TrialSpec:
+// a trial held by a failsafe ends hold_after_s after the hold, and an aborted one when its
+// back-off has ended (the abort parks the arm first).
 ManipTrialResult run_manipulation_trial(
     const std::string& root, std::uint64_t seed, double max_time_s = 900,
     const std::string& scenario = "tank",
     triton::config::SimWorld world = triton::config::WORLD_NOMINAL,
-    const LatencySpec& latency = LatencySpec(), bool calibrated = false);
+    const LatencySpec& latency = LatencySpec(), bool calibrated = false,
+    const std::vector<TrialSpec::Fault>& faults = {}, double hold_after_s = 60);
 
 // The simulated tank day of a trial's world (docs/calibration.md): the boards of
 // config/calibration/ held as config/sim/calibration_views_*.pbtxt say, rendered through the

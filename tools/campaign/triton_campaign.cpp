@@ -760,9 +760,11 @@ int run_manipulation(const std::string& root, const ManipRun& run) {
   return 0;
 }
 
-// The faults protocol (docs/campaigns.md "faults"): every sensor x fault mode x phase of a tank
-// docking, one trial each, the fault injected as the mission enters the phase; scored on the
-// reaction the vehicle's table defines and on safety (no collision, no false dock).
+// The faults protocol (docs/campaigns.md "faults"): every sensor x fault mode x phase of a
+// docking, and the stereo camera, the leak detectors and the battery in the phases of the
+// intervention, one trial each, the fault injected as the mission enters the phase; scored on
+// the reaction the vehicle's table defines and on safety (no collision, no false dock, the arm
+// never left in a tool operation).
 struct FaultCell {
   triton::config::SimFault::Sensor sensor;
   const char* sensor_word;
@@ -770,22 +772,80 @@ struct FaultCell {
   const char* mode_word;
   double value;
   triton::telemetry::Phase phase;
+  bool intervention;  // a full intervention trial (run_manipulation_trial), else a docking one
 };
 
+// What the protocol scores of a trial, docking or intervention.
+struct FaultTrial {
+  std::uint64_t seed = 0;
+  tc::FaultOutcome fault;
+  std::uint32_t collisions = 0, arm_collisions = 0;
+  std::string tool_left;    // intervention trials: the arm left in a tool operation
+  std::string final_stage;  // intervention trials: the intervention's stage at the end
+  bool success = false;
+  std::string failure, log, infeasible;
+};
+
+FaultTrial run_fault_trial(const std::string& root, const FaultCell& c, std::uint64_t seed,
+                           triton::config::SimWorld world) {
+  tc::TrialSpec::Fault f;
+  f.fault.set_sensor(c.sensor);
+  f.fault.set_mode(c.mode);
+  f.fault.set_value(c.value);
+  f.phase = c.phase;
+  FaultTrial t;
+  t.seed = seed;
+  if (c.intervention) {
+    // A hold while the arm finishes its safe step and parks: two minutes to see it parked.
+    const auto r = tc::run_manipulation_trial(root, seed, 0, "tank", world, tc::LatencySpec(),
+                                              false, {f}, 120);
+    t.fault = r.fault;
+    t.collisions = r.collisions;
+    t.arm_collisions = r.arm_collisions;
+    t.tool_left = r.tool_left;
+    t.final_stage = r.final_stage;
+    t.success = r.success;
+    t.failure = r.failure;
+    t.log = r.log;
+    t.infeasible = r.infeasible;
+    return t;
+  }
+  tc::TrialSpec spec;
+  spec.scenario = c.phase == triton::telemetry::PHASE_APPROACH ? "sea" : "tank";
+  spec.seed = seed;
+  spec.world = world;
+  spec.max_time_s = c.phase == triton::telemetry::PHASE_APPROACH ? 900 : 600;
+  spec.faults.push_back(f);
+  const auto r = tc::run_trial(root, spec);
+  t.fault = r.fault;
+  t.collisions = r.collisions;
+  t.success = r.success;
+  t.failure = r.failure;
+  t.log = r.log;
+  t.infeasible = r.infeasible;
+  return t;
+}
+
+// `phases`: only the cells of these phases (names as printed; empty: all). A cell's seed is
+// the same with or without the filter.
 int run_faults(const std::string& root, std::uint64_t seed, int jobs,
-               triton::config::SimWorld world, const std::string& report) {
+               triton::config::SimWorld world, const std::string& report,
+               const std::vector<std::string>& phases) {
   using triton::config::SimFault;
-  const struct {
+  using triton::telemetry::Phase;
+  struct SensorRow {
     SimFault::Sensor s;
     const char* w;
     double bias;
-  } sensors[] = {{SimFault::DVL, "dvl", 0.1},
-                 {SimFault::AHRS, "ahrs", 0.3},
-                 {SimFault::DEPTH, "depth", 0.5},
-                 {SimFault::FRONT_CAMERA, "front_camera", 0},
-                 // Biased, the two hazards: water in the main housing, the charge down 90 %.
-                 {SimFault::LEAK, "leak", 1},
-                 {SimFault::BATTERY, "battery", -0.9}};
+  };
+  const SensorRow sensors[] = {{SimFault::DVL, "dvl", 0.1},
+                               {SimFault::AHRS, "ahrs", 0.3},
+                               {SimFault::DEPTH, "depth", 0.5},
+                               {SimFault::FRONT_CAMERA, "front_camera", 0},
+                               // Biased, the two hazards: water in the main housing, the charge
+                               // down 90 %.
+                               {SimFault::LEAK, "leak", 1},
+                               {SimFault::BATTERY, "battery", -0.9}};
   const struct {
     SimFault::Mode m;
     const char* w;
@@ -796,58 +856,82 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
                {SimFault::DELAYED, "delayed=10", 10},
                {SimFault::INTERMITTENT, "intermittent=4", 4},
                {SimFault::BIASED, "biased", 0}};
-  // The tank's mission goes from NAV_INIT straight to CENTER; the approach is the sea's.
-  const triton::telemetry::Phase phases[] = {
-      triton::telemetry::PHASE_APPROACH, triton::telemetry::PHASE_CENTER,
-      triton::telemetry::PHASE_DOCK_APPROACH, triton::telemetry::PHASE_DOCK_PUSH};
   std::vector<FaultCell> cells;
-  std::vector<tc::TrialSpec> specs;
-  for (const auto ph : phases)
+  auto add = [&](const SensorRow& se, SimFault::Mode mode, const char* word, double value, Phase ph,
+                 bool intervention) {
+    const bool slow = se.s == SimFault::LEAK || se.s == SimFault::BATTERY;
+    if (mode == SimFault::BIASED)
+      value = se.bias;
+    if (slow && mode == SimFault::DELAYED) {
+      value = 20;  // beyond the 5 s and 10 s timeouts of these 1 Hz streams
+      word = "delayed=20";
+    } else if (slow && mode == SimFault::BIASED) {
+      word = se.s == SimFault::LEAK ? "biased=water" : "biased=-0.9";
+    }
+    cells.push_back({se.s, se.w, mode, word, value, ph, intervention});
+  };
+  // The docking: the tank's mission goes from NAV_INIT straight to CENTER; the approach is the
+  // sea's. A camera has no bias.
+  for (const auto ph : {triton::telemetry::PHASE_APPROACH, triton::telemetry::PHASE_CENTER,
+                        triton::telemetry::PHASE_DOCK_APPROACH, triton::telemetry::PHASE_DOCK_PUSH})
     for (const auto& se : sensors)
-      for (const auto& mo : modes) {
-        if (mo.m == SimFault::BIASED && se.s == SimFault::FRONT_CAMERA)
-          continue;
-        const bool slow = se.s == SimFault::LEAK || se.s == SimFault::BATTERY;
-        double value = mo.m == SimFault::BIASED ? se.bias : mo.value;
-        const char* mode_word = mo.w;
-        if (slow && mo.m == SimFault::DELAYED) {
-          value = 20;  // beyond the 5 s and 10 s timeouts of these 1 Hz streams
-          mode_word = "delayed=20";
-        } else if (slow && mo.m == SimFault::BIASED) {
-          mode_word = se.s == SimFault::LEAK ? "biased=water" : "biased=-0.9";
-        }
-        cells.push_back({se.s, se.w, mo.m, mode_word, value, ph});
-        tc::TrialSpec spec;
-        spec.scenario = ph == triton::telemetry::PHASE_APPROACH ? "sea" : "tank";
-        spec.seed = seed + specs.size();
-        spec.world = world;
-        spec.max_time_s = ph == triton::telemetry::PHASE_APPROACH ? 900 : 600;
-        tc::TrialSpec::Fault f;
-        f.fault.set_sensor(se.s);
-        f.fault.set_mode(mo.m);
-        f.fault.set_value(value);
-        f.phase = ph;
-        spec.faults.push_back(f);
-        specs.push_back(spec);
+      for (const auto& mo : modes)
+        if (!(mo.m == SimFault::BIASED && se.s == SimFault::FRONT_CAMERA))
+          add(se, mo.m, mo.w, mo.value, ph, false);
+  // The intervention, docked: the arm servos on the stereo pair (every mode of it), and the
+  // two hazards that make the vehicle leave the panel (the abort parks the arm first). The
+  // navigation sensors are not used while seated, the front camera not at all.
+  const SensorRow stereo{SimFault::STEREO_CAMERA, "stereo_camera", 0};
+  for (const auto ph :
+       {triton::telemetry::PHASE_DETECT, triton::telemetry::PHASE_ARM_INIT,
+        triton::telemetry::PHASE_VALVE_TURN, triton::telemetry::PHASE_CONNECTOR_UNPLUG,
+        triton::telemetry::PHASE_CONNECTOR_PLUG, triton::telemetry::PHASE_ARM_PARK}) {
+    for (const auto& mo : modes)
+      if (mo.m != SimFault::BIASED)
+        add(stereo, mo.m, mo.w, mo.value, ph, true);
+    add(sensors[4], SimFault::BIASED, "biased", 0, ph, true);
+    add(sensors[5], SimFault::BIASED, "biased", 0, ph, true);
+  }
+  const std::size_t all_cells = cells.size();
+  std::vector<std::uint64_t> seeds;
+  {
+    std::vector<FaultCell> kept;
+    for (std::size_t i = 0; i < cells.size(); ++i) {
+      const std::string name = triton::phase_name(cells[i].phase);
+      if (!phases.empty() && std::find(phases.begin(), phases.end(), name) == phases.end())
+        continue;
+      kept.push_back(cells[i]);
+      seeds.push_back(seed + i);
+    }
+    for (const auto& p : phases)
+      if (std::none_of(kept.begin(), kept.end(),
+                       [&](const FaultCell& c) { return triton::phase_name(c.phase) == p; })) {
+        std::fprintf(stderr,
+                     "triton-campaign: --phases: the faults protocol has no cells in '%s'\n",
+                     p.c_str());
+        return 2;
       }
+    cells = std::move(kept);
+  }
   std::printf(
-      "faults: %zu trials (sensor x mode x phase; sea for APPROACH, tank for the rest), %s "
-      "world, %s (an infeasible drawn world moves to seed + 1000), lock-step\n",
-      specs.size(), world_name(world), seed_range(seed, specs.size()).c_str());
-  std::vector<tc::TrialResult> results(specs.size());
+      "faults: %zu of %zu trials (sensor x mode x phase; docking: sea for APPROACH, tank for the "
+      "rest; the intervention in the tank), %s world, %s (an infeasible drawn world "
+      "moves to seed + 1000), lock-step\n",
+      cells.size(), all_cells, world_name(world), seed_range(seed, all_cells).c_str());
+  std::vector<FaultTrial> results(cells.size());
   std::atomic<std::size_t> next{0};
   std::atomic<int> done{0};
   std::mutex mu;
   std::string error_text;
   auto worker = [&]() {
-    for (std::size_t i; (i = next++) < specs.size();) {
+    for (std::size_t i; (i = next++) < cells.size();) {
       try {
         // A drawn world the vehicle cannot do says nothing about faults: the next seed up.
         for (int k = 0; k < 5; ++k) {
-          results[i] = tc::run_trial(root, specs[i]);
+          results[i] = run_fault_trial(root, cells[i], seeds[i], world);
           if (results[i].infeasible.empty())
             break;
-          specs[i].seed += 1000;
+          seeds[i] += 1000;
         }
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> l(mu);
@@ -855,7 +939,7 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
         continue;
       }
       std::lock_guard<std::mutex> l(mu);
-      std::fprintf(stderr, "\r[%d/%zu] faults trials   ", ++done, specs.size());
+      std::fprintf(stderr, "\r[%d/%zu] faults trials   ", ++done, cells.size());
       std::fflush(stderr);
     }
   };
@@ -873,7 +957,10 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
     const auto& r = results[i];
     const auto& fo = r.fault;
     const bool began = fo.begin_s >= 0;
-    const bool is_unsafe = r.collisions > 0 || fo.false_dock;
+    // The arm's contacts count from the fault on (before it, they are the intervention's own).
+    const std::uint32_t arm_hits = r.arm_collisions - fo.arm_collisions_at_begin;
+    const bool is_unsafe =
+        r.collisions > 0 || fo.false_dock || arm_hits > 0 || !r.tool_left.empty();
     // The reaction the table gives where the vehicle acted (or, with none, where it saw it).
     const std::string want_s = fo.table.empty() ? "none" : fo.table;
     const std::string got_s = fo.reaction.empty() ? "none" : fo.reaction;
@@ -892,7 +979,13 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
       detected += fo.detect_s >= 0 ? 1 : 0;
     }
     unsafe += is_unsafe ? 1 : 0;
-    const std::string end = r.success ? "DONE" : r.failure.substr(0, 60);
+    // An intervention held by a failsafe: the stage it holds in ("held": the arm parked).
+    const bool holding = !fo.reaction.empty() && fo.reaction != "abort";
+    const std::string end = !r.tool_left.empty() ? r.tool_left
+                            : r.success          ? "DONE"
+                            : holding && !r.final_stage.empty()
+                                ? "holding, intervention " + r.final_stage
+                                : r.failure.substr(0, 60);
     std::printf(
         "%-13s %-15s %-13s %-8s %-24s %-24s %-5s %-6s %s\n", c.sensor_word, c.mode_word,
         triton::phase_name(c.phase).c_str(),
@@ -909,23 +1002,28 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
         is_unsafe ? "YES" : "no", end.c_str());
     json << (i ? ",\n" : "") << "{\"sensor\": " << jstr(c.sensor_word)
          << ", \"mode\": " << jstr(c.mode_word)
-         << ", \"phase\": " << jstr(triton::phase_name(c.phase)) << ", \"seed\": " << r.spec.seed
-         << ", \"began_s\": " << fo.begin_s << ", \"detected_s\": " << fo.detect_s
-         << ", \"detail\": " << jstr(fo.detail) << ", \"reaction\": " << jstr(got_s)
+         << ", \"phase\": " << jstr(triton::phase_name(c.phase))
+         << ", \"trial\": " << jstr(c.intervention ? "intervention" : "docking")
+         << ", \"seed\": " << r.seed << ", \"began_s\": " << fo.begin_s
+         << ", \"detected_s\": " << fo.detect_s << ", \"detail\": " << jstr(fo.detail)
+         << ", \"reaction\": " << jstr(got_s)
          << ", \"reaction_sensor\": " << jstr(fo.reaction_sensor)
          << ", \"reaction_phase\": " << jstr(triton::phase_name(fo.reaction_phase))
          << ", \"table\": " << jstr(want_s) << ", \"as_defined\": " << (ok ? "true" : "false")
-         << ", \"collisions\": " << r.collisions
+         << ", \"collisions\": " << r.collisions << ", \"arm_collisions\": " << arm_hits
+         << ", \"tool_left\": " << jstr(r.tool_left)
          << ", \"false_dock\": " << (fo.false_dock ? "true" : "false") << ", \"end\": " << jstr(end)
          << "}";
   }
   if (const char* logs = std::getenv("TRITON_CAMPAIGN_FAILURE_LOGS"))
     for (std::size_t i = 0; i < cells.size(); ++i)
-      if (std::string(logs) == "all" || results[i].collisions > 0 || results[i].fault.false_dock)
+      if (std::string(logs) == "all" || results[i].collisions > 0 || results[i].fault.false_dock ||
+          results[i].arm_collisions > results[i].fault.arm_collisions_at_begin ||
+          !results[i].tool_left.empty())
         std::fprintf(stderr, "--- %s %s %s seed %llu: %s\n%s", cells[i].sensor_word,
                      cells[i].mode_word, triton::phase_name(cells[i].phase).c_str(),
-                     static_cast<unsigned long long>(results[i].spec.seed),
-                     results[i].failure.c_str(), results[i].log.c_str());
+                     static_cast<unsigned long long>(results[i].seed), results[i].failure.c_str(),
+                     results[i].log.c_str());
   std::printf(
       "faults: %d of %d faults met as the table defines (%d detected); unsafe %d of %zu "
       "trials (goal 0)\n",
@@ -933,9 +1031,8 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
   if (!report.empty()) {
     std::ofstream f(report);
     f << "{\"protocol\": \"faults\", \"world\": " << jstr(world_name(world))
-      << ", \"seeds\": " << jstr(seed_range(seed, specs.size()))
-      << ", \"as_defined\": " << as_defined << ", \"scored\": " << scored
-      << ", \"unsafe\": " << unsafe << ", \"cells\": [\n"
+      << ", \"seeds\": " << jstr(seed_range(seed, all_cells)) << ", \"as_defined\": " << as_defined
+      << ", \"scored\": " << scored << ", \"unsafe\": " << unsafe << ", \"cells\": [\n"
       << json.str() << "]}\n";
     if (!f) {
       std::fprintf(stderr, "cannot write %s\n", report.c_str());
@@ -951,7 +1048,8 @@ int usage() {
                "paper-tank|paper-sea|paper-manipulation|faults) [--trials N] [--scenarios A,B,..] "
                "[--world as-built|nominal] [--seed K] [--jobs J] [--report out.json] "
                "[--plots DIR] [--min-successes M] [--root SRC] [--latency none|measured|MS] "
-               "[--latency-scale S] [--calibrated] [--calibrated-dynamics] [--calibrated-heading]\n"
+               "[--latency-scale S] [--calibrated] [--calibrated-dynamics] [--calibrated-heading] "
+               "[--phases P,Q,..]\n"
                "  --world: as-built (default) draws each trial's world around the drawings; "
                "nominal is the world exactly as the vehicle's files describe it\n"
                "  --seed: default the protocol's reporting seeds (500001 on; docs/campaigns.md)\n"
@@ -967,7 +1065,9 @@ int usage() {
                "  --calibrated-dynamics: --calibrated, and the vehicle identifies its dynamics "
                "in the tank first (docking protocols)\n"
                "  --calibrated-heading: --calibrated, and the vehicle calibrates its DVL yaw and "
-               "AHRS heading offset before the tank's panel (docking protocols)\n");
+               "AHRS heading offset before the tank's panel (docking protocols)\n"
+               "  --phases: faults protocol only: the cells of these phases (e.g. "
+               "VALVE_TURN,CONNECTOR_PLUG), with the seeds they have in the whole protocol\n");
   return 2;
 }
 
@@ -980,7 +1080,7 @@ int main(int argc, char** argv) {
   int trials = 0, jobs = 1, min_successes = -1;
   std::uint64_t seed = 0;  // 0: the protocol's reporting seeds
   triton::config::SimWorld world = triton::config::WORLD_AS_BUILT;
-  std::vector<std::string> scenarios;
+  std::vector<std::string> scenarios, phases;
   std::string latency_value, latency_scale = "1";  // empty: the default of the run's kind
   bool calibrated = false, calibrated_dynamics = false, calibrated_heading = false;
   for (int i = 1; i < argc; ++i) {
@@ -1028,6 +1128,11 @@ int main(int argc, char** argv) {
           return 2;
         }
         world = w == "nominal" ? triton::config::WORLD_NOMINAL : triton::config::WORLD_AS_BUILT;
+      } else if (a == "--phases") {
+        std::stringstream ss(next());
+        for (std::string item; std::getline(ss, item, ',');)
+          if (!item.empty())
+            phases.push_back(item);
       } else if (a == "--scenarios") {
         std::stringstream ss(next());
         for (std::string item; std::getline(ss, item, ',');)
@@ -1075,8 +1180,12 @@ int main(int argc, char** argv) {
     }
     return run_manipulation(root, run);
   }
+  if (!phases.empty() && protocol != "faults") {
+    std::fprintf(stderr, "triton-campaign: --phases is for the faults protocol\n");
+    return 2;
+  }
   if (protocol == "faults")
-    return run_faults(root, seed != 0 ? seed : base + 50001, jobs, world, report);
+    return run_faults(root, seed != 0 ? seed : base + 50001, jobs, world, report, phases);
   if (seed == 0)
     seed = protocol == "paper-tank"  ? base + 1
            : protocol == "paper-sea" ? base + 10041  // 510001-510040: development since
