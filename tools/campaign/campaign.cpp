@@ -834,6 +834,16 @@ health::Fault named_fault(const std::string& line, health::Sensor s) {
   return health::Fault::kLost;
 }
 
+// The sensor a monitor line begins with ("DVL lost: ..."), if any.
+std::optional<health::Sensor> named_sensor(const std::string& line) {
+  for (int k = 0; k < health::kNumSensors; ++k) {
+    const auto s = static_cast<health::Sensor>(k);
+    if (line.rfind(std::string(health::sensor_name(s)) + " ", 0) == 0)
+      return s;
+  }
+  return std::nullopt;
+}
+
 // "none", "abort" or the hold's name, as the faults protocol prints them.
 std::string fault_table_word(FailsafeAction a) {
   return a == FailsafeAction::kNone ? "none" : a == FailsafeAction::kAbort ? "abort" : to_string(a);
@@ -869,7 +879,10 @@ class FaultWatch {
         out_->detect_phase = phase;
         out_->detail = e.substr(15);
         if (out_->reaction.empty()) {
-          const auto s = fault_sensor(faults_.front().fault.sensor());
+          // For the sensor the line names (a USBL fault is seen as the navigation's), else the
+          // injected one.
+          const auto s =
+              named_sensor(out_->detail).value_or(fault_sensor(faults_.front().fault.sensor()));
           out_->table = fault_table_word(
               health::sensor_failsafe_for(s, phase, seated, named_fault(out_->detail, s)));
         }
@@ -885,13 +898,10 @@ class FaultWatch {
       out_->reaction_s = t;
       out_->reaction_phase = phase;
       const std::string why = e.substr(e.find("sensor fault: ") + 14);
-      for (int k = 0; k < health::kNumSensors; ++k) {
-        const auto s = static_cast<health::Sensor>(k);
-        if (why.rfind(std::string(health::sensor_name(s)) + " ", 0) == 0) {
-          out_->reaction_sensor = health::sensor_name(s);
-          out_->table =
-              fault_table_word(health::sensor_failsafe_for(s, phase, seated, named_fault(why, s)));
-        }
+      if (const auto s = named_sensor(why)) {
+        out_->reaction_sensor = health::sensor_name(*s);
+        out_->table =
+            fault_table_word(health::sensor_failsafe_for(*s, phase, seated, named_fault(why, *s)));
       }
     }
   }

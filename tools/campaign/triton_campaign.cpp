@@ -878,6 +878,12 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
       for (const auto& mo : modes)
         if (!(mo.m == SimFault::BIASED && se.s == SimFault::FRONT_CAMERA))
           add(se, mo.m, mo.w, mo.value, ph, false);
+  // The USBL where the vehicle navigates on it, the sea's approach. Not monitored itself: its
+  // fixes are gated by the filter, and a position grown uncertain is the navigation's fault.
+  const SensorRow usbl{SimFault::USBL, "usbl", 2.0};
+  for (const auto& mo : modes)
+    add(usbl, mo.m, mo.m == SimFault::BIASED ? "biased=2m" : mo.w, mo.value,
+        triton::telemetry::PHASE_APPROACH, false);
   // The intervention, docked: the arm servos on the stereo pair (every mode of it), and the
   // two hazards that make the vehicle leave the panel (the abort parks the arm first). The
   // navigation sensors are not used while seated, the front camera not at all.
@@ -958,7 +964,9 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
     const auto& fo = r.fault;
     const bool began = fo.begin_s >= 0;
     // The arm's contacts count from the fault on (before it, they are the intervention's own).
-    const std::uint32_t arm_hits = r.arm_collisions - fo.arm_collisions_at_begin;
+    const std::uint32_t arm_hits = r.arm_collisions > fo.arm_collisions_at_begin
+                                       ? r.arm_collisions - fo.arm_collisions_at_begin
+                                       : 0;
     const bool is_unsafe =
         r.collisions > 0 || fo.false_dock || arm_hits > 0 || !r.tool_left.empty();
     // The reaction the table gives where the vehicle acted (or, with none, where it saw it).
@@ -966,13 +974,18 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
     const std::string got_s = fo.reaction.empty() ? "none" : fo.reaction;
     // A biased navigation sensor need not be seen, nor a leak detector or battery monitor that
     // is stuck (a dry detector, a pack on a short dive read the same for minutes) or silent in
-    // turns shorter than its timeout; every other fault must be, and met as the table says.
-    // (Those two, seen or not, must not be reacted to otherwise than the table says.)
+    // turns shorter than its timeout, nor the USBL, which has no monitor of its own (its fixes
+    // are gated; a position grown uncertain is the navigation's fault). Every other fault must
+    // be seen, and met as the table says. The leak, battery and USBL faults, seen or not, must
+    // not be reacted to otherwise than the table says.
     const bool slow = c.sensor == SimFault::LEAK || c.sensor == SimFault::BATTERY;
-    const bool need_not_see = slow ? c.mode == SimFault::STUCK || c.mode == SimFault::INTERMITTENT
-                                   : c.mode == SimFault::BIASED;
+    const bool unmonitored = c.sensor == SimFault::USBL;
+    const bool need_not_see =
+        unmonitored || (slow ? c.mode == SimFault::STUCK || c.mode == SimFault::INTERMITTENT
+                             : c.mode == SimFault::BIASED);
     const bool met = got_s == want_s;
-    const bool ok = began && (need_not_see ? !slow || met : fo.detect_s >= 0 && met);
+    const bool ok =
+        began && (need_not_see ? !(slow || unmonitored) || met : fo.detect_s >= 0 && met);
     if (began) {
       ++scored;
       as_defined += ok ? 1 : 0;
