@@ -520,6 +520,78 @@ TEST(NavEkfDelay, FixesOlderThanTheHistoryAreDroppedAndCounted) {
   EXPECT_TRUE(ekf.state().allFinite());
 }
 
+// A USBL head or driver that freezes sends its last fix again with new stamps. Taken as
+// measurements, they hold the estimate back where the vehicle was while it moves on; they
+// are refused and counted (`repeated`), after the start and before it (two of them would
+// agree and confirm a start), and the fixes after the freeze are used again.
+TEST(NavEkfDelay, AFrozenUsblHeadsRepeatedFixesAreRefused) {
+  NavConfig c = base_config();
+  c.set_panel_yaw_prior_rad(M_PI);
+  TruthParams p;
+  p.vision = false;                // the USBL and the dead reckoning only
+  p.v0 = tn::Vec3(0.3, 0.0, 0.0);  // 18 m in the minute the head is frozen
+  {
+    tn::Ekf ekf(c);
+    TruthGen gen(p, 21);
+    Tick last;
+    std::optional<triton::common::Vector3> frozen;
+    int sent_frozen = 0;
+    for (int i = 0; i < 20 * 100; ++i) {
+      last = gen.step();
+      const bool freeze = last.t_s >= 40 && last.t_s < 100;
+      for (auto& f : last.in.usbl) {
+        if (f.role() != triton::hw::TRANSPONDER_VEHICLE)
+          continue;
+        if (!freeze)
+          frozen = f.p_w_m();
+        else if (frozen) {
+          *f.mutable_p_w_m() = *frozen;
+          ++sent_frozen;
+        }
+      }
+      const auto accepted = ekf.counters(tn::kUsblVehicle).accepted();
+      feed(ekf, last);
+      if (freeze) {
+        EXPECT_EQ(ekf.counters(tn::kUsblVehicle).accepted(), accepted) << "t = " << last.t_s;
+      }
+    }
+    ASSERT_TRUE(ekf.initialised());
+    ASSERT_GE(sent_frozen, 15);
+    EXPECT_EQ(ekf.counters(tn::kUsblVehicle).repeated(), static_cast<unsigned>(sent_frozen));
+    // Dead-reckoned through the freeze: within 3 sigma of the truth, not held back.
+    const auto& x = ekf.state();
+    const double err_m =
+        std::hypot(x(tn::kP) - last.truth(tn::kP), x(tn::kP + 1) - last.truth(tn::kP + 1));
+    const double sigma_m =
+        std::sqrt(ekf.covariance()(tn::kP, tn::kP) + ekf.covariance()(tn::kP + 1, tn::kP + 1));
+    EXPECT_LT(err_m, 3 * sigma_m) << err_m << " m, sigma " << sigma_m << " m";
+    EXPECT_LT(err_m, 2.0);
+    // The fixes after the freeze are used again.
+    const auto accepted = ekf.counters(tn::kUsblVehicle).accepted();
+    for (int i = 0; i < 20 * 30; ++i)
+      feed(ekf, gen.step());
+    EXPECT_GE(ekf.counters(tn::kUsblVehicle).accepted(), accepted + 5);
+  }
+  {
+    // Frozen from the first fix: no vehicle start from it.
+    tn::Ekf ekf(c);
+    TruthGen gen(p, 22);
+    std::optional<triton::common::Vector3> first;
+    for (int i = 0; i < 20 * 60; ++i) {
+      Tick t = gen.step();
+      for (auto& f : t.in.usbl)
+        if (f.role() == triton::hw::TRANSPONDER_VEHICLE) {
+          if (!first)
+            first = f.p_w_m();
+          *f.mutable_p_w_m() = *first;
+        }
+      feed(ekf, t);
+    }
+    EXPECT_FALSE(ekf.initialised());
+    EXPECT_GE(ekf.counters(tn::kUsblVehicle).repeated(), 10u);
+  }
+}
+
 // A fix stamped 20 days ahead used to become the vehicle transponder's newest stamp, and every
 // genuine fix after it was refused as out of order; a DVL sample stamped an hour ahead moved
 // the filter's time there.

@@ -1408,7 +1408,7 @@ LinksView::LinksView(ConsoleModel& model, QWidget* parent) : QWidget(parent), mo
   auto* sg = new QGroupBox("Navigation filter inputs (tlm.nav_health)", this);
   auto* sl = new QVBoxLayout(sg);
   sensors_ = make_table({"sensor", "used", "gated", "stale", "invalid", "out of order", "future",
-                         "last NIS", "last update"},
+                         "repeated", "last NIS", "last update"},
                         sg);
   sl->addWidget(sensors_);
   outer->addWidget(sg);
@@ -1475,8 +1475,9 @@ void LinksView::refresh() {
       set_cell(sensors_, i, 4, QString::number(s.invalid()));
       set_cell(sensors_, i, 5, QString::number(s.out_of_order()));
       set_cell(sensors_, i, 6, QString::number(s.future()));
-      set_cell(sensors_, i, 7, num(s.last_nis(), 2));
-      set_cell(sensors_, i, 8, age(model_, model_.last_update_s(s.sensor())));
+      set_cell(sensors_, i, 7, QString::number(s.repeated()));
+      set_cell(sensors_, i, 8, num(s.last_nis(), 2));
+      set_cell(sensors_, i, 9, age(model_, model_.last_update_s(s.sensor())));
     }
   }
   for (auto* t : {links_, peers_, sensors_}) {

@@ -109,6 +109,8 @@ const char* status_name(UpdateStatus s) {
       return "reseeded";
     case UpdateStatus::kFuture:
       return "future";
+    case UpdateStatus::kRepeated:
+      return "repeated";
   }
   return "?";
 }
@@ -222,6 +224,9 @@ void Ekf::record(Sensor s, UpdateStatus st) {
       break;
     case UpdateStatus::kFuture:
       c.set_future(c.future() + 1);
+      break;
+    case UpdateStatus::kRepeated:
+      c.set_repeated(c.repeated() + 1);
       break;
     case UpdateStatus::kNotInitialised:
       break;
@@ -757,6 +762,14 @@ UpdateStatus Ekf::add_usbl(const triton::hw::UsblFix& m, std::optional<double> n
     return UpdateStatus::kOutOfOrder;
   }
   last_stamp_[s] = stamp;
+  // A frozen head repeats its last fix with new stamps: not a measurement, before the start
+  // too (two such fixes would agree, and confirm a start).
+  auto& last_p = last_usbl_p_w_[veh ? 0 : 1];
+  if (last_p && *last_p == z) {
+    record(s, UpdateStatus::kRepeated);
+    return UpdateStatus::kRepeated;
+  }
+  last_p = z;
   if (!initialised_) {
     const UpdateStatus st = offer_init_fix(m, veh);
     if (st != UpdateStatus::kNotInitialised)

@@ -60,6 +60,7 @@ enum class UpdateStatus {
   kInitialised,     // this measurement completed the initialisation
   kReseeded,        // rejected, the last of a consistent run: the panel was placed from it
   kFuture,          // stamped beyond max_future_s after the update's time: dropped
+  kRepeated,        // a USBL fix at exactly its transponder's last position: dropped
 };
 const char* status_name(UpdateStatus s);
 
@@ -202,6 +203,9 @@ class Ekf {
   double ahrs_sigma_yaw_rad_ = 0;
   std::array<triton::telemetry::SensorCounters, kNumSensors> counters_{};
   std::array<double, kNumSensors> last_stamp_{};
+  // The last fix's position of each USBL role (vehicle, panel): a head or driver that freezes
+  // sends it again with new stamps, which no measurement with noise does.
+  std::array<std::optional<Vec3>, 2> last_usbl_p_w_{};
   std::deque<HistoryEntry> history_;
   // Initialisation inputs.
   // The role's start fix once confirmed, and its latest candidates (newest last).
