@@ -802,7 +802,8 @@ std::string tool_in_operation(const triton::sim::GroundTruth& g) {
 
 namespace {
 
-// The vehicle's monitored sensor a simulated fault is on (the USBL is not monitored).
+// The vehicle's monitored sensor a simulated fault is on. The USBL is not monitored itself:
+// its faults show as the navigation's.
 health::Sensor fault_sensor(config::SimFault::Sensor s) {
   switch (s) {
     case config::SimFault::DVL:
@@ -817,8 +818,10 @@ health::Sensor fault_sensor(config::SimFault::Sensor s) {
       return health::Sensor::kLeak;
     case config::SimFault::BATTERY:
       return health::Sensor::kBattery;
+    case config::SimFault::USBL:
+      return health::Sensor::kNavigation;
     default:
-      return health::Sensor::kFrontCamera;  // the USBL is not monitored; the front camera
+      return health::Sensor::kFrontCamera;
   }
 }
 

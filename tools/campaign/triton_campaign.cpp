@@ -795,19 +795,22 @@ FaultTrial run_fault_trial(const std::string& root, const FaultCell& c, std::uin
   f.phase = c.phase;
   FaultTrial t;
   t.seed = seed;
-  if (c.intervention) {
-    // A hold while the arm finishes its safe step and parks: two minutes to see it parked.
-    const auto r = tc::run_manipulation_trial(root, seed, 0, "tank", world, tc::LatencySpec(),
-                                              false, {f}, 120);
+  auto take = [&t](const auto& r) {  // what both kinds of trial report
     t.fault = r.fault;
     t.collisions = r.collisions;
-    t.arm_collisions = r.arm_collisions;
-    t.tool_left = r.tool_left;
-    t.final_stage = r.final_stage;
     t.success = r.success;
     t.failure = r.failure;
     t.log = r.log;
     t.infeasible = r.infeasible;
+  };
+  if (c.intervention) {
+    // A hold while the arm finishes its safe step and parks: two minutes to see it parked.
+    const auto r = tc::run_manipulation_trial(root, seed, 0, "tank", world, tc::LatencySpec(),
+                                              false, {f}, 120);
+    take(r);
+    t.arm_collisions = r.arm_collisions;
+    t.tool_left = r.tool_left;
+    t.final_stage = r.final_stage;
     return t;
   }
   tc::TrialSpec spec;
@@ -816,13 +819,7 @@ FaultTrial run_fault_trial(const std::string& root, const FaultCell& c, std::uin
   spec.world = world;
   spec.max_time_s = c.phase == triton::telemetry::PHASE_APPROACH ? 900 : 600;
   spec.faults.push_back(f);
-  const auto r = tc::run_trial(root, spec);
-  t.fault = r.fault;
-  t.collisions = r.collisions;
-  t.success = r.success;
-  t.failure = r.failure;
-  t.log = r.log;
-  t.infeasible = r.infeasible;
+  take(tc::run_trial(root, spec));
   return t;
 }
 
