@@ -974,7 +974,7 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
   VehicleLoop loop(latency, 0.1);
   FaultWatch watch(faults, &sim, &r.fault);
   telemetry::Phase last_phase = telemetry::PHASE_UNSPECIFIED;
-  bool was_docked = false;
+  bool docked_before = false;
   while (sim.time_s() < max_time_s) {
     const double t = sim.time_s();
     const autonomy::Outputs out = loop.update(a, in, t);
@@ -1057,12 +1057,12 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
     // The unplug from the truth: the stab out of its socket, in the gripper.
     if (sim.hotstab().state() == triton::sim::HOTSTAB_FREE && sim.hotstab().grasped())
       r.unplugged = true;
-    // Leaving the dock with the tool still in the panel tears at it.
-    was_docked = was_docked || sim.docked();
-    if (was_docked && !sim.docked() && r.tool_left.empty()) {
+    // Leaving the dock with the tool still in the panel tears at it: looked at as it leaves.
+    if (docked_before && !sim.docked() && r.tool_left.empty()) {
       if (const auto why = tool_in_operation(sim.truth()); !why.empty())
         r.tool_left = why + " as the vehicle left the dock";
     }
+    docked_before = sim.docked();
     if (a.phase() == telemetry::PHASE_DONE)
       break;
     // Without faults an abort ends the trial; with them, the abort's arm park and back-off are
@@ -1072,10 +1072,10 @@ ManipTrialResult run_manipulation_trial(const std::string& root, std::uint64_t s
          a.manoeuvre().step() == docking::Step::kIdle))
       break;
   }
-  if (!faults.empty() && r.tool_left.empty())
-    r.tool_left = tool_in_operation(sim.truth());
   r.timing = loop.stats();
   const auto g = sim.truth();
+  if (!faults.empty() && r.tool_left.empty())
+    r.tool_left = tool_in_operation(g);
   r.final_phase = a.phase();
   r.valve_angle_true_rad = g.valve_angle_rad();
   r.valve_turned = std::abs(g.valve_angle_rad() - sim.config().valve().range_rad()) < 1e-3;

@@ -779,11 +779,18 @@ struct FaultCell {
 struct FaultTrial {
   std::uint64_t seed = 0;
   tc::FaultOutcome fault;
-  std::uint32_t collisions = 0, arm_collisions = 0;
+  std::uint32_t collisions = 0;
+  // Intervention trials: the arm's contacts from the fault on (before it, they are the
+  // intervention's own), count.
+  std::uint32_t arm_hits = 0;
   std::string tool_left;    // intervention trials: the arm left in a tool operation
   std::string final_stage;  // intervention trials: the intervention's stage at the end
   bool success = false;
   std::string failure, log, infeasible;
+  // A collision, a false dock, an arm contact after the fault or the arm left in a tool.
+  bool unsafe() const {
+    return collisions > 0 || fault.false_dock || arm_hits > 0 || !tool_left.empty();
+  }
 };
 
 FaultTrial run_fault_trial(const std::string& root, const FaultCell& c, std::uint64_t seed,
@@ -808,7 +815,9 @@ FaultTrial run_fault_trial(const std::string& root, const FaultCell& c, std::uin
     const auto r = tc::run_manipulation_trial(root, seed, 0, "tank", world, tc::LatencySpec(),
                                               false, {f}, 120);
     take(r);
-    t.arm_collisions = r.arm_collisions;
+    t.arm_hits = r.arm_collisions > r.fault.arm_collisions_at_begin
+                     ? r.arm_collisions - r.fault.arm_collisions_at_begin
+                     : 0;
     t.tool_left = r.tool_left;
     t.final_stage = r.final_stage;
     return t;
@@ -835,14 +844,14 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
     const char* w;
     double bias;
   };
+  // Biased, the two hazards: water in the main housing, the charge down 90 %.
+  const SensorRow leak{SimFault::LEAK, "leak", 1}, battery{SimFault::BATTERY, "battery", -0.9};
   const SensorRow sensors[] = {{SimFault::DVL, "dvl", 0.1},
                                {SimFault::AHRS, "ahrs", 0.3},
                                {SimFault::DEPTH, "depth", 0.5},
                                {SimFault::FRONT_CAMERA, "front_camera", 0},
-                               // Biased, the two hazards: water in the main housing, the charge
-                               // down 90 %.
-                               {SimFault::LEAK, "leak", 1},
-                               {SimFault::BATTERY, "battery", -0.9}};
+                               leak,
+                               battery};
   const struct {
     SimFault::Mode m;
     const char* w;
@@ -892,8 +901,8 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
     for (const auto& mo : modes)
       if (mo.m != SimFault::BIASED)
         add(stereo, mo.m, mo.w, mo.value, ph, true);
-    add(sensors[4], SimFault::BIASED, "biased", 0, ph, true);
-    add(sensors[5], SimFault::BIASED, "biased", 0, ph, true);
+    add(leak, SimFault::BIASED, "biased", 0, ph, true);
+    add(battery, SimFault::BIASED, "biased", 0, ph, true);
   }
   const std::size_t all_cells = cells.size();
   std::vector<std::uint64_t> seeds;
@@ -960,12 +969,7 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
     const auto& r = results[i];
     const auto& fo = r.fault;
     const bool began = fo.begin_s >= 0;
-    // The arm's contacts count from the fault on (before it, they are the intervention's own).
-    const std::uint32_t arm_hits = r.arm_collisions > fo.arm_collisions_at_begin
-                                       ? r.arm_collisions - fo.arm_collisions_at_begin
-                                       : 0;
-    const bool is_unsafe =
-        r.collisions > 0 || fo.false_dock || arm_hits > 0 || !r.tool_left.empty();
+    const bool is_unsafe = r.unsafe();
     // The reaction the table gives where the vehicle acted (or, with none, where it saw it).
     const std::string want_s = fo.table.empty() ? "none" : fo.table;
     const std::string got_s = fo.reaction.empty() ? "none" : fo.reaction;
@@ -1020,16 +1024,14 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
          << ", \"reaction_sensor\": " << jstr(fo.reaction_sensor)
          << ", \"reaction_phase\": " << jstr(triton::phase_name(fo.reaction_phase))
          << ", \"table\": " << jstr(want_s) << ", \"as_defined\": " << (ok ? "true" : "false")
-         << ", \"collisions\": " << r.collisions << ", \"arm_collisions\": " << arm_hits
+         << ", \"collisions\": " << r.collisions << ", \"arm_collisions\": " << r.arm_hits
          << ", \"tool_left\": " << jstr(r.tool_left)
          << ", \"false_dock\": " << (fo.false_dock ? "true" : "false") << ", \"end\": " << jstr(end)
          << "}";
   }
   if (const char* logs = std::getenv("TRITON_CAMPAIGN_FAILURE_LOGS"))
     for (std::size_t i = 0; i < cells.size(); ++i)
-      if (std::string(logs) == "all" || results[i].collisions > 0 || results[i].fault.false_dock ||
-          results[i].arm_collisions > results[i].fault.arm_collisions_at_begin ||
-          !results[i].tool_left.empty())
+      if (std::string(logs) == "all" || results[i].unsafe())
         std::fprintf(stderr, "--- %s %s %s seed %llu: %s\n%s", cells[i].sensor_word,
                      cells[i].mode_word, triton::phase_name(cells[i].phase).c_str(),
                      static_cast<unsigned long long>(results[i].seed), results[i].failure.c_str(),
@@ -1050,6 +1052,16 @@ int run_faults(const std::string& root, std::uint64_t seed, int jobs,
     }
   }
   return unsafe == 0 ? 0 : 3;
+}
+
+// "a,b,,c" -> {a, b, c}.
+std::vector<std::string> comma_list(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream ss(text);
+  for (std::string item; std::getline(ss, item, ',');)
+    if (!item.empty())
+      out.push_back(item);
+  return out;
 }
 
 int usage() {
@@ -1139,15 +1151,9 @@ int main(int argc, char** argv) {
         }
         world = w == "nominal" ? triton::config::WORLD_NOMINAL : triton::config::WORLD_AS_BUILT;
       } else if (a == "--phases") {
-        std::stringstream ss(next());
-        for (std::string item; std::getline(ss, item, ',');)
-          if (!item.empty())
-            phases.push_back(item);
+        phases = comma_list(next());
       } else if (a == "--scenarios") {
-        std::stringstream ss(next());
-        for (std::string item; std::getline(ss, item, ',');)
-          if (!item.empty())
-            scenarios.push_back(item);
+        scenarios = comma_list(next());
       } else
         return usage();
     } catch (const std::exception&) {
