@@ -7,11 +7,34 @@ add_library(triton_console STATIC
   include/triton/ground/console_model.hpp
   include/triton/ground/gateway_connection.hpp
   include/triton/ground/views.hpp
+  include/triton/ground/views/common.hpp
+  include/triton/ground/views/time_plot.hpp
+  include/triton/ground/views/mission_view.hpp
+  include/triton/ground/views/panel_plane.hpp
+  include/triton/ground/views/panel_view.hpp
+  include/triton/ground/views/arm_plane.hpp
+  include/triton/ground/views/arm_view.hpp
+  include/triton/ground/views/camera_image.hpp
+  include/triton/ground/views/camera_view.hpp
+  include/triton/ground/views/links_view.hpp
+  include/triton/ground/views/events_view.hpp
   include/triton/ground/main_window.hpp
   include/triton/ground/replay.hpp
   src/console_model.cpp
   src/gateway_connection.cpp
-  src/views.cpp
+  src/views/view_util.hpp
+  src/views/view_util.cpp
+  src/views/common.cpp
+  src/views/time_plot.cpp
+  src/views/mission_view.cpp
+  src/views/panel_plane.cpp
+  src/views/panel_view.cpp
+  src/views/arm_plane.cpp
+  src/views/arm_view.cpp
+  src/views/camera_image.cpp
+  src/views/camera_view.cpp
+  src/views/links_view.cpp
+  src/views/events_view.cpp
   src/main_window.cpp
   src/replay.cpp
 )

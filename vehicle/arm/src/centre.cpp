@@ -3,7 +3,8 @@
 #include <cstdio>
 #include <stdexcept>
 
-#include "triton/arm/arm.hpp"
+#include "triton/arm/centre.hpp"
+#include "triton/arm/config.hpp"
 
 namespace triton::arm {
 

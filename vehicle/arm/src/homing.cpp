@@ -1,6 +1,7 @@
 #include <cmath>
 
-#include "triton/arm/arm.hpp"
+#include "triton/arm/config.hpp"
+#include "triton/arm/homing.hpp"
 
 namespace triton::arm {
 

@@ -1,7 +1,8 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "triton/arm/arm.hpp"
+#include "triton/arm/config.hpp"
+#include "triton/arm/kinematics.hpp"
 
 namespace triton::arm {
 

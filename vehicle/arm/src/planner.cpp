@@ -1,7 +1,10 @@
 #include <algorithm>
 #include <cmath>
 
-#include "triton/arm/arm.hpp"
+#include "triton/arm/config.hpp"
+#include "triton/arm/controller.hpp"
+#include "triton/arm/planner.hpp"
+#include "triton/arm/settle.hpp"
 
 namespace triton::arm {
 

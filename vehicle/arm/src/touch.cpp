@@ -2,7 +2,8 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "triton/arm/arm.hpp"
+#include "triton/arm/config.hpp"
+#include "triton/arm/touch.hpp"
 
 namespace triton::arm {
 
