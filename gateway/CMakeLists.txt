@@ -1,5 +1,6 @@
 # The surface gateway: relay components (no I/O) and the node shell.
-add_library(triton_gateway STATIC src/command_relay.cpp src/authority.cpp src/acoustic_link.cpp)
+add_library(triton_gateway STATIC src/command_relay.cpp src/authority.cpp src/acoustic_link.cpp
+                               src/link_router.cpp src/usbl_pump.cpp)
 target_include_directories(triton_gateway PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(triton_gateway PUBLIC triton_shared triton_acoustic)
 triton_strict(triton_gateway)

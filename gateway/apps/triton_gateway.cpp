@@ -12,7 +12,9 @@
 #include "triton/gateway/acoustic_link.hpp"
 #include "triton/gateway/authority.hpp"
 #include "triton/gateway/command_relay.hpp"
+#include "triton/gateway/link_router.hpp"
 #include "triton/gateway/recorder.hpp"
+#include "triton/gateway/usbl_pump.hpp"
 #include "triton/ledger_file.hpp"
 #include "triton/liveness.hpp"
 #include "triton/msg/command.hpp"
@@ -38,70 +40,9 @@ The surface gateway. Config schema: proto/triton/config/gateway.proto
   --set client_telemetry_bind=tcp://127.0.0.1:5700
 )";
 
-constexpr const char* kTether = "tether";
-constexpr const char* kAcoustic = "acoustic";
+using triton::gateway::kAcousticLink;
+using triton::gateway::kTetherLink;
 
-// A TCP text stream to a device (the modem, the USBL head), reconnected every
-// second while it is down. Node-side I/O.
-class TcpStream {
- public:
-  TcpStream(std::string endpoint, std::string name)
-      : endpoint_(std::move(endpoint)), name_(std::move(name)) {}
-  ~TcpStream() { triton::tcp::close(fd_); }
-  TcpStream(const TcpStream&) = delete;
-  TcpStream& operator=(const TcpStream&) = delete;
-
-  // Connect as needed and read what is waiting into *in. True while connected;
-  // *dropped is set when the connection was just lost.
-  bool pump(double now_s, std::string* in, bool* dropped) {
-    *dropped = false;
-    if (fd_ < 0) {
-      if (now_s < next_try_s_)
-        return false;
-      next_try_s_ = now_s + 1.0;
-      fd_ = triton::tcp::connect(endpoint_);
-      connected_ = false;
-      return false;
-    }
-    if (!connected_) {
-      const int r = triton::tcp::connect_result(fd_);
-      if (r < 0)
-        close_now();
-      if (r <= 0)
-        return false;
-      connected_ = true;
-      std::cerr << "triton-gateway: " << name_ << " connected at " << endpoint_ << std::endl;
-    }
-    const long n = triton::tcp::read_some(fd_, in);
-    if (n == 0 || n == -2) {
-      std::cerr << "triton-gateway: " << name_ << " at " << endpoint_ << " disconnected"
-                << std::endl;
-      close_now();
-      *dropped = true;
-      return false;
-    }
-    return true;
-  }
-  bool write(const std::string& bytes) {
-    if (!connected_ || !triton::tcp::write_all(fd_, bytes, 200)) {
-      return false;
-    }
-    return true;
-  }
-  bool connected() const { return connected_; }
-
- private:
-  void close_now() {
-    triton::tcp::close(fd_);
-    fd_ = -1;
-    connected_ = false;
-  }
-  std::string endpoint_;
-  std::string name_;
-  int fd_ = -1;
-  bool connected_ = false;
-  double next_try_s_ = 0;
-};
 constexpr const char* kVehicleProcess = "triton-vehicle";
 
 int run(const triton::NodeArgs& args) {
@@ -228,7 +169,7 @@ int run(const triton::NodeArgs& args) {
       payload = relayed_buffer;
     }
     clients_pub.send_raw(topic, payload);
-    record(topic, payload, gateway::Recorder::kVehicleToSurface, kTether);
+    record(topic, payload, gateway::Recorder::kVehicleToSurface, kTetherLink);
     ++forwarded_tlm;
   });
   // The vehicle's clock relative to ours (it may run on the simulator's clock), from its
@@ -253,7 +194,7 @@ int run(const triton::NodeArgs& args) {
   // Acoustic link: the modem driver over TCP and the link component.
   std::unique_ptr<gateway::SurfaceAcousticLink> alink;
   gateway::AcousticState acoustic_saved;  // what acoustic_state_path holds
-  std::unique_ptr<TcpStream> modem;
+  std::unique_ptr<tcp::DeviceStream> modem;
   acoustic::ModemDriver driver(cfg.acoustic().emulator().vehicle_address());
   if (!cfg.acoustic_modem_connect().empty()) {
     gateway::AcousticState state;
@@ -269,25 +210,36 @@ int run(const triton::NodeArgs& args) {
         cfg.acoustic(), acoustic::load_key_file(cfg.acoustic().auth().surface_key_file()),
         acoustic::load_key_file(cfg.acoustic().auth().vehicle_key_file()), state);
     acoustic_saved = state;
-    modem = std::make_unique<TcpStream>(cfg.acoustic_modem_connect(), "acoustic modem");
+    modem = std::make_unique<tcp::DeviceStream>(cfg.acoustic_modem_connect(), "acoustic modem",
+                                                &std::cerr, "triton-gateway");
     std::cerr << "triton-gateway: acoustic link via modem " << cfg.acoustic_modem_connect()
               << " (vehicle modem address " << cfg.acoustic().emulator().vehicle_address() << ")"
               << std::endl;
   }
-  std::unique_ptr<TcpStream> usbl_head;
-  acoustic::UsblParser usbl_parser(cfg.acoustic().usbl());
-  std::string usbl_buffer;
+  std::unique_ptr<tcp::DeviceStream> usbl_head;
+  gateway::UsblLinePump usbl_pump(cfg.acoustic().usbl());
+  std::string usbl_in;
   if (!cfg.usbl_connect().empty())
-    usbl_head = std::make_unique<TcpStream>(cfg.usbl_connect(), "USBL head");
-  // The tether is up when the vehicle's heartbeats arrive and the command socket is connected
-  // (after a restart the telemetry can be back before the command connection is).
-  auto tether_up = [&] { return liveness.alive(kVehicleProcess) && vehicle_cmd.connected(); };
-  auto acoustic_ready = [&] { return alink && modem->connected(); };
+    usbl_head = std::make_unique<tcp::DeviceStream>(cfg.usbl_connect(), "USBL head", &std::cerr,
+                                                    "triton-gateway");
+  // Which link is up and which carries a command: the router, on the links' facts.
+  gateway::LinkRouter router({cfg.acoustic_lost_s(), cfg.acoustic_keepalive_s()});
+  auto links = [&] {
+    gateway::Links l;
+    l.vehicle_heard = liveness.alive(kVehicleProcess);
+    l.vehicle_command_connected = vehicle_cmd.connected();
+    l.acoustic = alink != nullptr;
+    l.modem_connected = modem && modem->connected();
+    if (alink && alink->heard())
+      l.acoustic_heard_pace_s = alink->last_heard().pace_s;
+    return l;
+  };
+  auto tether_up = [&] { return gateway::LinkRouter::tether_up(links()); };
   // The acoustic link's clocks: TTLs and retries on the monotonic one, seals and stamps on
   // the wall clock.
   auto link_clock = [&] { return acoustic::LinkClock{monotonic_s(), clock.now_s()}; };
-  // The last command given to the acoustic link, monotonic s (the keep-alive's timer).
-  double acoustic_command_s = monotonic_s();
+  // The keep-alive's timer starts now.
+  router.acoustic_command(monotonic_s());
 
   // Every answer goes back to its client and, for watchers (other consoles, recorders), onto
   // tlm.ack. The gateway's own answers are stamped as its other messages are: wall time,
@@ -388,13 +340,16 @@ int run(const triton::NodeArgs& args) {
         else if (repeat)
           answer(repeat->client, repeat->ack);
         else
-          acoustic_command_s = monotonic_s();
+          router.acoustic_command(monotonic_s());
       };
-      if (alink && alink->carries(req->command)) {
+      const gateway::Links l = links();
+      const auto intake =
+          router.intake(l, alink && alink->carries(req->command), relay.in_flight(req->command));
+      if (intake == gateway::LinkRouter::Intake::kAcoustic) {
         via_acoustic();
         continue;
       }
-      if (relay.in_flight(req->command) && !tether_up()) {
+      if (intake == gateway::LinkRouter::Intake::kHold) {
         relay.forwarded(req->identity, req->command, now);
         continue;
       }
@@ -402,16 +357,15 @@ int run(const triton::NodeArgs& args) {
         send_reply(*reject);
         continue;
       }
-      if (!tether_up() && acoustic_ready()) {
+      const auto route = router.route(l);
+      if (route == gateway::LinkRouter::Route::kAcoustic) {
         via_acoustic();  // the tether is down
         continue;
       }
-      if (!tether_up() || !vehicle_cmd.send_payload(req->payload)) {
+      if (route == gateway::LinkRouter::Route::kUnreachable ||
+          !vehicle_cmd.send_payload(req->payload)) {
         send_reply(relay.forward_failed(req->identity, req->command,
-                                        alink ? "vehicle not reachable on the tether nor the "
-                                                "acoustic modem"
-                                              : "vehicle not reachable on the tether",
-                                        now));
+                                        gateway::LinkRouter::unreachable_reason(l), now));
         continue;
       }
       relay.forwarded(req->identity, req->command, now);
@@ -420,35 +374,18 @@ int run(const triton::NodeArgs& args) {
   // Tether link checks (GatewayConfig.link_ping_period_s): a Ping the vehicle node answers
   // itself; the vehicle takes it as the surface being there, the gateway gets the latency.
   // (The acoustic keep-alive below is the same Ping, with ids of its own.)
-  std::uint64_t link_pings = 0;
-  auto link_ping = [&](const char* id_prefix, double now) {
-    cmd::Command c;
-    c.set_command_id(id_prefix + std::to_string(++link_pings));
-    c.set_sequence(static_cast<std::uint32_t>(link_pings));
-    c.set_issuer(std::string(msg::kLinkPingIssuer));
-    c.set_issued_s(now);
-    c.mutable_ping();
-    return c;
-  };
-  std::string link_ping_id;
-  double link_ping_sent_s = 0, link_ping_rtt_s = -1;
   auto send_link_ping = [&] {
-    const cmd::Command c = link_ping("link-", clock.now_s());
-    if (vehicle_cmd.send_payload(c.SerializeAsString())) {
-      link_ping_id = c.command_id();
-      link_ping_sent_s = monotonic_s();
-    }
+    const cmd::Command c = router.make_ping("link-", clock.now_s());
+    if (vehicle_cmd.send_payload(c.SerializeAsString()))
+      router.ping_sent(c.command_id(), monotonic_s());
   };
   auto from_vehicle = [&] {
     // Every ack goes back to its issuer and, for watchers (other consoles,
     // recorders), onto tlm.ack. Publishing here rather than on the vehicle
     // saves a tether message and a gateway wake-up per command.
     while (auto ack = vehicle_cmd.receive(std::chrono::milliseconds(0))) {
-      if (ack->issuer() == msg::kLinkPingIssuer) {
-        if (ack->command_id() == link_ping_id)
-          link_ping_rtt_s = monotonic_s() - link_ping_sent_s;
+      if (router.on_ack(*ack, monotonic_s()))
         continue;  // the gateway's own link check: not a client's business
-      }
       const auto r = relay.on_ack(*ack, monotonic_s());
       keep_answers();
       if (r)
@@ -469,28 +406,18 @@ int run(const triton::NodeArgs& args) {
       std::cerr << "triton-gateway: " << t.peer << " lost on the tether (no heartbeat)"
                 << std::endl;
     }
-    telemetry::LinkStatus ls;
+    const gateway::LinkFigures tether{last_heard_s, relay.last_round_trip_s(),
+                                      static_cast<unsigned>(relay.pending()), relay.delivered(),
+                                      relay.failed()};
+    std::optional<gateway::LinkFigures> acoustic_figures;
+    if (alink)
+      acoustic_figures =
+          gateway::LinkFigures{alink->last_heard().wall_s, alink->last_round_trip_s(),
+                               static_cast<unsigned>(alink->queued() + alink->pending()),
+                               alink->delivered(), alink->failed()};
+    auto ls = router.status(links(), monotonic_s(), tether, acoustic_figures,
+                            static_cast<unsigned>(watchers.count()));
     *ls.mutable_header() = clients_pub.header(msg::topics::kLinkStatus.name, now);
-    auto* l = ls.add_links();
-    l->set_name(kTether);
-    l->set_up(tether_up());
-    l->set_last_heard_s(last_heard_s);
-    l->set_latency_s(link_ping_rtt_s >= 0 ? link_ping_rtt_s : relay.last_round_trip_s());
-    l->set_queue_depth(static_cast<unsigned>(relay.pending()));
-    l->set_delivered(relay.delivered());
-    l->set_failed(relay.failed());
-    if (alink) {
-      auto* a = ls.add_links();
-      a->set_name(kAcoustic);
-      a->set_up(modem->connected() && alink->heard() &&
-                monotonic_s() - alink->last_heard().pace_s < cfg.acoustic_lost_s());
-      a->set_last_heard_s(alink->last_heard().wall_s);
-      a->set_latency_s(alink->last_round_trip_s());
-      a->set_queue_depth(static_cast<unsigned>(alink->queued() + alink->pending()));
-      a->set_delivered(alink->delivered());
-      a->set_failed(alink->failed());
-    }
-    ls.set_clients(static_cast<unsigned>(watchers.count()));
     emit(msg::topics::kLinkStatus.name, ls);
   };
   // The acoustic pump: modem bytes in, link outputs out, one frame to the modem when free.
@@ -504,7 +431,7 @@ int run(const triton::NodeArgs& args) {
     if (tether_up()) {
       // The tether carries the full-rate telemetry: keep the acoustic status in the record only.
       record(msg::topics::kMissionStatus.name, st.mission.SerializeAsString(),
-             gateway::Recorder::kVehicleToSurface, kAcoustic);
+             gateway::Recorder::kVehicleToSurface, kAcousticLink);
       return;
     }
     std::string b;
@@ -514,7 +441,7 @@ int run(const triton::NodeArgs& args) {
                                    {msg::topics::kPanelEstimate.name, &st.panel}}) {
       b = m->SerializeAsString();
       clients_pub.send_raw(topic, b);
-      record(topic, b, gateway::Recorder::kVehicleToSurface, kAcoustic);
+      record(topic, b, gateway::Recorder::kVehicleToSurface, kAcousticLink);
     }
   };
   double refusal_log_s = 0;
@@ -576,27 +503,16 @@ int run(const triton::NodeArgs& args) {
       publish_acoustic_status(st);
     if (usbl_head) {
       bool dropped = false;
-      usbl_head->pump(monotonic_s(), &usbl_buffer, &dropped);
-      std::size_t eol;
-      while ((eol = usbl_buffer.find('\n')) != std::string::npos) {
-        const std::string line = usbl_buffer.substr(0, eol);
-        usbl_buffer.erase(0, eol + 1);
-        hw::UsblFix fix;
-        const auto err = usbl_parser.parse(line, &fix, clock.now_s());
-        if (err != acoustic::UsblLineError::kNone) {
-          const auto n = usbl_parser.counts().rejected;
-          if (n <= 3 || n % 100 == 0) {
-            std::cerr << "triton-gateway: USBL line rejected (" << acoustic::to_string(err) << "), "
-                      << n << " so far" << std::endl;
-          }
-          continue;
-        }
+      usbl_in.clear();
+      usbl_head->pump(monotonic_s(), &usbl_in, &dropped);
+      const auto lines = usbl_pump.update(usbl_in, clock.now_s());
+      for (const auto& said : lines.log)
+        std::cerr << "triton-gateway: " << said << std::endl;
+      for (const auto& fix : lines.fixes) {
         record("surface.usbl", fix.SerializeAsString(), gateway::Recorder::kGateway);
         if (alink)
           alink->submit_usbl(fix, now.pace_s);
       }
-      if (usbl_buffer.size() > 4096)
-        usbl_buffer.clear();  // no line end in 4 kB: not a USBLLONG stream
     }
   };
 
@@ -635,12 +551,11 @@ int run(const triton::NodeArgs& args) {
   if (alink && cfg.acoustic_keepalive_s() > 0) {
     // A quiet operator with the tether down: keep the vehicle hearing the surface.
     loop.every_wall(std::min(1.0, cfg.acoustic_keepalive_s()), [&](double now) {
-      if (tether_up() || !acoustic_ready() ||
-          monotonic_s() - acoustic_command_s < cfg.acoustic_keepalive_s())
+      if (!router.keepalive_due(links(), monotonic_s()))
         return;
       std::string why;
-      if (alink->submit("", link_ping("keepalive-", now), link_clock(), &why))
-        acoustic_command_s = monotonic_s();
+      if (alink->submit("", router.make_ping("keepalive-", now), link_clock(), &why))
+        router.acoustic_command(monotonic_s());
     });
   }
   if (recorder) {
@@ -673,8 +588,8 @@ int run(const triton::NodeArgs& args) {
               << std::endl;
   }
   if (usbl_head) {
-    std::cerr << "triton-gateway: USBL lines: " << usbl_parser.counts().accepted << " accepted, "
-              << usbl_parser.counts().rejected << " rejected" << std::endl;
+    std::cerr << "triton-gateway: USBL lines: " << usbl_pump.counts().accepted << " accepted, "
+              << usbl_pump.counts().rejected << " rejected" << std::endl;
   }
   if (recorder) {
     recorder->close();

@@ -11,6 +11,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <ostream>
 #include <stdexcept>
 
 namespace triton::tcp {
@@ -173,6 +174,59 @@ void close(int fd) {
 bool wait_readable(int fd, int timeout_ms) {
   pollfd p{fd, POLLIN, 0};
   return ::poll(&p, 1, timeout_ms) > 0;
+}
+
+DeviceStream::DeviceStream(std::string endpoint, std::string name, std::ostream* log,
+                           std::string log_prefix, double retry_s)
+    : endpoint_(std::move(endpoint)),
+      name_(std::move(name)),
+      log_(log),
+      log_prefix_(std::move(log_prefix)),
+      retry_s_(retry_s) {}
+
+DeviceStream::~DeviceStream() {
+  close(fd_);
+}
+
+bool DeviceStream::pump(double now_s, std::string* in, bool* dropped) {
+  *dropped = false;
+  if (fd_ < 0) {
+    if (now_s < next_try_s_)
+      return false;
+    next_try_s_ = now_s + retry_s_;
+    fd_ = connect(endpoint_);
+    connected_ = false;
+    return false;
+  }
+  if (!connected_) {
+    const int r = connect_result(fd_);
+    if (r < 0)
+      close_now();
+    if (r <= 0)
+      return false;
+    connected_ = true;
+    if (log_ != nullptr)
+      *log_ << log_prefix_ << ": " << name_ << " connected at " << endpoint_ << std::endl;
+  }
+  const long n = read_some(fd_, in);
+  if (n == 0 || n == -2) {
+    if (log_ != nullptr)
+      *log_ << log_prefix_ << ": " << name_ << " at " << endpoint_ << " disconnected" << std::endl;
+    close_now();
+    *dropped = true;
+    return false;
+  }
+  return true;
+}
+
+bool DeviceStream::write(const std::string& bytes, int timeout_ms) {
+  return connected_ && write_all(fd_, bytes, timeout_ms);
+}
+
+void DeviceStream::close_now() {
+  close(fd_);
+  fd_ = -1;
+  connected_ = false;
 }
 
 }  // namespace triton::tcp

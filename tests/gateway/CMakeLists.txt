@@ -10,7 +10,7 @@ add_dependencies(test_gateway_process triton-gateway triton-keygen triton-ctl tr
                  triton-vehicle)
 # Gateway components (no I/O).
 triton_add_gtest(test_gateway LABELS unit
-  SOURCES test_authority.cpp
+  SOURCES test_authority.cpp test_link_router.cpp test_usbl_pump.cpp
   LIBS triton_gateway)
 # The gateway's recording (files in the test's temporary directory).
 triton_add_gtest(test_gateway_record LABELS unit

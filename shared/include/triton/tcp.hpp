@@ -3,6 +3,7 @@
 // shells that poll them. Endpoints are "tcp://HOST:PORT" like ZeroMQ's.
 #pragma once
 
+#include <iosfwd>
 #include <string>
 
 namespace triton::tcp {
@@ -37,5 +38,38 @@ void close(int fd);
 
 // Wait up to timeout_ms for fd to become readable.
 bool wait_readable(int fd, int timeout_ms);
+
+// A TCP byte stream to a device (the acoustic modem, the USBL head), connected
+// and reconnected by polling: a connect is tried at most every retry_s while the
+// stream is down. Node-side I/O; the owner calls pump() from its loop with its
+// monotonic clock. With a log stream, connects and drops are said there as
+// "<prefix>: <name> connected at <endpoint>" / "... disconnected".
+class DeviceStream {
+ public:
+  DeviceStream(std::string endpoint, std::string name, std::ostream* log = nullptr,
+               std::string log_prefix = {}, double retry_s = 1.0);
+  ~DeviceStream();
+  DeviceStream(const DeviceStream&) = delete;
+  DeviceStream& operator=(const DeviceStream&) = delete;
+
+  // Connects as needed and appends what is waiting to *in. True while connected;
+  // *dropped is set when the connection was lost in this call.
+  bool pump(double now_s, std::string* in, bool* dropped);
+  // Writes everything, waiting up to timeout_ms; false when not connected or the peer is gone.
+  bool write(const std::string& bytes, int timeout_ms = 200);
+  bool connected() const { return connected_; }
+  const std::string& endpoint() const { return endpoint_; }
+
+ private:
+  void close_now();
+  std::string endpoint_;
+  std::string name_;
+  std::ostream* log_;
+  std::string log_prefix_;
+  double retry_s_;
+  int fd_ = -1;
+  bool connected_ = false;
+  double next_try_s_ = 0;
+};
 
 }  // namespace triton::tcp

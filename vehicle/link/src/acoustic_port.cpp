@@ -34,6 +34,7 @@ VehicleAcousticPort::VehicleAcousticPort(const config::VehicleLinkConfig& cfg)
                 acoustic::load_key_file(cfg.acoustic().auth().surface_key_file()), {"gateway"},
                 load_state(cfg.state_path())),
       driver_(cfg.acoustic().emulator().surface_address()),
+      modem_(cfg.modem_connect(), "acoustic modem"),
       saved_(endpoint_.state()) {}
 
 void VehicleAcousticPort::save_state() {
@@ -46,33 +47,16 @@ void VehicleAcousticPort::save_state() {
     ++state_write_failures_;
 }
 
-VehicleAcousticPort::~VehicleAcousticPort() {
-  tcp::close(fd_);
-}
-
 void VehicleAcousticPort::poll(double now_s, acoustic::LinkClock t, const OnCommand& on_command,
                                const OnUsbl& on_usbl) {
   const double mono = monotonic_s();
-  if (fd_ < 0) {
-    if (mono < next_try_s_)
-      return;
-    next_try_s_ = mono + 1.0;
-    fd_ = tcp::connect(cfg_.modem_connect());
-    connected_ = false;
+  in_.clear();
+  bool dropped = false;
+  if (!modem_.pump(mono, &in_, &dropped)) {
+    if (dropped)
+      driver_.reset();
     return;
   }
-  if (!connected_) {
-    const int r = tcp::connect_result(fd_);
-    if (r < 0) {
-      tcp::close(fd_);
-      fd_ = -1;
-    }
-    if (r <= 0)
-      return;
-    connected_ = true;
-  }
-  in_.clear();
-  const long n = tcp::read_some(fd_, &in_);
   for (const auto& e : driver_.feed(in_.data(), in_.size())) {
     if (e.kind != acoustic::ModemDriver::Event::Kind::kReceived)
       continue;
@@ -86,13 +70,6 @@ void VehicleAcousticPort::poll(double now_s, acoustic::LinkClock t, const OnComm
     if (r.command && on_command)
       on_command(*r.command);
   }
-  if (n == 0 || n == -2) {
-    tcp::close(fd_);
-    fd_ = -1;
-    connected_ = false;
-    driver_.reset();
-    return;
-  }
   if (!driver_.busy(mono)) {
     auto f = driver_.take_refused();
     if (!f) {
@@ -100,7 +77,7 @@ void VehicleAcousticPort::poll(double now_s, acoustic::LinkClock t, const OnComm
       save_state();  // a moved reservation is on the disk before the frame leaves
     }
     if (f) {
-      if (!tcp::write_all(fd_, driver_.send(*f, true, mono), 200))
+      if (!modem_.write(driver_.send(*f, true, mono)))
         driver_.reset();
     }
   }

@@ -17,6 +17,7 @@
 #include "triton/acoustic/at_driver.hpp"
 #include "triton/config/acoustic.pb.h"
 #include "triton/link/acoustic_endpoint.hpp"
+#include "triton/tcp.hpp"
 
 namespace triton::link {
 
@@ -26,7 +27,6 @@ class VehicleAcousticPort {
   // (state_path). Throws on a bad key or a state file that is there but unreadable (it names
   // the file).
   explicit VehicleAcousticPort(const config::VehicleLinkConfig& cfg);
-  ~VehicleAcousticPort();
   VehicleAcousticPort(const VehicleAcousticPort&) = delete;
   VehicleAcousticPort& operator=(const VehicleAcousticPort&) = delete;
 
@@ -43,7 +43,7 @@ class VehicleAcousticPort {
     return endpoint_.status(s, pace_s);
   }
 
-  bool connected() const { return connected_; }
+  bool connected() const { return modem_.connected(); }
   double last_heard_s() const { return last_heard_s_; }  // any authentic frame from the surface
   // Writes of state_path that failed (the counter then survives no restart), count.
   std::uint64_t state_write_failures() const { return state_write_failures_; }
@@ -54,9 +54,7 @@ class VehicleAcousticPort {
   config::VehicleLinkConfig cfg_;
   AcousticEndpoint endpoint_;
   acoustic::ModemDriver driver_;
-  int fd_ = -1;
-  bool connected_ = false;
-  double next_try_s_ = 0;
+  tcp::DeviceStream modem_;
   double last_heard_s_ = 0;
   std::uint64_t state_write_failures_ = 0;
   EndpointState saved_;  // what state_path holds
