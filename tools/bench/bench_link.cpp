@@ -1,4 +1,4 @@
-// bench-link: the surface links of issue 6, with their physical baselines.
+// bench-link: the surface links (acoustic and tether), with their physical baselines.
 //  1. Acoustic end-to-end latency (simulated time, the real components:
 //     gateway::SurfaceAcousticLink -> ModemEmulator -> link::AcousticEndpoint
 //     and back) of a status update (vehicle queues it -> console has it) and of

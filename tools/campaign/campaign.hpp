@@ -309,7 +309,7 @@ triton::cmd::Command make_command(const std::string& id, std::uint32_t seq, doub
 // root: the source tree (configs). Deterministic for a spec.
 TrialResult run_trial(const std::string& root, const TrialSpec& spec);
 
-// The full intervention (issue 8) in lock-step: dock, detect, arm init, valve turn, unplug,
+// The full intervention in lock-step: dock, detect, arm init, valve turn, unplug,
 // undock, redock, plug, park, undock. Scored with the simulator's truth.
 struct ManipTrialResult {
   std::string scenario = "tank";

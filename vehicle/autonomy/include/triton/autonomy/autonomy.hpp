@@ -2,7 +2,7 @@
 // detector on the front camera, the docking manoeuvre, the cascade controller and the
 // mission phases of the executive (IDLE -> NAV_INIT -> APPROACH -> CENTER -> DOCK_APPROACH
 // -> DOCK_PUSH -> UNDOCK -> DONE, ABORT from every phase). With manipulation.enabled the
-// docked intervention runs between DOCK_PUSH and the final UNDOCK (issue 8): DETECT ->
+// docked intervention runs between DOCK_PUSH and the final UNDOCK: DETECT ->
 // ARM_INIT -> VALVE_TURN -> CONNECTOR_UNPLUG -> UNDOCK -> REDOCK -> CONNECTOR_PLUG -> ARM_PARK
 // -> UNDOCK -> DONE. Inputs are the hardware-interface messages and commands that arrived;
 // outputs are the thruster set-points, the arm and gripper commands and the telemetry.

@@ -1,4 +1,4 @@
-// The docked intervention (issue 8) as one component: DETECT (valve and
+// The docked intervention as one component: DETECT (valve and
 // connector from the down-looking stereo pair), ARM_INIT (homing, T_a_c
 // calibration with the gripper marker), VALVE_TURN, CONNECTOR_UNPLUG, then
 // (after the owner undocks and redocks the vehicle) CONNECTOR_PLUG from fresh
@@ -160,7 +160,7 @@ class Manipulation {
   // and parks from the homed angles (without the servo's calibration, a few mrad).
   void restore_held(const ManipSnapshot& m, double t_s);
   bool restored() const { return restored_; }
-  // Link-loss failsafe (issue 6): finish the current safe step, then park the arm and hold
+  // Link-loss failsafe: finish the current safe step, then park the arm and hold
   // (stage kSafePark, then kHeld). Nothing to do in kIdle, kDone, kUndockRequested or the
   // abort stages (an abort already ends parked). Idempotent.
   void safe_park(double t_s, const std::string& why);

@@ -1,8 +1,8 @@
 // The mission executive: phases, the command rules of each phase, step mode,
 // pause/resume and duplicate-safe command handling. A component: no I/O.
 //
-// Foundation stage: a started mission enters the placeholder phase RUNNING;
-// the docking and manipulation phases replace it (issues 5 and 8).
+// Driven (the autonomy pipeline owns the phase logic), a started mission enters
+// NAV_INIT; undriven (the command rules alone), it enters RUNNING.
 #pragma once
 
 #include <string>
@@ -19,8 +19,8 @@ namespace triton::mission {
 struct ExecutiveConfig {
   std::size_t command_memory = 4096;    // commands remembered for duplicate detection, count
   std::string responder = "girona500";  // name put in acks' header.source
-  // false: a started mission enters the placeholder RUNNING (the node shell without the
-  // autonomy pipeline); true: start enters NAV_INIT and the owner (triton::autonomy::
+  // false: a started mission enters RUNNING (the executive without the autonomy
+  // pipeline); true: start enters NAV_INIT and the owner (triton::autonomy::
   // Autonomy) drives the phases with advance().
   bool phases_driven = false;
 };

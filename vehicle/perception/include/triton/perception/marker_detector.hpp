@@ -1,4 +1,4 @@
-// ArUco marker detector (OpenCV contrib aruco, issue 8): the connector
+// ArUco marker detector (OpenCV contrib aruco): the connector
 // marker beside the hot stab gives T_c_m and the handle T_c_h = T_c_m * T_m_h
 // (T_m_h calibrated off-line, from config); when it is occluded the handle
 // follows from the valve, T_c_h = T_c_v * Rz(-angle) * T_v_h, flagged less

@@ -1,4 +1,4 @@
-// Valve detector (down-looking stereo pair, issue 8; paper eqs. 12-14): a
+// Valve detector (down-looking stereo pair; paper eqs. 12-14): a
 // hue-saturation histogram trained on the red markers is back-projected in
 // each rectified image, the three blob centroids are matched left/right and
 // triangulated, a fourth point is put at the T's cross (the middle of the
