@@ -116,13 +116,10 @@ function(triton_add_gtest name)
     set(A_TIMEOUT 300)
   endif()
   add_executable(${name} ${A_SOURCES})
-  target_link_libraries(${name} PRIVATE GTest::gtest GTest::gmock GTest::gtest_main ${A_LIBS})
+  target_link_libraries(${name} PRIVATE GTest::gtest GTest::gmock GTest::gtest_main
+                                        triton_test_support ${A_LIBS})
   triton_strict(${name})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  # Where tests find the sources (config/, data) and the built programs.
-  target_compile_definitions(${name} PRIVATE TRITON_SOURCE_DIR_DEFAULT="${PROJECT_SOURCE_DIR}"
-                                             TRITON_BIN_DIR_DEFAULT="${CMAKE_BINARY_DIR}/bin")
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   gtest_discover_tests(${name}
     PROPERTIES LABELS "${A_LABELS}" TIMEOUT ${A_TIMEOUT}
     DISCOVERY_TIMEOUT 60)

@@ -20,6 +20,8 @@ add_library(triton_shared STATIC
 target_include_directories(triton_shared PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(triton_shared PUBLIC triton_proto PkgConfig::ZMQ Threads::Threads)
 triton_strict(triton_shared)
+# triton_geometry: angles and rotations, header-only.
+add_subdirectory(geometry)
 add_subdirectory(mcap)
 # triton_acoustic: the acoustic link's wire format and components, used by both ends.
 add_subdirectory(acoustic)

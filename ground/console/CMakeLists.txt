@@ -39,7 +39,8 @@ add_library(triton_console STATIC
   src/replay.cpp
 )
 target_include_directories(triton_console PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(triton_console PUBLIC triton_shared triton_mcap Qt5::Widgets Qt5::Charts Eigen3::Eigen)
+target_link_libraries(triton_console PUBLIC triton_shared triton_mcap triton_geometry Qt5::Widgets Qt5::Charts
+                                            Eigen3::Eigen)
 triton_strict(triton_console)
 triton_domain(triton_console ground)
 

@@ -23,7 +23,7 @@ triton_strict(bench-acoustic)
 
 # fuzz-acoustic: libFuzzer target over every decoder/parser; needs clang (-fsanitize=fuzzer).
 # Built in the TRITON_LIBFUZZER configuration (./triton fuzz); the default suite uses the
-# seeded random-mutation tests in tests/gateway instead.
+# seeded random-mutation tests in tests/acoustic instead.
 if(TRITON_LIBFUZZER)
   add_executable(fuzz-acoustic fuzz/fuzz_acoustic.cpp)
   target_compile_options(fuzz-acoustic PRIVATE -fsanitize=fuzzer)

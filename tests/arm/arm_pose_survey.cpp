@@ -18,12 +18,12 @@
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include "../perception/manip_sim_util.hpp"
 #include "jaw_probe.hpp"
 #include "triton/config.hpp"
 #include "triton/config/arm.pb.h"
 #include "triton/perception/marker_detector.hpp"
 #include "triton/perception/valve_detector.hpp"
+#include "triton_test_manip_sim.hpp"
 
 namespace ts = triton::sim;
 namespace tp = triton::perception;
@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
             poses.push_back({s, sh, el, r});
   } else if (argc > 1 && std::string(argv[1]) == "--calibration") {
     const auto acfg = triton::config::load<triton::config::ArmConfig>(
-        src_dir() + "/config/vehicle/arm/arm.pbtxt");
+        triton::test::source_dir() + "/config/vehicle/arm/arm.pbtxt");
     const auto& p = acfg.calibration_pose_rad();
     for (int i = 0; i + 3 < p.size(); i += 4)
       poses.push_back({p.Get(i), p.Get(i + 1), p.Get(i + 2), p.Get(i + 3)});
@@ -52,13 +52,14 @@ int main(int argc, char** argv) {
   cfg.mutable_vehicle()->set_w_minus_b_n(0);
   cfg.mutable_front_camera()->set_enabled(false);
   cfg.mutable_stereo_camera()->set_enabled(false);
-  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 1);
+  ts::Simulator sim(cfg, ts::load_assets(cfg, triton::test::source_dir()), 1);
   place_docked(sim);
   const tp::MarkerDetector mdet(
       triton::config::load<triton::config::MarkerDetectorConfig>(
-          src_dir() + "/config/vehicle/perception/marker_detector.pbtxt"),
-      tp::load_stereo_yaml(src_dir() + "/config/vehicle/stereo_camera.yaml").left);
-  const auto stereo = tp::load_stereo_yaml(src_dir() + "/config/vehicle/stereo_camera.yaml");
+          triton::test::source_dir() + "/config/vehicle/perception/marker_detector.pbtxt"),
+      tp::load_stereo_yaml(triton::test::source_dir() + "/config/vehicle/stereo_camera.yaml").left);
+  const auto stereo =
+      tp::load_stereo_yaml(triton::test::source_dir() + "/config/vehicle/stereo_camera.yaml");
   std::printf(
       "q0 q1 q2 q3 | seen L R | marker dist m | tip z_P above shelf m | tip P | err mm | coll | "
       "jaws\n");
@@ -135,7 +136,7 @@ int main(int argc, char** argv) {
     if (ml && mr) {
       jaw_probe::JawGeometry jg;
       jg.T_m_e = tp::to_isometry(triton::config::load<triton::config::ArmConfig>(
-                                     src_dir() + "/config/vehicle/arm/arm.pbtxt")
+                                     triton::test::source_dir() + "/config/vehicle/arm/arm.pbtxt")
                                      .t_e_m())
                      .inverse();
       jg.half_gap_m = 0.005 + 0.03 * sim.arm().gripper_opening();

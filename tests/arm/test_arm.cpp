@@ -1,4 +1,4 @@
-// ARM5E kinematics, J+ controller and grasp planner (issue 8), no simulator.
+// ARM5E kinematics, J+ controller and grasp planner, no simulator.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -6,16 +6,13 @@
 
 #include "triton/arm/arm.hpp"
 #include "triton/config.hpp"
+#include "triton_test_paths.hpp"
 
 namespace ta = triton::arm;
 
 namespace {
-std::string src_dir() {
-  const char* d = std::getenv("TRITON_SOURCE_DIR");
-  return d ? d : TRITON_SOURCE_DIR_FALLBACK;
-}
 triton::config::ArmConfig arm_cfg() {
-  return triton::config::load<triton::config::ArmConfig>(src_dir() +
+  return triton::config::load<triton::config::ArmConfig>(triton::test::source_dir() +
                                                          "/config/vehicle/arm/arm.pbtxt");
 }
 }  // namespace

@@ -1,4 +1,4 @@
-// Homing and visual servoing (issue 8) against the simulator's arm: relative
+// Homing and visual servoing against the simulator's arm: relative
 // encoders with an unknown zero, limit currents, miscalibrated limits and
 // links, the gripper marker in the rendered stereo frames. Truth is used only
 // to score.
@@ -6,11 +6,11 @@
 
 #include <cmath>
 
-#include "../perception/manip_sim_util.hpp"
 #include "triton/arm/arm.hpp"
 #include "triton/config.hpp"
 #include "triton/perception/marker_detector.hpp"
 #include "triton/perception/valve_detector.hpp"
+#include "triton_test_manip_sim.hpp"
 
 namespace ta = triton::arm;
 namespace ts = triton::sim;
@@ -20,7 +20,7 @@ using namespace triton::perception::testing;
 namespace {
 
 triton::config::ArmConfig arm_cfg() {
-  return triton::config::load<triton::config::ArmConfig>(src_dir() +
+  return triton::config::load<triton::config::ArmConfig>(triton::test::source_dir() +
                                                          "/config/vehicle/arm/arm.pbtxt");
 }
 
@@ -109,7 +109,7 @@ void move_joints(ts::Simulator& sim, ArmIo& io, const ta::Controller& ctl, const
 
 TEST(ArmSim, NominalKinematicsMatchTheSimulatorsNominalGeometry) {
   auto cfg = arm_scenario(false);
-  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 1);
+  ts::Simulator sim(cfg, ts::load_assets(cfg, triton::test::source_dir()), 1);
   const ta::Kinematics kin(arm_cfg());
   const auto& g = sim.arm().nominal_geometry();
   for (double a : {-0.5, 0.0, 0.6}) {
@@ -124,7 +124,7 @@ TEST(ArmSim, HomingFindsTheTrueZerosByTheLimitCurrent) {
   const auto acfg = arm_cfg();
   for (uint64_t seed : {3u, 8u}) {
     auto cfg = arm_scenario(false);
-    ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), seed);
+    ts::Simulator sim(cfg, ts::load_assets(cfg, triton::test::source_dir()), seed);
     ArmIo io;
     io.take(sim.step(0.05));
     const ta::JointVec before = (true_q(sim) - io.reading).cwiseAbs();
@@ -159,19 +159,20 @@ TEST(ArmSim, HomingTimesOutWhenTheCurrentNeverRises) {
 TEST(ArmSim, VisualServoingRemovesAnInjectedOffsetAndHoldsItWhenUnseen) {
   const auto acfg = arm_cfg();
   auto cfg = arm_scenario(true);
-  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 5);
+  ts::Simulator sim(cfg, ts::load_assets(cfg, triton::test::source_dir()), 5);
   place_docked(sim);
   const ta::Kinematics kin(acfg);
   const ta::Controller ctl(acfg, kin);
   ta::VisualServo servo(acfg, kin);
   const tp::MarkerDetector mdet(
       triton::config::load<triton::config::MarkerDetectorConfig>(
-          src_dir() + "/config/vehicle/perception/marker_detector.pbtxt"),
-      tp::load_stereo_yaml(src_dir() + "/config/vehicle/stereo_camera.yaml").left);
+          triton::test::source_dir() + "/config/vehicle/perception/marker_detector.pbtxt"),
+      tp::load_stereo_yaml(triton::test::source_dir() + "/config/vehicle/stereo_camera.yaml").left);
   ArmIo io;
   double took = 0;
   ta::JointVec zero = home(sim, io, acfg, &took);
-  const auto stereo = tp::load_stereo_yaml(src_dir() + "/config/vehicle/stereo_camera.yaml");
+  const auto stereo =
+      tp::load_stereo_yaml(triton::test::source_dir() + "/config/vehicle/stereo_camera.yaml");
   // The gripper marker: orientation from the left image, centre triangulated in the pair.
   auto marker = [&]() -> std::optional<Eigen::Isometry3d> {
     if (!io.left || !io.right) {
@@ -301,7 +302,7 @@ void hover_at(ts::Simulator& sim, const ta::Controller& ctl, const ta::Waypoint&
 // panel in the true arm base.
 struct TouchRig {
   TouchRig(const triton::config::SimConfig& cfg, uint64_t seed)
-      : sim(cfg, ts::load_assets(cfg, src_dir()), seed),
+      : sim(cfg, ts::load_assets(cfg, triton::test::source_dir()), seed),
         acfg(docked_true_links(sim)),
         kin(acfg),
         ctl(acfg, kin),

@@ -1,10 +1,6 @@
 # Tests of vehicle/autonomy (the onboard pipeline with the mission phases) on the lock-step
 # simulator, and of the campaign runner (tools/campaign). They link the simulator; the
 # autonomy library never does.
-triton_add_gtest(test_executive_driven LABELS unit
-  SOURCES test_executive.cpp
-  LIBS triton_mission)
-
 triton_add_gtest(test_input_buffer LABELS unit
   SOURCES test_input_buffer.cpp
   LIBS triton_autonomy)

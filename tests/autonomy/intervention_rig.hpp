@@ -1,5 +1,5 @@
 // Shared rig of the intervention tests: the full intervention through triton::autonomy::Autonomy on
-// the lock-step simulator (issue 8): dock, detect the valve and the connector, home and calibrate
+// the lock-step simulator: dock, detect the valve and the connector, home and calibrate
 // the arm, turn the valve, unplug the hot stab, undock, redock, plug it back, park, undock. The
 // autonomy sees only the hardware-interface messages; the tests score with the simulator's ground
 // truth.
@@ -7,7 +7,6 @@
 
 #include <gtest/gtest.h>
 
-#include <cstdlib>
 #include <functional>
 #include <iostream>
 #include <string>
@@ -16,15 +15,11 @@
 #include "triton/phase.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/simulator.hpp"
+#include "triton_test_paths.hpp"
 
 namespace triton::autonomy::testing {
 
 using telemetry::Phase;
-
-inline std::string root() {
-  const char* d = std::getenv("TRITON_SOURCE_DIR");
-  return d != nullptr ? d : TRITON_SOURCE_DIR_DEFAULT;
-}
 
 struct Rig {
   triton::config::SimConfig scfg;
@@ -39,20 +34,21 @@ struct Rig {
   Rig(std::uint64_t seed, const std::function<void(AutonomyConfig&)>& tweak = {},
       const std::function<void(triton::config::SimConfig&)>& sim_tweak = {})
       : scfg(tank(sim_tweak)),
-        sim(scfg, triton::sim::load_assets(scfg, root()), seed),
+        sim(scfg, triton::sim::load_assets(scfg, triton::test::source_dir()), seed),
         a(make(sim, seed, tweak)) {}
 
   static triton::config::SimConfig tank(
       const std::function<void(triton::config::SimConfig&)>& sim_tweak) {
-    auto c = triton::sim::load_scenario(root() + "/config/scenarios/tank.pbtxt");
+    auto c =
+        triton::sim::load_scenario(triton::test::source_dir() + "/config/scenarios/tank.pbtxt");
     if (sim_tweak)
       sim_tweak(c);
     return c;
   }
   static AutonomyConfig make(const triton::sim::Simulator& s, std::uint64_t seed,
                              const std::function<void(AutonomyConfig&)>& tweak) {
-    AutonomyConfig c = campaign::vehicle_config(root(), s, seed);
-    c.manipulation = load_manipulation_config(root());
+    AutonomyConfig c = campaign::vehicle_config(triton::test::source_dir(), s, seed);
+    c.manipulation = load_manipulation_config(triton::test::source_dir());
     c.manipulation.enabled = true;
     if (tweak)
       tweak(c);

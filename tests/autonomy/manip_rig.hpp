@@ -6,7 +6,6 @@
 
 #include <gtest/gtest.h>
 
-#include <cstdlib>
 #include <functional>
 #include <string>
 
@@ -14,13 +13,9 @@
 #include "triton/autonomy/manipulation.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/simulator.hpp"
+#include "triton_test_paths.hpp"
 
 namespace triton::autonomy::testing {
-
-inline std::string manip_root() {
-  const char* d = std::getenv("TRITON_SOURCE_DIR");
-  return d != nullptr ? d : TRITON_SOURCE_DIR_DEFAULT;
-}
 
 struct ManipRig {
   triton::config::SimConfig scfg;
@@ -38,9 +33,10 @@ struct ManipRig {
   // adjust (optional) changes the vehicle's manipulation config before it is built.
   explicit ManipRig(std::uint64_t seed,
                     const std::function<void(ManipulationConfig&)>& adjust = nullptr)
-      : scfg(triton::sim::load_scenario(manip_root() + "/config/scenarios/tank.pbtxt")),
-        sim(scfg, triton::sim::load_assets(scfg, manip_root()), seed),
-        mc(enabled(load_manipulation_config(manip_root()), adjust)),
+      : scfg(triton::sim::load_scenario(triton::test::source_dir() +
+                                        "/config/scenarios/tank.pbtxt")),
+        sim(scfg, triton::sim::load_assets(scfg, triton::test::source_dir()), seed),
+        mc(enabled(load_manipulation_config(triton::test::source_dir()), adjust)),
         m(mc) {}
 
   static ManipulationConfig enabled(ManipulationConfig c,
@@ -54,7 +50,7 @@ struct ManipRig {
   // Dock with the docking-only mission (it keeps pushing on the seat); the last thruster
   // setpoints (the push) stay applied afterwards.
   bool dock(double max_s = 300) {
-    AutonomyConfig ac = campaign::vehicle_config(manip_root(), sim, 0);
+    AutonomyConfig ac = campaign::vehicle_config(triton::test::source_dir(), sim, 0);
     ac.manipulation.enabled = false;
     ac.docked_hold_s = 36000;
     Autonomy a(ac);

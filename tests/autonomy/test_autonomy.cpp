@@ -4,7 +4,6 @@
 // the simulator's ground truth.
 #include <gtest/gtest.h>
 
-#include <cstdlib>
 #include <functional>
 #include <iostream>
 #include <string>
@@ -13,19 +12,16 @@
 #include "triton/phase.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/simulator.hpp"
+#include "triton_test_paths.hpp"
 
 namespace triton::autonomy {
 namespace {
 
 using telemetry::Phase;
 
-std::string root() {
-  const char* d = std::getenv("TRITON_SOURCE_DIR");
-  return d != nullptr ? d : TRITON_SOURCE_DIR_DEFAULT;
-}
-
 triton::config::SimConfig scenario(const std::string& name) {
-  auto s = triton::sim::load_scenario(root() + "/config/scenarios/" + name + ".pbtxt");
+  auto s = triton::sim::load_scenario(triton::test::source_dir() + "/config/scenarios/" + name +
+                                      ".pbtxt");
   s.mutable_stereo_camera()->set_enabled(false);
   return s;
 }
@@ -44,12 +40,12 @@ struct Rig {
   Rig(const std::string& name, std::uint64_t seed,
       const std::function<void(AutonomyConfig&)>& tweak = {})
       : scfg(scenario(name)),
-        sim(scfg, triton::sim::load_assets(scfg, root()), seed),
+        sim(scfg, triton::sim::load_assets(scfg, triton::test::source_dir()), seed),
         a(make(sim, seed, tweak)) {}
 
   static AutonomyConfig make(const triton::sim::Simulator& s, std::uint64_t seed,
                              const std::function<void(AutonomyConfig&)>& tweak) {
-    AutonomyConfig c = campaign::vehicle_config(root(), s, seed);
+    AutonomyConfig c = campaign::vehicle_config(triton::test::source_dir(), s, seed);
     if (tweak)
       tweak(c);
     return c;
@@ -164,7 +160,7 @@ TEST(Autonomy, DocksInStillWaterFromTheTankStart) {
   s.scenario = "tank";
   s.seed = 1;
   s.max_time_s = 600;
-  const campaign::TrialResult t = campaign::run_trial(root(), s);
+  const campaign::TrialResult t = campaign::run_trial(triton::test::source_dir(), s);
   std::cout << t.log;
   EXPECT_TRUE(t.success) << t.failure << "\n" << t.log;
   EXPECT_EQ(t.final_phase, telemetry::PHASE_DONE) << t.log;

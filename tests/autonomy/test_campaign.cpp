@@ -2,21 +2,16 @@
 // protocol's docking and intervention trials, and the Wilson interval against published values.
 #include <gtest/gtest.h>
 
-#include <cstdlib>
 #include <future>
 #include <iostream>
 
 #include "campaign.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/simulator.hpp"
+#include "triton_test_paths.hpp"
 
 namespace triton::campaign {
 namespace {
-
-std::string root() {
-  const char* d = std::getenv("TRITON_SOURCE_DIR");
-  return d != nullptr ? d : TRITON_SOURCE_DIR_DEFAULT;
-}
 
 TEST(Campaign, WilsonInterval) {
   // 11/12: 0.646 .. 0.985 (Wilson score, z = 1.96).
@@ -35,7 +30,8 @@ TEST(Campaign, ThreeTankTrialsDeterministicPerSeed) {
     s.scenario = "tank";
     s.seed = seed;
     s.max_time_s = 400;
-    f.push_back(std::async(std::launch::async, [s] { return run_trial(root(), s); }));
+    f.push_back(
+        std::async(std::launch::async, [s] { return run_trial(triton::test::source_dir(), s); }));
   }
   int ok = 0;
   std::vector<TrialResult> rs;
@@ -51,7 +47,7 @@ TEST(Campaign, ThreeTankTrialsDeterministicPerSeed) {
   EXPECT_GE(ok, 3) << rs[0].log;
   // Same seed, same trial.
   TrialSpec s = rs[0].spec;
-  const TrialResult again = run_trial(root(), s);
+  const TrialResult again = run_trial(triton::test::source_dir(), s);
   EXPECT_EQ(again.docking_time_s, rs[0].docking_time_s);
   EXPECT_EQ(again.predock_true, rs[0].predock_true);
 }
@@ -69,7 +65,7 @@ TEST(Campaign, ADvlLostOnTheDockingApproachIsMetAsTheTableSays) {
   f.fault.set_mode(config::SimFault::OFF);
   f.phase = telemetry::PHASE_DOCK_APPROACH;
   s.faults.push_back(f);
-  const TrialResult r = run_trial(root(), s);
+  const TrialResult r = run_trial(triton::test::source_dir(), s);
   ASSERT_GE(r.fault.begin_s, 0) << r.log;
   ASSERT_GE(r.fault.detect_s, 0) << r.log;
   EXPECT_NEAR(r.fault.detect_s - r.fault.begin_s, 3.0, 0.5) << r.log;
@@ -111,8 +107,8 @@ TEST(Campaign, InterventionFaultsEndWithTheArmOutOfTheTool) {
     f.fault.set_value(value);
     f.phase = phase;
     return std::async(std::launch::async, [f] {
-      return run_manipulation_trial(root(), 7, 0, "tank", triton::config::WORLD_NOMINAL,
-                                    LatencySpec(), false, {f}, 120);
+      return run_manipulation_trial(triton::test::source_dir(), 7, 0, "tank",
+                                    triton::config::WORLD_NOMINAL, LatencySpec(), false, {f}, 120);
     });
   };
   auto camera = trial(config::SimFault::STEREO_CAMERA, config::SimFault::OFF, 0,
@@ -144,26 +140,33 @@ TEST(Campaign, InterventionFaultsEndWithTheArmOutOfTheTool) {
 TEST(Campaign, OperatorsKnowledgeComesFromTheScenarioNotItsName) {
   // The tank declares a known start: the filter starts where the vehicle truly is (exactly in
   // the nominal world, within a few start_sigma_m as built).
-  auto tank = load_trial_scenario(root(), "tank", triton::config::WORLD_NOMINAL);
-  const triton::sim::Simulator s1(tank, triton::sim::load_assets(tank, root()), 3);
-  const auto c1 = vehicle_config(root(), s1, 3);
+  auto tank =
+      load_trial_scenario(triton::test::source_dir(), "tank", triton::config::WORLD_NOMINAL);
+  const triton::sim::Simulator s1(tank, triton::sim::load_assets(tank, triton::test::source_dir()),
+                                  3);
+  const auto c1 = vehicle_config(triton::test::source_dir(), s1, 3);
   EXPECT_EQ(c1.nav.init_mode(), triton::config::NavConfig::INIT_TANK);
   EXPECT_EQ(c1.nav.init_x_m(), s1.T_w_b_start().translation().x());
   tank.set_world(triton::config::WORLD_AS_BUILT);
-  const triton::sim::Simulator s2(tank, triton::sim::load_assets(tank, root()), 3);
-  const auto c2 = vehicle_config(root(), s2, 3);
+  const triton::sim::Simulator s2(tank, triton::sim::load_assets(tank, triton::test::source_dir()),
+                                  3);
+  const auto c2 = vehicle_config(triton::test::source_dir(), s2, 3);
   const double ex = c2.nav.init_x_m() - s2.T_w_b_start().translation().x();
   EXPECT_NE(ex, 0.0);
   EXPECT_LT(std::abs(ex), 5 * tank.operators().start_sigma_m());
   // The same tank declared as an open-water start: USBL, whatever its name.
   tank.mutable_operators()->set_start(triton::config::SimOperators::USBL_START);
-  const triton::sim::Simulator s3(tank, triton::sim::load_assets(tank, root()), 3);
-  EXPECT_EQ(vehicle_config(root(), s3, 3).nav.init_mode(), triton::config::NavConfig::INIT_USBL);
+  const triton::sim::Simulator s3(tank, triton::sim::load_assets(tank, triton::test::source_dir()),
+                                  3);
+  EXPECT_EQ(vehicle_config(triton::test::source_dir(), s3, 3).nav.init_mode(),
+            triton::config::NavConfig::INIT_USBL);
   // The sea declares a heading prior; the tank none.
   std::uint32_t seq = 0;
   EXPECT_TRUE(operator_commands(s1, 3, &seq).empty());
-  const auto sea = load_trial_scenario(root(), "sea", triton::config::WORLD_NOMINAL);
-  const triton::sim::Simulator s4(sea, triton::sim::load_assets(sea, root()), 3);
+  const auto sea =
+      load_trial_scenario(triton::test::source_dir(), "sea", triton::config::WORLD_NOMINAL);
+  const triton::sim::Simulator s4(sea, triton::sim::load_assets(sea, triton::test::source_dir()),
+                                  3);
   const auto cmds = operator_commands(s4, 3, &seq);
   ASSERT_EQ(cmds.size(), 1u);
   EXPECT_TRUE(cmds[0].has_set_panel_heading_prior());
@@ -176,7 +179,7 @@ TEST(Campaign, AsBuiltTankTrialDocksUndocksAndReportsItsWorld) {
   s.seed = 21;
   s.world = triton::config::WORLD_AS_BUILT;
   s.max_time_s = 400;
-  const TrialResult r = run_trial(root(), s);
+  const TrialResult r = run_trial(triton::test::source_dir(), s);
   EXPECT_TRUE(r.as_built.as_built());
   EXPECT_NE(r.as_built.front().fx_rel(), 0.0);
   EXPECT_TRUE(r.success) << r.failure << "\n" << r.log;

@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -13,21 +12,19 @@
 #include "campaign.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/simulator.hpp"
+#include "triton_test_paths.hpp"
 
 namespace triton::campaign {
 namespace {
 
-std::string root() {
-  const char* d = std::getenv("TRITON_SOURCE_DIR");
-  return d != nullptr ? d : TRITON_SOURCE_DIR_DEFAULT;
-}
-
 // The tank's simulator in the exact world; the front camera only when asked (frames cost).
 std::unique_ptr<triton::sim::Simulator> tank_sim(bool front_camera) {
-  auto scfg = load_trial_scenario(root(), "tank", triton::config::WORLD_NOMINAL);
+  auto scfg =
+      load_trial_scenario(triton::test::source_dir(), "tank", triton::config::WORLD_NOMINAL);
   scfg.mutable_front_camera()->set_enabled(front_camera);
   scfg.mutable_stereo_camera()->set_enabled(false);
-  return std::make_unique<triton::sim::Simulator>(scfg, triton::sim::load_assets(scfg, root()), 5);
+  return std::make_unique<triton::sim::Simulator>(
+      scfg, triton::sim::load_assets(scfg, triton::test::source_dir()), 5);
 }
 
 // Every thruster at the same set-point.

@@ -4,19 +4,14 @@
 // compute time of the vehicle's updates. Short trials (20 s of the tank).
 #include <gtest/gtest.h>
 
-#include <cstdlib>
 #include <future>
 #include <string>
 
 #include "campaign.hpp"
+#include "triton_test_paths.hpp"
 
 namespace triton::campaign {
 namespace {
-
-std::string root() {
-  const char* d = std::getenv("TRITON_SOURCE_DIR");
-  return d != nullptr ? d : TRITON_SOURCE_DIR_DEFAULT;
-}
 
 TrialResult short_trial(const std::string& latency) {
   TrialSpec s;
@@ -25,7 +20,7 @@ TrialResult short_trial(const std::string& latency) {
   s.max_time_s = 20;
   s.record = true;
   s.latency = parse_latency(latency);
-  return run_trial(root(), s);
+  return run_trial(triton::test::source_dir(), s);
 }
 
 bool same_samples(const TrialResult& a, const TrialResult& b) {

@@ -1,5 +1,5 @@
-// The full intervention through triton::autonomy::Autonomy on the lock-step simulator
-// (issue 8), scored with the simulator's ground truth.
+// The full intervention through triton::autonomy::Autonomy on the lock-step simulator,
+// scored with the simulator's ground truth.
 #include "intervention_rig.hpp"
 
 namespace triton::autonomy {

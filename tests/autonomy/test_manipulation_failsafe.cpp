@@ -1,4 +1,4 @@
-// The link-loss failsafe of the docked intervention (issue 6 / issue 8): Manipulation::safe_park
+// The link-loss failsafe of the docked intervention: Manipulation::safe_park
 // in each stage finishes the safe step, parks the arm and holds; resume() continues the
 // intervention. The component drives the real simulator's arm (ManipRig); scored with the
 // simulator's ground truth.

@@ -5,6 +5,7 @@
 
 #include "manip_rig.hpp"
 #include "triton/perception/valve_detector.hpp"
+#include "triton_test_paths.hpp"
 
 namespace triton::autonomy {
 namespace {
@@ -52,7 +53,7 @@ double stereo_stamp(const ManipInputs& in, common::CameraId cam) {
 TEST(ManipulationReports, ValveAndConnectorReportsMatchTheSimulatorTruthInBothCameras) {
   ManipRig r(3);
   r.pin_on_seat = true;
-  const auto assets = triton::sim::load_assets(r.scfg, testing::manip_root());
+  const auto assets = triton::sim::load_assets(r.scfg, triton::test::source_dir());
   const perception::ValveDetector vdet(r.mc.valve, r.mc.valve_histogram, r.mc.stereo);
   r.step();  // first frames
   r.m.start(r.sim.time_s());
@@ -198,7 +199,7 @@ TEST(ManipulationReports, DetectReEstimatesTheStereoDisparityOffsetFromTheValve)
     ASSERT_TRUE(r.run_until([&] { return r.m.stage() != ManipStage::kDetect; }, 20.0)) << r.log;
     ASSERT_TRUE(r.m.report().disparity_offset_px.has_value()) << r.log;
     const double dd = *r.m.report().disparity_offset_px;
-    const auto file = load_manipulation_config(testing::manip_root()).stereo;
+    const auto file = load_manipulation_config(triton::test::source_dir()).stereo;
     const Eigen::Vector3d truth_c =
         (r.sim.T_w_stereo_left().inverse() * r.sim.T_w_p()) * r.sim.hotstab().socket_top_p();
     ASSERT_TRUE(r.m.T_c_h().has_value());

@@ -10,6 +10,7 @@
 #include "triton/calibration/camera_calibration.hpp"
 #include "triton/calibration/heading.hpp"
 #include "triton/config.hpp"
+#include "triton/geometry.hpp"
 #include "triton/nav/ekf.hpp"
 #include "triton_test_paths.hpp"
 
@@ -57,7 +58,7 @@ tc::HeadingRecording simulate(const Truth& tr, std::uint64_t seed) {
   Eigen::Matrix3d nominal;
   nominal << 0, 0, 1, 1, 0, 0, 0, 1, 0;
   const Eigen::Matrix3d r_b_c =
-      nominal * triton::nav::rot_from_rpy(mnt.roll_rad(), mnt.pitch_rad(), mnt.yaw_rad());
+      nominal * triton::geometry::rot_zyx(mnt.roll_rad(), mnt.pitch_rad(), mnt.yaw_rad());
   const Eigen::Vector3d t_b_c(mnt.x_m(), mnt.y_m(), mnt.z_m());
   // The panel at the origin of W facing -x_W; the vehicle starts standoff + 0.7 m in front.
   const Eigen::Matrix3d r_w_p = rz(tr.panel_yaw_w_rad);
@@ -165,7 +166,8 @@ tc::HeadingRecording simulate(const Truth& tr, std::uint64_t seed) {
     if (step % 5 == 0) {  // AHRS 20 Hz
       triton::hw::AhrsAttitude m;
       m.mutable_header()->set_stamp_s(ts);
-      m.set_yaw_rad(triton::nav::wrap_pi(yaw_true(ts) + tr.ahrs_offset_rad + 1 * kDeg * n01(rng)));
+      m.set_yaw_rad(
+          triton::geometry::wrap_pi(yaw_true(ts) + tr.ahrs_offset_rad + 1 * kDeg * n01(rng)));
       m.mutable_omega_b_radps()->set_z(yaw_rate(ts) + 0.0017 * n01(rng));
       m.set_sigma_yaw_rad(1 * kDeg);
       rec.add(m);

@@ -3,8 +3,8 @@
 #include <cmath>
 #include <random>
 
-#include "plant.hpp"
 #include "triton/control/allocation.hpp"
+#include "triton_test_plant.hpp"
 
 namespace triton::control {
 namespace {

@@ -3,11 +3,12 @@
 #include <cmath>
 #include <functional>
 
-#include "plant.hpp"
 #include "triton/config.hpp"
 #include "triton/control/cascade.hpp"
+#include "triton/geometry.hpp"
 #include "triton/hw.pb.h"
 #include "triton/telemetry.pb.h"
+#include "triton_test_plant.hpp"
 
 namespace triton::control {
 namespace {
@@ -102,9 +103,6 @@ TEST_F(Cascade, PoseErrorIsExpressedInBodyWithWrappedYaw) {
   EXPECT_LT(out.twist_request(kY), 0.0);
   EXPECT_GT(out.twist_request(kZ), 0.0);
   EXPECT_GT(out.twist_request(kYaw), 0.0);
-  EXPECT_DOUBLE_EQ(wrap_angle(M_PI), M_PI);
-  EXPECT_DOUBLE_EQ(wrap_angle(-M_PI), M_PI);
-  EXPECT_NEAR(wrap_angle(3 * M_PI + 0.2), -M_PI + 0.2, 1e-12);
 }
 
 TEST_F(Cascade, FeedforwardHoldsTheRequestedTwist) {
@@ -280,11 +278,11 @@ TEST_F(Cascade, SwayAndYawSteps) {
     // Through the +-pi cut: from 3.0 rad to -3.0 rad is +0.28 rad, not -6 rad.
     const Request req = Request::pose_4dof(Eigen::Vector4d(0, 0, 2, -3.0));
     const Trace tr = run(
-        ctl, plant, req, 30.0, [](const VehicleState& s) { return wrap_angle(-3.0 - s.yaw_rad); },
-        0.01);
+        ctl, plant, req, 30.0,
+        [](const VehicleState& s) { return triton::geometry::wrap_pi(-3.0 - s.yaw_rad); }, 0.01);
     EXPECT_LT(tr.max_overshoot, 0.02);
     EXPECT_LT(tr.settle_s, 15.0);
-    EXPECT_NEAR(wrap_angle(plant.state().yaw_rad + 3.0), 0.0, 0.002);
+    EXPECT_NEAR(triton::geometry::wrap_pi(plant.state().yaw_rad + 3.0), 0.0, 0.002);
   }
 }
 

@@ -8,10 +8,11 @@
 #include <cmath>
 #include <iostream>
 
-#include "plant.hpp"
 #include "triton/control/cascade.hpp"
+#include "triton/geometry.hpp"
 #include "triton/sim/dynamics.hpp"
 #include "triton/sim/geometry.hpp"
+#include "triton_test_plant.hpp"
 
 namespace triton::control {
 namespace {
@@ -63,13 +64,15 @@ class SimLoop {
     const auto& s = body_.state();
     VehicleState v;
     v.p_w_b_m = s.p_w;
-    v.yaw_rad = triton::sim::euler_zyx(s.q_w_b.toRotationMatrix())(2);
+    v.yaw_rad = triton::geometry::rpy_zyx(s.q_w_b.toRotationMatrix())(2);
     v.twist_b = Eigen::Vector4d(s.v_b.x(), s.v_b.y(), s.v_b.z(), s.w_b.z());
     v.pitch_rad = pitch();
     v.pitch_rate_radps = s.w_b.y();
     return v;
   }
-  double pitch() const { return triton::sim::euler_zyx(body_.state().q_w_b.toRotationMatrix())(1); }
+  double pitch() const {
+    return triton::geometry::rpy_zyx(body_.state().q_w_b.toRotationMatrix())(1);
+  }
 
   // Controller at 10 Hz, physics at 100 Hz.
   void run(CascadeController& ctl, const Request& req, double duration_s) {
@@ -88,7 +91,7 @@ class SimLoop {
     }
   }
   double tilt() const {
-    const auto e = triton::sim::euler_zyx(body_.state().q_w_b.toRotationMatrix());
+    const auto e = triton::geometry::rpy_zyx(body_.state().q_w_b.toRotationMatrix());
     return std::max(std::abs(e(0)), std::abs(e(1)));
   }
   double max_tilt_rad() const { return max_tilt_rad_; }

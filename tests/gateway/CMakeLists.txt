@@ -1,7 +1,3 @@
-triton_add_gtest(test_acoustic LABELS unit
-  SOURCES test_bits.cpp test_codec.cpp test_auth.cpp test_usbl.cpp test_link.cpp test_modem.cpp
-          test_at_driver.cpp
-  LIBS triton_acoustic)
 # The real triton-gateway process on loopback (CURVE, authority, recording).
 triton_add_gtest(test_gateway_process LABELS integration
   SOURCES test_gateway_process.cpp

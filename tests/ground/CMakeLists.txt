@@ -11,10 +11,7 @@ triton_add_gtest(test_console_model LABELS unit
 add_executable(test_console_live test_console_live.cpp)
 set_target_properties(test_console_live PROPERTIES AUTOMOC ON
                       RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-target_link_libraries(test_console_live PRIVATE triton_console Qt5::Test)
-target_include_directories(test_console_live PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
-target_compile_definitions(test_console_live PRIVATE
-  TRITON_SOURCE_DIR_DEFAULT="${PROJECT_SOURCE_DIR}" TRITON_BIN_DIR_DEFAULT="${CMAKE_BINARY_DIR}/bin")
+target_link_libraries(test_console_live PRIVATE triton_test_support triton_console Qt5::Test)
 triton_strict(test_console_live)
 add_dependencies(test_console_live triton-vehicle triton-gateway triton-keygen)
 add_test(NAME ground.console_live COMMAND test_console_live)

@@ -7,9 +7,11 @@
 #include <cstdio>
 #include <functional>
 
-#include "nav_truth.hpp"
 #include "triton/config.hpp"
+#include "triton/geometry.hpp"
 #include "triton/nav/ekf.hpp"
+#include "triton_test_nav_truth.hpp"
+#include "triton_test_paths.hpp"
 
 namespace tn = triton::nav;
 using tn::testing::Tick;
@@ -19,13 +21,9 @@ using triton::config::NavConfig;
 
 namespace {
 
-std::string src_dir() {
-  const char* s = std::getenv("TRITON_SOURCE_DIR");
-  return s ? s : TRITON_SOURCE_DIR_FALLBACK;
-}
-
 NavConfig base_config() {
-  NavConfig c = triton::config::load<NavConfig>(src_dir() + "/config/vehicle/nav/ekf.pbtxt");
+  NavConfig c =
+      triton::config::load<NavConfig>(triton::test::source_dir() + "/config/vehicle/nav/ekf.pbtxt");
   return c;
 }
 
@@ -309,7 +307,7 @@ TEST(NavEkf, TankModeInitialisesFromFirstVisionDetection) {
   const tn::State x = ekf.state();
   EXPECT_NEAR(x(tn::kL), 3.5, 0.2);
   EXPECT_NEAR(x(tn::kL + 1), 0.3, 0.2);
-  EXPECT_NEAR(tn::wrap_pi(x(tn::kA + 2) - p.panel_yaw_rad), 0.0, 0.1);
+  EXPECT_NEAR(triton::geometry::wrap_pi(x(tn::kA + 2) - p.panel_yaw_rad), 0.0, 0.1);
   EXPECT_EQ(ekf.counters(tn::kVisionPanel).accepted(), ekf.counters(tn::kVisionPanel).accepted());
   EXPECT_GE(ekf.counters(tn::kVisionPanel).accepted(), 5u);
 }
@@ -332,7 +330,7 @@ TEST(NavEkf, ConsistencyNeesNisMonteCarlo) {
     std::mt19937_64 prior_rng(5000 + r);
     std::normal_distribution<double> n01(0, 1);
     NavConfig cr = c;
-    cr.set_panel_yaw_prior_rad(tn::wrap_pi(p.panel_yaw_rad + 0.1 * n01(prior_rng)));
+    cr.set_panel_yaw_prior_rad(triton::geometry::wrap_pi(p.panel_yaw_rad + 0.1 * n01(prior_rng)));
     cr.set_panel_yaw_prior_sigma_rad(0.1);
     tn::Ekf ekf(cr);
     int k = 0;
@@ -839,7 +837,7 @@ TEST(NavEkfFigures, RelativeErrorAtDockingWaypointsUsblOnlyVersusVision) {
         c.set_position_noise(0);  // the generator's sensors have no bias
         std::mt19937_64 prng(800 + r);
         std::normal_distribution<double> n01(0, 1);
-        c.set_panel_yaw_prior_rad(tn::wrap_pi(p.panel_yaw_rad + 0.1 * n01(prng)));
+        c.set_panel_yaw_prior_rad(triton::geometry::wrap_pi(p.panel_yaw_rad + 0.1 * n01(prng)));
         tn::Ekf ekf(c);
         for (double t = 0; t < 150; t += p.dt_s) {
           const Tick tick = gen.step();
@@ -847,15 +845,16 @@ TEST(NavEkfFigures, RelativeErrorAtDockingWaypointsUsblOnlyVersusVision) {
           if (!ekf.initialised() || tick.t_s < 60)
             continue;
           const auto est = ekf.panel_estimate();
-          const tn::Mat3 r_w_p =
-              tn::rot_from_rpy(tick.truth(tn::kA), tick.truth(tn::kA + 1), tick.truth(tn::kA + 2));
+          const tn::Mat3 r_w_p = triton::geometry::rot_zyx(
+              tick.truth(tn::kA), tick.truth(tn::kA + 1), tick.truth(tn::kA + 2));
           const tn::Vec3 p_p_b =
               r_w_p.transpose() * (tick.truth.segment<3>(tn::kP) - tick.truth.segment<3>(tn::kL));
           const tn::Vec3 e(est.p_p_b_m().x() - p_p_b.x(), est.p_p_b_m().y() - p_p_b.y(),
                            est.p_p_b_m().z() - p_p_b.z());
           se += e.cwiseProduct(e);
-          const double yaw_true = tn::wrap_pi(gen.yaw(tick.t_s) - tick.truth(tn::kA + 2));
-          const double ey = tn::wrap_pi(est.yaw_p_b_rad() - yaw_true);
+          const double yaw_true =
+              triton::geometry::wrap_pi(gen.yaw(tick.t_s) - tick.truth(tn::kA + 2));
+          const double ey = triton::geometry::wrap_pi(est.yaw_p_b_rad() - yaw_true);
           se_yaw += ey * ey;
           ++n;
         }

@@ -1,4 +1,4 @@
-// The EKF on the simulator's sensor models (issue 3): DVL, AHRS, depth and
+// The EKF on the simulator's sensor models: DVL, AHRS, depth and
 // surface USBL fixes delivered 2-10 s late, in the "sea" scenario, the
 // vehicle driven by constant thrust. Tests may link the simulator; the
 // filter only sees the hardware-interface messages.
@@ -8,31 +8,28 @@
 #include <cstdio>
 
 #include "triton/config.hpp"
+#include "triton/geometry.hpp"
 #include "triton/nav/ekf.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/simulator.hpp"
+#include "triton_test_paths.hpp"
 
 namespace tn = triton::nav;
 namespace ts = triton::sim;
 
-namespace {
-std::string src_dir() {
-  const char* d = std::getenv("TRITON_SOURCE_DIR");
-  return d ? d : TRITON_SOURCE_DIR_FALLBACK;
-}
-}  // namespace
+namespace {}  // namespace
 
 TEST(NavEkfSim, ConsistentOnSimulatorSensors) {
   const int runs = 4;
   const double duration_s = 150, check_from_s = 40, dt_s = 0.05;
-  auto cfg = ts::load_scenario(src_dir() + "/config/scenarios/sea.pbtxt");
-  const ts::SimAssets assets = ts::load_assets(cfg, src_dir());
-  auto nav_cfg =
-      triton::config::load<triton::config::NavConfig>(src_dir() + "/config/vehicle/nav/ekf.pbtxt");
+  auto cfg = ts::load_scenario(triton::test::source_dir() + "/config/scenarios/sea.pbtxt");
+  const ts::SimAssets assets = ts::load_assets(cfg, triton::test::source_dir());
+  auto nav_cfg = triton::config::load<triton::config::NavConfig>(triton::test::source_dir() +
+                                                                 "/config/vehicle/nav/ekf.pbtxt");
   nav_cfg.set_panel_yaw_prior_rad(cfg.panel().pose_w().yaw());  // scenario prior
   // Constant thrust: the only accelerations are the thruster transients and
   // the currents' gusts, so a lower process noise than the shipped one (0.05,
-  // which closed-loop docking needs; tests/control/test_docking_sim) is right.
+  // which closed-loop docking needs; tests/docking/test_docking_sim) is right.
   nav_cfg.set_accel_noise(0.01);
   if (std::getenv("NAV_Q"))
     nav_cfg.set_accel_noise(std::atof(std::getenv("NAV_Q")));
@@ -78,7 +75,7 @@ TEST(NavEkfSim, ConsistentOnSimulatorSensors) {
       truth.segment<3>(tn::kP) = b.p_w;
       truth.segment<3>(tn::kV) = b.v_b;
       truth.segment<3>(tn::kL) = sim.T_w_p().translation();
-      truth.segment<3>(tn::kA) = tn::rpy_from_rot(sim.T_w_p().linear());
+      truth.segment<3>(tn::kA) = triton::geometry::rpy_zyx(sim.T_w_p().linear());
       // Vehicle-position NEES (3 dof) every 0.5 s.
       if (static_cast<long>(std::lround(t / dt_s)) % 10 == 0) {
         const tn::Vec3 e = ekf.state().segment<3>(tn::kP) - truth.segment<3>(tn::kP);

@@ -5,7 +5,8 @@
 #include <iostream>
 #include <opencv2/imgcodecs.hpp>
 
-#include "manip_sim_util.hpp"
+#include "triton_test_manip_sim.hpp"
+#include "triton_test_paths.hpp"
 
 int main(int argc, char** argv) {
   if (argc < 3) {
@@ -19,7 +20,7 @@ int main(int argc, char** argv) {
     seed = std::stoull(argv[4]);
   }
   auto cfg = tt::scenario(argv[1]);
-  const auto assets = triton::sim::load_assets(cfg, tt::src_dir());
+  const auto assets = triton::sim::load_assets(cfg, triton::test::source_dir());
   triton::sim::Simulator sim(cfg, assets, seed);
   tt::place_docked(sim);
   const auto [l, r] = sim.render_stereo();

@@ -1,5 +1,5 @@
-// The panel detector on the simulator's rendered front-camera frames (issue 3
-// renderer): tank water (0.1 /m) and sea water (0.5 /m, glare), 0.7-5 m and
+// The panel detector on the simulator's rendered front-camera frames:
+// tank water (0.1 /m) and sea water (0.5 /m, glare), 0.7-5 m and
 // +-30 deg. Truth: the simulator's T_front_panel. Tests may link the simulator.
 #include <gtest/gtest.h>
 
@@ -9,16 +9,12 @@
 #include "triton/perception/panel_detector.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/simulator.hpp"
+#include "triton_test_paths.hpp"
 
 namespace tp = triton::perception;
 namespace ts = triton::sim;
 
 namespace {
-std::string src_dir() {
-  const char* d = std::getenv("TRITON_SOURCE_DIR");
-  return d ? d : TRITON_SOURCE_DIR_FALLBACK;
-}
-
 struct Row {
   int found = 0, n = 0;
   double se = 0, max_e = 0, max_rot_deg = 0;
@@ -43,12 +39,14 @@ void place(ts::Simulator& sim, double range_m, double yaw_rad, double dz_m) {
 
 Row run_condition(const std::string& scenario, double range_m, const std::vector<double>& yaws_deg,
                   bool print) {
-  auto cfg = ts::load_scenario(src_dir() + "/config/scenarios/" + scenario + ".pbtxt");
-  const ts::SimAssets assets = ts::load_assets(cfg, src_dir());
+  auto cfg =
+      ts::load_scenario(triton::test::source_dir() + "/config/scenarios/" + scenario + ".pbtxt");
+  const ts::SimAssets assets = ts::load_assets(cfg, triton::test::source_dir());
   ts::Simulator sim(cfg, assets, 5);
   auto dcfg = triton::config::load<triton::config::PanelDetectorConfig>(
-      src_dir() + "/config/vehicle/perception/panel_detector.pbtxt");
-  const tp::CameraModel cam = tp::load_camera_yaml(src_dir() + "/config/vehicle/front_camera.yaml");
+      triton::test::source_dir() + "/config/vehicle/perception/panel_detector.pbtxt");
+  const tp::CameraModel cam =
+      tp::load_camera_yaml(triton::test::source_dir() + "/config/vehicle/front_camera.yaml");
   const tp::PanelDetector det(dcfg, assets.panel_template, cam);
   Row row;
   int k = 0;

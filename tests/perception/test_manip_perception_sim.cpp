@@ -1,4 +1,4 @@
-// Valve and marker detectors (issue 8) on the simulator's rendered stereo
+// Valve and marker detectors on the simulator's rendered stereo
 // frames, against ground truth; the SVD rigid fit against Eigen::umeyama.
 #include <gtest/gtest.h>
 
@@ -11,11 +11,12 @@
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 
-#include "manip_sim_util.hpp"
 #include "triton/config.hpp"
 #include "triton/perception/handle_detector.hpp"
 #include "triton/perception/marker_detector.hpp"
 #include "triton/perception/valve_detector.hpp"
+#include "triton_test_manip_sim.hpp"
+#include "triton_test_paths.hpp"
 #include "triton_test_process.hpp"
 
 namespace tp = triton::perception;
@@ -30,21 +31,22 @@ double angle_between(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
 
 triton::config::ValveDetectorConfig valve_cfg() {
   return triton::config::load<triton::config::ValveDetectorConfig>(
-      src_dir() + "/config/vehicle/perception/valve_detector.pbtxt");
+      triton::test::source_dir() + "/config/vehicle/perception/valve_detector.pbtxt");
 }
 triton::config::MarkerDetectorConfig marker_cfg() {
   return triton::config::load<triton::config::MarkerDetectorConfig>(
-      src_dir() + "/config/vehicle/perception/marker_detector.pbtxt");
+      triton::test::source_dir() + "/config/vehicle/perception/marker_detector.pbtxt");
 }
 triton::config::HandleDetectorConfig handle_cfg() {
   return triton::config::load<triton::config::HandleDetectorConfig>(
-      src_dir() + "/config/vehicle/perception/handle_detector.pbtxt");
+      triton::test::source_dir() + "/config/vehicle/perception/handle_detector.pbtxt");
 }
 tp::StereoModel stereo() {
-  return tp::load_stereo_yaml(src_dir() + "/config/vehicle/stereo_camera.yaml");
+  return tp::load_stereo_yaml(triton::test::source_dir() + "/config/vehicle/stereo_camera.yaml");
 }
 tp::HueSatHistogram shipped_histogram() {
-  return tp::load_histogram(src_dir() + "/config/vehicle/perception/valve_histogram.yml");
+  return tp::load_histogram(triton::test::source_dir() +
+                            "/config/vehicle/perception/valve_histogram.yml");
 }
 
 }  // namespace
@@ -81,7 +83,7 @@ TEST(RigidFit, MatchesEigenUmeyamaAndRecoversAKnownPose) {
 
 TEST(ValveDetector, HistogramTrainedOnSimFramesSavesAndLoads) {
   auto cfg = scenario("tank");
-  const auto assets = ts::load_assets(cfg, src_dir());
+  const auto assets = ts::load_assets(cfg, triton::test::source_dir());
   ts::Simulator sim(cfg, assets, 2);
   place_docked(sim);
   const auto [l, r] = sim.render_stereo();
@@ -116,7 +118,7 @@ TEST(ValveDetector, PoseOnSimFramesMatchesTruth) {
     for (double angle : {0.0, 0.7, 1.5708}) {
       auto cfg = scenario(name);
       cfg.mutable_valve()->set_initial_rad(angle);
-      ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 11);
+      ts::Simulator sim(cfg, ts::load_assets(cfg, triton::test::source_dir()), 11);
       for (int k = 0; k < 3; ++k) {
         place_docked(sim, 0.004 * (k - 1), -0.004 * (k - 1), 0.003 * k, 0.005 * (k - 1));
         sim.step(0.01);
@@ -173,7 +175,7 @@ TEST(ValveDetector, DisparityOffsetFromTheValveGeometryRestoresAMiscalibratedPai
     believed.right.k(0, 2) += off_px;
     const tp::ValveDetector wrong(valve_cfg(), shipped_histogram(), believed);
     auto cfg = scenario("tank");
-    ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 11);
+    ts::Simulator sim(cfg, ts::load_assets(cfg, triton::test::source_dir()), 11);
     std::vector<double> offsets;
     std::vector<tp::ValveDetection> seen;
     double before = 0;
@@ -224,7 +226,7 @@ TEST(MarkerDetector, StereoConnectorPoseBeatsTheSingleImagePose) {
     double mono_h2 = 0, stereo_h2 = 0;
     int n = 0;
     auto cfg = scenario(name);
-    ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 5);
+    ts::Simulator sim(cfg, ts::load_assets(cfg, triton::test::source_dir()), 5);
     for (int k = 0; k < 9; ++k) {
       const double dx = 0.006 * (k % 3 - 1), dy = -0.005 * (k / 3 - 1), dz = 0.002 * (k % 2);
       const double dyaw = 0.01 * ((k * 7) % 3 - 1);
@@ -270,7 +272,7 @@ TEST(MarkerDetector, StereoConnectorPoseBeatsTheSingleImagePose) {
 
 TEST(ValveDetector, RejectsAWrongModelAndFramesWithoutTheValve) {
   auto cfg = scenario("tank");
-  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 4);
+  ts::Simulator sim(cfg, ts::load_assets(cfg, triton::test::source_dir()), 4);
   place_docked(sim);
   const auto [l, r] = sim.render_stereo();
   auto vc = valve_cfg();
@@ -294,7 +296,7 @@ TEST(ValveDetector, RejectsAWrongModelAndFramesWithoutTheValve) {
 // and with the right; the depth stays the estimate's. Scored with the truth.
 TEST(HandleDetector, FindsTheTrueHandleFromAnEstimateMillimetresOff) {
   const auto cfg = scenario("tank");
-  const auto assets = ts::load_assets(cfg, src_dir());
+  const auto assets = ts::load_assets(cfg, triton::test::source_dir());
   const tp::HandleDetector det(handle_cfg(), stereo());
   for (int k = 0; k < 4; ++k) {
     ts::Simulator sim(cfg, assets, 10 + k);
@@ -325,7 +327,7 @@ TEST(HandleDetector, FindsTheTrueHandleFromAnEstimateMillimetresOff) {
 // truth.
 TEST(HandleDetector, FindsTheHandlesDepthFromTheDisparity) {
   const auto cfg = scenario("tank");
-  const auto assets = ts::load_assets(cfg, src_dir());
+  const auto assets = ts::load_assets(cfg, triton::test::source_dir());
   auto c = handle_cfg();
   c.set_depth_search_m(0.012);
   const tp::HandleDetector det(c, stereo());
@@ -356,7 +358,7 @@ TEST(HandleDetector, FindsTheHandlesDepthFromTheDisparity) {
 
 TEST(HandleDetector, SaysWhyWhenTheBodyIsNotThere) {
   const auto cfg = scenario("tank");
-  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 3);
+  ts::Simulator sim(cfg, ts::load_assets(cfg, triton::test::source_dir()), 3);
   place_docked(sim);
   const auto [l, r] = sim.render_stereo();
   const tp::HandleDetector det(handle_cfg(), stereo());
@@ -407,8 +409,9 @@ TEST(HandleDetector, SaysWhyWhenTheBodyIsNotThere) {
 // bare call throws from aruco.cpp _interpolate2Dline. That once ended a campaign trial; the
 // detector now keeps what its first pass found and reads nothing from the pass that threw.
 TEST(MarkerDetector, ContourRefinementThatThrowsDoesNotEndTheProcess) {
-  const cv::Mat g = cv::imread(src_dir() + "/tests/perception/data/aruco_contour_assert.png",
-                               cv::IMREAD_GRAYSCALE);
+  const cv::Mat g =
+      cv::imread(triton::test::source_dir() + "/tests/perception/data/aruco_contour_assert.png",
+                 cv::IMREAD_GRAYSCALE);
   ASSERT_FALSE(g.empty());
   auto p = cv::aruco::DetectorParameters::create();
   p->cornerRefinementMethod = cv::aruco::CORNER_REFINE_CONTOUR;
@@ -447,7 +450,7 @@ TEST(MarkerDetector, OccludedConnectorFallsBackToTheValve) {
   cfg.mutable_arm()->mutable_joint(0)->set_initial_rad(-0.51);
   cfg.mutable_arm()->mutable_joint(1)->set_initial_rad(0.09);
   cfg.mutable_arm()->mutable_joint(2)->set_initial_rad(-1.99);
-  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 4);
+  ts::Simulator sim(cfg, ts::load_assets(cfg, triton::test::source_dir()), 4);
   place_docked(sim);
   const auto [l, r] = sim.render_stereo();
   const tp::MarkerDetector mdet(marker_cfg(), stereo().left);
@@ -480,7 +483,7 @@ int run(const std::string& cmd, std::string* out) {
 // triton-detect valve / marker on image files: JSON poses, exit codes 0 / 1 / 2.
 TEST(TritonDetect, ValveAndMarkerSubcommands) {
   auto cfg = scenario("tank");
-  ts::Simulator sim(cfg, ts::load_assets(cfg, src_dir()), 6);
+  ts::Simulator sim(cfg, ts::load_assets(cfg, triton::test::source_dir()), 6);
   place_docked(sim);
   const auto [l, r] = sim.render_stereo();
   const std::string dir =
@@ -493,10 +496,10 @@ TEST(TritonDetect, ValveAndMarkerSubcommands) {
   const auto [l2, r2] = sim.render_stereo();
   cv::imwrite(dir + "/l2.png", l2);
   cv::imwrite(dir + "/r2.png", r2);
-  const char* b = std::getenv("TRITON_BIN_DIR");
-  const std::string tool = std::string(b ? b : TRITON_BIN_DIR_DEFAULT) + "/triton-detect";
-  const std::string valve = tool + " valve --stereo " + src_dir() +
-                            "/config/vehicle/stereo_camera.yaml --config " + src_dir() +
+  const std::string tool = triton::test::bin("triton-detect");
+  const std::string valve = tool + " valve --stereo " + triton::test::source_dir() +
+                            "/config/vehicle/stereo_camera.yaml --config " +
+                            triton::test::source_dir() +
                             "/config/vehicle/perception/valve_detector.pbtxt";
   std::string out;
   EXPECT_EQ(run(valve + " --left " + dir + "/l.png --right " + dir + "/r.png --json", &out), 0);
@@ -506,7 +509,7 @@ TEST(TritonDetect, ValveAndMarkerSubcommands) {
   EXPECT_EQ(run(valve + " --left " + dir + "/l2.png --right " + dir + "/r2.png --json", &out), 1);
   EXPECT_NE(out.find("\"found\": false"), std::string::npos) << out;
   EXPECT_EQ(run(valve + " --left " + dir + "/missing.png --right " + dir + "/r.png", &out), 2);
-  const std::string marker = tool + " marker --camera " + src_dir() +
+  const std::string marker = tool + " marker --camera " + triton::test::source_dir() +
                              "/config/vehicle/stereo_camera.yaml --dictionary DICT_4X4_50 "
                              "--marker-size 0.08 --json --image ";
   EXPECT_EQ(run(marker + dir + "/l.png", &out), 0);

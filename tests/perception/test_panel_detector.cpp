@@ -9,10 +9,11 @@
 #include <regex>
 #include <string>
 
-#include "render.hpp"
 #include "triton/config.hpp"
 #include "triton/perception/panel_detector.hpp"
+#include "triton_test_paths.hpp"
 #include "triton_test_process.hpp"
+#include "triton_test_render.hpp"
 
 namespace tp = triton::perception;
 using tp::testing::Renderer;
@@ -20,21 +21,11 @@ using tp::testing::Water;
 
 namespace {
 
-std::string env_or(const char* name, const std::string& fallback) {
-  const char* s = std::getenv(name);
-  return s ? s : fallback;
-}
-std::string src_dir() {
-  return env_or("TRITON_SOURCE_DIR", TRITON_SOURCE_DIR_FALLBACK);
-}
-std::string bin_dir() {
-  return env_or("TRITON_BIN_DIR", TRITON_BIN_DIR_FALLBACK);
-}
 const std::string kData = "/usr/share/doc/opencv-doc/examples/data/";
 
 triton::config::PanelDetectorConfig shipped_config() {
   return triton::config::load<triton::config::PanelDetectorConfig>(
-      src_dir() + "/config/vehicle/perception/panel_detector.pbtxt");
+      triton::test::source_dir() + "/config/vehicle/perception/panel_detector.pbtxt");
 }
 
 double angle_between(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
@@ -293,7 +284,7 @@ TEST(PanelDetector, NoFalseDetectionsWithoutThePanel) {
 // triton-detect on a real photograph seen with a large change of viewpoint
 // (graf1 -> graf3, ~40 deg; ground-truth homography H1to3p from the dataset).
 TEST(TritonDetect, RealPhotographLargeViewpointChangeCornerError) {
-  const std::string exe = bin_dir() + "/triton-detect";
+  const std::string exe = triton::test::bin_dir() + "/triton-detect";
   const ProcResult r =
       run(exe + " panel --template " + kData + "graf1.png --image " + kData + "graf3.png --json");
   ASSERT_EQ(r.rc, 0) << r.out;
@@ -406,11 +397,11 @@ TEST(PanelDetector, RealPhotographsThroughKnownViewsCornerError) {
 }
 
 TEST(TritonDetect, BoxInSceneFoundAndExitCodes) {
-  const std::string exe = bin_dir() + "/triton-detect";
+  const std::string exe = triton::test::bin_dir() + "/triton-detect";
   const ProcResult r =
       run(exe + " panel --template " + kData + "box.png --image " + kData +
-          "box_in_scene.png --camera " + src_dir() + "/tests/perception/data/photo_camera.yml" +
-          " --panel-size 0.3 0.2 --json");
+          "box_in_scene.png --camera " + triton::test::source_dir() +
+          "/tests/perception/data/photo_camera.yml" + " --panel-size 0.3 0.2 --json");
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("\"pose\": {\"t_m\""), std::string::npos) << r.out;
   const auto corners = json_numbers(r.out, "corners_px");

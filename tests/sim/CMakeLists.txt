@@ -1,4 +1,4 @@
-# Simulator tests (issue 3). Fast unit tests; they link the simulator.
+# Simulator tests. Fast unit tests; they link the simulator.
 triton_add_gtest(test_sim_dynamics LABELS unit SOURCES test_dynamics.cpp LIBS triton_sim)
 triton_add_gtest(test_sim_sensors LABELS unit SOURCES test_sensors.cpp LIBS triton_sim)
 triton_add_gtest(test_sim_camera LABELS unit SOURCES test_camera.cpp LIBS triton_sim)
@@ -7,19 +7,12 @@ triton_add_gtest(test_sim_world LABELS unit SOURCES test_world.cpp test_actuator
 triton_add_gtest(test_sim_scenarios LABELS unit SOURCES test_scenarios.cpp LIBS triton_sim)
 triton_add_gtest(test_sim_as_built LABELS unit SOURCES test_as_built.cpp LIBS triton_sim)
 triton_add_gtest(test_sim_faults LABELS unit SOURCES test_sensor_faults.cpp LIBS triton_sim)
-foreach(t test_sim_dynamics test_sim_sensors test_sim_camera test_sim_world test_sim_scenarios
-          test_sim_as_built test_sim_faults)
-  target_compile_definitions(${t} PRIVATE TRITON_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-endforeach()
 
 # The process over real sockets (spawns bin/triton-sim).
 triton_add_gtest(test_sim_process LABELS integration SOURCES test_sim_process.cpp LIBS triton_sim triton_shared TIMEOUT 120)
-target_compile_definitions(test_sim_process PRIVATE TRITON_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_sim_process triton-sim)
 triton_add_gtest(test_sim_manipulation LABELS unit SOURCES test_manipulation.cpp LIBS triton_sim)
-target_compile_definitions(test_sim_manipulation PRIVATE TRITON_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 triton_add_gtest(test_sim_contacts LABELS unit SOURCES test_contacts.cpp LIBS triton_sim)
-target_compile_definitions(test_sim_contacts PRIVATE TRITON_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # The ground-truth channel is not reachable from the vehicle's targets.
 add_test(NAME SimTruthUnreachableFromVehicle

@@ -1,21 +1,16 @@
 // Helpers shared by the simulator tests: scenario loading from the source tree.
 #pragma once
 
-#include <cstdlib>
 #include <string>
 
 #include "triton/sim/assets.hpp"
 #include "triton/sim/simulator.hpp"
+#include "triton_test_paths.hpp"
 
 namespace triton::sim::testing {
 
-inline std::string source_dir() {
-  const char* d = std::getenv("TRITON_SOURCE_DIR");
-  return d ? d : TRITON_TEST_SOURCE_DIR;
-}
-
 inline triton::config::SimConfig scenario(const std::string& name) {
-  return load_scenario(source_dir() + "/config/scenarios/" + name + ".pbtxt");
+  return load_scenario(triton::test::source_dir() + "/config/scenarios/" + name + ".pbtxt");
 }
 
 // The tank with neutral buoyancy and no cameras: for the mechanics tests.
@@ -28,7 +23,7 @@ inline triton::config::SimConfig quiet_tank() {
 }
 
 inline SimAssets assets(const triton::config::SimConfig& cfg) {
-  return load_assets(cfg, source_dir());
+  return load_assets(cfg, triton::test::source_dir());
 }
 
 inline triton::hw::ThrusterSetpoints setpoints(std::initializer_list<double> s) {

@@ -16,6 +16,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "sim_test_util.hpp"
+#include "triton/geometry.hpp"
 
 namespace ts = triton::sim;
 using triton::sim::testing::scenario;
@@ -49,7 +50,7 @@ triton::config::SimConfig clean(triton::config::SimConfig cfg) {
 void place(ts::Simulator* sim, double range, double lateral, double yaw_off) {
   const ts::Pose T_w_p = sim->T_w_p();
   ts::Pose T_p_b = ts::Pose::Identity();
-  T_p_b.linear() = ts::rot_zyx(0, 0, M_PI + yaw_off);
+  T_p_b.linear() = triton::geometry::rot_zyx(0, 0, M_PI + yaw_off);
   T_p_b.translation() = ts::Vec3(range + 0.70, lateral, 0.1);
   const ts::Pose T_w_b = T_w_p * T_p_b;
   sim->body().p_w = T_w_b.translation();

@@ -9,6 +9,7 @@
 
 #include "arm_test_util.hpp"
 #include "sim_test_util.hpp"
+#include "triton/geometry.hpp"
 
 namespace ts = triton::sim;
 using triton::sim::testing::drive;
@@ -162,7 +163,8 @@ TEST(Contacts, StabPlugsWithinTheFunnelCaptureAndJamsHalfWayBeyondIt) {
   auto plug = [&](double dx, double tilt, ts::HotStab* s) {
     const ts::Vec3 top = s->socket_top_p();
     ts::Pose e = ts::Pose::Identity();
-    e.linear() = ts::rot_zyx(0, -M_PI / 2 + tilt, 0);  // x_E down (+z_P), tilted about y_P
+    e.linear() =
+        triton::geometry::rot_zyx(0, -M_PI / 2 + tilt, 0);  // x_E down (+z_P), tilted about y_P
     e.translation() = top;
     s->update(e, 0.5, true);  // grasp at the seat
     for (double lift = 0; lift <= 0.12; lift += 0.005) {

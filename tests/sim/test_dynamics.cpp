@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "sim_test_util.hpp"
+#include "triton/geometry.hpp"
 #include "triton/sim/dynamics.hpp"
 
 namespace ts = triton::sim;
@@ -73,8 +74,8 @@ TEST(Dynamics, HeadingResponseMatchesEq11ClosedForm) {
       EXPECT_NEAR(body.state().w_b.z(), r_of(t), 0.005 * r1) << "t = " << t;
     }
   }
-  const double psi = ts::euler_zyx(body.state().q_w_b.toRotationMatrix()).z();
-  EXPECT_NEAR(psi, ts::wrap_pi(psi_ref), 0.01 * psi_ref);
+  const double psi = triton::geometry::rpy_zyx(body.state().q_w_b.toRotationMatrix()).z();
+  EXPECT_NEAR(psi, triton::geometry::wrap_pi(psi_ref), 0.01 * psi_ref);
 }
 
 TEST(Dynamics, PositiveBuoyancyMakesTheVehicleRise) {
@@ -94,11 +95,11 @@ TEST(Dynamics, PositiveBuoyancyMakesTheVehicleRise) {
 TEST(Dynamics, RollAndPitchArePassivelyStable) {
   const auto cfg = scenario("tank");
   ts::VehicleBody body(cfg.vehicle());
-  body.state().q_w_b = Eigen::Quaterniond(ts::rot_zyx(0.3, -0.2, 0.5));
+  body.state().q_w_b = Eigen::Quaterniond(triton::geometry::rot_zyx(0.3, -0.2, 0.5));
   for (int i = 0; i < 200 * 40; ++i) {
     body.step(0.005, ts::Vec6::Zero(), ts::Vec3::Zero());
   }
-  const ts::Vec3 e = ts::euler_zyx(body.state().q_w_b.toRotationMatrix());
+  const ts::Vec3 e = triton::geometry::rpy_zyx(body.state().q_w_b.toRotationMatrix());
   EXPECT_LT(std::abs(e.x()), 0.01);
   EXPECT_LT(std::abs(e.y()), 0.01);
 }

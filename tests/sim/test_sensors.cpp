@@ -8,6 +8,7 @@
 #include <string>
 
 #include "sim_test_util.hpp"
+#include "triton/geometry.hpp"
 
 namespace ts = triton::sim;
 using triton::sim::testing::scenario;
@@ -42,7 +43,7 @@ TEST(Sensors, NavigationSensorsMatchRateNoiseAndBias) {
   for (int k = 0; k < 2000; ++k) {
     const auto out = sim.step(T / 2000);
     const auto& s = sim.body();
-    const ts::Vec3 e = ts::euler_zyx(s.q_w_b.toRotationMatrix());
+    const ts::Vec3 e = triton::geometry::rpy_zyx(s.q_w_b.toRotationMatrix());
     for (const auto& m : out.dvl) {
       ASSERT_TRUE(m.bottom_lock() || cfg.dvl().dropout_probability() > 0);
       if (!m.bottom_lock()) {
@@ -54,7 +55,7 @@ TEST(Sensors, NavigationSensorsMatchRateNoiseAndBias) {
       EXPECT_NEAR(m.altitude_m(), cfg.seabed_depth_m() - s.p_w.z(), 0.05);
     }
     for (const auto& m : out.ahrs) {
-      yaw.add(ts::wrap_pi(m.yaw_rad() - e.z() - sim.ahrs().yaw_bias_rad()));
+      yaw.add(triton::geometry::wrap_pi(m.yaw_rad() - e.z() - sim.ahrs().yaw_bias_rad()));
       roll.add(m.roll_rad() - e.x());
       rate.add(m.omega_b_radps().z() - s.w_b.z());
     }
@@ -268,7 +269,7 @@ TEST(SensorErrors, MagneticDisturbanceIsDegreesNearThePanelAndGoneAt10m) {
       const auto m = ahrs.sample(t, s, f.T_w_p, f.panel);
       t += 1;
       ASSERT_TRUE(m.has_value());
-      const double err = ts::wrap_pi(m->yaw_rad() - 0.7);
+      const double err = triton::geometry::wrap_pi(m->yaw_rad() - 0.7);
       EXPECT_NEAR(err, amp * std::pow(1.0 / std::max(d, 1.0), 3), 1e-9) << d;
       if (d <= 1.0) {
         EXPECT_NEAR(std::abs(err), 3 * kDeg, 1e-9);  // degrees within r0
@@ -299,7 +300,7 @@ TEST(SensorErrors, AhrsMountingMisalignmentOffsetsAttitudeAndRates) {
   EXPECT_NEAR(m->roll_rad(), rpy.x(), 1e-12);
   EXPECT_NEAR(m->pitch_rad(), rpy.y(), 1e-12);
   EXPECT_NEAR(m->yaw_rad(), rpy.z(), 1e-12);
-  const ts::Vec3 w_s = ts::rot_zyx(rpy.x(), rpy.y(), rpy.z()).transpose() * s.w_b;
+  const ts::Vec3 w_s = triton::geometry::rot_zyx(rpy.x(), rpy.y(), rpy.z()).transpose() * s.w_b;
   EXPECT_NEAR(m->omega_b_radps().x(), w_s.x(), 1e-12);
   EXPECT_NEAR(m->omega_b_radps().y(), w_s.y(), 1e-12);
   EXPECT_GT(std::abs(m->omega_b_radps().x()) + std::abs(m->omega_b_radps().y()), 0.0);
@@ -413,8 +414,8 @@ TEST(SensorErrors, UsblHeadCalibrationAndSoundSpeedMoveFixesAsDrawn) {
   const ts::Vec3 rel = veh - (h + off);
   const ts::Vec3 want = h + Eigen::AngleAxisd(b, ts::Vec3::UnitZ()) * rel;
   EXPECT_NEAR((q - want).norm(), 0, 1e-9);
-  const double bearing_err =
-      ts::wrap_pi(std::atan2(q.y() - h.y(), q.x() - h.x()) - std::atan2(rel.y(), rel.x()));
+  const double bearing_err = triton::geometry::wrap_pi(std::atan2(q.y() - h.y(), q.x() - h.x()) -
+                                                       std::atan2(rel.y(), rel.x()));
   EXPECT_NEAR(bearing_err, b, 1e-12);
   EXPECT_NEAR(q.z() - h.z(), rel.z(), 1e-12);  // a rotation about the vertical
 }

@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -17,6 +16,7 @@
 #include "triton/msg/pubsub.hpp"
 #include "triton/process.hpp"
 #include "triton/sim/topics.hpp"
+#include "triton_test_paths.hpp"
 
 namespace {
 std::string ep(int port) {
@@ -25,14 +25,13 @@ std::string ep(int port) {
 }  // namespace
 
 TEST(SimProcess, PublishesSensorsClockAndTruthOnSeparateSockets) {
-  const char* env = std::getenv("TRITON_BIN_DIR");
-  const std::string bin = env ? env : TRITON_BIN_DIR_DEFAULT;
+  const std::string bin = triton::test::bin_dir();
   const int hw = triton::free_tcp_port(), act = triton::free_tcp_port(),
             tr = triton::free_tcp_port(), su = triton::free_tcp_port();
-  triton::Subprocess proc({std::string(bin) + "/triton-sim", "--root",
-                           triton::sim::testing::source_dir(), "--rate", "4", "--duration", "8",
-                           "--set", "hw_bind=" + ep(hw), "--set", "actuator_bind=" + ep(act),
-                           "--set", "truth_bind=" + ep(tr), "--set", "surface_bind=" + ep(su)});
+  triton::Subprocess proc({std::string(bin) + "/triton-sim", "--root", triton::test::source_dir(),
+                           "--rate", "4", "--duration", "8", "--set", "hw_bind=" + ep(hw), "--set",
+                           "actuator_bind=" + ep(act), "--set", "truth_bind=" + ep(tr), "--set",
+                           "surface_bind=" + ep(su)});
   zmq::context_t ctx(1);
   triton::msg::Subscriber hw_sub(ctx), truth_sub(ctx);
   std::set<std::string> hw_topics;
@@ -74,8 +73,7 @@ TEST(SimProcess, PublishesSensorsClockAndTruthOnSeparateSockets) {
 }
 
 TEST(SimProcess, LockStepWaitsForTheConsumersSetpointEveryTick) {
-  const char* env = std::getenv("TRITON_BIN_DIR");
-  const std::string bin = env ? env : TRITON_BIN_DIR_DEFAULT;
+  const std::string bin = triton::test::bin_dir();
   const int hw = triton::free_tcp_port(), act = triton::free_tcp_port(),
             tr = triton::free_tcp_port(), su = triton::free_tcp_port();
   zmq::context_t ctx(1);
@@ -92,8 +90,8 @@ TEST(SimProcess, LockStepWaitsForTheConsumersSetpointEveryTick) {
     cmd.publish(triton::msg::topics::kThrusters, sp);
   });
   hw_sub.connect(ep(hw));
-  triton::Subprocess proc({bin + "/triton-sim", "--root", triton::sim::testing::source_dir(),
-                           "--rate", "0", "--duration", "3", "--set", "lockstep=true", "--set",
+  triton::Subprocess proc({bin + "/triton-sim", "--root", triton::test::source_dir(), "--rate", "0",
+                           "--duration", "3", "--set", "lockstep=true", "--set",
                            "lockstep_timeout_s=0.5", "--set", "hw_bind=" + ep(hw), "--set",
                            "actuator_bind=" + ep(act), "--set", "truth_bind=" + ep(tr), "--set",
                            "surface_bind=" + ep(su)});
@@ -118,8 +116,7 @@ TEST(SimProcess, LockStepWaitsForTheConsumersSetpointEveryTick) {
 // leaves the thrusters pushing and the arm moving for the watchdog's 0.5 s only; then both stop
 // and the simulator's log says so.
 TEST(SimProcess, WatchdogStopsThrustersAndArmHalfASecondAfterTheLastSetpoint) {
-  const char* env = std::getenv("TRITON_BIN_DIR");
-  const std::string bin = env ? env : TRITON_BIN_DIR_DEFAULT;
+  const std::string bin = triton::test::bin_dir();
   const int hw = triton::free_tcp_port(), act = triton::free_tcp_port(),
             tr = triton::free_tcp_port(), su = triton::free_tcp_port();
   const std::string log = testing::TempDir() + "/sim-watchdog-" + std::to_string(hw) + ".log";
@@ -150,7 +147,7 @@ TEST(SimProcess, WatchdogStopsThrustersAndArmHalfASecondAfterTheLastSetpoint) {
   truth_sub.connect(ep(tr));
   triton::Subprocess proc({bin + "/triton-sim",
                            "--root",
-                           triton::sim::testing::source_dir(),
+                           triton::test::source_dir(),
                            "--rate",
                            "0",
                            "--duration",
@@ -213,26 +210,24 @@ TEST(SimProcess, WatchdogStopsThrustersAndArmHalfASecondAfterTheLastSetpoint) {
 // fault published on sim.fault (the actuator socket) freezes the depth sensor while it runs; a
 // bad --fault is refused at start with the spec and the reason.
 TEST(SimProcess, FaultsFromTheCommandLineAndTheWire) {
-  const char* env = std::getenv("TRITON_BIN_DIR");
-  const std::string bin = env ? env : TRITON_BIN_DIR_DEFAULT;
+  const std::string bin = triton::test::bin_dir();
   {
     std::string out;
     // run_capture keeps stdout: the shell brings the error line over.
-    EXPECT_NE(triton::run_capture(
-                  {"/bin/sh", "-c",
-                   "'" + bin + "/triton-sim' --root '" + triton::sim::testing::source_dir() +
-                       "' --fault dvl:melted@1 2>&1"},
-                  &out),
+    EXPECT_NE(triton::run_capture({"/bin/sh", "-c",
+                                   "'" + bin + "/triton-sim' --root '" +
+                                       triton::test::source_dir() + "' --fault dvl:melted@1 2>&1"},
+                                  &out),
               0);
     EXPECT_NE(out.find("--fault: fault 'dvl:melted@1': unknown mode 'melted'"), std::string::npos)
         << out;
   }
   const int hw = triton::free_tcp_port(), act = triton::free_tcp_port(),
             tr = triton::free_tcp_port(), su = triton::free_tcp_port();
-  triton::Subprocess proc({bin + "/triton-sim", "--root", triton::sim::testing::source_dir(),
-                           "--rate", "4", "--duration", "10", "--fault", "dvl:off@2", "--set",
-                           "hw_bind=" + ep(hw), "--set", "actuator_bind=" + ep(act), "--set",
-                           "truth_bind=" + ep(tr), "--set", "surface_bind=" + ep(su)});
+  triton::Subprocess proc({bin + "/triton-sim", "--root", triton::test::source_dir(), "--rate", "4",
+                           "--duration", "10", "--fault", "dvl:off@2", "--set", "hw_bind=" + ep(hw),
+                           "--set", "actuator_bind=" + ep(act), "--set", "truth_bind=" + ep(tr),
+                           "--set", "surface_bind=" + ep(su)});
   zmq::context_t ctx(1);
   triton::msg::Subscriber hw_sub(ctx);
   double clock_s = 0, last_dvl_s = -1;

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "sim_test_util.hpp"
+#include "triton/geometry.hpp"
 
 namespace ts = triton::sim;
 using triton::sim::testing::quiet_tank;
@@ -115,7 +116,7 @@ TEST(Valve, EngagesOnlyWithinToleranceAndStopsAtQuarterTurn) {
   ts::Valve v(cfg.valve());
   ts::Pose e = ts::Pose::Identity();
   // x_E down (+z_P), y_E along the crossbar (y_P at angle 0).
-  e.linear() = ts::rot_zyx(0, -M_PI / 2, 0) * ts::rot_zyx(0, 0, 0);
+  e.linear() = triton::geometry::rot_zyx(0, -M_PI / 2, 0) * triton::geometry::rot_zyx(0, 0, 0);
   ASSERT_NEAR(e.linear().col(0).z(), 1.0, 1e-9);
   e.translation() = v.cross_p() + ts::Vec3(0.01, 0.005, 0);
   EXPECT_TRUE(v.engaged(e));
@@ -141,7 +142,8 @@ TEST(HotStab, GraspUnplugAlongAxisJamSidewaysPlugWithinTolerance) {
   ts::HotStab s(cfg.hotstab(), shelf);
   const ts::Vec3 top = s.socket_top_p();
   ts::Pose e = ts::Pose::Identity();
-  e.linear() = ts::rot_zyx(0, -M_PI / 2, 0);  // x_E down (+z_P): the stab along the socket axis
+  e.linear() = triton::geometry::rot_zyx(0, -M_PI / 2,
+                                         0);  // x_E down (+z_P): the stab along the socket axis
   e.translation() = top + ts::Vec3(0.03, 0, 0);
   s.update(e, 0.3, true);
   EXPECT_FALSE(s.grasped());  // 3 cm from the handle

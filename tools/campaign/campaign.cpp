@@ -22,6 +22,7 @@
 #include "triton/calibration/mounting.hpp"
 #include "triton/config.hpp"
 #include "triton/control/allocation.hpp"
+#include "triton/geometry.hpp"
 #include "triton/mcap/typed.hpp"
 #include "triton/msg/topics.hpp"
 #include "triton/perception/marker_detector.hpp"
@@ -35,10 +36,6 @@
 namespace triton::campaign {
 
 namespace {
-
-double wrap(double a) {
-  return std::remainder(a, 2 * M_PI);
-}
 
 // A number as a short text ("50", "2.5").
 std::string short_number(double v) {
@@ -244,12 +241,12 @@ std::vector<cmd::Command> operator_commands(const triton::sim::Simulator& sim, s
   const auto& ops = sim.config().operators();
   if (ops.panel_heading_prior()) {
     // The operator's heading prior for the panel, from the deployment.
-    const double yaw_w_p = triton::sim::euler_zyx(sim.T_w_p().linear())(2);
+    const double yaw_w_p = triton::geometry::rpy_zyx(sim.T_w_p().linear())(2);
     std::mt19937_64 rng(seed * 104729u + 7u);
     std::normal_distribution<double> n01(0.0, 1.0);
     cmd::Command c = make_command("prior", ++*seq, 0.0);
     c.mutable_set_panel_heading_prior()->set_yaw_w_p_rad(
-        wrap(yaw_w_p + ops.panel_heading_error_sigma_rad() * n01(rng)));
+        triton::geometry::wrap_pi(yaw_w_p + ops.panel_heading_error_sigma_rad() * n01(rng)));
     c.mutable_set_panel_heading_prior()->set_sigma_rad(ops.panel_heading_declared_sigma_rad());
     out.push_back(c);
   }
@@ -1269,12 +1266,13 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
     // Truth in P.
     const triton::sim::Pose T_p_b = sim.T_p_b();
     const Eigen::Vector3d pp = T_p_b.translation();
-    const double yaw_p = wrap(triton::sim::euler_zyx(T_p_b.linear())(2) - M_PI);
+    const double yaw_p =
+        triton::geometry::wrap_pi(triton::geometry::rpy_zyx(T_p_b.linear())(2) - M_PI);
     const Eigen::Vector4d true_p(pp.x(), pp.y(), pp.z(), yaw_p);
     if (o.docking.step == docking::Step::kDockNear) {
       r.predock_valid = true;
       r.predock_true = true_p - wp_near_p;
-      r.predock_true(3) = wrap(r.predock_true(3));
+      r.predock_true(3) = triton::geometry::wrap_pi(r.predock_true(3));
       r.predock_est = o.docking.waypoint_error_p;
       r.predock_nav_sigma = relative_sigma_p(a.ekf(), false);
       r.predock_believed_sigma = relative_sigma_p(a.ekf(), true);
@@ -1296,7 +1294,7 @@ TrialResult run_trial(const std::string& root, const TrialSpec& spec) {
       if (pe.initialised() && o.nav.initialised()) {
         s.est_valid = true;
         s.est_p = Eigen::Vector4d(pe.p_p_b_m().x(), pe.p_p_b_m().y(), pe.p_p_b_m().z(),
-                                  wrap(pe.yaw_p_b_rad() - M_PI));
+                                  triton::geometry::wrap_pi(pe.yaw_p_b_rad() - M_PI));
       }
       r.samples.push_back(s);
     }

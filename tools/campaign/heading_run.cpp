@@ -5,6 +5,7 @@
 #include "campaign.hpp"
 #include "triton/calibration/dynamics.hpp"
 #include "triton/config.hpp"
+#include "triton/geometry.hpp"
 #include "triton/perception/panel_detector.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/geometry.hpp"
@@ -35,7 +36,7 @@ HeadingRun fly_heading_run(const std::string& root, const triton::config::SimCon
   start->set_z(p_w.z());
   start->set_roll(0);
   start->set_pitch(0);
-  start->set_yaw(triton::sim::euler_zyx(T_w_p.linear())(2) + M_PI);
+  start->set_yaw(triton::geometry::rpy_zyx(T_w_p.linear())(2) + M_PI);
   triton::sim::Simulator sim(tank, drawn.assets, seed);
   const triton::perception::PanelDetector detector(vehicle.detector, vehicle.panel_template,
                                                    vehicle.front_camera);

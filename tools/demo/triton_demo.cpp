@@ -30,6 +30,7 @@
 #include "triton/clock.hpp"
 #include "triton/config.hpp"
 #include "triton/config/acoustic.pb.h"
+#include "triton/geometry.hpp"
 #include "triton/json.hpp"
 #include "triton/link/failsafe.hpp"
 #include "triton/msg/command.hpp"
@@ -109,10 +110,6 @@ struct Options {
 
 using Vec4 = Eigen::Vector4d;
 
-double wrap(double a) {
-  return std::remainder(a, 2 * M_PI);
-}
-
 Eigen::Isometry3d iso(const triton::common::Pose& p) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.translation() = Eigen::Vector3d(p.p_m().x(), p.p_m().y(), p.p_m().z());
@@ -128,7 +125,7 @@ Vec4 true_p(const triton::sim::GroundTruth& g) {
   const Eigen::Matrix3d& R = T_p_b.linear();
   const double yaw = std::atan2(R(1, 0), R(0, 0));
   return Vec4(T_p_b.translation().x(), T_p_b.translation().y(), T_p_b.translation().z(),
-              wrap(yaw - M_PI));
+              triton::geometry::wrap_pi(yaw - M_PI));
 }
 
 long peak_rss_kib(pid_t pid) {
@@ -569,7 +566,8 @@ int main(int argc, char** argv) {
     std::mt19937_64 rng(seed * 104729u + 7u);
     std::normal_distribution<double> n01(0.0, 1.0);
     cmd::Command c = client.make(truth->header().stamp_s());
-    c.mutable_set_panel_heading_prior()->set_yaw_w_p_rad(wrap(yaw_w_p + 0.05 * n01(rng)));
+    c.mutable_set_panel_heading_prior()->set_yaw_w_p_rad(
+        triton::geometry::wrap_pi(yaw_w_p + 0.05 * n01(rng)));
     c.mutable_set_panel_heading_prior()->set_sigma_rad(0.1);
     if (!command(c, "panel heading prior"))
       return fail_early("the heading prior was refused");
@@ -668,7 +666,7 @@ int main(int argc, char** argv) {
           wp(k) = control->vehicle_p(k) - est_err(k);  // the waypoint in P
         }
         predock_true = true_p(nearest_truth(t)) - wp;
-        predock_true(3) = wrap(predock_true(3));
+        predock_true(3) = triton::geometry::wrap_pi(predock_true(3));
         predock_est = est_err;
         predock_valid = true;
       }

@@ -6,7 +6,7 @@ add_library(triton_control STATIC
   src/cascade.cpp
 )
 target_include_directories(triton_control PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(triton_control PUBLIC triton_proto triton_shared Eigen3::Eigen)
+target_link_libraries(triton_control PUBLIC triton_proto triton_shared triton_geometry Eigen3::Eigen)
 triton_strict(triton_control)
 triton_autonomy_target(triton_control)
 

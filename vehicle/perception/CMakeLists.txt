@@ -4,7 +4,7 @@ add_library(triton_perception STATIC src/panel_detector.cpp src/valve_detector.c
                                      src/handle_detector.cpp)
 target_include_directories(triton_perception PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(triton_perception SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(triton_perception PUBLIC triton_proto triton_board Eigen3::Eigen opencv_core opencv_imgproc
+target_link_libraries(triton_perception PUBLIC triton_proto triton_board triton_geometry Eigen3::Eigen opencv_core opencv_imgproc
                                                opencv_features2d opencv_calib3d opencv_aruco)
 triton_strict(triton_perception)
 triton_autonomy_target(triton_perception)

@@ -14,7 +14,7 @@ add_library(triton_sim STATIC
   src/actuator_watchdog.cpp
 )
 target_include_directories(triton_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(triton_sim PUBLIC triton_proto triton_shared triton_board Eigen3::Eigen
+target_link_libraries(triton_sim PUBLIC triton_proto triton_shared triton_board triton_geometry Eigen3::Eigen
                                         opencv_core opencv_imgproc opencv_imgcodecs
                                         opencv_calib3d opencv_aruco)
 target_include_directories(triton_sim SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
@@ -48,7 +48,7 @@ triton_strict(triton-sim-snapshot)
 triton_domain(triton-sim-snapshot sim)
 
 # The triton-sim process (node shell: sockets, pacing).
-# The surface USBL head's USBLLONG TCP output (issue 6 USBL relay).
+# The surface USBL head's USBLLONG TCP output (the gateway's USBL relay reads it).
 add_library(triton_sim_usbllong STATIC apps/usbllong_server.cpp)
 target_include_directories(triton_sim_usbllong PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/apps)
 target_link_libraries(triton_sim_usbllong PUBLIC triton_proto triton_shared triton_acoustic)

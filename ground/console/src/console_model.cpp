@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "triton/geometry.hpp"
 #include "triton/msg/command.hpp"
 #include "triton/msg/topics.hpp"
 #include "triton/phase.hpp"
@@ -29,13 +30,6 @@ constexpr double kDetectionKeptS = 5.0;
 template <class T>
 bool parse(std::string_view payload, T* out) {
   return out->ParseFromArray(payload.data(), static_cast<int>(payload.size()));
-}
-
-Eigen::Matrix3d rot_zyx(double roll, double pitch, double yaw) {
-  return (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
-          Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
-          Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
-      .toRotationMatrix();
 }
 
 std::string fmt(double v, int prec) {
@@ -583,7 +577,8 @@ std::optional<std::array<Cov2, 2>> ConsoleModel::relative_covariance() const {
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c)
       s(r, c) = nav_->covariance(r * 6 + c) + panel_->covariance(r * 6 + c);
-  const Eigen::Matrix3d R = rot_zyx(panel_->roll_rad(), panel_->pitch_rad(), panel_->yaw_rad());
+  const Eigen::Matrix3d R =
+      triton::geometry::rot_zyx(panel_->roll_rad(), panel_->pitch_rad(), panel_->yaw_rad());
   const Eigen::Matrix3d sp = R.transpose() * s * R;
   std::array<Cov2, 2> out;
   out[0] = {sp(0, 0), sp(0, 1), sp(1, 1)};
@@ -596,7 +591,8 @@ std::optional<std::array<double, 3>> ConsoleModel::to_panel(double x_w, double y
   if (!panel_ || !panel_->initialised())
     return std::nullopt;
   const Eigen::Vector3d p_w_p(panel_->p_w_p_m().x(), panel_->p_w_p_m().y(), panel_->p_w_p_m().z());
-  const Eigen::Matrix3d R = rot_zyx(panel_->roll_rad(), panel_->pitch_rad(), panel_->yaw_rad());
+  const Eigen::Matrix3d R =
+      triton::geometry::rot_zyx(panel_->roll_rad(), panel_->pitch_rad(), panel_->yaw_rad());
   const Eigen::Vector3d q = R.transpose() * (Eigen::Vector3d(x_w, y_w, z_w) - p_w_p);
   return std::array<double, 3>{q.x(), q.y(), q.z()};
 }
@@ -609,7 +605,8 @@ std::optional<std::array<double, 3>> ConsoleModel::setpoint_p_m() const {
       p_w_b +
       Eigen::Vector3d(control_->pose_error(0), control_->pose_error(1), control_->pose_error(2));
   const Eigen::Vector3d p_w_p(panel_->p_w_p_m().x(), panel_->p_w_p_m().y(), panel_->p_w_p_m().z());
-  const Eigen::Matrix3d R = rot_zyx(panel_->roll_rad(), panel_->pitch_rad(), panel_->yaw_rad());
+  const Eigen::Matrix3d R =
+      triton::geometry::rot_zyx(panel_->roll_rad(), panel_->pitch_rad(), panel_->yaw_rad());
   const Eigen::Vector3d sp_p = R.transpose() * (sp_w - p_w_p);
   return std::array<double, 3>{sp_p.x(), sp_p.y(), sp_p.z()};
 }

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "triton/calibration/camera_calibration.hpp"
+#include "triton/geometry.hpp"
 #include "triton/perception/panel_detector.hpp"
 
 namespace triton::calibration {
@@ -203,7 +204,7 @@ triton::config::HandEyeCalibration hand_eye_message(const HandEyeResult& r) {
   p->set_x_m(r.T_a_c.translation().x());
   p->set_y_m(r.T_a_c.translation().y());
   p->set_z_m(r.T_a_c.translation().z());
-  const Eigen::Vector3d rpy = triton::perception::rpy_of(r.T_a_c.linear());
+  const Eigen::Vector3d rpy = triton::geometry::rpy_zyx(r.T_a_c.linear());
   p->set_roll_rad(rpy(0));
   p->set_pitch_rad(rpy(1));
   p->set_yaw_rad(rpy(2));

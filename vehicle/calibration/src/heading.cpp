@@ -7,6 +7,7 @@
 
 #include "triton/calibration/camera_calibration.hpp"
 #include "triton/config.hpp"
+#include "triton/geometry.hpp"
 #include "triton/nav/ekf.hpp"
 
 namespace triton::calibration {
@@ -82,7 +83,7 @@ Series series_of(const HeadingRecording& rec, double spike_mps) {
     } else {
       const double dt = a.t_s - s.t_ahrs.back();
       s.heading.push_back(s.heading.back() + dt * a.yaw_rate_radps);
-      s.yaw.push_back(s.yaw.back() + triton::nav::wrap_pi(a.yaw_rad - s.yaw.back()));
+      s.yaw.push_back(s.yaw.back() + triton::geometry::wrap_pi(a.yaw_rad - s.yaw.back()));
     }
     s.t_ahrs.push_back(a.t_s);
     s.sigma_yaw.push_back(a.sigma_yaw_rad);
@@ -259,7 +260,7 @@ HeadingCalibrator::HeadingCalibrator(const triton::config::HeadingCalibrationCon
   Matrix3d nominal;
   nominal << 0, 0, 1, 1, 0, 0, 0, 1, 0;
   r_b_c_ =
-      nominal * triton::nav::rot_from_rpy(mount.roll_rad(), mount.pitch_rad(), mount.yaw_rad());
+      nominal * triton::geometry::rot_zyx(mount.roll_rad(), mount.pitch_rad(), mount.yaw_rad());
   t_b_c_ = Vector3d(mount.x_m(), mount.y_m(), mount.z_m());
   mount_sigma_rad_ = mount_rotation_sigma_rad;
 }
@@ -479,7 +480,7 @@ HeadingEstimate HeadingCalibrator::estimate(const HeadingRecording& rec) const {
   cal.set_dvl_scale_vs_camera(1.0 / std::sqrt(n2) - 1.0);
 
   // --- The AHRS heading against the panel's surveyed heading.
-  const Matrix3d r_w_p = triton::nav::rot_from_rpy(0, 0, c.panel_yaw_w_rad());
+  const Matrix3d r_w_p = triton::geometry::rot_zyx(0, 0, c.panel_yaw_w_rad());
   struct Offset {
     double t_s, o_rad, range_m;
   };
@@ -490,7 +491,7 @@ HeadingEstimate HeadingCalibrator::estimate(const HeadingRecording& rec) const {
     const Matrix3d r_w_b = r_w_p * det[i].r_b_p.transpose();
     const double yaw_vis = std::atan2(r_w_b(1, 0), r_w_b(0, 0));
     const double yaw_ahrs = s.yaw_at(t_det[i]);
-    offs.push_back({t_det[i], triton::nav::wrap_pi(yaw_ahrs - yaw_vis), det[i].range_m});
+    offs.push_back({t_det[i], triton::geometry::wrap_pi(yaw_ahrs - yaw_vis), det[i].range_m});
   }
   if (offs.size() < c.min_heading_detections())
     throw CalibrationError("the recording has " + std::to_string(offs.size()) +
@@ -503,12 +504,12 @@ HeadingEstimate HeadingCalibrator::estimate(const HeadingRecording& rec) const {
   const double med = median(o);
   std::vector<double> dev;
   for (const auto& f : offs)
-    dev.push_back(std::abs(triton::nav::wrap_pi(f.o_rad - med)));
+    dev.push_back(std::abs(triton::geometry::wrap_pi(f.o_rad - med)));
   const double mad = std::max(median(dev) * 1.4826, 1e-6);
   double sw = 0, swo = 0, range_sum = 0, t_lo = 1e300, t_hi = -1e300;
   std::vector<const Offset*> used;
   for (const auto& f : offs) {
-    const double d = triton::nav::wrap_pi(f.o_rad - med);
+    const double d = triton::geometry::wrap_pi(f.o_rad - med);
     if (std::abs(d) > c.outlier_sigma() * mad)
       continue;
     // Unweighted: the AHRS's own 1 deg noise dominates every detection's, and the offset is
@@ -520,10 +521,10 @@ HeadingEstimate HeadingCalibrator::estimate(const HeadingRecording& rec) const {
     t_hi = std::max(t_hi, f.t_s);
     used.push_back(&f);
   }
-  const double mean = triton::nav::wrap_pi(med + swo / sw);
+  const double mean = triton::geometry::wrap_pi(med + swo / sw);
   double sq = 0;
   for (const auto* f : used)
-    sq += std::pow(triton::nav::wrap_pi(f->o_rad - mean), 2);
+    sq += std::pow(triton::geometry::wrap_pi(f->o_rad - mean), 2);
   const double resid = std::sqrt(sq / static_cast<double>(used.size()));
   // The detections of one pose share their error: the spread of 10 s blocks' means.
   std::vector<std::pair<double, int>> blocks;
@@ -531,7 +532,7 @@ HeadingEstimate HeadingCalibrator::estimate(const HeadingRecording& rec) const {
     const auto b = static_cast<std::size_t>((f->t_s - t_lo) / 10.0);
     if (blocks.size() <= b)
       blocks.resize(b + 1, {0.0, 0});
-    blocks[b].first += triton::nav::wrap_pi(f->o_rad - mean);
+    blocks[b].first += triton::geometry::wrap_pi(f->o_rad - mean);
     blocks[b].second += 1;
   }
   std::vector<double> bm;

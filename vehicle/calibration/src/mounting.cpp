@@ -4,6 +4,7 @@
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 
+#include "triton/geometry.hpp"
 #include "triton/nav/ekf.hpp"
 
 namespace triton::calibration {
@@ -11,7 +12,7 @@ namespace {
 
 Eigen::Isometry3d pose_of(const triton::config::PoseConfig& p) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = triton::nav::rot_from_rpy(p.roll_rad(), p.pitch_rad(), p.yaw_rad());
+  T.linear() = triton::geometry::rot_zyx(p.roll_rad(), p.pitch_rad(), p.yaw_rad());
   T.translation() = Eigen::Vector3d(p.x_m(), p.y_m(), p.z_m());
   return T;
 }
@@ -21,7 +22,7 @@ Eigen::Isometry3d pose_of(const triton::config::PoseConfig& p) {
 triton::config::CameraMount camera_mount_of(const Eigen::Isometry3d& T_b_c) {
   Eigen::Matrix3d nominal;
   nominal << 0, 0, 1, 1, 0, 0, 0, 1, 0;
-  const Eigen::Vector3d rpy = triton::nav::rpy_from_rot(nominal.transpose() * T_b_c.linear());
+  const Eigen::Vector3d rpy = triton::geometry::rpy_zyx(nominal.transpose() * T_b_c.linear());
   triton::config::CameraMount m;
   m.set_x_m(T_b_c.translation().x());
   m.set_y_m(T_b_c.translation().y());

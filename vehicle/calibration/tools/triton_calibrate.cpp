@@ -34,6 +34,7 @@
 #include "triton/cli.hpp"
 #include "triton/config.hpp"
 #include "triton/config/arm.pb.h"
+#include "triton/geometry.hpp"
 #include "triton/json.hpp"
 
 namespace fs = std::filesystem;
@@ -458,7 +459,7 @@ int run_hand_eye(const std::string& config, const std::string& root, const std::
   }
   tc::write_hand_eye_pbtxt(out, tc::hand_eye_message(r), prov);
   const Eigen::Vector3d t = r.T_a_c.translation();
-  const Eigen::Vector3d rpy = triton::perception::rpy_of(r.T_a_c.linear());
+  const Eigen::Vector3d rpy = triton::geometry::rpy_zyx(r.T_a_c.linear());
   if (json) {
     std::cout << "{\"out\": " << quote(out) << ", \"t_a_c_m\": [" << number(t.x()) << ", "
               << number(t.y()) << ", " << number(t.z()) << "], \"rpy_a_c_rad\": [" << number(rpy(0))

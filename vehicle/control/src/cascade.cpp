@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "triton/config.hpp"
+#include "triton/geometry.hpp"
 #include "triton/hw.pb.h"
 #include "triton/telemetry.pb.h"
 
@@ -81,15 +82,6 @@ const char* to_string(AxisMode m) {
       return "wrench";
   }
   return "?";
-}
-
-double wrap_angle(double a_rad) {
-  if (!std::isfinite(a_rad))
-    return a_rad;
-  double a = std::remainder(a_rad, 2.0 * M_PI);  // in [-pi, pi]
-  if (a <= -M_PI)
-    a += 2.0 * M_PI;
-  return a;
 }
 
 Request Request::pose_4dof(const Eigen::Vector4d& pose_w, std::string name) {
@@ -212,7 +204,7 @@ Output CascadeController::update(const Request& request, const VehicleState& est
   const double c = std::cos(est.yaw_rad);
   const double s = std::sin(est.yaw_rad);
   const Eigen::Vector3d e_w = request.pose.head<3>() - est.p_w_b_m;
-  const double e_yaw = wrap_angle(request.pose(kYaw) - est.yaw_rad);
+  const double e_yaw = triton::geometry::wrap_pi(request.pose(kYaw) - est.yaw_rad);
   Eigen::Vector4d e_b(c * e_w.x() + s * e_w.y(), -s * e_w.x() + c * e_w.y(), e_w.z(), e_yaw);
   Eigen::Vector4d e_world(e_w.x(), e_w.y(), e_w.z(), e_yaw);
   // Measured rate of each pose coordinate: body velocity (x y in B), w (small roll and pitch), r.

@@ -6,13 +6,13 @@
 #include <stdexcept>
 
 #include "triton/config.hpp"
+#include "triton/geometry.hpp"
 #include "triton/telemetry.pb.h"
 
 namespace triton::docking {
 namespace {
 
 using control::Request;
-using control::wrap_angle;
 
 std::string fmt(double v, int precision = 3) {
   std::ostringstream os;
@@ -121,7 +121,7 @@ Eigen::Vector4d DockingManoeuvre::waypoint_w(const PanelEstimate& panel, double 
   const Eigen::Vector3d p =
       panel.p_w_p_m +
       Eigen::Vector3d(c * off_p.x() - s * off_p.y(), s * off_p.x() + c * off_p.y(), off_p.z());
-  return Eigen::Vector4d(p.x(), p.y(), p.z(), wrap_angle(panel.yaw_rad + M_PI));
+  return Eigen::Vector4d(p.x(), p.y(), p.z(), triton::geometry::wrap_pi(panel.yaw_rad + M_PI));
 }
 
 void DockingManoeuvre::enter(Step s, double t_s, const std::string& why) {
@@ -208,7 +208,7 @@ Output DockingManoeuvre::update(const Inputs& in, double t_s) {
     const double s = std::sin(panel.yaw_rad);
     const Eigen::Vector3d d = v.p_w_b_m - panel.p_w_p_m;
     v_p = Eigen::Vector4d(c * d.x() + s * d.y(), -s * d.x() + c * d.y(), d.z(),
-                          wrap_angle(v.yaw_rad - (panel.yaw_rad + M_PI)));
+                          triton::geometry::wrap_pi(v.yaw_rad - (panel.yaw_rad + M_PI)));
   }
   auto error_to = [&](double d_m) {
     return Eigen::Vector4d(v_p(0) - d_m, v_p(1), v_p(2) - cfg_.dock_z_offset_m(), v_p(3));
@@ -258,7 +258,7 @@ Output DockingManoeuvre::update(const Inputs& in, double t_s) {
             fail_and_abort(t_s, "approach timeout (" + fmt(dist) + " m to go)");
           } else {
             const double bearing = std::atan2(d.y(), d.x());
-            const double heading_error = wrap_angle(bearing - v.yaw_rad);
+            const double heading_error = triton::geometry::wrap_pi(bearing - v.yaw_rad);
             const double u =
                 std::min(cfg_.approach_speed_mps(), cfg_.approach_speed_gain() * dist) *
                 std::max(0.0, std::cos(heading_error));
@@ -279,7 +279,8 @@ Output DockingManoeuvre::update(const Inputs& in, double t_s) {
             look_ = 0;
           const Eigen::Vector3d to_panel = panel.p_w_p_m - v.p_w_b_m;
           const double look_rad[] = {0.0, cfg_.search_yaw_rad(), -cfg_.search_yaw_rad()};
-          wp(3) = wrap_angle(std::atan2(to_panel.y(), to_panel.x()) + look_rad[look_]);
+          wp(3) =
+              triton::geometry::wrap_pi(std::atan2(to_panel.y(), to_panel.x()) + look_rad[look_]);
           req = Request::pose_4dof(wp, "center");
           const double closer_m = center_standoff_m_ - cfg_.search_step_m();
           const bool unseen = since_detection > cfg_.panel_lost_s() && collected == 0;
@@ -390,7 +391,8 @@ Output DockingManoeuvre::update(const Inputs& in, double t_s) {
         }
         case Step::kUndockReverse:
         case Step::kAbortReverse: {
-          const double yaw = panel_known ? wrap_angle(panel.yaw_rad + M_PI) : v.yaw_rad;
+          const double yaw =
+              panel_known ? triton::geometry::wrap_pi(panel.yaw_rad + M_PI) : v.yaw_rad;
           const double z =
               panel_known ? waypoint_w(panel, origin_x_p(cfg_.dock_near_m()))(2) : v.p_w_b_m.z();
           const bool undocking = step_ == Step::kUndockReverse;

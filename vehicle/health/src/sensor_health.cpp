@@ -1,5 +1,6 @@
 #include "triton/health/sensor_health.hpp"
 
+#include "triton/geometry.hpp"
 #include "triton/mission_rules.hpp"
 
 #include <cmath>
@@ -16,10 +17,6 @@ std::string seconds(double s) {
   char b[32];
   std::snprintf(b, sizeof b, "%.1f s", s);
   return b;
-}
-
-double wrap(double a) {
-  return std::remainder(a, 2 * M_PI);
 }
 
 bool finite_all(std::initializer_list<double> v) {
@@ -175,11 +172,13 @@ bool SensorHealthMonitor::outlier(Track* tr, double value, double stamp_s, doubl
   if (tr->ref_stamp_s <= -1e17)
     return false;  // nothing to compare with yet
   const double allowed = jump + max_rate * std::max(0.0, stamp_s - tr->ref_stamp_s);
-  const double from_ref = angle ? wrap(value - tr->ref_value) : value - tr->ref_value;
+  const double from_ref =
+      angle ? triton::geometry::wrap_pi(value - tr->ref_value) : value - tr->ref_value;
   if (std::abs(from_ref) <= allowed)
     return false;
   // Beyond the test: an outlier, unless it and the two dropped before it agree (a step).
-  const double d = angle ? wrap(value - tr->jump_value) : value - tr->jump_value;
+  const double d =
+      angle ? triton::geometry::wrap_pi(value - tr->jump_value) : value - tr->jump_value;
   if (tr->jump_run > 0 && std::abs(d) <= jump / 2) {
     ++tr->jump_run;
   } else {

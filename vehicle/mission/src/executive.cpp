@@ -3,6 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "triton/geometry.hpp"
 #include "triton/mission_rules.hpp"
 #include "triton/msg/command.hpp"
 
@@ -153,7 +154,7 @@ cmd::Ack Executive::execute(const cmd::Command& c, double t_s) {
                       "denied: sigma_rad must be > 0, got " + std::to_string(p.sigma_rad()));
       }
       have_heading_prior_ = true;
-      heading_prior_rad_ = std::remainder(p.yaw_w_p_rad(), 2 * M_PI);
+      heading_prior_rad_ = triton::geometry::wrap_pi(p.yaw_w_p_rad());
       heading_prior_sigma_rad_ = p.sigma_rad();
       ++heading_prior_count_;
       last_event_ = "panel heading prior set to " + std::to_string(heading_prior_rad_) + " rad";

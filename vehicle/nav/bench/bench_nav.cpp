@@ -11,10 +11,11 @@
 #include <string>
 #include <vector>
 
-#include "nav_truth.hpp"
-#include "render.hpp"
+#include "triton/geometry.hpp"
 #include "triton/nav/ekf.hpp"
 #include "triton/perception/panel_detector.hpp"
+#include "triton_test_nav_truth.hpp"
+#include "triton_test_render.hpp"
 
 namespace tn = triton::nav;
 namespace tp = triton::perception;
@@ -130,7 +131,7 @@ int main(int argc, char** argv) {
       tn::VisionPanelMeasurement v;
       v.stamp_s = s;
       const tn::Mat3 nominal = (tn::Mat3() << 0, 0, 1, 1, 0, 0, 0, 1, 0).finished();
-      v.r_c_p = nominal.transpose() * tn::rot_from_rpy(0, 0, 3.14159);
+      v.r_c_p = nominal.transpose() * triton::geometry::rot_zyx(0, 0, 3.14159);
       v.p_c_p_m = tn::Vec3(0, 0.2, 3.4);
       v.covariance = tn::testing::vision_cov(3.4);
       e.add_vision(v);

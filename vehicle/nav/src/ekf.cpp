@@ -6,17 +6,13 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "triton/geometry.hpp"
+
 namespace triton::nav {
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-Mat3 skew(const Vec3& v) {
-  Mat3 s;
-  s << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return s;
-}
 
 // d(rpy) = E^-1 * omega_w for ZYX Euler angles (omega_w: small rotation in W).
 Mat3 euler_rate_inverse(const Vec3& rpy) {
@@ -49,26 +45,6 @@ void set_vec(triton::common::Vector3* out, const Vec3& v) {
 }
 
 }  // namespace
-
-double wrap_pi(double a_rad) {
-  double a = std::fmod(a_rad + kPi, 2 * kPi);
-  if (a <= 0)
-    a += 2 * kPi;
-  return a - kPi;
-}
-
-Mat3 rot_from_rpy(double roll_rad, double pitch_rad, double yaw_rad) {
-  return (Eigen::AngleAxisd(yaw_rad, Vec3::UnitZ()) * Eigen::AngleAxisd(pitch_rad, Vec3::UnitY()) *
-          Eigen::AngleAxisd(roll_rad, Vec3::UnitX()))
-      .toRotationMatrix();
-}
-
-Vec3 rpy_from_rot(const Mat3& r) {
-  const double pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
-  const double roll = std::atan2(r(2, 1), r(2, 2));
-  const double yaw = std::atan2(r(1, 0), r(0, 0));
-  return Vec3(roll, pitch, yaw);
-}
 
 const char* sensor_name(Sensor s) {
   switch (s) {
@@ -146,7 +122,7 @@ Ekf::Ekf(const triton::config::NavConfig& config) : cfg_(config) {
   Mat3 nominal;
   nominal << 0, 0, 1, 1, 0, 0, 0, 1, 0;
   const auto& cam = cfg_.camera();
-  r_b_c_ = nominal * rot_from_rpy(cam.roll_rad(), cam.pitch_rad(), cam.yaw_rad());
+  r_b_c_ = nominal * triton::geometry::rot_zyx(cam.roll_rad(), cam.pitch_rad(), cam.yaw_rad());
   t_b_c_ = Vec3(cam.x_m(), cam.y_m(), cam.z_m());
   const auto& al = cfg_.sensor_alignment();
   require(std::abs(al.dvl_yaw_rad()) <= 0.2, "sensor_alignment.dvl_yaw_rad", al.dvl_yaw_rad(),
@@ -302,9 +278,9 @@ UpdateStatus Ekf::linear_update(const Eigen::Matrix<double, M, 1>& y,
   // fraction of its cost; symmetrised against round-off.
   p_.noalias() -= k * pht.transpose();
   p_ = 0.5 * (p_ + p_.transpose());
-  x_(kA + 0) = wrap_pi(x_(kA + 0));
-  x_(kA + 1) = wrap_pi(x_(kA + 1));
-  x_(kA + 2) = wrap_pi(x_(kA + 2));
+  x_(kA + 0) = triton::geometry::wrap_pi(x_(kA + 0));
+  x_(kA + 1) = triton::geometry::wrap_pi(x_(kA + 1));
+  x_(kA + 2) = triton::geometry::wrap_pi(x_(kA + 2));
   return UpdateStatus::kAccepted;
 }
 
@@ -352,11 +328,11 @@ UpdateStatus Ekf::apply(Event& e, bool replay) {
       const Vec3 zp = e.z.head<3>();
       const Vec3 pred_p =
           r_c_w * (x_.segment<3>(kL) - x_.segment<3>(kP)) - r_b_c_.transpose() * t_b_c_;
-      const Vec3 rpy_meas = rpy_from_rot(r_w_c * e.rot);
+      const Vec3 rpy_meas = triton::geometry::rpy_zyx(r_w_c * e.rot);
       Vec6 y;
       y.head<3>() = zp - pred_p;
       for (int i = 0; i < 3; ++i)
-        y(3 + i) = wrap_pi(rpy_meas(i) - x_(kA + i));
+        y(3 + i) = triton::geometry::wrap_pi(rpy_meas(i) - x_(kA + i));
       // Measurement noise: detector covariance (in C) mapped to Euler angles
       // in W, plus the AHRS heading error acting on both parts.
       Mat6 t = Mat6::Zero();
@@ -373,7 +349,7 @@ UpdateStatus Ekf::apply(Event& e, bool replay) {
         s_ahrs(1, 1) = st2;
         s_ahrs(2, 2) = sy2;
         const Vec3 d_w = x_.segment<3>(kL) - x_.segment<3>(kP);
-        const Mat3 j = r_c_w * skew(d_w);
+        const Mat3 j = r_c_w * triton::geometry::skew(d_w);
         r.topLeftCorner<3, 3>() += j * s_ahrs * j.transpose();
         r.bottomRightCorner<3, 3>() += einv * s_ahrs * einv.transpose();
       }
@@ -413,7 +389,7 @@ UpdateStatus Ekf::apply(Event& e, bool replay) {
       Eigen::Matrix<double, 1, kN> h = Eigen::Matrix<double, 1, kN>::Zero();
       h(0, kA + 2) = 1;
       Eigen::Matrix<double, 1, 1> y;
-      y(0) = wrap_pi(e.z(0) - x_(kA + 2));
+      y(0) = triton::geometry::wrap_pi(e.z(0) - x_(kA + 2));
       e.accepted = true;
       return linear_update<1>(y, h, e.r.topLeftCorner<1, 1>(),
                               std::numeric_limits<double>::infinity(), kNumSensors, e, true);
@@ -497,7 +473,7 @@ UpdateStatus Ekf::add_ahrs(const triton::hw::AhrsAttitude& m) {
     return UpdateStatus::kInvalid;
   }
   // The calibrated heading offset (reported - true heading of B) comes off the heading.
-  e.rot = rot_from_rpy(m.roll_rad(), m.pitch_rad(), m.yaw_rad() - ahrs_offset_rad_);
+  e.rot = triton::geometry::rot_zyx(m.roll_rad(), m.pitch_rad(), m.yaw_rad() - ahrs_offset_rad_);
   return offer(e, kAhrs);
 }
 
@@ -564,7 +540,7 @@ UpdateStatus Ekf::add_vision(const VisionPanelMeasurement& m) {
     if (last_dvl_v_b_)
       x_.segment<3>(kV) = *last_dvl_v_b_;
     x_.segment<3>(kL) = panel_from_detection(p0, m.p_c_p_m);
-    const Vec3 rpy = rpy_from_rot(r_w_c * m.r_c_p);
+    const Vec3 rpy = triton::geometry::rpy_zyx(r_w_c * m.r_c_p);
     x_.segment<3>(kA) = rpy;
     const double s0 = cfg_.init_position_sigma_m() * cfg_.init_position_sigma_m();
     p_.block<3, 3>(kP, kP) = Mat3::Identity() * s0;
@@ -594,7 +570,7 @@ void Ekf::reseed_panel(const Event& e, const Mat6& r_w) {
   const Mat3 r_w_c = r_w_b_ * r_b_c_;
   // l = p + R_w_b t_b_c + R_w_c p_c_p: the panel's rows take the vehicle position's.
   x_.segment<3>(kL) = panel_from_detection(x_.segment<3>(kP), e.z.head<3>());
-  const Vec3 rpy = rpy_from_rot(r_w_c * e.rot);
+  const Vec3 rpy = triton::geometry::rpy_zyx(r_w_c * e.rot);
   x_(kA + 0) = 0;  // level, as at initialisation
   x_(kA + 1) = 0;
   x_(kA + 2) = rpy(2);
@@ -626,7 +602,7 @@ bool Ekf::try_initialise() {
   x_.segment<3>(kP) = to_eigen(fv.p_w_m()) + track_at(t_s_) - track_at(fv.header().stamp_s());
   x_.segment<3>(kV) = v;
   x_.segment<3>(kL) = to_eigen(fp.p_w_m());
-  x_(kA + 2) = wrap_pi(*heading_prior_rad_);
+  x_(kA + 2) = triton::geometry::wrap_pi(*heading_prior_rad_);
   const double sv = fix_sigma(fv);
   const double sp = fix_sigma(fp);
   const double sd = cfg_.init_delay_sigma_mps() * age;
@@ -932,7 +908,7 @@ triton::telemetry::NavState Ekf::nav_state() const {
   out.set_initialised(initialised_);
   set_vec(out.mutable_p_w_b_m(), x_.segment<3>(kP));
   set_vec(out.mutable_v_b_mps(), x_.segment<3>(kV));
-  const Vec3 rpy = rpy_from_rot(r_w_b_);
+  const Vec3 rpy = triton::geometry::rpy_zyx(r_w_b_);
   out.set_roll_rad(rpy(0));
   out.set_pitch_rad(rpy(1));
   out.set_yaw_rad(rpy(2));
@@ -955,9 +931,9 @@ triton::telemetry::PanelEstimate Ekf::panel_estimate() const {
   for (int r = 0; r < 6; ++r)
     for (int c = 0; c < 6; ++c)
       out.add_covariance(p_(kL + r, kL + c));
-  const Mat3 r_w_p = rot_from_rpy(x_(kA), x_(kA + 1), x_(kA + 2));
+  const Mat3 r_w_p = triton::geometry::rot_zyx(x_(kA), x_(kA + 1), x_(kA + 2));
   set_vec(out.mutable_p_p_b_m(), r_w_p.transpose() * (x_.segment<3>(kP) - x_.segment<3>(kL)));
-  out.set_yaw_p_b_rad(wrap_pi(rpy_from_rot(r_w_b_)(2) - x_(kA + 2)));
+  out.set_yaw_p_b_rad(triton::geometry::wrap_pi(triton::geometry::rpy_zyx(r_w_b_)(2) - x_(kA + 2)));
   const Mat3 cov = p_p_b_covariance(true);
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c)
@@ -967,7 +943,7 @@ triton::telemetry::PanelEstimate Ekf::panel_estimate() const {
 
 Mat3 Ekf::p_p_b_covariance(bool with_calibration) const {
   // J = d(R_w_p^T (p - l)) / d[p, l, angles]: R_p_w, -R_p_w, and the angles numerically.
-  const Mat3 r_p_w = rot_from_rpy(x_(kA), x_(kA + 1), x_(kA + 2)).transpose();
+  const Mat3 r_p_w = triton::geometry::rot_zyx(x_(kA), x_(kA + 1), x_(kA + 2)).transpose();
   const Vec3 d_w = x_.segment<3>(kP) - x_.segment<3>(kL);
   Eigen::Matrix<double, 3, kN> j = Eigen::Matrix<double, 3, kN>::Zero();
   j.block<3, 3>(0, kP) = r_p_w;
@@ -977,8 +953,8 @@ Mat3 Ekf::p_p_b_covariance(bool with_calibration) const {
     Vec3 a = x_.segment<3>(kA), b = a;
     a(i) += h;
     b(i) -= h;
-    j.col(kA + i) = (rot_from_rpy(a(0), a(1), a(2)).transpose() * d_w -
-                     rot_from_rpy(b(0), b(1), b(2)).transpose() * d_w) /
+    j.col(kA + i) = (triton::geometry::rot_zyx(a(0), a(1), a(2)).transpose() * d_w -
+                     triton::geometry::rot_zyx(b(0), b(1), b(2)).transpose() * d_w) /
                     (2 * h);
   }
   Mat3 cov = j * p_ * j.transpose();
@@ -988,7 +964,7 @@ Mat3 Ekf::p_p_b_covariance(bool with_calibration) const {
     // A mounting offset moves the vehicle's position in P by itself; a mounting rotation
     // by the rotation times the camera's lever t_b_c (the panel's attitude is seen through
     // the same camera, so the rest cancels); a range scale along the camera-panel vector.
-    const Mat3 t_x = skew(t_b_c_);
+    const Mat3 t_x = triton::geometry::skew(t_b_c_);
     const Vec3 v_p = r_p_w * (x_.segment<3>(kL) - x_.segment<3>(kP) - r_w_b_ * t_b_c_);
     cov += Mat3::Identity() * (cc.mount_m() * cc.mount_m());
     cov += r_p_b * t_x * t_x.transpose() * r_p_b.transpose() * (cc.mount_rad() * cc.mount_rad());
@@ -1009,7 +985,7 @@ triton::telemetry::NavHealth Ekf::health() const {
 double nees(const State& truth, const State& estimate, const Cov& p) {
   State e = estimate - truth;
   for (int i = 0; i < 3; ++i)
-    e(kA + i) = wrap_pi(e(kA + i));
+    e(kA + i) = triton::geometry::wrap_pi(e(kA + i));
   return e.dot(p.ldlt().solve(e));
 }
 

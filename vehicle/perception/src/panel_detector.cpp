@@ -563,11 +563,6 @@ class GuidedMatcher {
 
 }  // namespace
 
-Eigen::Vector3d rpy_of(const Eigen::Matrix3d& r) {
-  const double pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
-  return {std::atan2(r(2, 1), r(2, 2)), pitch, std::atan2(r(1, 0), r(0, 0))};
-}
-
 CameraModel load_camera_yaml(const std::string& path) {
   cv::FileStorage fs;
   try {

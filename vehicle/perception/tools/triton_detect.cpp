@@ -10,8 +10,8 @@
 //                        --mask2 M2.png] --out H.yml [--config V.pbtxt]
 //
 // Exit status: 0 found, 1 not found, 2 bad input (message on stderr).
-// Subcommands are a table (name -> options -> handler); `valve` and
-// `marker` (issue 8) add an entry each.
+// Subcommands are a table (name -> options -> handler): one entry per
+// detector.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "triton/config.hpp"
+#include "triton/geometry.hpp"
 #include "triton/perception/marker_detector.hpp"
 #include "triton/perception/panel_detector.hpp"
 #include "triton/perception/valve_detector.hpp"
@@ -159,7 +160,7 @@ int run_panel(const std::map<std::string, std::vector<std::string>>& o) {
       js << ", \"homography\": null, \"corners_px\": null";
     }
     if (cam && d.found && d.has_pose) {
-      const Eigen::Vector3d rpy = triton::perception::rpy_of(d.r_c_p);
+      const Eigen::Vector3d rpy = triton::geometry::rpy_zyx(d.r_c_p);
       js << ", \"pose\": {\"t_m\": [" << num(d.p_c_p_m.x()) << ", " << num(d.p_c_p_m.y()) << ", "
          << num(d.p_c_p_m.z()) << "], \"rpy_rad\": [" << num(rpy.x()) << ", " << num(rpy.y())
          << ", " << num(rpy.z()) << "]}";
@@ -179,7 +180,7 @@ int run_panel(const std::map<std::string, std::vector<std::string>>& o) {
         std::cout << "  " << names[i] << " " << num(d.corners_px[static_cast<size_t>(i)].x) << " "
                   << num(d.corners_px[static_cast<size_t>(i)].y) << " px\n";
       if (d.has_pose) {
-        const Eigen::Vector3d rpy = triton::perception::rpy_of(d.r_c_p);
+        const Eigen::Vector3d rpy = triton::geometry::rpy_zyx(d.r_c_p);
         std::cout << "  panel in camera: t " << num(d.p_c_p_m.x()) << " " << num(d.p_c_p_m.y())
                   << " " << num(d.p_c_p_m.z()) << " m, rpy " << num(rpy.x()) << " " << num(rpy.y())
                   << " " << num(rpy.z()) << " rad\n";
@@ -199,7 +200,7 @@ cv::Mat read_colour(const std::string& path, const std::string& what) {
 std::string pose_json(const Eigen::Isometry3d& T) {
   const Eigen::Vector3d t = T.translation();
   const Eigen::Vector4d q = triton::perception::quat_xyzw(T.linear());
-  const Eigen::Vector3d rpy = triton::perception::rpy_of(T.linear());
+  const Eigen::Vector3d rpy = triton::geometry::rpy_zyx(T.linear());
   std::ostringstream js;
   js << "{\"t_m\": [" << num(t.x()) << ", " << num(t.y()) << ", " << num(t.z())
      << "], \"q_xyzw\": [" << num(q(0)) << ", " << num(q(1)) << ", " << num(q(2)) << ", "
@@ -210,7 +211,7 @@ std::string pose_json(const Eigen::Isometry3d& T) {
 
 std::string pose_text(const Eigen::Isometry3d& T) {
   const Eigen::Vector3d t = T.translation();
-  const Eigen::Vector3d rpy = triton::perception::rpy_of(T.linear());
+  const Eigen::Vector3d rpy = triton::geometry::rpy_zyx(T.linear());
   std::ostringstream os;
   os << "t " << num(t.x()) << " " << num(t.y()) << " " << num(t.z()) << " m, rpy " << num(rpy.x())
      << " " << num(rpy.y()) << " " << num(rpy.z()) << " rad";

@@ -4,6 +4,7 @@
 #include <random>
 #include <sstream>
 
+#include "triton/geometry.hpp"
 #include "triton/sim/geometry.hpp"
 
 namespace triton::sim {
@@ -124,7 +125,7 @@ DrawnWorld draw_world(const triton::config::SimConfig& cfg, const SimAssets& ass
     const Vec3 rr = d.vec(tol.stereo_rotation_sigma_rad());
     Pose& T_l_r = w.assets.stereo.T_l_r;
     T_l_r.translation() *= 1 + b;
-    T_l_r.linear() = T_l_r.linear() * rot_zyx(rr.x(), rr.y(), rr.z());
+    T_l_r.linear() = T_l_r.linear() * triton::geometry::rot_zyx(rr.x(), rr.y(), rr.z());
     w.record.set_stereo_baseline_rel(b);
     set(w.record.mutable_stereo_rotation_rpy_rad(), rr);
     const Vec3 dp = d.vec(tol.camera_position_sigma_m());

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "triton/board.hpp"
+#include "triton/geometry.hpp"
 #include "triton/sim/geometry.hpp"
 #include "triton/sim/simulator.hpp"
 
@@ -205,7 +206,7 @@ std::vector<BoardShot> render_jig_views(const DrawnWorld& world,
   for (int i = 0; i < jig.board_b_size(); ++i) {
     const auto& p = jig.board_b(i);
     Pose T_b_g = Pose::Identity();
-    T_b_g.linear() = rot_zyx(p.roll_rad(), p.pitch_rad(), p.yaw_rad());
+    T_b_g.linear() = triton::geometry::rot_zyx(p.roll_rad(), p.pitch_rad(), p.yaw_rad());
     T_b_g.translation() = Vec3(p.x_m(), p.y_m(), p.z_m());
     BoardShot s;
     s.T_c_g = T_b_c.inverse() * T_b_g;

@@ -2,30 +2,10 @@
 
 #include <cmath>
 
+#include "triton/geometry.hpp"
 #include "triton/proto_eigen.hpp"
 
 namespace triton::sim {
-
-Mat3 rot_zyx(double roll_rad, double pitch_rad, double yaw_rad) {
-  return (Eigen::AngleAxisd(yaw_rad, Vec3::UnitZ()) * Eigen::AngleAxisd(pitch_rad, Vec3::UnitY()) *
-          Eigen::AngleAxisd(roll_rad, Vec3::UnitX()))
-      .toRotationMatrix();
-}
-
-Vec3 euler_zyx(const Mat3& R) {
-  const double pitch = std::asin(std::clamp(-R(2, 0), -1.0, 1.0));
-  const double roll = std::atan2(R(2, 1), R(2, 2));
-  const double yaw = std::atan2(R(1, 0), R(0, 0));
-  return {roll, pitch, wrap_pi(yaw)};
-}
-
-double wrap_pi(double a_rad) {
-  double a = std::fmod(a_rad + M_PI, 2.0 * M_PI);
-  if (a <= 0) {
-    a += 2.0 * M_PI;
-  }
-  return a - M_PI;
-}
 
 Vec3 to_vec(const triton::config::SimVec3& v) {
   return {v.x(), v.y(), v.z()};
@@ -33,7 +13,7 @@ Vec3 to_vec(const triton::config::SimVec3& v) {
 
 Pose to_pose(const triton::config::SimPose& p) {
   Pose T = Pose::Identity();
-  T.linear() = rot_zyx(p.roll(), p.pitch(), p.yaw());
+  T.linear() = triton::geometry::rot_zyx(p.roll(), p.pitch(), p.yaw());
   T.translation() = Vec3(p.x(), p.y(), p.z());
   return T;
 }

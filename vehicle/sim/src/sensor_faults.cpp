@@ -6,6 +6,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "triton/geometry.hpp"
 #include "triton/sim/simulator.hpp"
 
 namespace triton::sim {
@@ -84,7 +85,7 @@ void alter(triton::hw::AhrsAttitude* m, SimFault::Mode mode, double value, std::
     m->set_roll_rad(n % 2 ? 1e3 : kNaN);
     m->set_pitch_rad(-1e3);
   } else {
-    m->set_yaw_rad(std::remainder(m->yaw_rad() + value, 2 * M_PI));
+    m->set_yaw_rad(triton::geometry::wrap_pi(m->yaw_rad() + value));
   }
 }
 void alter(triton::hw::Depth* m, SimFault::Mode mode, double value, std::uint64_t n) {

@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "triton/geometry.hpp"
+
 namespace triton::sim {
 
 namespace {
@@ -178,7 +180,7 @@ AhrsSensor::AhrsSensor(const triton::config::SimAhrs& cfg, uint64_t seed)
     for (int k = 0; k < 3; ++k) {
       mount_rpy_[k] = gauss(g, cfg.mount_sigma_rad());
     }
-    R_b_s_ = rot_zyx(mount_rpy_.x(), mount_rpy_.y(), mount_rpy_.z());
+    R_b_s_ = triton::geometry::rot_zyx(mount_rpy_.x(), mount_rpy_.y(), mount_rpy_.z());
     mounted_off_ = true;
   }
 }
@@ -203,8 +205,8 @@ std::optional<triton::hw::AhrsAttitude> AhrsSensor::sample(double t_s, const Bod
   triton::hw::AhrsAttitude m;
   header(m.mutable_header(), t_s, &seq_, "ahrs", "W");
   // A misaligned AHRS reports the attitude and rates of its own frame S as B's.
-  const Vec3 e = mounted_off_ ? euler_zyx(s.q_w_b.toRotationMatrix() * R_b_s_)
-                              : euler_zyx(s.q_w_b.toRotationMatrix());
+  const Vec3 e = mounted_off_ ? triton::geometry::rpy_zyx(s.q_w_b.toRotationMatrix() * R_b_s_)
+                              : triton::geometry::rpy_zyx(s.q_w_b.toRotationMatrix());
   const Vec3 w_b = mounted_off_ ? Vec3(R_b_s_.transpose() * s.w_b) : s.w_b;
   if (mag_amp_rad_ != 0) {
     mag_offset_rad_ = magnetic_offset_rad(panel.distance_m(T_w_p.inverse() * s.p_w));
@@ -212,13 +214,13 @@ std::optional<triton::hw::AhrsAttitude> AhrsSensor::sample(double t_s, const Bod
   std::normal_distribution<double> rp(0.0, cfg_.sigma_rp_rad());
   std::normal_distribution<double> yw(0.0, cfg_.sigma_yaw_rad());
   std::normal_distribution<double> gr(0.0, cfg_.sigma_rate_radps());
-  m.set_roll_rad(wrap_pi(e.x() + rp(rng_)));
+  m.set_roll_rad(triton::geometry::wrap_pi(e.x() + rp(rng_)));
   m.set_pitch_rad(e.y() + rp(rng_));
   double yaw = e.z() + yaw_bias_ + yw(rng_);
   if (cfg_.heading_gm_sigma_rad() > 0 || mag_amp_rad_ != 0) {
     yaw += gm_rad_ + mag_offset_rad_;
   }
-  m.set_yaw_rad(wrap_pi(yaw));
+  m.set_yaw_rad(triton::geometry::wrap_pi(yaw));
   fill(Vec3(w_b + Vec3(gr(rng_), gr(rng_), gr(rng_))), m.mutable_omega_b_radps());
   m.set_sigma_yaw_rad(cfg_.sigma_yaw_rad());
   return m;

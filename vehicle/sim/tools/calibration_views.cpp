@@ -18,6 +18,7 @@
 
 #include "triton/cli.hpp"
 #include "triton/config.hpp"
+#include "triton/geometry.hpp"
 #include "triton/sim/as_built.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/calibration_views.hpp"
@@ -62,7 +63,7 @@ void write_truth(const fs::path& dir, const triton::sim::DrawnWorld& w) {
     const triton::sim::Pose T = triton::sim::to_pose(w.cfg.front_camera().pose_b());
     triton::sim::Mat3 nominal;
     nominal << 0, 0, 1, 1, 0, 0, 0, 1, 0;
-    const triton::sim::Vec3 rpy = triton::sim::euler_zyx(nominal.transpose() * T.linear());
+    const triton::sim::Vec3 rpy = triton::geometry::rpy_zyx(nominal.transpose() * T.linear());
     std::ofstream(dir / "front_camera_mount.txt")
         << "x_m: " << T.translation().x() << " y_m: " << T.translation().y()
         << " z_m: " << T.translation().z() << " roll_rad: " << rpy.x() << " pitch_rad: " << rpy.y()

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "triton/geometry.hpp"
 #include "view_util.hpp"
 
 namespace triton::ground {
@@ -45,7 +46,7 @@ void PanelView::refresh() {
     d[1].push_back({s.t_s, s.y_m});
     d[2].push_back({s.t_s, s.z_m});
     // 0 = facing the panel (heading along -x_P), so docking does not wrap at 180 deg.
-    d[3].push_back({s.t_s, std::remainder(s.yaw_rad - M_PI, 2 * M_PI) * kRadToDeg});
+    d[3].push_back({s.t_s, triton::geometry::wrap_pi(s.yaw_rad - M_PI) * kRadToDeg});
   }
   for (std::size_t i = 0; i < 4; ++i)
     plots_[i]->set_data({d[i]}, model_.phase_marks());

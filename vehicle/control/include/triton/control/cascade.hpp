@@ -96,9 +96,6 @@ void to_setpoints(const Output& out, double t_s, triton::hw::ThrusterSetpoints* 
 VehicleState vehicle_state_from(const triton::telemetry::NavState& nav, double yaw_rate_radps,
                                 double pitch_rate_radps = 0.0);
 
-// Wrap an angle to (-pi, pi].
-double wrap_angle(double a_rad);
-
 class CascadeController {
  public:
   // Validates the config (schema ranges and the thruster geometry); throws

@@ -30,11 +30,6 @@ using Vec6 = Eigen::Matrix<double, 6, 1>;
 // State indices: [x y z | u v w | lx ly lz | lphi ltheta lpsi].
 enum Index : int { kP = 0, kV = 3, kL = 6, kA = 9 };
 
-// ZYX Euler (roll, pitch, yaw) <-> rotation matrix R = Rz(yaw) Ry(pitch) Rx(roll).
-Mat3 rot_from_rpy(double roll_rad, double pitch_rad, double yaw_rad);
-Vec3 rpy_from_rot(const Mat3& r);
-double wrap_pi(double a_rad);
-
 // The panel as seen by the front camera: pose of P in C (the detector's output).
 struct VisionPanelMeasurement {
   double stamp_s = 0;             // frame exposure time, s

@@ -94,7 +94,4 @@ class PanelDetector {
   TemplateFeatures guide_;  // denser and spread: matched near the first homography's prediction
 };
 
-// Euler ZYX (roll, pitch, yaw) of a rotation matrix, rad.
-Eigen::Vector3d rpy_of(const Eigen::Matrix3d& r);
-
 }  // namespace triton::perception

@@ -7,9 +7,12 @@
 #include <Eigen/Dense>
 #include <cmath>
 
+#include "triton/config.hpp"
 #include "triton/config/control.pb.h"
 #include "triton/control/allocation.hpp"
 #include "triton/control/cascade.hpp"
+#include "triton/geometry.hpp"
+#include "triton_test_paths.hpp"
 
 namespace triton::control::test {
 
@@ -59,7 +62,7 @@ class Plant {
       p_.x() += h * (c * v_(0) - s * v_(1));
       p_.y() += h * (s * v_(0) + c * v_(1));
       p_.z() += h * v_(2);
-      yaw_ = wrap_angle(yaw_ + h * v_(3));
+      yaw_ = triton::geometry::wrap_pi(yaw_ + h * v_(3));
     }
     t_s_ += dt_s;
   }
@@ -88,6 +91,9 @@ class Plant {
 };
 
 // The vehicle's control config from config/vehicle/control.pbtxt (TRITON_SOURCE_DIR).
-triton::config::ControlConfig load_vehicle_config();
+inline triton::config::ControlConfig load_vehicle_config() {
+  return triton::config::load<triton::config::ControlConfig>(triton::test::source_dir() +
+                                                             "/config/vehicle/control.pbtxt");
+}
 
 }  // namespace triton::control::test

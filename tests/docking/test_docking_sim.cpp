@@ -7,26 +7,22 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <iostream>
 #include <random>
 #include <string>
 
-#include "plant.hpp"
 #include "triton/config.hpp"
 #include "triton/docking/docking.hpp"
+#include "triton/geometry.hpp"
 #include "triton/nav/ekf.hpp"
 #include "triton/sim/assets.hpp"
 #include "triton/sim/geometry.hpp"
 #include "triton/sim/simulator.hpp"
+#include "triton_test_paths.hpp"
+#include "triton_test_plant.hpp"
 
 namespace triton::docking {
 namespace {
-
-std::string source_dir() {
-  const char* d = std::getenv("TRITON_SOURCE_DIR");
-  return d != nullptr ? d : TRITON_TEST_SOURCE_DIR;
-}
 
 struct TankRun {
   bool docked_step = false;      // the manoeuvre decided it is docked
@@ -46,14 +42,15 @@ struct TankRun {
 // With `abort_in` set, the manoeuvre is aborted 2 s after it enters that step.
 TankRun dock_in_tank(double pos_noise_m, std::uint64_t seed, Step abort_in = Step::kIdle,
                      const std::string& scenario = "tank") {
-  const auto scfg =
-      triton::sim::load_scenario(source_dir() + "/config/scenarios/" + scenario + ".pbtxt");
-  triton::sim::Simulator sim(scfg, triton::sim::load_assets(scfg, source_dir()), seed);
+  const auto scfg = triton::sim::load_scenario(triton::test::source_dir() + "/config/scenarios/" +
+                                               scenario + ".pbtxt");
+  triton::sim::Simulator sim(scfg, triton::sim::load_assets(scfg, triton::test::source_dir()),
+                             seed);
   sim.set_cameras_enabled(false);
   const auto ccfg = control::test::load_vehicle_config();
   control::CascadeController ctl(ccfg);
   const auto dcfg = triton::config::load<triton::config::DockingConfig>(
-      source_dir() + "/config/vehicle/docking.pbtxt");
+      triton::test::source_dir() + "/config/vehicle/docking.pbtxt");
   DockingManoeuvre m(dcfg);
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> n01(0.0, 1.0);
@@ -62,7 +59,7 @@ TankRun dock_in_tank(double pos_noise_m, std::uint64_t seed, Step abort_in = Ste
   PanelEstimate panel;
   panel.valid = true;
   panel.p_w_p_m = T_w_p.translation();
-  panel.yaw_rad = triton::sim::euler_zyx(T_w_p.linear())(2);
+  panel.yaw_rad = triton::geometry::rpy_zyx(T_w_p.linear())(2);
   Inputs in;
   in.panel = panel;
   TankRun r;
@@ -70,15 +67,15 @@ TankRun dock_in_tank(double pos_noise_m, std::uint64_t seed, Step abort_in = Ste
   for (int k = 0; k < 3000 && !r.last.finished; ++k) {
     const double t = sim.time_s();
     const auto& b = sim.body();
-    const double yaw = triton::sim::euler_zyx(b.q_w_b.toRotationMatrix())(2);
+    const double yaw = triton::geometry::rpy_zyx(b.q_w_b.toRotationMatrix())(2);
     in.vehicle.p_w_b_m = b.p_w;
     for (int i = 0; i < 3; ++i)
       in.vehicle.p_w_b_m(i) += pos_noise_m * n01(rng);
     in.vehicle.yaw_rad = yaw;
     in.vehicle.twist_b = Eigen::Vector4d(b.v_b.x(), b.v_b.y(), b.v_b.z(), b.w_b.z());
     const Eigen::Vector3d to_panel = panel.p_w_p_m - b.p_w;
-    if (k % 5 == 0 &&
-        std::abs(control::wrap_angle(std::atan2(to_panel.y(), to_panel.x()) - yaw)) < M_PI / 6) {
+    if (k % 5 == 0 && std::abs(triton::geometry::wrap_pi(std::atan2(to_panel.y(), to_panel.x()) -
+                                                         yaw)) < M_PI / 6) {
       ++in.vision_updates;
       in.last_detection_s = t;
     }
@@ -191,16 +188,18 @@ struct NavRun {
 
 // The simulator's seat: x_P of the vehicle origin when docked (tank scenarios).
 double dock_seat_x_p() {
-  const auto scfg = triton::sim::load_scenario(source_dir() + "/config/scenarios/tank.pbtxt");
+  const auto scfg =
+      triton::sim::load_scenario(triton::test::source_dir() + "/config/scenarios/tank.pbtxt");
   return scfg.docking().docked_pose_p().x();
 }
 
 NavRun dock_with_nav(std::uint64_t seed, const std::string& scenario) {
-  const auto scfg =
-      triton::sim::load_scenario(source_dir() + "/config/scenarios/" + scenario + ".pbtxt");
-  triton::sim::Simulator sim(scfg, triton::sim::load_assets(scfg, source_dir()), seed);
+  const auto scfg = triton::sim::load_scenario(triton::test::source_dir() + "/config/scenarios/" +
+                                               scenario + ".pbtxt");
+  triton::sim::Simulator sim(scfg, triton::sim::load_assets(scfg, triton::test::source_dir()),
+                             seed);
   sim.set_cameras_enabled(false);
-  auto ncfg = triton::config::load<triton::config::NavConfig>(source_dir() +
+  auto ncfg = triton::config::load<triton::config::NavConfig>(triton::test::source_dir() +
                                                               "/config/vehicle/nav/ekf.pbtxt");
   ncfg.set_init_mode(triton::config::NavConfig::INIT_TANK);
   ncfg.set_init_x_m(scfg.initial_pose_w().x());
@@ -215,7 +214,7 @@ NavRun dock_with_nav(std::uint64_t seed, const std::string& scenario) {
   const auto ccfg = control::test::load_vehicle_config();
   control::CascadeController ctl(ccfg);
   const auto dcfg = triton::config::load<triton::config::DockingConfig>(
-      source_dir() + "/config/vehicle/docking.pbtxt");
+      triton::test::source_dir() + "/config/vehicle/docking.pbtxt");
   DockingManoeuvre m(dcfg);
   std::mt19937_64 rng(seed * 7919u + 1u);
   std::normal_distribution<double> n01(0.0, 1.0);
@@ -223,7 +222,7 @@ NavRun dock_with_nav(std::uint64_t seed, const std::string& scenario) {
   PanelEstimate truth_panel;
   truth_panel.valid = true;
   truth_panel.p_w_p_m = T_w_p.translation();
-  truth_panel.yaw_rad = triton::sim::euler_zyx(T_w_p.linear())(2);
+  truth_panel.yaw_rad = triton::geometry::rpy_zyx(T_w_p.linear())(2);
 
   NavRun nr;
   TankRun& r = nr.run;
@@ -254,7 +253,7 @@ NavRun dock_with_nav(std::uint64_t seed, const std::string& scenario) {
       const double sa = 0.0175;
       v.p_c_p_m = p_c + sp * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
       v.r_c_p =
-          T_c_p.linear() * triton::nav::rot_from_rpy(sa * n01(rng), sa * n01(rng), sa * n01(rng));
+          T_c_p.linear() * triton::geometry::rot_zyx(sa * n01(rng), sa * n01(rng), sa * n01(rng));
       v.covariance.setZero();
       v.covariance.topLeftCorner<3, 3>() = Eigen::Matrix3d::Identity() * sp * sp;
       v.covariance.bottomRightCorner<3, 3>() = Eigen::Matrix3d::Identity() * sa * sa;

@@ -3,24 +3,19 @@
 // stereo left camera, truth masks of the red markers. Tests only (ground truth).
 #pragma once
 
-#include <cstdlib>
 #include <opencv2/imgproc.hpp>
 #include <string>
 
 #include "triton/sim/assets.hpp"
 #include "triton/sim/simulator.hpp"
+#include "triton_test_paths.hpp"
 
 namespace triton::perception::testing {
 
 namespace ts = triton::sim;
 
-inline std::string src_dir() {
-  const char* d = std::getenv("TRITON_SOURCE_DIR");
-  return d ? d : TRITON_SOURCE_DIR_FALLBACK;
-}
-
 inline triton::config::SimConfig scenario(const std::string& name) {
-  return ts::load_scenario(src_dir() + "/config/scenarios/" + name + ".pbtxt");
+  return ts::load_scenario(triton::test::source_dir() + "/config/scenarios/" + name + ".pbtxt");
 }
 
 // Put the vehicle at the docked pose, moved by (dx, dy, dz) in P and dyaw.

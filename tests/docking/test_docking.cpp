@@ -1,14 +1,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <iostream>
 #include <random>
 
-#include "plant.hpp"
 #include "triton/config.hpp"
 #include "triton/docking/docking.hpp"
+#include "triton/geometry.hpp"
 #include "triton/telemetry.pb.h"
+#include "triton_test_paths.hpp"
+#include "triton_test_plant.hpp"
 
 namespace triton::docking {
 namespace {
@@ -85,8 +86,7 @@ TEST(DockingManoeuvre, ConfigChecksNameTheField) {
 }
 
 TEST(DockingManoeuvre, VehicleConfigLoads) {
-  const char* src = std::getenv("TRITON_SOURCE_DIR");
-  const std::string root = src != nullptr ? src : TRITON_TEST_SOURCE_DIR;
+  const std::string root = triton::test::source_dir();
   const auto cfg =
       triton::config::load<triton::config::DockingConfig>(root + "/config/vehicle/docking.pbtxt");
   DockingManoeuvre m(cfg);
@@ -512,10 +512,10 @@ ClosedLoopResult dock_closed_loop(const Noise& noise, const Eigen::Vector3d& cur
       in.vehicle.p_w_b_m(i) += bias(i) + noise.pos_sigma_m * n01(rng);
       in.vehicle.twist_b(i) += noise.vel_sigma_mps * n01(rng);
     }
-    in.vehicle.yaw_rad = control::wrap_angle(s.yaw_rad + noise.yaw_sigma_rad * n01(rng));
+    in.vehicle.yaw_rad = triton::geometry::wrap_pi(s.yaw_rad + noise.yaw_sigma_rad * n01(rng));
     const Eigen::Vector3d to_panel = truth.p_w_p_m - s.p_w_b_m;
     const double bearing = std::atan2(to_panel.y(), to_panel.x());
-    if (k % 5 == 0 && std::abs(control::wrap_angle(bearing - s.yaw_rad)) < M_PI / 6 &&
+    if (k % 5 == 0 && std::abs(triton::geometry::wrap_pi(bearing - s.yaw_rad)) < M_PI / 6 &&
         to_panel.norm() < 8.0) {
       ++in.vision_updates;
       in.last_detection_s = t;

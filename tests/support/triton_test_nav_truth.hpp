@@ -8,6 +8,7 @@
 #include <deque>
 #include <random>
 
+#include "triton/geometry.hpp"
 #include "triton/nav/ekf.hpp"
 
 namespace triton::nav::testing {
@@ -74,7 +75,7 @@ class TruthGen {
     r_b_c_ = nominal;
     t_b_c_ = Vec3(0.7, 0.0, -0.1);  // config/vehicle/nav/ekf.pbtxt, as the simulator's front camera
   }
-  Mat3 r_w_b() const { return rot_from_rpy(0, 0, yaw(t_)); }
+  Mat3 r_w_b() const { return triton::geometry::rot_zyx(0, 0, yaw(t_)); }
   double yaw(double t) const {
     return p_.yaw_amp_rad * std::sin(2 * 3.14159265358979 * t / p_.yaw_period_s);
   }
@@ -88,7 +89,7 @@ class TruthGen {
     const double h = p_.dt_s / sub;
     std::normal_distribution<double> n01(0, 1);
     for (int i = 0; i < sub; ++i) {
-      const Mat3 r = rot_from_rpy(0, 0, yaw(t_));
+      const Mat3 r = triton::geometry::rot_zyx(0, 0, yaw(t_));
       x_.segment<3>(kP) += r * x_.segment<3>(kV) * h;
       if (p_.hold_rad_s > 0) {
         const double w = p_.hold_rad_s;
@@ -109,7 +110,7 @@ class TruthGen {
     a.mutable_header()->set_stamp_s(t_);
     a.set_roll_rad(p_.ahrs_tilt_sigma_rad * n01(rng_));
     a.set_pitch_rad(p_.ahrs_tilt_sigma_rad * n01(rng_));
-    a.set_yaw_rad(wrap_pi(yaw(t_) + p_.ahrs_yaw_sigma_rad * n01(rng_)));
+    a.set_yaw_rad(triton::geometry::wrap_pi(yaw(t_) + p_.ahrs_yaw_sigma_rad * n01(rng_)));
     a.set_sigma_yaw_rad(p_.ahrs_yaw_sigma_rad);
     out.in.ahrs.push_back(a);
     if (k_ % p_.dvl_every == 0) {
@@ -156,7 +157,7 @@ class TruthGen {
     out.outliers_sent = outliers_;
     // Vision: panel pose in the camera, when in view.
     if (p_.vision && k_ % p_.vision_every == 0) {
-      const Mat3 r_w_p = rot_from_rpy(x_(kA), x_(kA + 1), x_(kA + 2));
+      const Mat3 r_w_p = triton::geometry::rot_zyx(x_(kA), x_(kA + 1), x_(kA + 2));
       const Mat3 r_c_w = r_b_c_.transpose() * r.transpose();
       const Vec3 p_c_p =
           r_c_w * (x_.segment<3>(kL) - x_.segment<3>(kP)) - r_b_c_.transpose() * t_b_c_;
