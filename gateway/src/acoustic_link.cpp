@@ -9,14 +9,13 @@
 namespace triton::gateway {
 
 SurfaceAcousticLink::SurfaceAcousticLink(const config::AcousticConfig& cfg,
-                                         acoustic::Bytes surface_key, acoustic::Bytes vehicle_key,
-                                         AcousticState state)
+                                         const acoustic::Bytes& surface_key,
+                                         const acoustic::Bytes& vehicle_key, AcousticState state)
     : cfg_(cfg),
       issuers_{kAcousticIssuer},
-      sealer_(std::move(surface_key), cfg.emulator().surface_address(),
-              cfg.emulator().vehicle_address(), state.counter_reserved,
-              cfg.auth().counter_reserve_s()),
-      opener_(cfg.auth(), std::move(vehicle_key), cfg.emulator().vehicle_address(),
+      sealer_(surface_key, cfg.emulator().surface_address(), cfg.emulator().vehicle_address(),
+              state.counter_reserved, cfg.auth().counter_reserve_s()),
+      opener_(cfg.auth(), vehicle_key, cfg.emulator().vehicle_address(),
               cfg.emulator().surface_address()),
       queue_(cfg.link()),
       retry_(cfg.link()),

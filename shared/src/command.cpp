@@ -47,7 +47,8 @@ cmd::Ack ack_for(const cmd::Command& c, cmd::Result result, const std::string& r
 std::string action_name(const cmd::Command& c) {
   if (c.action_case() == cmd::Command::ACTION_NOT_SET)
     return "unknown";
-  const auto* f = c.GetDescriptor()->FindFieldByNumber(static_cast<int>(c.action_case()));
+  const auto* f =
+      cmd::Command::GetDescriptor()->FindFieldByNumber(static_cast<int>(c.action_case()));
   return f != nullptr ? f->name() : "unknown";
 }
 
@@ -141,7 +142,9 @@ CommandClient::CommandClient(zmq::context_t& ctx, const std::string& endpoint, s
 }
 
 CommandClient::~CommandClient() {
-  socket_.set(zmq::sockopt::linger, 0);
+  // The C call: a destructor must not throw (the socket closes whatever it returns).
+  const int zero = 0;
+  zmq_setsockopt(socket_.handle(), ZMQ_LINGER, &zero, sizeof zero);
 }
 
 bool CommandClient::connected() {

@@ -22,7 +22,9 @@ SocketMonitor::SocketMonitor(zmq::context_t& ctx, zmq::socket_t& socket, int eve
 
 SocketMonitor::~SocketMonitor() {
   zmq_socket_monitor(socket_.handle(), nullptr, 0);
-  pair_->set(zmq::sockopt::linger, 0);
+  // The C call: a destructor must not throw.
+  const int zero = 0;
+  zmq_setsockopt(pair_->handle(), ZMQ_LINGER, &zero, sizeof zero);
 }
 
 void SocketMonitor::drain(

@@ -133,7 +133,7 @@ KeyPair load_secret_key_file(const std::string& path) {
 }
 
 std::string load_public_key_file(const std::string& path) {
-  const std::string k = key_value(read_file(path), "public-key");
+  std::string k = key_value(read_file(path), "public-key");
   if (!valid_key(k))
     throw std::runtime_error("CURVE key file '" + path + "': no valid public-key (40 Z85 chars)");
   return k;

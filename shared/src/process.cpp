@@ -36,6 +36,7 @@ int decode(int status) {
 
 pid_t spawn(const std::vector<std::string>& argv, posix_spawn_file_actions_t* actions) {
   std::vector<char*> args;
+  args.reserve(argv.size() + 1);
   for (const auto& a : argv)
     args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
@@ -49,7 +50,7 @@ pid_t spawn(const std::vector<std::string>& argv, posix_spawn_file_actions_t* ac
 
 }  // namespace
 
-Subprocess::Subprocess(std::vector<std::string> argv, const std::string& log_path) {
+Subprocess::Subprocess(const std::vector<std::string>& argv, const std::string& log_path) {
   if (argv.empty())
     throw std::invalid_argument("Subprocess: empty argv");
   posix_spawn_file_actions_t actions;

@@ -1,6 +1,11 @@
-# Formatting and the link-graph rule are part of the suite.
+# Formatting, the static checks and the link-graph rule are part of the suite.
 add_test(NAME format.check COMMAND ${PROJECT_SOURCE_DIR}/tools/format.sh)
 set_tests_properties(format.check PROPERTIES LABELS unit)
+# clang-tidy (.clang-tidy) on the component libraries, from this build's compile commands
+# (tools/tidy.sh --all: every source). Two jobs: CI has two cores.
+add_test(NAME tidy.check
+         COMMAND ${PROJECT_SOURCE_DIR}/tools/tidy.sh --build ${CMAKE_BINARY_DIR} --jobs 2)
+set_tests_properties(tidy.check PROPERTIES LABELS unit TIMEOUT 1200 PROCESSORS 2)
 
 # The link-graph checks must be able to fail: configure a tiny project that breaks a rule
 # and expect the error.

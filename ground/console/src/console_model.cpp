@@ -250,7 +250,7 @@ void ConsoleModel::on_mission(const telemetry::MissionStatus& m, double now_s) {
   const double t = rel_time(m.header().stamp_s());
   const bool phase_changed = !mission_ || mission_->phase() != m.phase();
   if (phase_changed) {
-    phase_marks_.push_back({t - m.time_in_phase_s() > 0 && mission_ ? t : t, m.phase()});
+    phase_marks_.push_back({t, m.phase()});
     add_event("phase", "phase " + phase_name(m.phase()), now_s);
   }
   if (mission_ && mission_->last_event() != m.last_event() && !m.last_event().empty())

@@ -199,7 +199,7 @@ Bytes tag_of(const HmacSha256& mac, std::uint8_t source, std::uint8_t destinatio
 
 }  // namespace
 
-FrameSealer::FrameSealer(Bytes key, std::uint32_t source, std::uint32_t destination,
+FrameSealer::FrameSealer(const Bytes& key, std::uint32_t source, std::uint32_t destination,
                          std::uint64_t reserved, double reserve_s)
     : mac_((check_key(key, "FrameSealer"), key)),
       source_(address_byte(source, "FrameSealer: source")),
@@ -232,8 +232,8 @@ std::optional<Bytes> FrameSealer::seal(const Bytes& body, double wall_s,
   return frame;
 }
 
-FrameOpener::FrameOpener(const config::AcousticAuthConfig& cfg, Bytes peer_key, std::uint32_t peer,
-                         std::uint32_t own, std::uint64_t last_accepted)
+FrameOpener::FrameOpener(const config::AcousticAuthConfig& cfg, const Bytes& peer_key,
+                         std::uint32_t peer, std::uint32_t own, std::uint64_t last_accepted)
     : max_age_s_(cfg.max_age_s()),
       mac_((check_key(peer_key, "FrameOpener"), peer_key)),
       peer_(address_byte(peer, "FrameOpener: peer")),

@@ -15,7 +15,7 @@ class Subprocess {
   // Start argv[0] (a path) with the arguments. Output goes to log_path
   // (stdout and stderr, appended) or is inherited when log_path is empty.
   // Throws std::runtime_error if it cannot be started.
-  explicit Subprocess(std::vector<std::string> argv, const std::string& log_path = "");
+  explicit Subprocess(const std::vector<std::string>& argv, const std::string& log_path = "");
   ~Subprocess();  // SIGKILL and reap if still running
   Subprocess(const Subprocess&) = delete;
   Subprocess& operator=(const Subprocess&) = delete;

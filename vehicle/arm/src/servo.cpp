@@ -21,7 +21,7 @@ VisualServo::VisualServo(const triton::config::ArmConfig& cfg, const Kinematics&
 }
 
 JointVec VisualServo::corrected(const JointVec& q_internal) const {
-  const JointVec qc = q_internal + offset_;
+  JointVec qc = q_internal + offset_;
   if (dl_m_.isZero() && dtool_m_ == 0) {
     return qc;
   }

@@ -224,7 +224,7 @@ std::string Autonomy::restore(const state::MissionRecord& r, double t_s) {
             "; resume continues from " + phase_name(shown) + ", abort leaves";
     }
   }
-  const std::string what = "restarted " + where + ": " + did;
+  std::string what = "restarted " + where + ": " + did;
   pending_events_.push_back(what);
   exec_.note(what);
   return what;

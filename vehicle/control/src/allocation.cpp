@@ -29,7 +29,7 @@ namespace {
 // largest singular value); false and *pinv untouched otherwise.
 bool full_row_rank_pinv(const Eigen::MatrixXd& m, Eigen::MatrixXd* pinv) {
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(m, Eigen::ComputeThinU | Eigen::ComputeThinV);
-  const Eigen::VectorXd sv = svd.singularValues();
+  const Eigen::VectorXd& sv = svd.singularValues();
   if (sv.size() != m.rows() || !(sv.minCoeff() > 1e-9 * (1.0 + sv.maxCoeff())))
     return false;
   *pinv = svd.matrixV() * sv.cwiseInverse().asDiagonal() * svd.matrixU().transpose();

@@ -24,7 +24,7 @@ void validate_gains(const PidGains& g, const std::string& name) {
   check(g.i_zone, "i_zone", false);
 }
 
-Pid::Pid(PidGains gains, std::string name) : gains_(gains) {
+Pid::Pid(PidGains gains, const std::string& name) : gains_(gains) {
   validate_gains(gains_, name);
 }
 

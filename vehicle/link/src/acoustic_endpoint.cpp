@@ -5,16 +5,16 @@
 
 namespace triton::link {
 
-AcousticEndpoint::AcousticEndpoint(const config::AcousticConfig& cfg, acoustic::Bytes vehicle_key,
-                                   acoustic::Bytes surface_key, acoustic::IssuerTable issuers,
-                                   EndpointState state)
+AcousticEndpoint::AcousticEndpoint(const config::AcousticConfig& cfg,
+                                   const acoustic::Bytes& vehicle_key,
+                                   const acoustic::Bytes& surface_key,
+                                   acoustic::IssuerTable issuers, EndpointState state)
     : max_age_s_(cfg.auth().max_age_s()),
       issuers_(std::move(issuers)),
-      opener_(cfg.auth(), std::move(surface_key), cfg.emulator().surface_address(),
+      opener_(cfg.auth(), surface_key, cfg.emulator().surface_address(),
               cfg.emulator().vehicle_address(), state.last_accepted),
-      sealer_(std::move(vehicle_key), cfg.emulator().vehicle_address(),
-              cfg.emulator().surface_address(), state.counter_reserved,
-              cfg.auth().counter_reserve_s()),
+      sealer_(vehicle_key, cfg.emulator().vehicle_address(), cfg.emulator().surface_address(),
+              state.counter_reserved, cfg.auth().counter_reserve_s()),
       dedup_(cfg.link()),
       queue_(cfg.link()) {}
 

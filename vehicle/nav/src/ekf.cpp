@@ -12,8 +12,6 @@ namespace triton::nav {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
 // d(rpy) = E^-1 * omega_w for ZYX Euler angles (omega_w: small rotation in W).
 Mat3 euler_rate_inverse(const Vec3& rpy) {
   const double cp = std::cos(rpy.y()), sp = std::sin(rpy.y());

@@ -120,7 +120,7 @@ __attribute__((target("avx512f,avx512vpopcntdq"))) void knn2_avx512(const uint64
       b2 = _mm512_mask_min_epi64(b2, 0xFF, b2, _mm512_mask_max_epi64(d, 0xFF, b1, d));
       b1 = _mm512_mask_min_epi64(b1, 0xFF, b1, d);
       idx = _mm512_mask_blend_epi64(
-          nearer, idx, _mm512_add_epi64(lanes, _mm512_set1_epi64(static_cast<long long>(8 * b))));
+          nearer, idx, _mm512_add_epi64(lanes, _mm512_set1_epi64(8 * static_cast<long long>(b))));
     }
     alignas(64) long long v1[8], v2[8], vi[8];
     _mm512_store_si512(v1, b1);
@@ -255,7 +255,8 @@ std::vector<cv::KeyPoint> spread(std::vector<cv::KeyPoint> kps, size_t n, int gr
   for (size_t i = 0; i < kps.size() && out.size() < n; ++i) {
     const int cx = std::clamp(static_cast<int>(kps[i].pt.x / cell), 0, cols - 1);
     const int cy = std::clamp(static_cast<int>(kps[i].pt.y / cell), 0, rows - 1);
-    size_t& c = count[static_cast<size_t>(cy * cols + cx)];
+    size_t& c =
+        count[static_cast<size_t>(cy) * static_cast<size_t>(cols) + static_cast<size_t>(cx)];
     if (c < share) {
       ++c;
       taken[i] = true;
@@ -504,7 +505,8 @@ class GuidedMatcher {
       x1 = std::min(cols_ - 1, x1);
       y1 = std::min(rows_ - 1, y1);
       for (int yy = y0; yy <= y1; ++yy)
-        for (int k = start_[static_cast<size_t>(yy * cols_ + x0)],
+        for (int k = start_[static_cast<size_t>(yy) * static_cast<size_t>(cols_) +
+                            static_cast<size_t>(x0)],
                  e = start_[static_cast<size_t>(yy * cols_ + x1) + 1];
              k < e; ++k) {
           const auto uk = static_cast<size_t>(k);
@@ -1047,6 +1049,7 @@ PanelDetection PanelDetector::detect(const cv::Mat& image) const {
       out.has_pose = true;
       // Corners in the (distorted) image through the camera model.
       std::vector<cv::Point3f> c3;
+      c3.reserve(tc.size());
       for (const auto& c : tc)
         c3.emplace_back(static_cast<float>((c.x - w / 2) * sx),
                         static_cast<float>((c.y - hh / 2) * sy), 0.0f);

@@ -18,7 +18,8 @@ cv::Mat read_matrix(cv::FileStorage& fs, const std::string& path, const char* ke
     throw std::runtime_error("stereo file '" + path + "': no " + key);
   }
   fs[key] >> m;
-  if (m.empty() || m.total() != static_cast<size_t>(rows * cols) || !cv::checkRange(m)) {
+  if (m.empty() || m.total() != static_cast<size_t>(rows) * static_cast<size_t>(cols) ||
+      !cv::checkRange(m)) {
     throw std::runtime_error("stereo file '" + path + "': " + key + " must be " +
                              std::to_string(rows) + "x" + std::to_string(cols) + " finite numbers");
   }

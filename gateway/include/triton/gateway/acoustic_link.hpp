@@ -44,8 +44,8 @@ class SurfaceAcousticLink {
  public:
   // `surface_key`: this node's own key (seals); `vehicle_key`: the vehicle's (opens). The
   // modem addresses are cfg.emulator()'s surface_address and vehicle_address.
-  SurfaceAcousticLink(const config::AcousticConfig& cfg, acoustic::Bytes surface_key,
-                      acoustic::Bytes vehicle_key, AcousticState state);
+  SurfaceAcousticLink(const config::AcousticConfig& cfg, const acoustic::Bytes& surface_key,
+                      const acoustic::Bytes& vehicle_key, AcousticState state);
 
   struct Ack {
     std::string client;  // routing id of the client that sent the command

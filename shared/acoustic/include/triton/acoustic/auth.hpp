@@ -61,7 +61,7 @@ class FrameSealer {
  public:
   // `key`: this node's own key (>= 16 bytes). `source`, `destination`: the modem addresses of
   // this node and of the receiver (both enter the tag). Throws std::invalid_argument.
-  FrameSealer(Bytes key, std::uint32_t source, std::uint32_t destination,
+  FrameSealer(const Bytes& key, std::uint32_t source, std::uint32_t destination,
               std::uint64_t reserved = 0, double reserve_s = 60);
   // body || counter || tag. *persist (if given) gets the new reservation when it moved:
   // write it durably before sending. nullopt when the counter space is exhausted.
@@ -113,7 +113,7 @@ class FrameOpener {
   // of this node; `last_accepted`: restored from the node's state (0 = none), so a frame
   // recorded before a restart is still a replay after it. Throws std::invalid_argument (also
   // when cfg.counter_reserve_s is not below cfg.max_age_s).
-  FrameOpener(const config::AcousticAuthConfig& cfg, Bytes peer_key, std::uint32_t peer,
+  FrameOpener(const config::AcousticAuthConfig& cfg, const Bytes& peer_key, std::uint32_t peer,
               std::uint32_t own, std::uint64_t last_accepted = 0);
   // Checks, in this order: the modem's source address is the peer's (kForeignSource), the
   // frame holds a body and a seal (kMalformed), the tag (kForged), the counter is above the

@@ -30,7 +30,7 @@ void validate_gains(const PidGains& g, const std::string& name);
 class Pid {
  public:
   Pid() = default;
-  Pid(PidGains gains, std::string name);
+  Pid(PidGains gains, const std::string& name);
 
   // error = set-point - measurement; measured_rate = d(measurement)/dt; dt_s >= 0 (0: no
   // integration this step); feedforward in output units; limit > 0 lowers the output limit

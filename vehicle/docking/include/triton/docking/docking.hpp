@@ -116,8 +116,6 @@ class DockingManoeuvre {
   triton::config::DockingConfig cfg_;
   Step step_ = Step::kIdle;
   double step_start_s_ = 0.0;
-  bool step_fresh_ =
-      false;  // the step was entered by a command: its time starts at the next update
   std::uint32_t attempt_ = 1;
   std::uint64_t vision_at_step_start_ = 0;
   bool vision_base_set_ = false;

@@ -54,8 +54,8 @@ class AcousticEndpoint {
  public:
   // `vehicle_key`: this node's own key (seals); `surface_key`: the surface's (opens). The modem
   // addresses are cfg.emulator()'s vehicle_address and surface_address.
-  AcousticEndpoint(const config::AcousticConfig& cfg, acoustic::Bytes vehicle_key,
-                   acoustic::Bytes surface_key, acoustic::IssuerTable issuers,
+  AcousticEndpoint(const config::AcousticConfig& cfg, const acoustic::Bytes& vehicle_key,
+                   const acoustic::Bytes& surface_key, acoustic::IssuerTable issuers,
                    EndpointState state = {});
 
   struct Received {
