@@ -8,14 +8,13 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "triton/geometry.hpp"
+
 namespace triton::perception {
 
 Eigen::Isometry3d to_isometry(const triton::config::PoseConfig& p) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = (Eigen::AngleAxisd(p.yaw_rad(), Eigen::Vector3d::UnitZ()) *
-                Eigen::AngleAxisd(p.pitch_rad(), Eigen::Vector3d::UnitY()) *
-                Eigen::AngleAxisd(p.roll_rad(), Eigen::Vector3d::UnitX()))
-                   .toRotationMatrix();
+  T.linear() = triton::geometry::rot_zyx(p.roll_rad(), p.pitch_rad(), p.yaw_rad());
   T.translation() = Eigen::Vector3d(p.x_m(), p.y_m(), p.z_m());
   return T;
 }
